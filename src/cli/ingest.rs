@@ -1,0 +1,258 @@
+//! `syncal ingest`: trajectory log + exposure events → exposure-epoch table.
+
+use clap::{Args, ValueEnum};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use syncal::error::{Error, Result};
+use syncal::frames::{Geodetic, GpsTime};
+use syncal::ingest::{ingest, IngestOptions, Ingested, VelocityFrom};
+use syncal::io::columns::ColumnMap;
+use syncal::io::csv_trajectory::{self, CsvOptions};
+use syncal::io::events::{read_events, EventFormat, TimeScale};
+use syncal::io::{exposures, sbet};
+use syncal::trajectory::validate::Limits;
+use syncal::trajectory::Trajectory;
+
+/// Trajectory file formats.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum TrajectoryFormat {
+    /// By extension: .out/.sbet → sbet, anything else → csv.
+    Auto,
+    Csv,
+    Sbet,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct IngestArgs {
+    /// Trajectory log (CSV/text or SBET).
+    #[arg(long, value_name = "FILE")]
+    pub trajectory: PathBuf,
+    #[arg(long, value_enum, default_value = "auto")]
+    pub format: TrajectoryFormat,
+    /// Column map: field=column[:unit],… (fields: time, gps_week, lat, lon, h, ecef_x…, e, n, u, vn, ve, vd, vu, vx_ecef…, heading, pitch, roll, wx, wy, wz).
+    #[arg(long, value_name = "MAP")]
+    pub columns: Option<String>,
+    /// Column map as a TOML file ([columns] table, optional delimiter, comment, names).
+    #[arg(long, value_name = "FILE")]
+    pub columns_file: Option<PathBuf>,
+    /// Column names for a CSV without a header line, comma separated.
+    #[arg(long, value_name = "NAMES")]
+    pub names: Option<String>,
+    /// CSV delimiter: , ; tab whitespace (default: detected).
+    #[arg(long)]
+    pub delimiter: Option<String>,
+    /// GPS week of seconds-of-week times (SBET, CSV without a week column).
+    #[arg(long)]
+    pub gps_week: Option<i64>,
+    /// A UTC date (YYYY-MM-DD) in the GPS week of seconds-of-week times.
+    #[arg(long)]
+    pub gps_date: Option<chrono::NaiveDate>,
+    /// Exposure events file.
+    #[arg(long, value_name = "FILE")]
+    pub events: PathBuf,
+    #[arg(long, value_enum, default_value = "auto")]
+    pub events_format: EventFormat,
+    /// Time scale of a plain trigger log (one time per line).
+    #[arg(long, value_enum)]
+    pub events_time_scale: Option<TimeScale>,
+    /// Mapping-frame origin lat_deg,lon_deg,h_m (default: the first exposure).
+    #[arg(long, value_name = "LAT,LON,H")]
+    pub origin: Option<String>,
+    /// A sample interval longer than this is a gap (s); exposures inside gaps are refused.
+    #[arg(long, default_value_t = 1.0)]
+    pub max_gap_s: f64,
+    /// Largest plausible speed (m/s).
+    #[arg(long, default_value_t = 400.0)]
+    pub max_speed_mps: f64,
+    /// Where exposure velocities come from.
+    #[arg(long, value_enum, default_value = "log")]
+    pub velocity_from: VelocityFrom,
+    /// List and omit exposures outside the trajectory or inside gaps instead of failing.
+    #[arg(long)]
+    pub skip_refused: bool,
+    /// Output exposure table (CSV).
+    #[arg(short, long, value_name = "FILE")]
+    pub output: PathBuf,
+    /// Print nothing but errors.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+fn parse_origin(text: &str) -> Result<Geodetic> {
+    let v: Vec<f64> = text
+        .split(',')
+        .map(|s| s.trim().parse::<f64>())
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|_| Error::Config(format!("--origin '{text}' is not lat_deg,lon_deg,h_m")))?;
+    match v.as_slice() {
+        [lat, lon, h] => Ok(Geodetic::from_deg(*lat, *lon, *h)),
+        _ => Err(Error::Config(format!(
+            "--origin '{text}' is not lat_deg,lon_deg,h_m"
+        ))),
+    }
+}
+
+fn gps_week(args: &IngestArgs) -> Result<Option<i64>> {
+    match (args.gps_week, args.gps_date) {
+        (Some(_), Some(_)) => Err(Error::Config(
+            "give --gps-week or --gps-date, not both".into(),
+        )),
+        (Some(w), None) => Ok(Some(w)),
+        (None, Some(d)) => GpsTime::week_of_date(d)
+            .map(Some)
+            .map_err(|e| Error::Config(e.to_string())),
+        (None, None) => Ok(None),
+    }
+}
+
+/// Reads the trajectory named by the arguments.
+pub fn read_trajectory(args: &IngestArgs) -> Result<Trajectory> {
+    let format = match args.format {
+        TrajectoryFormat::Auto => match args.trajectory.extension().and_then(|e| e.to_str()) {
+            Some("out") | Some("sbet") => TrajectoryFormat::Sbet,
+            _ => TrajectoryFormat::Csv,
+        },
+        f => f,
+    };
+    let week = gps_week(args)?;
+    match format {
+        TrajectoryFormat::Sbet => {
+            let week = week.ok_or_else(|| {
+                Error::Config(format!(
+                    "{}: SBET times are GPS seconds of week; give the week with --gps-week N or --gps-date YYYY-MM-DD",
+                    args.trajectory.display()
+                ))
+            })?;
+            sbet::read_trajectory(&args.trajectory, week)
+        }
+        _ => {
+            let mut map = match &args.columns_file {
+                Some(p) => ColumnMap::from_toml_file(p)?,
+                None => ColumnMap::default(),
+            };
+            if let Some(c) = &args.columns {
+                map = map.merged_with(ColumnMap::parse_cli(c)?);
+            }
+            if let Some(n) = &args.names {
+                map.names = Some(n.split(',').map(|s| s.trim().to_string()).collect());
+            }
+            if let Some(d) = &args.delimiter {
+                map.delimiter = Some(d.clone());
+            }
+            let opts = CsvOptions {
+                map,
+                gps_week: week,
+                origin: args.origin.as_deref().map(parse_origin).transpose()?,
+            };
+            csv_trajectory::read_trajectory(&args.trajectory, &opts)
+        }
+    }
+}
+
+fn spinner(enabled: bool, msg: &str) -> Option<indicatif::ProgressBar> {
+    if !enabled {
+        return None;
+    }
+    let pb = indicatif::ProgressBar::new_spinner();
+    pb.set_message(msg.to_string());
+    pb.enable_steady_tick(std::time::Duration::from_millis(120));
+    Some(pb)
+}
+
+/// Runs ingestion with these arguments and writes the table; returns what was ingested.
+pub fn ingest_to_file(args: &IngestArgs) -> Result<Ingested> {
+    let big = std::fs::metadata(&args.trajectory)
+        .map(|m| m.len() > 16 << 20)
+        .unwrap_or(false);
+    let pb = spinner(
+        !args.quiet && big && std::io::stderr().is_terminal(),
+        "reading trajectory",
+    );
+    let traj = read_trajectory(args)?;
+    let events = read_events(&args.events, args.events_format, args.events_time_scale)?;
+    if let Some(pb) = &pb {
+        pb.set_message(format!("interpolating {} exposures", events.len()));
+    }
+    let opts = IngestOptions {
+        limits: Limits {
+            max_gap_s: args.max_gap_s,
+            max_speed_mps: args.max_speed_mps,
+        },
+        origin: args.origin.as_deref().map(parse_origin).transpose()?,
+        velocity_from: args.velocity_from,
+        skip_refused: args.skip_refused,
+        ..Default::default()
+    };
+    let ing = ingest(traj, &events, &args.events, &opts)?;
+    exposures::write(&args.output, &ing, "syncal ingest")?;
+    if let Some(pb) = pb {
+        pb.finish_and_clear();
+    }
+    Ok(ing)
+}
+
+/// A short human summary of an ingestion.
+pub fn summary(ing: &Ingested, output: &Path) -> String {
+    let (t0, t1) = ing.trajectory_span;
+    let mut s = String::new();
+    s += &format!(
+        "trajectory  {}: {} records at {:.1} Hz, {:.3} s from {} (GPS week {}, SOW {:.3})\n",
+        ing.trajectory_source.display(),
+        ing.trajectory_records,
+        ing.trajectory_rate_hz,
+        t1.seconds_since(t0),
+        t0.to_utc().format("%Y-%m-%dT%H:%M:%S%.3fZ"),
+        t0.week(),
+        t0.seconds_of_week()
+    );
+    for n in &ing.trajectory_notes {
+        s += &format!("  note: {n}\n");
+    }
+    if ing.validation.gaps.is_empty() {
+        s += "  gaps: none\n";
+    } else {
+        s += &format!("  gaps: {}\n", ing.validation.gaps.len());
+        for g in ing.validation.gaps.iter().take(10) {
+            s += &format!(
+                "    {:.3} s long, starting {:.3} s after the first record\n",
+                g.length_s, g.start_s
+            );
+        }
+    }
+    s += &format!(
+        "exposures   {} matched, {} refused\n",
+        ing.rows.len(),
+        ing.refused.len()
+    );
+    for r in &ing.refused {
+        s += &format!(
+            "  refused '{}' (line {}) at {} GPS s: {}\n",
+            r.event.id,
+            r.event.line,
+            r.epoch
+                .map(|e| e.to_gps_seconds_string())
+                .unwrap_or_default(),
+            r.reason
+        );
+    }
+    if let Some(r) = ing.rows.first() {
+        s += &format!("  velocity source: {}\n", r.velocity_source.as_str());
+    }
+    let o = ing.frame.origin;
+    s += &format!(
+        "mapping frame origin {:.9} deg, {:.9} deg, {:.3} m\nwrote {}\n",
+        o.lat_rad.to_degrees(),
+        o.lon_rad.to_degrees(),
+        o.h_m,
+        output.display()
+    );
+    s
+}
+
+pub fn run(args: IngestArgs) -> Result<()> {
+    let ing = ingest_to_file(&args)?;
+    if !args.quiet {
+        print!("{}", summary(&ing, &args.output));
+    }
+    Ok(())
+}

@@ -1,0 +1,251 @@
+//! Ingestion: a validated trajectory and exposure events → the exposure-epoch table.
+//!
+//! 1. Validate the trajectory ([`crate::trajectory::validate`]).
+//! 2. Derive what the log lacks on its own samples (stencil velocities, gyro rates).
+//! 3. Resolve each event's epoch (seconds of week against the trajectory's middle) and
+//!    interpolate the state there; an event before, after or inside a gap of the
+//!    trajectory is refused — an error naming the events file, line, id and time, or,
+//!    with `skip_refused`, a listed omission.
+//! 4. Optionally (the paper's approach, for logs without velocities) replace velocities
+//!    by the three-point stencil on the positions at the exposure epochs, per run of
+//!    exposures (a run breaks where the interval exceeds 2.5× the median interval).
+//! 5. Express position and velocity in the mapping frame l at the origin (given, or the
+//!    first exposure's position), and form Ω_il'^b' and Ṙ_b'^l'.
+
+use crate::error::{Error, Location, Result};
+use crate::frames::geodesy::{geodetic_to_ecef, ned_from_ecef};
+use crate::frames::navigation::{nav_from_body_rate, nav_rate_wrt_inertial_in_nav};
+use crate::frames::{Geodetic, GpsTime, MappingFrame};
+use crate::io::events::ExposureEvent;
+use crate::trajectory::interpolate::{AttitudeMethod, Interpolator, Refusal, State};
+use crate::trajectory::validate::{validate, Limits, Report};
+use crate::trajectory::{stencil, Source, Trajectory};
+use nalgebra::Vector3;
+use std::path::{Path, PathBuf};
+
+/// Where exposure velocities come from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum VelocityFrom {
+    /// The log's velocities (or the stencil on the log's own samples when it has none).
+    #[default]
+    Log,
+    /// Three-point stencil on the positions at the exposure epochs.
+    Exposures,
+}
+
+/// Options of ingestion.
+#[derive(Clone, Debug, Default)]
+pub struct IngestOptions {
+    pub limits: Limits,
+    pub origin: Option<Geodetic>,
+    pub velocity_from: VelocityFrom,
+    pub attitude_method: AttitudeMethod,
+    /// List refused events instead of failing.
+    pub skip_refused: bool,
+}
+
+/// One row of the exposure table.
+#[derive(Clone, Debug)]
+pub struct ExposureRow {
+    pub image_id: String,
+    pub epoch: GpsTime,
+    pub state: State,
+    pub position_map_m: Vector3<f64>,
+    pub velocity_map_mps: Vector3<f64>,
+    pub velocity_source: Source,
+    pub rates_source: Option<Source>,
+}
+
+/// An event that has no state.
+#[derive(Clone, Debug)]
+pub struct Refused {
+    pub event: ExposureEvent,
+    pub epoch: Option<GpsTime>,
+    pub reason: String,
+}
+
+/// What ingestion produced.
+#[derive(Clone, Debug)]
+pub struct Ingested {
+    pub frame: MappingFrame,
+    pub rows: Vec<ExposureRow>,
+    pub refused: Vec<Refused>,
+    pub validation: Report,
+    pub trajectory_records: usize,
+    pub trajectory_span: (GpsTime, GpsTime),
+    pub trajectory_rate_hz: f64,
+    pub trajectory_notes: Vec<String>,
+    pub trajectory_source: PathBuf,
+}
+
+/// Runs ingestion (see the module docs).
+pub fn ingest(
+    mut traj: Trajectory,
+    events: &[ExposureEvent],
+    events_path: &Path,
+    opts: &IngestOptions,
+) -> Result<Ingested> {
+    let validation = validate(&traj, &opts.limits)?;
+    if traj.len() < 3 && (traj.velocity_ned_mps.is_none() || traj.len() < 2) {
+        return Err(Error::input_at(
+            Location::file(&traj.source),
+            format!(
+                "{} trajectory record(s): at least 3 are needed to interpolate",
+                traj.len()
+            ),
+        ));
+    }
+    traj.derive_missing();
+    let (first, last) = traj
+        .span()
+        .ok_or_else(|| Error::input_at(Location::file(&traj.source), "no trajectory records"))?;
+    let middle = first.plus_seconds(last.seconds_since(first) * 0.5);
+    let interp = Interpolator::new(&traj, opts.limits.max_gap_s, opts.attitude_method)?;
+    let mut states = Vec::with_capacity(events.len());
+    let mut refused = Vec::new();
+    for ev in events {
+        let epoch = ev.epoch(middle).map_err(|e| {
+            Error::input(Location::line(events_path, ev.line), "time", e.to_string())
+        })?;
+        match interp.at(epoch.seconds_since(traj.t_ref)) {
+            Ok(s) => states.push((ev, epoch, s)),
+            Err(r) => refused.push(Refused {
+                event: ev.clone(),
+                epoch: Some(epoch),
+                reason: refusal_text(&r),
+            }),
+        }
+    }
+    if let Some(r) = refused.first() {
+        if !opts.skip_refused {
+            return Err(Error::input(
+                Location::line(events_path, r.event.line),
+                "time",
+                format!(
+                    "exposure '{}' at {} GPS s is refused: {}{}",
+                    r.event.id,
+                    r.epoch
+                        .map(|e| e.to_gps_seconds_string())
+                        .unwrap_or_default(),
+                    r.reason,
+                    if refused.len() > 1 {
+                        format!(
+                            " ({} exposures refused in all; --skip-refused lists and omits them)",
+                            refused.len()
+                        )
+                    } else {
+                        " (--skip-refused lists and omits such exposures)".to_string()
+                    }
+                ),
+            ));
+        }
+    }
+    states.sort_by_key(|(_, epoch, _)| *epoch);
+    for w in states.windows(2) {
+        if w[0].1 == w[1].1 {
+            return Err(Error::input(
+                Location::line(events_path, w[1].0.line),
+                "time",
+                format!(
+                    "exposures '{}' and '{}' have the same time tag",
+                    w[0].0.id, w[1].0.id
+                ),
+            ));
+        }
+    }
+    let origin = match (opts.origin, states.first()) {
+        (Some(o), _) => o,
+        (None, Some((_, _, s))) => s.position,
+        (None, None) => traj.position[0],
+    };
+    let frame = MappingFrame::new(origin);
+    let vel_source = traj.velocity_source.unwrap_or(Source::StencilLog);
+    let mut rows: Vec<ExposureRow> = states
+        .into_iter()
+        .map(|(ev, epoch, state)| {
+            let position_map_m = frame.ecef_to_map(&state.position_ecef_m);
+            let velocity_map_mps = frame.map_from_ecef() * state.velocity_ecef_mps;
+            ExposureRow {
+                image_id: ev.id.clone(),
+                epoch,
+                state,
+                position_map_m,
+                velocity_map_mps,
+                velocity_source: vel_source,
+                rates_source: traj.rates_source,
+            }
+        })
+        .collect();
+    if opts.velocity_from == VelocityFrom::Exposures {
+        velocities_from_exposures(&mut rows, &frame)?;
+    }
+    Ok(Ingested {
+        frame,
+        rows,
+        refused,
+        validation,
+        trajectory_records: traj.len(),
+        trajectory_span: (first, last),
+        trajectory_rate_hz: traj.median_interval_s().map_or(0.0, |d| 1.0 / d),
+        trajectory_notes: traj.notes.clone(),
+        trajectory_source: traj.source.clone(),
+    })
+}
+
+fn refusal_text(r: &Refusal) -> String {
+    r.to_string()
+}
+
+/// Splits exposures into runs at intervals above 2.5× the median and differentiates
+/// positions within each run by the three-point stencil.
+fn velocities_from_exposures(rows: &mut [ExposureRow], frame: &MappingFrame) -> Result<()> {
+    if rows.len() < 3 {
+        return Err(Error::Config(
+            "velocities from exposures need at least 3 exposures in a run".into(),
+        ));
+    }
+    let mut d: Vec<f64> = rows
+        .windows(2)
+        .map(|w| w[1].epoch.seconds_since(w[0].epoch))
+        .collect();
+    let mid = d.len() / 2;
+    let median = *d.select_nth_unstable_by(mid, f64::total_cmp).1;
+    let mut start = 0;
+    for i in 1..=rows.len() {
+        let breaks =
+            i == rows.len() || rows[i].epoch.seconds_since(rows[i - 1].epoch) > 2.5 * median;
+        if !breaks {
+            continue;
+        }
+        let run = &mut rows[start..i];
+        if run.len() < 3 {
+            return Err(Error::Config(format!(
+                "velocities from exposures: the run of exposures starting at '{}' has only {} exposure(s); 3 are needed",
+                run[0].image_id,
+                run.len()
+            )));
+        }
+        let t0 = run[0].epoch;
+        let t: Vec<f64> = run.iter().map(|r| r.epoch.seconds_since(t0)).collect();
+        let p: Vec<Vector3<f64>> = run
+            .iter()
+            .map(|r| geodetic_to_ecef(&r.state.position))
+            .collect();
+        let v = stencil::derivative(&t, &p);
+        for (r, v_ecef) in run.iter_mut().zip(v) {
+            let pos = r.state.position;
+            r.state.velocity_ecef_mps = v_ecef;
+            r.state.velocity_ned_mps = ned_from_ecef(pos.lat_rad, pos.lon_rad) * v_ecef;
+            r.state.nav_rate_radps =
+                nav_rate_wrt_inertial_in_nav(pos.lat_rad, pos.h_m, &r.state.velocity_ned_mps);
+            if let (Some(rb), Some(w)) = (&r.state.nav_from_body, &r.state.gyro_radps) {
+                r.state.nav_from_body_rate =
+                    Some(nav_from_body_rate(rb, w, &r.state.nav_rate_radps));
+            }
+            r.velocity_map_mps = frame.map_from_ecef() * v_ecef;
+            r.velocity_source = Source::StencilExposures;
+        }
+        start = i;
+    }
+    Ok(())
+}

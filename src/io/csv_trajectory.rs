@@ -1,0 +1,583 @@
+//! CSV / text trajectory logs, read with polars.
+//!
+//! Comma, tab, semicolon or whitespace delimited (detected from the header line, or
+//! given); a header line or a user-given list of names; comment lines (default `#`)
+//! and blank lines anywhere. The file is first reduced to its data lines (whitespace
+//! runs become commas) with a table of original line numbers, so that every error can
+//! name the line; polars then parses only the mapped columns (f64, i64 for Unix
+//! nanoseconds, text for ISO-8601 times). If polars refuses the text, the offending
+//! line and field are found by a second, plain scan.
+//!
+//! Frames at the border (see [`super::columns`]): ECEF and mapping-frame positions are
+//! converted to geodetic; ENU and ECEF velocities to NED at the sample; degrees to
+//! radians. Times go to GPS time (UTC/Unix through the leap-second table, seconds of
+//! week with a week column or the caller's week). Continuous GPS seconds are parsed as
+//! f64 (resolution ≈ 0.24 µs at present dates); Unix nanoseconds as exact integers.
+
+use super::columns::{ColumnMap, Field, Unit};
+use super::text::{split_fields, Delimiter};
+use crate::error::{Error, Location, Result};
+use crate::frames::geodesy::{ecef_to_geodetic, ned_from_ecef};
+use crate::frames::{Geodetic, GpsTime, HeadingPitchRoll, MappingFrame};
+use crate::trajectory::{SampleLocator, Source, Trajectory};
+use nalgebra::Vector3;
+use polars::prelude::*;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Options of the CSV reader.
+#[derive(Clone, Debug, Default)]
+pub struct CsvOptions {
+    pub map: ColumnMap,
+    /// GPS week for seconds-of-week times without a week column.
+    pub gps_week: Option<i64>,
+    /// Mapping-frame origin, needed for `e, n, u` positions.
+    pub origin: Option<Geodetic>,
+}
+
+/// The file reduced to header + data lines.
+struct Prepared {
+    header: Vec<String>,
+    header_line: usize,
+    delimiter: Delimiter,
+    /// Comma- (or byte-) separated data with a header line, for polars.
+    buffer: Vec<u8>,
+    separator: u8,
+    /// Original 1-based line number of each data row.
+    lines: Vec<usize>,
+}
+
+fn prepare(text: &str, path: &Path, map: &ColumnMap) -> Result<Prepared> {
+    let comment = map.comment.clone().unwrap_or_else(|| "#".to_string());
+    let comment = if comment.is_empty() {
+        None
+    } else {
+        Some(comment)
+    };
+    let mut it = super::text::data_lines(text, comment.as_deref());
+    let forced = match &map.delimiter {
+        Some(d) => Some(Delimiter::parse(d).ok_or_else(|| {
+            Error::Config(format!(
+                "unknown delimiter '{d}' (use , ; tab or whitespace)"
+            ))
+        })?),
+        None => None,
+    };
+    let (header, header_line, delimiter, first_data) = match &map.names {
+        Some(names) => {
+            let first = it.next();
+            let d = forced.unwrap_or_else(|| {
+                first.map_or(Delimiter::Byte(b','), |(_, l)| Delimiter::detect(l))
+            });
+            (names.clone(), 0, d, first)
+        }
+        None => {
+            let (n, line) = it.next().ok_or_else(|| {
+                Error::input_at(Location::file(path), "empty file: no header and no records")
+            })?;
+            let d = forced.unwrap_or_else(|| Delimiter::detect(line));
+            let names: Vec<String> = split_fields(line, d)
+                .iter()
+                .map(|s| {
+                    s.trim_start_matches('#')
+                        .trim()
+                        .trim_matches('"')
+                        .to_string()
+                })
+                .collect();
+            (names, n, d, None)
+        }
+    };
+    let separator = match delimiter {
+        Delimiter::Byte(b) => b,
+        Delimiter::Whitespace => b',',
+    };
+    let sep = separator as char;
+    let mut buffer = Vec::with_capacity(text.len() + 64);
+    // Header: quote nothing; polars takes the names as they are.
+    buffer.extend_from_slice(header.join(&sep.to_string()).as_bytes());
+    buffer.push(b'\n');
+    let mut lines = Vec::new();
+    let mut push = |n: usize, l: &str| {
+        lines.push(n);
+        match delimiter {
+            Delimiter::Byte(_) => buffer.extend_from_slice(l.as_bytes()),
+            Delimiter::Whitespace => {
+                let mut first = true;
+                for f in l.split_whitespace() {
+                    if !first {
+                        buffer.push(b',');
+                    }
+                    first = false;
+                    buffer.extend_from_slice(f.as_bytes());
+                }
+            }
+        }
+        buffer.push(b'\n');
+    };
+    if let Some((n, l)) = first_data {
+        push(n, l);
+    }
+    for (n, l) in it {
+        push(n, l);
+    }
+    if lines.is_empty() {
+        return Err(Error::input_at(
+            Location::file(path),
+            "no data records after the header",
+        ));
+    }
+    Ok(Prepared {
+        header,
+        header_line,
+        delimiter,
+        buffer,
+        separator,
+        lines,
+    })
+}
+
+fn dtype_of(unit: Unit) -> DataType {
+    match unit {
+        Unit::UtcIso => DataType::String,
+        Unit::UnixNanoseconds | Unit::GpsWeek => DataType::Int64,
+        _ => DataType::Float64,
+    }
+}
+
+/// Finds the first data line whose mapped fields do not parse (the slow path after a
+/// polars error), so the error can name the line and field.
+fn locate_bad_field(prep: &Prepared, cols: &[(Field, usize, Unit)], path: &Path) -> Option<Error> {
+    let text = std::str::from_utf8(&prep.buffer).ok()?;
+    for (row, line) in text.lines().skip(1).enumerate() {
+        let fields = split_fields(line, Delimiter::Byte(prep.separator));
+        let line_no = prep.lines[row];
+        for &(f, idx, unit) in cols {
+            let name = &prep.header[idx];
+            let Some(v) = fields.get(idx) else {
+                return Some(Error::input(
+                    Location::line(path, line_no),
+                    name.as_str(),
+                    format!(
+                        "missing: the line has {} fields, the header {}",
+                        fields.len(),
+                        prep.header.len()
+                    ),
+                ));
+            };
+            let ok = match dtype_of(unit) {
+                DataType::String => GpsTime::parse_utc_iso(v).is_ok(),
+                DataType::Int64 => v.parse::<i64>().is_ok(),
+                _ => v.parse::<f64>().is_ok(),
+            };
+            if !ok {
+                return Some(Error::input(
+                    Location::line(path, line_no),
+                    name.as_str(),
+                    format!(
+                        "'{v}' is not a valid {} value (field '{}')",
+                        if v.is_empty() { "empty" } else { "numeric" },
+                        f.key()
+                    )
+                    .replace("not a valid empty value", "empty, a value is required"),
+                ));
+            }
+        }
+    }
+    None
+}
+
+enum ColumnData {
+    F64(Vec<f64>),
+    I64(Vec<i64>),
+    Text(Vec<String>),
+}
+
+fn extract(
+    df: &DataFrame,
+    name: &str,
+    unit: Unit,
+    prep: &Prepared,
+    path: &Path,
+) -> Result<ColumnData> {
+    let col = df
+        .column(name)
+        .map_err(|e| Error::input(Location::file(path), name, e.to_string()))?;
+    let missing = |row: usize| {
+        Error::input(
+            Location::line(path, prep.lines.get(row).copied().unwrap_or(0)),
+            name,
+            "empty, a value is required",
+        )
+    };
+    let polars_err = |e: PolarsError| Error::input(Location::file(path), name, e.to_string());
+    Ok(match dtype_of(unit) {
+        DataType::String => {
+            let ca = col.str().map_err(polars_err)?;
+            let mut out = Vec::with_capacity(ca.len());
+            for (row, v) in ca.iter().enumerate() {
+                out.push(v.ok_or_else(|| missing(row))?.to_string());
+            }
+            ColumnData::Text(out)
+        }
+        DataType::Int64 => {
+            let ca = col.i64().map_err(polars_err)?;
+            let mut out = Vec::with_capacity(ca.len());
+            for (row, v) in ca.iter().enumerate() {
+                out.push(v.ok_or_else(|| missing(row))?);
+            }
+            ColumnData::I64(out)
+        }
+        _ => {
+            let ca = col.f64().map_err(polars_err)?;
+            let mut out = Vec::with_capacity(ca.len());
+            for (row, v) in ca.iter().enumerate() {
+                out.push(v.ok_or_else(|| missing(row))?);
+            }
+            ColumnData::F64(out)
+        }
+    })
+}
+
+fn need<'a>(data: &'a BTreeMap<Field, (ColumnData, Unit)>, f: Field) -> Option<(&'a [f64], Unit)> {
+    match data.get(&f) {
+        Some((ColumnData::F64(v), u)) => Some((v.as_slice(), *u)),
+        _ => None,
+    }
+}
+
+fn angle(v: f64, unit: Unit) -> f64 {
+    if unit == Unit::Degrees {
+        v.to_radians()
+    } else {
+        v
+    }
+}
+
+/// Which of a group of fields are mapped: all, none, or an error naming the missing ones.
+fn group(
+    cols: &BTreeMap<Field, (ColumnData, Unit)>,
+    fields: &[Field],
+    what: &str,
+) -> std::result::Result<bool, String> {
+    let present: Vec<_> = fields.iter().filter(|f| cols.contains_key(f)).collect();
+    if present.is_empty() {
+        Ok(false)
+    } else if present.len() == fields.len() {
+        Ok(true)
+    } else {
+        let missing: Vec<_> = fields
+            .iter()
+            .filter(|f| !cols.contains_key(f))
+            .map(|f| f.key())
+            .collect();
+        Err(format!(
+            "{what} is incomplete: missing field(s) {}",
+            missing.join(", ")
+        ))
+    }
+}
+
+/// Reads a CSV / text trajectory log.
+pub fn read_trajectory(path: &Path, opts: &CsvOptions) -> Result<Trajectory> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let text = std::str::from_utf8(&bytes).map_err(|e| {
+        Error::input_at(
+            Location::byte(path, e.valid_up_to() as u64),
+            "the file is not valid UTF-8 text",
+        )
+    })?;
+    let prep = prepare(text, path, &opts.map)?;
+    let header_loc = if prep.header_line > 0 {
+        Location::line(path, prep.header_line)
+    } else {
+        Location::file(path)
+    };
+    let cols = opts
+        .map
+        .resolve(&prep.header)
+        .map_err(|m| Error::input_at(header_loc.clone(), m))?;
+    if cols.is_empty() {
+        return Err(Error::input_at(
+            header_loc,
+            format!(
+                "no column map given and no canonical column names (t_gps_s, lat_deg, …) found; columns: {}",
+                prep.header.join(", ")
+            ),
+        ));
+    }
+    let mut dup = std::collections::HashSet::new();
+    for h in &prep.header {
+        if !dup.insert(h) {
+            return Err(Error::input_at(
+                header_loc,
+                format!("column name '{h}' appears twice in the header"),
+            ));
+        }
+    }
+    let names: Vec<PlSmallStr> = cols
+        .iter()
+        .map(|&(_, i, _)| PlSmallStr::from(prep.header[i].as_str()))
+        .collect();
+    let mut schema = Schema::with_capacity(cols.len());
+    for &(_, i, unit) in &cols {
+        schema.insert(PlSmallStr::from(prep.header[i].as_str()), dtype_of(unit));
+    }
+    let parse = CsvParseOptions::default()
+        .with_separator(prep.separator)
+        .with_quote_char(Some(b'"'));
+    let df = CsvReadOptions::default()
+        .with_has_header(true)
+        .with_infer_schema_length(Some(0))
+        .with_schema_overwrite(Some(Arc::new(schema)))
+        .with_columns(Some(names.into()))
+        .with_parse_options(parse)
+        .into_reader_with_file_handle(std::io::Cursor::new(prep.buffer.as_slice()))
+        .finish();
+    let df = match df {
+        Ok(df) => df,
+        Err(e) => {
+            return Err(locate_bad_field(&prep, &cols, path).unwrap_or_else(|| {
+                Error::input_at(Location::file(path), format!("CSV parse error: {e}"))
+            }));
+        }
+    };
+    if df.height() != prep.lines.len() {
+        return Err(locate_bad_field(&prep, &cols, path).unwrap_or_else(|| {
+            Error::input_at(
+                Location::file(path),
+                format!(
+                    "polars read {} rows of {} data lines",
+                    df.height(),
+                    prep.lines.len()
+                ),
+            )
+        }));
+    }
+    let mut data = BTreeMap::new();
+    for &(f, i, unit) in &cols {
+        data.insert(f, (extract(&df, &prep.header[i], unit, &prep, path)?, unit));
+    }
+    drop(df);
+    build(path, &prep, data, opts)
+}
+
+fn build(
+    path: &Path,
+    prep: &Prepared,
+    data: BTreeMap<Field, (ColumnData, Unit)>,
+    opts: &CsvOptions,
+) -> Result<Trajectory> {
+    let n = prep.lines.len();
+    let loc = |row: usize| Location::line(path, prep.lines[row]);
+    let cfg = |m: String| Error::input_at(Location::file(path), m);
+    let mut notes = Vec::new();
+    let _ = prep.delimiter;
+
+    // Time.
+    let (time_col, time_unit) = data
+        .get(&Field::Time)
+        .ok_or_else(|| cfg("no time column: map the field 'time'".into()))?;
+    let week_col = need(&data, Field::GpsWeek);
+    let week_i64 = match data.get(&Field::GpsWeek) {
+        Some((ColumnData::I64(v), _)) => Some(v.as_slice()),
+        _ => None,
+    };
+    let _ = week_col;
+    let mut epochs = Vec::with_capacity(n);
+    for row in 0..n {
+        let r = match (time_col, time_unit) {
+            (ColumnData::F64(v), Unit::GpsSeconds) => GpsTime::from_gps_seconds(v[row]),
+            (ColumnData::F64(v), Unit::UnixSeconds) => GpsTime::from_unix_seconds(v[row]),
+            (ColumnData::I64(v), Unit::UnixNanoseconds) => GpsTime::from_unix_ns(v[row]),
+            (ColumnData::Text(v), Unit::UtcIso) => GpsTime::parse_utc_iso(&v[row]),
+            (ColumnData::F64(v), Unit::GpsSecondsOfWeek) => {
+                let week = match (week_i64, opts.gps_week) {
+                    (Some(w), _) => w[row],
+                    (None, Some(w)) => w,
+                    (None, None) => {
+                        return Err(cfg(
+                            "times are GPS seconds of week but there is no gps_week column: give the week (--gps-week or --gps-date)".into(),
+                        ))
+                    }
+                };
+                GpsTime::from_week_sow(week, v[row])
+            }
+            _ => {
+                return Err(cfg(
+                    "internal: time column type does not match its unit".into()
+                ))
+            }
+        };
+        epochs.push(r.map_err(|e| Error::input(loc(row), "time", e.to_string()))?);
+    }
+    match time_unit {
+        Unit::UnixSeconds | Unit::UnixNanoseconds | Unit::UtcIso => notes
+            .push("UTC/Unix times converted to GPS time with the leap-second table".to_string()),
+        Unit::GpsSecondsOfWeek if week_i64.is_none() => notes.push(format!(
+            "seconds of week placed in GPS week {}",
+            opts.gps_week.unwrap_or_default()
+        )),
+        _ => {}
+    }
+    let t_ref = epochs[0];
+    let t_s: Vec<f64> = epochs.iter().map(|t| t.seconds_since(t_ref)).collect();
+
+    // Position.
+    let geo = group(
+        &data,
+        &[Field::Lat, Field::Lon, Field::H],
+        "geodetic position",
+    )
+    .map_err(cfg)?;
+    let ecef = group(
+        &data,
+        &[Field::EcefX, Field::EcefY, Field::EcefZ],
+        "ECEF position",
+    )
+    .map_err(cfg)?;
+    let enu = group(
+        &data,
+        &[Field::E, Field::N, Field::U],
+        "mapping-frame position",
+    )
+    .map_err(cfg)?;
+    if [geo, ecef, enu].iter().filter(|&&b| b).count() != 1 {
+        return Err(cfg(
+            "map exactly one position: lat, lon, h (geodetic) or ecef_x, ecef_y, ecef_z or e, n, u (mapping frame)".into(),
+        ));
+    }
+    let col3 = |a: Field, b: Field, c: Field| -> Option<[(&[f64], Unit); 3]> {
+        Some([need(&data, a)?, need(&data, b)?, need(&data, c)?])
+    };
+    let missing3 = || cfg("internal: numeric column expected".into());
+    let position: Vec<Geodetic> = if geo {
+        let [(lat, ul), (lon, uo), (h, _)] =
+            col3(Field::Lat, Field::Lon, Field::H).ok_or_else(missing3)?;
+        (0..n)
+            .map(|i| Geodetic {
+                lat_rad: angle(lat[i], ul),
+                lon_rad: angle(lon[i], uo),
+                h_m: h[i],
+            })
+            .collect()
+    } else if ecef {
+        let [(x, _), (y, _), (z, _)] =
+            col3(Field::EcefX, Field::EcefY, Field::EcefZ).ok_or_else(missing3)?;
+        notes.push("ECEF positions converted to WGS84 geodetic".into());
+        (0..n)
+            .map(|i| ecef_to_geodetic(&Vector3::new(x[i], y[i], z[i])))
+            .collect()
+    } else {
+        let origin = opts
+            .origin
+            .ok_or_else(|| cfg("positions are mapping-frame e, n, u: give the frame origin (--origin lat_deg,lon_deg,h_m)".into()))?;
+        let frame = MappingFrame::new(origin);
+        let [(e, _), (nn, _), (u, _)] = col3(Field::E, Field::N, Field::U).ok_or_else(missing3)?;
+        notes.push("mapping-frame ENU positions converted to WGS84 geodetic".into());
+        (0..n)
+            .map(|i| frame.map_to_geodetic(&Vector3::new(e[i], nn[i], u[i])))
+            .collect()
+    };
+
+    // Velocity.
+    let has_vd = data.contains_key(&Field::Vd);
+    let has_vu = data.contains_key(&Field::Vu);
+    if has_vd && has_vu {
+        return Err(cfg(
+            "map either vd (NED velocity) or vu (ENU velocity), not both".into(),
+        ));
+    }
+    let ned = group(&data, &[Field::Vn, Field::Ve, Field::Vd], "NED velocity").map_err(cfg)?;
+    let enu_v =
+        !ned && group(&data, &[Field::Ve, Field::Vn, Field::Vu], "ENU velocity").map_err(cfg)?;
+    let ecef_v = group(
+        &data,
+        &[Field::VxEcef, Field::VyEcef, Field::VzEcef],
+        "ECEF velocity",
+    )
+    .map_err(cfg)?;
+    if (ned || enu_v) && ecef_v {
+        return Err(cfg("map one velocity only (NED, ENU or ECEF)".into()));
+    }
+    let velocity: Option<Vec<Vector3<f64>>> = if ned {
+        let [(vn, _), (ve, _), (vd, _)] =
+            col3(Field::Vn, Field::Ve, Field::Vd).ok_or_else(missing3)?;
+        Some((0..n).map(|i| Vector3::new(vn[i], ve[i], vd[i])).collect())
+    } else if enu_v {
+        let [(ve, _), (vn, _), (vu, _)] =
+            col3(Field::Ve, Field::Vn, Field::Vu).ok_or_else(missing3)?;
+        notes.push("ENU velocities converted to NED".into());
+        Some((0..n).map(|i| Vector3::new(vn[i], ve[i], -vu[i])).collect())
+    } else if ecef_v {
+        let [(x, _), (y, _), (z, _)] =
+            col3(Field::VxEcef, Field::VyEcef, Field::VzEcef).ok_or_else(missing3)?;
+        notes.push("ECEF velocities rotated to NED at each sample".into());
+        Some(
+            (0..n)
+                .map(|i| {
+                    ned_from_ecef(position[i].lat_rad, position[i].lon_rad)
+                        * Vector3::new(x[i], y[i], z[i])
+                })
+                .collect(),
+        )
+    } else {
+        if data.contains_key(&Field::Vn) || data.contains_key(&Field::Ve) {
+            return Err(cfg(
+                "velocity is incomplete: map vn, ve and vd (NED) or vu (ENU)".into(),
+            ));
+        }
+        None
+    };
+
+    // Attitude.
+    let attitude = if group(
+        &data,
+        &[Field::Heading, Field::Pitch, Field::Roll],
+        "attitude",
+    )
+    .map_err(cfg)?
+    {
+        let [(h, uh), (p, up), (r, ur)] =
+            col3(Field::Heading, Field::Pitch, Field::Roll).ok_or_else(missing3)?;
+        Some(
+            (0..n)
+                .map(|i| HeadingPitchRoll::new(angle(h[i], uh), angle(p[i], up), angle(r[i], ur)))
+                .collect::<Vec<_>>(),
+        )
+    } else {
+        None
+    };
+    // Gyro rates.
+    let gyro = if group(&data, &[Field::Wx, Field::Wy, Field::Wz], "gyro rates").map_err(cfg)? {
+        let [(x, ux), (y, uy), (z, uz)] =
+            col3(Field::Wx, Field::Wy, Field::Wz).ok_or_else(missing3)?;
+        let k = |u: Unit| {
+            if u == Unit::DegreesPerSecond {
+                std::f64::consts::PI / 180.0
+            } else {
+                1.0
+            }
+        };
+        Some(
+            (0..n)
+                .map(|i| Vector3::new(x[i] * k(ux), y[i] * k(uy), z[i] * k(uz)))
+                .collect::<Vec<_>>(),
+        )
+    } else {
+        None
+    };
+    Ok(Trajectory {
+        source: path.to_path_buf(),
+        locator: SampleLocator::Lines(prep.lines.clone()),
+        t_ref,
+        t_s,
+        position,
+        velocity_source: velocity.as_ref().map(|_| Source::Log),
+        velocity_ned_mps: velocity,
+        rates_source: gyro.as_ref().map(|_| Source::Log),
+        attitude,
+        gyro_radps: gyro,
+        notes,
+    })
+}

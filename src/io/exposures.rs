@@ -1,0 +1,280 @@
+//! The exposure-epoch table written by `syncal ingest` and read by the adjustment.
+//!
+//! CSV, one row per exposure, preceded by `#` comment lines that carry the mapping-frame
+//! origin (`# origin_lat_deg=…, origin_lon_deg=…, origin_h_m=…`) and the provenance.
+//! Columns (exact names):
+//!
+//! `image_id, t_gps_s, gps_week, gps_sow_s, lat_deg, lon_deg, h_m, e_m, n_m, u_m,
+//! ve_mps, vn_mps, vu_mps, heading_deg, pitch_deg, roll_deg, wx_radps, wy_radps, wz_radps,
+//! velocity_source, rates_source, wil_n_radps, wil_e_radps, wil_d_radps,
+//! rdot_00_per_s … rdot_22_per_s`
+//!
+//! - `e_m, n_m, u_m` and `ve_mps, vn_mps, vu_mps`: position and velocity in the mapping
+//!   frame l (ENU at the origin);
+//! - `heading/pitch/roll`: the INS attitude χ of R_b'^l' (NED at the vehicle);
+//! - `wx, wy, wz`: gyro rates ω_ib'^b' in b' (forward-right-down);
+//! - `wil_*`: ω_il'^l' (Earth + transport rate, NED);
+//! - `rdot_RC_per_s`: Ṙ_b'^l' row R, column C.
+//!
+//! Attitude and rate columns are empty when the log has no attitude.
+
+use super::atomic::write_atomic;
+use super::text::{data_lines, split_fields, Delimiter};
+use crate::error::{Error, Location, Result};
+use crate::frames::{Geodetic, GpsTime, HeadingPitchRoll, MappingFrame};
+use crate::ingest::Ingested;
+use nalgebra::{Matrix3, Vector3};
+use std::path::Path;
+
+/// The column names, in order.
+pub const COLUMNS: [&str; 33] = [
+    "image_id",
+    "t_gps_s",
+    "gps_week",
+    "gps_sow_s",
+    "lat_deg",
+    "lon_deg",
+    "h_m",
+    "e_m",
+    "n_m",
+    "u_m",
+    "ve_mps",
+    "vn_mps",
+    "vu_mps",
+    "heading_deg",
+    "pitch_deg",
+    "roll_deg",
+    "wx_radps",
+    "wy_radps",
+    "wz_radps",
+    "velocity_source",
+    "rates_source",
+    "wil_n_radps",
+    "wil_e_radps",
+    "wil_d_radps",
+    "rdot_00_per_s",
+    "rdot_01_per_s",
+    "rdot_02_per_s",
+    "rdot_10_per_s",
+    "rdot_11_per_s",
+    "rdot_12_per_s",
+    "rdot_20_per_s",
+    "rdot_21_per_s",
+    "rdot_22_per_s",
+];
+
+/// Writes the exposure table atomically.
+pub fn write(path: &Path, ing: &Ingested, command: &str) -> Result<()> {
+    write_atomic(path, |w| {
+        let o = ing.frame.origin;
+        writeln!(w, "# syncal exposure table v1 ({command})")?;
+        writeln!(
+            w,
+            "# origin_lat_deg={:.12}, origin_lon_deg={:.12}, origin_h_m={:.6}",
+            o.lat_rad.to_degrees(),
+            o.lon_rad.to_degrees(),
+            o.h_m
+        )?;
+        writeln!(w, "# trajectory: {}", ing.trajectory_source.display())?;
+        for n in &ing.trajectory_notes {
+            writeln!(w, "# note: {n}")?;
+        }
+        writeln!(
+            w,
+            "# frames: e/n/u and ve/vn/vu in the mapping frame (ENU at the origin); heading/pitch/roll of R_b'^l' (NED at the vehicle); w* gyro rates in b' (FRD); wil = omega_il'^l' (NED); rdot = dR_b'^l'/dt row-major"
+        )?;
+        writeln!(w, "{}", COLUMNS.join(","))?;
+        for r in &ing.rows {
+            let s = &r.state;
+            let p = &s.position;
+            write!(
+                w,
+                "{},{},{},{:.9},{:.12},{:.12},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6}",
+                r.image_id,
+                r.epoch.to_gps_seconds_string(),
+                r.epoch.week(),
+                r.epoch.seconds_of_week(),
+                p.lat_rad.to_degrees(),
+                p.lon_rad.to_degrees(),
+                p.h_m,
+                r.position_map_m[0],
+                r.position_map_m[1],
+                r.position_map_m[2],
+                r.velocity_map_mps[0],
+                r.velocity_map_mps[1],
+                r.velocity_map_mps[2],
+            )?;
+            match s.attitude() {
+                Some(a) => write!(
+                    w,
+                    ",{:.9},{:.9},{:.9}",
+                    a.heading_rad.to_degrees(),
+                    a.pitch_rad.to_degrees(),
+                    a.roll_rad.to_degrees()
+                )?,
+                None => write!(w, ",,,")?,
+            }
+            match &s.gyro_radps {
+                Some(g) => write!(w, ",{:.12e},{:.12e},{:.12e}", g[0], g[1], g[2])?,
+                None => write!(w, ",,,")?,
+            }
+            write!(
+                w,
+                ",{},{}",
+                r.velocity_source.as_str(),
+                r.rates_source.map_or("", |s| s.as_str())
+            )?;
+            let wil = s.nav_rate_radps;
+            write!(w, ",{:.12e},{:.12e},{:.12e}", wil[0], wil[1], wil[2])?;
+            match &s.nav_from_body_rate {
+                Some(m) => {
+                    for i in 0..3 {
+                        for j in 0..3 {
+                            write!(w, ",{:.12e}", m[(i, j)])?;
+                        }
+                    }
+                }
+                None => write!(w, ",,,,,,,,,")?,
+            }
+            writeln!(w)?;
+        }
+        Ok(())
+    })
+}
+
+/// One row of an exposure table as read back.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExposureRecord {
+    pub image_id: String,
+    pub epoch: GpsTime,
+    pub position: Geodetic,
+    pub position_map_m: Vector3<f64>,
+    pub velocity_map_mps: Vector3<f64>,
+    pub attitude: Option<HeadingPitchRoll>,
+    pub gyro_radps: Option<Vector3<f64>>,
+    pub velocity_source: String,
+    pub nav_rate_radps: Vector3<f64>,
+    pub nav_from_body_rate: Option<Matrix3<f64>>,
+    pub line: usize,
+}
+
+/// Reads an exposure table: the origin from its comment line, and the rows.
+pub fn read(path: &Path) -> Result<(MappingFrame, Vec<ExposureRecord>)> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let mut origin = None;
+    for (i, line) in text.lines().enumerate() {
+        if let Some(rest) = line.strip_prefix("# origin_lat_deg=") {
+            let vals: Vec<f64> = rest
+                .split(',')
+                .filter_map(|kv| kv.split('=').next_back())
+                .map(|v| v.trim().parse::<f64>())
+                .collect::<std::result::Result<_, _>>()
+                .map_err(|_| {
+                    Error::input(Location::line(path, i + 1), "origin", "not three numbers")
+                })?;
+            if vals.len() != 3 {
+                return Err(Error::input(
+                    Location::line(path, i + 1),
+                    "origin",
+                    "expected lat, lon, h",
+                ));
+            }
+            origin = Some(Geodetic::from_deg(vals[0], vals[1], vals[2]));
+        }
+    }
+    let origin = origin.ok_or_else(|| {
+        Error::input_at(
+            Location::file(path),
+            "no '# origin_lat_deg=…, origin_lon_deg=…, origin_h_m=…' line",
+        )
+    })?;
+    let mut lines = data_lines(&text, Some("#"));
+    let (hl, header) = lines
+        .next()
+        .ok_or_else(|| Error::input_at(Location::file(path), "empty exposure table"))?;
+    let header: Vec<&str> = split_fields(header, Delimiter::Byte(b','));
+    let idx = |name: &str| {
+        header.iter().position(|h| *h == name).ok_or_else(|| {
+            Error::input(
+                Location::line(path, hl),
+                name,
+                "column missing from the exposure table",
+            )
+        })
+    };
+    let cols: Vec<usize> = COLUMNS.iter().map(|c| idx(c)).collect::<Result<_>>()?;
+    let mut rows = Vec::new();
+    for (n, line) in lines {
+        let f = split_fields(line, Delimiter::Byte(b','));
+        let get = |k: usize| f.get(cols[k]).copied().unwrap_or("");
+        let num = |k: usize| -> Result<f64> {
+            get(k).parse::<f64>().map_err(|_| {
+                Error::input(
+                    Location::line(path, n),
+                    COLUMNS[k],
+                    format!("'{}' is not a number", get(k)),
+                )
+            })
+        };
+        let opt = |k: usize| -> Result<Option<f64>> {
+            if get(k).is_empty() {
+                Ok(None)
+            } else {
+                num(k).map(Some)
+            }
+        };
+        let t = get(1);
+        let (whole, frac) = t.split_once('.').unwrap_or((t, "0"));
+        let whole: i64 = whole.parse().map_err(|_| {
+            Error::input(
+                Location::line(path, n),
+                "t_gps_s",
+                format!("'{t}' is not a time"),
+            )
+        })?;
+        let frac_ns: i64 = format!("{:0<9}", &frac[..frac.len().min(9)])
+            .parse()
+            .map_err(|_| {
+                Error::input(
+                    Location::line(path, n),
+                    "t_gps_s",
+                    format!("'{t}' is not a time"),
+                )
+            })?;
+        let epoch = GpsTime::from_ns(whole * 1_000_000_000 + frac_ns);
+        let att = match (opt(13)?, opt(14)?, opt(15)?) {
+            (Some(h), Some(p), Some(r)) => Some(HeadingPitchRoll::new(
+                h.to_radians(),
+                p.to_radians(),
+                r.to_radians(),
+            )),
+            _ => None,
+        };
+        let gyro = match (opt(16)?, opt(17)?, opt(18)?) {
+            (Some(x), Some(y), Some(z)) => Some(Vector3::new(x, y, z)),
+            _ => None,
+        };
+        let mut rdot = Matrix3::zeros();
+        let mut has_rdot = true;
+        for k in 0..9 {
+            match opt(24 + k)? {
+                Some(v) => rdot[(k / 3, k % 3)] = v,
+                None => has_rdot = false,
+            }
+        }
+        rows.push(ExposureRecord {
+            image_id: get(0).to_string(),
+            epoch,
+            position: Geodetic::from_deg(num(4)?, num(5)?, num(6)?),
+            position_map_m: Vector3::new(num(7)?, num(8)?, num(9)?),
+            velocity_map_mps: Vector3::new(num(10)?, num(11)?, num(12)?),
+            attitude: att,
+            gyro_radps: gyro,
+            velocity_source: get(19).to_string(),
+            nav_rate_radps: Vector3::new(num(21)?, num(22)?, num(23)?),
+            nav_from_body_rate: has_rdot.then_some(rdot),
+            line: n,
+        });
+    }
+    Ok((MappingFrame::new(origin), rows))
+}

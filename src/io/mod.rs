@@ -1,0 +1,9 @@
+//! I/O at the borders: readers convert to the project's conventions, writers are atomic.
+
+pub mod atomic;
+pub mod columns;
+pub mod csv_trajectory;
+pub mod events;
+pub mod exposures;
+pub mod sbet;
+pub mod text;

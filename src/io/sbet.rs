@@ -1,0 +1,254 @@
+//! Applanix SBET (Smoothed Best Estimate of Trajectory) reader and writer.
+//!
+//! Layout (`../shared/data/FORMATS.md` §1): a headerless array of 136-byte records of
+//! 17 little-endian f64: time (GPS seconds of week), latitude, longitude (rad), height
+//! (m), x, y, z velocity (m/s, wander-azimuth frame, z up), roll, pitch, platform
+//! heading, wander angle α (rad), body accelerations (m/s²), body angular rates (rad/s).
+//!
+//! Conversion to the project's conventions, done here at the border:
+//! - v_N = v_x cos α − v_y sin α, v_E = −v_x sin α − v_y cos α, v_D = −v_z;
+//! - true heading ψ = platform heading − α (wrapped to (−π, π]); pitch and roll as is;
+//! - body angular rates are the gyro rates in b' (forward-right-down);
+//! - seconds of week + the GPS week given by the caller → GPS time; a week rollover
+//!   inside the file (time falling by more than half a week) advances the week.
+//!
+//! A file whose size is not a multiple of 136 is refused, naming the byte offset of the
+//! incomplete record.
+
+use crate::error::{Error, Location, Result};
+use crate::frames::rotation::wrap_pi;
+use crate::frames::time::SECONDS_PER_WEEK;
+use crate::frames::{Geodetic, GpsTime, HeadingPitchRoll};
+use crate::trajectory::{SampleLocator, Source, Trajectory};
+use nalgebra::Vector3;
+use std::path::Path;
+
+/// Bytes per SBET record.
+pub const RECORD_BYTES: usize = 136;
+
+/// One SBET record, fields in file order and units.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct SbetRecord {
+    pub time_sow_s: f64,
+    pub lat_rad: f64,
+    pub lon_rad: f64,
+    pub h_m: f64,
+    pub vx_mps: f64,
+    pub vy_mps: f64,
+    pub vz_mps: f64,
+    pub roll_rad: f64,
+    pub pitch_rad: f64,
+    pub platform_heading_rad: f64,
+    pub wander_rad: f64,
+    pub accel_mps2: [f64; 3],
+    pub rate_radps: [f64; 3],
+}
+
+impl SbetRecord {
+    fn from_fields(f: &[f64; 17]) -> Self {
+        SbetRecord {
+            time_sow_s: f[0],
+            lat_rad: f[1],
+            lon_rad: f[2],
+            h_m: f[3],
+            vx_mps: f[4],
+            vy_mps: f[5],
+            vz_mps: f[6],
+            roll_rad: f[7],
+            pitch_rad: f[8],
+            platform_heading_rad: f[9],
+            wander_rad: f[10],
+            accel_mps2: [f[11], f[12], f[13]],
+            rate_radps: [f[14], f[15], f[16]],
+        }
+    }
+
+    fn fields(&self) -> [f64; 17] {
+        let a = self.accel_mps2;
+        let w = self.rate_radps;
+        [
+            self.time_sow_s,
+            self.lat_rad,
+            self.lon_rad,
+            self.h_m,
+            self.vx_mps,
+            self.vy_mps,
+            self.vz_mps,
+            self.roll_rad,
+            self.pitch_rad,
+            self.platform_heading_rad,
+            self.wander_rad,
+            a[0],
+            a[1],
+            a[2],
+            w[0],
+            w[1],
+            w[2],
+        ]
+    }
+
+    /// NED velocity (m/s) after removing the wander angle.
+    pub fn velocity_ned_mps(&self) -> Vector3<f64> {
+        let (s, c) = self.wander_rad.sin_cos();
+        Vector3::new(
+            self.vx_mps * c - self.vy_mps * s,
+            -self.vx_mps * s - self.vy_mps * c,
+            -self.vz_mps,
+        )
+    }
+
+    /// True heading (clockwise from north), pitch and roll.
+    pub fn attitude(&self) -> HeadingPitchRoll {
+        HeadingPitchRoll::new(
+            wrap_pi(self.platform_heading_rad - self.wander_rad),
+            self.pitch_rad,
+            self.roll_rad,
+        )
+    }
+
+    /// A record from NED velocity and true heading at wander angle α (the inverse of the above).
+    #[allow(clippy::too_many_arguments)]
+    pub fn from_nav(
+        time_sow_s: f64,
+        position: &Geodetic,
+        velocity_ned_mps: &Vector3<f64>,
+        attitude: &HeadingPitchRoll,
+        wander_rad: f64,
+        accel_mps2: [f64; 3],
+        rate_radps: [f64; 3],
+    ) -> Self {
+        let (s, c) = wander_rad.sin_cos();
+        let (vn, ve) = (velocity_ned_mps[0], velocity_ned_mps[1]);
+        SbetRecord {
+            time_sow_s,
+            lat_rad: position.lat_rad,
+            lon_rad: position.lon_rad,
+            h_m: position.h_m,
+            vx_mps: vn * c - ve * s,
+            vy_mps: -vn * s - ve * c,
+            vz_mps: -velocity_ned_mps[2],
+            roll_rad: attitude.roll_rad,
+            pitch_rad: attitude.pitch_rad,
+            platform_heading_rad: wrap_pi(attitude.heading_rad + wander_rad),
+            wander_rad,
+            accel_mps2,
+            rate_radps,
+        }
+    }
+}
+
+/// Decodes SBET bytes into records.
+pub fn decode(bytes: &[u8], path: &Path) -> Result<Vec<SbetRecord>> {
+    if bytes.is_empty() {
+        return Err(Error::input_at(
+            Location::file(path),
+            "empty SBET file (no records)",
+        ));
+    }
+    let rem = bytes.len() % RECORD_BYTES;
+    if rem != 0 {
+        let offset = (bytes.len() - rem) as u64;
+        return Err(Error::input_at(
+            Location::byte(path, offset),
+            format!(
+                "truncated SBET record: {rem} of {RECORD_BYTES} bytes (file size {} is not a multiple of {RECORD_BYTES})",
+                bytes.len()
+            ),
+        ));
+    }
+    let mut out = Vec::with_capacity(bytes.len() / RECORD_BYTES);
+    let mut f = [0.0f64; 17];
+    for rec in bytes.chunks_exact(RECORD_BYTES) {
+        for (k, v) in rec.chunks_exact(8).enumerate() {
+            let mut b = [0u8; 8];
+            b.copy_from_slice(v);
+            f[k] = f64::from_le_bytes(b);
+        }
+        out.push(SbetRecord::from_fields(&f));
+    }
+    Ok(out)
+}
+
+/// Encodes records as SBET bytes.
+pub fn encode(records: &[SbetRecord]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(records.len() * RECORD_BYTES);
+    for r in records {
+        for v in r.fields() {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+    out
+}
+
+/// Converts decoded records to a trajectory, with the GPS week of the first record.
+pub fn to_trajectory(records: &[SbetRecord], gps_week: i64, path: &Path) -> Result<Trajectory> {
+    let first = records
+        .first()
+        .ok_or_else(|| Error::input_at(Location::file(path), "empty SBET file (no records)"))?;
+    let field_err = |i: usize, field: &str, e: crate::frames::time::TimeError| {
+        Error::input(
+            Location::byte(path, (i * RECORD_BYTES) as u64),
+            field,
+            e.to_string(),
+        )
+    };
+    let t_ref =
+        GpsTime::from_week_sow(gps_week, first.time_sow_s).map_err(|e| field_err(0, "time", e))?;
+    let mut week = gps_week;
+    let mut prev_sow = first.time_sow_s;
+    let mut t_s = Vec::with_capacity(records.len());
+    let mut position = Vec::with_capacity(records.len());
+    let mut vel = Vec::with_capacity(records.len());
+    let mut att = Vec::with_capacity(records.len());
+    let mut gyro = Vec::with_capacity(records.len());
+    let mut notes = vec![
+        format!("SBET seconds of week placed in GPS week {gps_week}"),
+        "SBET wander angle removed: velocities rotated to NED, heading = platform heading - wander"
+            .to_string(),
+    ];
+    for (i, r) in records.iter().enumerate() {
+        if !r.time_sow_s.is_finite() {
+            return Err(Error::input(
+                Location::byte(path, (i * RECORD_BYTES) as u64),
+                "time",
+                format!("value {} is not finite", r.time_sow_s),
+            ));
+        }
+        if r.time_sow_s < prev_sow - (SECONDS_PER_WEEK / 2) as f64 {
+            week += 1;
+            notes.push(format!("GPS week rollover to week {week} at record {i}"));
+        }
+        prev_sow = r.time_sow_s;
+        let t = GpsTime::from_week_sow(week, r.time_sow_s).map_err(|e| field_err(i, "time", e))?;
+        t_s.push(t.seconds_since(t_ref));
+        position.push(Geodetic {
+            lat_rad: r.lat_rad,
+            lon_rad: r.lon_rad,
+            h_m: r.h_m,
+        });
+        vel.push(r.velocity_ned_mps());
+        att.push(r.attitude());
+        gyro.push(Vector3::from(r.rate_radps));
+    }
+    Ok(Trajectory {
+        source: path.to_path_buf(),
+        locator: SampleLocator::Records {
+            record_bytes: RECORD_BYTES as u64,
+        },
+        t_ref,
+        t_s,
+        position,
+        velocity_ned_mps: Some(vel),
+        velocity_source: Some(Source::Log),
+        attitude: Some(att),
+        gyro_radps: Some(gyro),
+        rates_source: Some(Source::Log),
+        notes,
+    })
+}
+
+/// Reads an SBET file as a trajectory.
+pub fn read_trajectory(path: &Path, gps_week: i64) -> Result<Trajectory> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    to_trajectory(&decode(&bytes, path)?, gps_week, path)
+}

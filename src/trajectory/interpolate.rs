@@ -1,0 +1,245 @@
+//! The trajectory's state at any epoch inside its span (e.g. the exposure epochs).
+//!
+//! On the interval [t0, t1], h = t1 − t0, s = (t − t0)/h, with the cubic Hermite basis
+//! h00 = 2s³ − 3s² + 1, h10 = s³ − 2s² + s, h01 = −2s³ + 3s², h11 = s³ − s²:
+//!
+//! - **Position** in ECEF: p(s) = h00 p0 + h10 h v0 + h01 p1 + h11 h v1, with the log's
+//!   velocities (rotated NED → ECEF) or, where the log has none, stencil velocities;
+//!   the velocity is the derivative of the same cubic.
+//! - **Attitude** on SO(3), never on Euler angles (no ±180° heading wrap problem):
+//!   R(s) = R0 exp([r(s)×]) with r(s) = h10 m0 + h01 θ + h11 m1, θ = log(R0ᵀ R1),
+//!   m0 = h ω0 and m1 = h J_r⁻¹(θ) ω1, where ωk = ω_l'b'^b' is the body rate relative to
+//!   the level frame from the gyro rates. This matches both attitudes and both rates at
+//!   the ends. [`AttitudeMethod::Slerp`] (r(s) = s θ) is kept for comparison.
+//! - **Gyro rates**: linear.
+//! - Ω_il'^b' and Ṙ_b'^l' = R_b'^l' (Ω_ib'^b' − Ω_il'^b') from the interpolated values.
+//!
+//! An epoch before the first or after the last sample, or inside a gap longer than the
+//! maximum, is refused ([`Refusal`]): never extrapolated.
+//!
+//! Measured accuracy (tests `interpolation_errors_on_a_coordinated_turn_*`: 80 m/s,
+//! 3°/s coordinated turn at 45° N, 1200 m, with pitch/roll wander; maximum over 50
+//! off-sample epochs):
+//!
+//! | log rate | position | velocity | attitude (gyro Hermite) | attitude (slerp) | gyro |
+//! |---|---|---|---|---|---|
+//! | 200 Hz | 4e-9 m | 1e-6 m/s (numerical floor) | 5e-16 rad | — | 2e-9 rad/s |
+//! | 1 Hz | 3.0e-5 m | 9.2e-5 m/s | 7.2e-7 rad | 2.6e-4 rad | 8.9e-5 rad/s |
+
+use super::Trajectory;
+use crate::error::{Error, Result};
+use crate::frames::geodesy::{ecef_to_geodetic, geodetic_to_ecef, ned_from_ecef};
+use crate::frames::navigation::{
+    body_rate_wrt_nav, nav_from_body_rate, nav_rate_wrt_inertial_in_nav,
+};
+use crate::frames::rotation::{right_jacobian_inv, so3_exp, so3_log};
+use crate::frames::{Geodetic, HeadingPitchRoll};
+use nalgebra::{Matrix3, Vector3};
+
+/// How attitudes are interpolated.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum AttitudeMethod {
+    /// Cubic on SO(3) using the body rates at both ends (default).
+    #[default]
+    GyroHermite,
+    /// Spherical linear interpolation.
+    Slerp,
+}
+
+/// Why an epoch has no interpolated state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Refusal {
+    BeforeStart { first_s: f64 },
+    AfterEnd { last_s: f64 },
+    InGap { start_s: f64, length_s: f64 },
+}
+
+impl std::fmt::Display for Refusal {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Refusal::BeforeStart { first_s } => {
+                write!(f, "before the trajectory starts ({:.6} s earlier)", first_s)
+            }
+            Refusal::AfterEnd { last_s } => write!(f, "after the trajectory ends ({:.6} s later)", last_s),
+            Refusal::InGap { start_s, length_s } => write!(
+                f,
+                "inside a {length_s:.3} s trajectory gap starting {start_s:.6} s after the trajectory reference epoch"
+            ),
+        }
+    }
+}
+
+/// The interpolated state at one epoch.
+#[derive(Clone, Debug, PartialEq)]
+pub struct State {
+    pub t_s: f64,
+    pub position: Geodetic,
+    pub position_ecef_m: Vector3<f64>,
+    pub velocity_ecef_mps: Vector3<f64>,
+    pub velocity_ned_mps: Vector3<f64>,
+    pub nav_from_body: Option<Matrix3<f64>>,
+    pub gyro_radps: Option<Vector3<f64>>,
+    /// ω_il'^l' (NED).
+    pub nav_rate_radps: Vector3<f64>,
+    /// Ṙ_b'^l'.
+    pub nav_from_body_rate: Option<Matrix3<f64>>,
+}
+
+impl State {
+    pub fn attitude(&self) -> Option<HeadingPitchRoll> {
+        self.nav_from_body
+            .as_ref()
+            .map(HeadingPitchRoll::from_nav_from_body)
+    }
+}
+
+/// Interpolates a trajectory (whose velocities are present, see [`Trajectory::derive_missing`]).
+pub struct Interpolator<'a> {
+    traj: &'a Trajectory,
+    max_gap_s: f64,
+    method: AttitudeMethod,
+    ecef: Vec<Vector3<f64>>,
+    vel_ecef: Vec<Vector3<f64>>,
+    rot: Option<Vec<Matrix3<f64>>>,
+    /// ω_l'b'^b' at the samples.
+    body_rate_rel: Option<Vec<Vector3<f64>>>,
+}
+
+impl<'a> Interpolator<'a> {
+    pub fn new(traj: &'a Trajectory, max_gap_s: f64, method: AttitudeMethod) -> Result<Self> {
+        let vel = traj.velocity_ned_mps.as_ref().ok_or_else(|| {
+            Error::input_at(
+                crate::error::Location::file(&traj.source),
+                "the trajectory has no velocities and fewer than 3 records to derive them",
+            )
+        })?;
+        let ecef: Vec<_> = traj.position.iter().map(geodetic_to_ecef).collect();
+        let vel_ecef: Vec<_> = traj
+            .position
+            .iter()
+            .zip(vel)
+            .map(|(p, v)| ned_from_ecef(p.lat_rad, p.lon_rad).transpose() * v)
+            .collect();
+        let rot: Option<Vec<_>> = traj
+            .attitude
+            .as_ref()
+            .map(|a| a.iter().map(HeadingPitchRoll::nav_from_body).collect());
+        let body_rate_rel = match (&rot, &traj.gyro_radps) {
+            (Some(rot), Some(gyro)) => Some(
+                (0..traj.len())
+                    .map(|i| {
+                        let p = &traj.position[i];
+                        let w_il = nav_rate_wrt_inertial_in_nav(p.lat_rad, p.h_m, &vel[i]);
+                        body_rate_wrt_nav(&rot[i], &gyro[i], &w_il)
+                    })
+                    .collect(),
+            ),
+            _ => None,
+        };
+        Ok(Interpolator {
+            traj,
+            max_gap_s,
+            method,
+            ecef,
+            vel_ecef,
+            rot,
+            body_rate_rel,
+        })
+    }
+
+    /// Index of the interval containing `t_s`, or why there is none.
+    fn interval(&self, t_s: f64) -> std::result::Result<usize, Refusal> {
+        let t = &self.traj.t_s;
+        let n = t.len();
+        if t_s < t[0] {
+            return Err(Refusal::BeforeStart {
+                first_s: t[0] - t_s,
+            });
+        }
+        if t_s > t[n - 1] {
+            return Err(Refusal::AfterEnd {
+                last_s: t_s - t[n - 1],
+            });
+        }
+        if n == 1 {
+            return Ok(0);
+        }
+        let k = t.partition_point(|&x| x <= t_s).clamp(1, n - 1) - 1;
+        let h = t[k + 1] - t[k];
+        if h > self.max_gap_s {
+            return Err(Refusal::InGap {
+                start_s: t[k],
+                length_s: h,
+            });
+        }
+        Ok(k)
+    }
+
+    /// The state at `t_s` seconds after the trajectory's reference epoch.
+    pub fn at(&self, t_s: f64) -> std::result::Result<State, Refusal> {
+        let k = self.interval(t_s)?;
+        let t = &self.traj.t_s;
+        let (pos_ecef, vel_ecef, k1, s, h) = if t.len() == 1 {
+            (self.ecef[0], self.vel_ecef[0], 0, 0.0, 1.0)
+        } else {
+            let h = t[k + 1] - t[k];
+            let s = (t_s - t[k]) / h;
+            let (s2, s3) = (s * s, s * s * s);
+            // h00 = 1 − h01 and h00' = −h01': written on the difference p1 − p0 so that
+            // no digits of the ~6e6 m ECEF coordinates are lost.
+            let (h10, h01, h11) = (s3 - 2.0 * s2 + s, -2.0 * s3 + 3.0 * s2, s3 - s2);
+            let (d10, d01, d11) = (
+                3.0 * s2 - 4.0 * s + 1.0,
+                -6.0 * s2 + 6.0 * s,
+                3.0 * s2 - 2.0 * s,
+            );
+            let (p0, dp) = (self.ecef[k], self.ecef[k + 1] - self.ecef[k]);
+            let (v0, v1) = (self.vel_ecef[k] * h, self.vel_ecef[k + 1] * h);
+            let p = p0 + (dp * h01 + v0 * h10 + v1 * h11);
+            let v = (dp * d01 + v0 * d10 + v1 * d11) / h;
+            (p, v, k + 1, s, h)
+        };
+        let position = ecef_to_geodetic(&pos_ecef);
+        let velocity_ned = ned_from_ecef(position.lat_rad, position.lon_rad) * vel_ecef;
+        let nav_rate = nav_rate_wrt_inertial_in_nav(position.lat_rad, position.h_m, &velocity_ned);
+
+        let nav_from_body = self.rot.as_ref().map(|rot| {
+            if k1 == k {
+                return rot[k];
+            }
+            let theta = so3_log(&(rot[k].transpose() * rot[k1]));
+            let r = match (&self.body_rate_rel, self.method) {
+                (Some(w), AttitudeMethod::GyroHermite) => {
+                    let (s2, s3) = (s * s, s * s * s);
+                    let m0 = w[k] * h;
+                    let m1 = right_jacobian_inv(&theta) * w[k1] * h;
+                    m0 * (s3 - 2.0 * s2 + s) + theta * (-2.0 * s3 + 3.0 * s2) + m1 * (s3 - s2)
+                }
+                _ => theta * s,
+            };
+            rot[k] * so3_exp(&r)
+        });
+        let gyro = self.traj.gyro_radps.as_ref().map(|g| {
+            if k1 == k {
+                g[k]
+            } else {
+                g[k] * (1.0 - s) + g[k1] * s
+            }
+        });
+        let rdot = match (&nav_from_body, &gyro) {
+            (Some(r), Some(w)) => Some(nav_from_body_rate(r, w, &nav_rate)),
+            _ => None,
+        };
+        Ok(State {
+            t_s,
+            position,
+            position_ecef_m: pos_ecef,
+            velocity_ecef_mps: vel_ecef,
+            velocity_ned_mps: velocity_ned,
+            nav_from_body,
+            gyro_radps: gyro,
+            nav_rate_radps: nav_rate,
+            nav_from_body_rate: rdot,
+        })
+    }
+}

@@ -1,0 +1,151 @@
+//! The validated, time-sorted trajectory (tPVA + rates) and what is derived from it.
+//!
+//! A [`Trajectory`] is what every reader returns: epochs as f64 seconds relative to a
+//! reference epoch `t_ref` (GPS time), geodetic positions, and optionally NED velocities,
+//! INS attitude (heading/pitch/roll of R_b'^l') and gyro rates in b'. Readers convert to
+//! these conventions at the border and record what they did in `notes`.
+//!
+//! - [`validate`]: finite values, strictly increasing time, plausible values, gaps.
+//! - [`stencil`]: three-point derivatives on non-uniform spacing (velocities from
+//!   positions, rates from attitudes) where the log has none.
+//! - [`interpolate`]: the state at any epoch (exposures): cubic Hermite positions,
+//!   SO(3) Hermite attitudes using the body rates, linear gyro rates; Ω_il'^b' and Ṙ.
+
+pub mod analytic;
+pub mod interpolate;
+pub mod stencil;
+pub mod validate;
+
+use crate::error::Location;
+use crate::frames::{Geodetic, GpsTime, HeadingPitchRoll};
+use nalgebra::Vector3;
+use std::path::PathBuf;
+
+/// Where each sample came from in its file, for error messages.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SampleLocator {
+    /// Text: the 1-based line number of each sample.
+    Lines(Vec<usize>),
+    /// Binary: fixed-size records from byte 0.
+    Records { record_bytes: u64 },
+}
+
+/// Where a derived quantity came from; written into the exposure table.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Source {
+    /// Read from the log.
+    Log,
+    /// Three-point stencil on the log's own samples.
+    StencilLog,
+    /// Three-point stencil on the values at the exposure epochs (the paper's approach).
+    StencilExposures,
+}
+
+impl Source {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Source::Log => "log",
+            Source::StencilLog => "stencil-log",
+            Source::StencilExposures => "stencil-exposures",
+        }
+    }
+}
+
+/// A time-sorted INS/GPS trajectory in the project's conventions.
+#[derive(Clone, Debug)]
+pub struct Trajectory {
+    /// The file it was read from.
+    pub source: PathBuf,
+    /// Where each sample is in that file.
+    pub locator: SampleLocator,
+    /// Reference epoch: `t_s` are seconds since it.
+    pub t_ref: GpsTime,
+    pub t_s: Vec<f64>,
+    pub position: Vec<Geodetic>,
+    /// NED velocity of the navigation reference point (m/s).
+    pub velocity_ned_mps: Option<Vec<Vector3<f64>>>,
+    pub velocity_source: Option<Source>,
+    /// INS attitude χ of R_b'^l'.
+    pub attitude: Option<Vec<HeadingPitchRoll>>,
+    /// Calibrated gyro rates ω_ib'^b' (rad/s).
+    pub gyro_radps: Option<Vec<Vector3<f64>>>,
+    pub rates_source: Option<Source>,
+    /// Conversions done at the border, for the user to read.
+    pub notes: Vec<String>,
+}
+
+impl Trajectory {
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.t_s.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.t_s.is_empty()
+    }
+
+    /// The location of sample `i` in its file.
+    pub fn location(&self, i: usize) -> Location {
+        match &self.locator {
+            SampleLocator::Lines(lines) => match lines.get(i) {
+                Some(&l) => Location::line(&self.source, l),
+                None => Location::file(&self.source),
+            },
+            SampleLocator::Records { record_bytes } => {
+                Location::byte(&self.source, i as u64 * record_bytes)
+            }
+        }
+    }
+
+    /// Epoch of sample `i`.
+    pub fn epoch(&self, i: usize) -> GpsTime {
+        self.t_ref.plus_seconds(self.t_s[i])
+    }
+
+    /// First and last epoch.
+    pub fn span(&self) -> Option<(GpsTime, GpsTime)> {
+        Some((self.epoch(0), self.epoch(self.len().checked_sub(1)?)))
+    }
+
+    /// Median sample interval (s).
+    pub fn median_interval_s(&self) -> Option<f64> {
+        let mut d: Vec<f64> = self.t_s.windows(2).map(|w| w[1] - w[0]).collect();
+        if d.is_empty() {
+            return None;
+        }
+        let mid = d.len() / 2;
+        let (_, m, _) = d.select_nth_unstable_by(mid, f64::total_cmp);
+        Some(*m)
+    }
+
+    /// Fills velocities and gyro rates that the log does not carry by three-point
+    /// stencils on its own samples, and flags them ([`Source::StencilLog`]).
+    pub fn derive_missing(&mut self) {
+        if self.len() < 3 {
+            return;
+        }
+        if self.velocity_ned_mps.is_none() {
+            self.velocity_ned_mps = Some(stencil::velocities_ned_from_positions(
+                &self.t_s,
+                &self.position,
+            ));
+            self.velocity_source = Some(Source::StencilLog);
+            self.notes
+                .push("velocities derived from the log's positions by three-point stencil".into());
+        }
+        if self.gyro_radps.is_none() {
+            if let (Some(att), Some(vel)) = (&self.attitude, &self.velocity_ned_mps) {
+                self.gyro_radps = Some(stencil::gyro_rates_from_attitudes(
+                    &self.t_s,
+                    &self.position,
+                    vel,
+                    att,
+                ));
+                self.rates_source = Some(Source::StencilLog);
+                self.notes
+                    .push("gyro rates derived from the log's attitudes by three-point stencil (incl. Earth and transport rate)".into());
+            }
+        }
+    }
+}
