@@ -153,9 +153,7 @@ fn epochs_outside_or_in_gaps_are_refused() {
     let turn = CoordinatedTurn::example();
     let mut traj = turn.sample(t_ref(), 10.0, 10.0, true, true);
     // Open a 2 s gap by dropping samples 31..=49.
-    for v in [&mut traj.t_s] {
-        v.drain(31..50);
-    }
+    traj.t_s.drain(31..50);
     traj.position.drain(31..50);
     traj.velocity_ned_mps.as_mut().unwrap().drain(31..50);
     traj.attitude.as_mut().unwrap().drain(31..50);

@@ -16,14 +16,14 @@ pub struct Cli {
 #[derive(Subcommand, Debug)]
 pub enum Command {
     /// Trajectory log + exposure events → exposure-epoch table (positions, velocities, attitude, rates, Ṙ).
-    Ingest(ingest::IngestArgs),
+    Ingest(Box<ingest::IngestArgs>),
     /// Runs the main job on an embedded default and says what it did.
     Demo(demo::DemoArgs),
 }
 
 pub fn run(cli: Cli) -> syncal::Result<()> {
     match cli.command {
-        Command::Ingest(a) => ingest::run(a),
+        Command::Ingest(a) => ingest::run(*a),
         Command::Demo(a) => demo::run(a),
     }
 }

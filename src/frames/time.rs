@@ -237,6 +237,57 @@ impl GpsTime {
     }
 }
 
+/// Parses a decimal number of seconds exactly to integer nanoseconds ("1300000000.123456789"),
+/// rounding beyond the ninth decimal; exponent notation falls back to f64 parsing.
+pub fn parse_decimal_seconds_ns(text: &str) -> Option<i64> {
+    let t = text.trim();
+    if t.contains(['e', 'E']) {
+        let v: f64 = t.parse().ok()?;
+        return (v.is_finite() && v.abs() < 9.0e9).then(|| (v * 1e9).round() as i64);
+    }
+    let (neg, body) = match t.strip_prefix('-') {
+        Some(b) => (true, b),
+        None => (false, t.strip_prefix('+').unwrap_or(t)),
+    };
+    let (int, frac) = body.split_once('.').unwrap_or((body, ""));
+    if (int.is_empty() && frac.is_empty())
+        || !int.bytes().all(|b| b.is_ascii_digit())
+        || !frac.bytes().all(|b| b.is_ascii_digit())
+        || int.len() > 10
+    {
+        return None;
+    }
+    let whole: i64 = if int.is_empty() { 0 } else { int.parse().ok()? };
+    let mut ns: i64 = 0;
+    for (k, b) in frac.bytes().take(9).enumerate() {
+        ns += (b - b'0') as i64 * 10i64.pow(8 - k as u32);
+    }
+    if frac.len() > 9 && frac.as_bytes()[9] >= b'5' {
+        ns += 1;
+    }
+    let v = whole * NS_PER_S + ns;
+    Some(if neg { -v } else { v })
+}
+
+impl GpsTime {
+    /// From continuous GPS seconds written as decimal text, exactly.
+    pub fn parse_gps_seconds(text: &str) -> Result<Self, TimeError> {
+        let ns = parse_decimal_seconds_ns(text)
+            .ok_or_else(|| TimeError::OutOfRange(format!("'{text}' is not a number")))?;
+        if ns < 0 {
+            return Err(TimeError::OutOfRange(format!("{text} GPS s")));
+        }
+        Ok(GpsTime { ns })
+    }
+
+    /// From Unix seconds written as decimal text, exactly.
+    pub fn parse_unix_seconds(text: &str) -> Result<Self, TimeError> {
+        let ns = parse_decimal_seconds_ns(text)
+            .ok_or_else(|| TimeError::OutOfRange(format!("'{text}' is not a number")))?;
+        Self::from_unix_ns(ns)
+    }
+}
+
 /// Resolves seconds of week without a week number to the epoch nearest a reference
 /// epoch (e.g. the middle of the trajectory): of the candidates in the reference's
 /// week and its two neighbours, the one closest to `reference` is chosen. This is
@@ -319,6 +370,44 @@ mod tests {
         assert!(GpsTime::from_week_sow(2000, 604_801.0).is_err());
         assert!(GpsTime::from_unix_seconds(100.0).is_err());
         assert!(GpsTime::parse_utc_iso("yesterday").is_err());
+    }
+
+    #[test]
+    fn decimal_text_parses_exactly() {
+        assert_eq!(
+            parse_decimal_seconds_ns("1300000000.123456789"),
+            Some(1_300_000_000_123_456_789)
+        );
+        assert_eq!(parse_decimal_seconds_ns("0.5"), Some(500_000_000));
+        assert_eq!(parse_decimal_seconds_ns(".25"), Some(250_000_000));
+        assert_eq!(parse_decimal_seconds_ns("12"), Some(12_000_000_000));
+        assert_eq!(
+            parse_decimal_seconds_ns("1.0000000005"),
+            Some(1_000_000_001)
+        );
+        assert_eq!(parse_decimal_seconds_ns("-2.5"), Some(-2_500_000_000));
+        assert_eq!(
+            parse_decimal_seconds_ns("1.3e9"),
+            Some(1_300_000_000_000_000_000)
+        );
+        for bad in ["", ".", "abc", "1.2.3", "1,5", "NaN", "inf"] {
+            assert_eq!(parse_decimal_seconds_ns(bad), None, "{bad}");
+        }
+        let t = GpsTime::parse_gps_seconds("1300000000.000000001").unwrap();
+        assert_eq!(t.ns(), 1_300_000_000_000_000_001);
+    }
+
+    #[test]
+    fn leap_second_table_dates_are_utc_midnights_of_january_or_july() {
+        for (unix_s, _) in LEAP_SECONDS {
+            let d = DateTime::<Utc>::from_timestamp(unix_s, 0).unwrap();
+            assert_eq!(d.format("%d %H:%M:%S").to_string(), "01 00:00:00");
+            assert!(["01", "07"].contains(&d.format("%m").to_string().as_str()));
+        }
+        assert_eq!(
+            GpsTime::week_of_date(NaiveDate::from_ymd_opt(2021, 3, 22).unwrap()).unwrap(),
+            2150
+        );
     }
 
     #[test]

@@ -11,8 +11,8 @@
 //! Frames at the border (see [`super::columns`]): ECEF and mapping-frame positions are
 //! converted to geodetic; ENU and ECEF velocities to NED at the sample; degrees to
 //! radians. Times go to GPS time (UTC/Unix through the leap-second table, seconds of
-//! week with a week column or the caller's week). Continuous GPS seconds are parsed as
-//! f64 (resolution ≈ 0.24 µs at present dates); Unix nanoseconds as exact integers.
+//! week with a week column or the caller's week). Continuous GPS and Unix seconds are
+//! parsed from their decimal text exactly to the nanosecond; Unix nanoseconds as integers.
 
 use super::columns::{ColumnMap, Field, Unit};
 use super::text::{split_fields, Delimiter};
@@ -36,18 +36,17 @@ pub struct CsvOptions {
 }
 
 /// The file reduced to header + data lines.
-struct Prepared {
+struct Prepared<'a> {
     header: Vec<String>,
     header_line: usize,
-    delimiter: Delimiter,
     /// Comma- (or byte-) separated data with a header line, for polars.
-    buffer: Vec<u8>,
+    buffer: std::borrow::Cow<'a, [u8]>,
     separator: u8,
     /// Original 1-based line number of each data row.
     lines: Vec<usize>,
 }
 
-fn prepare(text: &str, path: &Path, map: &ColumnMap) -> Result<Prepared> {
+fn prepare<'a>(text: &'a str, path: &Path, map: &ColumnMap) -> Result<Prepared<'a>> {
     let comment = map.comment.clone().unwrap_or_else(|| "#".to_string());
     let comment = if comment.is_empty() {
         None
@@ -92,14 +91,40 @@ fn prepare(text: &str, path: &Path, map: &ColumnMap) -> Result<Prepared> {
         Delimiter::Byte(b) => b,
         Delimiter::Whitespace => b',',
     };
+    let rows: Vec<(usize, &str)> = first_data.into_iter().chain(it).collect();
+    if rows.is_empty() {
+        return Err(Error::input_at(
+            Location::file(path),
+            "no data records after the header",
+        ));
+    }
+    let lines: Vec<usize> = rows.iter().map(|(n, _)| *n).collect();
     let sep = separator as char;
+    let header_text = header.join(&sep.to_string());
+    // Fast path: a byte-delimited file whose header is exactly as polars will read it and
+    // whose data lines follow it without comments or blanks is handed to polars as is.
+    let contiguous = map.names.is_none()
+        && matches!(delimiter, Delimiter::Byte(_))
+        && lines.first() == Some(&(header_line + 1))
+        && lines.windows(2).all(|w| w[1] == w[0] + 1);
+    if contiguous {
+        let header_src = text.lines().nth(header_line - 1).unwrap_or("");
+        let header_src = header_src.strip_suffix('\r').unwrap_or(header_src);
+        if header_src == header_text {
+            let offset = header_src.as_ptr() as usize - text.as_ptr() as usize;
+            return Ok(Prepared {
+                header,
+                header_line,
+                buffer: std::borrow::Cow::Borrowed(&text.as_bytes()[offset..]),
+                separator,
+                lines,
+            });
+        }
+    }
     let mut buffer = Vec::with_capacity(text.len() + 64);
-    // Header: quote nothing; polars takes the names as they are.
-    buffer.extend_from_slice(header.join(&sep.to_string()).as_bytes());
+    buffer.extend_from_slice(header_text.as_bytes());
     buffer.push(b'\n');
-    let mut lines = Vec::new();
-    let mut push = |n: usize, l: &str| {
-        lines.push(n);
+    for (_, l) in &rows {
         match delimiter {
             Delimiter::Byte(_) => buffer.extend_from_slice(l.as_bytes()),
             Delimiter::Whitespace => {
@@ -114,24 +139,11 @@ fn prepare(text: &str, path: &Path, map: &ColumnMap) -> Result<Prepared> {
             }
         }
         buffer.push(b'\n');
-    };
-    if let Some((n, l)) = first_data {
-        push(n, l);
-    }
-    for (n, l) in it {
-        push(n, l);
-    }
-    if lines.is_empty() {
-        return Err(Error::input_at(
-            Location::file(path),
-            "no data records after the header",
-        ));
     }
     Ok(Prepared {
         header,
         header_line,
-        delimiter,
-        buffer,
+        buffer: std::borrow::Cow::Owned(buffer),
         separator,
         lines,
     })
@@ -139,7 +151,8 @@ fn prepare(text: &str, path: &Path, map: &ColumnMap) -> Result<Prepared> {
 
 fn dtype_of(unit: Unit) -> DataType {
     match unit {
-        Unit::UtcIso => DataType::String,
+        // Times as text, parsed exactly to the nanosecond.
+        Unit::UtcIso | Unit::GpsSeconds | Unit::UnixSeconds => DataType::String,
         Unit::UnixNanoseconds | Unit::GpsWeek => DataType::Int64,
         _ => DataType::Float64,
     }
@@ -149,7 +162,7 @@ fn dtype_of(unit: Unit) -> DataType {
 /// polars error), so the error can name the line and field.
 fn locate_bad_field(prep: &Prepared, cols: &[(Field, usize, Unit)], path: &Path) -> Option<Error> {
     let text = std::str::from_utf8(&prep.buffer).ok()?;
-    for (row, line) in text.lines().skip(1).enumerate() {
+    for (row, line) in text.lines().skip(1).take(prep.lines.len()).enumerate() {
         let fields = split_fields(line, Delimiter::Byte(prep.separator));
         let line_no = prep.lines[row];
         for &(f, idx, unit) in cols {
@@ -166,7 +179,11 @@ fn locate_bad_field(prep: &Prepared, cols: &[(Field, usize, Unit)], path: &Path)
                 ));
             };
             let ok = match dtype_of(unit) {
-                DataType::String => GpsTime::parse_utc_iso(v).is_ok(),
+                DataType::String => match unit {
+                    Unit::GpsSeconds => GpsTime::parse_gps_seconds(v).is_ok(),
+                    Unit::UnixSeconds => GpsTime::parse_unix_seconds(v).is_ok(),
+                    _ => GpsTime::parse_utc_iso(v).is_ok(),
+                },
                 DataType::Int64 => v.parse::<i64>().is_ok(),
                 _ => v.parse::<f64>().is_ok(),
             };
@@ -190,7 +207,8 @@ fn locate_bad_field(prep: &Prepared, cols: &[(Field, usize, Unit)], path: &Path)
 enum ColumnData {
     F64(Vec<f64>),
     I64(Vec<i64>),
-    Text(Vec<String>),
+    /// Text times, parsed while extracted (no per-row allocation).
+    Epochs(Vec<GpsTime>),
 }
 
 fn extract(
@@ -214,14 +232,33 @@ fn extract(
     Ok(match dtype_of(unit) {
         DataType::String => {
             let ca = col.str().map_err(polars_err)?;
+            let parse = match unit {
+                Unit::GpsSeconds => GpsTime::parse_gps_seconds,
+                Unit::UnixSeconds => GpsTime::parse_unix_seconds,
+                _ => GpsTime::parse_utc_iso,
+            };
             let mut out = Vec::with_capacity(ca.len());
             for (row, v) in ca.iter().enumerate() {
-                out.push(v.ok_or_else(|| missing(row))?.to_string());
+                let text = v.ok_or_else(|| missing(row))?;
+                out.push(parse(text).map_err(|e| {
+                    Error::input(
+                        Location::line(path, prep.lines.get(row).copied().unwrap_or(0)),
+                        name,
+                        e.to_string(),
+                    )
+                })?);
             }
-            ColumnData::Text(out)
+            ColumnData::Epochs(out)
         }
         DataType::Int64 => {
             let ca = col.i64().map_err(polars_err)?;
+            if ca.null_count() == 0 {
+                let mut out = Vec::with_capacity(ca.len());
+                for arr in ca.downcast_iter() {
+                    out.extend_from_slice(arr.values());
+                }
+                return Ok(ColumnData::I64(out));
+            }
             let mut out = Vec::with_capacity(ca.len());
             for (row, v) in ca.iter().enumerate() {
                 out.push(v.ok_or_else(|| missing(row))?);
@@ -230,6 +267,13 @@ fn extract(
         }
         _ => {
             let ca = col.f64().map_err(polars_err)?;
+            if ca.null_count() == 0 {
+                let mut out = Vec::with_capacity(ca.len());
+                for arr in ca.downcast_iter() {
+                    out.extend_from_slice(arr.values());
+                }
+                return Ok(ColumnData::F64(out));
+            }
             let mut out = Vec::with_capacity(ca.len());
             for (row, v) in ca.iter().enumerate() {
                 out.push(v.ok_or_else(|| missing(row))?);
@@ -239,7 +283,7 @@ fn extract(
     })
 }
 
-fn need<'a>(data: &'a BTreeMap<Field, (ColumnData, Unit)>, f: Field) -> Option<(&'a [f64], Unit)> {
+fn need(data: &BTreeMap<Field, (ColumnData, Unit)>, f: Field) -> Option<(&[f64], Unit)> {
     match data.get(&f) {
         Some((ColumnData::F64(v), u)) => Some((v.as_slice(), *u)),
         _ => None,
@@ -332,7 +376,7 @@ pub fn read_trajectory(path: &Path, opts: &CsvOptions) -> Result<Trajectory> {
         .with_schema_overwrite(Some(Arc::new(schema)))
         .with_columns(Some(names.into()))
         .with_parse_options(parse)
-        .into_reader_with_file_handle(std::io::Cursor::new(prep.buffer.as_slice()))
+        .into_reader_with_file_handle(std::io::Cursor::new(prep.buffer.as_ref()))
         .finish();
     let df = match df {
         Ok(df) => df,
@@ -356,7 +400,9 @@ pub fn read_trajectory(path: &Path, opts: &CsvOptions) -> Result<Trajectory> {
     }
     let mut data = BTreeMap::new();
     for &(f, i, unit) in &cols {
-        data.insert(f, (extract(&df, &prep.header[i], unit, &prep, path)?, unit));
+        let col = extract(&df, &prep.header[i], unit, &prep, path)
+            .map_err(|e| locate_bad_field(&prep, &cols, path).unwrap_or(e))?;
+        data.insert(f, (col, unit));
     }
     drop(df);
     build(path, &prep, data, opts)
@@ -372,25 +418,20 @@ fn build(
     let loc = |row: usize| Location::line(path, prep.lines[row]);
     let cfg = |m: String| Error::input_at(Location::file(path), m);
     let mut notes = Vec::new();
-    let _ = prep.delimiter;
 
     // Time.
     let (time_col, time_unit) = data
         .get(&Field::Time)
         .ok_or_else(|| cfg("no time column: map the field 'time'".into()))?;
-    let week_col = need(&data, Field::GpsWeek);
     let week_i64 = match data.get(&Field::GpsWeek) {
         Some((ColumnData::I64(v), _)) => Some(v.as_slice()),
         _ => None,
     };
-    let _ = week_col;
     let mut epochs = Vec::with_capacity(n);
     for row in 0..n {
         let r = match (time_col, time_unit) {
-            (ColumnData::F64(v), Unit::GpsSeconds) => GpsTime::from_gps_seconds(v[row]),
-            (ColumnData::F64(v), Unit::UnixSeconds) => GpsTime::from_unix_seconds(v[row]),
+            (ColumnData::Epochs(v), _) => Ok(v[row]),
             (ColumnData::I64(v), Unit::UnixNanoseconds) => GpsTime::from_unix_ns(v[row]),
-            (ColumnData::Text(v), Unit::UtcIso) => GpsTime::parse_utc_iso(&v[row]),
             (ColumnData::F64(v), Unit::GpsSecondsOfWeek) => {
                 let week = match (week_i64, opts.gps_week) {
                     (Some(w), _) => w[row],
@@ -488,9 +529,13 @@ fn build(
             "map either vd (NED velocity) or vu (ENU velocity), not both".into(),
         ));
     }
-    let ned = group(&data, &[Field::Vn, Field::Ve, Field::Vd], "NED velocity").map_err(cfg)?;
-    let enu_v =
-        !ned && group(&data, &[Field::Ve, Field::Vn, Field::Vu], "ENU velocity").map_err(cfg)?;
+    let (ned, enu_v) = if has_vu {
+        let enu = group(&data, &[Field::Ve, Field::Vn, Field::Vu], "ENU velocity");
+        (false, enu.map_err(cfg)?)
+    } else {
+        let ned = group(&data, &[Field::Vn, Field::Ve, Field::Vd], "NED velocity");
+        (ned.map_err(cfg)?, false)
+    };
     let ecef_v = group(
         &data,
         &[Field::VxEcef, Field::VyEcef, Field::VzEcef],

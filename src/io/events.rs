@@ -97,7 +97,7 @@ fn parse_time(
     };
     Ok(match scale {
         TimeScale::Gps => {
-            EventTime::Gps(GpsTime::from_gps_seconds(num()?).map_err(|e| e.to_string())?)
+            EventTime::Gps(GpsTime::parse_gps_seconds(text).map_err(|e| e.to_string())?)
         }
         TimeScale::GpsSow => match week {
             Some(w) => {
@@ -113,7 +113,7 @@ fn parse_time(
         },
         TimeScale::Utc => EventTime::Gps(GpsTime::parse_utc_iso(text).map_err(|e| e.to_string())?),
         TimeScale::UnixS => {
-            EventTime::Gps(GpsTime::from_unix_seconds(num()?).map_err(|e| e.to_string())?)
+            EventTime::Gps(GpsTime::parse_unix_seconds(text).map_err(|e| e.to_string())?)
         }
         TimeScale::UnixNs => {
             let v: i64 = text

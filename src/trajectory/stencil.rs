@@ -93,10 +93,10 @@ pub fn gyro_rates_from_attitudes(
             let w = weights([t[a], t[a + 1], t[a + 2]], node);
             let ri_t = rot[i].transpose();
             let mut w_rel = Vector3::zeros();
-            for k in 0..3 {
+            for (k, wk) in w.iter().enumerate() {
                 let j = a + k;
                 if j != i {
-                    w_rel += so3_log(&(ri_t * rot[j])) * w[k];
+                    w_rel += so3_log(&(ri_t * rot[j])) * *wk;
                 }
             }
             let w_il = nav_rate_wrt_inertial_in_nav(

@@ -1,0 +1,262 @@
+//! `syncal ingest` and `syncal demo` end to end, through the binary.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use syncal::frames::rotation::so3_log;
+use syncal::frames::GpsTime;
+use syncal::io::exposures;
+use syncal::trajectory::analytic::CoordinatedTurn;
+
+fn syncal(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_syncal"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn t_ref() -> GpsTime {
+    GpsTime::from_week_sow(2200, 200_000.0).unwrap()
+}
+
+/// Writes the analytic turn as a CSV log at `rate_hz` (with or without velocity and gyro columns).
+fn write_log(dir: &Path, rate_hz: f64, full: bool) -> PathBuf {
+    let turn = CoordinatedTurn::example();
+    let mut s = String::from(
+        "# analytic coordinated turn\nt_gps_s,lat_deg,lon_deg,h_m,heading_deg,pitch_deg,roll_deg",
+    );
+    if full {
+        s += ",vn_mps,ve_mps,vd_mps,wx_radps,wy_radps,wz_radps";
+    }
+    s += "\n";
+    let n = (30.0 * rate_hz) as usize;
+    for i in 0..=n {
+        let t = i as f64 / rate_hz;
+        let st = turn.state(t);
+        let p = st.position;
+        let a = st.attitude;
+        s += &format!(
+            "{},{:.13},{:.13},{:.9},{:.10},{:.10},{:.10}",
+            t_ref().plus_seconds(t).to_gps_seconds_string(),
+            p.lat_rad.to_degrees(),
+            p.lon_rad.to_degrees(),
+            p.h_m,
+            a.heading_rad.to_degrees(),
+            a.pitch_rad.to_degrees(),
+            a.roll_rad.to_degrees()
+        );
+        if full {
+            let v = st.velocity_ned_mps;
+            let w = st.gyro_radps;
+            s += &format!(
+                ",{:.9},{:.9},{:.9},{:.12e},{:.12e},{:.12e}",
+                v[0], v[1], v[2], w[0], w[1], w[2]
+            );
+        }
+        s += "\n";
+    }
+    let p = dir.join(if full { "full.csv" } else { "tpa.csv" });
+    std::fs::write(&p, s).unwrap();
+    p
+}
+
+const EXPOSURE_TIMES_S: [f64; 8] = [2.0013, 5.5, 9.1234, 12.75, 16.2, 19.9, 23.333, 27.0];
+
+fn write_events(dir: &Path, extra: &str) -> PathBuf {
+    let mut s = String::from("image_id,t_gps_s\n");
+    for (k, t) in EXPOSURE_TIMES_S.iter().enumerate() {
+        s += &format!(
+            "IMG_{k:03},{}\n",
+            t_ref().plus_seconds(*t).to_gps_seconds_string()
+        );
+    }
+    s += extra;
+    let p = dir.join("events.csv");
+    std::fs::write(&p, s).unwrap();
+    p
+}
+
+fn origin_arg() -> String {
+    let o = CoordinatedTurn::example().frame.origin;
+    format!(
+        "{},{},{}",
+        o.lat_rad.to_degrees(),
+        o.lon_rad.to_degrees(),
+        o.h_m
+    )
+}
+
+fn run_ingest(log: &Path, events: &Path, out: &Path, extra: &[&str]) -> Output {
+    let origin = origin_arg();
+    let mut args = vec![
+        "ingest",
+        "--trajectory",
+        log.to_str().unwrap(),
+        "--events",
+        events.to_str().unwrap(),
+        "--origin",
+        &origin,
+        "-o",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    syncal(&args)
+}
+
+/// Checks an exposure table against the analytic truth; returns the max errors
+/// (position m, velocity m/s, attitude rad, gyro rad/s, Ṙ 1/s).
+fn check(out: &Path) -> (f64, f64, f64, f64, f64, String) {
+    let turn = CoordinatedTurn::example();
+    let (frame, rows) = exposures::read(out).unwrap();
+    assert_eq!(rows.len(), EXPOSURE_TIMES_S.len());
+    assert!((frame.origin.lat_rad - turn.frame.origin.lat_rad).abs() < 1e-12);
+    let mut e = (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    for (r, t) in rows.iter().zip(EXPOSURE_TIMES_S) {
+        assert!(
+            (r.epoch.seconds_since(t_ref()) - t).abs() < 1e-9,
+            "{} {t}",
+            r.epoch.seconds_since(t_ref())
+        );
+        let s = turn.state(t);
+        e.0 = e.0.max((r.position_map_m - s.map_m).norm());
+        e.1 = e.1.max((r.velocity_map_mps - s.velocity_map_mps).norm());
+        let a = r.attitude.unwrap().nav_from_body();
+        e.2 =
+            e.2.max(so3_log(&(a.transpose() * s.attitude.nav_from_body())).norm());
+        e.3 = e.3.max((r.gyro_radps.unwrap() - s.gyro_radps).norm());
+        let h = 1e-4;
+        let fd = (turn.state(t + h).attitude.nav_from_body()
+            - turn.state(t - h).attitude.nav_from_body())
+            / (2.0 * h);
+        e.4 = e.4.max((r.nav_from_body_rate.unwrap() - fd).norm());
+    }
+    (e.0, e.1, e.2, e.3, e.4, rows[0].velocity_source.clone())
+}
+
+#[test]
+fn full_tpva_log_gives_exposures_matching_the_truth() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = write_log(dir.path(), 100.0, true);
+    let ev = write_events(dir.path(), "");
+    let out = dir.path().join("exposures.csv");
+    let o = run_ingest(&log, &ev, &out, &[]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(stdout.contains("3001 records at 100.0 Hz"), "{stdout}");
+    assert!(stdout.contains("8 matched, 0 refused"), "{stdout}");
+    let (ep, ev_, ea, ew, er, src) = check(&out);
+    println!("100 Hz tPVA: position {ep:.2e} m, velocity {ev_:.2e} m/s, attitude {ea:.2e} rad, gyro {ew:.2e} rad/s, Rdot {er:.2e} 1/s");
+    // Limited by the printed digits of log and table (1e-13 deg ≈ 1e-8 m, 1e-9 m in h:
+    // over a 10 ms step ≈ 1e-6 m/s; the table prints 1e-6 m and 1e-6 m/s).
+    assert!(ep < 2e-6, "{ep}");
+    assert!(ev_ < 5e-6, "{ev_}");
+    assert!(ea < 1e-9, "{ea}");
+    // Linear interpolation of the rates: h²/8 · max ω̈ ≈ 1e-8.
+    assert!(ew < 2e-8, "{ew}");
+    assert!(er < 1e-7, "{er}");
+    assert_eq!(src, "log");
+}
+
+#[test]
+fn tpa_only_log_gets_stencil_velocities_and_rates() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = write_log(dir.path(), 10.0, false);
+    let ev = write_events(dir.path(), "");
+    let out = dir.path().join("exposures.csv");
+    let o = run_ingest(&log, &ev, &out, &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (ep, ev_, ea, ew, er, src) = check(&out);
+    println!("10 Hz tPA: position {ep:.2e} m, velocity {ev_:.2e} m/s, attitude {ea:.2e} rad, gyro {ew:.2e} rad/s, Rdot {er:.2e} 1/s");
+    assert_eq!(src, "stencil-log");
+    assert!(ep < 1e-3, "{ep}");
+    assert!(ev_ < 5e-3, "{ev_}");
+    assert!(ea < 1e-5, "{ea}");
+    assert!(ew < 1e-4, "{ew}");
+    assert!(er < 1e-4, "{er}");
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(
+        text.contains("# note: velocities derived from the log's positions by three-point stencil")
+    );
+
+    // The paper's approach: stencil on the positions at the exposure epochs.
+    let out2 = dir.path().join("exposures2.csv");
+    let o = run_ingest(&log, &ev, &out2, &["--velocity-from", "exposures"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (_, ev2, _, _, _, src2) = check(&out2);
+    assert_eq!(src2, "stencil-exposures");
+    // 3.5 s between exposures on a 3°/s turn: the stencil's error is large but bounded.
+    println!("stencil on exposures: velocity error {ev2:.3} m/s");
+    assert!(ev2 > ev_ && ev2 < 2.0, "{ev2}");
+}
+
+#[test]
+fn exposure_outside_the_trajectory_is_refused_with_file_line_id_and_time() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = write_log(dir.path(), 10.0, true);
+    let late = t_ref().plus_seconds(31.5).to_gps_seconds_string();
+    let ev = write_events(dir.path(), &format!("IMG_LATE,{late}\n"));
+    let out = dir.path().join("exposures.csv");
+    let o = run_ingest(&log, &ev, &out, &[]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.contains("events.csv, line 10: field 'time': exposure 'IMG_LATE'"),
+        "{err}"
+    );
+    assert!(err.contains("after the trajectory ends"), "{err}");
+    assert!(!out.exists(), "no output file on failure");
+    // --skip-refused lists and omits it.
+    let o = run_ingest(&log, &ev, &out, &["--skip-refused"]);
+    assert!(o.status.success());
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        stdout.contains("8 matched, 1 refused") && stdout.contains("refused 'IMG_LATE' (line 10)"),
+        "{stdout}"
+    );
+    assert_eq!(exposures::read(&out).unwrap().1.len(), 8);
+}
+
+#[test]
+fn bad_inputs_exit_2_with_one_message_and_no_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    let ev = write_events(dir.path(), "");
+    let out = dir.path().join("x.csv");
+    // Missing trajectory file.
+    let o = run_ingest(&dir.path().join("nope.csv"), &ev, &out, &[]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("nope.csv") && !err.contains("panicked"),
+        "{err}"
+    );
+    // SBET without its week.
+    let sbet = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/sbet/leeward_sbet.out");
+    let o = run_ingest(&sbet, &ev, &out, &[]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--gps-week"));
+    // Truncated SBET.
+    let cut = dir.path().join("cut.out");
+    std::fs::write(&cut, &std::fs::read(&sbet).unwrap()[..1000]).unwrap();
+    let o = run_ingest(&cut, &ev, &out, &["--gps-week", "2100"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("cut.out, byte 952: truncated SBET record"),
+        "{err}"
+    );
+    assert!(!out.exists());
+}
+
+#[test]
+fn demo_runs_on_its_embedded_default() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = syncal(&["demo", "--dir", dir.path().to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("200 records at 200.0 Hz"), "{stdout}");
+    assert!(stdout.contains("5 matched, 0 refused"), "{stdout}");
+    let (_, rows) = exposures::read(&dir.path().join("exposures.csv")).unwrap();
+    assert_eq!(rows.len(), 5);
+    // 110 m/s airborne log, exposures 0.2 s apart: ≈ 22 m between them.
+    let d = (rows[1].position_map_m - rows[0].position_map_m).norm();
+    assert!((d - 22.1).abs() < 0.5, "{d}");
+}
