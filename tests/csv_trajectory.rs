@@ -301,3 +301,24 @@ fn read_ok(text: &str) -> bool {
     let p = write(&dir, "log.csv", text);
     read_trajectory(&p, &opts(MAP)).is_ok()
 }
+
+#[test]
+fn the_example_map_file_reads_its_log() {
+    let o = CsvOptions {
+        map: ColumnMap::from_toml_file(&fixture("columns-example.toml")).unwrap(),
+        ..Default::default()
+    };
+    let t = read_trajectory(&fixture("ublox/gps_fix_head.csv"), &o).unwrap();
+    assert_eq!(t.len(), 200);
+    assert_eq!(t.t_ref.week(), 2150);
+}
+
+#[test]
+fn contiguous_crlf_file_with_trailing_blank_lines_reads_fully() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = write(&dir, "crlf.csv", &(GOOD.replace('\n', "\r\n") + "\r\n\r\n"));
+    let t = read_trajectory(&p, &opts(MAP)).unwrap();
+    assert_eq!(t.len(), 3);
+    assert!((t.t_s[2] - 0.2).abs() < 1e-12);
+    assert!((t.position[2].h_m - 1200.0).abs() < 1e-12);
+}

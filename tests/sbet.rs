@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 use syncal::frames::geodesy::{geodetic_to_ecef, ned_from_ecef};
-use syncal::io::sbet::{self, SbetRecord, RECORD_BYTES};
+use syncal::io::sbet::{self, RECORD_BYTES};
 
 fn fixture(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -22,30 +22,6 @@ fn oracle(name: &str) -> Vec<[f64; 17]> {
         .collect()
 }
 
-fn fields(r: &SbetRecord) -> [f64; 17] {
-    let a = r.accel_mps2;
-    let w = r.rate_radps;
-    [
-        r.time_sow_s,
-        r.lat_rad,
-        r.lon_rad,
-        r.h_m,
-        r.vx_mps,
-        r.vy_mps,
-        r.vz_mps,
-        r.roll_rad,
-        r.pitch_rad,
-        r.platform_heading_rad,
-        r.wander_rad,
-        a[0],
-        a[1],
-        a[2],
-        w[0],
-        w[1],
-        w[2],
-    ]
-}
-
 #[test]
 fn real_sbets_decode_bit_exactly_to_their_decoded_csvs() {
     for (bin, csv, n) in [
@@ -58,7 +34,7 @@ fn real_sbets_decode_bit_exactly_to_their_decoded_csvs() {
         assert_eq!(recs.len(), n);
         assert_eq!(want.len(), n);
         for (r, w) in recs.iter().zip(&want) {
-            assert_eq!(fields(r), *w, "{bin}");
+            assert_eq!(r.fields(), *w, "{bin}");
         }
         // And encoding gives the same bytes back.
         assert_eq!(sbet::encode(&recs), bytes);

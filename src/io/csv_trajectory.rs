@@ -111,11 +111,14 @@ fn prepare<'a>(text: &'a str, path: &Path, map: &ColumnMap) -> Result<Prepared<'
         let header_src = text.lines().nth(header_line - 1).unwrap_or("");
         let header_src = header_src.strip_suffix('\r').unwrap_or(header_src);
         if header_src == header_text {
-            let offset = header_src.as_ptr() as usize - text.as_ptr() as usize;
+            let start = header_src.as_ptr() as usize - text.as_ptr() as usize;
+            // End at the last data line: trailing blank lines would be rows to polars.
+            let last = rows[rows.len() - 1].1;
+            let end = last.as_ptr() as usize - text.as_ptr() as usize + last.len();
             return Ok(Prepared {
                 header,
                 header_line,
-                buffer: std::borrow::Cow::Borrowed(&text.as_bytes()[offset..]),
+                buffer: std::borrow::Cow::Borrowed(&text.as_bytes()[start..end]),
                 separator,
                 lines,
             });

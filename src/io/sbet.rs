@@ -63,7 +63,8 @@ impl SbetRecord {
         }
     }
 
-    fn fields(&self) -> [f64; 17] {
+    /// The 17 fields in file order.
+    pub fn fields(&self) -> [f64; 17] {
         let a = self.accel_mps2;
         let w = self.rate_radps;
         [
