@@ -75,6 +75,9 @@ pub enum Error {
     /// Inconsistent or incomplete options (column map, CLI flags, settings).
     #[error("{0}")]
     Config(String),
+    /// The adjustment engine failed (rank defect, numerical failure).
+    #[error(transparent)]
+    Adjust(#[from] crate::adjust::AdjustError),
 }
 
 impl Error {

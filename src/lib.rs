@@ -9,8 +9,10 @@
 //! - [`io`]: readers and writers at the border (CSV via polars, SBET, events, exposure table).
 //! - [`trajectory`]: the validated trajectory, stencil derivatives, interpolation.
 //! - [`ingest`]: trajectory + events → exposure table.
+//! - [`adjust`]: the sparse least-squares engine (Schur, LM, σ0, covariance, reliability).
 //! - [`error`]: typed errors naming file, position and field.
 
+pub mod adjust;
 pub mod error;
 pub mod frames;
 pub mod ingest;

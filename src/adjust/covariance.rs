@@ -1,0 +1,381 @@
+//! Precision after convergence, apart from the solver loop: redundancy, σ̂0 (overall and
+//! per observation group) and cofactor blocks Q_xx, without a dense inverse of the system.
+//!
+//! - r = n − u (active scalar observations minus free tangent unknowns);
+//!   σ̂0² = vᵀPv / r with vᵀPv = ẽᵀẽ at the solution.
+//! - Reduced blocks (cameras, calibration): Q_cc = S⁻¹, entries obtained by solving
+//!   S X = E for batches of unit columns with the sparse Cholesky factor and keeping only
+//!   the requested block pairs (all pairs of S's pattern for reliability).
+//! - Eliminated blocks (points), with Y_c = W_cp V_p⁻¹:
+//!   Q_cp = −Σ_{c'} Q_cc' Y_c'  and  Q_pp = V_p⁻¹ + Σ_{c,c'} Y_cᵀ Q_cc' Y_c'
+//!   (the blocks of the inverse of [[U, W], [Wᵀ, V]]).
+//! - Σ_xx = σ̂0² Q_xx; σ of a component = σ̂0 √q_ii. Correlations ρ_ij = q_ij / √(q_ii q_jj).
+//!
+//! Cofactors are in the tangent space of each block (its own components for plain blocks).
+
+use super::dense::{matmul, matmul_at};
+use super::problem::{ParamId, Problem};
+use super::solver::{
+    assemble, evaluate, solve_many, use_schur, Assembled, ElimOffsets, Evaluation, Factoriser,
+    SolverOptions,
+};
+use super::structure::{Layout, Role};
+use super::AdjustError;
+use faer::sparse::linalg::solvers::Llt;
+use std::collections::{HashMap, HashSet};
+
+/// Per observation group: number of observations, vᵀPv, redundancy and σ̂0.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct GroupStats {
+    pub name: String,
+    pub observations: usize,
+    pub vtpv: f64,
+    /// Σ of the redundancy numbers of the group (filled by the reliability pass).
+    pub redundancy: f64,
+    pub sigma0: f64,
+}
+
+/// The converged system, factorised once more without damping.
+pub struct Adjusted {
+    pub(crate) layout: Layout,
+    pub(crate) offs: ElimOffsets,
+    pub(crate) assembled: Assembled,
+    pub(crate) llt: Option<Llt<usize, f64>>,
+    pub(crate) ev: Evaluation,
+    /// Reduced inverse entries computed so far: (a, b) → size_a × size_b row-major.
+    cache: HashMap<(usize, usize), Vec<f64>>,
+    pub observations: usize,
+    pub unknowns: usize,
+    pub redundancy: usize,
+    pub vtpv: f64,
+    pub sigma0: f64,
+}
+
+impl Adjusted {
+    /// Re-evaluates and factorises the problem at its current values (the solution).
+    pub fn new(problem: &Problem, opts: &SolverOptions) -> Result<Self, AdjustError> {
+        let layout = Layout::build(problem, use_schur(problem, opts))?;
+        let offs = ElimOffsets::new(&layout);
+        let fac = Factoriser::new(&layout)?;
+        let ev = evaluate(problem, &layout, true, opts.robust)?;
+        let assembled = assemble(problem, &layout, &offs, &ev, 0.0)?;
+        let llt = if layout.n > 0 {
+            let llt = fac.factor(&assembled.s).ok_or_else(|| {
+                super::solver::diagnose_defect(problem, &layout, &fac, &assembled.s)
+            })?;
+            super::solver::check_conditioning(problem, &layout, &llt, &assembled.s)?;
+            Some(llt)
+        } else {
+            None
+        };
+        let observations = layout.n_residuals;
+        let unknowns = layout.n + layout.n_eliminated;
+        let redundancy = observations.saturating_sub(unknowns);
+        let vtpv = 2.0 * ev.cost;
+        let sigma0 = if redundancy > 0 {
+            (vtpv / redundancy as f64).sqrt()
+        } else {
+            f64::NAN
+        };
+        Ok(Adjusted {
+            layout,
+            offs,
+            assembled,
+            llt,
+            ev,
+            cache: HashMap::new(),
+            observations,
+            unknowns,
+            redundancy,
+            vtpv,
+            sigma0,
+        })
+    }
+
+    /// Computes the reduced-inverse blocks for the given pairs (in batches of columns).
+    fn compute_reduced(&mut self, pairs: &HashSet<(usize, usize)>) {
+        let Some(llt) = &self.llt else { return };
+        let n = self.layout.n;
+        let mut by_col: HashMap<usize, Vec<usize>> = HashMap::new();
+        for &(a, b) in pairs {
+            if !self.cache.contains_key(&(a, b)) {
+                by_col.entry(b).or_default().push(a);
+            }
+        }
+        let mut cols: Vec<usize> = by_col.keys().copied().collect();
+        cols.sort_unstable();
+        let batch_cols = 256usize;
+        let mut i = 0;
+        while i < cols.len() {
+            let mut batch = Vec::new();
+            let mut width = 0;
+            while i < cols.len()
+                && (batch.is_empty() || width + self.layout.reduced[cols[i]].size <= batch_cols)
+            {
+                width += self.layout.reduced[cols[i]].size;
+                batch.push(cols[i]);
+                i += 1;
+            }
+            let mut rhs = vec![0.0; n * width];
+            let mut col0 = Vec::with_capacity(batch.len());
+            let mut k = 0;
+            for &b in &batch {
+                col0.push(k);
+                let info = self.layout.reduced[b];
+                for q in 0..info.size {
+                    rhs[k * n + info.offset + q] = 1.0;
+                    k += 1;
+                }
+            }
+            let x = solve_many(llt, n, &rhs, width);
+            for (bi, &b) in batch.iter().enumerate() {
+                let ib = self.layout.reduced[b];
+                for &a in &by_col[&b] {
+                    let ia = self.layout.reduced[a];
+                    let mut blk = vec![0.0; ia.size * ib.size];
+                    for q in 0..ib.size {
+                        let col = &x[(col0[bi] + q) * n..(col0[bi] + q + 1) * n];
+                        for p in 0..ia.size {
+                            blk[p * ib.size + q] = col[ia.offset + p];
+                        }
+                    }
+                    self.cache.insert((a, b), blk);
+                }
+            }
+        }
+    }
+
+    /// Q between two reduced blocks (after `compute_reduced`).
+    fn q_reduced(&self, a: usize, b: usize) -> Option<Vec<f64>> {
+        if let Some(v) = self.cache.get(&(a, b)) {
+            return Some(v.clone());
+        }
+        let v = self.cache.get(&(b, a))?;
+        let (sa, sb) = (self.layout.reduced[a].size, self.layout.reduced[b].size);
+        let mut t = vec![0.0; sa * sb];
+        for p in 0..sb {
+            for q in 0..sa {
+                t[q * sb + p] = v[p * sa + q];
+            }
+        }
+        Some(t)
+    }
+
+    /// Y_c = W_cp V_p⁻¹ for every camera of eliminated block p.
+    fn ys(&self, p: usize) -> Vec<Vec<f64>> {
+        let t = self.layout.eliminated[p].size;
+        let vinv = &self.assembled.vinv[self.offs.vinv[p]..self.offs.vinv[p] + t * t];
+        self.layout
+            .elim_cams(p)
+            .iter()
+            .enumerate()
+            .map(|(i, &c)| {
+                let sc = self.layout.reduced[c].size;
+                let wo = self.offs.w[self.layout.elim_cam_ptr[p] + i];
+                matmul(&self.assembled.w[wo..wo + sc * t], vinv, sc, t, t)
+            })
+            .collect()
+    }
+
+    /// The reduced pairs needed for blocks involving eliminated block p.
+    fn pairs_for_elim(&self, p: usize, other: &[usize], out: &mut HashSet<(usize, usize)>) {
+        for &c in self.layout.elim_cams(p) {
+            for &d in other {
+                out.insert((c.min(d), c.max(d)));
+            }
+        }
+    }
+
+    /// Q between blocks identified by their roles.
+    fn q_roles(&mut self, ra: Role, rb: Role) -> Option<Vec<f64>> {
+        match (ra, rb) {
+            (Role::Reduced(a), Role::Reduced(b)) => {
+                let mut need = HashSet::new();
+                need.insert((a.min(b), a.max(b)));
+                self.compute_reduced(&need);
+                self.q_reduced(a, b)
+            }
+            (Role::Reduced(c), Role::Eliminated(p)) => {
+                let mut need = HashSet::new();
+                self.pairs_for_elim(p, &[c], &mut need);
+                self.compute_reduced(&need);
+                Some(self.q_cp(c, p))
+            }
+            (Role::Eliminated(p), Role::Reduced(c)) => {
+                let q = self.q_roles(Role::Reduced(c), Role::Eliminated(p))?;
+                let (sc, t) = (self.layout.reduced[c].size, self.layout.eliminated[p].size);
+                Some(transpose(&q, sc, t))
+            }
+            (Role::Eliminated(p), Role::Eliminated(p2)) => {
+                let mut need = HashSet::new();
+                let cams2 = self.layout.elim_cams(p2).to_vec();
+                self.pairs_for_elim(p, &cams2, &mut need);
+                self.compute_reduced(&need);
+                Some(self.q_pp(p, p2))
+            }
+            _ => None,
+        }
+    }
+
+    /// Q_cp = −Σ_{c'} Q_cc' Y_c' (size_c × t).
+    fn q_cp(&self, c: usize, p: usize) -> Vec<f64> {
+        let t = self.layout.eliminated[p].size;
+        let sc = self.layout.reduced[c].size;
+        let mut out = vec![0.0; sc * t];
+        let ys = self.ys(p);
+        for (i, &c2) in self.layout.elim_cams(p).iter().enumerate() {
+            let s2 = self.layout.reduced[c2].size;
+            let q = self.q_reduced(c, c2).unwrap_or_else(|| vec![0.0; sc * s2]);
+            let y = &ys[i];
+            let prod = matmul(&q, y, sc, s2, t);
+            out.iter_mut().zip(prod).for_each(|(o, v)| *o -= v);
+        }
+        out
+    }
+
+    /// Q_pp' = δ_pp' V_p⁻¹ + Σ_{c∈C(p), c'∈C(p')} Y_cᵀ Q_cc' Y_c'.
+    fn q_pp(&self, p: usize, p2: usize) -> Vec<f64> {
+        let (t, t2) = (
+            self.layout.eliminated[p].size,
+            self.layout.eliminated[p2].size,
+        );
+        let mut out = if p == p2 {
+            self.assembled.vinv[self.offs.vinv[p]..self.offs.vinv[p] + t * t].to_vec()
+        } else {
+            vec![0.0; t * t2]
+        };
+        let (y1, y2) = (self.ys(p), self.ys(p2));
+        for (i, &c) in self.layout.elim_cams(p).iter().enumerate() {
+            let sc = self.layout.reduced[c].size;
+            for (j, &c2) in self.layout.elim_cams(p2).iter().enumerate() {
+                let s2 = self.layout.reduced[c2].size;
+                let q = self.q_reduced(c, c2).unwrap_or_else(|| vec![0.0; sc * s2]);
+                let qy = matmul(&q, &y2[j], sc, s2, t2);
+                let prod = matmul_at(&y1[i], &qy, sc, t, t2);
+                out.iter_mut().zip(prod).for_each(|(o, v)| *o += v);
+            }
+        }
+        out
+    }
+
+    /// The cofactor block Q between two parameter blocks (tangent space), or None if
+    /// either is fixed. Row-major size_a × size_b.
+    pub fn cofactor(&mut self, problem: &Problem, a: ParamId, b: ParamId) -> Option<Vec<f64>> {
+        let _ = problem;
+        let (ra, rb) = (self.layout.roles[a.0], self.layout.roles[b.0]);
+        self.q_roles(ra, rb)
+    }
+
+    /// The a-posteriori covariance block Σ = σ̂0² Q.
+    pub fn covariance(&mut self, problem: &Problem, a: ParamId, b: ParamId) -> Option<Vec<f64>> {
+        let s2 = self.sigma0 * self.sigma0;
+        self.cofactor(problem, a, b)
+            .map(|q| q.iter().map(|v| v * s2).collect())
+    }
+
+    /// A-posteriori σ of each (tangent) component of a block.
+    pub fn sigmas(&mut self, problem: &Problem, a: ParamId) -> Option<Vec<f64>> {
+        let q = self.cofactor(problem, a, a)?;
+        let n = (q.len() as f64).sqrt() as usize;
+        Some(
+            (0..n)
+                .map(|i| self.sigma0 * q[i * n + i].max(0.0).sqrt())
+                .collect(),
+        )
+    }
+
+    /// The correlation matrix of a set of blocks (their tangent components, in order).
+    pub fn correlations(&mut self, problem: &Problem, ids: &[ParamId]) -> Option<Vec<Vec<f64>>> {
+        let sizes: Vec<usize> = ids
+            .iter()
+            .map(|&i| problem.block(i).tangent_size())
+            .collect();
+        let total: usize = sizes.iter().sum();
+        let mut q = vec![vec![0.0; total]; total];
+        let mut oa = 0;
+        for (ia, &a) in ids.iter().enumerate() {
+            let mut ob = 0;
+            for (ib, &b) in ids.iter().enumerate() {
+                let blk = self.cofactor(problem, a, b)?;
+                for r in 0..sizes[ia] {
+                    for c in 0..sizes[ib] {
+                        q[oa + r][ob + c] = blk[r * sizes[ib] + c];
+                    }
+                }
+                ob += sizes[ib];
+            }
+            oa += sizes[ia];
+        }
+        let d: Vec<f64> = (0..total)
+            .map(|i| q[i][i].max(f64::MIN_POSITIVE).sqrt())
+            .collect();
+        Some(
+            (0..total)
+                .map(|i| (0..total).map(|j| q[i][j] / (d[i] * d[j])).collect())
+                .collect(),
+        )
+    }
+
+    /// Makes every reduced-inverse block on S's pattern available (for reliability).
+    pub(crate) fn compute_pattern(&mut self) {
+        let pairs: HashSet<(usize, usize)> = self
+            .layout
+            .pair_offset
+            .keys()
+            .map(|&(a, b)| (a as usize, b as usize))
+            .collect();
+        self.compute_reduced(&pairs);
+    }
+
+    /// Q between blocks of one observation: (role a, role b) → block (uses the pattern cache).
+    pub(crate) fn q_local(&self, ra: Role, rb: Role) -> Option<Vec<f64>> {
+        match (ra, rb) {
+            (Role::Reduced(a), Role::Reduced(b)) => self.q_reduced(a, b),
+            (Role::Reduced(c), Role::Eliminated(p)) => Some(self.q_cp(c, p)),
+            (Role::Eliminated(p), Role::Reduced(c)) => {
+                let q = self.q_cp(c, p);
+                Some(transpose(
+                    &q,
+                    self.layout.reduced[c].size,
+                    self.layout.eliminated[p].size,
+                ))
+            }
+            (Role::Eliminated(p), Role::Eliminated(p2)) if p == p2 => Some(self.q_pp(p, p)),
+            _ => None,
+        }
+    }
+
+    /// Per-group counts and vᵀPv (redundancy filled by the reliability pass).
+    pub fn group_stats(&self, problem: &Problem) -> Vec<GroupStats> {
+        let mut g: Vec<GroupStats> = problem
+            .group_names()
+            .iter()
+            .map(|n| GroupStats {
+                name: n.clone(),
+                observations: 0,
+                vtpv: 0.0,
+                redundancy: 0.0,
+                sigma0: f64::NAN,
+            })
+            .collect();
+        for rl in &self.layout.residuals {
+            let gi = problem.residuals[rl.index].group.0;
+            g[gi].observations += rl.m;
+            g[gi].vtpv += self.ev.e[rl.e_offset..rl.e_offset + rl.m]
+                .iter()
+                .map(|v| v * v)
+                .sum::<f64>();
+        }
+        g
+    }
+}
+
+fn transpose(q: &[f64], rows: usize, cols: usize) -> Vec<f64> {
+    let mut t = vec![0.0; rows * cols];
+    for r in 0..rows {
+        for c in 0..cols {
+            t[c * rows + r] = q[r * cols + c];
+        }
+    }
+    t
+}

@@ -1,0 +1,44 @@
+//! The estimation engine: sparse least squares with photogrammetric statistics. It knows
+//! nothing of photogrammetry: models, parameter blocks and observation groups come from
+//! the caller.
+//!
+//! - [`problem`]: parameter blocks (fixed/free, eliminable, manifolds, priors) and
+//!   observation blocks (model + noise + group).
+//! - [`jacobian_check`]: central-difference check that every model's tests use.
+//! - [`structure`]: the block-sparse layout and pattern of the reduced normal matrix.
+//! - [`solver`]: Gauss–Newton / Levenberg–Marquardt with Schur elimination and faer's
+//!   sparse Cholesky (the algebra is in its module docs).
+//! - [`covariance`]: redundancy, σ̂0, cofactor blocks without a dense inverse.
+//! - [`reliability`]: redundancy numbers, standardized residuals, MDB, data snooping.
+
+pub mod covariance;
+mod dense;
+pub mod jacobian_check;
+pub mod problem;
+pub mod reliability;
+pub mod solver;
+pub mod structure;
+
+pub use covariance::{Adjusted, GroupStats};
+pub use jacobian_check::{check_jacobians, JacobianReport};
+pub use problem::{
+    split_jacobians, Manifold, Model, Noise, ParamId, Problem, ResidualId, SubsetManifold,
+};
+pub use reliability::{
+    adjust_with_snooping, reliability, ObservationReliability, Rejection, Snooped, SnoopingOptions,
+};
+pub use solver::{solve, IterationInfo, LinearSolver, Robust, SolverOptions, Summary};
+
+/// Errors of the engine.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum AdjustError {
+    /// An inconsistent problem description.
+    #[error("problem: {0}")]
+    Problem(String),
+    /// The observations do not determine these parameter blocks.
+    #[error("rank defect: {detail}; blocks involved: {}", blocks.join(", "))]
+    RankDefect { blocks: Vec<String>, detail: String },
+    /// Non-finite values or a failed factorisation.
+    #[error("numerical failure: {0}")]
+    Numerical(String),
+}

@@ -1,0 +1,214 @@
+//! Reliability after convergence, apart from the solver loop: for every observation its
+//! residual, redundancy number, standardized residual and minimal detectable bias, and
+//! Baarda's data snooping.
+//!
+//! In whitened space (ẽ = W e, J̃ = W J, P̃ = I) the cofactor of the residuals is
+//! Q_ṽṽ = I − J̃ Q_xx J̃ᵀ, so the redundancy number of (whitened) observation i is
+//! r_i = 1 − (J̃ Q_xx J̃ᵀ)_ii — for independent observations exactly (Q_vv P)_ii — with
+//! Σ r_i = n − u. Only the blocks of Q_xx among the parameters of one observation block
+//! are needed (see [`super::covariance`]).
+//!
+//! - Standardized residual (Baarda's w-test, a-priori σ0 = 1): w_i = ṽ_i / √r_i.
+//! - Minimal detectable bias: ∇_i = δ0 / √r_i in σ units (× σ_i in the observation's
+//!   unit for independent observations), δ0 = 4.13 (α0 = 0.1 %, β0 = 80 %).
+//! - Data snooping: adjust, test, reject the observation block with the largest |w| above
+//!   the critical value (3.29 by default, α0 = 0.1 % two-sided), re-adjust; until no |w|
+//!   exceeds it or the rejection limit is reached.
+
+use super::covariance::{Adjusted, GroupStats};
+use super::problem::{Problem, ResidualId};
+use super::solver::{solve, IterationInfo, SolverOptions, Summary};
+use super::AdjustError;
+
+/// Reliability of one scalar observation.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct ObservationReliability {
+    pub residual_block: usize,
+    pub component: usize,
+    /// Residual v = f(x̂) − l in the observation's unit (for independent observations;
+    /// the whitened residual × σ otherwise undefined, then NaN).
+    pub residual: f64,
+    /// Whitened residual ṽ (σ units).
+    pub whitened: f64,
+    pub redundancy: f64,
+    /// w = ṽ/√r; NaN where r ≈ 0 (an uncontrolled observation).
+    pub standardized: f64,
+    /// MDB in σ units.
+    pub mdb_sigma: f64,
+    /// MDB in the observation's unit (independent observations), else NaN.
+    pub mdb: f64,
+}
+
+/// The reliability pass: per-observation values and per-group redundancy and σ̂0.
+pub fn reliability(
+    problem: &Problem,
+    adj: &mut Adjusted,
+    delta0: f64,
+) -> (Vec<ObservationReliability>, Vec<GroupStats>) {
+    adj.compute_pattern();
+    let mut out = Vec::with_capacity(adj.layout.n_residuals);
+    let mut groups = adj.group_stats(problem);
+    for rl in &adj.layout.residuals {
+        let r = &problem.residuals[rl.index];
+        let m = rl.m;
+        let mut h = vec![0.0; m];
+        // h_i = Σ_a Σ_b J̃_a[i,:] Q_ab J̃_b[i,:]ᵀ
+        for fa in &rl.free {
+            let ja = &adj.ev.j
+                [rl.j_offset + fa.jac_offset..rl.j_offset + fa.jac_offset + m * fa.tangent];
+            for fb in &rl.free {
+                let jb = &adj.ev.j
+                    [rl.j_offset + fb.jac_offset..rl.j_offset + fb.jac_offset + m * fb.tangent];
+                let Some(q) = adj.q_local(fa.role, fb.role) else {
+                    continue;
+                };
+                for i in 0..m {
+                    let mut acc = 0.0;
+                    for p in 0..fa.tangent {
+                        let a = ja[i * fa.tangent + p];
+                        if a == 0.0 {
+                            continue;
+                        }
+                        let qrow = &q[p * fb.tangent..(p + 1) * fb.tangent];
+                        acc += a * qrow
+                            .iter()
+                            .zip(&jb[i * fb.tangent..(i + 1) * fb.tangent])
+                            .map(|(x, y)| x * y)
+                            .sum::<f64>();
+                    }
+                    h[i] += acc;
+                }
+            }
+        }
+        let sig = super::solver::sigmas_of(&r.whitening);
+        for (i, hi) in h.iter().enumerate() {
+            let ri = (1.0 - hi).clamp(0.0, 1.0);
+            let wv = adj.ev.e[rl.e_offset + i];
+            let controlled = ri > 1e-9;
+            let s = sig.as_ref().map(|s| s[i]);
+            out.push(ObservationReliability {
+                residual_block: rl.index,
+                component: i,
+                residual: s.map_or(f64::NAN, |s| wv * s),
+                whitened: wv,
+                redundancy: ri,
+                standardized: if controlled { wv / ri.sqrt() } else { f64::NAN },
+                mdb_sigma: if controlled {
+                    delta0 / ri.sqrt()
+                } else {
+                    f64::INFINITY
+                },
+                mdb: match (controlled, s) {
+                    (true, Some(s)) => delta0 / ri.sqrt() * s,
+                    _ => f64::NAN,
+                },
+            });
+            groups[r.group.0].redundancy += ri;
+        }
+    }
+    for g in groups.iter_mut() {
+        g.sigma0 = if g.redundancy > 1e-9 {
+            (g.vtpv / g.redundancy).sqrt()
+        } else {
+            f64::NAN
+        };
+    }
+    (out, groups)
+}
+
+/// Options of data snooping.
+#[derive(Clone, Debug)]
+pub struct SnoopingOptions {
+    /// Critical value of |w| (3.29: α0 = 0.1 % two-sided).
+    pub critical: f64,
+    /// Non-centrality for the MDB (4.13: α0 = 0.1 %, β0 = 80 %).
+    pub delta0: f64,
+    pub max_rejections: usize,
+    /// Observation groups never rejected (e.g. "prior").
+    pub protected_groups: Vec<String>,
+}
+
+impl Default for SnoopingOptions {
+    fn default() -> Self {
+        SnoopingOptions {
+            critical: 3.29,
+            delta0: 4.13,
+            max_rejections: 100,
+            protected_groups: vec!["prior".into()],
+        }
+    }
+}
+
+/// One rejection.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Rejection {
+    pub residual_block: usize,
+    pub group: String,
+    pub tag: u64,
+    pub component: usize,
+    pub standardized: f64,
+    /// Adjustment round in which it was rejected (1 = after the first adjustment).
+    pub round: usize,
+}
+
+/// Outcome of an adjustment with data snooping.
+pub struct Snooped {
+    pub summary: Summary,
+    pub adjusted: Adjusted,
+    pub observations: Vec<ObservationReliability>,
+    pub groups: Vec<GroupStats>,
+    pub rejected: Vec<Rejection>,
+}
+
+/// Adjusts, then repeatedly rejects the observation block with the largest |w| above the
+/// critical value and re-adjusts. With `snoop = false`, one adjustment and its reliability.
+pub fn adjust_with_snooping(
+    problem: &mut Problem,
+    opts: &SolverOptions,
+    snoop: Option<&SnoopingOptions>,
+    progress: &mut dyn FnMut(&IterationInfo),
+) -> Result<Snooped, AdjustError> {
+    let defaults = SnoopingOptions::default();
+    let so = snoop.unwrap_or(&defaults);
+    let mut rejected = Vec::new();
+    let mut round = 0;
+    loop {
+        round += 1;
+        let summary = solve(problem, opts, progress)?;
+        let mut adjusted = Adjusted::new(problem, opts)?;
+        let (obs, groups) = reliability(problem, &mut adjusted, so.delta0);
+        let worst = obs
+            .iter()
+            .filter(|o| o.standardized.is_finite())
+            .filter(|o| {
+                let g = &problem.groups[problem.residuals[o.residual_block].group.0];
+                !so.protected_groups.contains(g)
+            })
+            .max_by(|a, b| a.standardized.abs().total_cmp(&b.standardized.abs()));
+        match (snoop, worst) {
+            (Some(_), Some(w))
+                if w.standardized.abs() > so.critical && rejected.len() < so.max_rejections =>
+            {
+                let r = &problem.residuals[w.residual_block];
+                rejected.push(Rejection {
+                    residual_block: w.residual_block,
+                    group: problem.groups[r.group.0].clone(),
+                    tag: r.tag,
+                    component: w.component,
+                    standardized: w.standardized,
+                    round,
+                });
+                problem.set_active(ResidualId(w.residual_block), false);
+            }
+            _ => {
+                return Ok(Snooped {
+                    summary,
+                    adjusted,
+                    observations: obs,
+                    groups,
+                    rejected,
+                })
+            }
+        }
+    }
+}

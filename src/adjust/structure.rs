@@ -1,0 +1,349 @@
+//! The layout of a solve: which blocks are reduced (kept in the factored system),
+//! eliminated (Schur) or fixed; where every observation block's whitened residuals and
+//! Jacobians live; and the block-sparse upper-triangular pattern of the reduced normal
+//! matrix S in compressed-column form, with precomputed positions of every block pair
+//! that an observation block or an eliminated block contributes to.
+
+use super::problem::Problem;
+use super::AdjustError;
+use std::collections::HashMap;
+
+/// Role of a parameter block in a solve.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Role {
+    Fixed,
+    /// Kept in the reduced system: index into `Layout::reduced`.
+    Reduced(usize),
+    /// Eliminated by the Schur complement: index into `Layout::eliminated`.
+    Eliminated(usize),
+}
+
+/// A free block of an observation block, as the solver sees it.
+#[derive(Clone, Copy, Debug)]
+pub struct FreeParam {
+    /// Position among the observation block's parameters.
+    pub position: usize,
+    pub role: Role,
+    pub tangent: usize,
+    /// Offset of this block's m × tangent Jacobian inside the observation's Jacobian storage.
+    pub jac_offset: usize,
+}
+
+/// One active observation block.
+#[derive(Clone, Debug)]
+pub struct ResLayout {
+    pub index: usize,
+    pub m: usize,
+    pub e_offset: usize,
+    pub j_offset: usize,
+    pub free: Vec<FreeParam>,
+    /// The eliminated block it touches, if any (at most one).
+    pub eliminated: Option<usize>,
+    /// Ranges into `Layout::pair_pos` for the pairs (a ≤ b) of its reduced blocks.
+    pub pairs: (usize, usize),
+}
+
+/// A reduced or eliminated block.
+#[derive(Clone, Copy, Debug)]
+pub struct BlockInfo {
+    pub param: usize,
+    pub offset: usize,
+    pub size: usize,
+}
+
+/// Everything precomputed for a solve.
+#[derive(Clone, Debug)]
+pub struct Layout {
+    pub roles: Vec<Role>,
+    pub reduced: Vec<BlockInfo>,
+    pub eliminated: Vec<BlockInfo>,
+    /// Dimension of the reduced system.
+    pub n: usize,
+    /// Total dimension of eliminated blocks.
+    pub n_eliminated: usize,
+    pub residuals: Vec<ResLayout>,
+    pub n_residuals: usize,
+    pub j_len: usize,
+    /// CSC upper-triangular pattern of S.
+    pub col_ptr: Vec<usize>,
+    pub row_idx: Vec<usize>,
+    /// Offset of block row a inside the scalar columns of block column b (a ≤ b).
+    pub pair_offset: HashMap<(u32, u32), usize>,
+    /// Flattened pair entries: (a, b, offset in column).
+    pub pair_pos: Vec<(u32, u32, usize)>,
+    /// Per eliminated block: observation indices (into `residuals`) touching it.
+    pub elim_res_ptr: Vec<usize>,
+    pub elim_res: Vec<usize>,
+    /// Per eliminated block: the distinct reduced blocks coupled to it (sorted).
+    pub elim_cam_ptr: Vec<usize>,
+    pub elim_cam: Vec<usize>,
+    /// Per eliminated block: pair entries (a ≤ b over its cameras), into `pair_pos`.
+    pub elim_pairs: Vec<(usize, usize)>,
+    /// Observation indices touching no eliminated block.
+    pub direct: Vec<usize>,
+}
+
+impl Layout {
+    /// Index into S's values of column `c_local` of reduced block `b`, at the start of the
+    /// rows of the block whose offset in that column is `offset_in_col`.
+    #[inline]
+    pub fn col_start(&self, b: usize, c_local: usize, offset_in_col: usize) -> usize {
+        self.col_ptr[self.reduced[b].offset + c_local] + offset_in_col
+    }
+
+    /// Builds the layout. `schur` chooses elimination of eliminable blocks.
+    pub fn build(problem: &Problem, schur: bool) -> Result<Layout, AdjustError> {
+        let nb = problem.blocks.len();
+        let mut roles = vec![Role::Fixed; nb];
+        let mut reduced = Vec::new();
+        let mut eliminated = Vec::new();
+        // Which blocks are touched by an active observation.
+        let mut touched = vec![false; nb];
+        for r in problem.residuals.iter().filter(|r| r.active) {
+            for p in &r.params {
+                touched[p.0] = true;
+            }
+        }
+        let mut unobserved = Vec::new();
+        let (mut n, mut ne) = (0, 0);
+        for (i, b) in problem.blocks.iter().enumerate() {
+            if b.fixed {
+                continue;
+            }
+            if !touched[i] {
+                unobserved.push(b.name.clone());
+                continue;
+            }
+            let t = b.tangent_size();
+            if t == 0 {
+                continue;
+            }
+            if schur && b.eliminable {
+                roles[i] = Role::Eliminated(eliminated.len());
+                eliminated.push(BlockInfo {
+                    param: i,
+                    offset: ne,
+                    size: t,
+                });
+                ne += t;
+            } else {
+                roles[i] = Role::Reduced(reduced.len());
+                reduced.push(BlockInfo {
+                    param: i,
+                    offset: n,
+                    size: t,
+                });
+                n += t;
+            }
+        }
+        if !unobserved.is_empty() {
+            return Err(AdjustError::RankDefect {
+                blocks: unobserved,
+                detail: "free parameter block(s) that no active observation involves".into(),
+            });
+        }
+
+        // Observation layout.
+        let mut residuals = Vec::new();
+        let (mut e_off, mut j_off) = (0, 0);
+        for (idx, r) in problem
+            .residuals
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| r.active)
+        {
+            let m = r.model.residual_count();
+            let mut free = Vec::new();
+            let mut jo = 0;
+            let mut elim = None;
+            for (pos, p) in r.params.iter().enumerate() {
+                let role = roles[p.0];
+                if role == Role::Fixed {
+                    continue;
+                }
+                let t = problem.blocks[p.0].tangent_size();
+                if let Role::Eliminated(e) = role {
+                    if elim.is_some() {
+                        return Err(AdjustError::Problem(format!(
+                            "observation block (group '{}', tag {}) involves two eliminable blocks; the Schur path allows one",
+                            problem.groups[r.group.0], r.tag
+                        )));
+                    }
+                    elim = Some(e);
+                }
+                free.push(FreeParam {
+                    position: pos,
+                    role,
+                    tangent: t,
+                    jac_offset: jo,
+                });
+                jo += m * t;
+            }
+            residuals.push(ResLayout {
+                index: idx,
+                m,
+                e_offset: e_off,
+                j_offset: j_off,
+                free,
+                eliminated: elim,
+                pairs: (0, 0),
+            });
+            e_off += m;
+            j_off += jo;
+        }
+
+        // Eliminated-block incidence.
+        let nel = eliminated.len();
+        let mut elim_count = vec![0usize; nel + 1];
+        for r in &residuals {
+            if let Some(e) = r.eliminated {
+                elim_count[e + 1] += 1;
+            }
+        }
+        for i in 0..nel {
+            elim_count[i + 1] += elim_count[i];
+        }
+        let elim_res_ptr = elim_count.clone();
+        let mut fill = elim_count;
+        let mut elim_res = vec![0; residuals.len()];
+        let mut direct = Vec::new();
+        for (k, r) in residuals.iter().enumerate() {
+            match r.eliminated {
+                Some(e) => {
+                    elim_res[fill[e]] = k;
+                    fill[e] += 1;
+                }
+                None => direct.push(k),
+            }
+        }
+        elim_res.truncate(elim_res_ptr[nel]);
+        let mut elim_cam_ptr = vec![0usize; nel + 1];
+        let mut elim_cam = Vec::new();
+        for e in 0..nel {
+            let mut cams: Vec<usize> = elim_res[elim_res_ptr[e]..elim_res_ptr[e + 1]]
+                .iter()
+                .flat_map(|&k| residuals[k].free.iter())
+                .filter_map(|f| match f.role {
+                    Role::Reduced(c) => Some(c),
+                    _ => None,
+                })
+                .collect();
+            cams.sort_unstable();
+            cams.dedup();
+            elim_cam.extend_from_slice(&cams);
+            elim_cam_ptr[e + 1] = elim_cam.len();
+        }
+
+        // Block pattern of S (upper: a ≤ b).
+        let nr = reduced.len();
+        let mut cols: Vec<Vec<u32>> = vec![Vec::new(); nr];
+        let add_pairs = |list: &[usize], cols: &mut Vec<Vec<u32>>| {
+            for (i, &a) in list.iter().enumerate() {
+                for &b in &list[i..] {
+                    let (a, b) = if a <= b { (a, b) } else { (b, a) };
+                    cols[b].push(a as u32);
+                }
+            }
+        };
+        for r in &residuals {
+            let list: Vec<usize> = r
+                .free
+                .iter()
+                .filter_map(|f| match f.role {
+                    Role::Reduced(c) => Some(c),
+                    _ => None,
+                })
+                .collect();
+            add_pairs(&list, &mut cols);
+        }
+        for e in 0..nel {
+            add_pairs(&elim_cam[elim_cam_ptr[e]..elim_cam_ptr[e + 1]], &mut cols);
+        }
+        let mut col_ptr = vec![0usize; n + 1];
+        let mut row_idx = Vec::new();
+        let mut pair_offset = HashMap::new();
+        for (b, rows) in cols.iter_mut().enumerate() {
+            rows.sort_unstable();
+            rows.dedup();
+            let mut off = 0;
+            for &a in rows.iter() {
+                pair_offset.insert((a, b as u32), off);
+                off += reduced[a as usize].size;
+            }
+            let bi = reduced[b];
+            for q in 0..bi.size {
+                let c = bi.offset + q;
+                for &a in rows.iter() {
+                    let ai = reduced[a as usize];
+                    if a as usize == b {
+                        row_idx.extend(ai.offset..=c);
+                    } else {
+                        row_idx.extend(ai.offset..ai.offset + ai.size);
+                    }
+                }
+                col_ptr[c + 1] = row_idx.len();
+            }
+        }
+
+        // Pair positions per observation and per eliminated block.
+        let mut pair_pos = Vec::new();
+        let push_pairs =
+            |list: &[usize], pair_pos: &mut Vec<(u32, u32, usize)>| -> (usize, usize) {
+                let start = pair_pos.len();
+                for (i, &a) in list.iter().enumerate() {
+                    for &b in &list[i..] {
+                        let (a, b) = if a <= b { (a, b) } else { (b, a) };
+                        let off = pair_offset[&(a as u32, b as u32)];
+                        pair_pos.push((a as u32, b as u32, off));
+                    }
+                }
+                (start, pair_pos.len())
+            };
+        for r in residuals.iter_mut() {
+            let list: Vec<usize> = r
+                .free
+                .iter()
+                .filter_map(|f| match f.role {
+                    Role::Reduced(c) => Some(c),
+                    _ => None,
+                })
+                .collect();
+            r.pairs = push_pairs(&list, &mut pair_pos);
+        }
+        let mut elim_pairs = Vec::with_capacity(nel);
+        for e in 0..nel {
+            let list = elim_cam[elim_cam_ptr[e]..elim_cam_ptr[e + 1]].to_vec();
+            elim_pairs.push(push_pairs(&list, &mut pair_pos));
+        }
+        Ok(Layout {
+            roles,
+            reduced,
+            eliminated,
+            n,
+            n_eliminated: ne,
+            n_residuals: e_off,
+            j_len: j_off,
+            residuals,
+            col_ptr,
+            row_idx,
+            pair_offset,
+            pair_pos,
+            elim_res_ptr,
+            elim_res,
+            elim_cam_ptr,
+            elim_cam,
+            elim_pairs,
+            direct,
+        })
+    }
+
+    /// The observations touching eliminated block `e`.
+    pub fn elim_residuals(&self, e: usize) -> &[usize] {
+        &self.elim_res[self.elim_res_ptr[e]..self.elim_res_ptr[e + 1]]
+    }
+
+    /// The reduced blocks coupled to eliminated block `e`.
+    pub fn elim_cams(&self, e: usize) -> &[usize] {
+        &self.elim_cam[self.elim_cam_ptr[e]..self.elim_cam_ptr[e + 1]]
+    }
+}

@@ -1,0 +1,612 @@
+//! The least-squares engine against analytic and dense references.
+
+use nalgebra::{DMatrix, DVector};
+use std::sync::Arc;
+use syncal::adjust::{
+    adjust_with_snooping, check_jacobians, solve, AdjustError, Adjusted, LinearSolver, Model,
+    Noise, ParamId, Problem, Robust, SnoopingOptions, SolverOptions, SubsetManifold,
+};
+
+/// e = a + b x − y.
+struct Line {
+    x: f64,
+    y: f64,
+}
+impl Model for Line {
+    fn residual_count(&self) -> usize {
+        1
+    }
+    fn evaluate(&self, p: &[&[f64]], r: &mut [f64], j: Option<&mut [f64]>) {
+        r[0] = p[0][0] + p[0][1] * self.x - self.y;
+        if let Some(j) = j {
+            j[0] = 1.0;
+            j[1] = self.x;
+        }
+    }
+}
+
+fn quiet() -> impl FnMut(&syncal::adjust::IterationInfo) {
+    |_| {}
+}
+
+/// Deterministic pseudo-noise in [−1, 1].
+fn noise(i: usize) -> f64 {
+    let v = ((i as f64 + 1.0) * 12.9898).sin() * 43758.5453;
+    2.0 * (v - v.floor()) - 1.0
+}
+
+#[test]
+fn linear_regression_matches_its_analytic_solution_and_covariance() {
+    let n = 25;
+    let (a0, b0) = (1.5, -0.3);
+    let mut prob = Problem::new();
+    let ab = prob.add_block("line", &[0.0, 0.0]).unwrap();
+    let mut rows = vec![];
+    for i in 0..n {
+        let x = i as f64 * 0.4;
+        let s = 0.01 * (1.0 + (i % 3) as f64);
+        let y = a0 + b0 * x + s * noise(i);
+        rows.push((x, y, s));
+        prob.add_residual(
+            "obs",
+            i as u64,
+            Arc::new(Line { x, y }),
+            &Noise::Sigmas(vec![s]),
+            &[ab],
+        )
+        .unwrap();
+    }
+    let summary = solve(&mut prob, &SolverOptions::default(), &mut quiet()).unwrap();
+    assert!(summary.converged, "{summary:?}");
+    // Analytic weighted least squares.
+    let mut nm = DMatrix::<f64>::zeros(2, 2);
+    let mut rhs = DVector::<f64>::zeros(2);
+    for &(x, y, s) in &rows {
+        let w = 1.0 / (s * s);
+        nm[(0, 0)] += w;
+        nm[(0, 1)] += w * x;
+        nm[(1, 0)] += w * x;
+        nm[(1, 1)] += w * x * x;
+        rhs[0] += w * y;
+        rhs[1] += w * x * y;
+    }
+    let q = nm.clone().try_inverse().unwrap();
+    let sol = &q * &rhs;
+    let v = prob.values(ab);
+    assert!((v[0] - sol[0]).abs() < 1e-12 && (v[1] - sol[1]).abs() < 1e-12);
+    let vtpv: f64 = rows
+        .iter()
+        .map(|&(x, y, s)| ((sol[0] + sol[1] * x - y) / s).powi(2))
+        .sum();
+    let mut adj = Adjusted::new(&prob, &SolverOptions::default()).unwrap();
+    assert_eq!(adj.redundancy, n - 2);
+    assert!((adj.sigma0 - (vtpv / (n - 2) as f64).sqrt()).abs() < 1e-12);
+    let qe = adj.cofactor(&prob, ab, ab).unwrap();
+    for i in 0..2 {
+        for j in 0..2 {
+            assert!(
+                (qe[i * 2 + j] - q[(i, j)]).abs() < 1e-12 * q[(i, i)].abs().max(1.0),
+                "Q[{i}{j}]"
+            );
+        }
+    }
+}
+
+/// Range and bearing from a 2-D station (x, y, θ) with a shared range bias to a landmark (x, y).
+struct RangeBearing {
+    range: f64,
+    bearing: f64,
+}
+impl Model for RangeBearing {
+    fn residual_count(&self) -> usize {
+        2
+    }
+    fn evaluate(&self, p: &[&[f64]], r: &mut [f64], j: Option<&mut [f64]>) {
+        let (s, l, b) = (p[0], p[1], p[2]);
+        let dx = l[0] - s[0];
+        let dy = l[1] - s[1];
+        let d2 = dx * dx + dy * dy;
+        let d = d2.sqrt();
+        r[0] = d + b[0] - self.range;
+        let mut ang = dy.atan2(dx) - s[2] - self.bearing;
+        ang = (ang + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI)
+            - std::f64::consts::PI;
+        r[1] = ang;
+        if let Some(j) = j {
+            let mut bl = syncal::adjust::split_jacobians(j, 2, &[3, 2, 1]);
+            let (js, jl) = bl.split_at_mut(1);
+            let (jl, jb) = jl.split_at_mut(1);
+            let (js, jl, jb) = (&mut js[0], &mut jl[0], &mut jb[0]);
+            js.copy_from_slice(&[-dx / d, -dy / d, 0.0, dy / d2, -dx / d2, -1.0]);
+            jl.copy_from_slice(&[dx / d, dy / d, -dy / d2, dx / d2]);
+            jb.copy_from_slice(&[1.0, 0.0]);
+        }
+    }
+}
+
+struct Net {
+    prob: Problem,
+    stations: Vec<ParamId>,
+    landmarks: Vec<ParamId>,
+    bias: ParamId,
+}
+
+/// 4 stations, 12 landmarks, a range bias; station 0 held by a tight prior, station 1's
+/// heading by a prior (datum); starting values perturbed from the truth.
+fn network(with_datum: bool, blunder: Option<usize>) -> Net {
+    let mut prob = Problem::new();
+    let st_true = [
+        [0.0, 0.0, 0.1],
+        [40.0, 5.0, 1.2],
+        [35.0, 45.0, -2.0],
+        [-5.0, 38.0, 2.9],
+    ];
+    let lm_true: Vec<[f64; 2]> = (0..12)
+        .map(|i| {
+            [
+                5.0 + 30.0 * noise(i).abs() + (i % 4) as f64,
+                5.0 + 30.0 * noise(i + 50).abs() + (i / 4) as f64,
+            ]
+        })
+        .collect();
+    let bias_true = 0.3;
+    let stations: Vec<ParamId> = st_true
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            prob.add_block(
+                format!("station {i}"),
+                &[
+                    s[0] + 0.5 * noise(i + 100),
+                    s[1] - 0.4 * noise(i + 101),
+                    s[2] + 0.02,
+                ],
+            )
+            .unwrap()
+        })
+        .collect();
+    let landmarks: Vec<ParamId> = lm_true
+        .iter()
+        .enumerate()
+        .map(|(i, l)| {
+            let id = prob
+                .add_block(
+                    format!("landmark {i}"),
+                    &[l[0] + 0.7 * noise(i + 200), l[1] + 0.6 * noise(i + 300)],
+                )
+                .unwrap();
+            prob.set_eliminable(id, true).unwrap();
+            id
+        })
+        .collect();
+    let bias = prob.add_block("range bias", &[0.0]).unwrap();
+    let mut k = 0;
+    for (si, s) in st_true.iter().enumerate() {
+        for (li, l) in lm_true.iter().enumerate() {
+            if (si + li) % 4 == 3 {
+                continue; // not every station sees every landmark
+            }
+            let dx = l[0] - s[0];
+            let dy = l[1] - s[1];
+            let mut range = (dx * dx + dy * dy).sqrt() + bias_true + 0.01 * noise(k);
+            if blunder == Some(k) {
+                range += 0.15;
+            }
+            let bearing = dy.atan2(dx) - s[2] + 0.001 * noise(k + 7);
+            prob.add_residual(
+                "range-bearing",
+                k as u64,
+                Arc::new(RangeBearing { range, bearing }),
+                &Noise::Sigmas(vec![0.01, 0.001]),
+                &[stations[si], landmarks[li], bias],
+            )
+            .unwrap();
+            k += 1;
+        }
+    }
+    if with_datum {
+        prob.add_prior(
+            stations[0],
+            &st_true[0],
+            &Noise::Sigmas(vec![1e-3, 1e-3, 1e-4]),
+        )
+        .unwrap();
+        // Scale is fixed by the ranges; orientation and position by station 0.
+    }
+    Net {
+        prob,
+        stations,
+        landmarks,
+        bias,
+    }
+}
+
+/// Dense Gauss–Newton on the same models (independent of the engine's assembly).
+fn dense_reference(prob: &Problem) -> (DVector<f64>, f64, DMatrix<f64>) {
+    let nb = prob.blocks().len();
+    let offs: Vec<usize> = (0..nb)
+        .scan(0, |o, i| {
+            let r = *o;
+            *o += prob.blocks()[i].size();
+            Some(r)
+        })
+        .collect();
+    let n: usize = prob.blocks().iter().map(|b| b.size()).sum();
+    let mut x = DVector::from_iterator(n, prob.blocks().iter().flat_map(|b| b.values.clone()));
+    let nobs: usize = prob
+        .residual_blocks()
+        .iter()
+        .map(|r| r.model.residual_count())
+        .sum();
+    let build = |x: &DVector<f64>| {
+        let mut jm = DMatrix::<f64>::zeros(nobs, n);
+        let mut ev = DVector::<f64>::zeros(nobs);
+        let mut row = 0;
+        for r in prob.residual_blocks() {
+            let m = r.model.residual_count();
+            let params: Vec<Vec<f64>> = r
+                .params
+                .iter()
+                .map(|p| {
+                    x.rows(offs[p.0], prob.blocks()[p.0].size())
+                        .iter()
+                        .cloned()
+                        .collect()
+                })
+                .collect();
+            let refs: Vec<&[f64]> = params.iter().map(|v| v.as_slice()).collect();
+            let total: usize = params.iter().map(|v| v.len()).sum();
+            let mut e = vec![0.0; m];
+            let mut jb = vec![0.0; m * total];
+            r.model.evaluate(&refs, &mut e, Some(&mut jb));
+            // Sigmas from the test's own construction: ranges 0.01, bearings 0.001, priors as added.
+            let sig: Vec<f64> = match r.tag {
+                _ if m == 2 => vec![0.01, 0.001],
+                _ => vec![1e-3, 1e-3, 1e-4],
+            };
+            let mut o = 0;
+            for p in &r.params {
+                let s = prob.blocks()[p.0].size();
+                for i in 0..m {
+                    for c in 0..s {
+                        jm[(row + i, offs[p.0] + c)] = jb[o + i * s + c] / sig[i];
+                    }
+                }
+                o += m * s;
+            }
+            for i in 0..m {
+                ev[row + i] = e[i] / sig[i];
+            }
+            row += m;
+        }
+        (jm, ev)
+    };
+    for _ in 0..30 {
+        let (jm, ev) = build(&x);
+        let nm = jm.transpose() * &jm;
+        let dx = nm
+            .clone()
+            .cholesky()
+            .unwrap()
+            .solve(&(-(jm.transpose() * &ev)));
+        x += dx;
+    }
+    let (jm, ev) = build(&x);
+    let q = (jm.transpose() * &jm).try_inverse().unwrap();
+    let s0 = (ev.norm_squared() / (nobs - n) as f64).sqrt();
+    (x, s0, q)
+}
+
+#[test]
+fn nonlinear_network_matches_a_dense_reference_and_schur_equals_plain() {
+    let reference = {
+        let net = network(true, None);
+        dense_reference(&net.prob)
+    };
+    let mut results = vec![];
+    for solver in [LinearSolver::Schur, LinearSolver::Plain] {
+        let mut net = network(true, None);
+        let opts = SolverOptions {
+            linear_solver: solver,
+            ..Default::default()
+        };
+        let summary = solve(&mut net.prob, &opts, &mut quiet()).unwrap();
+        assert!(summary.converged, "{solver:?}: {summary:?}");
+        assert_eq!(summary.schur, solver == LinearSolver::Schur);
+        let mut adj = Adjusted::new(&net.prob, &opts).unwrap();
+        let ids: Vec<ParamId> = net
+            .stations
+            .iter()
+            .chain(&net.landmarks)
+            .chain([&net.bias])
+            .copied()
+            .collect();
+        let mut q = vec![];
+        for &a in &ids {
+            for &b in &ids {
+                q.push(adj.cofactor(&net.prob, a, b).unwrap());
+            }
+        }
+        let x: Vec<f64> = ids
+            .iter()
+            .flat_map(|&i| net.prob.values(i).to_vec())
+            .collect();
+        results.push((x, adj.sigma0, q, ids));
+    }
+    let (xr, s0r, qr) = reference;
+    for (x, s0, q, ids) in &results {
+        // Block order of the dense reference is the problem's (stations, landmarks, bias).
+        for (i, v) in x.iter().enumerate() {
+            assert!(
+                (v - xr[i]).abs() <= 1e-9 * xr[i].abs().max(1.0),
+                "x[{i}] {v} vs {}",
+                xr[i]
+            );
+        }
+        assert!(((s0 - s0r) / s0r).abs() < 1e-9, "σ0 {s0} vs {s0r}");
+        let sizes: Vec<usize> = ids.iter().map(|_| 0).collect();
+        let _ = sizes;
+        let offs = [
+            0usize, 3, 6, 9, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30, 32, 34, 36,
+        ];
+        let size = |k: usize| {
+            if k < 4 {
+                3
+            } else if k < 16 {
+                2
+            } else {
+                1
+            }
+        };
+        let mut k = 0;
+        for a in 0..17 {
+            for b in 0..17 {
+                let blk = &q[k];
+                k += 1;
+                for r in 0..size(a) {
+                    for c in 0..size(b) {
+                        let want = qr[(offs[a] + r, offs[b] + c)];
+                        let scale = (qr[(offs[a] + r, offs[a] + r)]
+                            * qr[(offs[b] + c, offs[b] + c)])
+                            .sqrt();
+                        let got = blk[r * size(b) + c];
+                        assert!(
+                            (got - want).abs() <= 1e-9 * scale,
+                            "Q[{a},{b}]({r},{c}) {got} vs {want}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+    // Schur and plain agree with each other too.
+    for (a, b) in results[0].0.iter().zip(&results[1].0) {
+        assert!((a - b).abs() < 1e-10 * a.abs().max(1.0));
+    }
+}
+
+#[test]
+fn data_snooping_finds_the_planted_blunder_and_only_it() {
+    let mut net = network(true, Some(17));
+    let snooped = adjust_with_snooping(
+        &mut net.prob,
+        &SolverOptions::default(),
+        Some(&SnoopingOptions::default()),
+        &mut quiet(),
+    )
+    .unwrap();
+    assert_eq!(snooped.rejected.len(), 1, "{:?}", snooped.rejected);
+    assert_eq!(snooped.rejected[0].tag, 17);
+    assert_eq!(
+        snooped.rejected[0].component, 0,
+        "the range, not the bearing"
+    );
+    assert!(snooped.rejected[0].standardized.abs() > 3.29);
+    // After rejection nothing exceeds the critical value; Σ r_i = n − u.
+    let max_w = snooped
+        .observations
+        .iter()
+        .filter(|o| o.standardized.is_finite())
+        .map(|o| o.standardized.abs())
+        .fold(0.0, f64::max);
+    assert!(max_w < 3.29, "{max_w}");
+    let sum_r: f64 = snooped.observations.iter().map(|o| o.redundancy).sum();
+    assert!(
+        (sum_r - snooped.adjusted.redundancy as f64).abs() < 1e-8,
+        "{sum_r}"
+    );
+    let g: f64 = snooped.groups.iter().map(|g| g.redundancy).sum();
+    assert!((g - sum_r).abs() < 1e-9);
+    // MDB of a range in metres is δ0 σ / √r.
+    let o = snooped
+        .observations
+        .iter()
+        .find(|o| o.component == 0)
+        .unwrap();
+    assert!((o.mdb - 4.13 * 0.01 / o.redundancy.sqrt()).abs() < 1e-12);
+}
+
+#[test]
+fn rank_defects_are_errors_naming_the_blocks() {
+    // No datum: translation and rotation of the whole network are free.
+    let mut net = network(false, None);
+    let e = solve(&mut net.prob, &SolverOptions::default(), &mut quiet()).unwrap_err();
+    match &e {
+        AdjustError::RankDefect { blocks, .. } => {
+            assert!(blocks.iter().any(|b| b.starts_with("station")), "{e}");
+        }
+        other => panic!("expected a rank defect, got {other}"),
+    }
+    // Two blocks observed only through their sum.
+    struct Sum;
+    impl Model for Sum {
+        fn residual_count(&self) -> usize {
+            1
+        }
+        fn evaluate(&self, p: &[&[f64]], r: &mut [f64], j: Option<&mut [f64]>) {
+            r[0] = p[0][0] + p[1][0] - 1.0;
+            if let Some(j) = j {
+                j[0] = 1.0;
+                j[1] = 1.0;
+            }
+        }
+    }
+    let mut prob = Problem::new();
+    let a = prob.add_block("alpha", &[0.0]).unwrap();
+    let b = prob.add_block("beta", &[0.0]).unwrap();
+    let c = prob.add_block("gamma", &[0.0]).unwrap();
+    prob.add_residual("sum", 0, Arc::new(Sum), &Noise::Sigmas(vec![1.0]), &[a, b])
+        .unwrap();
+    prob.add_residual("sum", 1, Arc::new(Sum), &Noise::Sigmas(vec![1.0]), &[a, b])
+        .unwrap();
+    prob.add_prior(c, &[2.0], &Noise::Sigmas(vec![1.0]))
+        .unwrap();
+    let e = solve(&mut prob, &SolverOptions::default(), &mut quiet()).unwrap_err();
+    let msg = e.to_string();
+    assert!(
+        msg.contains("alpha") && msg.contains("beta") && !msg.contains("gamma"),
+        "{msg}"
+    );
+    // A block that nothing observes.
+    let mut prob = Problem::new();
+    let a = prob.add_block("seen", &[0.0]).unwrap();
+    prob.add_block("unseen", &[0.0]).unwrap();
+    prob.add_prior(a, &[1.0], &Noise::Sigmas(vec![1.0]))
+        .unwrap();
+    let e = solve(&mut prob, &SolverOptions::default(), &mut quiet())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("unseen") && !e.contains("seen,"), "{e}");
+}
+
+#[test]
+fn a_point_seen_once_is_a_named_defect_on_the_schur_path() {
+    let mut net = network(true, None);
+    let lonely = net
+        .prob
+        .add_block("landmark lonely", &[10.0, 10.0])
+        .unwrap();
+    net.prob.set_eliminable(lonely, true).unwrap();
+    struct Dist(f64);
+    impl Model for Dist {
+        fn residual_count(&self) -> usize {
+            1
+        }
+        fn evaluate(&self, p: &[&[f64]], r: &mut [f64], j: Option<&mut [f64]>) {
+            let (dx, dy) = (p[1][0] - p[0][0], p[1][1] - p[0][1]);
+            let d = (dx * dx + dy * dy).sqrt();
+            r[0] = d - self.0;
+            if let Some(j) = j {
+                j.copy_from_slice(&[-dx / d, -dy / d, 0.0, dx / d, dy / d]);
+            }
+        }
+    }
+    net.prob
+        .add_residual(
+            "distance",
+            999,
+            Arc::new(Dist(14.0)),
+            &Noise::Sigmas(vec![0.01]),
+            &[net.stations[0], lonely],
+        )
+        .unwrap();
+    let e = solve(&mut net.prob, &SolverOptions::default(), &mut quiet())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("landmark lonely"), "{e}");
+}
+
+#[test]
+fn huber_reweighting_resists_a_blunder() {
+    let build = |robust: Option<Robust>| {
+        let mut prob = Problem::new();
+        let ab = prob.add_block("line", &[0.0, 0.0]).unwrap();
+        for i in 0..30 {
+            let x = i as f64;
+            let mut y = 2.0 + 0.5 * x + 0.01 * noise(i);
+            if i == 29 {
+                y += 1.0;
+            }
+            prob.add_residual(
+                "obs",
+                i as u64,
+                Arc::new(Line { x, y }),
+                &Noise::Sigmas(vec![0.01]),
+                &[ab],
+            )
+            .unwrap();
+        }
+        let opts = SolverOptions {
+            robust,
+            max_iterations: 100,
+            ..Default::default()
+        };
+        solve(&mut prob, &opts, &mut |_| {}).unwrap();
+        prob.values(ab).to_vec()
+    };
+    let plain = build(None);
+    let huber = build(Some(Robust::Huber { k: 1.345 }));
+    assert!(
+        (plain[1] - 0.5).abs() > 5e-3,
+        "the blunder pulls the plain fit: {plain:?}"
+    );
+    assert!((huber[1] - 0.5).abs() < 1e-3, "Huber: {huber:?}");
+}
+
+#[test]
+fn subset_manifold_holds_components_constant() {
+    let mut prob = Problem::new();
+    let ab = prob.add_block("line", &[0.0, 0.7]).unwrap();
+    prob.set_manifold(ab, Arc::new(SubsetManifold::new(2, &[1]).unwrap()))
+        .unwrap();
+    for i in 0..10 {
+        let x = i as f64;
+        prob.add_residual(
+            "obs",
+            i,
+            Arc::new(Line {
+                x,
+                y: 1.0 + 0.5 * x,
+            }),
+            &Noise::Sigmas(vec![0.1]),
+            &[ab],
+        )
+        .unwrap();
+    }
+    solve(&mut prob, &SolverOptions::default(), &mut |_| {}).unwrap();
+    let v = prob.values(ab);
+    assert_eq!(v[1], 0.7);
+    // a absorbs the mean misfit: mean(y − 0.7 x) = 1 − 0.2 · 4.5.
+    assert!((v[0] - (1.0 - 0.2 * 4.5)).abs() < 1e-12, "{v:?}");
+    let mut adj = Adjusted::new(&prob, &SolverOptions::default()).unwrap();
+    assert_eq!(adj.unknowns, 1);
+    assert_eq!(adj.sigmas(&prob, ab).unwrap().len(), 1);
+}
+
+#[test]
+fn the_network_model_jacobians_pass_the_checker() {
+    let m = RangeBearing {
+        range: 10.0,
+        bearing: 0.3,
+    };
+    let rep = check_jacobians(&m, &[&[1.0, -2.0, 0.4], &[7.0, 3.0], &[0.2]], 1e-6);
+    assert!(rep.max_error < 1e-7, "{rep:?}");
+}
+
+#[test]
+fn correlations_are_symmetric_with_unit_diagonal() {
+    let mut net = network(true, None);
+    solve(&mut net.prob, &SolverOptions::default(), &mut quiet()).unwrap();
+    let mut adj = Adjusted::new(&net.prob, &SolverOptions::default()).unwrap();
+    let c = adj
+        .correlations(&net.prob, &[net.bias, net.stations[2], net.landmarks[3]])
+        .unwrap();
+    assert_eq!(c.len(), 6);
+    for (i, row) in c.iter().enumerate() {
+        assert!((row[i] - 1.0).abs() < 1e-12);
+        for (j, v) in row.iter().enumerate() {
+            assert!((v - c[j][i]).abs() < 1e-12);
+            assert!(v.abs() <= 1.0 + 1e-12);
+        }
+    }
+}
