@@ -17,6 +17,7 @@ pub mod error;
 pub mod frames;
 pub mod ingest;
 pub mod io;
+pub mod model;
 pub mod trajectory;
 
 pub use error::{Error, Result};

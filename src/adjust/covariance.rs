@@ -327,22 +327,51 @@ impl Adjusted {
         self.compute_reduced(&pairs);
     }
 
-    /// Q between blocks of one observation: (role a, role b) → block (uses the pattern cache).
-    pub(crate) fn q_local(&self, ra: Role, rb: Role) -> Option<Vec<f64>> {
-        match (ra, rb) {
-            (Role::Reduced(a), Role::Reduced(b)) => self.q_reduced(a, b),
-            (Role::Reduced(c), Role::Eliminated(p)) => Some(self.q_cp(c, p)),
-            (Role::Eliminated(p), Role::Reduced(c)) => {
-                let q = self.q_cp(c, p);
-                Some(transpose(
-                    &q,
-                    self.layout.reduced[c].size,
-                    self.layout.eliminated[p].size,
-                ))
-            }
-            (Role::Eliminated(p), Role::Eliminated(p2)) if p == p2 => Some(self.q_pp(p, p)),
-            _ => None,
+    /// Q between two reduced blocks as stored: (values, transposed?) without copying.
+    pub(crate) fn q_reduced_ref(&self, a: usize, b: usize) -> Option<(&[f64], bool)> {
+        if let Some(v) = self.cache.get(&(a, b)) {
+            return Some((v.as_slice(), false));
         }
+        self.cache.get(&(b, a)).map(|v| (v.as_slice(), true))
+    }
+
+    /// Q_cp for every camera of eliminated block p and Q_pp, computed once.
+    pub(crate) fn elim_context(&self, p: usize) -> ElimContext {
+        let t = self.layout.eliminated[p].size;
+        let cams = self.layout.elim_cams(p).to_vec();
+        let ys = self.ys(p);
+        let mut qcp = Vec::with_capacity(cams.len());
+        for &c in &cams {
+            let sc = self.layout.reduced[c].size;
+            let mut out = vec![0.0; sc * t];
+            for (j, &c2) in cams.iter().enumerate() {
+                let s2 = self.layout.reduced[c2].size;
+                let Some((q, tr)) = self.q_reduced_ref(c, c2) else {
+                    continue;
+                };
+                // out −= Q_{c c2} Y_{c2}
+                for r in 0..sc {
+                    for k in 0..s2 {
+                        let qv = if tr { q[k * sc + r] } else { q[r * s2 + k] };
+                        if qv == 0.0 {
+                            continue;
+                        }
+                        for l in 0..t {
+                            out[r * t + l] -= qv * ys[j][k * t + l];
+                        }
+                    }
+                }
+            }
+            qcp.push(out);
+        }
+        // Q_pp = V⁻¹ − Σ_c Y_cᵀ Q_cp.
+        let mut qpp = self.assembled.vinv[self.offs.vinv[p]..self.offs.vinv[p] + t * t].to_vec();
+        for (i, &c) in cams.iter().enumerate() {
+            let sc = self.layout.reduced[c].size;
+            let prod = matmul_at(&ys[i], &qcp[i], sc, t, t);
+            qpp.iter_mut().zip(prod).for_each(|(o, v)| *o -= v);
+        }
+        ElimContext { cams, qcp, qpp }
     }
 
     /// Per-group counts and vᵀPv (redundancy filled by the reliability pass).
@@ -368,6 +397,13 @@ impl Adjusted {
         }
         g
     }
+}
+
+/// Cofactors around one eliminated block: Q_cp per coupled camera (size_c × t) and Q_pp.
+pub(crate) struct ElimContext {
+    pub cams: Vec<usize>,
+    pub qcp: Vec<Vec<f64>>,
+    pub qpp: Vec<f64>,
 }
 
 fn transpose(q: &[f64], rows: usize, cols: usize) -> Vec<f64> {

@@ -18,17 +18,6 @@ pub fn atb_add(a: &[f64], b: &[f64], m: usize, p: usize, q: usize, out: &mut [f6
     }
 }
 
-/// out (p) += aᵀ e for row-major a (m × p).
-#[inline]
-pub fn atv_add(a: &[f64], e: &[f64], m: usize, p: usize, out: &mut [f64]) {
-    for i in 0..m {
-        let ev = e[i];
-        for (o, &av) in out.iter_mut().zip(&a[i * p..(i + 1) * p]) {
-            *o += av * ev;
-        }
-    }
-}
-
 /// c (n × m) = a (n × k) · b (k × m).
 pub fn matmul(a: &[f64], b: &[f64], n: usize, k: usize, m: usize) -> Vec<f64> {
     let mut c = vec![0.0; n * m];
@@ -41,17 +30,6 @@ pub fn matmul(a: &[f64], b: &[f64], n: usize, k: usize, m: usize) -> Vec<f64> {
             for j in 0..m {
                 c[i * m + j] += av * b[l * m + j];
             }
-        }
-    }
-    c
-}
-
-/// c (n × m) = a (n × k) · bᵀ for b (m × k).
-pub fn matmul_bt(a: &[f64], b: &[f64], n: usize, k: usize, m: usize) -> Vec<f64> {
-    let mut c = vec![0.0; n * m];
-    for i in 0..n {
-        for j in 0..m {
-            c[i * m + j] = (0..k).map(|l| a[i * k + l] * b[j * k + l]).sum();
         }
     }
     c

@@ -15,9 +15,10 @@
 //!   the critical value (3.29 by default, α0 = 0.1 % two-sided), re-adjust; until no |w|
 //!   exceeds it or the rejection limit is reached.
 
-use super::covariance::{Adjusted, GroupStats};
+use super::covariance::{Adjusted, ElimContext, GroupStats};
 use super::problem::{Problem, ResidualId};
 use super::solver::{solve, IterationInfo, SolverOptions, Summary};
+use super::structure::Role;
 use super::AdjustError;
 
 /// Reliability of one scalar observation.
@@ -46,43 +47,82 @@ pub fn reliability(
     delta0: f64,
 ) -> (Vec<ObservationReliability>, Vec<GroupStats>) {
     adj.compute_pattern();
-    let mut out = Vec::with_capacity(adj.layout.n_residuals);
-    let mut groups = adj.group_stats(problem);
-    for rl in &adj.layout.residuals {
-        let r = &problem.residuals[rl.index];
+    let adj = &*adj;
+    let n = adj.layout.n_residuals;
+    // h_i = (J̃ Q J̃ᵀ)_ii per scalar observation, filled block by block.
+    let mut h = vec![0.0; n];
+    let fill = |k: usize, ctx: Option<&ElimContext>, h: &mut [f64]| {
+        let rl = &adj.layout.residuals[k];
         let m = rl.m;
-        let mut h = vec![0.0; m];
-        // h_i = Σ_a Σ_b J̃_a[i,:] Q_ab J̃_b[i,:]ᵀ
-        for fa in &rl.free {
-            let ja = &adj.ev.j
-                [rl.j_offset + fa.jac_offset..rl.j_offset + fa.jac_offset + m * fa.tangent];
-            for fb in &rl.free {
-                let jb = &adj.ev.j
-                    [rl.j_offset + fb.jac_offset..rl.j_offset + fb.jac_offset + m * fb.tangent];
-                let Some(q) = adj.q_local(fa.role, fb.role) else {
-                    continue;
+        let jac = |f: &super::structure::FreeParam| {
+            &adj.ev.j[rl.j_offset + f.jac_offset..rl.j_offset + f.jac_offset + m * f.tangent]
+        };
+        for (ia, fa) in rl.free.iter().enumerate() {
+            for fb in &rl.free[ia..] {
+                // Order so that a reduced block comes first.
+                let (fa, fb) = match (fa.role, fb.role) {
+                    (Role::Eliminated(_), Role::Reduced(_)) => (fb, fa),
+                    _ => (fa, fb),
+                };
+                let factor = if std::ptr::eq(fa, fb) { 1.0 } else { 2.0 };
+                let (ja, jb) = (jac(fa), jac(fb));
+                let (ta, tb) = (fa.tangent, fb.tangent);
+                let (q, tr): (&[f64], bool) = match (fa.role, fb.role, ctx) {
+                    (Role::Reduced(a), Role::Reduced(b), _) => match adj.q_reduced_ref(a, b) {
+                        Some(v) => v,
+                        None => continue,
+                    },
+                    (Role::Reduced(c), Role::Eliminated(_), Some(ctx)) => {
+                        match ctx.cams.binary_search(&c) {
+                            Ok(i) => (ctx.qcp[i].as_slice(), false),
+                            Err(_) => continue,
+                        }
+                    }
+                    (Role::Eliminated(_), Role::Eliminated(_), Some(ctx)) => {
+                        (ctx.qpp.as_slice(), false)
+                    }
+                    _ => continue,
                 };
                 for i in 0..m {
                     let mut acc = 0.0;
-                    for p in 0..fa.tangent {
-                        let a = ja[i * fa.tangent + p];
+                    for p in 0..ta {
+                        let a = ja[i * ta + p];
                         if a == 0.0 {
                             continue;
                         }
-                        let qrow = &q[p * fb.tangent..(p + 1) * fb.tangent];
-                        acc += a * qrow
-                            .iter()
-                            .zip(&jb[i * fb.tangent..(i + 1) * fb.tangent])
-                            .map(|(x, y)| x * y)
-                            .sum::<f64>();
+                        let jrow = &jb[i * tb..(i + 1) * tb];
+                        let s: f64 = if tr {
+                            (0..tb).map(|c| q[c * ta + p] * jrow[c]).sum()
+                        } else {
+                            q[p * tb..(p + 1) * tb]
+                                .iter()
+                                .zip(jrow)
+                                .map(|(x, y)| x * y)
+                                .sum()
+                        };
+                        acc += a * s;
                     }
-                    h[i] += acc;
+                    h[rl.e_offset + i] += factor * acc;
                 }
             }
         }
+    };
+    for &k in &adj.layout.direct {
+        fill(k, None, &mut h);
+    }
+    for p in 0..adj.layout.eliminated.len() {
+        let ctx = adj.elim_context(p);
+        for &k in adj.layout.elim_residuals(p) {
+            fill(k, Some(&ctx), &mut h);
+        }
+    }
+    let mut out = Vec::with_capacity(n);
+    let mut groups = adj.group_stats(problem);
+    for rl in &adj.layout.residuals {
+        let r = &problem.residuals[rl.index];
         let sig = super::solver::sigmas_of(&r.whitening);
-        for (i, hi) in h.iter().enumerate() {
-            let ri = (1.0 - hi).clamp(0.0, 1.0);
+        for i in 0..rl.m {
+            let ri = (1.0 - h[rl.e_offset + i]).clamp(0.0, 1.0);
             let wv = adj.ev.e[rl.e_offset + i];
             let controlled = ri > 1e-9;
             let s = sig.as_ref().map(|s| s[i]);

@@ -27,7 +27,7 @@
 //! (three inverse iterations) is below 1e-12 are reported as
 //! [`AdjustError::RankDefect`], naming the blocks that carry the null-space vector.
 
-use super::dense::{atb_add, atv_add, spd_inverse};
+use super::dense::{atb_add, spd_inverse};
 use super::problem::{Problem, Whitening};
 use super::structure::{Layout, Role};
 use super::AdjustError;
@@ -88,6 +88,11 @@ pub struct IterationInfo {
     pub step_norm: f64,
     pub lambda: f64,
     pub accepted: bool,
+    /// Wall time of the phases of this iteration (s): assembly with elimination,
+    /// factorisation + solve + back-substitution, evaluation (trial and Jacobians).
+    pub assemble_s: f64,
+    pub solve_s: f64,
+    pub evaluate_s: f64,
 }
 
 /// Outcome of a solve.
@@ -384,58 +389,97 @@ fn reduced_jac<'a>(
     })
 }
 
-/// Assembles S and its right-hand side at damping λ, eliminating the eliminable blocks.
-pub(crate) fn assemble(
-    problem: &Problem,
+/// Splits `buf` into consecutive mutable pieces at the given (increasing) boundaries.
+fn split_at_boundaries<'a>(mut buf: &'a mut [f64], bounds: &[usize]) -> Vec<&'a mut [f64]> {
+    let mut out = Vec::with_capacity(bounds.len().saturating_sub(1));
+    for w in bounds.windows(2) {
+        let (a, b) = std::mem::take(&mut buf).split_at_mut(w[1] - w[0]);
+        out.push(a);
+        buf = b;
+    }
+    out
+}
+
+/// Thread-local accumulators of one assembly chunk.
+struct Partial {
+    s: Vec<f64>,
+    rhs: Vec<f64>,
+    b_red: Vec<f64>,
+    /// diag(U): the direct contributions only, for Marquardt's scaling.
+    d_red: Vec<f64>,
+}
+
+/// Direct contributions J̃_cᵀ J̃_c' and b_c of observations `range` (all observations,
+/// including those that also touch an eliminated block).
+fn assemble_direct(
     layout: &Layout,
-    offs: &ElimOffsets,
     ev: &Evaluation,
-    lambda: f64,
-) -> Result<Assembled, AdjustError> {
-    let nnz = layout.row_idx.len();
-    let n = layout.n;
-    let ne = layout.n_eliminated;
-    let mut a = Assembled {
-        s: vec![0.0; nnz],
-        rhs: vec![0.0; n],
-        b_red: vec![0.0; n],
-        b_elim: vec![0.0; ne],
-        d_red: vec![0.0; n],
-        d_elim: vec![0.0; ne],
-        vinv: vec![0.0; offs.vinv_len],
-        w: vec![0.0; offs.w_len],
-    };
+    range: std::ops::Range<usize>,
+    part: &mut Partial,
+) {
     let mut tmp = Vec::new();
-    // Direct contributions J̃_cᵀ J̃_c' and b_c of every observation (all of them).
-    for (k, rl) in layout.residuals.iter().enumerate() {
+    let mut blocks: Vec<(usize, &[f64])> = Vec::with_capacity(8);
+    for k in range {
+        let rl = &layout.residuals[k];
         let m = rl.m;
         let e = &ev.e[rl.e_offset..rl.e_offset + m];
-        let blocks: Vec<(usize, &[f64])> = reduced_jac(layout, ev, k).collect();
+        blocks.clear();
+        blocks.extend(reduced_jac(layout, ev, k));
         let mut pi = rl.pairs.0;
         for (i, &(ca, ja)) in blocks.iter().enumerate() {
             for &(cb, jb) in &blocks[i..] {
                 let (_, _, off) = layout.pair_pos[pi];
                 pi += 1;
-                add_pair(layout, &mut a.s, off, ca, cb, ja, jb, m, 1.0, &mut tmp);
+                add_pair(layout, &mut part.s, off, ca, cb, ja, jb, m, 1.0, &mut tmp);
             }
             let info = layout.reduced[ca];
-            let mut g = vec![0.0; info.size];
-            atv_add(ja, e, m, info.size, &mut g);
-            for (q, gv) in g.iter().enumerate() {
-                a.b_red[info.offset + q] -= gv;
+            let b = &mut part.b_red[info.offset..info.offset + info.size];
+            let d = &mut part.d_red[info.offset..info.offset + info.size];
+            for (r, &ev_) in e.iter().enumerate() {
+                let row = &ja[r * info.size..(r + 1) * info.size];
+                for (q, (bq, dq)) in b.iter_mut().zip(d.iter_mut()).enumerate() {
+                    *bq -= row[q] * ev_;
+                    *dq += row[q] * row[q];
+                }
             }
         }
     }
-    // Undamped diagonal of U.
-    for c in 0..n {
-        a.d_red[c] = a.s[layout.col_ptr[c + 1] - 1];
-    }
-    // Eliminated blocks: V_p, W_cp, b_p; then S −= W V⁻¹ Wᵀ.
-    for (p, info) in layout.eliminated.iter().enumerate() {
+}
+
+/// Elimination of the eliminated blocks `range`: V_p, W_cp, b_p into their slices;
+/// S −= W V⁻¹ Wᵀ and rhs −= W V⁻¹ b_p into the partial sums.
+#[allow(clippy::too_many_arguments)]
+fn assemble_eliminated(
+    problem: &Problem,
+    layout: &Layout,
+    offs: &ElimOffsets,
+    ev: &Evaluation,
+    lambda: f64,
+    range: std::ops::Range<usize>,
+    part: &mut Partial,
+    vinv_out: &mut [f64],
+    w_out: &mut [f64],
+    b_out: &mut [f64],
+    d_out: &mut [f64],
+) -> Result<(), AdjustError> {
+    let (vinv0, w0, b0) = match layout.eliminated.get(range.start) {
+        Some(info) => (
+            offs.vinv[range.start],
+            offs.w[layout.elim_cam_ptr[range.start]],
+            info.offset,
+        ),
+        None => return Ok(()),
+    };
+    let mut ys: Vec<f64> = Vec::new();
+    let mut y_off: Vec<usize> = Vec::new();
+    let mut prod: Vec<f64> = Vec::new();
+    for p in range {
+        let info = layout.eliminated[p];
         let t = info.size;
         let cams = layout.elim_cams(p);
-        let mut v = vec![0.0; t * t];
-        let mut bp = vec![0.0; t];
+        let mut v = [0.0f64; 81];
+        let v = &mut v[..t * t];
+        let bp = &mut b_out[info.offset - b0..info.offset - b0 + t];
         for &k in layout.elim_residuals(p) {
             let rl = &layout.residuals[k];
             let m = rl.m;
@@ -448,66 +492,178 @@ pub(crate) fn assemble(
                     AdjustError::Numerical("internal: eliminated block missing".into())
                 })?;
             let jp = &ev.j[rl.j_offset + fp.jac_offset..rl.j_offset + fp.jac_offset + m * t];
-            atb_add(jp, jp, m, t, t, &mut v);
-            let mut g = vec![0.0; t];
-            atv_add(jp, e, m, t, &mut g);
-            for q in 0..t {
-                bp[q] -= g[q];
+            atb_add(jp, jp, m, t, t, v);
+            for (r, &ev_) in e.iter().enumerate() {
+                for q in 0..t {
+                    bp[q] -= jp[r * t + q] * ev_;
+                }
             }
             for (c, jc) in reduced_jac(layout, ev, k) {
                 let local = cams
                     .binary_search(&c)
                     .map_err(|_| AdjustError::Numerical("internal: camera missing".into()))?;
-                let wo = offs.w[layout.elim_cam_ptr[p] + local];
+                let wo = offs.w[layout.elim_cam_ptr[p] + local] - w0;
                 let sc = layout.reduced[c].size;
-                atb_add(jc, jp, m, sc, t, &mut a.w[wo..wo + sc * t]);
+                atb_add(jc, jp, m, sc, t, &mut w_out[wo..wo + sc * t]);
             }
         }
         for q in 0..t {
-            a.d_elim[info.offset + q] = v[q * t + q];
+            d_out[info.offset - b0 + q] = v[q * t + q];
             v[q * t + q] *= 1.0 + lambda;
         }
-        let vinv = spd_inverse(&v, t).ok_or_else(|| AdjustError::RankDefect {
+        let vinv = spd_inverse(v, t).ok_or_else(|| AdjustError::RankDefect {
             blocks: vec![problem.blocks[info.param].name.clone()],
             detail: format!(
                 "its normal matrix is singular: the block is determined by too few or degenerate observations ({} observation block(s))",
                 layout.elim_residuals(p).len()
             ),
         })?;
-        a.vinv[offs.vinv[p]..offs.vinv[p] + t * t].copy_from_slice(&vinv);
-        a.b_elim[info.offset..info.offset + t].copy_from_slice(&bp);
-        // Y_c = W_c V⁻¹; S(c, c') −= Y_c W_c'ᵀ; rhs_c −= Y_c b_p.
-        let ys: Vec<Vec<f64>> = cams
-            .iter()
-            .enumerate()
-            .map(|(i, &c)| {
-                let sc = layout.reduced[c].size;
-                let wo = offs.w[layout.elim_cam_ptr[p] + i];
-                super::dense::matmul(&a.w[wo..wo + sc * t], &vinv, sc, t, t)
-            })
-            .collect();
+        let vo = offs.vinv[p] - vinv0;
+        vinv_out[vo..vo + t * t].copy_from_slice(&vinv);
+        // Y_c = W_c V⁻¹.
+        ys.clear();
+        y_off.clear();
+        for (i, &c) in cams.iter().enumerate() {
+            let sc = layout.reduced[c].size;
+            let wo = offs.w[layout.elim_cam_ptr[p] + i] - w0;
+            y_off.push(ys.len());
+            let w = &w_out[wo..wo + sc * t];
+            for r in 0..sc {
+                for l in 0..t {
+                    ys.push((0..t).map(|k| w[r * t + k] * vinv[k * t + l]).sum());
+                }
+            }
+        }
+        let bp = &b_out[info.offset - b0..info.offset - b0 + t];
         let mut pi = layout.elim_pairs[p].0;
         for (i, &ca) in cams.iter().enumerate() {
             let sa = layout.reduced[ca].size;
+            let y = &ys[y_off[i]..y_off[i] + sa * t];
             for (jj, &cb) in cams.iter().enumerate().skip(i) {
                 let sb = layout.reduced[cb].size;
-                let wo = offs.w[layout.elim_cam_ptr[p] + jj];
-                let prod = super::dense::matmul_bt(&ys[i], &a.w[wo..wo + sb * t], sa, t, sb);
+                let wo = offs.w[layout.elim_cam_ptr[p] + jj] - w0;
+                let w = &w_out[wo..wo + sb * t];
+                // prod = Y_a W_bᵀ (sa × sb).
+                prod.clear();
+                prod.resize(sa * sb, 0.0);
+                for r in 0..sa {
+                    for c in 0..sb {
+                        prod[r * sb + c] = (0..t).map(|k| y[r * t + k] * w[c * t + k]).sum();
+                    }
+                }
                 let (_, _, off) = layout.pair_pos[pi];
                 pi += 1;
-                add_dense(layout, &mut a.s, off, ca, cb, &prod, -1.0);
+                add_dense(layout, &mut part.s, off, ca, cb, &prod, -1.0);
             }
             let oa = layout.reduced[ca].offset;
             for q in 0..sa {
-                let y = &ys[i][q * t..(q + 1) * t];
-                a.rhs[oa + q] -= y.iter().zip(&bp).map(|(x, y)| x * y).sum::<f64>();
+                part.rhs[oa + q] -= (0..t).map(|k| y[q * t + k] * bp[k]).sum::<f64>();
             }
         }
     }
+    Ok(())
+}
+
+/// Assembles S and its right-hand side at damping λ, eliminating the eliminable blocks.
+/// Observations and eliminated blocks are processed in parallel chunks with
+/// thread-local sums of S.
+pub(crate) fn assemble(
+    problem: &Problem,
+    layout: &Layout,
+    offs: &ElimOffsets,
+    ev: &Evaluation,
+    lambda: f64,
+) -> Result<Assembled, AdjustError> {
+    let nnz = layout.row_idx.len();
+    let n = layout.n;
+    let ne = layout.n_eliminated;
+    let nel = layout.eliminated.len();
+    let nres = layout.residuals.len();
+    let threads = rayon::current_num_threads().max(1);
+    let mut a = Assembled {
+        s: vec![0.0; nnz],
+        rhs: vec![0.0; n],
+        b_red: vec![0.0; n],
+        b_elim: vec![0.0; ne],
+        d_red: vec![0.0; n],
+        d_elim: vec![0.0; ne],
+        vinv: vec![0.0; offs.vinv_len],
+        w: vec![0.0; offs.w_len],
+    };
+    let chunks = threads;
+    let res_bounds: Vec<usize> = (0..=chunks).map(|i| i * nres / chunks).collect();
+    let el_bounds: Vec<usize> = (0..=chunks).map(|i| i * nel / chunks).collect();
+    let at =
+        |p: usize, f: &dyn Fn(usize) -> usize, total: usize| if p < nel { f(p) } else { total };
+    let vb: Vec<usize> = el_bounds
+        .iter()
+        .map(|&p| at(p, &|p| offs.vinv[p], offs.vinv_len))
+        .collect();
+    let wb: Vec<usize> = el_bounds
+        .iter()
+        .map(|&p| at(p, &|p| offs.w[layout.elim_cam_ptr[p]], offs.w_len))
+        .collect();
+    let bb: Vec<usize> = el_bounds
+        .iter()
+        .map(|&p| at(p, &|p| layout.eliminated[p].offset, ne))
+        .collect();
+    let mut d_elim = vec![0.0; ne];
+    let vinv_parts = split_at_boundaries(&mut a.vinv, &vb);
+    let w_parts = split_at_boundaries(&mut a.w, &wb);
+    let b_parts = split_at_boundaries(&mut a.b_elim, &bb);
+    let d_parts = split_at_boundaries(&mut d_elim, &bb);
+    let jobs: Vec<_> = (0..chunks)
+        .zip(vinv_parts)
+        .zip(w_parts)
+        .zip(b_parts)
+        .zip(d_parts)
+        .map(|((((i, v), w), b), d)| (i, v, w, b, d))
+        .collect();
+    let partials: Result<Vec<Partial>, AdjustError> = jobs
+        .into_par_iter()
+        .map(|(i, vinv_out, w_out, b_out, d_out)| {
+            let mut part = Partial {
+                s: vec![0.0; nnz],
+                rhs: vec![0.0; n],
+                b_red: vec![0.0; n],
+                d_red: vec![0.0; n],
+            };
+            assemble_direct(layout, ev, res_bounds[i]..res_bounds[i + 1], &mut part);
+            assemble_eliminated(
+                problem,
+                layout,
+                offs,
+                ev,
+                lambda,
+                el_bounds[i]..el_bounds[i + 1],
+                &mut part,
+                vinv_out,
+                w_out,
+                b_out,
+                d_out,
+            )?;
+            Ok(part)
+        })
+        .collect();
+    let partials = partials?;
+    for part in &partials {
+        for (x, y) in a.d_red.iter_mut().zip(&part.d_red) {
+            *x += y;
+        }
+        for (x, y) in a.s.iter_mut().zip(&part.s) {
+            *x += y;
+        }
+        for (x, y) in a.rhs.iter_mut().zip(&part.rhs) {
+            *x += y;
+        }
+        for (x, y) in a.b_red.iter_mut().zip(&part.b_red) {
+            *x += y;
+        }
+    }
+    a.d_elim = d_elim;
     for c in 0..n {
         a.rhs[c] += a.b_red[c];
-        let d = layout.col_ptr[c + 1] - 1;
-        a.s[d] += lambda * a.d_red[c];
+        a.s[layout.col_ptr[c + 1] - 1] += lambda * a.d_red[c];
     }
     Ok(a)
 }
@@ -813,7 +969,9 @@ pub fn solve(
     let mut checked = false;
     for it in 1..=opts.max_iterations {
         iterations = it;
+        let t_asm = std::time::Instant::now();
         let a = assemble(problem, &layout, &offs, &ev, lambda)?;
+        let assemble_s = t_asm.elapsed().as_secs_f64();
         let grad_inf = a
             .b_red
             .iter()
@@ -838,7 +996,10 @@ pub fn solve(
             }
             checked = true;
         }
+        let t_solve = std::time::Instant::now();
         let (dc, dp) = solve_step(problem, &layout, &offs, &fac, &a)?;
+        let solve_s = t_solve.elapsed().as_secs_f64();
+        let t_eval = std::time::Instant::now();
         let step_norm = dc.iter().chain(&dp).map(|v| v * v).sum::<f64>().sqrt();
         // Predicted reduction ½ δᵀ(λ D δ + b).
         let pred: f64 = 0.5
@@ -875,12 +1036,17 @@ pub fn solve(
             step_norm,
             lambda,
             accepted,
+            assemble_s,
+            solve_s,
+            evaluate_s: 0.0,
         };
-        progress(&info);
-        history.push(info);
+        let mut info = info;
         if accepted {
             let old_cost = ev.cost;
             ev = evaluate(problem, &layout, true, opts.robust)?;
+            info.evaluate_s = t_eval.elapsed().as_secs_f64();
+            progress(&info);
+            history.push(info);
             if lambda > 0.0 {
                 let rho = if pred > 0.0 {
                     (old_cost - new_cost) / pred
@@ -904,6 +1070,9 @@ pub fn solve(
                 break;
             }
         } else {
+            info.evaluate_s = t_eval.elapsed().as_secs_f64();
+            progress(&info);
+            history.push(info);
             rollback(problem, saved);
             if lambda == 0.0 {
                 lambda = 1e-4;

@@ -1,0 +1,118 @@
+//! Collinearity (the frame camera's sensor model), CONVENTIONS.md "Collinearity":
+//!
+//! p = Rᵀ (P − X), R = R_c^l(ω, φ, κ) = R1(ω) R2(φ) R3(κ),
+//! x = x0 − c · p_x / p_z,  y = y0 − c · p_y / p_z   (mm, camera frame),
+//!
+//! with the projection centre X^l and attitude (ω, φ, κ) in one exterior-orientation
+//! block `[X, Y, Z, ω, φ, κ]` (m, rad) and the ground point P^l in a block `[E, N, U]`
+//! (m). The misclosure is e = (x(X, Γ, P) − x_obs, y(…) − y_obs).
+//!
+//! Jacobians: with u = (−c/p_z)(1, 0, −p_x/p_z) and w = (−c/p_z)(0, 1, −p_y/p_z),
+//! ∂x/∂P = uᵀ Rᵀ, ∂x/∂X = −uᵀ Rᵀ, ∂x/∂Γ_k = uᵀ (∂R/∂Γ_k)ᵀ (P − X), and likewise for y.
+
+use super::rotation_derivatives::opk_with_derivatives;
+use crate::adjust::Model;
+use nalgebra::Vector3;
+
+/// One image measurement (x, y) in mm of a camera with principal distance c and principal point (x0, y0).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Collinearity {
+    pub x_mm: f64,
+    pub y_mm: f64,
+    pub c_mm: f64,
+    pub x0_mm: f64,
+    pub y0_mm: f64,
+}
+
+impl Collinearity {
+    /// The image coordinates (mm) of `point` seen from exterior orientation `eo`.
+    pub fn project(&self, eo: &[f64], point: &[f64]) -> Option<(f64, f64)> {
+        let (r, _) = opk_with_derivatives(eo[3], eo[4], eo[5]);
+        let d = Vector3::new(point[0] - eo[0], point[1] - eo[1], point[2] - eo[2]);
+        let p = r.transpose() * d;
+        if p[2].abs() < 1e-12 {
+            return None;
+        }
+        Some((
+            self.x0_mm - self.c_mm * p[0] / p[2],
+            self.y0_mm - self.c_mm * p[1] / p[2],
+        ))
+    }
+}
+
+impl Model for Collinearity {
+    fn residual_count(&self) -> usize {
+        2
+    }
+
+    fn evaluate(&self, params: &[&[f64]], residuals: &mut [f64], jacobians: Option<&mut [f64]>) {
+        let (eo, pt) = (params[0], params[1]);
+        let (r, dr) = opk_with_derivatives(eo[3], eo[4], eo[5]);
+        let d = Vector3::new(pt[0] - eo[0], pt[1] - eo[1], pt[2] - eo[2]);
+        let p = r.transpose() * d;
+        let c = self.c_mm;
+        let iz = 1.0 / p[2];
+        residuals[0] = self.x0_mm - c * p[0] * iz - self.x_mm;
+        residuals[1] = self.y0_mm - c * p[1] * iz - self.y_mm;
+        let Some(j) = jacobians else { return };
+        // Rows of ∂(x, y)/∂p.
+        let u = Vector3::new(-c * iz, 0.0, c * p[0] * iz * iz);
+        let w = Vector3::new(0.0, -c * iz, c * p[1] * iz * iz);
+        // ∂/∂P = (u, w)ᵀ Rᵀ: rows are R u, R w.
+        let ru = r * u;
+        let rw = r * w;
+        let (je, jp) = j.split_at_mut(12);
+        for k in 0..3 {
+            jp[k] = ru[k];
+            jp[3 + k] = rw[k];
+            je[k] = -ru[k];
+            je[6 + k] = -rw[k];
+        }
+        for k in 0..3 {
+            let dp = dr[k].transpose() * d;
+            je[3 + k] = u.dot(&dp);
+            je[9 + k] = w.dot(&dp);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::adjust::check_jacobians;
+
+    #[test]
+    fn every_jacobian_matches_central_differences_at_a_tilted_camera() {
+        let m = Collinearity {
+            x_mm: 12.0,
+            y_mm: -40.0,
+            c_mm: 150.0,
+            x0_mm: 0.01,
+            y0_mm: -0.02,
+        };
+        let eo = [100.0, -50.0, 1250.0, 0.05, -0.08, 2.3];
+        let pt = [180.0, 30.0, 40.0];
+        let rep = check_jacobians(&m, &[&eo, &pt], 1e-6);
+        assert!(rep.max_error < 1e-6, "{rep:?}");
+    }
+
+    #[test]
+    fn a_nadir_camera_sees_a_point_below_it_at_the_principal_point() {
+        let m = Collinearity {
+            x_mm: 0.0,
+            y_mm: 0.0,
+            c_mm: 150.0,
+            x0_mm: 0.0,
+            y0_mm: 0.0,
+        };
+        let (x, y) = m
+            .project(&[10.0, 20.0, 1200.0, 0.0, 0.0, 0.0], &[10.0, 20.0, 0.0])
+            .unwrap();
+        assert!(x.abs() < 1e-12 && y.abs() < 1e-12);
+        // A point 120 m east at 1200 m below: x = −c p_x/p_z = −150 · 120 / −1200 = 15 mm.
+        let (x, _) = m
+            .project(&[0.0, 0.0, 1200.0, 0.0, 0.0, 0.0], &[120.0, 0.0, 0.0])
+            .unwrap();
+        assert!((x - 15.0).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,6 @@
+//! Observation models: pure functions with analytic Jacobians, in the conventions of
+//! `CONVENTIONS.md`. Each implements [`crate::adjust::Model`]; each module's docs state
+//! the exact form coded.
+
+pub mod collinearity;
+pub mod rotation_derivatives;
