@@ -6,9 +6,10 @@
 //! GNSS-like prior on every projection centre fixes the datum. Starting values are
 //! perturbed from the truth.
 //!
-//! Run: `cargo run --release --example bench_lsq -- CAMERAS [ITERATIONS] [--no-stats]`
+//! Run: `cargo run --release --example bench_lsq -- CAMERAS [ITERATIONS] [--no-stats] [--export FILE]`
 //! (e.g. 1000, 10000). Prints the time per iteration, the σ/reliability pass and the
-//! peak resident memory; asserts nothing about time.
+//! peak resident memory; asserts nothing about time. `--export` writes the same problem
+//! as text for `tools/ceres_compare/run.sh` (Ceres' sparse Schur solver on it).
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -52,6 +53,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .transpose()?
         .unwrap_or(3);
     let stats = !args.iter().any(|a| a == "--no-stats");
+    let export = args
+        .iter()
+        .position(|a| a == "--export")
+        .and_then(|i| args.get(i + 1))
+        .cloned();
+    let mut text = String::new();
     let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
     let t0 = Instant::now();
 
@@ -87,6 +94,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     }
                 })
                 .collect();
+            if export.is_some() {
+                text += &format!(
+                    "C {}\n",
+                    start
+                        .iter()
+                        .chain(cams[i].iter())
+                        .map(|v| format!("{v:.17e}"))
+                        .collect::<Vec<_>>()
+                        .join(" ")
+                );
+            }
             prob.add_block(format!("image {i}"), &start)
         })
         .collect::<Result<_, _>>()?;
@@ -140,6 +158,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             p[2] + 1.0 * rng.normal(),
         ];
         let pid = prob.add_block(format!("point {n_pts}"), &start)?;
+        if export.is_some() {
+            text += &format!("P {:.17e} {:.17e} {:.17e}\n", start[0], start[1], start[2]);
+        }
         prob.set_eliminable(pid, true)?;
         for &(_, j) in &near {
             let model = Collinearity {
@@ -157,6 +178,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 y_mm: y + 0.005 * rng.normal(),
                 ..model
             };
+            if export.is_some() {
+                text += &format!("O {j} {n_pts} {:.17e} {:.17e}\n", obs.x_mm, obs.y_mm);
+            }
             prob.add_residual(
                 "image coordinates",
                 n_img as u64,
@@ -174,6 +198,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         t0.elapsed().as_secs_f64()
     );
 
+    if let Some(path) = &export {
+        std::fs::write(path, &text)?;
+        println!("wrote the problem to {path}");
+    }
     let opts = SolverOptions {
         max_iterations: iters,
         initial_lambda: 0.0,

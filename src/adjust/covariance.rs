@@ -14,14 +14,13 @@
 //! Cofactors are in the tangent space of each block (its own components for plain blocks).
 
 use super::dense::{matmul, matmul_at};
+use super::factor::{Factor, Factoriser, SelectedInverse};
 use super::problem::{ParamId, Problem};
 use super::solver::{
-    assemble, evaluate, solve_many, use_schur, Assembled, ElimOffsets, Evaluation, Factoriser,
-    SolverOptions,
+    assemble, evaluate, use_schur, Assembled, ElimOffsets, Evaluation, SolverOptions,
 };
 use super::structure::{Layout, Role};
 use super::AdjustError;
-use faer::sparse::linalg::solvers::Llt;
 use std::collections::{HashMap, HashSet};
 
 /// Per observation group: number of observations, vᵀPv, redundancy and σ̂0.
@@ -40,7 +39,9 @@ pub struct Adjusted {
     pub(crate) layout: Layout,
     pub(crate) offs: ElimOffsets,
     pub(crate) assembled: Assembled,
-    pub(crate) llt: Option<Llt<usize, f64>>,
+    fac: Factoriser,
+    factor: Option<Factor>,
+    selinv: Option<SelectedInverse>,
     pub(crate) ev: Evaluation,
     /// Reduced inverse entries computed so far: (a, b) → size_a × size_b row-major.
     cache: HashMap<(usize, usize), Vec<f64>>,
@@ -56,15 +57,16 @@ impl Adjusted {
     pub fn new(problem: &Problem, opts: &SolverOptions) -> Result<Self, AdjustError> {
         let layout = Layout::build(problem, use_schur(problem, opts))?;
         let offs = ElimOffsets::new(&layout);
-        let fac = Factoriser::new(&layout)?;
+        let fac = Factoriser::new(layout.n, &layout.col_ptr, &layout.row_idx)
+            .map_err(AdjustError::Numerical)?;
         let ev = evaluate(problem, &layout, true, opts.robust)?;
         let assembled = assemble(problem, &layout, &offs, &ev, 0.0)?;
-        let llt = if layout.n > 0 {
-            let llt = fac.factor(&assembled.s).ok_or_else(|| {
+        let factor = if layout.n > 0 {
+            let f = fac.factor(&assembled.s).ok_or_else(|| {
                 super::solver::diagnose_defect(problem, &layout, &fac, &assembled.s)
             })?;
-            super::solver::check_conditioning(problem, &layout, &llt, &assembled.s)?;
-            Some(llt)
+            super::solver::check_conditioning(problem, &layout, &fac, &f, &assembled.s)?;
+            Some(f)
         } else {
             None
         };
@@ -81,7 +83,9 @@ impl Adjusted {
             layout,
             offs,
             assembled,
-            llt,
+            fac,
+            factor,
+            selinv: None,
             ev,
             cache: HashMap::new(),
             observations,
@@ -92,14 +96,35 @@ impl Adjusted {
         })
     }
 
-    /// Computes the reduced-inverse blocks for the given pairs (in batches of columns).
+    /// Computes the reduced-inverse blocks for the given pairs: from the selected inverse
+    /// where the pair lies on the factor's pattern (always so for S's own pattern), by
+    /// solves with batches of unit columns otherwise.
     fn compute_reduced(&mut self, pairs: &HashSet<(usize, usize)>) {
-        let Some(llt) = &self.llt else { return };
+        let Some(factor) = &self.factor else { return };
+        if self.selinv.is_none() {
+            self.selinv = self.fac.selected_inverse(factor);
+        }
         let n = self.layout.n;
         let mut by_col: HashMap<usize, Vec<usize>> = HashMap::new();
         for &(a, b) in pairs {
-            if !self.cache.contains_key(&(a, b)) {
-                by_col.entry(b).or_default().push(a);
+            if self.cache.contains_key(&(a, b)) {
+                continue;
+            }
+            let (ia, ib) = (self.layout.reduced[a], self.layout.reduced[b]);
+            let from_selinv = self.selinv.as_ref().and_then(|z| {
+                let mut blk = vec![0.0; ia.size * ib.size];
+                for p in 0..ia.size {
+                    for q in 0..ib.size {
+                        blk[p * ib.size + q] = z.get(ia.offset + p, ib.offset + q)?;
+                    }
+                }
+                Some(blk)
+            });
+            match from_selinv {
+                Some(blk) => {
+                    self.cache.insert((a, b), blk);
+                }
+                None => by_col.entry(b).or_default().push(a),
             }
         }
         let mut cols: Vec<usize> = by_col.keys().copied().collect();
@@ -127,7 +152,7 @@ impl Adjusted {
                     k += 1;
                 }
             }
-            let x = solve_many(llt, n, &rhs, width);
+            let x = self.fac.solve(factor, &rhs, width);
             for (bi, &b) in batch.iter().enumerate() {
                 let ib = self.layout.reduced[b];
                 for &a in &by_col[&b] {

@@ -13,6 +13,7 @@
 
 pub mod covariance;
 mod dense;
+mod factor;
 pub mod jacobian_check;
 pub mod problem;
 pub mod reliability;

@@ -28,12 +28,10 @@
 //! [`AdjustError::RankDefect`], naming the blocks that carry the null-space vector.
 
 use super::dense::{atb_add, spd_inverse};
+pub(crate) use super::factor::{Factor, Factoriser};
 use super::problem::{Problem, Whitening};
 use super::structure::{Layout, Role};
 use super::AdjustError;
-use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
-use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
-use faer::{Mat, Side};
 use rayon::prelude::*;
 
 /// Linear solver choice.
@@ -668,60 +666,6 @@ pub(crate) fn assemble(
     Ok(a)
 }
 
-/// The symbolic structure of S, analysed once per solve.
-pub(crate) struct Factoriser {
-    pub sym: SymbolicSparseColMat<usize>,
-    pub llt: Option<SymbolicLlt<usize>>,
-}
-
-impl Factoriser {
-    pub fn new(layout: &Layout) -> Result<Self, AdjustError> {
-        let n = layout.n;
-        let sym = SymbolicSparseColMat::<usize>::new_checked(
-            n,
-            n,
-            layout.col_ptr.clone(),
-            None,
-            layout.row_idx.clone(),
-        );
-        let llt = if n > 0 {
-            Some(
-                SymbolicLlt::try_new(sym.as_ref(), Side::Upper).map_err(|e| {
-                    AdjustError::Numerical(format!("symbolic Cholesky failed: {e:?}"))
-                })?,
-            )
-        } else {
-            None
-        };
-        Ok(Factoriser { sym, llt })
-    }
-
-    /// Numeric factorisation of S with values `s`; None if not positive definite.
-    pub fn factor(&self, s: &[f64]) -> Option<Llt<usize, f64>> {
-        let llt = self.llt.as_ref()?;
-        Llt::try_new_with_symbolic(
-            llt.clone(),
-            SparseColMatRef::new(self.sym.as_ref(), s),
-            Side::Upper,
-        )
-        .ok()
-    }
-}
-
-/// Solves with a factorisation for a block of right-hand sides (n × k, column-major).
-pub(crate) fn solve_many(llt: &Llt<usize, f64>, n: usize, rhs: &[f64], k: usize) -> Vec<f64> {
-    use faer::linalg::solvers::Solve;
-    let mut m = Mat::<f64>::from_fn(n, k, |i, j| rhs[j * n + i]);
-    llt.solve_in_place(m.as_mut());
-    let mut out = vec![0.0; n * k];
-    for j in 0..k {
-        for i in 0..n {
-            out[j * n + i] = m[(i, j)];
-        }
-    }
-    out
-}
-
 /// Names of the blocks that carry a (near) null vector x of S (Jacobi-scaled).
 fn blocks_of_vector(problem: &Problem, layout: &Layout, x: &[f64]) -> Vec<String> {
     let norms: Vec<f64> = layout
@@ -747,7 +691,12 @@ fn blocks_of_vector(problem: &Problem, layout: &Layout, x: &[f64]) -> Vec<String
 
 /// Smallest eigenvalue (and vector) of the Jacobi-scaled S by inverse iteration on a
 /// factorisation of S + shift·diag(S).
-fn smallest_scaled_eigen(layout: &Layout, llt: &Llt<usize, f64>, s: &[f64]) -> (f64, Vec<f64>) {
+fn smallest_scaled_eigen(
+    layout: &Layout,
+    fac: &Factoriser,
+    f: &Factor,
+    s: &[f64],
+) -> (f64, Vec<f64>) {
     let n = layout.n;
     let d: Vec<f64> = (0..n)
         .map(|c| s[layout.col_ptr[c + 1] - 1].max(f64::MIN_POSITIVE).sqrt())
@@ -762,7 +711,7 @@ fn smallest_scaled_eigen(layout: &Layout, llt: &Llt<usize, f64>, s: &[f64]) -> (
         x.iter_mut().for_each(|v| *v /= nx);
         // y = S̃⁻¹ x = D S⁻¹ D x.
         let rhs: Vec<f64> = x.iter().zip(&d).map(|(a, b)| a * b).collect();
-        let y = solve_many(llt, n, &rhs, 1);
+        let y = fac.solve(f, &rhs, 1);
         let y: Vec<f64> = y.iter().zip(&d).map(|(a, b)| a * b).collect();
         let ny = y.iter().map(|v| v * v).sum::<f64>().sqrt();
         lam = if ny.is_finite() && ny > 0.0 {
@@ -809,8 +758,8 @@ pub(crate) fn diagnose_defect(
         reg[layout.col_ptr[c + 1] - 1] *= 1.0 + 1e-9;
     }
     match fac.factor(&reg) {
-        Some(llt) => {
-            let (lam, x) = smallest_scaled_eigen(layout, &llt, &reg);
+        Some(f) => {
+            let (lam, x) = smallest_scaled_eigen(layout, fac, &f, &reg);
             AdjustError::RankDefect {
                 blocks: blocks_of_vector(problem, layout, &x),
                 detail: format!(
@@ -833,13 +782,14 @@ pub(crate) fn diagnose_defect(
 pub(crate) fn check_conditioning(
     problem: &Problem,
     layout: &Layout,
-    llt: &Llt<usize, f64>,
+    fac: &Factoriser,
+    f: &Factor,
     s: &[f64],
 ) -> Result<(), AdjustError> {
     if layout.n == 0 {
         return Ok(());
     }
-    let (lam, x) = smallest_scaled_eigen(layout, llt, s);
+    let (lam, x) = smallest_scaled_eigen(layout, fac, f, s);
     if lam < 1e-12 {
         return Err(AdjustError::RankDefect {
             blocks: blocks_of_vector(problem, layout, &x),
@@ -860,10 +810,10 @@ pub(crate) fn solve_step(
     a: &Assembled,
 ) -> Result<(Vec<f64>, Vec<f64>), AdjustError> {
     let dc = if layout.n > 0 {
-        let llt = fac
+        let f = fac
             .factor(&a.s)
             .ok_or_else(|| diagnose_defect(problem, layout, fac, &a.s))?;
-        solve_many(&llt, layout.n, &a.rhs, 1)
+        fac.solve(&f, &a.rhs, 1)
     } else {
         Vec::new()
     };
@@ -957,7 +907,8 @@ pub fn solve(
     let schur = use_schur(problem, opts);
     let layout = Layout::build(problem, schur)?;
     let offs = ElimOffsets::new(&layout);
-    let fac = Factoriser::new(&layout)?;
+    let fac = Factoriser::new(layout.n, &layout.col_ptr, &layout.row_idx)
+        .map_err(AdjustError::Numerical)?;
     let mut ev = evaluate(problem, &layout, true, opts.robust)?;
     let initial_cost = ev.cost;
     let mut lambda = opts.initial_lambda;
@@ -991,7 +942,7 @@ pub fn solve(
                 a.clone_values()
             };
             match fac.factor(&undamped.s) {
-                Some(llt) => check_conditioning(problem, &layout, &llt, &undamped.s)?,
+                Some(f) => check_conditioning(problem, &layout, &fac, &f, &undamped.s)?,
                 None => return Err(diagnose_defect(problem, &layout, &fac, &undamped.s)),
             }
             checked = true;

@@ -1,0 +1,343 @@
+//! The sparse Cholesky factorisation of the reduced normal matrix S and its *selected
+//! inverse*.
+//!
+//! faer computes a fill-reducing ordering P (AMD) and a supernodal factor
+//! P S Pᵀ = L Lᵀ; the symbolic analysis is done once per solve, the numeric
+//! factorisation every iteration.
+//!
+//! **Selected inversion** (Takahashi's equations, in supernodal form): the entries of
+//! Z = S⁻¹ on the pattern of L — which contains the pattern of S — follow from Z L = L⁻ᵀ.
+//! For a supernode J with diagonal block L_JJ and below-diagonal rows R (block L_RJ),
+//! with L̂ = L_RJ L_JJ⁻¹, processed from the last supernode to the first:
+//!
+//! ```text
+//! Z_RJ = −Z_RR L̂          (rows R of the columns of J)
+//! Z_JJ = (L_JJ L_JJᵀ)⁻¹ − L̂ᵀ Z_RJ
+//! ```
+//!
+//! Z_RR lies on the pattern of later supernodes (R is a clique of the filled graph), so
+//! every entry needed is already known. The cost is of the order of the factorisation,
+//! instead of n solves for the columns of S⁻¹.
+
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::triangular_solve::{
+    solve_lower_triangular_in_place, solve_upper_triangular_in_place,
+};
+use faer::sparse::linalg::cholesky::supernodal::SupernodalLltRef;
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky,
+    SymbolicCholeskyRaw, SymmetricOrdering,
+};
+use faer::sparse::linalg::SupernodalThreshold;
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
+use faer::{Conj, Mat, Side};
+
+/// Symbolic analysis of S (pattern fixed for a solve).
+pub(crate) struct Factoriser {
+    sym: SymbolicSparseColMat<usize>,
+    chol: Option<SymbolicCholesky<usize>>,
+    n: usize,
+}
+
+/// Numeric values of a factor L.
+pub(crate) struct Factor {
+    values: Vec<f64>,
+}
+
+impl Factoriser {
+    pub fn new(n: usize, col_ptr: &[usize], row_idx: &[usize]) -> Result<Self, String> {
+        let sym = SymbolicSparseColMat::<usize>::new_checked(
+            n,
+            n,
+            col_ptr.to_vec(),
+            None,
+            row_idx.to_vec(),
+        );
+        let chol = if n > 0 {
+            let params = CholeskySymbolicParams {
+                supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
+                ..Default::default()
+            };
+            Some(
+                factorize_symbolic_cholesky(
+                    sym.as_ref(),
+                    Side::Upper,
+                    SymmetricOrdering::Amd,
+                    params,
+                )
+                .map_err(|e| format!("symbolic Cholesky failed: {e:?}"))?,
+            )
+        } else {
+            None
+        };
+        Ok(Factoriser { sym, chol, n })
+    }
+
+    /// Numeric factorisation of S (upper-triangular values in the pattern); None if S is
+    /// not numerically positive definite.
+    pub fn factor(&self, s: &[f64]) -> Option<Factor> {
+        let chol = self.chol.as_ref()?;
+        let par = faer::get_global_parallelism();
+        let mut values = vec![0.0; chol.len_val()];
+        let mut mem =
+            MemBuffer::try_new(chol.factorize_numeric_llt_scratch::<f64>(par, Default::default()))
+                .ok()?;
+        chol.factorize_numeric_llt(
+            &mut values,
+            SparseColMatRef::new(self.sym.as_ref(), s),
+            Side::Upper,
+            Default::default(),
+            par,
+            MemStack::new(&mut mem),
+            Default::default(),
+        )
+        .ok()?;
+        if values.iter().any(|v| !v.is_finite()) {
+            return None;
+        }
+        Some(Factor { values })
+    }
+
+    /// Solves S X = B for k right-hand sides (column-major n × k).
+    pub fn solve(&self, f: &Factor, rhs: &[f64], k: usize) -> Vec<f64> {
+        let n = self.n;
+        let Some(chol) = &self.chol else {
+            return Vec::new();
+        };
+        let par = faer::get_global_parallelism();
+        let mut m = Mat::<f64>::from_fn(n, k, |i, j| rhs[j * n + i]);
+        let llt = LltRef::<usize, f64>::new(chol, &f.values);
+        if let Ok(mut mem) = MemBuffer::try_new(chol.solve_in_place_scratch::<f64>(k, par)) {
+            llt.solve_in_place_with_conj(Conj::No, m.as_mut(), par, MemStack::new(&mut mem));
+        } else {
+            return vec![f64::NAN; n * k];
+        }
+        let mut out = vec![0.0; n * k];
+        for j in 0..k {
+            for i in 0..n {
+                out[j * n + i] = m[(i, j)];
+            }
+        }
+        out
+    }
+
+    /// The selected inverse of S: Z = S⁻¹ on the pattern of the factor.
+    pub fn selected_inverse(&self, f: &Factor) -> Option<SelectedInverse> {
+        let chol = self.chol.as_ref()?;
+        let SymbolicCholeskyRaw::Supernodal(sn) = chol.raw() else {
+            return None;
+        };
+        let l = SupernodalLltRef::<usize, f64>::new(sn, &f.values);
+        let nsup = sn.n_supernodes();
+        let n = self.n;
+        // Supernode of each (permuted) column.
+        let mut sup_of = vec![0usize; n];
+        for s in 0..nsup {
+            let node = l.supernode(s);
+            let k = node.val().ncols();
+            sup_of[node.start()..node.start() + k].fill(s);
+        }
+        let val_ptr = sn.col_ptr_for_val().to_vec();
+        let mut z = vec![0.0; f.values.len()];
+        for s in (0..nsup).rev() {
+            let node = l.supernode(s);
+            let lv = node.val();
+            let k = lv.ncols();
+            let pattern = node.pattern();
+            let r = pattern.len();
+            let ljj = lv.get(..k, ..k);
+            // M = L_JJ⁻¹ (lower) and the diagonal term (L_JJ L_JJᵀ)⁻¹ = Mᵀ M.
+            let mut minv = Mat::<f64>::identity(k, k);
+            solve_lower_triangular_in_place(ljj, minv.as_mut(), faer::Par::Seq);
+            let mut zjj = minv.transpose() * &minv;
+            if r > 0 {
+                // L̂ = L_RJ L_JJ⁻¹, i.e. L̂ᵀ = L_JJ⁻ᵀ L_RJᵀ.
+                let mut lhat_t = lv.get(k.., ..).transpose().to_owned();
+                solve_upper_triangular_in_place(ljj.transpose(), lhat_t.as_mut(), faer::Par::Seq);
+                // Z_RR from later supernodes.
+                let mut zrr = Mat::<f64>::zeros(r, r);
+                for b in 0..r {
+                    let col = pattern[b];
+                    let s2 = sup_of[col];
+                    let node2 = l.supernode(s2);
+                    let (st2, k2, pat2) = (node2.start(), node2.val().ncols(), node2.pattern());
+                    let nrows2 = k2 + pat2.len();
+                    let base = val_ptr[s2] + (col - st2) * nrows2;
+                    let mut p2 = 0;
+                    for a in b..r {
+                        let row = pattern[a];
+                        let idx = if row < st2 + k2 {
+                            row - st2
+                        } else {
+                            while p2 < pat2.len() && pat2[p2] < row {
+                                p2 += 1;
+                            }
+                            if p2 >= pat2.len() || pat2[p2] != row {
+                                return None;
+                            }
+                            k2 + p2
+                        };
+                        let v = z[base + idx];
+                        zrr[(a, b)] = v;
+                        zrr[(b, a)] = v;
+                    }
+                }
+                let lhat = lhat_t.transpose().to_owned();
+                let zrj = -(&zrr * &lhat);
+                zjj -= &lhat_t * &zrj;
+                let nrows = k + r;
+                let base = val_ptr[s];
+                for j in 0..k {
+                    for i in 0..r {
+                        z[base + j * nrows + k + i] = zrj[(i, j)];
+                    }
+                }
+            }
+            let nrows = k + r;
+            let base = val_ptr[s];
+            for j in 0..k {
+                for i in 0..k {
+                    z[base + j * nrows + i] = zjj[(i, j)];
+                }
+            }
+        }
+        let (fwd, inv) = match chol.perm() {
+            Some(p) => {
+                let (f, i) = p.arrays();
+                (f.to_vec(), i.to_vec())
+            }
+            None => ((0..n).collect(), (0..n).collect()),
+        };
+        Some(SelectedInverse {
+            z,
+            sup_of,
+            val_ptr,
+            starts: (0..nsup).map(|s| l.supernode(s).start()).collect(),
+            ncols: (0..nsup).map(|s| l.supernode(s).val().ncols()).collect(),
+            patterns: (0..nsup)
+                .map(|s| l.supernode(s).pattern().to_vec())
+                .collect(),
+            fwd,
+            inv,
+        })
+    }
+}
+
+/// Entries of S⁻¹ on the pattern of the factor.
+pub(crate) struct SelectedInverse {
+    z: Vec<f64>,
+    sup_of: Vec<usize>,
+    val_ptr: Vec<usize>,
+    starts: Vec<usize>,
+    ncols: Vec<usize>,
+    patterns: Vec<Vec<usize>>,
+    #[allow(dead_code)]
+    fwd: Vec<usize>,
+    inv: Vec<usize>,
+}
+
+impl SelectedInverse {
+    /// (S⁻¹)_ij for original indices i, j, if on the factor's pattern.
+    pub fn get(&self, i: usize, j: usize) -> Option<f64> {
+        let (pi, pj) = (self.inv[i], self.inv[j]);
+        let (row, col) = if pi >= pj { (pi, pj) } else { (pj, pi) };
+        let s = self.sup_of[col];
+        let (st, k) = (self.starts[s], self.ncols[s]);
+        let pat = &self.patterns[s];
+        let nrows = k + pat.len();
+        let base = self.val_ptr[s] + (col - st) * nrows;
+        if row < st + k {
+            return Some(self.z[base + row - st]);
+        }
+        pat.binary_search(&row).ok().map(|p| self.z[base + k + p])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::DMatrix;
+
+    /// A sparse SPD matrix: a 2-D grid Laplacian plus a diagonal shift and a few long links.
+    fn grid(nx: usize, ny: usize) -> (usize, Vec<usize>, Vec<usize>, Vec<f64>, DMatrix<f64>) {
+        let n = nx * ny;
+        let mut dense = DMatrix::<f64>::zeros(n, n);
+        let id = |x: usize, y: usize| y * nx + x;
+        for y in 0..ny {
+            for x in 0..nx {
+                let i = id(x, y);
+                dense[(i, i)] += 4.5 + 0.01 * i as f64;
+                let mut link = |j: usize, w: f64| {
+                    dense[(i, j)] -= w;
+                    dense[(j, i)] -= w;
+                };
+                if x + 1 < nx {
+                    link(id(x + 1, y), 1.0);
+                }
+                if y + 1 < ny {
+                    link(id(x, y + 1), 0.9);
+                }
+            }
+        }
+        // A long-range coupling (like a shared calibration parameter).
+        for i in (0..n).step_by(7).skip(1) {
+            dense[(0, i)] -= 0.05;
+            dense[(i, 0)] -= 0.05;
+            dense[(0, 0)] += 0.05;
+            dense[(i, i)] += 0.05;
+        }
+        let mut col_ptr = vec![0];
+        let mut row_idx = vec![];
+        let mut vals = vec![];
+        for j in 0..n {
+            for i in 0..=j {
+                if dense[(i, j)] != 0.0 {
+                    row_idx.push(i);
+                    vals.push(dense[(i, j)]);
+                }
+            }
+            col_ptr.push(row_idx.len());
+        }
+        (n, col_ptr, row_idx, vals, dense)
+    }
+
+    #[test]
+    fn selected_inverse_equals_the_dense_inverse_on_the_pattern() {
+        let (n, col_ptr, row_idx, vals, dense) = grid(9, 7);
+        let fac = Factoriser::new(n, &col_ptr, &row_idx).unwrap();
+        let f = fac.factor(&vals).unwrap();
+        let z = fac.selected_inverse(&f).unwrap();
+        let inv = dense.try_inverse().unwrap();
+        let mut checked = 0;
+        for j in 0..n {
+            for &i in &row_idx[col_ptr[j]..col_ptr[j + 1]] {
+                let got = z
+                    .get(i, j)
+                    .expect("every entry of S's pattern is on the factor's");
+                assert!(
+                    (got - inv[(i, j)]).abs() < 1e-13,
+                    "({i},{j}) {got} vs {}",
+                    inv[(i, j)]
+                );
+                assert_eq!(z.get(j, i), Some(got));
+                checked += 1;
+            }
+        }
+        assert!(checked > 100);
+        // And the solve agrees with the inverse.
+        let rhs: Vec<f64> = (0..n).map(|i| (i as f64).sin()).collect();
+        let x = fac.solve(&f, &rhs, 1);
+        for i in 0..n {
+            let want: f64 = (0..n).map(|k| inv[(i, k)] * rhs[k]).sum();
+            assert!((x[i] - want).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn an_indefinite_matrix_does_not_factor() {
+        let (n, col_ptr, row_idx, mut vals, _) = grid(4, 4);
+        vals[0] = -1.0;
+        let fac = Factoriser::new(n, &col_ptr, &row_idx).unwrap();
+        assert!(fac.factor(&vals).is_none());
+    }
+}
