@@ -610,3 +610,65 @@ fn correlations_are_symmetric_with_unit_diagonal() {
         }
     }
 }
+
+/// Two observations of the line at x1, x2 with correlated errors.
+struct LinePair {
+    x: [f64; 2],
+    y: [f64; 2],
+}
+impl Model for LinePair {
+    fn residual_count(&self) -> usize {
+        2
+    }
+    fn evaluate(&self, p: &[&[f64]], r: &mut [f64], j: Option<&mut [f64]>) {
+        for i in 0..2 {
+            r[i] = p[0][0] + p[0][1] * self.x[i] - self.y[i];
+        }
+        if let Some(j) = j {
+            j.copy_from_slice(&[1.0, self.x[0], 1.0, self.x[1]]);
+        }
+    }
+}
+
+#[test]
+fn full_covariance_noise_gives_the_generalised_least_squares_solution() {
+    let cov = DMatrix::from_row_slice(2, 2, &[4e-4, 3e-4, 3e-4, 9e-4]);
+    let p_block = cov.clone().try_inverse().unwrap();
+    let mut prob = Problem::new();
+    let ab = prob.add_block("line", &[0.0, 0.0]).unwrap();
+    let mut nm = DMatrix::<f64>::zeros(2, 2);
+    let mut rhs = DVector::<f64>::zeros(2);
+    for k in 0..12 {
+        let x = [k as f64, k as f64 + 0.5];
+        let y = [
+            1.0 + 0.2 * x[0] + 0.02 * noise(k),
+            1.0 + 0.2 * x[1] + 0.03 * noise(k + 40),
+        ];
+        prob.add_residual(
+            "pairs",
+            k as u64,
+            Arc::new(LinePair { x, y }),
+            &Noise::Covariance(cov.clone()),
+            &[ab],
+        )
+        .unwrap();
+        let a = DMatrix::from_row_slice(2, 2, &[1.0, x[0], 1.0, x[1]]);
+        nm += a.transpose() * &p_block * &a;
+        rhs += a.transpose() * &p_block * DVector::from_column_slice(&y);
+    }
+    solve(&mut prob, &SolverOptions::default(), &mut quiet()).unwrap();
+    let q = nm.try_inverse().unwrap();
+    let sol = &q * rhs;
+    let v = prob.values(ab);
+    assert!(
+        (v[0] - sol[0]).abs() < 1e-12 && (v[1] - sol[1]).abs() < 1e-12,
+        "{v:?} vs {sol}"
+    );
+    let mut adj = Adjusted::new(&prob, &SolverOptions::default()).unwrap();
+    let qe = adj.cofactor(&prob, ab, ab).unwrap();
+    for i in 0..2 {
+        for j in 0..2 {
+            assert!((qe[i * 2 + j] - q[(i, j)]).abs() < 1e-12 * q[(i, i)]);
+        }
+    }
+}
