@@ -18,6 +18,7 @@ pub mod frames;
 pub mod ingest;
 pub mod io;
 pub mod model;
+pub mod simulate;
 pub mod trajectory;
 
 pub use error::{Error, Result};

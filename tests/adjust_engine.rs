@@ -621,8 +621,8 @@ impl Model for LinePair {
         2
     }
     fn evaluate(&self, p: &[&[f64]], r: &mut [f64], j: Option<&mut [f64]>) {
-        for i in 0..2 {
-            r[i] = p[0][0] + p[0][1] * self.x[i] - self.y[i];
+        for (i, ri) in r.iter_mut().enumerate() {
+            *ri = p[0][0] + p[0][1] * self.x[i] - self.y[i];
         }
         if let Some(j) = j {
             j.copy_from_slice(&[1.0, self.x[0], 1.0, self.x[1]]);

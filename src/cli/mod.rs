@@ -2,6 +2,7 @@
 
 mod demo;
 mod ingest;
+mod simulate;
 
 use clap::{Parser, Subcommand};
 
@@ -17,6 +18,8 @@ pub struct Cli {
 pub enum Command {
     /// Trajectory log + exposure events → exposure-epoch table (positions, velocities, attitude, rates, Ṙ).
     Ingest(Box<ingest::IngestArgs>),
+    /// Simulates a mission with known truth and writes it as a ready project.
+    Simulate(simulate::SimulateArgs),
     /// Runs the main job on an embedded default and says what it did.
     Demo(demo::DemoArgs),
 }
@@ -24,6 +27,7 @@ pub enum Command {
 pub fn run(cli: Cli) -> syncal::Result<()> {
     match cli.command {
         Command::Ingest(a) => ingest::run(*a),
+        Command::Simulate(a) => simulate::run(a),
         Command::Demo(a) => demo::run(a),
     }
 }

@@ -5,5 +5,6 @@ pub mod columns;
 pub mod csv_trajectory;
 pub mod events;
 pub mod exposures;
+pub mod project;
 pub mod sbet;
 pub mod text;

@@ -1,0 +1,212 @@
+//! The block project file (TOML): what `syncal adjust` reads.
+//!
+//! ```toml
+//! [block]
+//! name = "pavia"
+//! origin_lat_deg = 45.19        # mapping-frame origin (ENU), WGS84
+//! origin_lon_deg = 9.16
+//! origin_h_m = 120.0
+//!
+//! [files]                       # paths relative to the project file
+//! images = "images.csv"         # image_id, camera_id, strip_id, t_recorded_gps_s
+//! image_points = "image_points.csv"  # image_id, point_id, x_mm, y_mm
+//! points = "points.csv"         # point_id, kind, e_m, n_m, u_m, sigma_e_m, sigma_n_m, sigma_u_m
+//! exposures = "exposures.csv"   # written by `syncal ingest`
+//!
+//! [[cameras]]
+//! id = "cam1"
+//! c_mm = 150.0
+//! x0_mm = 0.0
+//! y0_mm = 0.0
+//! format_x_mm = 230.0
+//! format_y_mm = 230.0
+//! pixel_mm = 0.012
+//! lever_arm_m = [0.1, -0.05, 1.2]   # A^c, camera frame: known value or starting value
+//! boresight_deg = [0.0, 0.0, 0.0]   # starting value of Υ
+//! nodal_m = 0.0
+//!
+//! [adjustment]
+//! control = "spatio-temporal-absolute"  # none | spatial-absolute | spatio-temporal-absolute | spatial-relative | spatio-temporal-relative
+//! shift = "block"                  # none | block | strip
+//! estimate_boresight = true
+//! estimate_lever_arm = false
+//! estimate_dt = true
+//! attitude_rate = false            # eq. 4 (Ṙ Δt) in the attitude control
+//! map_from_nav = "rigorous"        # rigorous | paper-constant
+//!
+//! [sigmas]                         # 1 σ of each observation group
+//! image_mm = [0.005, 0.005]
+//! position_m = [0.05, 0.05, 0.07]
+//! attitude_mdeg = [8.0, 5.0, 5.0]  # heading, pitch, roll
+//! velocity_mps = [0.005, 0.005, 0.005]
+//!
+//! [snooping]
+//! enabled = false
+//! critical = 3.29
+//! ```
+
+use crate::error::{Error, Location, Result};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BlockSection {
+    pub name: String,
+    pub origin_lat_deg: f64,
+    pub origin_lon_deg: f64,
+    pub origin_h_m: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FilesSection {
+    pub images: PathBuf,
+    pub image_points: PathBuf,
+    pub points: PathBuf,
+    pub exposures: PathBuf,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraSection {
+    pub id: String,
+    pub c_mm: f64,
+    #[serde(default)]
+    pub x0_mm: f64,
+    #[serde(default)]
+    pub y0_mm: f64,
+    pub format_x_mm: f64,
+    pub format_y_mm: f64,
+    pub pixel_mm: f64,
+    #[serde(default)]
+    pub lever_arm_m: [f64; 3],
+    #[serde(default)]
+    pub boresight_deg: [f64; 3],
+    #[serde(default)]
+    pub nodal_m: f64,
+}
+
+/// The aerial control model (paper section 2).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ControlModel {
+    None,
+    SpatialAbsolute,
+    SpatioTemporalAbsolute,
+    SpatialRelative,
+    SpatioTemporalRelative,
+}
+
+/// GPS shift parameters.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ShiftModel {
+    None,
+    Block,
+    Strip,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AdjustmentSection {
+    pub control: ControlModel,
+    pub shift: ShiftModel,
+    #[serde(default = "yes")]
+    pub estimate_boresight: bool,
+    #[serde(default)]
+    pub estimate_lever_arm: bool,
+    #[serde(default = "yes")]
+    pub estimate_dt: bool,
+    #[serde(default)]
+    pub attitude_rate: bool,
+    #[serde(default)]
+    pub map_from_nav: crate::frames::MapFromNavForm,
+}
+
+fn yes() -> bool {
+    true
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SigmasSection {
+    pub image_mm: [f64; 2],
+    pub position_m: [f64; 3],
+    pub attitude_mdeg: [f64; 3],
+    pub velocity_mps: [f64; 3],
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SnoopingSection {
+    #[serde(default)]
+    pub enabled: bool,
+    #[serde(default = "critical")]
+    pub critical: f64,
+}
+
+fn critical() -> f64 {
+    3.29
+}
+
+impl Default for SnoopingSection {
+    fn default() -> Self {
+        SnoopingSection {
+            enabled: false,
+            critical: 3.29,
+        }
+    }
+}
+
+/// A block project.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Project {
+    pub block: BlockSection,
+    pub files: FilesSection,
+    pub cameras: Vec<CameraSection>,
+    pub adjustment: AdjustmentSection,
+    pub sigmas: SigmasSection,
+    #[serde(default)]
+    pub snooping: SnoopingSection,
+}
+
+impl Project {
+    /// Reads a project file; file paths are made relative to its folder.
+    pub fn load(path: &Path) -> Result<Project> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let mut p: Project = toml::from_str(&text).map_err(|e| {
+            let line = e
+                .span()
+                .map(|s| text[..s.start.min(text.len())].lines().count().max(1))
+                .unwrap_or(1);
+            Error::input_at(Location::line(path, line), e.message().to_string())
+        })?;
+        let dir = path.parent().unwrap_or(Path::new("."));
+        for f in [
+            &mut p.files.images,
+            &mut p.files.image_points,
+            &mut p.files.points,
+            &mut p.files.exposures,
+        ] {
+            if f.is_relative() {
+                *f = dir.join(&*f);
+            }
+        }
+        if p.cameras.is_empty() {
+            return Err(Error::input(
+                Location::file(path),
+                "cameras",
+                "at least one [[cameras]] entry is needed",
+            ));
+        }
+        Ok(p)
+    }
+
+    /// The TOML text of the project.
+    pub fn to_toml(&self) -> Result<String> {
+        toml::to_string_pretty(self)
+            .map_err(|e| Error::Config(format!("cannot write the project file: {e}")))
+    }
+}

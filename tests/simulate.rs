@@ -1,0 +1,280 @@
+//! The simulator: written files read back through the product's readers, geometry of
+//! the block, and kinematic consistency of the simulated trajectory.
+
+use std::sync::OnceLock;
+use syncal::frames::geodesy::geodetic_to_ecef;
+use syncal::frames::rotation::{so3_exp, so3_log};
+use syncal::frames::GpsTime;
+use syncal::io::{csv_trajectory, exposures, sbet};
+use syncal::simulate::mission::{camera, PointKind};
+use syncal::simulate::{apply_overrides, write_project, Mission, SimConfig, Written};
+
+/// One pavia mission at 20 Hz (the default 200 Hz only makes the files larger), shared.
+fn mission() -> &'static (Mission, Written, tempfile::TempDir) {
+    static M: OnceLock<(Mission, Written, tempfile::TempDir)> = OnceLock::new();
+    M.get_or_init(|| {
+        let cfg = apply_overrides(&SimConfig::pavia(), None, &["rate_hz=20".to_string()]).unwrap();
+        let m = Mission::simulate(&cfg).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let w = write_project(&m, dir.path()).unwrap();
+        (m, w, dir)
+    })
+}
+
+#[test]
+fn the_pavia_preset_has_the_papers_configuration() {
+    let (m, _, _) = mission();
+    assert_eq!(m.images.len(), 131);
+    assert_eq!(m.flight.strips.len(), 11);
+    let n_obs = m.measurements.len();
+    assert!(
+        (3800..4500).contains(&n_obs),
+        "{n_obs} image points (paper: 4167)"
+    );
+    let per_image = n_obs as f64 / 131.0;
+    assert!((27.0..36.0).contains(&per_image), "{per_image}");
+    let count = |k| m.points.iter().filter(|p| p.kind == k).count();
+    assert_eq!(count(PointKind::Gcp), 8);
+    assert_eq!(count(PointKind::Check), 24);
+    assert!((400..800).contains(&count(PointKind::Tie)));
+    // Every point is seen at least twice (tie points three times).
+    let mut rays = vec![0usize; m.points.len()];
+    for o in &m.measurements {
+        rays[o.point] += 1;
+    }
+    for (p, r) in m.points.iter().zip(&rays) {
+        assert!(*r >= 2, "{} seen {r} times", p.id);
+    }
+}
+
+#[test]
+fn realised_scale_footprint_and_overlap_match_the_request() {
+    let (m, _, _) = mission();
+    let cfg = &m.config;
+    // Scale = flying height above ground / c ≈ 8000.
+    for im in &m.images {
+        let scale = (im.eo[2] - 0.0) / (cfg.c_mm * 1e-3);
+        assert!((scale - 8000.0).abs() < 40.0, "{scale}");
+    }
+    // Forward overlap of consecutive images of a strip: 1 − base / footprint ≈ 60 %.
+    let footprint = cfg.format_mm * 1e-3 * cfg.scale;
+    for w in m.images.windows(2) {
+        if w[0].strip_id != w[1].strip_id {
+            continue;
+        }
+        let d = ((w[1].eo[0] - w[0].eo[0]).powi(2) + (w[1].eo[1] - w[0].eo[1]).powi(2)).sqrt();
+        let overlap = 1.0 - d / footprint;
+        assert!((overlap - 0.6).abs() < 0.02, "{overlap}");
+    }
+    // Side overlap between the first two strips.
+    let y = |s: usize| {
+        m.images
+            .iter()
+            .filter(|i| i.strip_id == s)
+            .map(|i| i.eo[1])
+            .sum::<f64>()
+            / 11.0
+    };
+    let side = 1.0 - (y(1) - y(2)).abs() / footprint;
+    assert!((side - 0.6).abs() < 0.02, "{side}");
+}
+
+#[test]
+fn noise_free_measurements_satisfy_collinearity() {
+    let cfg = apply_overrides(
+        &SimConfig::pavia(),
+        None,
+        &[
+            "rate_hz=5".into(),
+            "noise_free=true".into(),
+            "strips=2".into(),
+            "cross_images=[]".into(),
+        ],
+    )
+    .unwrap();
+    let m = Mission::simulate(&cfg).unwrap();
+    let cam = camera(&cfg);
+    for o in &m.measurements {
+        let (x, y) = cam
+            .project(&m.images[o.image].eo, &m.points[o.point].true_m)
+            .unwrap();
+        assert!((x - o.x_mm).abs() < 1e-9 && (y - o.y_mm).abs() < 1e-9);
+    }
+    // And the model's residual is zero at the truth.
+    use syncal::adjust::Model;
+    let o = &m.measurements[0];
+    let model = syncal::model::collinearity::Collinearity {
+        x_mm: o.x_mm,
+        y_mm: o.y_mm,
+        ..cam
+    };
+    let mut r = [0.0; 2];
+    model.evaluate(
+        &[&m.images[o.image].eo, &m.points[o.point].true_m],
+        &mut r,
+        None,
+    );
+    assert!(r[0].abs() < 1e-9 && r[1].abs() < 1e-9);
+}
+
+#[test]
+fn written_logs_read_back_to_the_simulated_values() {
+    let (m, w, _) = mission();
+    let csv = csv_trajectory::read_trajectory(&w.trajectory_csv, &Default::default()).unwrap();
+    let sb = sbet::read_trajectory(&w.trajectory_sbet, m.config.gps_week).unwrap();
+    assert_eq!(csv.len(), m.log.len());
+    assert_eq!(sb.len(), m.log.len());
+    for i in (0..m.log.len()).step_by(997) {
+        let s = &m.log[i];
+        for t in [&csv, &sb] {
+            assert!((t.epoch(i).seconds_since(s.t)).abs() < 1e-8);
+            let d = geodetic_to_ecef(&t.position[i]) - geodetic_to_ecef(&s.position);
+            assert!(d.norm() < 1e-4, "position {}", d.norm()); // 1e-12 deg and 1e-5 m printed
+            let v = t.velocity_ned_mps.as_ref().unwrap()[i] - s.velocity_ned_mps;
+            assert!(v.norm() < 1e-5, "velocity {}", v.norm());
+            let a = t.attitude.as_ref().unwrap()[i];
+            let e = so3_log(&(a.nav_from_body().transpose() * s.attitude.nav_from_body())).norm();
+            assert!(e < 1e-9, "attitude {e}");
+            let g = t.gyro_radps.as_ref().unwrap()[i] - s.gyro_radps;
+            assert!(g.norm() < 1e-10, "gyro {}", g.norm());
+        }
+    }
+    // The exposure table made by the product's ingestion has one row per image, at the
+    // recorded epochs, with log velocities.
+    let (_, rows) = exposures::read(&w.exposures).unwrap();
+    assert_eq!(rows.len(), 131);
+    assert_eq!(rows[0].velocity_source, "log");
+    let project = syncal::io::project::Project::load(&w.project).unwrap();
+    assert!(project.files.exposures.exists());
+}
+
+#[test]
+fn recorded_tags_lead_the_true_exposures_by_dt() {
+    // Noise-free control at the recorded epoch + v Δt ≈ the navigation point at the true
+    // epoch (eq. 3's first-order term), and the log's exposure table agrees.
+    let (m, w, _) = mission();
+    let dt = m.config.dt_ms * 1e-3;
+    let (_, rows) = exposures::read(&w.exposures).unwrap();
+    for (im, row) in m.images.iter().zip(&rows) {
+        let t_true = GpsTime::parse_gps_seconds(&im.t_true_gps_s).unwrap();
+        let t_rec = GpsTime::parse_gps_seconds(&im.t_recorded_gps_s).unwrap();
+        assert!((t_true.seconds_since(t_rec) - dt).abs() < 1e-9);
+        assert_eq!(row.epoch, t_rec);
+        let nav_true = m.flight.state(t_true.seconds_since(m.t0));
+        let c = im.control_map_m;
+        let v = im.control_velocity_map_mps;
+        for k in 0..3 {
+            let pred = c[k] + v[k] * dt;
+            assert!(
+                (pred - nav_true.map_m[k]).abs() < 1e-3,
+                "{k}: {pred} vs {}",
+                nav_true.map_m[k]
+            );
+        }
+    }
+}
+
+#[test]
+fn stencil_velocities_and_integrated_gyro_rates_agree_with_the_simulated_ones() {
+    let (m, _, _) = mission();
+    let f = &m.flight;
+    // Velocity: central differences of the true positions (0.05 s apart) in ECEF.
+    let mut worst_v: f64 = 0.0;
+    let mut worst_a: f64 = 0.0;
+    let h = 0.05;
+    for k in 0..200 {
+        let t = 17.3 + k as f64 * 15.1;
+        let (a, b, c) = (f.state(t - h), f.state(t), f.state(t + h));
+        let d = (geodetic_to_ecef(&c.position) - geodetic_to_ecef(&a.position)) / (2.0 * h);
+        let ned =
+            syncal::frames::geodesy::ned_from_ecef(b.position.lat_rad, b.position.lon_rad) * d;
+        worst_v = worst_v.max((ned - b.velocity_ned_mps).norm());
+        // Attitude: integrate the body rate relative to the level frame over 1 s (RK-style
+        // midpoint steps of 1 ms) and compare with the simulated attitude.
+        let mut r = b.attitude.nav_from_body();
+        let steps = 1000;
+        let dt = 1.0 / steps as f64;
+        for i in 0..steps {
+            let s = f.state(t + (i as f64 + 0.5) * dt);
+            let w_il = syncal::frames::navigation::nav_rate_wrt_inertial_in_nav(
+                s.position.lat_rad,
+                s.position.h_m,
+                &s.velocity_ned_mps,
+            );
+            let w_rel = syncal::frames::navigation::body_rate_wrt_nav(
+                &s.attitude.nav_from_body(),
+                &s.gyro_radps,
+                &w_il,
+            );
+            r *= so3_exp(&(w_rel * dt));
+        }
+        let end = f.state(t + 1.0).attitude.nav_from_body();
+        worst_a = worst_a.max(so3_log(&(r.transpose() * end)).norm());
+    }
+    println!("stencil velocity error {worst_v:.2e} m/s, integrated attitude error over 1 s {worst_a:.2e} rad");
+    assert!(worst_v < 2e-3, "{worst_v}");
+    assert!(worst_a < 1e-7, "{worst_a}");
+}
+
+#[test]
+fn presets_and_overrides() {
+    let e = SimConfig::preset("pavia-nonconst").unwrap();
+    assert_eq!(e.end_speed_change_mps, 15.0);
+    let s = SimConfig::preset("pavia-slip").unwrap();
+    assert!(s.slip_m.iter().all(|&v| v == 0.5));
+    assert!(SimConfig::preset("nowhere").is_none());
+    let c = apply_overrides(
+        &SimConfig::pavia(),
+        Some("dt_ms = 25.0\nstrips = 3\n"),
+        &["seed=9".into()],
+    )
+    .unwrap();
+    assert_eq!((c.dt_ms, c.strips, c.seed), (25.0, 3, 9));
+    assert!(apply_overrides(&SimConfig::pavia(), None, &["dt=3".into()])
+        .unwrap_err()
+        .contains("unknown setting 'dt'"));
+    assert!(apply_overrides(&SimConfig::pavia(), None, &["strips=many".into()]).is_err());
+}
+
+#[test]
+fn test_e_speeds_differ_at_strip_ends_and_the_slip_moves_half_a_strip() {
+    let cfg = apply_overrides(
+        &SimConfig::preset("pavia-nonconst").unwrap(),
+        None,
+        &[
+            "rate_hz=5".into(),
+            "cross_images=[]".into(),
+            "strips=3".into(),
+        ],
+    )
+    .unwrap();
+    let m = Mission::simulate(&cfg).unwrap();
+    let st = &m.flight.strips[0];
+    let v_at = |s: f64| m.flight.state(m.flight.time_at(s)).velocity_map_mps.norm();
+    let (first, mid) = (v_at(st.exposure_s[0]), v_at(st.exposure_s[5]));
+    assert!(
+        (first - mid - 15.0).abs() < 1.5,
+        "first {first} middle {mid}"
+    );
+    let slip = apply_overrides(
+        &SimConfig::preset("pavia-slip").unwrap(),
+        None,
+        &["rate_hz=5".into()],
+    )
+    .unwrap();
+    let ms = Mission::simulate(&slip).unwrap();
+    let clean = Mission::simulate(
+        &apply_overrides(&SimConfig::pavia(), None, &["rate_hz=5".into()]).unwrap(),
+    )
+    .unwrap();
+    let jumped = ms
+        .log
+        .iter()
+        .zip(&clean.log)
+        .filter(|(a, b)| {
+            (geodetic_to_ecef(&a.position) - geodetic_to_ecef(&b.position)).norm() > 0.5
+        })
+        .count();
+    // Half a strip of 10 images ≈ 3700 m at 70 m/s ≈ 53 s, plus the run-out: 270–400 samples at 5 Hz.
+    assert!((200..600).contains(&jumped), "{jumped}");
+}
