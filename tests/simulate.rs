@@ -278,3 +278,51 @@ fn test_e_speeds_differ_at_strip_ends_and_the_slip_moves_half_a_strip() {
     // Half a strip of 10 images ≈ 3700 m at 70 m/s ≈ 53 s, plus the run-out: 270–400 samples at 5 Hz.
     assert!((200..600).contains(&jumped), "{jumped}");
 }
+
+#[test]
+fn the_mcap_log_holds_the_simulated_values_in_ros_conventions() {
+    // Read with the mcap crate directly (MCAP ingestion is its own issue): NavSatFix
+    // latitude/longitude/altitude, Imu orientation (FLU in ENU) and TwistStamped ENU velocity.
+    let (m, w, _) = mission();
+    let bytes = std::fs::read(&w.trajectory_mcap).unwrap();
+    let f64_at = |d: &[u8], off: usize| f64::from_le_bytes(d[off..off + 8].try_into().unwrap());
+    let (mut fixes, mut imus, mut twists) = (0, 0, 0);
+    for msg in mcap::MessageStream::new(&bytes).unwrap() {
+        let msg = msg.unwrap();
+        let unix_ns = msg.log_time as i64;
+        let t = GpsTime::from_unix_ns(unix_ns).unwrap();
+        let i = (t.seconds_since(m.t0) * m.config.rate_hz).round() as usize;
+        let s = &m.log[i];
+        let d = &msg.data;
+        match msg.channel.topic.as_str() {
+            "/gnss/fix" => {
+                // frame "gnss\0" at P12..17, status P17, service P18, latitude at P24, altitude P40.
+                assert!((f64_at(d, 4 + 24) - s.position.lat_rad.to_degrees()).abs() < 1e-12);
+                assert!((f64_at(d, 4 + 40) - s.position.h_m).abs() < 1e-9);
+                fixes += 1;
+            }
+            "/imu/data" => {
+                // frame "base_link\0" (10 bytes) at P12..22, orientation (x, y, z, w) at P24.
+                let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                    f64_at(d, 4 + 48),
+                    f64_at(d, 4 + 24),
+                    f64_at(d, 4 + 32),
+                    f64_at(d, 4 + 40),
+                ));
+                let want = syncal::io::mcap_write::ros_orientation(&s.attitude);
+                assert!(q.angle_to(&want) < 1e-12);
+                imus += 1;
+            }
+            "/gnss/velocity" => {
+                // frame "enu\0" (4 bytes) at P12..16, linear (east, north, up) at P16.
+                assert!((f64_at(d, 4 + 16) - s.velocity_ned_mps[1]).abs() < 1e-12);
+                assert!((f64_at(d, 4 + 32) + s.velocity_ned_mps[2]).abs() < 1e-12);
+                twists += 1;
+            }
+            other => panic!("unexpected topic {other}"),
+        }
+    }
+    assert_eq!(imus, m.log.len());
+    assert_eq!(fixes, m.log.len().div_ceil(2));
+    assert_eq!(twists, fixes);
+}

@@ -5,9 +5,7 @@
 //! - [`config`]: settings and presets (`pavia`, `pavia-nonconst`, `pavia-slip`).
 //! - [`flight`]: strips, Dubins turns, speed profile, attitudes and gyro rates.
 //! - [`mission`]: exposures, ground points, image measurements, the logged trajectory.
-//! - [`write`]: the project, logs (CSV, SBET), events, exposure table, truth.json.
-//!
-//! MCAP output of the log is not written yet (it belongs with MCAP ingestion).
+//! - [`write`]: the project, logs (CSV, SBET, ROS 2 MCAP), events, exposure table, truth.json.
 
 pub mod config;
 pub mod flight;

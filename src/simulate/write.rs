@@ -1,5 +1,5 @@
 //! Writes a simulated mission as a ready project, in exactly the formats a user feeds
-//! the product: the high-rate trajectory log as CSV and SBET, the exposure events, the
+//! the product: the high-rate trajectory log as CSV, SBET and ROS 2 MCAP, the exposure events, the
 //! exposure table (made by the product's own ingestion of the CSV log), the block CSVs,
 //! `project.toml`, and `truth.json`. Every file is written atomically.
 
@@ -21,6 +21,7 @@ pub struct Written {
     pub project: PathBuf,
     pub trajectory_csv: PathBuf,
     pub trajectory_sbet: PathBuf,
+    pub trajectory_mcap: PathBuf,
     pub events: PathBuf,
     pub exposures: PathBuf,
     pub truth: PathBuf,
@@ -87,6 +88,22 @@ pub fn write_project(m: &Mission, dir: &Path) -> Result<Written> {
         .collect();
     let bytes = sbet::encode(&recs);
     write_atomic(&traj_sbet, |w| w.write_all(&bytes))?;
+
+    // The same log as a ROS 2 MCAP: NavSatFix + Imu + TwistStamped (GNSS topics at ≤ 10 Hz).
+    let traj_mcap = p("trajectory.mcap");
+    let samples: Vec<crate::io::mcap_write::NavSample> = m
+        .log
+        .iter()
+        .map(|s| crate::io::mcap_write::NavSample {
+            t: s.t,
+            position: s.position,
+            velocity_ned_mps: s.velocity_ned_mps,
+            attitude: s.attitude,
+            gyro_radps: s.gyro_radps,
+        })
+        .collect();
+    let gnss_every = (cfg.rate_hz / 10.0).round().max(1.0) as usize;
+    crate::io::mcap_write::write_ros2(&traj_mcap, &samples, gnss_every, cfg.sigma_position_m)?;
 
     // Events and the block tables.
     let events = p("events.csv");
@@ -235,6 +252,7 @@ pub fn write_project(m: &Mission, dir: &Path) -> Result<Written> {
         project: project_path,
         trajectory_csv: traj_csv,
         trajectory_sbet: traj_sbet,
+        trajectory_mcap: traj_mcap,
         events,
         exposures,
         truth: truth_path,
