@@ -13,11 +13,13 @@
 //! - [`error`]: typed errors naming file, position and field.
 
 pub mod adjust;
+pub mod block;
 pub mod error;
 pub mod frames;
 pub mod ingest;
 pub mod io;
 pub mod model;
+pub mod report;
 pub mod simulate;
 pub mod trajectory;
 

@@ -1,5 +1,6 @@
 //! Subcommands, one file each.
 
+mod adjust;
 mod demo;
 mod ingest;
 mod simulate;
@@ -18,6 +19,8 @@ pub struct Cli {
 pub enum Command {
     /// Trajectory log + exposure events → exposure-epoch table (positions, velocities, attitude, rates, Ṙ).
     Ingest(Box<ingest::IngestArgs>),
+    /// Adjusts a block: exterior orientations, points, Δt, GPS shifts, boresight, lever arm.
+    Adjust(adjust::AdjustArgs),
     /// Simulates a mission with known truth and writes it as a ready project.
     Simulate(simulate::SimulateArgs),
     /// Runs the main job on an embedded default and says what it did.
@@ -27,6 +30,7 @@ pub enum Command {
 pub fn run(cli: Cli) -> syncal::Result<()> {
     match cli.command {
         Command::Ingest(a) => ingest::run(*a),
+        Command::Adjust(a) => adjust::run(a),
         Command::Simulate(a) => simulate::run(a),
         Command::Demo(a) => demo::run(a),
     }

@@ -2,5 +2,6 @@
 //! `CONVENTIONS.md`. Each implements [`crate::adjust::Model`]; each module's docs state
 //! the exact form coded.
 
+pub mod aerial;
 pub mod collinearity;
 pub mod rotation_derivatives;

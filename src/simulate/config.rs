@@ -78,6 +78,8 @@ pub struct SimConfig {
     // Noise (1 σ).
     pub sigma_image_mm: f64,
     pub sigma_gcp_m: [f64; 3],
+    /// Survey σ of the check points' known coordinates (m).
+    pub sigma_check_m: [f64; 3],
     pub sigma_position_m: [f64; 3],
     /// Heading, pitch, roll.
     pub sigma_attitude_mdeg: [f64; 3],
@@ -146,6 +148,7 @@ impl SimConfig {
             shift_drift_mps: [0.0; 3],
             sigma_image_mm: 0.005,
             sigma_gcp_m: [0.05, 0.05, 0.07],
+            sigma_check_m: [0.01, 0.01, 0.015],
             sigma_position_m: [0.05, 0.05, 0.07],
             sigma_attitude_mdeg: [8.0, 5.0, 5.0],
             sigma_velocity_mps: [0.005, 0.005, 0.005],

@@ -311,7 +311,10 @@ impl Mission {
                 let surveyed_m = match kind {
                     PointKind::Tie => None,
                     _ if cfg.noise_free => Some(true_m),
-                    _ => Some(std::array::from_fn(|i| {
+                    PointKind::Check => Some(std::array::from_fn(|i| {
+                        true_m[i] + cfg.sigma_check_m[i] * rng.normal()
+                    })),
+                    PointKind::Gcp => Some(std::array::from_fn(|i| {
                         true_m[i] + cfg.sigma_gcp_m[i] * rng.normal()
                     })),
                 };

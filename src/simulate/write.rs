@@ -51,7 +51,7 @@ pub fn write_project(m: &Mission, dir: &Path) -> Result<Written> {
         m.log.iter().map(|s| {
             let (q, v, a, w) = (s.position, s.velocity_ned_mps, s.attitude, s.gyro_radps);
             format!(
-                "{},{:.12},{:.12},{:.5},{:.6},{:.6},{:.6},{:.9},{:.9},{:.9},{:.10e},{:.10e},{:.10e}",
+                "{},{:.12},{:.12},{:.6},{:.6},{:.6},{:.6},{:.9},{:.9},{:.9},{:.10e},{:.10e},{:.10e}",
                 s.t.to_gps_seconds_string(),
                 q.lat_rad.to_degrees(),
                 q.lon_rad.to_degrees(),
@@ -129,7 +129,7 @@ pub fn write_project(m: &Mission, dir: &Path) -> Result<Written> {
         "image_id,point_id,x_mm,y_mm",
         m.measurements.iter().map(|o| {
             format!(
-                "{},{},{:.6},{:.6}",
+                "{},{},{:.9},{:.9}",
                 m.images[o.image].image_id, m.points[o.point].id, o.x_mm, o.y_mm
             )
         }),
@@ -140,17 +140,24 @@ pub fn write_project(m: &Mission, dir: &Path) -> Result<Written> {
         "point_id,kind,e_m,n_m,u_m,sigma_e_m,sigma_n_m,sigma_u_m",
         m.points.iter().map(|pt| match (pt.kind, pt.surveyed_m) {
             (PointKind::Tie, _) | (_, None) => format!("{},tie,,,,,,", pt.id),
-            (k, Some(s)) => format!(
-                "{},{},{:.4},{:.4},{:.4},{},{},{}",
-                pt.id,
-                k.as_str(),
-                s[0],
-                s[1],
-                s[2],
-                sg[0],
-                sg[1],
-                sg[2]
-            ),
+            (k, Some(s)) => {
+                let sg = if k == PointKind::Check {
+                    cfg.sigma_check_m
+                } else {
+                    sg
+                };
+                format!(
+                    "{},{},{:.6},{:.6},{:.6},{},{},{}",
+                    pt.id,
+                    k.as_str(),
+                    s[0],
+                    s[1],
+                    s[2],
+                    sg[0],
+                    sg[1],
+                    sg[2]
+                )
+            }
         }),
     )?;
 

@@ -1,0 +1,326 @@
+//! Builds the integrated sensor orientation problem of a block: parameter blocks with
+//! starting values from the INS/GPS control and forward intersection, and the
+//! observation blocks of the chosen models.
+//!
+//! Starting values: Γ0 from eq. 2 with the boresight's starting value,
+//! R_c^l = R_l'^l R_b'^l'(χ) R_b^b' R_c^b(Υ0); X0 = x − R_c^l (A + N) (eq. 1 without shift);
+//! tie and check points by least-squares intersection of their rays,
+//! P = (Σ (I − d dᵀ))⁻¹ Σ (I − d dᵀ) X with d = R_c^l (x − x0, y − y0, −c)/|·|.
+
+use super::data::{BlockData, Kind};
+use crate::adjust::{Noise, ParamId, Problem};
+use crate::error::{Error, Location, Result};
+use crate::frames::rotation::{
+    body_frd_from_body_flu, map_from_nav_constant, map_from_nav_rigorous,
+};
+use crate::frames::{MapFromNavForm, OmegaPhiKappa};
+use crate::io::project::{ControlModel, Project, ShiftModel};
+use crate::model::aerial::{
+    AttitudeControl, PointObservation, PositionControl, VelocityObservation,
+};
+use crate::model::collinearity::Collinearity;
+use nalgebra::{Matrix3, Vector3};
+use std::sync::Arc;
+
+/// What an observation block is, for reports.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ObsKind {
+    Image { image: usize, point: usize },
+    Gcp { point: usize },
+    Position { image: usize },
+    Attitude { image: usize },
+    Velocity { image: usize },
+}
+
+/// The built problem and the meaning of its blocks.
+pub struct Built {
+    pub problem: Problem,
+    pub eo: Vec<ParamId>,
+    pub points: Vec<ParamId>,
+    pub shifts: Vec<ParamId>,
+    /// Shift index of each image.
+    pub shift_of_image: Vec<usize>,
+    /// Strip names in shift order (one "block" entry for a block shift).
+    pub shift_names: Vec<String>,
+    pub boresight: Option<ParamId>,
+    pub lever_arm: Option<ParamId>,
+    pub dt: Option<ParamId>,
+    pub velocities: Vec<ParamId>,
+    /// Per observation block (problem order): what it is.
+    pub obs: Vec<ObsKind>,
+}
+
+fn intersect(rays: &[(Vector3<f64>, Vector3<f64>)]) -> Option<Vector3<f64>> {
+    let mut a = Matrix3::zeros();
+    let mut b = Vector3::zeros();
+    for (x, d) in rays {
+        let p = Matrix3::identity() - d * d.transpose();
+        a += p;
+        b += p * x;
+    }
+    a.try_inverse().map(|ai| ai * b)
+}
+
+/// Builds the problem of a block.
+pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
+    let adj = &project.adjustment;
+    let cam = project
+        .cameras
+        .first()
+        .ok_or_else(|| Error::Config("no camera in the project".into()))?;
+    if project.cameras.len() > 1 {
+        return Err(Error::Config(
+            "several cameras in one block are not supported yet: give one [[cameras]] entry".into(),
+        ));
+    }
+    let control = adj.control;
+    if matches!(
+        control,
+        ControlModel::SpatialRelative | ControlModel::SpatioTemporalRelative
+    ) {
+        return Err(Error::Config(format!(
+            "control model {control:?} (eqs. 5–8) is not implemented yet; use spatial-absolute or spatio-temporal-absolute"
+        )));
+    }
+    let temporal = control == ControlModel::SpatioTemporalAbsolute;
+    let mut prob = Problem::new();
+    let o = data.frame.origin;
+    let b0 = cam.boresight_deg.map(f64::to_radians);
+    let body_from_camera0 = OmegaPhiKappa::new(b0[0], b0[1], b0[2]).matrix();
+    let an = Vector3::new(
+        cam.lever_arm_m[0],
+        cam.lever_arm_m[1],
+        cam.lever_arm_m[2] + cam.nodal_m,
+    );
+    let map_from_nav = |i: usize| match adj.map_from_nav {
+        MapFromNavForm::Rigorous => {
+            let p = data.exposures[i].position;
+            map_from_nav_rigorous(o.lat_rad, o.lon_rad, p.lat_rad, p.lon_rad)
+        }
+        MapFromNavForm::PaperConstant => map_from_nav_constant(),
+    };
+
+    // Exterior orientations from the control.
+    let mut eo = Vec::with_capacity(data.images.len());
+    let mut rot0 = Vec::with_capacity(data.images.len());
+    for (i, im) in data.images.iter().enumerate() {
+        let e = &data.exposures[i];
+        let att = e.attitude.ok_or_else(|| {
+            Error::input(
+                Location::line(&project.files.exposures, e.line),
+                "heading_deg",
+                format!("image '{}' has no attitude in its control", im.image_id),
+            )
+        })?;
+        let r =
+            map_from_nav(i) * att.nav_from_body() * body_frd_from_body_flu() * body_from_camera0;
+        let x = e.position_map_m - r * an;
+        let g = OmegaPhiKappa::from_matrix(&r);
+        eo.push(prob.add_block(
+            format!("EO {}", im.image_id),
+            &[x[0], x[1], x[2], g.omega_rad, g.phi_rad, g.kappa_rad],
+        )?);
+        rot0.push((x, r));
+    }
+
+    // Points: surveyed values for GCPs, intersection for the others.
+    let mut rays: Vec<Vec<(Vector3<f64>, Vector3<f64>)>> = vec![Vec::new(); data.points.len()];
+    for m in &data.measurements {
+        let (x, r) = rot0[m.image];
+        let d = r * Vector3::new(m.x_mm - cam.x0_mm, m.y_mm - cam.y0_mm, -cam.c_mm);
+        rays[m.point].push((x, d.normalize()));
+    }
+    let mut points = Vec::with_capacity(data.points.len());
+    for (k, p) in data.points.iter().enumerate() {
+        let start = match (p.kind, p.coords_m) {
+            (Kind::Gcp, Some(c)) => Vector3::from(c),
+            _ => intersect(&rays[k]).ok_or_else(|| {
+                Error::input(
+                    Location::line(&project.files.points, p.line),
+                    "point_id",
+                    format!("the rays of point '{}' do not intersect", p.point_id),
+                )
+            })?,
+        };
+        let id = prob.add_block(
+            format!("point {}", p.point_id),
+            &[start[0], start[1], start[2]],
+        )?;
+        prob.set_eliminable(id, true)?;
+        points.push(id);
+    }
+
+    // Calibration parameters.
+    let mut shift_names = Vec::new();
+    let mut shift_of_image = vec![0usize; data.images.len()];
+    let mut shifts = Vec::new();
+    if control != ControlModel::None {
+        match adj.shift {
+            ShiftModel::None => {}
+            ShiftModel::Block => {
+                shift_names.push("block".to_string());
+                shifts.push(prob.add_block("GPS shift (block)", &[0.0; 3])?);
+            }
+            ShiftModel::Strip => {
+                for (i, im) in data.images.iter().enumerate() {
+                    let k = match shift_names.iter().position(|s| s == &im.strip_id) {
+                        Some(k) => k,
+                        None => {
+                            shift_names.push(im.strip_id.clone());
+                            shifts.push(prob.add_block(
+                                format!("GPS shift (strip {})", im.strip_id),
+                                &[0.0; 3],
+                            )?);
+                            shift_names.len() - 1
+                        }
+                    };
+                    shift_of_image[i] = k;
+                }
+            }
+        }
+    }
+    // A zero shift block held fixed stands in when there is none.
+    let zero_shift = prob.add_block("GPS shift (none)", &[0.0; 3])?;
+    prob.set_fixed(zero_shift, true)?;
+    let has_control = control != ControlModel::None;
+    let lever = prob.add_block("lever arm", &cam.lever_arm_m)?;
+    if !(adj.estimate_lever_arm && has_control) {
+        prob.set_fixed(lever, true)?;
+    }
+    let boresight = prob.add_block("boresight", &b0)?;
+    if !(adj.estimate_boresight && has_control) {
+        prob.set_fixed(boresight, true)?;
+    }
+    let dt_needed = has_control && (temporal || adj.attitude_rate);
+    let dt = prob.add_block("time offset", &[0.0])?;
+    if !(adj.estimate_dt && dt_needed) {
+        prob.set_fixed(dt, true)?;
+    }
+
+    // Observations.
+    let mut obs = Vec::new();
+    let si = project.sigmas.image_mm;
+    for m in &data.measurements {
+        let model = Collinearity {
+            x_mm: m.x_mm,
+            y_mm: m.y_mm,
+            c_mm: cam.c_mm,
+            x0_mm: cam.x0_mm,
+            y0_mm: cam.y0_mm,
+        };
+        prob.add_residual(
+            "image coordinates",
+            obs.len() as u64,
+            Arc::new(model),
+            &Noise::Sigmas(si.to_vec()),
+            &[eo[m.image], points[m.point]],
+        )?;
+        obs.push(ObsKind::Image {
+            image: m.image,
+            point: m.point,
+        });
+    }
+    for (k, p) in data.points.iter().enumerate() {
+        if let (Kind::Gcp, Some(c), Some(s)) = (p.kind, p.coords_m, p.sigma_m) {
+            prob.add_residual(
+                "ground control",
+                obs.len() as u64,
+                Arc::new(PointObservation { observed_m: c }),
+                &Noise::Sigmas(s.to_vec()),
+                &[points[k]],
+            )?;
+            obs.push(ObsKind::Gcp { point: k });
+        }
+    }
+    let mut velocities = Vec::new();
+    if control != ControlModel::None {
+        let sp = project.sigmas.position_m;
+        let sa = project
+            .sigmas
+            .attitude_mdeg
+            .map(|v| (v * 1e-3).to_radians());
+        let sv = project.sigmas.velocity_mps;
+        for (i, e) in data.exposures.iter().enumerate() {
+            let shift = shifts.get(shift_of_image[i]).copied().unwrap_or(zero_shift);
+            let x = e.position_map_m;
+            let model = PositionControl {
+                observed_m: [x[0], x[1], x[2]],
+                nodal_m: cam.nodal_m,
+                temporal,
+            };
+            let mut params = vec![eo[i], shift, lever];
+            if temporal {
+                let v = e.velocity_map_mps;
+                let vid = prob.add_block(
+                    format!("velocity {}", data.images[i].image_id),
+                    &[v[0], v[1], v[2]],
+                )?;
+                velocities.push(vid);
+                prob.add_residual(
+                    "INS/GPS velocity",
+                    obs.len() as u64,
+                    Arc::new(VelocityObservation {
+                        observed_mps: [v[0], v[1], v[2]],
+                    }),
+                    &Noise::Sigmas(sv.to_vec()),
+                    &[vid],
+                )?;
+                obs.push(ObsKind::Velocity { image: i });
+                params.push(vid);
+                params.push(dt);
+            }
+            prob.add_residual(
+                "INS/GPS position",
+                obs.len() as u64,
+                Arc::new(model),
+                &Noise::Sigmas(sp.to_vec()),
+                &params,
+            )?;
+            obs.push(ObsKind::Position { image: i });
+            let att = e
+                .attitude
+                .ok_or_else(|| Error::Config("internal: attitude checked above".into()))?;
+            let rate = if adj.attitude_rate {
+                Some(e.nav_from_body_rate.ok_or_else(|| {
+                    Error::input(
+                        Location::line(&project.files.exposures, e.line),
+                        "rdot_00_per_s",
+                        "attitude_rate needs Ṙ in the exposure table",
+                    )
+                })?)
+            } else {
+                None
+            };
+            let model = AttitudeControl {
+                observed_rad: [att.heading_rad, att.pitch_rad, att.roll_rad],
+                map_from_nav: map_from_nav(i),
+                attitude_rate: rate,
+            };
+            let mut params = vec![eo[i], boresight];
+            if rate.is_some() {
+                params.push(dt);
+            }
+            prob.add_residual(
+                "INS/GPS attitude",
+                obs.len() as u64,
+                Arc::new(model),
+                &Noise::Sigmas(sa.to_vec()),
+                &params,
+            )?;
+            obs.push(ObsKind::Attitude { image: i });
+        }
+    }
+    Ok(Built {
+        problem: prob,
+        eo,
+        points,
+        shifts,
+        shift_of_image,
+        shift_names,
+        boresight: (adj.estimate_boresight && has_control).then_some(boresight),
+        lever_arm: (adj.estimate_lever_arm && has_control).then_some(lever),
+        dt: (adj.estimate_dt && dt_needed).then_some(dt),
+        velocities,
+        obs,
+    })
+}

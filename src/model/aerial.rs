@@ -1,0 +1,279 @@
+//! Aerial control models (paper section 2.3), in the conventions of CONVENTIONS.md.
+//!
+//! Parameter blocks: EO `[X, Y, Z, ω, φ, κ]` (m, rad), GPS shift S^l `[3]` (m), lever arm
+//! A^c `[3]` (m), boresight Υ `[3]` (rad), time offset Δt `[1]` (s), and, for the
+//! spatio-temporal model, the exposure's INS/GPS velocity as a nuisance block V `[3]`
+//! (m/s) that has its own direct observation ([`VelocityObservation`]).
+//!
+//! **Position, spatial (eq. 1)**: e = X + R_c^l(Γ)(A^c + N^c) + S − x_obs.
+//! **Position, spatio-temporal (eq. 3)**: e = X + R_c^l(Γ)(A^c + N^c) + S − V Δt − x_obs.
+//! Jacobians: ∂e/∂X = I, ∂e/∂Γ_k = (∂R/∂Γ_k)(A + N), ∂e/∂S = I, ∂e/∂A = R,
+//! ∂e/∂V = −Δt I, ∂e/∂Δt = −V.
+//!
+//! **Attitude, spatial (eq. 2)** as an observation equation on the INS angles directly:
+//! M(Γ, Υ) = R_l'^lᵀ R_c^l(Γ) R_c^b(Υ)ᵀ R_b^b'ᵀ (= R_b'^l'), e = wrap(χ(M) − χ_obs) with
+//! χ(M) = (atan2(m21, m11), −asin m31, atan2(m32, m33)) (heading, pitch, roll).
+//! **Attitude, spatio-temporal (eq. 4)**: R_b'^l'(χ + v) = M − Ṙ_b'^l' Δt, so
+//! e = wrap(χ(M − Ṙ Δt) − χ_obs), with Ṙ the exposure's auxiliary value.
+//! Jacobians through dχ/dM: dψ = (m11 dm21 − m21 dm11)/(m11² + m21²),
+//! dϑ = −dm31/√(1 − m31²), dγ = (m33 dm32 − m32 dm33)/(m32² + m33²), and
+//! ∂M/∂Γ_k = R_l'^lᵀ (∂R_c^l/∂Γ_k) R_c^bᵀ R_b^b'ᵀ, ∂M/∂Υ_k = R_l'^lᵀ R_c^l (∂R_c^b/∂Υ_k)ᵀ R_b^b'ᵀ,
+//! ∂M/∂Δt = −Ṙ.
+
+use super::rotation_derivatives::opk_with_derivatives;
+use crate::adjust::Model;
+use crate::frames::rotation::{body_frd_from_body_flu, wrap_pi};
+use nalgebra::{Matrix3, Vector3};
+
+/// Heading, pitch, roll of a (nearly orthogonal) matrix, and the derivative of each with
+/// respect to a matrix perturbation dM.
+fn hpr_and_derivative(m: &Matrix3<f64>) -> ([f64; 3], impl Fn(&Matrix3<f64>) -> [f64; 3] + '_) {
+    let h = m[(1, 0)].atan2(m[(0, 0)]);
+    let p = -(m[(2, 0)].clamp(-1.0, 1.0)).asin();
+    let r = m[(2, 1)].atan2(m[(2, 2)]);
+    let d = move |dm: &Matrix3<f64>| {
+        let dh = (m[(0, 0)] * dm[(1, 0)] - m[(1, 0)] * dm[(0, 0)])
+            / (m[(0, 0)].powi(2) + m[(1, 0)].powi(2));
+        let dp = -dm[(2, 0)] / (1.0 - m[(2, 0)].powi(2)).max(1e-300).sqrt();
+        let dr = (m[(2, 2)] * dm[(2, 1)] - m[(2, 1)] * dm[(2, 2)])
+            / (m[(2, 1)].powi(2) + m[(2, 2)].powi(2));
+        [dh, dp, dr]
+    };
+    ([h, p, r], d)
+}
+
+/// INS/GPS position control of one exposure (eq. 1, or eq. 3 when `temporal`).
+/// Parameters: EO, shift, lever arm, and (temporal) velocity and Δt.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PositionControl {
+    /// Observed navigation-point position in the mapping frame (m).
+    pub observed_m: [f64; 3],
+    /// Nodal distance n of N^c = (0, 0, n) (m).
+    pub nodal_m: f64,
+    pub temporal: bool,
+}
+
+impl Model for PositionControl {
+    fn residual_count(&self) -> usize {
+        3
+    }
+    fn evaluate(&self, p: &[&[f64]], r: &mut [f64], jac: Option<&mut [f64]>) {
+        let (eo, s, a) = (p[0], p[1], p[2]);
+        let (rot, drot) = opk_with_derivatives(eo[3], eo[4], eo[5]);
+        let an = Vector3::new(a[0], a[1], a[2] + self.nodal_m);
+        let ra = rot * an;
+        let (v, dt) = if self.temporal {
+            (Some(p[3]), p[4][0])
+        } else {
+            (None, 0.0)
+        };
+        for i in 0..3 {
+            r[i] = eo[i] + ra[i] + s[i] - self.observed_m[i] - v.map_or(0.0, |v| v[i] * dt);
+        }
+        let Some(j) = jac else { return };
+        // Blocks: EO 3×6, S 3×3, A 3×3, [V 3×3, Δt 3×1].
+        j.fill(0.0);
+        let (je, rest) = j.split_at_mut(18);
+        let (js, rest) = rest.split_at_mut(9);
+        let (ja, rest) = rest.split_at_mut(9);
+        let dk: [Vector3<f64>; 3] = std::array::from_fn(|k| drot[k] * an);
+        for i in 0..3 {
+            je[i * 6 + i] = 1.0;
+            for k in 0..3 {
+                je[i * 6 + 3 + k] = dk[k][i];
+            }
+            js[i * 3 + i] = 1.0;
+            for k in 0..3 {
+                ja[i * 3 + k] = rot[(i, k)];
+            }
+        }
+        if let Some(v) = v {
+            let (jv, jt) = rest.split_at_mut(9);
+            for i in 0..3 {
+                jv[i * 3 + i] = -dt;
+                jt[i] = -v[i];
+            }
+        }
+    }
+}
+
+/// A direct observation of the exposure's velocity nuisance block: e = V − v_obs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct VelocityObservation {
+    pub observed_mps: [f64; 3],
+}
+
+impl Model for VelocityObservation {
+    fn residual_count(&self) -> usize {
+        3
+    }
+    fn evaluate(&self, p: &[&[f64]], r: &mut [f64], jac: Option<&mut [f64]>) {
+        for i in 0..3 {
+            r[i] = p[0][i] - self.observed_mps[i];
+        }
+        if let Some(j) = jac {
+            j.fill(0.0);
+            for i in 0..3 {
+                j[i * 3 + i] = 1.0;
+            }
+        }
+    }
+}
+
+/// INS attitude control of one exposure (eq. 2, or eq. 4 when `attitude_rate` is given).
+/// Parameters: EO, boresight, and (eq. 4) Δt.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AttitudeControl {
+    /// Observed heading, pitch, roll (rad).
+    pub observed_rad: [f64; 3],
+    /// R_l'^l of this exposure (rigorous or the paper's constant form).
+    pub map_from_nav: Matrix3<f64>,
+    /// Ṙ_b'^l' (1/s) for eq. 4.
+    pub attitude_rate: Option<Matrix3<f64>>,
+}
+
+impl Model for AttitudeControl {
+    fn residual_count(&self) -> usize {
+        3
+    }
+    fn evaluate(&self, p: &[&[f64]], r: &mut [f64], jac: Option<&mut [f64]>) {
+        let (eo, b) = (p[0], p[1]);
+        let (rc, drc) = opk_with_derivatives(eo[3], eo[4], eo[5]);
+        let (rb, drb) = opk_with_derivatives(b[0], b[1], b[2]);
+        let lt = self.map_from_nav.transpose();
+        let bb = body_frd_from_body_flu().transpose();
+        let dt = if self.attitude_rate.is_some() {
+            p[2][0]
+        } else {
+            0.0
+        };
+        let rdot = self.attitude_rate.unwrap_or_else(Matrix3::zeros);
+        let m = lt * rc * rb.transpose() * bb - rdot * dt;
+        let (hpr, d) = hpr_and_derivative(&m);
+        for i in 0..3 {
+            r[i] = wrap_pi(hpr[i] - self.observed_rad[i]);
+        }
+        let Some(j) = jac else { return };
+        // Blocks: EO 3×6, boresight 3×3, [Δt 3×1].
+        j.fill(0.0);
+        for k in 0..3 {
+            let dm = lt * drc[k] * rb.transpose() * bb;
+            let dv = d(&dm);
+            for i in 0..3 {
+                j[i * 6 + 3 + k] = dv[i];
+            }
+            let dm = lt * rc * drb[k].transpose() * bb;
+            let dv = d(&dm);
+            for i in 0..3 {
+                j[18 + i * 3 + k] = dv[i];
+            }
+        }
+        if self.attitude_rate.is_some() {
+            let dv = d(&(-rdot));
+            j[27..30].copy_from_slice(&dv);
+        }
+    }
+}
+
+/// A ground control point: the point block observed directly, e = P − P_obs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PointObservation {
+    pub observed_m: [f64; 3],
+}
+
+impl Model for PointObservation {
+    fn residual_count(&self) -> usize {
+        3
+    }
+    fn evaluate(&self, p: &[&[f64]], r: &mut [f64], jac: Option<&mut [f64]>) {
+        for i in 0..3 {
+            r[i] = p[0][i] - self.observed_m[i];
+        }
+        if let Some(j) = jac {
+            j.fill(0.0);
+            for i in 0..3 {
+                j[i * 3 + i] = 1.0;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::adjust::check_jacobians;
+    use crate::frames::rotation::map_from_nav_rigorous;
+
+    #[test]
+    fn position_control_jacobians_at_a_generic_state() {
+        let eo = [120.0, -40.0, 1300.0, 0.03, -0.05, 1.7];
+        let (s, a, v, dt) = (
+            [0.1, -0.2, 0.3],
+            [0.4, -0.3, 1.1],
+            [60.0, -35.0, 1.5],
+            [0.012],
+        );
+        for temporal in [false, true] {
+            let m = PositionControl {
+                observed_m: [119.0, -41.0, 1301.0],
+                nodal_m: 0.05,
+                temporal,
+            };
+            let params: Vec<&[f64]> = if temporal {
+                vec![&eo, &s, &a, &v, &dt]
+            } else {
+                vec![&eo, &s, &a]
+            };
+            let rep = check_jacobians(&m, &params, 1e-6);
+            assert!(rep.max_error < 1e-7, "temporal {temporal}: {rep:?}");
+        }
+    }
+
+    #[test]
+    fn attitude_control_jacobians_at_a_generic_state() {
+        let eo = [0.0, 0.0, 1200.0, 0.02, -0.04, 2.9];
+        let b = [0.003, -0.002, 0.01];
+        let rdot = Matrix3::new(0.01, -0.02, 0.003, 0.02, 0.004, -0.01, -0.002, 0.01, 0.0);
+        for rate in [None, Some(rdot)] {
+            let m = AttitudeControl {
+                observed_rad: [1.4, 0.03, -0.02],
+                map_from_nav: map_from_nav_rigorous(0.79, 0.16, 0.7905, 0.161),
+                attitude_rate: rate,
+            };
+            let dt = [0.02];
+            let params: Vec<&[f64]> = if rate.is_some() {
+                vec![&eo, &b, &dt]
+            } else {
+                vec![&eo, &b]
+            };
+            let rep = check_jacobians(&m, &params, 1e-7);
+            assert!(rep.max_error < 1e-6, "{rate:?}: {rep:?}");
+        }
+    }
+
+    #[test]
+    fn attitude_control_is_zero_when_eq_2_holds() {
+        // Build Γ from χ and Υ by eq. 2 and check the residual vanishes.
+        use crate::frames::rotation::{HeadingPitchRoll, OmegaPhiKappa};
+        let chi = HeadingPitchRoll::new(-2.0, 0.04, 0.1);
+        let ups = OmegaPhiKappa::new(0.001, -0.002, 0.003);
+        let l = map_from_nav_rigorous(0.79, 0.16, 0.7905, 0.161);
+        let rc = l * chi.nav_from_body() * body_frd_from_body_flu() * ups.matrix();
+        let g = OmegaPhiKappa::from_matrix(&rc);
+        let m = AttitudeControl {
+            observed_rad: [chi.heading_rad, chi.pitch_rad, chi.roll_rad],
+            map_from_nav: l,
+            attitude_rate: None,
+        };
+        let mut r = [0.0; 3];
+        m.evaluate(
+            &[
+                &[0.0, 0.0, 0.0, g.omega_rad, g.phi_rad, g.kappa_rad],
+                &[ups.omega_rad, ups.phi_rad, ups.kappa_rad],
+            ],
+            &mut r,
+            None,
+        );
+        assert!(r.iter().all(|v| v.abs() < 1e-12), "{r:?}");
+    }
+}

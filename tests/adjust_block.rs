@@ -1,0 +1,253 @@
+//! Integrated sensor orientation of simulated blocks against their truth.
+
+use std::path::{Path, PathBuf};
+use syncal::block::{adjust_file, Outcome};
+use syncal::io::project::{ControlModel, Project, ShiftModel};
+use syncal::simulate::{apply_overrides, write_project, Mission, SimConfig};
+
+fn simulate(preset: &str, sets: &[&str]) -> (Mission, tempfile::TempDir, PathBuf) {
+    let mut items: Vec<String> = vec!["rate_hz=10".into()];
+    items.extend(sets.iter().map(|s| s.to_string()));
+    let cfg = apply_overrides(&SimConfig::preset(preset).unwrap(), None, &items).unwrap();
+    let m = Mission::simulate(&cfg).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let w = write_project(&m, dir.path()).unwrap();
+    (m, dir, w.project)
+}
+
+/// Writes a variant of a project with another control / shift model.
+fn variant(project: &Path, control: ControlModel, shift: ShiftModel, name: &str) -> PathBuf {
+    let mut p = Project::load(project).unwrap();
+    p.adjustment.control = control;
+    p.adjustment.shift = shift;
+    let path = project.with_file_name(name);
+    std::fs::write(&path, p.to_toml().unwrap()).unwrap();
+    path
+}
+
+fn run(project: &Path) -> Outcome {
+    adjust_file(project, &mut |_| {}).unwrap()
+}
+
+fn eo_errors(m: &Mission, o: &Outcome) -> (f64, f64) {
+    let mut ep: f64 = 0.0;
+    let mut ea: f64 = 0.0;
+    for (im, r) in m.images.iter().zip(&o.images) {
+        assert_eq!(im.image_id, r.image_id);
+        for k in 0..3 {
+            ep = ep.max((im.x_m[k] - r.x_m[k]).abs());
+            ea = ea.max(
+                (im.omega_phi_kappa_deg[k] - r.omega_phi_kappa_deg[k])
+                    .abs()
+                    .to_radians(),
+            );
+        }
+    }
+    (ep, ea)
+}
+
+#[test]
+fn noise_free_spatial_absolute_block_recovers_the_truth() {
+    // Δt = 0: eq. 1–2 then describe the simulation exactly.
+    let (m, _d, project) = simulate("pavia", &["noise_free=true", "dt_ms=0"]);
+    let p = variant(
+        &project,
+        ControlModel::SpatialAbsolute,
+        ShiftModel::Block,
+        "spatial.toml",
+    );
+    let o = run(&p);
+    assert!(o.converged);
+    assert!(o.dt_ms.is_none());
+    let (ep, ea) = eo_errors(&m, &o);
+    println!(
+        "spatial, noise-free: EO position {ep:.2e} m, attitude {ea:.2e} rad, σ̂0 {:.2e}",
+        o.sigma0
+    );
+    // Limits: R_l'^l is evaluated at the observed position, which carries the 0.2 m GPS
+    // shift (0.2 m / 6.4e6 m ≈ 3e-8 rad of meridian convergence and level tilt, ≈ 1e-5 m at
+    // the ground), and the files' printed digits (1e-6 m, 1e-9 mm).
+    assert!(ep < 3e-5, "{ep}");
+    assert!(ea < 4e-8, "{ea}");
+    let s = &o.shifts[0].value_m;
+    for k in 0..3 {
+        assert!((s[k] - m.config.shift_m[k]).abs() < 3e-5, "shift {s:?}");
+    }
+    let b = o.boresight_mdeg.as_ref().unwrap().value;
+    for k in 0..3 {
+        assert!(
+            (b[k] - m.config.boresight_deg[k] * 1e3).abs() < 4e-3,
+            "boresight {b:?} mdeg"
+        );
+    }
+    for p in &o.points {
+        let t = m.points.iter().find(|q| q.id == p.point_id).unwrap();
+        for k in 0..3 {
+            assert!(
+                (p.coords_m[k] - t.true_m[k]).abs() < 3e-5,
+                "{} {k}",
+                p.point_id
+            );
+        }
+    }
+}
+
+#[test]
+fn noise_free_spatio_temporal_block_recovers_dt_shift_and_boresight() {
+    // Straight, level strips at constant speed: eq. 3 holds to first order in Δt; the
+    // remaining model error is the attitude change over Δt (≈ 1e-7 rad) that eq. 2 ignores.
+    let (m, _d, project) = simulate(
+        "pavia",
+        &["noise_free=true", "wander_deg=0", "speed_variation=0"],
+    );
+    let o = run(&project);
+    assert!(o.converged);
+    let dt = o.dt_ms.unwrap();
+    let (ep, ea) = eo_errors(&m, &o);
+    println!(
+        "spatio-temporal, noise-free: Δt {dt} ms, EO position {ep:.2e} m, attitude {ea:.2e} rad"
+    );
+    assert!((dt - m.config.dt_ms).abs() < 1e-5 * m.config.dt_ms, "{dt}");
+    assert!(ep < 1e-4, "{ep}");
+    assert!(ea < 1e-6, "{ea}");
+    let s = &o.shifts[0].value_m;
+    for k in 0..3 {
+        assert!((s[k] - m.config.shift_m[k]).abs() < 1e-4, "shift {s:?}");
+    }
+}
+
+#[test]
+fn noisy_blocks_estimate_dt_within_three_sigma_and_test_c_is_diagnosed() {
+    let mut sigma_d = 0.0;
+    for seed in ["seed=11", "seed=12", "seed=13"] {
+        let (m, _d, project) = simulate("pavia", &[seed]);
+        let o = run(&project);
+        let (dt, sd) = (o.dt_ms.unwrap(), o.sigma_dt_ms.unwrap());
+        println!(
+            "{seed}: Δt = {dt:.3} ± {sd:.3} ms (truth {}), CP RMS {:?} mm",
+            m.config.dt_ms, o.check_points.rms_mm
+        );
+        assert!((dt - m.config.dt_ms).abs() < 3.0 * sd, "{dt} ± {sd}");
+        assert!((0.5..2.0).contains(&o.sigma0), "{}", o.sigma0);
+        assert!(o.diagnostics.is_empty(), "{:?}", o.diagnostics);
+        sigma_d = sd;
+    }
+    // Test C: one shift per strip at near-constant speed → Δt barely determinable.
+    let (_m, _d, project) = simulate("pavia", &["seed=11", "speed_variation=0.002"]);
+    let c = run(&variant(
+        &project,
+        ControlModel::SpatioTemporalAbsolute,
+        ShiftModel::Strip,
+        "c.toml",
+    ));
+    let sd_c = c.sigma_dt_ms.unwrap();
+    println!(
+        "test C: σ_Δt = {sd_c:.2} ms (test D {sigma_d:.3} ms); {:?}",
+        c.diagnostics
+    );
+    assert!(sd_c > 5.0 * sigma_d, "σ_Δt C {sd_c} vs D {sigma_d}");
+    assert_eq!(c.diagnostics.len(), 1, "{:?}", c.diagnostics);
+    assert!(
+        c.diagnostics[0].contains("shift per block"),
+        "{}",
+        c.diagnostics[0]
+    );
+    assert_eq!(c.shifts.len(), 11);
+}
+
+#[test]
+fn test_e_speed_changes_at_strip_ends_decorrelate_dt_from_strip_shifts() {
+    let (_m, _d, project) = simulate("pavia", &["seed=21", "speed_variation=0.002"]);
+    let c = run(&variant(
+        &project,
+        ControlModel::SpatioTemporalAbsolute,
+        ShiftModel::Strip,
+        "c.toml",
+    ));
+    let (_m, _d2, project) = simulate("pavia-nonconst", &["seed=21", "speed_variation=0.002"]);
+    let e = run(&variant(
+        &project,
+        ControlModel::SpatioTemporalAbsolute,
+        ShiftModel::Strip,
+        "e.toml",
+    ));
+    let (sc, se) = (c.sigma_dt_ms.unwrap(), e.sigma_dt_ms.unwrap());
+    println!("σ_Δt: test C {sc:.3} ms, test E (ΔV = 15 m/s) {se:.3} ms");
+    assert!(se < 0.5 * sc, "{se} vs {sc}");
+}
+
+fn bad(project: &Path, file: &str, edit: impl Fn(&str) -> String) -> String {
+    let dir = project.parent().unwrap();
+    let path = dir.join(file);
+    let orig = std::fs::read_to_string(&path).unwrap();
+    std::fs::write(&path, edit(&orig)).unwrap();
+    let e = match adjust_file(project, &mut |_| {}) {
+        Err(e) => e.to_string(),
+        Ok(_) => "no error".into(),
+    };
+    std::fs::write(&path, orig).unwrap();
+    e
+}
+
+#[test]
+fn bad_project_inputs_give_clear_errors() {
+    let (_m, _d, project) = simulate(
+        "pavia",
+        &["strips=2", "cross_images=[]", "images_per_strip=5"],
+    );
+    // Missing file.
+    let e = bad(&project, "project.toml", |t| {
+        t.replace("image_points.csv", "nowhere.csv")
+    });
+    assert!(e.contains("nowhere.csv"), "{e}");
+    // Unknown column.
+    let e = bad(&project, "images.csv", |t| {
+        t.replacen("strip_id", "strip", 1)
+    });
+    assert!(
+        e.contains("images.csv, line 1: field 'strip_id': column missing"),
+        "{e}"
+    );
+    // An image without control.
+    let e = bad(&project, "exposures.csv", |t| {
+        t.lines()
+            .filter(|l| !l.starts_with("IMG_0003,"))
+            .collect::<Vec<_>>()
+            .join("\n")
+    });
+    assert!(
+        e.contains("image 'IMG_0003' has no row in the exposure table"),
+        "{e}"
+    );
+    // Duplicate ids.
+    let e = bad(&project, "images.csv", |t| {
+        let second = t.lines().nth(1).unwrap().to_string();
+        format!("{t}{second}\n")
+    });
+    assert!(e.contains("duplicate image id 'IMG_0001'"), "{e}");
+    // A point seen once.
+    let e = bad(&project, "image_points.csv", |t| {
+        let lines: Vec<&str> = t.lines().collect();
+        let pid = lines[1].split(',').nth(1).unwrap().to_string();
+        let mut kept = 0;
+        lines
+            .iter()
+            .filter(|l| {
+                if l.split(',').nth(1) == Some(pid.as_str()) {
+                    kept += 1;
+                    kept == 1
+                } else {
+                    true
+                }
+            })
+            .copied()
+            .collect::<Vec<_>>()
+            .join("\n")
+    });
+    assert!(e.contains("is measured in one image only"), "{e}");
+    // A broken project file.
+    let e = bad(&project, "project.toml", |t| {
+        t.replace("control = ", "kontrol = ")
+    });
+    assert!(e.contains("project.toml, line"), "{e}");
+}
