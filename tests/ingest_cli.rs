@@ -259,4 +259,16 @@ fn demo_runs_on_its_embedded_default() {
     // 110 m/s airborne log, exposures 0.2 s apart: ≈ 22 m between them.
     let d = (rows[1].position_map_m - rows[0].position_map_m).norm();
     assert!((d - 22.1).abs() < 0.5, "{d}");
+    // The Pavia part: five tests, each with its report; test D recovers Δt = 10 ms.
+    assert!(stdout.contains("The paper's Pavia experiment"), "{stdout}");
+    let d: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("pavia/test_D/report.json")).unwrap(),
+    )
+    .unwrap();
+    let (dt, sd) = (
+        d["dt_ms"].as_f64().unwrap(),
+        d["sigma_dt_ms"].as_f64().unwrap(),
+    );
+    assert!((dt - 10.0).abs() < 3.0 * sd && sd < 0.2, "{dt} ± {sd}");
+    assert!(dir.path().join("pavia-nonconst/test_E/report.txt").exists());
 }

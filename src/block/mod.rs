@@ -305,7 +305,7 @@ fn run(
             .map(|e| e.velocity_map_mps.norm())
             .sum::<f64>()
             / data.exposures.len().max(1) as f64;
-        if worst > 0.95 {
+        if worst > 0.99 {
             diagnostics.push(format!(
                 "the time offset is barely determinable: σ_Δt = {sdt:.2} ms ({:.0} mm along track at {speed:.0} m/s), correlation with the GPS shifts up to {worst:.3}. At near-constant speed a shift per strip absorbs v·Δt. Cure: one shift per block (if the GPS reference allows), speed changes at the strip ends, or cross strips.",
                 sdt * 1e-3 * speed * 1e3

@@ -1,15 +1,21 @@
 //! `syncal demo`: the main job on an embedded default.
 //!
-//! Until the adjustment exists, the demo runs ingestion on a bundled real log: 1 s of
-//! an airborne Applanix SBET at 200 Hz (gadomski/leeward, 110 m/s at 6992 m) and five
-//! exposure events given as GPS seconds of week, and prints what it did.
+//! 1. Ingestion of a bundled real log: 1 s of an airborne Applanix SBET at 200 Hz
+//!    (gadomski/leeward, 110 m/s at 6992 m) with five exposure events.
+//! 2. The paper's Pavia experiment (tables 3–5): the `pavia` block is simulated with
+//!    known truth (Δt = 10 ms), ingested from its 200 Hz log, and adjusted in the
+//!    configurations A–E; `pavia-nonconst` gives test E. Our figures are printed next to
+//!    the paper's.
 
 use super::ingest::{ingest_to_file, summary, IngestArgs, TrajectoryFormat};
 use clap::Args;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use syncal::block::Outcome;
 use syncal::error::{Error, Result};
 use syncal::ingest::VelocityFrom;
 use syncal::io::events::EventFormat;
+use syncal::io::project::{ControlModel, Project, ShiftModel};
+use syncal::simulate::{write_project, Mission, SimConfig};
 
 const SBET: &[u8] = include_bytes!("../../fixtures/sbet/leeward_sbet.out");
 const EVENTS: &[u8] = include_bytes!("../../fixtures/demo/events.csv");
@@ -22,23 +28,19 @@ pub struct DemoArgs {
     /// Where to write the demo's inputs and outputs (default: a syncal-demo folder in the temporary directory).
     #[arg(long, value_name = "DIR")]
     pub dir: Option<PathBuf>,
+    /// Only the ingestion part (no simulation and adjustment).
+    #[arg(long)]
+    pub ingest_only: bool,
 }
 
-pub fn run(args: DemoArgs) -> Result<()> {
-    let dir = args
-        .dir
-        .unwrap_or_else(|| std::env::temp_dir().join("syncal-demo"));
-    std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+fn ingestion(dir: &Path) -> Result<()> {
     let traj = dir.join("leeward_sbet.out");
     let events = dir.join("events.csv");
     std::fs::write(&traj, SBET).map_err(|e| Error::io(&traj, e))?;
     std::fs::write(&events, EVENTS).map_err(|e| Error::io(&events, e))?;
     let output = dir.join("exposures.csv");
-    println!("syncal demo: ingestion of a real airborne SBET (200 Hz) and 5 exposure events");
-    println!(
-        "  (the adjustment is not built yet; this shows the exposure-epoch control it will use)"
-    );
-    println!("  assumed GPS week {DEMO_GPS_WEEK} for the SBET's seconds of week\n");
+    println!("1. Ingestion of a real airborne SBET (200 Hz) and 5 exposure events");
+    println!("   (assumed GPS week {DEMO_GPS_WEEK} for the SBET's seconds of week)\n");
     let a = IngestArgs {
         trajectory: traj,
         format: TrajectoryFormat::Sbet,
@@ -70,14 +72,16 @@ pub fn run(args: DemoArgs) -> Result<()> {
         "", "", "", "", "", "(m/s)", "(deg)", "(deg)", "(deg)", "(deg/s)"
     );
     for r in &ing.rows {
-        let att = r.state.attitude();
-        let (h, p, ro) = att.map_or((f64::NAN, f64::NAN, f64::NAN), |a| {
-            (
-                a.heading_rad.to_degrees(),
-                a.pitch_rad.to_degrees(),
-                a.roll_rad.to_degrees(),
-            )
-        });
+        let (h, p, ro) = r
+            .state
+            .attitude()
+            .map_or((f64::NAN, f64::NAN, f64::NAN), |a| {
+                (
+                    a.heading_rad.to_degrees(),
+                    a.pitch_rad.to_degrees(),
+                    a.roll_rad.to_degrees(),
+                )
+            });
         let w = r
             .state
             .gyro_radps
@@ -96,9 +100,151 @@ pub fn run(args: DemoArgs) -> Result<()> {
             w
         );
     }
+    println!("   full exposure table: {}\n", output.display());
+    Ok(())
+}
+
+fn variant(
+    project: &Path,
+    control: ControlModel,
+    shift: ShiftModel,
+    name: &str,
+) -> Result<PathBuf> {
+    let mut p = Project::load(project)?;
+    p.adjustment.control = control;
+    p.adjustment.shift = shift;
+    let path = project.with_file_name(name);
+    let text = p.to_toml()?;
+    std::fs::write(&path, text).map_err(|e| Error::io(&path, e))?;
+    Ok(path)
+}
+
+fn fmt3(v: [f64; 3]) -> String {
+    format!("({:.0}, {:.0}, {:.0})", v[0], v[1], v[2])
+}
+
+fn pavia(dir: &Path) -> Result<()> {
+    println!("2. The paper's Pavia experiment (Blázquez 2008, tables 3–5) on a simulated block");
+    let mut rows: Vec<(&str, Outcome, &str)> = Vec::new();
+    let paper = [
+        ("A", "(36, 27, 25)", "(35, 36, 32)", "(29, 30, 47)", "—"),
+        ("B", "(35, 25, 28)", "(35, 35, 32)", "(29, 30, 47)", "—"),
+        ("C", "(36, 27, 25)", "(35, 36, 32)", "(29, 30, 46)", "2.2"),
+        ("D", "(34, 24, 27)", "(35, 35, 32)", "(29, 30, 47)", "0.1"),
+        ("E", "(35, 26, 25)", "(35, 36, 32)", "(28, 30, 46)", "0.2"),
+    ];
+    for preset in ["pavia", "pavia-nonconst"] {
+        let mut cfg = SimConfig::preset(preset).ok_or_else(|| Error::Config("preset".into()))?;
+        // 50 Hz keeps the demo's files (CSV, SBET, MCAP logs) small; `syncal simulate` defaults to 200 Hz.
+        cfg.rate_hz = 50.0;
+        let m = Mission::simulate(&cfg).map_err(Error::Config)?;
+        let sim_dir = dir.join(preset);
+        let w = write_project(&m, &sim_dir)?;
+        if preset == "pavia" {
+            println!(
+                "   simulated {}: {} images in {} strips, {} image points, {} points; truth Δt = {} ms, shift per block; log {} records at {} Hz",
+                preset,
+                m.images.len(),
+                m.flight.strips.len(),
+                m.measurements.len(),
+                m.points.len(),
+                cfg.dt_ms,
+                m.log.len(),
+                cfg.rate_hz
+            );
+        } else {
+            println!(
+                "   simulated {preset}: the first and last image of every strip at +{} m/s",
+                cfg.end_speed_change_mps
+            );
+        }
+        let tests: &[(&str, ControlModel, ShiftModel, &str)] = if preset == "pavia" {
+            &[
+                (
+                    "A",
+                    ControlModel::SpatialAbsolute,
+                    ShiftModel::Strip,
+                    "spatial, 1 shift per strip",
+                ),
+                (
+                    "B",
+                    ControlModel::SpatialAbsolute,
+                    ShiftModel::Block,
+                    "spatial, 1 shift per block",
+                ),
+                (
+                    "C",
+                    ControlModel::SpatioTemporalAbsolute,
+                    ShiftModel::Strip,
+                    "spatio-temporal, per strip, const speed",
+                ),
+                (
+                    "D",
+                    ControlModel::SpatioTemporalAbsolute,
+                    ShiftModel::Block,
+                    "spatio-temporal, per block",
+                ),
+            ]
+        } else {
+            &[(
+                "E",
+                ControlModel::SpatioTemporalAbsolute,
+                ShiftModel::Strip,
+                "spatio-temporal, per strip, non-const speed",
+            )]
+        };
+        for (name, control, shift, what) in tests {
+            let p = variant(&w.project, *control, *shift, &format!("test_{name}.toml"))?;
+            let o = syncal::block::adjust_file(&p, &mut |_| {})?;
+            let out = sim_dir.join(format!("test_{name}"));
+            syncal::report::write_outputs(&o, &out)?;
+            rows.push((name, o, what));
+        }
+    }
     println!(
-        "\nThe full exposure table (with velocities, gyro rates, Ω_il and Ṙ) is {}",
-        output.display()
+        "\n   {:<4} {:<42} {:<15} {:<15} {:<15} {:>9} {:>9}",
+        "test", "configuration", "CP RMS (mm)", "EO σ (mm)", "TP σ (mm)", "σΔt (ms)", "Δt (ms)"
     );
+    for ((name, o, what), p) in rows.iter().zip(&paper) {
+        println!(
+            "   {:<4} {:<42} {:<15} {:<15} {:<15} {:>9} {:>9}",
+            name,
+            what,
+            fmt3(o.check_points.rms_mm),
+            fmt3(o.mean_eo_sigma_mm),
+            fmt3(o.mean_tie_sigma_mm),
+            o.sigma_dt_ms.map_or("—".into(), |v| format!("{v:.2}")),
+            o.dt_ms.map_or("—".into(), |v| format!("{v:.2}"))
+        );
+        println!(
+            "   {:<4} {:<42} {:<15} {:<15} {:<15} {:>9}",
+            "", "  paper", p.1, p.2, p.3, p.4
+        );
+    }
+    println!(
+        "\n   Truth: Δt = 10 ms, boresight (50, −30, 100) mdeg, one GPS shift (0.12, −0.08, 0.15) m for the block.\n   A and B ignore Δt: 10 ms is 0.7 m along track, which one shift per strip absorbs (each strip keeps\n   its direction) but one shift per block cannot on strips flown in alternate directions — B's σ's grow."
+    );
+    for (name, o, _) in &rows {
+        for d in &o.diagnostics {
+            println!("\n   test {name}: {d}");
+        }
+    }
+    println!(
+        "\n   Full reports (report.json, report.txt, eo.csv, points.csv, residuals.csv) in {}/pavia*/test_*",
+        dir.display()
+    );
+    Ok(())
+}
+
+pub fn run(args: DemoArgs) -> Result<()> {
+    let dir = args
+        .dir
+        .unwrap_or_else(|| std::env::temp_dir().join("syncal-demo"));
+    std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+    println!("syncal demo\n");
+    ingestion(&dir)?;
+    if !args.ingest_only {
+        pavia(&dir)?;
+    }
     Ok(())
 }
