@@ -251,3 +251,65 @@ fn bad_project_inputs_give_clear_errors() {
     });
     assert!(e.contains("project.toml, line"), "{e}");
 }
+
+#[test]
+fn monte_carlo_spread_of_dt_matches_its_sigma() {
+    // CI-sized (20 runs) check of the covariance: the empirical spread of Δt over the mean
+    // σ_Δt must lie in 0.6–1.5 (tools/monte_carlo runs ≥ 100 for the 0.85–1.15 claim).
+    let n = 20;
+    let mut err = Vec::new();
+    let mut sig = Vec::new();
+    for seed in 0..n {
+        let (m, _d, project) = simulate("pavia", &[&format!("seed={}", 1000 + seed), "rate_hz=5"]);
+        let o = run(&project);
+        err.push(o.dt_ms.unwrap() - m.config.dt_ms);
+        sig.push(o.sigma_dt_ms.unwrap());
+    }
+    let mean = err.iter().sum::<f64>() / n as f64;
+    let sd = (err.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt();
+    let ms = sig.iter().sum::<f64>() / n as f64;
+    println!("Monte Carlo ({n} runs, test D): mean error {mean:.4} ms, spread {sd:.4} ms, mean σ {ms:.4} ms, ratio {:.2}", sd / ms);
+    assert!((0.6..1.5).contains(&(sd / ms)), "ratio {}", sd / ms);
+    assert!(mean.abs() < 3.0 * ms / (n as f64).sqrt(), "bias {mean}");
+}
+
+#[test]
+fn noise_free_relative_control_recovers_the_block_without_shift_or_boresight() {
+    // Eqs. 5–6: no shift and no boresight appear; the block is still recovered.
+    let (m, _d, project) = simulate("pavia", &["noise_free=true", "dt_ms=0"]);
+    let p = variant(
+        &project,
+        ControlModel::SpatialRelative,
+        ShiftModel::Block,
+        "rel.toml",
+    );
+    let o = run(&p);
+    assert!(o.converged);
+    assert!(o.shifts.is_empty() && o.boresight_mdeg.is_none());
+    let (ep, ea) = eo_errors(&m, &o);
+    println!(
+        "spatial relative, noise-free: EO position {ep:.2e} m, attitude {ea:.2e} rad, σ̂0 {:.2e}",
+        o.sigma0
+    );
+    assert!(ep < 1e-5, "{ep}");
+    assert!(ea < 5e-9, "{ea}");
+    assert!(
+        o.check_points.rms_mm.iter().all(|v| *v < 0.1),
+        "{:?}",
+        o.check_points.rms_mm
+    );
+    // Eqs. 7–8 (with the attitude rates) estimate Δt too.
+    let (m, _d, project) = simulate("pavia-nonconst", &["noise_free=true", "wander_deg=0"]);
+    let mut pr = Project::load(&project).unwrap();
+    pr.adjustment.control = ControlModel::SpatioTemporalRelative;
+    pr.adjustment.attitude_rate = true;
+    let path = project.with_file_name("strel.toml");
+    std::fs::write(&path, pr.to_toml().unwrap()).unwrap();
+    let o = run(&path);
+    let dt = o.dt_ms.unwrap();
+    println!(
+        "spatio-temporal relative, noise-free: Δt {dt:.4} ms (truth {})",
+        m.config.dt_ms
+    );
+    assert!((dt - m.config.dt_ms).abs() < 5e-3, "{dt}");
+}

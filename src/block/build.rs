@@ -16,7 +16,8 @@ use crate::frames::rotation::{
 use crate::frames::{MapFromNavForm, OmegaPhiKappa};
 use crate::io::project::{ControlModel, Project, ShiftModel};
 use crate::model::aerial::{
-    AttitudeControl, PointObservation, PositionControl, VelocityObservation,
+    AttitudeControl, PointObservation, PositionControl, RelativeAttitudeControl,
+    RelativePositionControl, VelocityObservation,
 };
 use crate::model::collinearity::Collinearity;
 use nalgebra::{Matrix3, Vector3};
@@ -25,11 +26,31 @@ use std::sync::Arc;
 /// What an observation block is, for reports.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ObsKind {
-    Image { image: usize, point: usize },
-    Gcp { point: usize },
-    Position { image: usize },
-    Attitude { image: usize },
-    Velocity { image: usize },
+    Image {
+        image: usize,
+        point: usize,
+    },
+    Gcp {
+        point: usize,
+    },
+    Position {
+        image: usize,
+    },
+    /// Relative control between images `from` (t1) and `image` (t2).
+    RelativePosition {
+        from: usize,
+        image: usize,
+    },
+    RelativeAttitude {
+        from: usize,
+        image: usize,
+    },
+    Attitude {
+        image: usize,
+    },
+    Velocity {
+        image: usize,
+    },
 }
 
 /// The built problem and the meaning of its blocks.
@@ -74,15 +95,14 @@ pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
         ));
     }
     let control = adj.control;
-    if matches!(
+    let relative = matches!(
         control,
         ControlModel::SpatialRelative | ControlModel::SpatioTemporalRelative
-    ) {
-        return Err(Error::Config(format!(
-            "control model {control:?} (eqs. 5–8) is not implemented yet; use spatial-absolute or spatio-temporal-absolute"
-        )));
-    }
-    let temporal = control == ControlModel::SpatioTemporalAbsolute;
+    );
+    let temporal = matches!(
+        control,
+        ControlModel::SpatioTemporalAbsolute | ControlModel::SpatioTemporalRelative
+    );
     let mut prob = Problem::new();
     let o = data.frame.origin;
     let b0 = cam.boresight_deg.map(f64::to_radians);
@@ -154,7 +174,7 @@ pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
     let mut shift_names = Vec::new();
     let mut shift_of_image = vec![0usize; data.images.len()];
     let mut shifts = Vec::new();
-    if control != ControlModel::None {
+    if control != ControlModel::None && !relative {
         match adj.shift {
             ShiftModel::None => {}
             ShiftModel::Block => {
@@ -188,7 +208,7 @@ pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
         prob.set_fixed(lever, true)?;
     }
     let boresight = prob.add_block("boresight", &b0)?;
-    if !(adj.estimate_boresight && has_control) {
+    if !(adj.estimate_boresight && has_control && !relative) {
         prob.set_fixed(boresight, true)?;
     }
     let dt_needed = has_control && (temporal || adj.attitude_rate);
@@ -233,7 +253,20 @@ pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
         }
     }
     let mut velocities = Vec::new();
-    if control != ControlModel::None {
+    if relative {
+        relative_control(
+            project,
+            data,
+            &mut prob,
+            &eo,
+            lever,
+            dt,
+            temporal,
+            &mut velocities,
+            &mut obs,
+            &map_from_nav,
+        )?;
+    } else if control != ControlModel::None {
         let sp = project.sigmas.position_m;
         let sa = project
             .sigmas
@@ -317,10 +350,139 @@ pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
         shifts,
         shift_of_image,
         shift_names,
-        boresight: (adj.estimate_boresight && has_control).then_some(boresight),
+        boresight: (adj.estimate_boresight && has_control && !relative).then_some(boresight),
         lever_arm: (adj.estimate_lever_arm && has_control).then_some(lever),
         dt: (adj.estimate_dt && dt_needed).then_some(dt),
         velocities,
         obs,
     })
+}
+
+/// Relative control (eqs. 5–8) between consecutive exposures of every strip.
+#[allow(clippy::too_many_arguments)]
+fn relative_control(
+    project: &Project,
+    data: &BlockData,
+    prob: &mut Problem,
+    eo: &[ParamId],
+    lever: ParamId,
+    dt: ParamId,
+    temporal: bool,
+    velocities: &mut Vec<ParamId>,
+    obs: &mut Vec<ObsKind>,
+    map_from_nav: &dyn Fn(usize) -> Matrix3<f64>,
+) -> Result<()> {
+    let cam = &project.cameras[0];
+    let sg = &project.sigmas;
+    let sp = sg.relative_position_m.unwrap_or(sg.position_m);
+    let sa = sg
+        .relative_attitude_mdeg
+        .unwrap_or(sg.attitude_mdeg)
+        .map(|v| (v * 1e-3).to_radians());
+    let sv = sg.velocity_mps;
+    let rates = project.adjustment.attitude_rate;
+    let mut strips: Vec<(String, Vec<usize>)> = Vec::new();
+    for (i, im) in data.images.iter().enumerate() {
+        match strips.iter_mut().find(|(s, _)| s == &im.strip_id) {
+            Some((_, v)) => v.push(i),
+            None => strips.push((im.strip_id.clone(), vec![i])),
+        }
+    }
+    for (_, imgs) in strips.iter_mut() {
+        imgs.sort_by_key(|&i| data.exposures[i].epoch);
+        for w in imgs.windows(2) {
+            let (i1, i2) = (w[0], w[1]);
+            let (e1, e2) = (&data.exposures[i1], &data.exposures[i2]);
+            let p1 = e1.position_map_m;
+            let p2 = e2.position_map_m;
+            let model = RelativePositionControl {
+                x1_m: [p1[0], p1[1], p1[2]],
+                x2_m: [p2[0], p2[1], p2[2]],
+                v1_mps: [
+                    e1.velocity_map_mps[0],
+                    e1.velocity_map_mps[1],
+                    e1.velocity_map_mps[2],
+                ],
+                nodal_m: cam.nodal_m,
+                temporal,
+            };
+            let mut params = vec![eo[i1], eo[i2], lever];
+            if temporal {
+                let v = e2.velocity_map_mps;
+                let vid = prob.add_block(
+                    format!("velocity {}", data.images[i2].image_id),
+                    &[v[0], v[1], v[2]],
+                )?;
+                velocities.push(vid);
+                prob.add_residual(
+                    "INS/GPS velocity",
+                    obs.len() as u64,
+                    Arc::new(VelocityObservation {
+                        observed_mps: [v[0], v[1], v[2]],
+                    }),
+                    &Noise::Sigmas(sv.to_vec()),
+                    &[vid],
+                )?;
+                obs.push(ObsKind::Velocity { image: i2 });
+                params.push(vid);
+                params.push(dt);
+            }
+            prob.add_residual(
+                "INS/GPS relative position",
+                obs.len() as u64,
+                Arc::new(model),
+                &Noise::Sigmas(sp.to_vec()),
+                &params,
+            )?;
+            obs.push(ObsKind::RelativePosition {
+                from: i1,
+                image: i2,
+            });
+            let (a1, a2) = match (e1.attitude, e2.attitude) {
+                (Some(a), Some(b)) => (a, b),
+                _ => {
+                    return Err(Error::Config(
+                        "relative attitude control needs attitudes in the exposure table".into(),
+                    ))
+                }
+            };
+            let rate_pair = if rates {
+                match (e1.nav_from_body_rate, e2.nav_from_body_rate) {
+                    (Some(a), Some(b)) => Some((a, b)),
+                    _ => {
+                        return Err(Error::input(
+                            Location::line(&project.files.exposures, e1.line),
+                            "rdot_00_per_s",
+                            "attitude_rate needs Ṙ in the exposure table",
+                        ))
+                    }
+                }
+            } else {
+                None
+            };
+            let model = RelativeAttitudeControl {
+                nav_from_body1: a1.nav_from_body(),
+                observed2_rad: [a2.heading_rad, a2.pitch_rad, a2.roll_rad],
+                map_from_nav1: map_from_nav(i1),
+                map_from_nav2: map_from_nav(i2),
+                rates: rate_pair,
+            };
+            let mut params = vec![eo[i1], eo[i2]];
+            if rate_pair.is_some() {
+                params.push(dt);
+            }
+            prob.add_residual(
+                "INS/GPS relative attitude",
+                obs.len() as u64,
+                Arc::new(model),
+                &Noise::Sigmas(sa.to_vec()),
+                &params,
+            )?;
+            obs.push(ObsKind::RelativeAttitude {
+                from: i1,
+                image: i2,
+            });
+        }
+    }
+    Ok(())
 }

@@ -125,6 +125,12 @@ fn describe(data: &BlockData, k: &ObsKind) -> String {
         ObsKind::Position { image } | ObsKind::Attitude { image } | ObsKind::Velocity { image } => {
             data.images[*image].image_id.clone()
         }
+        ObsKind::RelativePosition { from, image } | ObsKind::RelativeAttitude { from, image } => {
+            format!(
+                "{}→{}",
+                data.images[*from].image_id, data.images[*image].image_id
+            )
+        }
     }
 }
 

@@ -39,6 +39,8 @@
 //! position_m = [0.05, 0.05, 0.07]
 //! attitude_mdeg = [8.0, 5.0, 5.0]  # heading, pitch, roll
 //! velocity_mps = [0.005, 0.005, 0.005]
+//! relative_position_m = [0.04, 0.04, 0.08]     # optional, relative control (eqs. 5–8)
+//! relative_attitude_mdeg = [2.7, 2.7, 2.7]     # optional
 //!
 //! [snooping]
 //! enabled = false
@@ -135,6 +137,11 @@ pub struct SigmasSection {
     pub position_m: [f64; 3],
     pub attitude_mdeg: [f64; 3],
     pub velocity_mps: [f64; 3],
+    /// Relative control (eqs. 5–8); default: the absolute σ's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub relative_position_m: Option<[f64; 3]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub relative_attitude_mdeg: Option<[f64; 3]>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -175,6 +175,114 @@ impl Model for AttitudeControl {
     }
 }
 
+/// Relative position control between consecutive exposures 1 → 2 of a strip (eq. 5, or
+/// eq. 7 when `temporal`): the t1 control is a constant, the t2 position the observation.
+/// e = X1 − X2 + (R1 − R2)(A + N) − [(v1 − V2) Δt] − (x1 − x2).
+/// Parameters: EO1, EO2, lever arm, and (temporal) V2 and Δt.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RelativePositionControl {
+    pub x1_m: [f64; 3],
+    pub x2_m: [f64; 3],
+    /// v1 (m/s), the constant velocity at t1 (eq. 7).
+    pub v1_mps: [f64; 3],
+    pub nodal_m: f64,
+    pub temporal: bool,
+}
+
+impl Model for RelativePositionControl {
+    fn residual_count(&self) -> usize {
+        3
+    }
+    fn evaluate(&self, p: &[&[f64]], r: &mut [f64], jac: Option<&mut [f64]>) {
+        let (e1, e2, a) = (p[0], p[1], p[2]);
+        let (r1, d1) = opk_with_derivatives(e1[3], e1[4], e1[5]);
+        let (r2, d2) = opk_with_derivatives(e2[3], e2[4], e2[5]);
+        let an = Vector3::new(a[0], a[1], a[2] + self.nodal_m);
+        let diff = (r1 - r2) * an;
+        let (v2, dt) = if self.temporal {
+            (Some(p[3]), p[4][0])
+        } else {
+            (None, 0.0)
+        };
+        for i in 0..3 {
+            let vt = v2.map_or(0.0, |v| (self.v1_mps[i] - v[i]) * dt);
+            r[i] = e1[i] - e2[i] + diff[i] - vt - (self.x1_m[i] - self.x2_m[i]);
+        }
+        let Some(j) = jac else { return };
+        // Blocks: EO1 3×6, EO2 3×6, A 3×3, [V2 3×3, Δt 3×1].
+        j.fill(0.0);
+        let (j1, rest) = j.split_at_mut(18);
+        let (j2, rest) = rest.split_at_mut(18);
+        let (ja, rest) = rest.split_at_mut(9);
+        for i in 0..3 {
+            j1[i * 6 + i] = 1.0;
+            j2[i * 6 + i] = -1.0;
+            for k in 0..3 {
+                j1[i * 6 + 3 + k] = (d1[k] * an)[i];
+                j2[i * 6 + 3 + k] = -(d2[k] * an)[i];
+                ja[i * 3 + k] = r1[(i, k)] - r2[(i, k)];
+            }
+        }
+        if let Some(v) = v2 {
+            let (jv, jt) = rest.split_at_mut(9);
+            for i in 0..3 {
+                jv[i * 3 + i] = dt;
+                jt[i] = -(self.v1_mps[i] - v[i]);
+            }
+        }
+    }
+}
+
+/// Relative attitude control between consecutive exposures 1 → 2 (eq. 6, or eq. 8 with
+/// the attitude rates): with N_k = R_b'^l'(χ_k), L_k = R_l'^l at epoch k, Ṅ_k the rates,
+/// R1 R2ᵀ = L1 (N1 + Ṅ1 Δt)(N2 + Ṅ2 Δt)ᵀ L2ᵀ, solved for the observed χ2:
+/// M = L2ᵀ R2 R1ᵀ L1 (N1 + Ṅ1 Δt) − Ṅ2 Δt, e = wrap(χ(M) − χ2_obs). No boresight appears.
+/// Parameters: EO1, EO2, and (rates) Δt.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RelativeAttitudeControl {
+    pub nav_from_body1: Matrix3<f64>,
+    pub observed2_rad: [f64; 3],
+    pub map_from_nav1: Matrix3<f64>,
+    pub map_from_nav2: Matrix3<f64>,
+    /// (Ṅ1, Ṅ2) for eq. 8.
+    pub rates: Option<(Matrix3<f64>, Matrix3<f64>)>,
+}
+
+impl Model for RelativeAttitudeControl {
+    fn residual_count(&self) -> usize {
+        3
+    }
+    fn evaluate(&self, p: &[&[f64]], r: &mut [f64], jac: Option<&mut [f64]>) {
+        let (e1, e2) = (p[0], p[1]);
+        let (r1, d1) = opk_with_derivatives(e1[3], e1[4], e1[5]);
+        let (r2, d2) = opk_with_derivatives(e2[3], e2[4], e2[5]);
+        let dt = if self.rates.is_some() { p[2][0] } else { 0.0 };
+        let (n1dot, n2dot) = self.rates.unwrap_or((Matrix3::zeros(), Matrix3::zeros()));
+        let n1 = self.nav_from_body1 + n1dot * dt;
+        let l2t = self.map_from_nav2.transpose();
+        let l1 = self.map_from_nav1;
+        let m = l2t * r2 * r1.transpose() * l1 * n1 - n2dot * dt;
+        let (hpr, d) = hpr_and_derivative(&m);
+        for i in 0..3 {
+            r[i] = wrap_pi(hpr[i] - self.observed2_rad[i]);
+        }
+        let Some(j) = jac else { return };
+        j.fill(0.0);
+        for k in 0..3 {
+            let dv1 = d(&(l2t * r2 * d1[k].transpose() * l1 * n1));
+            let dv2 = d(&(l2t * d2[k] * r1.transpose() * l1 * n1));
+            for i in 0..3 {
+                j[i * 6 + 3 + k] = dv1[i];
+                j[18 + i * 6 + 3 + k] = dv2[i];
+            }
+        }
+        if self.rates.is_some() {
+            let dv = d(&(l2t * r2 * r1.transpose() * l1 * n1dot - n2dot));
+            j[36..39].copy_from_slice(&dv);
+        }
+    }
+}
+
 /// A ground control point: the point block observed directly, e = P − P_obs.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PointObservation {
@@ -248,6 +356,47 @@ mod tests {
             };
             let rep = check_jacobians(&m, &params, 1e-7);
             assert!(rep.max_error < 1e-6, "{rate:?}: {rep:?}");
+        }
+    }
+
+    #[test]
+    fn relative_control_jacobians_at_a_generic_state() {
+        use crate::frames::rotation::HeadingPitchRoll;
+        let e1 = [100.0, 20.0, 1250.0, 0.02, -0.03, 1.4];
+        let e2 = [830.0, 35.0, 1248.0, -0.01, 0.02, 1.45];
+        let (a, v2, dt) = ([0.3, -0.2, 1.1], [71.0, 2.0, 0.5], [0.015]);
+        for temporal in [false, true] {
+            let m = RelativePositionControl {
+                x1_m: [100.5, 20.2, 1251.0],
+                x2_m: [830.4, 35.1, 1249.2],
+                v1_mps: [70.0, 1.5, 0.2],
+                nodal_m: 0.02,
+                temporal,
+            };
+            let params: Vec<&[f64]> = if temporal {
+                vec![&e1, &e2, &a, &v2, &dt]
+            } else {
+                vec![&e1, &e2, &a]
+            };
+            let rep = check_jacobians(&m, &params, 1e-6);
+            assert!(rep.max_error < 1e-7, "position {temporal}: {rep:?}");
+        }
+        let n1dot = Matrix3::new(0.01, -0.02, 0.003, 0.02, 0.004, -0.01, -0.002, 0.01, 0.0);
+        for rates in [None, Some((n1dot, n1dot * 0.7))] {
+            let m = RelativeAttitudeControl {
+                nav_from_body1: HeadingPitchRoll::new(1.5, 0.03, -0.02).nav_from_body(),
+                observed2_rad: [1.52, 0.02, 0.01],
+                map_from_nav1: map_from_nav_rigorous(0.79, 0.16, 0.7905, 0.161),
+                map_from_nav2: map_from_nav_rigorous(0.79, 0.16, 0.7906, 0.1615),
+                rates,
+            };
+            let params: Vec<&[f64]> = if rates.is_some() {
+                vec![&e1, &e2, &dt]
+            } else {
+                vec![&e1, &e2]
+            };
+            let rep = check_jacobians(&m, &params, 1e-7);
+            assert!(rep.max_error < 1e-6, "attitude {rates:?}: {rep:?}");
         }
     }
 

@@ -221,6 +221,8 @@ pub fn write_project(m: &Mission, dir: &Path) -> Result<Written> {
             position_m: cfg.sigma_position_m,
             attitude_mdeg: cfg.sigma_attitude_mdeg,
             velocity_mps: cfg.sigma_velocity_mps,
+            relative_position_m: None,
+            relative_attitude_mdeg: None,
         },
         snooping: SnoopingSection::default(),
     };
