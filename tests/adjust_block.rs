@@ -313,3 +313,42 @@ fn noise_free_relative_control_recovers_the_block_without_shift_or_boresight() {
     );
     assert!((dt - m.config.dt_ms).abs() < 5e-3, "{dt}");
 }
+
+#[test]
+fn data_snooping_rejects_the_control_of_the_cycle_slip() {
+    let (m, _d, project) = simulate("pavia-slip", &[]);
+    let mut p = Project::load(&project).unwrap();
+    p.adjustment.control = ControlModel::SpatialAbsolute;
+    p.snooping.enabled = true;
+    let path = project.with_file_name("slip.toml");
+    std::fs::write(&path, p.to_toml().unwrap()).unwrap();
+    let o = run(&path);
+    // The slip covers the second half of the central strip (strip 4: images 39–44).
+    let slipped: Vec<String> = m
+        .images
+        .iter()
+        .filter(|i| i.strip_id == 4)
+        .skip(5)
+        .map(|i| i.image_id.clone())
+        .collect();
+    assert_eq!(slipped.len(), 6);
+    let first: Vec<&str> = o.rejected.iter().take(6).map(|r| r.what.as_str()).collect();
+    println!("first rejections: {first:?}; {} in all", o.rejected.len());
+    for r in o.rejected.iter().take(6) {
+        assert_eq!(r.group, "INS/GPS position");
+        assert!(
+            slipped.contains(&r.what),
+            "{} is not a slipped image",
+            r.what
+        );
+    }
+    // No other control observation is rejected.
+    assert!(
+        o.rejected
+            .iter()
+            .skip(6)
+            .all(|r| r.group == "image coordinates"),
+        "{:?}",
+        o.rejected
+    );
+}

@@ -162,7 +162,7 @@ impl SimConfig {
     }
 
     /// A preset by name: `pavia`, `pavia-nonconst` (test E: strip ends at another speed),
-    /// `pavia-slip` (50 cm jump on half a central strip).
+    /// `pavia-slip` (50 cm jump on half a central strip, Δt = 0).
     pub fn preset(name: &str) -> Option<Self> {
         let mut c = SimConfig::pavia();
         match name {
@@ -172,8 +172,10 @@ impl SimConfig {
                 c.end_speed_change_mps = 15.0;
             }
             "pavia-slip" => {
+                // Paper section 3.2: no time perturbation, a 50 cm jump on half a central strip.
                 c.name = name.into();
                 c.slip_m = [0.5, 0.5, 0.5];
+                c.dt_ms = 0.0;
             }
             _ => return None,
         }
