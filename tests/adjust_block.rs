@@ -352,3 +352,39 @@ fn data_snooping_rejects_the_control_of_the_cycle_slip() {
         o.rejected
     );
 }
+
+#[test]
+fn eo_observations_alone_calibrate_dt_shift_and_boresight() {
+    // An engineer with an external AT result: EO + trajectory, no image measurements.
+    for noise_free in [true, false] {
+        let sets: Vec<&str> = if noise_free {
+            vec!["noise_free=true", "wander_deg=0", "speed_variation=0"]
+        } else {
+            vec!["seed=31"]
+        };
+        let (m, _d, project) = simulate("pavia", &sets);
+        let mut p = Project::load(&project).unwrap();
+        p.files.image_points = None;
+        p.files.points = None;
+        p.files.eo_observations = Some(project.with_file_name("eo_observations.csv"));
+        let path = project.with_file_name("eo_only.toml");
+        std::fs::write(&path, p.to_toml().unwrap()).unwrap();
+        let o = run(&path);
+        let (dt, sd) = (o.dt_ms.unwrap(), o.sigma_dt_ms.unwrap());
+        let b = o.boresight_mdeg.as_ref().unwrap();
+        println!("EO only (noise-free {noise_free}): Δt = {dt:.4} ± {sd:.4} ms, boresight {:?} ± {:?} mdeg", b.value, b.sigma);
+        assert!(o.points.is_empty());
+        if noise_free {
+            assert!((dt - m.config.dt_ms).abs() < 1e-3, "{dt}");
+            for k in 0..3 {
+                assert!((b.value[k] - m.config.boresight_deg[k] * 1e3).abs() < 0.01);
+                assert!((o.shifts[0].value_m[k] - m.config.shift_m[k]).abs() < 1e-3);
+            }
+        } else {
+            assert!((dt - m.config.dt_ms).abs() < 3.0 * sd, "{dt} ± {sd}");
+            for k in 0..3 {
+                assert!((b.value[k] - m.config.boresight_deg[k] * 1e3).abs() < 3.0 * b.sigma[k]);
+            }
+        }
+    }
+}

@@ -16,11 +16,12 @@ use crate::frames::rotation::{
 use crate::frames::{MapFromNavForm, OmegaPhiKappa};
 use crate::io::project::{ControlModel, Project, ShiftModel};
 use crate::model::aerial::{
-    AttitudeControl, PointObservation, PositionControl, RelativeAttitudeControl,
+    AttitudeControl, EoObservation, PointObservation, PositionControl, RelativeAttitudeControl,
     RelativePositionControl, VelocityObservation,
 };
 use crate::model::collinearity::Collinearity;
 use nalgebra::{Matrix3, Vector3};
+use std::path::Path;
 use std::sync::Arc;
 
 /// What an observation block is, for reports.
@@ -32,6 +33,9 @@ pub enum ObsKind {
     },
     Gcp {
         point: usize,
+    },
+    Eo {
+        image: usize,
     },
     Position {
         image: usize,
@@ -156,7 +160,14 @@ pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
             (Kind::Gcp, Some(c)) => Vector3::from(c),
             _ => intersect(&rays[k]).ok_or_else(|| {
                 Error::input(
-                    Location::line(&project.files.points, p.line),
+                    Location::line(
+                        project
+                            .files
+                            .points
+                            .as_deref()
+                            .unwrap_or(Path::new("points.csv")),
+                        p.line,
+                    ),
                     "point_id",
                     format!("the rays of point '{}' do not intersect", p.point_id),
                 )
@@ -251,6 +262,23 @@ pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
             )?;
             obs.push(ObsKind::Gcp { point: k });
         }
+    }
+    for (i, e) in data.eo_observations.iter().enumerate() {
+        if let Some((v, sg)) = e {
+            prob.add_residual(
+                "EO observations",
+                obs.len() as u64,
+                Arc::new(EoObservation { observed: *v }),
+                &Noise::Sigmas(sg.to_vec()),
+                &[eo[i]],
+            )?;
+            obs.push(ObsKind::Eo { image: i });
+        }
+    }
+    if data.measurements.is_empty() && data.eo_observations.iter().all(Option::is_none) {
+        return Err(Error::Config(
+            "the block has neither image measurements nor EO observations".into(),
+        ));
     }
     let mut velocities = Vec::new();
     if relative {

@@ -56,6 +56,8 @@ pub struct BlockData {
     pub exposures: Vec<ExposureRecord>,
     pub points: Vec<PointRow>,
     pub measurements: Vec<ImagePointRow>,
+    /// External EO observations per image: (X, Y, Z m, ω, φ, κ rad) and their σ's.
+    pub eo_observations: Vec<Option<([f64; 6], [f64; 6])>>,
 }
 
 struct Table<'a> {
@@ -200,8 +202,16 @@ pub fn load(project: &Project) -> Result<BlockData> {
         });
     }
     // Points.
-    let text = read_text(&f.points)?;
-    let t = Table::read(&f.points, &text)?;
+    // Absent tables read as empty ones (an EO-only block has no image measurements).
+    let points_path = f
+        .points
+        .clone()
+        .unwrap_or_else(|| "points.csv (none)".into());
+    let text = match &f.points {
+        Some(p) => read_text(p)?,
+        None => "point_id,kind,e_m,n_m,u_m\n".to_string(),
+    };
+    let t = Table::read(&points_path, &text)?;
     let (cp, ck) = (t.col("point_id")?, t.col("kind")?);
     let coords = [t.col("e_m")?, t.col("n_m")?, t.col("u_m")?];
     let sig = ["sigma_e_m", "sigma_n_m", "sigma_u_m"].map(|c| t.opt_col(c));
@@ -215,7 +225,7 @@ pub fn load(project: &Project) -> Result<BlockData> {
             "tie" => Kind::Tie,
             other => {
                 return Err(Error::input(
-                    Location::line(&f.points, *line),
+                    Location::line(&points_path, *line),
                     "kind",
                     format!("'{other}' is not gcp, check or tie"),
                 ))
@@ -233,7 +243,7 @@ pub fn load(project: &Project) -> Result<BlockData> {
         };
         if kind != Kind::Tie && coords_m.is_none() {
             return Err(Error::input(
-                Location::line(&f.points, *line),
+                Location::line(&points_path, *line),
                 "e_m",
                 format!(
                     "{} point '{id}' needs coordinates",
@@ -254,7 +264,7 @@ pub fn load(project: &Project) -> Result<BlockData> {
                 ];
                 if s.iter().any(|v| *v <= 0.0) {
                     return Err(Error::input(
-                        Location::line(&f.points, *line),
+                        Location::line(&points_path, *line),
                         "sigma_e_m",
                         "sigmas must be positive",
                     ));
@@ -265,14 +275,14 @@ pub fn load(project: &Project) -> Result<BlockData> {
         };
         if kind == Kind::Gcp && sigma_m.is_none() {
             return Err(Error::input(
-                Location::line(&f.points, *line),
+                Location::line(&points_path, *line),
                 "sigma_e_m",
                 format!("control point '{id}' needs sigma_e_m, sigma_n_m, sigma_u_m"),
             ));
         }
         if pt_by_id.insert(id.clone(), points.len()).is_some() {
             return Err(Error::input(
-                Location::line(&f.points, *line),
+                Location::line(&points_path, *line),
                 "point_id",
                 format!("duplicate point id '{id}'"),
             ));
@@ -286,14 +296,21 @@ pub fn load(project: &Project) -> Result<BlockData> {
         });
     }
     // Image points.
-    let text = read_text(&f.image_points)?;
-    let t = Table::read(&f.image_points, &text)?;
+    let ip_path = f
+        .image_points
+        .clone()
+        .unwrap_or_else(|| "image_points.csv (none)".into());
+    let text = match &f.image_points {
+        Some(p) => read_text(p)?,
+        None => "image_id,point_id,x_mm,y_mm\n".to_string(),
+    };
+    let t = Table::read(&ip_path, &text)?;
     let (ci, cp) = (t.col("image_id")?, t.col("point_id")?);
     let px = t.opt_col("x_mm").zip(t.opt_col("y_mm"));
     let pc = t.opt_col("col_px").zip(t.opt_col("row_px"));
     if px.is_none() && pc.is_none() {
         return Err(Error::input(
-            Location::line(&f.image_points, t.header_line),
+            Location::line(&ip_path, t.header_line),
             "x_mm",
             "columns x_mm, y_mm (or col_px, row_px) missing",
         ));
@@ -305,21 +322,21 @@ pub fn load(project: &Project) -> Result<BlockData> {
         let pid = t.get(row, *line, cp)?;
         let image = *img_by_id.get(iid).ok_or_else(|| {
             Error::input(
-                Location::line(&f.image_points, *line),
+                Location::line(&ip_path, *line),
                 "image_id",
                 format!("unknown image '{iid}'"),
             )
         })?;
         let point = *pt_by_id.get(pid).ok_or_else(|| {
             Error::input(
-                Location::line(&f.image_points, *line),
+                Location::line(&ip_path, *line),
                 "point_id",
                 format!("unknown point '{pid}'"),
             )
         })?;
         if !seen.insert((image, point)) {
             return Err(Error::input(
-                Location::line(&f.image_points, *line),
+                Location::line(&ip_path, *line),
                 "point_id",
                 format!("point '{pid}' measured twice in image '{iid}'"),
             ));
@@ -358,7 +375,7 @@ pub fn load(project: &Project) -> Result<BlockData> {
     for (p, r) in points.iter().zip(&rays) {
         if *r == 1 {
             return Err(Error::input(
-                Location::line(&f.points, p.line),
+                Location::line(&points_path, p.line),
                 "point_id",
                 format!(
                     "point '{}' is measured in one image only: it cannot be intersected",
@@ -367,7 +384,60 @@ pub fn load(project: &Project) -> Result<BlockData> {
             ));
         }
     }
+    // External EO observations.
+    let mut eo_observations = vec![None; images.len()];
+    if let Some(path) = &f.eo_observations {
+        let text = read_text(path)?;
+        let t = Table::read(path, &text)?;
+        let ci = t.col("image_id")?;
+        let names = ["x_m", "y_m", "z_m", "omega_deg", "phi_deg", "kappa_deg"];
+        let snames = [
+            "sigma_x_m",
+            "sigma_y_m",
+            "sigma_z_m",
+            "sigma_omega_mdeg",
+            "sigma_phi_mdeg",
+            "sigma_kappa_mdeg",
+        ];
+        let cols: Vec<usize> = names.iter().map(|n| t.col(n)).collect::<Result<_>>()?;
+        let scols: Vec<usize> = snames.iter().map(|n| t.col(n)).collect::<Result<_>>()?;
+        for (line, row) in &t.rows {
+            let id = t.get(row, *line, ci)?;
+            let k = *img_by_id.get(id).ok_or_else(|| {
+                Error::input(
+                    Location::line(path, *line),
+                    "image_id",
+                    format!("unknown image '{id}'"),
+                )
+            })?;
+            let mut v = [0.0; 6];
+            let mut sg = [0.0; 6];
+            for i in 0..6 {
+                v[i] = t.num(row, *line, cols[i])?;
+                sg[i] = t.num(row, *line, scols[i])?;
+                if sg[i] <= 0.0 {
+                    return Err(Error::input(
+                        Location::line(path, *line),
+                        snames[i],
+                        "sigmas must be positive",
+                    ));
+                }
+                if i >= 3 {
+                    v[i] = v[i].to_radians();
+                    sg[i] = (sg[i] * 1e-3).to_radians();
+                }
+            }
+            if eo_observations[k].replace((v, sg)).is_some() {
+                return Err(Error::input(
+                    Location::line(path, *line),
+                    "image_id",
+                    format!("duplicate EO of image '{id}'"),
+                ));
+            }
+        }
+    }
     Ok(BlockData {
+        eo_observations,
         frame,
         images,
         exposures: exposures_out,

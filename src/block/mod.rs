@@ -122,6 +122,7 @@ fn describe(data: &BlockData, k: &ObsKind) -> String {
             data.images[*image].image_id, data.points[*point].point_id
         ),
         ObsKind::Gcp { point } => data.points[*point].point_id.clone(),
+        ObsKind::Eo { image } => data.images[*image].image_id.clone(),
         ObsKind::Position { image } | ObsKind::Attitude { image } | ObsKind::Velocity { image } => {
             data.images[*image].image_id.clone()
         }

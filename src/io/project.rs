@@ -12,6 +12,7 @@
 //! image_points = "image_points.csv"  # image_id, point_id, x_mm, y_mm
 //! points = "points.csv"         # point_id, kind, e_m, n_m, u_m, sigma_e_m, sigma_n_m, sigma_u_m
 //! exposures = "exposures.csv"   # written by `syncal ingest`
+//! # eo_observations = "eo_obs.csv"  # optional: EO of an external AT with σ's
 //!
 //! [[cameras]]
 //! id = "cam1"
@@ -64,9 +65,17 @@ pub struct BlockSection {
 #[serde(deny_unknown_fields)]
 pub struct FilesSection {
     pub images: PathBuf,
-    pub image_points: PathBuf,
-    pub points: PathBuf,
+    /// Image measurements (optional when EO observations are given).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub image_points: Option<PathBuf>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub points: Option<PathBuf>,
     pub exposures: PathBuf,
+    /// Exterior orientations of an external aerial triangulation, observed with σ's:
+    /// image_id, x_m, y_m, z_m, omega_deg, phi_deg, kappa_deg, sigma_x_m, sigma_y_m,
+    /// sigma_z_m, sigma_omega_mdeg, sigma_phi_mdeg, sigma_kappa_mdeg.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub eo_observations: Option<PathBuf>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -191,12 +200,12 @@ impl Project {
             Error::input_at(Location::line(path, line), e.message().to_string())
         })?;
         let dir = path.parent().unwrap_or(Path::new("."));
-        for f in [
-            &mut p.files.images,
-            &mut p.files.image_points,
-            &mut p.files.points,
-            &mut p.files.exposures,
-        ] {
+        for f in [&mut p.files.images, &mut p.files.exposures]
+            .into_iter()
+            .chain(p.files.image_points.as_mut())
+            .chain(p.files.points.as_mut())
+            .chain(p.files.eo_observations.as_mut())
+        {
             if f.is_relative() {
                 *f = dir.join(&*f);
             }

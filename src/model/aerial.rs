@@ -283,6 +283,32 @@ impl Model for RelativeAttitudeControl {
     }
 }
 
+/// An exterior orientation observed directly (an external aerial triangulation):
+/// e = (X − X_obs, wrap(ω − ω_obs), wrap(φ − φ_obs), wrap(κ − κ_obs)).
+#[derive(Clone, Debug, PartialEq)]
+pub struct EoObservation {
+    /// X, Y, Z (m), ω, φ, κ (rad).
+    pub observed: [f64; 6],
+}
+
+impl Model for EoObservation {
+    fn residual_count(&self) -> usize {
+        6
+    }
+    fn evaluate(&self, p: &[&[f64]], r: &mut [f64], jac: Option<&mut [f64]>) {
+        for i in 0..6 {
+            let d = p[0][i] - self.observed[i];
+            r[i] = if i < 3 { d } else { wrap_pi(d) };
+        }
+        if let Some(j) = jac {
+            j.fill(0.0);
+            for i in 0..6 {
+                j[i * 6 + i] = 1.0;
+            }
+        }
+    }
+}
+
 /// A ground control point: the point block observed directly, e = P − P_obs.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PointObservation {

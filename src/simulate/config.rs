@@ -85,6 +85,9 @@ pub struct SimConfig {
     pub sigma_attitude_mdeg: [f64; 3],
     pub sigma_velocity_mps: [f64; 3],
     pub sigma_gyro_radps: f64,
+    /// σ of the external-AT exterior orientations written to `eo_observations.csv`.
+    pub sigma_eo_m: [f64; 3],
+    pub sigma_eo_mdeg: [f64; 3],
     /// No noise at all (truth recovery tests).
     pub noise_free: bool,
     // Perturbations.
@@ -153,6 +156,8 @@ impl SimConfig {
             sigma_attitude_mdeg: [8.0, 5.0, 5.0],
             sigma_velocity_mps: [0.005, 0.005, 0.005],
             sigma_gyro_radps: 0.0,
+            sigma_eo_m: [0.03, 0.03, 0.03],
+            sigma_eo_mdeg: [2.0, 2.0, 2.0],
             noise_free: false,
             slip_m: [0.0; 3],
             slip_strip: None,

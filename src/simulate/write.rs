@@ -161,6 +161,24 @@ pub fn write_project(m: &Mission, dir: &Path) -> Result<Written> {
         }),
     )?;
 
+    // Exterior orientations as an external aerial triangulation would deliver them
+    // (truth + noise of σ_eo), for EO-only calibration; not referenced by project.toml.
+    let mut rng = super::rng::Rng::stream(cfg.seed, "eo-observations");
+    let (se, sa) = (cfg.sigma_eo_m, cfg.sigma_eo_mdeg);
+    csv(
+        &p("eo_observations.csv"),
+        "image_id,x_m,y_m,z_m,omega_deg,phi_deg,kappa_deg,sigma_x_m,sigma_y_m,sigma_z_m,sigma_omega_mdeg,sigma_phi_mdeg,sigma_kappa_mdeg",
+        m.images.iter().map(|im| {
+            let mut n = || if cfg.noise_free { 0.0 } else { rng.normal() };
+            let x: [f64; 3] = std::array::from_fn(|i| im.x_m[i] + se[i] * n());
+            let a: [f64; 3] = std::array::from_fn(|i| im.omega_phi_kappa_deg[i] + sa[i] * 1e-3 * n());
+            format!(
+                "{},{:.6},{:.6},{:.6},{:.10},{:.10},{:.10},{},{},{},{},{},{}",
+                im.image_id, x[0], x[1], x[2], a[0], a[1], a[2], se[0], se[1], se[2], sa[0], sa[1], sa[2]
+            )
+        }),
+    )?;
+
     // The exposure table, by the product's own ingestion of the CSV log.
     let exposures = p("exposures.csv");
     let traj = crate::io::csv_trajectory::read_trajectory(&traj_csv, &Default::default())?;
@@ -187,9 +205,10 @@ pub fn write_project(m: &Mission, dir: &Path) -> Result<Written> {
         },
         files: FilesSection {
             images: "images.csv".into(),
-            image_points: "image_points.csv".into(),
-            points: "points.csv".into(),
+            image_points: Some("image_points.csv".into()),
+            points: Some("points.csv".into()),
             exposures: "exposures.csv".into(),
+            eo_observations: None,
         },
         cameras: vec![CameraSection {
             id: "cam1".into(),
