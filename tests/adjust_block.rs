@@ -388,3 +388,25 @@ fn eo_observations_alone_calibrate_dt_shift_and_boresight() {
         }
     }
 }
+
+#[test]
+fn an_offset_of_hundreds_of_milliseconds_is_recovered_with_the_exact_time_offset() {
+    let (m, _d, project) = simulate("pavia", &["noise_free=true", "dt_ms=300", "rate_hz=20"]);
+    let first = run(&project);
+    let mut p = Project::load(&project).unwrap();
+    p.adjustment.time_offset = syncal::io::project::TimeOffsetModel::Exact;
+    let path = project.with_file_name("exact.toml");
+    std::fs::write(&path, p.to_toml().unwrap()).unwrap();
+    let exact = run(&path);
+    let (d1, d2) = (first.dt_ms.unwrap() - 300.0, exact.dt_ms.unwrap() - 300.0);
+    let (e1, _) = eo_errors(&m, &first);
+    let (e2, _) = eo_errors(&m, &exact);
+    println!("Δt = 300 ms, noise-free: first-order error {d1:.4} ms (EO {e1:.3} m, σ̂0 {:.3}), exact error {d2:.5} ms (EO {e2:.2e} m, σ̂0 {:.2e})", first.sigma0, exact.sigma0);
+    assert!(d2.abs() < 1e-3, "{d2}");
+    assert!(e2 < 1e-3, "{e2}");
+    assert!(d1.abs() > 10.0 * d2.abs());
+    // The first-order form leaves ½ a Δt² and the attitude change over Δt in the model:
+    // centimetres of EO error and σ̂0 ≫ 0 on noise-free data; the exact form does not.
+    assert!(e1 > 100.0 * e2, "{e1} vs {e2}");
+    assert!(first.sigma0 > 50.0 * exact.sigma0);
+}

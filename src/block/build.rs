@@ -14,10 +14,10 @@ use crate::frames::rotation::{
     body_frd_from_body_flu, map_from_nav_constant, map_from_nav_rigorous,
 };
 use crate::frames::{MapFromNavForm, OmegaPhiKappa};
-use crate::io::project::{ControlModel, Project, ShiftModel};
+use crate::io::project::{ControlModel, Project, ShiftModel, TimeOffsetModel};
 use crate::model::aerial::{
-    AttitudeControl, EoObservation, PointObservation, PositionControl, RelativeAttitudeControl,
-    RelativePositionControl, VelocityObservation,
+    AttitudeControl, AttitudeControlExact, EoObservation, PointObservation, PositionControl,
+    PositionControlExact, RelativeAttitudeControl, RelativePositionControl, VelocityObservation,
 };
 use crate::model::collinearity::Collinearity;
 use nalgebra::{Matrix3, Vector3};
@@ -294,6 +294,21 @@ pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
             &mut obs,
             &map_from_nav,
         )?;
+    } else if control != ControlModel::None && adj.time_offset == TimeOffsetModel::Exact {
+        exact_control(
+            project,
+            data,
+            &mut prob,
+            &eo,
+            &shifts,
+            &shift_of_image,
+            zero_shift,
+            lever,
+            boresight,
+            dt,
+            &mut obs,
+            &map_from_nav,
+        )?;
     } else if control != ControlModel::None {
         let sp = project.sigmas.position_m;
         let sa = project
@@ -511,6 +526,89 @@ fn relative_control(
                 image: i2,
             });
         }
+    }
+    Ok(())
+}
+
+/// Absolute control with the exact time offset: the log is re-interpolated at t + Δt.
+#[allow(clippy::too_many_arguments)]
+fn exact_control(
+    project: &Project,
+    data: &BlockData,
+    prob: &mut Problem,
+    eo: &[ParamId],
+    shifts: &[ParamId],
+    shift_of_image: &[usize],
+    zero_shift: ParamId,
+    lever: ParamId,
+    boresight: ParamId,
+    dt: ParamId,
+    obs: &mut Vec<ObsKind>,
+    map_from_nav: &dyn Fn(usize) -> Matrix3<f64>,
+) -> Result<()> {
+    if project.adjustment.control != ControlModel::SpatioTemporalAbsolute {
+        return Err(Error::Config(
+            "time_offset = \"exact\" applies to spatio-temporal-absolute control".into(),
+        ));
+    }
+    let path = project.files.trajectory.as_ref().ok_or_else(|| {
+        Error::Config("time_offset = \"exact\" needs [files] trajectory (the full log)".into())
+    })?;
+    let mut traj = match path.extension().and_then(|e| e.to_str()) {
+        Some("out") | Some("sbet") => {
+            let week = project.files.trajectory_gps_week.ok_or_else(|| {
+                Error::Config(format!(
+                    "{}: an SBET trajectory needs [files] trajectory_gps_week",
+                    path.display()
+                ))
+            })?;
+            crate::io::sbet::read_trajectory(path, week)?
+        }
+        _ => crate::io::csv_trajectory::read_trajectory(path, &Default::default())?,
+    };
+    crate::trajectory::validate::validate(&traj, &Default::default())?;
+    traj.derive_missing();
+    let interp = Arc::new(crate::trajectory::interpolate::Interpolator::new(
+        &traj,
+        crate::trajectory::validate::Limits::default().max_gap_s,
+        Default::default(),
+    )?);
+    let cam = &project.cameras[0];
+    let sp = project.sigmas.position_m;
+    let sa = project
+        .sigmas
+        .attitude_mdeg
+        .map(|v| (v * 1e-3).to_radians());
+    for (i, e) in data.exposures.iter().enumerate() {
+        let t = e.epoch.seconds_since(traj.t_ref);
+        let shift = shifts.get(shift_of_image[i]).copied().unwrap_or(zero_shift);
+        let model = PositionControlExact {
+            trajectory: interp.clone(),
+            frame: data.frame,
+            t_recorded_s: t,
+            nodal_m: cam.nodal_m,
+        };
+        prob.add_residual(
+            "INS/GPS position",
+            obs.len() as u64,
+            Arc::new(model),
+            &Noise::Sigmas(sp.to_vec()),
+            &[eo[i], shift, lever, dt],
+        )?;
+        obs.push(ObsKind::Position { image: i });
+        let model = AttitudeControlExact {
+            trajectory: interp.clone(),
+            t_recorded_s: t,
+            map_from_nav: map_from_nav(i),
+        };
+        prob.add_residual(
+            "INS/GPS attitude",
+            obs.len() as u64,
+            Arc::new(model),
+            &Noise::Sigmas(sa.to_vec()),
+            &[eo[i], boresight, dt],
+        )?;
+        obs.push(ObsKind::Attitude { image: i });
     }
     Ok(())
 }

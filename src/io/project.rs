@@ -34,6 +34,7 @@
 //! estimate_dt = true
 //! attitude_rate = false            # eq. 4 (Ṙ Δt) in the attitude control
 //! map_from_nav = "rigorous"        # rigorous | paper-constant
+//! time_offset = "first-order"      # first-order (eqs. 3–4) | exact (needs [files] trajectory)
 //!
 //! [sigmas]                         # 1 σ of each observation group
 //! image_mm = [0.005, 0.005]
@@ -76,6 +77,13 @@ pub struct FilesSection {
     /// sigma_z_m, sigma_omega_mdeg, sigma_phi_mdeg, sigma_kappa_mdeg.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub eo_observations: Option<PathBuf>,
+    /// The full trajectory log (CSV with the product's column names, or SBET), for the
+    /// exact time offset.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trajectory: Option<PathBuf>,
+    /// GPS week of an SBET trajectory's seconds of week.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trajectory_gps_week: Option<i64>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -133,6 +141,19 @@ pub struct AdjustmentSection {
     pub attitude_rate: bool,
     #[serde(default)]
     pub map_from_nav: crate::frames::MapFromNavForm,
+    /// `first-order` (eqs. 3–4) or `exact` (re-interpolate the trajectory at t + Δt every
+    /// iteration; needs [files] trajectory; spatio-temporal absolute control only).
+    #[serde(default)]
+    pub time_offset: TimeOffsetModel,
+}
+
+/// How the time offset enters the absolute control.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TimeOffsetModel {
+    #[default]
+    FirstOrder,
+    Exact,
 }
 
 fn yes() -> bool {
@@ -205,6 +226,7 @@ impl Project {
             .chain(p.files.image_points.as_mut())
             .chain(p.files.points.as_mut())
             .chain(p.files.eo_observations.as_mut())
+            .chain(p.files.trajectory.as_mut())
         {
             if f.is_relative() {
                 *f = dir.join(&*f);

@@ -283,6 +283,106 @@ impl Model for RelativeAttitudeControl {
     }
 }
 
+/// Position control with the *exact* time offset: the trajectory is re-interpolated at
+/// the true epoch t + Δt in every evaluation instead of the first-order term of eq. 3:
+/// e = X + R_c^l(Γ)(A + N) + S − x(t + Δt), ∂e/∂Δt = −v(t + Δt).
+/// Parameters: EO, shift, lever arm, Δt.
+pub struct PositionControlExact {
+    pub trajectory: std::sync::Arc<crate::trajectory::interpolate::Interpolator>,
+    pub frame: crate::frames::MappingFrame,
+    /// Recorded epoch, seconds after the trajectory's reference epoch.
+    pub t_recorded_s: f64,
+    pub nodal_m: f64,
+}
+
+impl Model for PositionControlExact {
+    fn residual_count(&self) -> usize {
+        3
+    }
+    fn evaluate(&self, p: &[&[f64]], r: &mut [f64], jac: Option<&mut [f64]>) {
+        let (eo, s, a, dt) = (p[0], p[1], p[2], p[3][0]);
+        let Ok(st) = self.trajectory.at(self.t_recorded_s + dt) else {
+            r.fill(f64::NAN);
+            return;
+        };
+        let x = self.frame.ecef_to_map(&st.position_ecef_m);
+        let v = self.frame.map_from_ecef() * st.velocity_ecef_mps;
+        let (rot, drot) = opk_with_derivatives(eo[3], eo[4], eo[5]);
+        let an = Vector3::new(a[0], a[1], a[2] + self.nodal_m);
+        let ra = rot * an;
+        for i in 0..3 {
+            r[i] = eo[i] + ra[i] + s[i] - x[i];
+        }
+        let Some(j) = jac else { return };
+        j.fill(0.0);
+        let (je, rest) = j.split_at_mut(18);
+        let (js, rest) = rest.split_at_mut(9);
+        let (ja, jt) = rest.split_at_mut(9);
+        for i in 0..3 {
+            je[i * 6 + i] = 1.0;
+            for k in 0..3 {
+                je[i * 6 + 3 + k] = (drot[k] * an)[i];
+                ja[i * 3 + k] = rot[(i, k)];
+            }
+            js[i * 3 + i] = 1.0;
+            jt[i] = -v[i];
+        }
+    }
+}
+
+/// Attitude control with the exact time offset: the INS attitude is re-interpolated at
+/// t + Δt, e = wrap(χ(M(Γ, Υ)) − χ(t + Δt)), ∂e/∂Δt = −dχ/dM · Ṙ_b'^l'(t + Δt).
+/// Parameters: EO, boresight, Δt.
+pub struct AttitudeControlExact {
+    pub trajectory: std::sync::Arc<crate::trajectory::interpolate::Interpolator>,
+    pub t_recorded_s: f64,
+    pub map_from_nav: Matrix3<f64>,
+}
+
+impl Model for AttitudeControlExact {
+    fn residual_count(&self) -> usize {
+        3
+    }
+    fn evaluate(&self, p: &[&[f64]], r: &mut [f64], jac: Option<&mut [f64]>) {
+        let (eo, b, dt) = (p[0], p[1], p[2][0]);
+        let st = match self.trajectory.at(self.t_recorded_s + dt) {
+            Ok(st) => st,
+            Err(_) => {
+                r.fill(f64::NAN);
+                return;
+            }
+        };
+        let (Some(nav), Some(ndot)) = (st.nav_from_body, st.nav_from_body_rate) else {
+            r.fill(f64::NAN);
+            return;
+        };
+        let (obs, dobs) = hpr_and_derivative(&nav);
+        let (rc, drc) = opk_with_derivatives(eo[3], eo[4], eo[5]);
+        let (rb, drb) = opk_with_derivatives(b[0], b[1], b[2]);
+        let lt = self.map_from_nav.transpose();
+        let bb = body_frd_from_body_flu().transpose();
+        let m = lt * rc * rb.transpose() * bb;
+        let (hpr, d) = hpr_and_derivative(&m);
+        for i in 0..3 {
+            r[i] = wrap_pi(hpr[i] - obs[i]);
+        }
+        let Some(j) = jac else { return };
+        j.fill(0.0);
+        for k in 0..3 {
+            let dv = d(&(lt * drc[k] * rb.transpose() * bb));
+            let dw = d(&(lt * rc * drb[k].transpose() * bb));
+            for i in 0..3 {
+                j[i * 6 + 3 + k] = dv[i];
+                j[18 + i * 3 + k] = dw[i];
+            }
+        }
+        let dt_obs = dobs(&ndot);
+        for i in 0..3 {
+            j[27 + i] = -dt_obs[i];
+        }
+    }
+}
+
 /// An exterior orientation observed directly (an external aerial triangulation):
 /// e = (X − X_obs, wrap(ω − ω_obs), wrap(φ − φ_obs), wrap(κ − κ_obs)).
 #[derive(Clone, Debug, PartialEq)]
@@ -424,6 +524,40 @@ mod tests {
             let rep = check_jacobians(&m, &params, 1e-7);
             assert!(rep.max_error < 1e-6, "attitude {rates:?}: {rep:?}");
         }
+    }
+
+    #[test]
+    fn exact_time_offset_jacobians_on_an_analytic_trajectory() {
+        use crate::trajectory::analytic::CoordinatedTurn;
+        use crate::trajectory::interpolate::{AttitudeMethod, Interpolator};
+        let turn = CoordinatedTurn::example();
+        let traj = turn.sample(crate::frames::GpsTime::from_ns(0), 50.0, 20.0, true, true);
+        let interp = std::sync::Arc::new(
+            Interpolator::new(&traj, 1.0, AttitudeMethod::GyroHermite).unwrap(),
+        );
+        let eo = [-480.0, 190.0, 1199.0, 0.02, -0.03, 1.2];
+        let (s, a, b, dt) = (
+            [0.1, -0.2, 0.3],
+            [0.4, -0.3, 1.1],
+            [0.003, -0.002, 0.01],
+            [0.137],
+        );
+        let m = PositionControlExact {
+            trajectory: interp.clone(),
+            frame: turn.frame,
+            t_recorded_s: 5.3,
+            nodal_m: 0.0,
+        };
+        // A larger step: ECEF coordinates (~6e6 m) make 1e-6 s differences noisy.
+        let rep = check_jacobians(&m, &[&eo, &s, &a, &dt], 1e-4);
+        assert!(rep.max_error < 1e-5, "position: {rep:?}");
+        let m = AttitudeControlExact {
+            trajectory: interp,
+            t_recorded_s: 5.3,
+            map_from_nav: map_from_nav_rigorous(0.78, 0.15, 0.785, 0.157),
+        };
+        let rep = check_jacobians(&m, &[&eo, &b, &dt], 1e-5);
+        assert!(rep.max_error < 1e-5, "attitude: {rep:?}");
     }
 
     #[test]

@@ -209,6 +209,8 @@ pub fn write_project(m: &Mission, dir: &Path) -> Result<Written> {
             points: Some("points.csv".into()),
             exposures: "exposures.csv".into(),
             eo_observations: None,
+            trajectory: Some("trajectory.csv".into()),
+            trajectory_gps_week: None,
         },
         cameras: vec![CameraSection {
             id: "cam1".into(),
@@ -234,6 +236,7 @@ pub fn write_project(m: &Mission, dir: &Path) -> Result<Written> {
             estimate_dt: true,
             attitude_rate: false,
             map_from_nav: crate::frames::MapFromNavForm::Rigorous,
+            time_offset: crate::io::project::TimeOffsetModel::FirstOrder,
         },
         sigmas: SigmasSection {
             image_mm: [cfg.sigma_image_mm; 2],

@@ -94,8 +94,10 @@ impl State {
 }
 
 /// Interpolates a trajectory (whose velocities are present, see [`Trajectory::derive_missing`]).
-pub struct Interpolator<'a> {
-    traj: &'a Trajectory,
+/// It keeps its own copy of what it needs, so it can be shared (e.g. by observation models).
+pub struct Interpolator {
+    t_s: Vec<f64>,
+    gyro: Option<Vec<Vector3<f64>>>,
     max_gap_s: f64,
     method: AttitudeMethod,
     ecef: Vec<Vector3<f64>>,
@@ -105,8 +107,8 @@ pub struct Interpolator<'a> {
     body_rate_rel: Option<Vec<Vector3<f64>>>,
 }
 
-impl<'a> Interpolator<'a> {
-    pub fn new(traj: &'a Trajectory, max_gap_s: f64, method: AttitudeMethod) -> Result<Self> {
+impl Interpolator {
+    pub fn new(traj: &Trajectory, max_gap_s: f64, method: AttitudeMethod) -> Result<Self> {
         let vel = traj.velocity_ned_mps.as_ref().ok_or_else(|| {
             Error::input_at(
                 crate::error::Location::file(&traj.source),
@@ -137,7 +139,8 @@ impl<'a> Interpolator<'a> {
             _ => None,
         };
         Ok(Interpolator {
-            traj,
+            t_s: traj.t_s.clone(),
+            gyro: traj.gyro_radps.clone(),
             max_gap_s,
             method,
             ecef,
@@ -149,7 +152,7 @@ impl<'a> Interpolator<'a> {
 
     /// Index of the interval containing `t_s`, or why there is none.
     fn interval(&self, t_s: f64) -> std::result::Result<usize, Refusal> {
-        let t = &self.traj.t_s;
+        let t = &self.t_s;
         let n = t.len();
         if t_s < t[0] {
             return Err(Refusal::BeforeStart {
@@ -178,7 +181,7 @@ impl<'a> Interpolator<'a> {
     /// The state at `t_s` seconds after the trajectory's reference epoch.
     pub fn at(&self, t_s: f64) -> std::result::Result<State, Refusal> {
         let k = self.interval(t_s)?;
-        let t = &self.traj.t_s;
+        let t = &self.t_s;
         let (pos_ecef, vel_ecef, k1, s, h) = if t.len() == 1 {
             (self.ecef[0], self.vel_ecef[0], 0, 0.0, 1.0)
         } else {
@@ -219,7 +222,7 @@ impl<'a> Interpolator<'a> {
             };
             rot[k] * so3_exp(&r)
         });
-        let gyro = self.traj.gyro_radps.as_ref().map(|g| {
+        let gyro = self.gyro.as_ref().map(|g| {
             if k1 == k {
                 g[k]
             } else {
