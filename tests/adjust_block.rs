@@ -410,3 +410,27 @@ fn an_offset_of_hundreds_of_milliseconds_is_recovered_with_the_exact_time_offset
     assert!(e1 > 100.0 * e2, "{e1} vs {e2}");
     assert!(first.sigma0 > 50.0 * exact.sigma0);
 }
+
+#[test]
+fn spatial_relative_control_gives_larger_height_sigmas_than_absolute() {
+    // Paper table 7: relative control determines heights of projection centres and tie
+    // points less precisely (table 6 precisions).
+    let (_m, _d, project) = simulate(
+        "pavia",
+        &["dt_ms=0", "sigma_gcp_m=[0.08,0.08,0.10]", "sigma_position_m=[0.07,0.07,0.11]"],
+    );
+    let abs = run(&variant(&project, ControlModel::SpatialAbsolute, ShiftModel::Block, "abs.toml"));
+    let mut p = Project::load(&project).unwrap();
+    p.adjustment.control = ControlModel::SpatialRelative;
+    p.sigmas.relative_position_m = Some([0.04, 0.04, 0.08]);
+    p.sigmas.relative_attitude_mdeg = Some([2.7, 2.7, 2.7]);
+    let path = project.with_file_name("rel.toml");
+    std::fs::write(&path, p.to_toml().unwrap()).unwrap();
+    let rel = run(&path);
+    println!(
+        "EO σ abs {:?} rel {:?} mm; TP σ abs {:?} rel {:?} mm",
+        abs.mean_eo_sigma_mm, rel.mean_eo_sigma_mm, abs.mean_tie_sigma_mm, rel.mean_tie_sigma_mm
+    );
+    assert!(rel.mean_eo_sigma_mm[2] > 1.1 * abs.mean_eo_sigma_mm[2]);
+    assert!(rel.mean_tie_sigma_mm[2] > 1.1 * abs.mean_tie_sigma_mm[2]);
+}
