@@ -417,9 +417,18 @@ fn spatial_relative_control_gives_larger_height_sigmas_than_absolute() {
     // points less precisely (table 6 precisions).
     let (_m, _d, project) = simulate(
         "pavia",
-        &["dt_ms=0", "sigma_gcp_m=[0.08,0.08,0.10]", "sigma_position_m=[0.07,0.07,0.11]"],
+        &[
+            "dt_ms=0",
+            "sigma_gcp_m=[0.08,0.08,0.10]",
+            "sigma_position_m=[0.07,0.07,0.11]",
+        ],
     );
-    let abs = run(&variant(&project, ControlModel::SpatialAbsolute, ShiftModel::Block, "abs.toml"));
+    let abs = run(&variant(
+        &project,
+        ControlModel::SpatialAbsolute,
+        ShiftModel::Block,
+        "abs.toml",
+    ));
     let mut p = Project::load(&project).unwrap();
     p.adjustment.control = ControlModel::SpatialRelative;
     p.sigmas.relative_position_m = Some([0.04, 0.04, 0.08]);
@@ -433,4 +442,26 @@ fn spatial_relative_control_gives_larger_height_sigmas_than_absolute() {
     );
     assert!(rel.mean_eo_sigma_mm[2] > 1.1 * abs.mean_eo_sigma_mm[2]);
     assert!(rel.mean_tie_sigma_mm[2] > 1.1 * abs.mean_tie_sigma_mm[2]);
+}
+
+#[test]
+fn a_prior_on_dt_bounds_an_otherwise_undeterminable_offset() {
+    let (m, _d, project) = simulate("pavia", &["seed=41", "speed_variation=0.002"]);
+    let mut p = Project::load(&project).unwrap();
+    p.adjustment.shift = ShiftModel::Strip;
+    p.priors.dt_ms = Some(syncal::io::project::Prior {
+        value: 9.5,
+        sigma: 1.0,
+    });
+    let path = project.with_file_name("prior.toml");
+    std::fs::write(&path, p.to_toml().unwrap()).unwrap();
+    let o = run(&path);
+    let (dt, sd) = (o.dt_ms.unwrap(), o.sigma_dt_ms.unwrap());
+    println!("test C with a 1 ms prior: Δt = {dt:.3} ± {sd:.3} ms");
+    assert!(sd < 1.0 && sd > 0.5, "{sd}");
+    assert!((dt - m.config.dt_ms).abs() < 3.0 * sd);
+    assert!(o
+        .groups
+        .iter()
+        .any(|g| g.name == "prior" && g.observations == 1));
 }

@@ -37,6 +37,10 @@ pub enum ObsKind {
     Eo {
         image: usize,
     },
+    /// A prior on a calibration parameter.
+    Prior {
+        what: String,
+    },
     Position {
         image: usize,
     },
@@ -384,6 +388,43 @@ pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
                 &params,
             )?;
             obs.push(ObsKind::Attitude { image: i });
+        }
+    }
+    // Priors on the estimated calibration parameters.
+    let pr = &project.priors;
+    let estimated = |p: &Problem, id: ParamId| !p.block(id).fixed;
+    if let Some(p) = &pr.dt_ms {
+        if estimated(&prob, dt) {
+            prob.add_prior(dt, &[p.value * 1e-3], &Noise::Sigmas(vec![p.sigma * 1e-3]))?;
+            obs.push(ObsKind::Prior {
+                what: "time offset".into(),
+            });
+        }
+    }
+    if let Some(p) = &pr.boresight_mdeg {
+        if estimated(&prob, boresight) {
+            let v = p.value.map(|x| (x * 1e-3).to_radians());
+            let s = p.sigma.map(|x| (x * 1e-3).to_radians());
+            prob.add_prior(boresight, &v, &Noise::Sigmas(s.to_vec()))?;
+            obs.push(ObsKind::Prior {
+                what: "boresight".into(),
+            });
+        }
+    }
+    if let Some(p) = &pr.lever_arm_m {
+        if estimated(&prob, lever) {
+            prob.add_prior(lever, &p.value, &Noise::Sigmas(p.sigma.to_vec()))?;
+            obs.push(ObsKind::Prior {
+                what: "lever arm".into(),
+            });
+        }
+    }
+    if let Some(p) = &pr.shift_m {
+        for (k, &id) in shifts.iter().enumerate() {
+            prob.add_prior(id, &p.value, &Noise::Sigmas(p.sigma.to_vec()))?;
+            obs.push(ObsKind::Prior {
+                what: format!("GPS shift {}", shift_names[k]),
+            });
         }
     }
     Ok(Built {

@@ -123,6 +123,7 @@ fn describe(data: &BlockData, k: &ObsKind) -> String {
         ),
         ObsKind::Gcp { point } => data.points[*point].point_id.clone(),
         ObsKind::Eo { image } => data.images[*image].image_id.clone(),
+        ObsKind::Prior { what } => what.clone(),
         ObsKind::Position { image } | ObsKind::Attitude { image } | ObsKind::Velocity { image } => {
             data.images[*image].image_id.clone()
         }
@@ -270,7 +271,10 @@ fn run(
         .iter()
         .map(|r| Rejected {
             group: r.group.clone(),
-            what: describe(data, &b.obs[r.residual_block]),
+            what: b.obs.get(r.residual_block).map_or_else(
+                || format!("observation {}", r.residual_block),
+                |k| describe(data, k),
+            ),
             component: r.component,
             w: r.standardized,
         })
@@ -289,7 +293,10 @@ fn run(
                 .to_string();
             (
                 g,
-                describe(data, &b.obs[o.residual_block]),
+                b.obs.get(o.residual_block).map_or_else(
+                    || format!("observation {}", o.residual_block),
+                    |k| describe(data, k),
+                ),
                 o.component,
                 o.residual,
                 o.redundancy,

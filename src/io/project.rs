@@ -47,6 +47,12 @@
 //! [snooping]
 //! enabled = false
 //! critical = 3.29
+//!
+//! [priors]                         # optional, on estimated calibration parameters
+//! dt_ms = { value = 0.0, sigma = 50.0 }
+//! boresight_mdeg = { value = [0.0, 0.0, 0.0], sigma = [100.0, 100.0, 100.0] }
+//! lever_arm_m = { value = [0.1, -0.05, 1.2], sigma = [0.01, 0.01, 0.01] }
+//! shift_m = { value = [0.0, 0.0, 0.0], sigma = [0.5, 0.5, 0.5] }
 //! ```
 
 use crate::error::{Error, Location, Result};
@@ -196,6 +202,29 @@ impl Default for SnoopingSection {
     }
 }
 
+/// A prior on a calibration parameter: value and σ (in the field's unit).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Prior<T> {
+    pub value: T,
+    pub sigma: T,
+}
+
+/// Optional priors on the calibration parameters.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PriorsSection {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dt_ms: Option<Prior<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub boresight_mdeg: Option<Prior<[f64; 3]>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lever_arm_m: Option<Prior<[f64; 3]>>,
+    /// Applied to every shift block.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shift_m: Option<Prior<[f64; 3]>>,
+}
+
 /// A block project.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -207,6 +236,8 @@ pub struct Project {
     pub sigmas: SigmasSection,
     #[serde(default)]
     pub snooping: SnoopingSection,
+    #[serde(default)]
+    pub priors: PriorsSection,
 }
 
 impl Project {

@@ -247,6 +247,7 @@ pub fn write_project(m: &Mission, dir: &Path) -> Result<Written> {
             relative_attitude_mdeg: None,
         },
         snooping: SnoopingSection::default(),
+        priors: Default::default(),
     };
     let project_path = p("project.toml");
     let text = project.to_toml()?;
