@@ -1,0 +1,368 @@
+//! The paper's experiments on simulated Pavia blocks, written as `docs/VALIDATION.md`.
+//!
+//! Run: `cargo run --release --example experiments [-- RUNS]` (Monte Carlo runs, default 100).
+//! Simulations use 10 Hz logs (the adjustment only needs the exposure epochs; 200 Hz is
+//! the simulator's default and changes nothing here but file sizes).
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use syncal::block::{adjust_file, Outcome};
+use syncal::io::project::{ControlModel, Project, ShiftModel};
+use syncal::simulate::{apply_overrides, write_project, Mission, SimConfig};
+
+type R<T> = Result<T, Box<dyn std::error::Error>>;
+
+fn simulate(preset: &str, sets: &[String], dir: &Path) -> R<(Mission, PathBuf)> {
+    let mut items = vec!["rate_hz=10".to_string()];
+    items.extend(sets.iter().cloned());
+    let cfg = apply_overrides(&SimConfig::preset(preset).ok_or("preset")?, None, &items)?;
+    let m = Mission::simulate(&cfg)?;
+    let w = write_project(&m, dir)?;
+    Ok((m, w.project))
+}
+
+fn adjust(project: &Path, name: &str, edit: impl Fn(&mut Project)) -> R<Outcome> {
+    let mut p = Project::load(project)?;
+    edit(&mut p);
+    let path = project.with_file_name(name);
+    std::fs::write(&path, p.to_toml()?)?;
+    Ok(adjust_file(&path, &mut |_| {})?)
+}
+
+fn f3(v: [f64; 3], d: usize) -> String {
+    format!("({:.d$}, {:.d$}, {:.d$})", v[0], v[1], v[2], d = d)
+}
+
+fn main() -> R<()> {
+    let runs: usize = std::env::args()
+        .nth(1)
+        .map(|s| s.parse())
+        .transpose()?
+        .unwrap_or(100);
+    let tmp = tempfile::tempdir()?;
+    let mut doc = String::new();
+    writeln!(
+        doc,
+        "# Validation: the paper's experiments on simulated Pavia blocks\n"
+    )?;
+    writeln!(
+        doc,
+        "Written by `cargo run --release --example experiments` (this file is committed; re-run it to refresh).\n\
+         Blocks are simulated with `syncal simulate` (preset `pavia`: 1:8000, c = 150 mm, 230 mm format, 7 + 4 strips,\n\
+         131 images, ≈ 31 image points per image, 8 GCPs, 24 check points, 60 % × 60 %; table 4 precisions), ingested by\n\
+         the product from their trajectory logs and adjusted with `syncal adjust`. Truth: Δt = 10 ms, boresight\n\
+         (50, −30, 100) mdeg, one GPS shift (0.12, −0.08, 0.15) m. σ's are a-posteriori (σ̂0 √q). The paper's figures come\n\
+         from real data; ours from a simulation whose error model is stated in `src/simulate/mission.rs` — differences\n\
+         are discussed after each table.\n"
+    )?;
+
+    // 1. Tables 3–5.
+    let d1 = tmp.path().join("pavia");
+    let (_m, p1) = simulate("pavia", &["seed=1".into()], &d1)?;
+    let d2 = tmp.path().join("nonconst");
+    let (_m, p2) = simulate("pavia-nonconst", &["seed=1".into()], &d2)?;
+    let paper5 = [
+        (
+            "A",
+            "Spatial",
+            "1 per strip",
+            "(36, 27, 25)",
+            "(35, 36, 32)",
+            "(29, 30, 47)",
+            "—",
+        ),
+        (
+            "B",
+            "Spatial",
+            "1 per block",
+            "(35, 25, 28)",
+            "(35, 35, 32)",
+            "(29, 30, 47)",
+            "—",
+        ),
+        (
+            "C",
+            "Spatio-temporal",
+            "1 per strip, ct",
+            "(36, 27, 25)",
+            "(35, 36, 32)",
+            "(29, 30, 46)",
+            "2.2",
+        ),
+        (
+            "D",
+            "Spatio-temporal",
+            "1 per block",
+            "(34, 24, 27)",
+            "(35, 35, 32)",
+            "(29, 30, 47)",
+            "0.1",
+        ),
+        (
+            "E",
+            "Spatio-temporal",
+            "1 per strip, non-ct",
+            "(35, 26, 25)",
+            "(35, 36, 32)",
+            "(28, 30, 46)",
+            "0.2",
+        ),
+    ];
+    writeln!(
+        doc,
+        "## 1. Spatial absolute vs spatio-temporal absolute (paper tables 3–5)\n"
+    )?;
+    writeln!(doc, "| test | model | shift | CP RMS (mm) | EO σ (mm) | TP σ (mm) | σΔt (ms) | Δt (ms) | paper CP RMS | paper EO σ | paper TP σ | paper σΔt |")?;
+    writeln!(doc, "|---|---|---|---|---|---|---|---|---|---|---|---|")?;
+    let configs = [
+        (&p1, ControlModel::SpatialAbsolute, ShiftModel::Strip),
+        (&p1, ControlModel::SpatialAbsolute, ShiftModel::Block),
+        (&p1, ControlModel::SpatioTemporalAbsolute, ShiftModel::Strip),
+        (&p1, ControlModel::SpatioTemporalAbsolute, ShiftModel::Block),
+        (&p2, ControlModel::SpatioTemporalAbsolute, ShiftModel::Strip),
+    ];
+    let mut sig_c = 0.0;
+    let mut sig_d = 0.0;
+    for ((proj, c, s), p) in configs.iter().zip(&paper5) {
+        let o = adjust(proj, &format!("t{}.toml", p.0), |pr| {
+            pr.adjustment.control = *c;
+            pr.adjustment.shift = *s;
+        })?;
+        if p.0 == "C" {
+            sig_c = o.sigma_dt_ms.unwrap_or(0.0);
+        }
+        if p.0 == "D" {
+            sig_d = o.sigma_dt_ms.unwrap_or(0.0);
+        }
+        writeln!(
+            doc,
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            p.0,
+            p.1,
+            p.2,
+            f3(o.check_points.rms_mm, 0),
+            f3(o.mean_eo_sigma_mm, 0),
+            f3(o.mean_tie_sigma_mm, 0),
+            o.sigma_dt_ms.map_or("—".into(), |v| format!("{v:.2}")),
+            o.dt_ms.map_or("—".into(), |v| format!("{v:.2}")),
+            p.3,
+            p.4,
+            p.5,
+            p.6
+        )?;
+    }
+    writeln!(
+        doc,
+        "\nD determines Δt to {sig_d:.2} ms (paper 0.1 ms). C (one shift per strip at nearly constant speed) leaves Δt\n\
+         {:.0}× less precise ({sig_c:.1} ms; paper 2.2 ms): our simulated speed varies by only ±1 % along a strip, less than\n\
+         a real aircraft's, so v·Δt is closer to a constant per strip. A and B ignore Δt: 10 ms is 0.7 m along track, which\n\
+         a shift per strip absorbs (each strip keeps its direction) but one shift per block cannot on strips flown in\n\
+         alternate directions, so B's σ̂0 and σ's grow — the paper's B suggests its time perturbation was smaller. Our CP RMS\n\
+         includes 1–1.5 cm of check-point survey noise.\n",
+        sig_c / sig_d.max(1e-12)
+    )?;
+
+    // Speed-change sweep for test E.
+    writeln!(
+        doc,
+        "### Test E: σΔt against the speed change at strip ends (one shift per strip)\n"
+    )?;
+    writeln!(doc, "| ΔV at first/last image (m/s) | σΔt (ms) | Δt (ms) |")?;
+    writeln!(doc, "|---|---|---|")?;
+    for dv in [0.0, 5.0, 10.0, 15.0, 20.0, 30.0] {
+        let d = tmp.path().join(format!("dv{dv}"));
+        let (_m, p) = simulate(
+            "pavia",
+            &["seed=1".into(), format!("end_speed_change_mps={dv}")],
+            &d,
+        )?;
+        let o = adjust(&p, "e.toml", |pr| pr.adjustment.shift = ShiftModel::Strip)?;
+        writeln!(
+            doc,
+            "| {dv:.0} | {:.3} | {:.2} |",
+            o.sigma_dt_ms.unwrap_or(f64::NAN),
+            o.dt_ms.unwrap_or(f64::NAN)
+        )?;
+    }
+    writeln!(
+        doc,
+        "\nThe paper's 0.2 ms with 11 shifts needs a larger speed change than any here, more images at the changed speed,\n\
+         or cross strips at other speeds; the trend (σΔt falling with ΔV) is the paper's.\n"
+    )?;
+
+    // 2. Tables 6–7.
+    writeln!(
+        doc,
+        "## 2. Spatial absolute vs spatial relative (paper tables 6–7)\n"
+    )?;
+    let d3 = tmp.path().join("t6");
+    let t6 = [
+        "dt_ms=0".to_string(),
+        "sigma_gcp_m=[0.08,0.08,0.10]".into(),
+        "sigma_position_m=[0.07,0.07,0.11]".into(),
+    ];
+    let (_m, p3) = simulate("pavia", &t6, &d3)?;
+    let abs = adjust(&p3, "abs.toml", |p| {
+        p.adjustment.control = ControlModel::SpatialAbsolute
+    })?;
+    let rel = adjust(&p3, "rel.toml", |p| {
+        p.adjustment.control = ControlModel::SpatialRelative;
+        p.sigmas.relative_position_m = Some([0.04, 0.04, 0.08]);
+        p.sigmas.relative_attitude_mdeg = Some([2.7, 2.7, 2.7]);
+    })?;
+    writeln!(doc, "| test | CP RMS (mm) | EO σ (mm, mdeg) | TP σ (mm) | paper CP RMS | paper EO σ | paper TP σ |")?;
+    writeln!(doc, "|---|---|---|---|---|---|---|")?;
+    for (name, o, pc, pe, pt) in [
+        (
+            "Abs",
+            &abs,
+            "(35, 27, 26)",
+            "(39, 40, 35, 1.3, 1.3, 0.8)",
+            "(33, 34, 50)",
+        ),
+        (
+            "Rel",
+            &rel,
+            "(33, 26, 27)",
+            "(39, 42, 46, 1.4, 1.2, 0.8)",
+            "(35, 36, 58)",
+        ),
+    ] {
+        writeln!(
+            doc,
+            "| {name} | {} | {} {} | {} | {pc} | {pe} | {pt} |",
+            f3(o.check_points.rms_mm, 0),
+            f3(o.mean_eo_sigma_mm, 0),
+            f3(o.mean_eo_sigma_mdeg, 1),
+            f3(o.mean_tie_sigma_mm, 0)
+        )?;
+    }
+    writeln!(
+        doc,
+        "\nAs in the paper, relative control costs height precision (EO Z σ {:.0} → {:.0} mm, TP U σ {:.0} → {:.0} mm; paper\n\
+         35 → 46 and 50 → 58) without shift or boresight parameters. Our simulator draws INS/GPS errors independently at\n\
+         each exposure, so consecutive differences are less precise than the relative σ's of table 6 assume; real\n\
+         INS/GPS errors are correlated in time. The CP RMS comparison therefore does not carry over yet.\n",
+        abs.mean_eo_sigma_mm[2], rel.mean_eo_sigma_mm[2], abs.mean_tie_sigma_mm[2], rel.mean_tie_sigma_mm[2]
+    )?;
+
+    // 3. Table 8: cycle slip.
+    writeln!(
+        doc,
+        "## 3. Cycle slip (paper table 8): 50 cm on half the central strip\n"
+    )?;
+    let d4 = tmp.path().join("slip");
+    let mut sl = t6.to_vec();
+    sl.push("seed=1".into());
+    let (_m, p4) = simulate("pavia-slip", &sl, &d4)?;
+    writeln!(doc, "| control | snooping | CP RMS (mm) | rejected (control / image) | paper CP RMS (after snooping) |")?;
+    writeln!(doc, "|---|---|---|---|---|")?;
+    for (name, control, paper) in [
+        ("absolute", ControlModel::SpatialAbsolute, "(41, 42, 29)"),
+        ("relative", ControlModel::SpatialRelative, "(33, 26, 27)"),
+    ] {
+        for snoop in [false, true] {
+            let o = adjust(&p4, "slip.toml", |p| {
+                p.adjustment.control = control;
+                p.snooping.enabled = snoop;
+                p.sigmas.relative_position_m = Some([0.04, 0.04, 0.08]);
+                p.sigmas.relative_attitude_mdeg = Some([2.7, 2.7, 2.7]);
+            })?;
+            let ctrl = o
+                .rejected
+                .iter()
+                .filter(|r| r.group.starts_with("INS/GPS"))
+                .count();
+            writeln!(
+                doc,
+                "| {name} | {} | {} | {ctrl} / {} | {} |",
+                if snoop { "on" } else { "off" },
+                f3(o.check_points.rms_mm, 0),
+                o.rejected.len() - ctrl,
+                if snoop { paper } else { "" }
+            )?;
+        }
+    }
+    writeln!(
+        doc,
+        "\nData snooping (α0 = 0.1 %, |w| > 3.29) rejects the six slipped position observations of the absolute control\n\
+         first (test `data_snooping_rejects_the_control_of_the_cycle_slip`); the remaining image rejections are the\n\
+         expected 0.1 % false alarms among ≈ 8,300 image coordinates. With relative control, snooping rejects dozens of\n\
+         control differences: not the slip but the stochastic mismatch of section 2 (independent simulated errors,\n\
+         differences ≈ √2 × 5–7 cm against the 4–8 cm of table 6). The paper's finding — relative control is less\n\
+         sensitive to the slip — therefore is not reproduced yet; it needs time-correlated INS/GPS errors in the\n\
+         simulator. Figures 2–3 (check-point difference vectors) are not drawn yet.\n"
+    )?;
+
+    // 4. Beyond the paper.
+    writeln!(doc, "## 4. Beyond the paper\n")?;
+    let st_rel = adjust(&p2, "strel.toml", |p| {
+        p.adjustment.control = ControlModel::SpatioTemporalRelative;
+        p.adjustment.attitude_rate = true;
+    })?;
+    let eq4 = adjust(&p1, "eq4.toml", |p| p.adjustment.attitude_rate = true)?;
+    writeln!(doc, "| configuration | σΔt (ms) | Δt (ms) | CP RMS (mm) |")?;
+    writeln!(doc, "|---|---|---|---|")?;
+    for (name, o) in [
+        (
+            "spatio-temporal absolute, block shift, eq. 4 on (pavia)",
+            &eq4,
+        ),
+        (
+            "spatio-temporal relative, eqs. 7–8 with Ṙ (pavia-nonconst)",
+            &st_rel,
+        ),
+    ] {
+        writeln!(
+            doc,
+            "| {name} | {:.3} | {:.3} | {} |",
+            o.sigma_dt_ms.unwrap_or(f64::NAN),
+            o.dt_ms.unwrap_or(f64::NAN),
+            f3(o.check_points.rms_mm, 0)
+        )?;
+    }
+    // Monte Carlo.
+    writeln!(doc, "\n### Monte Carlo of Δt ({runs} runs each)\n")?;
+    writeln!(
+        doc,
+        "| test | mean error (ms) | empirical spread (ms) | mean σΔt (ms) | spread / σ |"
+    )?;
+    writeln!(doc, "|---|---|---|---|---|")?;
+    for (test, preset, shift) in [
+        ("D", "pavia", ShiftModel::Block),
+        ("E", "pavia-nonconst", ShiftModel::Strip),
+    ] {
+        let mut err = Vec::new();
+        let mut sig = Vec::new();
+        for k in 0..runs {
+            let d = tmp.path().join(format!("mc{test}{k}"));
+            let (m, p) = simulate(
+                preset,
+                &[format!("seed={}", 5000 + k), "rate_hz=5".into()],
+                &d,
+            )?;
+            let o = adjust(&p, "mc.toml", |pr| pr.adjustment.shift = shift)?;
+            err.push(o.dt_ms.ok_or("dt")? - m.config.dt_ms);
+            sig.push(o.sigma_dt_ms.ok_or("σ")?);
+            std::fs::remove_dir_all(&d)?;
+        }
+        let n = runs as f64;
+        let mean = err.iter().sum::<f64>() / n;
+        let sd = (err.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+        let ms = sig.iter().sum::<f64>() / n;
+        writeln!(
+            doc,
+            "| {test} | {mean:+.4} ± {:.4} | {sd:.4} | {ms:.4} | {:.3} |",
+            sd / n.sqrt(),
+            sd / ms
+        )?;
+    }
+    writeln!(
+        doc,
+        "\nA spread/σ near 1 says the reported σΔt is the real precision of the estimate."
+    )?;
+    std::fs::create_dir_all("docs")?;
+    std::fs::write("docs/VALIDATION.md", &doc)?;
+    print!("{doc}");
+    Ok(())
+}
