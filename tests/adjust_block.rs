@@ -465,3 +465,36 @@ fn a_prior_on_dt_bounds_an_otherwise_undeterminable_offset() {
         .iter()
         .any(|g| g.name == "prior" && g.observations == 1));
 }
+
+#[test]
+fn with_a_cycle_slip_relative_control_has_smaller_check_point_errors_than_absolute() {
+    // Paper section 3.2 / table 8, with time-correlated INS/GPS errors (τ = 300 s) and the
+    // table 6 precisions; no data snooping.
+    let (_m, _d, project) = simulate(
+        "pavia-slip",
+        &[
+            "sigma_gcp_m=[0.08,0.08,0.10]",
+            "sigma_position_m=[0.07,0.07,0.11]",
+            "nav_error_correlation_s=300",
+        ],
+    );
+    let abs = run(&variant(
+        &project,
+        ControlModel::SpatialAbsolute,
+        ShiftModel::Block,
+        "abs.toml",
+    ));
+    let mut p = Project::load(&project).unwrap();
+    p.adjustment.control = ControlModel::SpatialRelative;
+    p.sigmas.relative_position_m = Some([0.04, 0.04, 0.08]);
+    p.sigmas.relative_attitude_mdeg = Some([2.7, 2.7, 2.7]);
+    let path = project.with_file_name("rel.toml");
+    std::fs::write(&path, p.to_toml().unwrap()).unwrap();
+    let rel = run(&path);
+    let norm = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    println!(
+        "CP RMS with the slip: absolute {:?}, relative {:?} mm",
+        abs.check_points.rms_mm, rel.check_points.rms_mm
+    );
+    assert!(norm(rel.check_points.rms_mm) < norm(abs.check_points.rms_mm));
+}

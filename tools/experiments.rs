@@ -196,10 +196,13 @@ fn main() -> R<()> {
         "## 2. Spatial absolute vs spatial relative (paper tables 6–7)\n"
     )?;
     let d3 = tmp.path().join("t6");
+    // Table 6 precisions; INS/GPS errors correlated in time (Gauss–Markov, τ = 300 s), as real
+    // INS/GPS errors are — what makes the short-term relative precision of table 6 realistic.
     let t6 = [
         "dt_ms=0".to_string(),
         "sigma_gcp_m=[0.08,0.08,0.10]".into(),
         "sigma_position_m=[0.07,0.07,0.11]".into(),
+        "nav_error_correlation_s=300".into(),
     ];
     let (_m, p3) = simulate("pavia", &t6, &d3)?;
     let abs = adjust(&p3, "abs.toml", |p| {
@@ -240,9 +243,9 @@ fn main() -> R<()> {
     writeln!(
         doc,
         "\nAs in the paper, relative control costs height precision (EO Z σ {:.0} → {:.0} mm, TP U σ {:.0} → {:.0} mm; paper\n\
-         35 → 46 and 50 → 58) without shift or boresight parameters. Our simulator draws INS/GPS errors independently at\n\
-         each exposure, so consecutive differences are less precise than the relative σ's of table 6 assume; real\n\
-         INS/GPS errors are correlated in time. The CP RMS comparison therefore does not carry over yet.\n",
+         35 → 46 and 50 → 58) without shift or boresight parameters. Here the simulated INS/GPS errors are correlated in\n\
+         time (τ = 300 s), so consecutive differences are as precise as table 6 assumes; with independent errors (the\n\
+         simulator's default) they would not be.\n",
         abs.mean_eo_sigma_mm[2], rel.mean_eo_sigma_mm[2], abs.mean_tie_sigma_mm[2], rel.mean_tie_sigma_mm[2]
     )?;
 
@@ -287,11 +290,9 @@ fn main() -> R<()> {
         doc,
         "\nData snooping (α0 = 0.1 %, |w| > 3.29) rejects the six slipped position observations of the absolute control\n\
          first (test `data_snooping_rejects_the_control_of_the_cycle_slip`); the remaining image rejections are the\n\
-         expected 0.1 % false alarms among ≈ 8,300 image coordinates. With relative control, snooping rejects dozens of\n\
-         control differences: not the slip but the stochastic mismatch of section 2 (independent simulated errors,\n\
-         differences ≈ √2 × 5–7 cm against the 4–8 cm of table 6). The paper's finding — relative control is less\n\
-         sensitive to the slip — therefore is not reproduced yet; it needs time-correlated INS/GPS errors in the\n\
-         simulator. Figures 2–3 (check-point difference vectors) are not drawn yet.\n"
+         expected 0.1 % false alarms among ≈ 8,300 image coordinates. Without snooping, relative control is the less\n\
+         sensitive to the slip (the jump enters one difference only), as the paper found; after snooping both recover.\n\
+         Figures 2–3 (check-point difference vectors) are not drawn yet.\n"
     )?;
 
     // 4. Beyond the paper.

@@ -88,6 +88,9 @@ pub struct SimConfig {
     /// σ of the external-AT exterior orientations written to `eo_observations.csv`.
     pub sigma_eo_m: [f64; 3],
     pub sigma_eo_mdeg: [f64; 3],
+    /// Correlation time (s) of the INS/GPS position, attitude and velocity errors: a
+    /// first-order Gauss–Markov process sampled at the exposures (0: independent).
+    pub nav_error_correlation_s: f64,
     /// No noise at all (truth recovery tests).
     pub noise_free: bool,
     // Perturbations.
@@ -158,6 +161,7 @@ impl SimConfig {
             sigma_gyro_radps: 0.0,
             sigma_eo_m: [0.03, 0.03, 0.03],
             sigma_eo_mdeg: [2.0, 2.0, 2.0],
+            nav_error_correlation_s: 0.0,
             noise_free: false,
             slip_m: [0.0; 3],
             slip_strip: None,

@@ -161,21 +161,26 @@ struct NodeNoise {
 }
 
 impl NodeNoise {
-    fn new(t: Vec<f64>, sigma: [f64; 3], rng: &mut Rng, off: bool) -> Self {
-        let v = t
-            .iter()
-            .map(|_| {
-                if off {
-                    [0.0; 3]
-                } else {
-                    [
-                        sigma[0] * rng.normal(),
-                        sigma[1] * rng.normal(),
-                        sigma[2] * rng.normal(),
-                    ]
-                }
-            })
-            .collect();
+    /// Values N(0, σ²) at the nodes (sorted by time), independent (`tau_s` = 0) or a
+    /// first-order Gauss–Markov process: e_k = ρ e_{k−1} + √(1 − ρ²) σ n_k, ρ = exp(−Δt/τ).
+    fn new(mut t: Vec<f64>, sigma: [f64; 3], rng: &mut Rng, off: bool, tau_s: f64) -> Self {
+        t.sort_by(f64::total_cmp);
+        let mut v: Vec<[f64; 3]> = Vec::with_capacity(t.len());
+        for k in 0..t.len() {
+            if off {
+                v.push([0.0; 3]);
+                continue;
+            }
+            let n = [rng.normal(), rng.normal(), rng.normal()];
+            let rho = if tau_s > 0.0 && k > 0 {
+                (-(t[k] - t[k - 1]) / tau_s).exp()
+            } else {
+                0.0
+            };
+            let prev = if k > 0 { v[k - 1] } else { [0.0; 3] };
+            let q = (1.0 - rho * rho).sqrt();
+            v.push(std::array::from_fn(|i| rho * prev[i] + q * sigma[i] * n[i]));
+        }
         NodeNoise { t, v }
     }
     fn at(&self, t: f64) -> [f64; 3] {
@@ -453,6 +458,7 @@ impl Mission {
             cfg.sigma_position_m,
             &mut rng_nav,
             cfg.noise_free,
+            cfg.nav_error_correlation_s,
         );
         let att_sigma = cfg.sigma_attitude_mdeg.map(|v| (v * 1e-3).to_radians());
         let att_noise = NodeNoise::new(
@@ -460,12 +466,14 @@ impl Mission {
             att_sigma,
             &mut rng_nav,
             cfg.noise_free,
+            cfg.nav_error_correlation_s,
         );
         let vel_noise = NodeNoise::new(
             recorded_rel.clone(),
             cfg.sigma_velocity_mps,
             &mut rng_nav,
             cfg.noise_free,
+            cfg.nav_error_correlation_s,
         );
         let slip_strip = cfg.slip_strip.unwrap_or(cfg.strips / 2);
         let slip = flight.strips.get(slip_strip).map(|st| {
