@@ -41,28 +41,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         n as f64 / 200.0
     );
     let mut csv = String::with_capacity(n * 260);
-    csv += "t_gps_s,lat_deg,lon_deg,h_m,vn_mps,ve_mps,vd_mps,heading_deg,pitch_deg,roll_deg,wx_radps,wy_radps,wz_radps\n";
+    csv += syncal::io::csv_trajectory::CANONICAL_HEADER;
+    csv.push('\n');
     let mut recs = Vec::with_capacity(n);
     for i in 0..n {
         let t = i as f64 / 200.0;
         let s = turn.state(t);
         let (p, v, a, w) = (s.position, s.velocity_ned_mps, s.attitude, s.gyro_radps);
-        csv += &format!(
-            "{},{:.11},{:.11},{:.4},{:.4},{:.4},{:.4},{:.7},{:.7},{:.7},{:.8},{:.8},{:.8}\n",
-            t0.plus_seconds(t).to_gps_seconds_string(),
-            p.lat_rad.to_degrees(),
-            p.lon_rad.to_degrees(),
-            p.h_m,
-            v[0],
-            v[1],
-            v[2],
-            a.heading_rad.to_degrees(),
-            a.pitch_rad.to_degrees(),
-            a.roll_rad.to_degrees(),
-            w[0],
-            w[1],
-            w[2]
-        );
+        csv += &syncal::io::csv_trajectory::canonical_row(t0.plus_seconds(t), &p, &v, &a, &w);
+        csv.push('\n');
         recs.push(SbetRecord::from_nav(
             t0.plus_seconds(t).seconds_of_week(),
             &p,

@@ -4,6 +4,9 @@
 //! Simulations use 10 Hz logs (the adjustment only needs the exposure epochs; 200 Hz is
 //! the simulator's default and changes nothing here but file sizes).
 
+#[path = "mc_common.rs"]
+mod mc_common;
+
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use syncal::block::{adjust_file, Outcome};
@@ -333,29 +336,15 @@ fn main() -> R<()> {
         ("D", "pavia", ShiftModel::Block),
         ("E", "pavia-nonconst", ShiftModel::Strip),
     ] {
-        let mut err = Vec::new();
-        let mut sig = Vec::new();
-        for k in 0..runs {
-            let d = tmp.path().join(format!("mc{test}{k}"));
-            let (m, p) = simulate(
-                preset,
-                &[format!("seed={}", 5000 + k), "rate_hz=5".into()],
-                &d,
-            )?;
-            let o = adjust(&p, "mc.toml", |pr| pr.adjustment.shift = shift)?;
-            err.push(o.dt_ms.ok_or("dt")? - m.config.dt_ms);
-            sig.push(o.sigma_dt_ms.ok_or("σ")?);
-            std::fs::remove_dir_all(&d)?;
-        }
-        let n = runs as f64;
-        let mean = err.iter().sum::<f64>() / n;
-        let sd = (err.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
-        let ms = sig.iter().sum::<f64>() / n;
+        let st = mc_common::monte_carlo(preset, shift, runs)?;
         writeln!(
             doc,
-            "| {test} | {mean:+.4} ± {:.4} | {sd:.4} | {ms:.4} | {:.3} |",
-            sd / n.sqrt(),
-            sd / ms
+            "| {test} | {:+.4} ± {:.4} | {:.4} | {:.4} | {:.3} |",
+            st.mean_ms,
+            st.mean_sigma_ms,
+            st.spread_ms,
+            st.mean_reported_sigma_ms,
+            st.spread_ms / st.mean_reported_sigma_ms
         )?;
     }
     writeln!(

@@ -43,6 +43,19 @@ pub struct ResLayout {
     pub pairs: (usize, usize),
 }
 
+impl ResLayout {
+    /// The reduced blocks this observation involves, in parameter order.
+    pub fn reduced_blocks(&self) -> Vec<usize> {
+        self.free
+            .iter()
+            .filter_map(|f| match f.role {
+                Role::Reduced(c) => Some(c),
+                _ => None,
+            })
+            .collect()
+    }
+}
+
 /// A reduced or eliminated block.
 #[derive(Clone, Copy, Debug)]
 pub struct BlockInfo {
@@ -246,14 +259,7 @@ impl Layout {
             }
         };
         for r in &residuals {
-            let list: Vec<usize> = r
-                .free
-                .iter()
-                .filter_map(|f| match f.role {
-                    Role::Reduced(c) => Some(c),
-                    _ => None,
-                })
-                .collect();
+            let list = r.reduced_blocks();
             add_pairs(&list, &mut cols);
         }
         for e in 0..nel {
@@ -300,14 +306,7 @@ impl Layout {
                 (start, pair_pos.len())
             };
         for r in residuals.iter_mut() {
-            let list: Vec<usize> = r
-                .free
-                .iter()
-                .filter_map(|f| match f.role {
-                    Role::Reduced(c) => Some(c),
-                    _ => None,
-                })
-                .collect();
+            let list = r.reduced_blocks();
             r.pairs = push_pairs(&list, &mut pair_pos);
         }
         let mut elim_pairs = Vec::with_capacity(nel);

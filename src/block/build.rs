@@ -330,22 +330,8 @@ pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
             };
             let mut params = vec![eo[i], shift, lever];
             if temporal {
-                let v = e.velocity_map_mps;
-                let vid = prob.add_block(
-                    format!("velocity {}", data.images[i].image_id),
-                    &[v[0], v[1], v[2]],
-                )?;
+                let vid = velocity_block(&mut prob, &mut obs, data, i, sv)?;
                 velocities.push(vid);
-                prob.add_residual(
-                    "INS/GPS velocity",
-                    obs.len() as u64,
-                    Arc::new(VelocityObservation {
-                        observed_mps: [v[0], v[1], v[2]],
-                    }),
-                    &Noise::Sigmas(sv.to_vec()),
-                    &[vid],
-                )?;
-                obs.push(ObsKind::Velocity { image: i });
                 params.push(vid);
                 params.push(dt);
             }
@@ -492,22 +478,8 @@ fn relative_control(
             };
             let mut params = vec![eo[i1], eo[i2], lever];
             if temporal {
-                let v = e2.velocity_map_mps;
-                let vid = prob.add_block(
-                    format!("velocity {}", data.images[i2].image_id),
-                    &[v[0], v[1], v[2]],
-                )?;
+                let vid = velocity_block(prob, obs, data, i2, sv)?;
                 velocities.push(vid);
-                prob.add_residual(
-                    "INS/GPS velocity",
-                    obs.len() as u64,
-                    Arc::new(VelocityObservation {
-                        observed_mps: [v[0], v[1], v[2]],
-                    }),
-                    &Noise::Sigmas(sv.to_vec()),
-                    &[vid],
-                )?;
-                obs.push(ObsKind::Velocity { image: i2 });
                 params.push(vid);
                 params.push(dt);
             }
@@ -652,4 +624,26 @@ fn exact_control(
         obs.push(ObsKind::Attitude { image: i });
     }
     Ok(())
+}
+
+/// The velocity nuisance block of image `i` with its direct observation (eqs. 3 and 7).
+fn velocity_block(
+    prob: &mut Problem,
+    obs: &mut Vec<ObsKind>,
+    data: &BlockData,
+    i: usize,
+    sigma_mps: [f64; 3],
+) -> Result<ParamId> {
+    let v = data.exposures[i].velocity_map_mps;
+    let v = [v[0], v[1], v[2]];
+    let vid = prob.add_block(format!("velocity {}", data.images[i].image_id), &v)?;
+    prob.add_residual(
+        "INS/GPS velocity",
+        obs.len() as u64,
+        Arc::new(VelocityObservation { observed_mps: v }),
+        &Noise::Sigmas(sigma_mps.to_vec()),
+        &[vid],
+    )?;
+    obs.push(ObsKind::Velocity { image: i });
+    Ok(vid)
 }

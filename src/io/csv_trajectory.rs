@@ -629,3 +629,34 @@ fn build(
         notes,
     })
 }
+
+/// The header of a trajectory CSV in the product's canonical column names (read back
+/// without a column map).
+pub const CANONICAL_HEADER: &str =
+    "t_gps_s,lat_deg,lon_deg,h_m,vn_mps,ve_mps,vd_mps,heading_deg,pitch_deg,roll_deg,wx_radps,wy_radps,wz_radps";
+
+/// One row of a canonical trajectory CSV (1e-12 deg, 1 µm, 1 µm/s, 1e-9 deg, 11 digits of rate).
+pub fn canonical_row(
+    t: crate::frames::GpsTime,
+    p: &Geodetic,
+    v_ned_mps: &Vector3<f64>,
+    a: &HeadingPitchRoll,
+    w_radps: &Vector3<f64>,
+) -> String {
+    format!(
+        "{},{:.12},{:.12},{:.6},{:.6},{:.6},{:.6},{:.9},{:.9},{:.9},{:.10e},{:.10e},{:.10e}",
+        t.to_gps_seconds_string(),
+        p.lat_rad.to_degrees(),
+        p.lon_rad.to_degrees(),
+        p.h_m,
+        v_ned_mps[0],
+        v_ned_mps[1],
+        v_ned_mps[2],
+        a.heading_rad.to_degrees(),
+        a.pitch_rad.to_degrees(),
+        a.roll_rad.to_degrees(),
+        w_radps[0],
+        w_radps[1],
+        w_radps[2]
+    )
+}

@@ -47,24 +47,14 @@ pub fn write_project(m: &Mission, dir: &Path) -> Result<Written> {
     let traj_csv = p("trajectory.csv");
     csv(
         &traj_csv,
-        "t_gps_s,lat_deg,lon_deg,h_m,vn_mps,ve_mps,vd_mps,heading_deg,pitch_deg,roll_deg,wx_radps,wy_radps,wz_radps",
+        crate::io::csv_trajectory::CANONICAL_HEADER,
         m.log.iter().map(|s| {
-            let (q, v, a, w) = (s.position, s.velocity_ned_mps, s.attitude, s.gyro_radps);
-            format!(
-                "{},{:.12},{:.12},{:.6},{:.6},{:.6},{:.6},{:.9},{:.9},{:.9},{:.10e},{:.10e},{:.10e}",
-                s.t.to_gps_seconds_string(),
-                q.lat_rad.to_degrees(),
-                q.lon_rad.to_degrees(),
-                q.h_m,
-                v[0],
-                v[1],
-                v[2],
-                a.heading_rad.to_degrees(),
-                a.pitch_rad.to_degrees(),
-                a.roll_rad.to_degrees(),
-                w[0],
-                w[1],
-                w[2]
+            crate::io::csv_trajectory::canonical_row(
+                s.t,
+                &s.position,
+                &s.velocity_ned_mps,
+                &s.attitude,
+                &s.gyro_radps,
             )
         }),
     )?;
