@@ -498,3 +498,24 @@ fn with_a_cycle_slip_relative_control_has_smaller_check_point_errors_than_absolu
     );
     assert!(norm(rel.check_points.rms_mm) < norm(abs.check_points.rms_mm));
 }
+
+#[test]
+fn one_time_offset_per_strip_is_estimated_for_every_strip() {
+    let (m, _d, project) = simulate("pavia", &["seed=51"]);
+    let mut p = Project::load(&project).unwrap();
+    p.adjustment.dt_per_strip = true;
+    let path = project.with_file_name("dtstrip.toml");
+    std::fs::write(&path, p.to_toml().unwrap()).unwrap();
+    let o = run(&path);
+    assert_eq!(o.dt_estimates.len(), 11);
+    let mut worst: f64 = 0.0;
+    for d in &o.dt_estimates {
+        worst = worst.max(((d.dt_ms - m.config.dt_ms) / d.sigma_dt_ms).abs());
+        assert!(d.sigma_dt_ms > 0.05 && d.sigma_dt_ms < 2.0, "{d:?}");
+    }
+    println!(
+        "Δt per strip: worst |error|/σ = {worst:.2}; strip 1 {:?}",
+        o.dt_estimates[0]
+    );
+    assert!(worst < 3.5, "{worst}");
+}

@@ -74,6 +74,8 @@ pub struct Built {
     pub boresight: Option<ParamId>,
     pub lever_arm: Option<ParamId>,
     pub dt: Option<ParamId>,
+    /// All Δt blocks with their strip name ("block" for one Δt) when Δt is estimated.
+    pub dts: Vec<(String, ParamId)>,
     pub velocities: Vec<ParamId>,
     /// Per observation block (problem order): what it is.
     pub obs: Vec<ObsKind>,
@@ -227,10 +229,41 @@ pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
         prob.set_fixed(boresight, true)?;
     }
     let dt_needed = has_control && (temporal || adj.attitude_rate);
-    let dt = prob.add_block("time offset", &[0.0])?;
-    if !(adj.estimate_dt && dt_needed) {
-        prob.set_fixed(dt, true)?;
+    // One Δt, or one per strip.
+    let mut dt_names: Vec<String> = Vec::new();
+    let mut dt_index = vec![0usize; data.images.len()];
+    for (i, im) in data.images.iter().enumerate() {
+        let name = if adj.dt_per_strip {
+            im.strip_id.clone()
+        } else {
+            "block".to_string()
+        };
+        dt_index[i] = match dt_names.iter().position(|n| *n == name) {
+            Some(k) => k,
+            None => {
+                dt_names.push(name);
+                dt_names.len() - 1
+            }
+        };
     }
+    let mut dts = Vec::with_capacity(dt_names.len());
+    for n in &dt_names {
+        let label = if adj.dt_per_strip {
+            format!("time offset (strip {n})")
+        } else {
+            "time offset".to_string()
+        };
+        let id = prob.add_block(label, &[0.0])?;
+        if !(adj.estimate_dt && dt_needed) {
+            prob.set_fixed(id, true)?;
+        }
+        dts.push(id);
+    }
+    let dt = dts
+        .first()
+        .copied()
+        .ok_or_else(|| Error::Config("the block has no images".into()))?;
+    let dt_of = |i: usize| dts[dt_index[i]];
 
     // Observations.
     let mut obs = Vec::new();
@@ -292,7 +325,7 @@ pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
             &mut prob,
             &eo,
             lever,
-            dt,
+            &dt_of,
             temporal,
             &mut velocities,
             &mut obs,
@@ -309,7 +342,7 @@ pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
             zero_shift,
             lever,
             boresight,
-            dt,
+            &dt_of,
             &mut obs,
             &map_from_nav,
         )?;
@@ -333,7 +366,7 @@ pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
                 let vid = velocity_block(&mut prob, &mut obs, data, i, sv)?;
                 velocities.push(vid);
                 params.push(vid);
-                params.push(dt);
+                params.push(dt_of(i));
             }
             prob.add_residual(
                 "INS/GPS position",
@@ -364,7 +397,7 @@ pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
             };
             let mut params = vec![eo[i], boresight];
             if rate.is_some() {
-                params.push(dt);
+                params.push(dt_of(i));
             }
             prob.add_residual(
                 "INS/GPS attitude",
@@ -380,11 +413,13 @@ pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
     let pr = &project.priors;
     let estimated = |p: &Problem, id: ParamId| !p.block(id).fixed;
     if let Some(p) = &pr.dt_ms {
-        if estimated(&prob, dt) {
-            prob.add_prior(dt, &[p.value * 1e-3], &Noise::Sigmas(vec![p.sigma * 1e-3]))?;
-            obs.push(ObsKind::Prior {
-                what: "time offset".into(),
-            });
+        for (k, &id) in dts.iter().enumerate() {
+            if estimated(&prob, id) {
+                prob.add_prior(id, &[p.value * 1e-3], &Noise::Sigmas(vec![p.sigma * 1e-3]))?;
+                obs.push(ObsKind::Prior {
+                    what: format!("time offset {}", dt_names[k]),
+                });
+            }
         }
     }
     if let Some(p) = &pr.boresight_mdeg {
@@ -423,6 +458,11 @@ pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
         boresight: (adj.estimate_boresight && has_control && !relative).then_some(boresight),
         lever_arm: (adj.estimate_lever_arm && has_control).then_some(lever),
         dt: (adj.estimate_dt && dt_needed).then_some(dt),
+        dts: if adj.estimate_dt && dt_needed {
+            dt_names.into_iter().zip(dts.iter().copied()).collect()
+        } else {
+            Vec::new()
+        },
         velocities,
         obs,
     })
@@ -436,7 +476,7 @@ fn relative_control(
     prob: &mut Problem,
     eo: &[ParamId],
     lever: ParamId,
-    dt: ParamId,
+    dt_of: &dyn Fn(usize) -> ParamId,
     temporal: bool,
     velocities: &mut Vec<ParamId>,
     obs: &mut Vec<ObsKind>,
@@ -481,7 +521,7 @@ fn relative_control(
                 let vid = velocity_block(prob, obs, data, i2, sv)?;
                 velocities.push(vid);
                 params.push(vid);
-                params.push(dt);
+                params.push(dt_of(i2));
             }
             prob.add_residual(
                 "INS/GPS relative position",
@@ -525,7 +565,7 @@ fn relative_control(
             };
             let mut params = vec![eo[i1], eo[i2]];
             if rate_pair.is_some() {
-                params.push(dt);
+                params.push(dt_of(i2));
             }
             prob.add_residual(
                 "INS/GPS relative attitude",
@@ -555,7 +595,7 @@ fn exact_control(
     zero_shift: ParamId,
     lever: ParamId,
     boresight: ParamId,
-    dt: ParamId,
+    dt_of: &dyn Fn(usize) -> ParamId,
     obs: &mut Vec<ObsKind>,
     map_from_nav: &dyn Fn(usize) -> Matrix3<f64>,
 ) -> Result<()> {
@@ -606,7 +646,7 @@ fn exact_control(
             obs.len() as u64,
             Arc::new(model),
             &Noise::Sigmas(sp.to_vec()),
-            &[eo[i], shift, lever, dt],
+            &[eo[i], shift, lever, dt_of(i)],
         )?;
         obs.push(ObsKind::Position { image: i });
         let model = AttitudeControlExact {
@@ -619,7 +659,7 @@ fn exact_control(
             obs.len() as u64,
             Arc::new(model),
             &Noise::Sigmas(sa.to_vec()),
-            &[eo[i], boresight, dt],
+            &[eo[i], boresight, dt_of(i)],
         )?;
         obs.push(ObsKind::Attitude { image: i });
     }

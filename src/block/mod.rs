@@ -30,6 +30,14 @@ pub struct ShiftEstimate {
     pub corr_dt: Option<[f64; 3]>,
 }
 
+/// A time offset of one strip (or of the block).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct DtEstimate {
+    pub strip: String,
+    pub dt_ms: f64,
+    pub sigma_dt_ms: f64,
+}
+
 /// Check-point accuracy.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct CheckPoints {
@@ -93,6 +101,8 @@ pub struct Outcome {
     pub groups: Vec<Group>,
     pub dt_ms: Option<f64>,
     pub sigma_dt_ms: Option<f64>,
+    /// Every estimated Δt (one entry, "block", unless `dt_per_strip`).
+    pub dt_estimates: Vec<DtEstimate>,
     pub shifts: Vec<ShiftEstimate>,
     pub boresight_mdeg: Option<Estimate3>,
     pub lever_arm_m: Option<Estimate3>,
@@ -178,6 +188,15 @@ fn run(
         Some(id) => (Some(prob.values(id)[0] * 1e3), Some(sig(adj, id)[0] * 1e3)),
         None => (None, None),
     };
+    let dt_estimates: Vec<DtEstimate> = b
+        .dts
+        .iter()
+        .map(|(n, id)| DtEstimate {
+            strip: n.clone(),
+            dt_ms: prob.values(*id)[0] * 1e3,
+            sigma_dt_ms: sig(adj, *id)[0] * 1e3,
+        })
+        .collect();
     let mut shifts = Vec::new();
     for (k, &id) in b.shifts.iter().enumerate() {
         let corr_dt =
@@ -346,6 +365,7 @@ fn run(
         groups,
         dt_ms,
         sigma_dt_ms,
+        dt_estimates,
         shifts,
         boresight_mdeg,
         lever_arm_m,

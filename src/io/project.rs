@@ -35,6 +35,7 @@
 //! attitude_rate = false            # eq. 4 (Ṙ Δt) in the attitude control
 //! map_from_nav = "rigorous"        # rigorous | paper-constant
 //! time_offset = "first-order"      # first-order (eqs. 3–4) | exact (needs [files] trajectory)
+//! dt_per_strip = false             # one Δt per strip
 //!
 //! [sigmas]                         # 1 σ of each observation group
 //! image_mm = [0.005, 0.005]
@@ -151,6 +152,9 @@ pub struct AdjustmentSection {
     /// iteration; needs [files] trajectory; spatio-temporal absolute control only).
     #[serde(default)]
     pub time_offset: TimeOffsetModel,
+    /// One Δt per strip instead of one for the block.
+    #[serde(default)]
+    pub dt_per_strip: bool,
 }
 
 /// How the time offset enters the absolute control.

@@ -62,7 +62,15 @@ pub fn text(o: &Outcome) -> String {
         o.sigma_dt_ms.map_or("—".to_string(), |v| format!("{v:.2}"))
     );
     let _ = writeln!(s, "\ncalibration:");
-    if let (Some(dt), Some(sd)) = (o.dt_ms, o.sigma_dt_ms) {
+    if o.dt_estimates.len() > 1 {
+        for d in &o.dt_estimates {
+            let _ = writeln!(
+                s,
+                "  Δt strip {:<6} = {:.3} ± {:.3} ms",
+                d.strip, d.dt_ms, d.sigma_dt_ms
+            );
+        }
+    } else if let (Some(dt), Some(sd)) = (o.dt_ms, o.sigma_dt_ms) {
         let _ = writeln!(s, "  Δt = {dt:.3} ± {sd:.3} ms");
     }
     for sh in &o.shifts {

@@ -227,6 +227,7 @@ pub fn write_project(m: &Mission, dir: &Path) -> Result<Written> {
             attitude_rate: false,
             map_from_nav: crate::frames::MapFromNavForm::Rigorous,
             time_offset: crate::io::project::TimeOffsetModel::FirstOrder,
+            dt_per_strip: false,
         },
         sigmas: SigmasSection {
             image_mm: [cfg.sigma_image_mm; 2],
