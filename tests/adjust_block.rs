@@ -519,3 +519,56 @@ fn one_time_offset_per_strip_is_estimated_for_every_strip() {
     );
     assert!(worst < 3.5, "{worst}");
 }
+
+#[test]
+fn shift_drift_per_strip_is_recovered() {
+    // Strip shifts with a linear drift of (5, −5, 3) mm/s within each strip (±25 cm).
+    let (_m, _d, project) = simulate(
+        "pavia",
+        &[
+            "seed=61",
+            "shift=\"strip\"",
+            "shift_sigma_m=0.1",
+            "shift_drift_mps=[0.005,-0.005,0.003]",
+            "end_speed_change_mps=15",
+        ],
+    );
+    let mut p = Project::load(&project).unwrap();
+    p.adjustment.shift = ShiftModel::Strip;
+    p.adjustment.shift_drift = true;
+    let path = project.with_file_name("drift.toml");
+    std::fs::write(&path, p.to_toml().unwrap()).unwrap();
+    let o = run(&path);
+    let truth = [0.005, -0.005, 0.003];
+    let mut worst: f64 = 0.0;
+    for sh in &o.shifts {
+        let d = sh.drift_mps.as_ref().unwrap();
+        for k in 0..3 {
+            worst = worst.max(((d.value[k] - truth[k]) / d.sigma[k]).abs());
+        }
+    }
+    println!(
+        "shift drift: worst |error|/σ {worst:.2}; strip 1 {:?}",
+        o.shifts[0].drift_mps
+    );
+    assert!(worst < 4.0, "{worst}");
+    // Without the drift parameters the misfit shows in σ̂0 of the position group.
+    let mut p2 = p.clone();
+    p2.adjustment.shift_drift = false;
+    let path2 = project.with_file_name("nodrift.toml");
+    std::fs::write(&path2, p2.to_toml().unwrap()).unwrap();
+    let o2 = run(&path2);
+    let s0 = |o: &Outcome| {
+        o.groups
+            .iter()
+            .find(|g| g.name == "INS/GPS position")
+            .unwrap()
+            .sigma0
+    };
+    println!(
+        "σ̂0 INS/GPS position: with drift {:.2}, without {:.2}",
+        s0(&o),
+        s0(&o2)
+    );
+    assert!(s0(&o2) > 1.3 * s0(&o));
+}

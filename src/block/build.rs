@@ -67,6 +67,8 @@ pub struct Built {
     pub eo: Vec<ParamId>,
     pub points: Vec<ParamId>,
     pub shifts: Vec<ParamId>,
+    /// Shift drift blocks (m/s), one per shift, when estimated.
+    pub drifts: Vec<ParamId>,
     /// Shift index of each image.
     pub shift_of_image: Vec<usize>,
     /// Strip names in shift order (one "block" entry for a block shift).
@@ -216,6 +218,34 @@ pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
             }
         }
     }
+    // Optional linear drift of each strip's shift, about the strip's mean epoch.
+    let drift = adj.shift_drift && !shifts.is_empty();
+    if adj.shift_drift
+        && (adj.shift != ShiftModel::Strip || relative || adj.time_offset == TimeOffsetModel::Exact)
+    {
+        return Err(Error::Config(
+            "shift_drift needs shift = \"strip\" with first-order absolute control".into(),
+        ));
+    }
+    let mut drifts = Vec::new();
+    let mut drift_tau = vec![0.0; data.images.len()];
+    if drift {
+        for (k, name) in shift_names.iter().enumerate() {
+            drifts.push(prob.add_block(format!("GPS shift drift (strip {name})"), &[0.0; 3])?);
+            let members: Vec<usize> = (0..data.images.len())
+                .filter(|&i| shift_of_image[i] == k)
+                .collect();
+            let t0 = data.exposures[members[0]].epoch;
+            let mean = members
+                .iter()
+                .map(|&i| data.exposures[i].epoch.seconds_since(t0))
+                .sum::<f64>()
+                / members.len() as f64;
+            for &i in &members {
+                drift_tau[i] = data.exposures[i].epoch.seconds_since(t0) - mean;
+            }
+        }
+    }
     // A zero shift block held fixed stands in when there is none.
     let zero_shift = prob.add_block("GPS shift (none)", &[0.0; 3])?;
     prob.set_fixed(zero_shift, true)?;
@@ -360,8 +390,12 @@ pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
                 observed_m: [x[0], x[1], x[2]],
                 nodal_m: cam.nodal_m,
                 temporal,
+                drift_tau_s: drift.then_some(drift_tau[i]),
             };
             let mut params = vec![eo[i], shift, lever];
+            if drift {
+                params.push(drifts[shift_of_image[i]]);
+            }
             if temporal {
                 let vid = velocity_block(&mut prob, &mut obs, data, i, sv)?;
                 velocities.push(vid);
@@ -453,6 +487,7 @@ pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
         eo,
         points,
         shifts,
+        drifts,
         shift_of_image,
         shift_names,
         boresight: (adj.estimate_boresight && has_control && !relative).then_some(boresight),

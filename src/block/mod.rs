@@ -26,6 +26,8 @@ pub struct ShiftEstimate {
     pub name: String,
     pub value_m: [f64; 3],
     pub sigma_m: [f64; 3],
+    /// Linear drift (m/s) with σ, when estimated.
+    pub drift_mps: Option<Estimate3>,
     /// Correlation of Δt with each component (when Δt is estimated).
     pub corr_dt: Option<[f64; 3]>,
 }
@@ -202,10 +204,15 @@ fn run(
         let corr_dt =
             b.dt.and_then(|dt| adj.correlations(prob, &[dt, id]))
                 .map(|c| [c[0][1], c[0][2], c[0][3]]);
+        let drift_mps = b.drifts.get(k).map(|&d| Estimate3 {
+            value: to3(prob.values(d)),
+            sigma: to3(&sig(adj, d)),
+        });
         shifts.push(ShiftEstimate {
             name: b.shift_names[k].clone(),
             value_m: to3(prob.values(id)),
             sigma_m: to3(&sig(adj, id)),
+            drift_mps,
             corr_dt,
         });
     }

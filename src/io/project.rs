@@ -36,6 +36,7 @@
 //! map_from_nav = "rigorous"        # rigorous | paper-constant
 //! time_offset = "first-order"      # first-order (eqs. 3–4) | exact (needs [files] trajectory)
 //! dt_per_strip = false             # one Δt per strip
+//! shift_drift = false              # a linear drift of each strip's shift (shift = "strip")
 //!
 //! [sigmas]                         # 1 σ of each observation group
 //! image_mm = [0.005, 0.005]
@@ -155,6 +156,9 @@ pub struct AdjustmentSection {
     /// One Δt per strip instead of one for the block.
     #[serde(default)]
     pub dt_per_strip: bool,
+    /// A linear drift (m/s) of each strip's shift (with shift = "strip").
+    #[serde(default)]
+    pub shift_drift: bool,
 }
 
 /// How the time offset enters the absolute control.

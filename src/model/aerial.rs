@@ -51,6 +51,8 @@ pub struct PositionControl {
     /// Nodal distance n of N^c = (0, 0, n) (m).
     pub nodal_m: f64,
     pub temporal: bool,
+    /// With a shift drift D (m/s) per strip: τ = t − t̄_strip (s), and e gains + D τ.
+    pub drift_tau_s: Option<f64>,
 }
 
 impl Model for PositionControl {
@@ -62,20 +64,36 @@ impl Model for PositionControl {
         let (rot, drot) = opk_with_derivatives(eo[3], eo[4], eo[5]);
         let an = Vector3::new(a[0], a[1], a[2] + self.nodal_m);
         let ra = rot * an;
+        let k0 = if self.drift_tau_s.is_some() { 4 } else { 3 };
+        let tau = self.drift_tau_s.unwrap_or(0.0);
         let (v, dt) = if self.temporal {
-            (Some(p[3]), p[4][0])
+            (Some(p[k0]), p[k0 + 1][0])
         } else {
             (None, 0.0)
         };
         for i in 0..3 {
-            r[i] = eo[i] + ra[i] + s[i] - self.observed_m[i] - v.map_or(0.0, |v| v[i] * dt);
+            let drift = if self.drift_tau_s.is_some() {
+                p[3][i] * tau
+            } else {
+                0.0
+            };
+            r[i] = eo[i] + ra[i] + s[i] + drift - self.observed_m[i] - v.map_or(0.0, |v| v[i] * dt);
         }
         let Some(j) = jac else { return };
-        // Blocks: EO 3×6, S 3×3, A 3×3, [V 3×3, Δt 3×1].
+        // Blocks: EO 3×6, S 3×3, A 3×3, [D 3×3], [V 3×3, Δt 3×1].
         j.fill(0.0);
         let (je, rest) = j.split_at_mut(18);
         let (js, rest) = rest.split_at_mut(9);
         let (ja, rest) = rest.split_at_mut(9);
+        let rest = if self.drift_tau_s.is_some() {
+            let (jd, rest) = rest.split_at_mut(9);
+            for i in 0..3 {
+                jd[i * 3 + i] = tau;
+            }
+            rest
+        } else {
+            rest
+        };
         let dk: [Vector3<f64>; 3] = std::array::from_fn(|k| drot[k] * an);
         for i in 0..3 {
             je[i * 6 + i] = 1.0;
@@ -448,18 +466,28 @@ mod tests {
             [0.012],
         );
         for temporal in [false, true] {
-            let m = PositionControl {
-                observed_m: [119.0, -41.0, 1301.0],
-                nodal_m: 0.05,
-                temporal,
-            };
-            let params: Vec<&[f64]> = if temporal {
-                vec![&eo, &s, &a, &v, &dt]
-            } else {
-                vec![&eo, &s, &a]
-            };
-            let rep = check_jacobians(&m, &params, 1e-6);
-            assert!(rep.max_error < 1e-7, "temporal {temporal}: {rep:?}");
+            let drift = [0.002, -0.001, 0.0005];
+            for with_drift in [false, true] {
+                let m = PositionControl {
+                    observed_m: [119.0, -41.0, 1301.0],
+                    nodal_m: 0.05,
+                    temporal,
+                    drift_tau_s: with_drift.then_some(-37.5),
+                };
+                let mut params: Vec<&[f64]> = vec![&eo, &s, &a];
+                if with_drift {
+                    params.push(&drift);
+                }
+                if temporal {
+                    params.push(&v);
+                    params.push(&dt);
+                }
+                let rep = check_jacobians(&m, &params, 1e-6);
+                assert!(
+                    rep.max_error < 1e-7,
+                    "temporal {temporal} drift {with_drift}: {rep:?}"
+                );
+            }
         }
     }
 

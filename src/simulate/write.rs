@@ -228,6 +228,7 @@ pub fn write_project(m: &Mission, dir: &Path) -> Result<Written> {
             map_from_nav: crate::frames::MapFromNavForm::Rigorous,
             time_offset: crate::io::project::TimeOffsetModel::FirstOrder,
             dt_per_strip: false,
+            shift_drift: false,
         },
         sigmas: SigmasSection {
             image_mm: [cfg.sigma_image_mm; 2],
