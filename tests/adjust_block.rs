@@ -543,8 +543,8 @@ fn shift_drift_per_strip_is_recovered() {
     let mut worst: f64 = 0.0;
     for sh in &o.shifts {
         let d = sh.drift_mps.as_ref().unwrap();
-        for k in 0..3 {
-            worst = worst.max(((d.value[k] - truth[k]) / d.sigma[k]).abs());
+        for (k, t) in truth.iter().enumerate() {
+            worst = worst.max(((d.value[k] - t) / d.sigma[k]).abs());
         }
     }
     println!(
