@@ -572,3 +572,54 @@ fn shift_drift_per_strip_is_recovered() {
     );
     assert!(s0(&o2) > 1.3 * s0(&o));
 }
+
+#[test]
+fn radial_distortion_is_self_calibrated() {
+    // k1 = 1e-8 /mm² shifts image points by up to ≈ 40 µm at the format's corners.
+    let (m, _d, project) = simulate("pavia", &["noise_free=true", "dt_ms=0", "k1_per_mm2=1e-8"]);
+    let ignored = run(&variant(
+        &project,
+        ControlModel::SpatialAbsolute,
+        ShiftModel::Block,
+        "nodist.toml",
+    ));
+    let mut p = Project::load(&project).unwrap();
+    p.adjustment.control = ControlModel::SpatialAbsolute;
+    p.adjustment.estimate_distortion = true;
+    let path = project.with_file_name("dist.toml");
+    std::fs::write(&path, p.to_toml().unwrap()).unwrap();
+    let o = run(&path);
+    let (v, s) = o.distortion.unwrap();
+    println!(
+        "k1 = {:.4e} ± {:.1e} (truth {:.1e}); σ̂0 without self-calibration {:.2}, with {:.2e}",
+        v[0], s[0], m.config.k1_per_mm2, ignored.sigma0, o.sigma0
+    );
+    assert!((v[0] - 1e-8).abs() < 1e-11, "{v:?}");
+    assert!(
+        v[1].abs() < 1e-15 && v[2].abs() < 1e-8 && v[3].abs() < 1e-8,
+        "{v:?}"
+    );
+    assert!(ignored.sigma0 > 100.0 * o.sigma0);
+}
+
+#[test]
+fn interior_orientation_is_self_calibrated_from_wrong_starting_values() {
+    let (_m, _d, project) = simulate("pavia", &["noise_free=true", "dt_ms=0"]);
+    let mut p = Project::load(&project).unwrap();
+    p.adjustment.control = ControlModel::SpatialAbsolute;
+    p.adjustment.estimate_interior = true;
+    p.cameras[0].c_mm = 150.05;
+    p.cameras[0].x0_mm = 0.01;
+    p.cameras[0].y0_mm = -0.01;
+    let path = project.with_file_name("io.toml");
+    std::fs::write(&path, p.to_toml().unwrap()).unwrap();
+    let o = run(&path);
+    let io = o.interior_mm.unwrap();
+    println!("interior orientation {:?} ± {:?} mm", io.value, io.sigma);
+    assert!((io.value[0] - 150.0).abs() < 1e-5, "{:?}", io.value);
+    assert!(
+        io.value[1].abs() < 1e-5 && io.value[2].abs() < 1e-5,
+        "{:?}",
+        io.value
+    );
+}

@@ -19,7 +19,7 @@ use crate::model::aerial::{
     AttitudeControl, AttitudeControlExact, EoObservation, PointObservation, PositionControl,
     PositionControlExact, RelativeAttitudeControl, RelativePositionControl, VelocityObservation,
 };
-use crate::model::collinearity::Collinearity;
+use crate::model::collinearity::{Collinearity, CollinearitySelfCal};
 use nalgebra::{Matrix3, Vector3};
 use std::path::Path;
 use std::sync::Arc;
@@ -76,6 +76,9 @@ pub struct Built {
     pub boresight: Option<ParamId>,
     pub lever_arm: Option<ParamId>,
     pub dt: Option<ParamId>,
+    /// Interior orientation [c, x0, y0] and distortion [k1, k2, p1, p2], when estimated.
+    pub interior: Option<ParamId>,
+    pub distortion: Option<ParamId>,
     /// All Δt blocks with their strip name ("block" for one Δt) when Δt is estimated.
     pub dts: Vec<(String, ParamId)>,
     pub velocities: Vec<ParamId>,
@@ -298,20 +301,46 @@ pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
     // Observations.
     let mut obs = Vec::new();
     let si = project.sigmas.image_mm;
+    // Interior orientation and distortion blocks, when self-calibrated or distortion is given.
+    let distortion0 = [cam.k1_per_mm2, cam.k2_per_mm4, cam.p1_per_mm, cam.p2_per_mm];
+    let self_cal =
+        adj.estimate_interior || adj.estimate_distortion || distortion0.iter().any(|v| *v != 0.0);
+    let (interior, distortion) = if self_cal {
+        let io = prob.add_block("interior orientation", &[cam.c_mm, cam.x0_mm, cam.y0_mm])?;
+        prob.set_fixed(io, !adj.estimate_interior)?;
+        let di = prob.add_block("distortion", &distortion0)?;
+        prob.set_fixed(di, !adj.estimate_distortion)?;
+        (Some(io), Some(di))
+    } else {
+        (None, None)
+    };
     for m in &data.measurements {
-        let model = Collinearity {
-            x_mm: m.x_mm,
-            y_mm: m.y_mm,
-            c_mm: cam.c_mm,
-            x0_mm: cam.x0_mm,
-            y0_mm: cam.y0_mm,
-        };
+        let (model, params): (Arc<dyn crate::adjust::Model>, Vec<ParamId>) =
+            match (interior, distortion) {
+                (Some(io), Some(di)) => (
+                    Arc::new(CollinearitySelfCal {
+                        x_mm: m.x_mm,
+                        y_mm: m.y_mm,
+                    }),
+                    vec![eo[m.image], points[m.point], io, di],
+                ),
+                _ => (
+                    Arc::new(Collinearity {
+                        x_mm: m.x_mm,
+                        y_mm: m.y_mm,
+                        c_mm: cam.c_mm,
+                        x0_mm: cam.x0_mm,
+                        y0_mm: cam.y0_mm,
+                    }),
+                    vec![eo[m.image], points[m.point]],
+                ),
+            };
         prob.add_residual(
             "image coordinates",
             obs.len() as u64,
-            Arc::new(model),
+            model,
             &Noise::Sigmas(si.to_vec()),
-            &[eo[m.image], points[m.point]],
+            &params,
         )?;
         obs.push(ObsKind::Image {
             image: m.image,
@@ -493,6 +522,8 @@ pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
         boresight: (adj.estimate_boresight && has_control && !relative).then_some(boresight),
         lever_arm: (adj.estimate_lever_arm && has_control).then_some(lever),
         dt: (adj.estimate_dt && dt_needed).then_some(dt),
+        interior: interior.filter(|_| adj.estimate_interior),
+        distortion: distortion.filter(|_| adj.estimate_distortion),
         dts: if adj.estimate_dt && dt_needed {
             dt_names.into_iter().zip(dts.iter().copied()).collect()
         } else {

@@ -109,6 +109,10 @@ pub struct Outcome {
     pub boresight_mdeg: Option<Estimate3>,
     pub lever_arm_m: Option<Estimate3>,
     pub corr_dt_lever_arm: Option<[f64; 3]>,
+    /// Self-calibrated interior orientation (c, x0, y0 in mm).
+    pub interior_mm: Option<Estimate3>,
+    /// Self-calibrated distortion (k1, k2, p1, p2) and σ's.
+    pub distortion: Option<([f64; 4], [f64; 4])>,
     pub check_points: CheckPoints,
     pub mean_eo_sigma_mm: [f64; 3],
     pub mean_eo_sigma_mdeg: [f64; 3],
@@ -223,6 +227,15 @@ fn run(
     let lever_arm_m = b.lever_arm.map(|id| Estimate3 {
         value: to3(prob.values(id)),
         sigma: to3(&sig(adj, id)),
+    });
+    let interior_mm = b.interior.map(|id| Estimate3 {
+        value: to3(prob.values(id)),
+        sigma: to3(&sig(adj, id)),
+    });
+    let distortion = b.distortion.map(|id| {
+        let v = prob.values(id);
+        let s = adj.sigmas(prob, id).unwrap_or_else(|| vec![f64::NAN; 4]);
+        ([v[0], v[1], v[2], v[3]], [s[0], s[1], s[2], s[3]])
     });
     let corr_dt_lever_arm = match (b.dt, b.lever_arm) {
         (Some(dt), Some(la)) => adj
@@ -377,6 +390,8 @@ fn run(
         boresight_mdeg,
         lever_arm_m,
         corr_dt_lever_arm,
+        interior_mm,
+        distortion,
         check_points,
         mean_eo_sigma_mm,
         mean_eo_sigma_mdeg,

@@ -37,6 +37,8 @@
 //! time_offset = "first-order"      # first-order (eqs. 3–4) | exact (needs [files] trajectory)
 //! dt_per_strip = false             # one Δt per strip
 //! shift_drift = false              # a linear drift of each strip's shift (shift = "strip")
+//! estimate_interior = false        # self-calibrate c, x0, y0
+//! estimate_distortion = false      # self-calibrate k1, k2, p1, p2 (camera fields k1_per_mm2 …)
 //!
 //! [sigmas]                         # 1 σ of each observation group
 //! image_mm = [0.005, 0.005]
@@ -112,6 +114,16 @@ pub struct CameraSection {
     pub boresight_deg: [f64; 3],
     #[serde(default)]
     pub nodal_m: f64,
+    /// Radial (k1 1/mm², k2 1/mm⁴) and decentring (p1, p2 1/mm) distortion: known values or
+    /// starting values of the self-calibration.
+    #[serde(default)]
+    pub k1_per_mm2: f64,
+    #[serde(default)]
+    pub k2_per_mm4: f64,
+    #[serde(default)]
+    pub p1_per_mm: f64,
+    #[serde(default)]
+    pub p2_per_mm: f64,
 }
 
 /// The aerial control model (paper section 2).
@@ -159,6 +171,12 @@ pub struct AdjustmentSection {
     /// A linear drift (m/s) of each strip's shift (with shift = "strip").
     #[serde(default)]
     pub shift_drift: bool,
+    /// Self-calibration of the interior orientation (c, x0, y0).
+    #[serde(default)]
+    pub estimate_interior: bool,
+    /// Self-calibration of radial and decentring distortion (k1, k2, p1, p2).
+    #[serde(default)]
+    pub estimate_distortion: bool,
 }
 
 /// How the time offset enters the absolute control.

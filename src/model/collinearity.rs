@@ -76,6 +76,88 @@ impl Model for Collinearity {
     }
 }
 
+/// Collinearity with self-calibration of interior orientation and lens distortion.
+///
+/// With x̄ = −c p_x/p_z, ȳ = −c p_y/p_z (the ideal coordinates about the principal point)
+/// and r² = x̄² + ȳ²:
+/// x = x0 + x̄ (1 + k1 r² + k2 r⁴) + p1 (r² + 2x̄²) + 2 p2 x̄ȳ,
+/// y = y0 + ȳ (1 + k1 r² + k2 r⁴) + 2 p1 x̄ȳ + p2 (r² + 2ȳ²)
+/// (radial and decentring distortion). Blocks: EO [6], point [3], interior orientation
+/// [c, x0, y0] (mm), distortion [k1 (1/mm²), k2 (1/mm⁴), p1, p2 (1/mm)].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CollinearitySelfCal {
+    pub x_mm: f64,
+    pub y_mm: f64,
+}
+
+impl Model for CollinearitySelfCal {
+    fn residual_count(&self) -> usize {
+        2
+    }
+
+    fn evaluate(&self, params: &[&[f64]], residuals: &mut [f64], jacobians: Option<&mut [f64]>) {
+        let (eo, pt, io, dist) = (params[0], params[1], params[2], params[3]);
+        let (c, x0, y0) = (io[0], io[1], io[2]);
+        let (k1, k2, p1, p2) = (dist[0], dist[1], dist[2], dist[3]);
+        let (r, dr) = opk_with_derivatives(eo[3], eo[4], eo[5]);
+        let d = Vector3::new(pt[0] - eo[0], pt[1] - eo[1], pt[2] - eo[2]);
+        let p = r.transpose() * d;
+        let iz = 1.0 / p[2];
+        let (xb, yb) = (-c * p[0] * iz, -c * p[1] * iz);
+        let r2 = xb * xb + yb * yb;
+        let f = 1.0 + k1 * r2 + k2 * r2 * r2;
+        residuals[0] = x0 + xb * f + p1 * (r2 + 2.0 * xb * xb) + 2.0 * p2 * xb * yb - self.x_mm;
+        residuals[1] = y0 + yb * f + 2.0 * p1 * xb * yb + p2 * (r2 + 2.0 * yb * yb) - self.y_mm;
+        let Some(j) = jacobians else { return };
+        // ∂(x, y)/∂(x̄, ȳ).
+        let df = 2.0 * k1 + 4.0 * k2 * r2; // ∂f/∂(r²)
+        let dxdxb = f + xb * df * 2.0 * xb + p1 * 6.0 * xb + 2.0 * p2 * yb;
+        let dxdyb = xb * df * 2.0 * yb + p1 * 2.0 * yb + 2.0 * p2 * xb;
+        let dydxb = yb * df * 2.0 * xb + 2.0 * p1 * yb + p2 * 2.0 * xb;
+        let dydyb = f + yb * df * 2.0 * yb + 2.0 * p1 * xb + p2 * 6.0 * yb;
+        // ∂(x̄, ȳ)/∂p.
+        let u = Vector3::new(-c * iz, 0.0, c * p[0] * iz * iz);
+        let w = Vector3::new(0.0, -c * iz, c * p[1] * iz * iz);
+        let gx = u * dxdxb + w * dxdyb;
+        let gy = u * dydxb + w * dydyb;
+        let (rgx, rgy) = (r * gx, r * gy);
+        let (je, rest) = j.split_at_mut(12);
+        let (jp, rest) = rest.split_at_mut(6);
+        let (ji, jd) = rest.split_at_mut(6);
+        for k in 0..3 {
+            jp[k] = rgx[k];
+            jp[3 + k] = rgy[k];
+            je[k] = -rgx[k];
+            je[6 + k] = -rgy[k];
+        }
+        for k in 0..3 {
+            let dp = dr[k].transpose() * d;
+            je[3 + k] = gx.dot(&dp);
+            je[9 + k] = gy.dot(&dp);
+        }
+        // Interior orientation: ∂x̄/∂c = x̄/c.
+        let (dxbc, dybc) = (xb / c, yb / c);
+        ji.copy_from_slice(&[
+            dxdxb * dxbc + dxdyb * dybc,
+            1.0,
+            0.0,
+            dydxb * dxbc + dydyb * dybc,
+            0.0,
+            1.0,
+        ]);
+        jd.copy_from_slice(&[
+            xb * r2,
+            xb * r2 * r2,
+            r2 + 2.0 * xb * xb,
+            2.0 * xb * yb,
+            yb * r2,
+            yb * r2 * r2,
+            2.0 * xb * yb,
+            r2 + 2.0 * yb * yb,
+        ]);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -94,6 +176,34 @@ mod tests {
         let pt = [180.0, 30.0, 40.0];
         let rep = check_jacobians(&m, &[&eo, &pt], 1e-6);
         assert!(rep.max_error < 1e-6, "{rep:?}");
+    }
+
+    #[test]
+    fn self_calibration_jacobians_at_a_distorted_tilted_camera() {
+        let m = CollinearitySelfCal {
+            x_mm: 12.0,
+            y_mm: -40.0,
+        };
+        let eo = [100.0, -50.0, 1250.0, 0.05, -0.08, 2.3];
+        let pt = [180.0, 30.0, 40.0];
+        let io = [150.2, 0.01, -0.02];
+        let dist = [2e-8, -1e-13, 3e-7, -2e-7];
+        // x and y are linear in the distortion coefficients, so the checker's absolute
+        // step (1e-6) is exact for them despite their small values.
+        let full = check_jacobians(&m, &[&eo, &pt, &io, &dist], 1e-6);
+        assert!(full.max_error < 1e-5, "{full:?}");
+        // With zero distortion and the same IO it equals the plain model.
+        let plain = Collinearity {
+            x_mm: 12.0,
+            y_mm: -40.0,
+            c_mm: 150.2,
+            x0_mm: 0.01,
+            y0_mm: -0.02,
+        };
+        let (mut a, mut b) = ([0.0; 2], [0.0; 2]);
+        m.evaluate(&[&eo, &pt, &io, &[0.0; 4]], &mut a, None);
+        plain.evaluate(&[&eo, &pt], &mut b, None);
+        assert!((a[0] - b[0]).abs() < 1e-12 && (a[1] - b[1]).abs() < 1e-12);
     }
 
     #[test]

@@ -90,6 +90,21 @@ pub fn text(o: &Outcome) -> String {
             fmt3(b.sigma, 1)
         );
     }
+    if let Some(i) = &o.interior_mm {
+        let _ = writeln!(
+            s,
+            "  c, x0, y0      = {} ± {} mm",
+            fmt3(i.value, 4),
+            fmt3(i.sigma, 4)
+        );
+    }
+    if let Some((v, sg)) = &o.distortion {
+        let _ = writeln!(
+            s,
+            "  distortion     = k1 {:.3e} ± {:.1e}, k2 {:.3e} ± {:.1e}, p1 {:.3e} ± {:.1e}, p2 {:.3e} ± {:.1e}",
+            v[0], sg[0], v[1], sg[1], v[2], sg[2], v[3], sg[3]
+        );
+    }
     if let Some(l) = &o.lever_arm_m {
         let _ = writeln!(
             s,

@@ -213,6 +213,10 @@ pub fn write_project(m: &Mission, dir: &Path) -> Result<Written> {
             lever_arm_m: cfg.lever_arm_m,
             boresight_deg: [0.0; 3],
             nodal_m: cfg.nodal_m,
+            k1_per_mm2: 0.0,
+            k2_per_mm4: 0.0,
+            p1_per_mm: 0.0,
+            p2_per_mm: 0.0,
         }],
         adjustment: AdjustmentSection {
             control: ControlModel::SpatioTemporalAbsolute,
@@ -229,6 +233,8 @@ pub fn write_project(m: &Mission, dir: &Path) -> Result<Written> {
             time_offset: crate::io::project::TimeOffsetModel::FirstOrder,
             dt_per_strip: false,
             shift_drift: false,
+            estimate_interior: false,
+            estimate_distortion: false,
         },
         sigmas: SigmasSection {
             image_mm: [cfg.sigma_image_mm; 2],
