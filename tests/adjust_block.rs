@@ -29,6 +29,15 @@ fn run(project: &Path) -> Outcome {
     adjust_file(project, &mut |_| {}).unwrap()
 }
 
+/// Adjusts a variant of a project edited by `edit`, written beside it as `name`.
+fn run_edited(project: &Path, name: &str, edit: impl FnOnce(&mut Project)) -> Outcome {
+    let mut p = Project::load(project).unwrap();
+    edit(&mut p);
+    let path = project.with_file_name(name);
+    std::fs::write(&path, p.to_toml().unwrap()).unwrap();
+    run(&path)
+}
+
 fn eo_errors(m: &Mission, o: &Outcome) -> (f64, f64) {
     let mut ep: f64 = 0.0;
     let mut ea: f64 = 0.0;
@@ -300,12 +309,10 @@ fn noise_free_relative_control_recovers_the_block_without_shift_or_boresight() {
     );
     // Eqs. 7–8 (with the attitude rates) estimate Δt too.
     let (m, _d, project) = simulate("pavia-nonconst", &["noise_free=true", "wander_deg=0"]);
-    let mut pr = Project::load(&project).unwrap();
-    pr.adjustment.control = ControlModel::SpatioTemporalRelative;
-    pr.adjustment.attitude_rate = true;
-    let path = project.with_file_name("strel.toml");
-    std::fs::write(&path, pr.to_toml().unwrap()).unwrap();
-    let o = run(&path);
+    let o = run_edited(&project, "strel.toml", |p| {
+        p.adjustment.control = ControlModel::SpatioTemporalRelative;
+        p.adjustment.attitude_rate = true;
+    });
     let dt = o.dt_ms.unwrap();
     println!(
         "spatio-temporal relative, noise-free: Δt {dt:.4} ms (truth {})",
@@ -317,12 +324,10 @@ fn noise_free_relative_control_recovers_the_block_without_shift_or_boresight() {
 #[test]
 fn data_snooping_rejects_the_control_of_the_cycle_slip() {
     let (m, _d, project) = simulate("pavia-slip", &[]);
-    let mut p = Project::load(&project).unwrap();
-    p.adjustment.control = ControlModel::SpatialAbsolute;
-    p.snooping.enabled = true;
-    let path = project.with_file_name("slip.toml");
-    std::fs::write(&path, p.to_toml().unwrap()).unwrap();
-    let o = run(&path);
+    let o = run_edited(&project, "slip.toml", |p| {
+        p.adjustment.control = ControlModel::SpatialAbsolute;
+        p.snooping.enabled = true;
+    });
     // The slip covers the second half of the central strip (strip 4: images 39–44).
     let slipped: Vec<String> = m
         .images
@@ -393,11 +398,9 @@ fn eo_observations_alone_calibrate_dt_shift_and_boresight() {
 fn an_offset_of_hundreds_of_milliseconds_is_recovered_with_the_exact_time_offset() {
     let (m, _d, project) = simulate("pavia", &["noise_free=true", "dt_ms=300", "rate_hz=20"]);
     let first = run(&project);
-    let mut p = Project::load(&project).unwrap();
-    p.adjustment.time_offset = syncal::io::project::TimeOffsetModel::Exact;
-    let path = project.with_file_name("exact.toml");
-    std::fs::write(&path, p.to_toml().unwrap()).unwrap();
-    let exact = run(&path);
+    let exact = run_edited(&project, "exact.toml", |p| {
+        p.adjustment.time_offset = syncal::io::project::TimeOffsetModel::Exact;
+    });
     let (d1, d2) = (first.dt_ms.unwrap() - 300.0, exact.dt_ms.unwrap() - 300.0);
     let (e1, _) = eo_errors(&m, &first);
     let (e2, _) = eo_errors(&m, &exact);
@@ -429,13 +432,11 @@ fn spatial_relative_control_gives_larger_height_sigmas_than_absolute() {
         ShiftModel::Block,
         "abs.toml",
     ));
-    let mut p = Project::load(&project).unwrap();
-    p.adjustment.control = ControlModel::SpatialRelative;
-    p.sigmas.relative_position_m = Some([0.04, 0.04, 0.08]);
-    p.sigmas.relative_attitude_mdeg = Some([2.7, 2.7, 2.7]);
-    let path = project.with_file_name("rel.toml");
-    std::fs::write(&path, p.to_toml().unwrap()).unwrap();
-    let rel = run(&path);
+    let rel = run_edited(&project, "rel.toml", |p| {
+        p.adjustment.control = ControlModel::SpatialRelative;
+        p.sigmas.relative_position_m = Some([0.04, 0.04, 0.08]);
+        p.sigmas.relative_attitude_mdeg = Some([2.7, 2.7, 2.7]);
+    });
     println!(
         "EO σ abs {:?} rel {:?} mm; TP σ abs {:?} rel {:?} mm",
         abs.mean_eo_sigma_mm, rel.mean_eo_sigma_mm, abs.mean_tie_sigma_mm, rel.mean_tie_sigma_mm
@@ -484,13 +485,11 @@ fn with_a_cycle_slip_relative_control_has_smaller_check_point_errors_than_absolu
         ShiftModel::Block,
         "abs.toml",
     ));
-    let mut p = Project::load(&project).unwrap();
-    p.adjustment.control = ControlModel::SpatialRelative;
-    p.sigmas.relative_position_m = Some([0.04, 0.04, 0.08]);
-    p.sigmas.relative_attitude_mdeg = Some([2.7, 2.7, 2.7]);
-    let path = project.with_file_name("rel.toml");
-    std::fs::write(&path, p.to_toml().unwrap()).unwrap();
-    let rel = run(&path);
+    let rel = run_edited(&project, "rel.toml", |p| {
+        p.adjustment.control = ControlModel::SpatialRelative;
+        p.sigmas.relative_position_m = Some([0.04, 0.04, 0.08]);
+        p.sigmas.relative_attitude_mdeg = Some([2.7, 2.7, 2.7]);
+    });
     let norm = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
     println!(
         "CP RMS with the slip: absolute {:?}, relative {:?} mm",
@@ -502,11 +501,9 @@ fn with_a_cycle_slip_relative_control_has_smaller_check_point_errors_than_absolu
 #[test]
 fn one_time_offset_per_strip_is_estimated_for_every_strip() {
     let (m, _d, project) = simulate("pavia", &["seed=51"]);
-    let mut p = Project::load(&project).unwrap();
-    p.adjustment.dt_per_strip = true;
-    let path = project.with_file_name("dtstrip.toml");
-    std::fs::write(&path, p.to_toml().unwrap()).unwrap();
-    let o = run(&path);
+    let o = run_edited(&project, "dtstrip.toml", |p| {
+        p.adjustment.dt_per_strip = true;
+    });
     assert_eq!(o.dt_estimates.len(), 11);
     let mut worst: f64 = 0.0;
     for d in &o.dt_estimates {
@@ -533,12 +530,10 @@ fn shift_drift_per_strip_is_recovered() {
             "end_speed_change_mps=15",
         ],
     );
-    let mut p = Project::load(&project).unwrap();
-    p.adjustment.shift = ShiftModel::Strip;
-    p.adjustment.shift_drift = true;
-    let path = project.with_file_name("drift.toml");
-    std::fs::write(&path, p.to_toml().unwrap()).unwrap();
-    let o = run(&path);
+    let o = run_edited(&project, "drift.toml", |p| {
+        p.adjustment.shift = ShiftModel::Strip;
+        p.adjustment.shift_drift = true;
+    });
     let truth = [0.005, -0.005, 0.003];
     let mut worst: f64 = 0.0;
     for sh in &o.shifts {
@@ -553,11 +548,9 @@ fn shift_drift_per_strip_is_recovered() {
     );
     assert!(worst < 4.0, "{worst}");
     // Without the drift parameters the misfit shows in σ̂0 of the position group.
-    let mut p2 = p.clone();
-    p2.adjustment.shift_drift = false;
-    let path2 = project.with_file_name("nodrift.toml");
-    std::fs::write(&path2, p2.to_toml().unwrap()).unwrap();
-    let o2 = run(&path2);
+    let o2 = run_edited(&project, "nodrift.toml", |p| {
+        p.adjustment.shift = ShiftModel::Strip
+    });
     let s0 = |o: &Outcome| {
         o.groups
             .iter()
@@ -583,12 +576,10 @@ fn radial_distortion_is_self_calibrated() {
         ShiftModel::Block,
         "nodist.toml",
     ));
-    let mut p = Project::load(&project).unwrap();
-    p.adjustment.control = ControlModel::SpatialAbsolute;
-    p.adjustment.estimate_distortion = true;
-    let path = project.with_file_name("dist.toml");
-    std::fs::write(&path, p.to_toml().unwrap()).unwrap();
-    let o = run(&path);
+    let o = run_edited(&project, "dist.toml", |p| {
+        p.adjustment.control = ControlModel::SpatialAbsolute;
+        p.adjustment.estimate_distortion = true;
+    });
     let (v, s) = o.distortion.unwrap();
     println!(
         "k1 = {:.4e} ± {:.1e} (truth {:.1e}); σ̂0 without self-calibration {:.2}, with {:.2e}",
@@ -605,15 +596,13 @@ fn radial_distortion_is_self_calibrated() {
 #[test]
 fn interior_orientation_is_self_calibrated_from_wrong_starting_values() {
     let (_m, _d, project) = simulate("pavia", &["noise_free=true", "dt_ms=0"]);
-    let mut p = Project::load(&project).unwrap();
-    p.adjustment.control = ControlModel::SpatialAbsolute;
-    p.adjustment.estimate_interior = true;
-    p.cameras[0].c_mm = 150.05;
-    p.cameras[0].x0_mm = 0.01;
-    p.cameras[0].y0_mm = -0.01;
-    let path = project.with_file_name("io.toml");
-    std::fs::write(&path, p.to_toml().unwrap()).unwrap();
-    let o = run(&path);
+    let o = run_edited(&project, "io.toml", |p| {
+        p.adjustment.control = ControlModel::SpatialAbsolute;
+        p.adjustment.estimate_interior = true;
+        p.cameras[0].c_mm = 150.05;
+        p.cameras[0].x0_mm = 0.01;
+        p.cameras[0].y0_mm = -0.01;
+    });
     let io = o.interior_mm.unwrap();
     println!("interior orientation {:?} ± {:?} mm", io.value, io.sigma);
     assert!((io.value[0] - 150.0).abs() < 1e-5, "{:?}", io.value);
