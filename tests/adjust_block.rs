@@ -254,6 +254,16 @@ fn bad_project_inputs_give_clear_errors() {
             .join("\n")
     });
     assert!(e.contains("is measured in one image only"), "{e}");
+    // Several cameras are refused clearly (not supported yet).
+    let e = bad(&project, "project.toml", |t| {
+        let start = t.find("[[cameras]]").unwrap();
+        let end = t[start + 1..]
+            .find("\n[")
+            .map_or(t.len(), |k| start + 1 + k);
+        let cam = t[start..end].replace("id = \"cam1\"", "id = \"cam2\"");
+        format!("{}\n{cam}\n{}", &t[..end], &t[end..])
+    });
+    assert!(e.contains("several cameras"), "{e}");
     // A broken project file.
     let e = bad(&project, "project.toml", |t| {
         t.replace("control = ", "kontrol = ")

@@ -91,14 +91,20 @@ fn prepare<'a>(text: &'a str, path: &Path, map: &ColumnMap) -> Result<Prepared<'
         Delimiter::Byte(b) => b,
         Delimiter::Whitespace => b',',
     };
-    let rows: Vec<(usize, &str)> = first_data.into_iter().chain(it).collect();
-    if rows.is_empty() {
+    // One pass for the line numbers (and the last line); the text itself is only copied
+    // on the slow path below.
+    let mut lines: Vec<usize> = Vec::with_capacity(text.len() / 64 + 1);
+    let mut last: Option<&str> = None;
+    for (n, l) in first_data.into_iter().chain(it) {
+        lines.push(n);
+        last = Some(l);
+    }
+    let Some(last) = last else {
         return Err(Error::input_at(
             Location::file(path),
             "no data records after the header",
         ));
-    }
-    let lines: Vec<usize> = rows.iter().map(|(n, _)| *n).collect();
+    };
     let sep = separator as char;
     let header_text = header.join(&sep.to_string());
     // Fast path: a byte-delimited file whose header is exactly as polars will read it and
@@ -113,7 +119,6 @@ fn prepare<'a>(text: &'a str, path: &Path, map: &ColumnMap) -> Result<Prepared<'
         if header_src == header_text {
             let start = header_src.as_ptr() as usize - text.as_ptr() as usize;
             // End at the last data line: trailing blank lines would be rows to polars.
-            let last = rows[rows.len() - 1].1;
             let end = last.as_ptr() as usize - text.as_ptr() as usize + last.len();
             return Ok(Prepared {
                 header,
@@ -127,7 +132,8 @@ fn prepare<'a>(text: &'a str, path: &Path, map: &ColumnMap) -> Result<Prepared<'
     let mut buffer = Vec::with_capacity(text.len() + 64);
     buffer.extend_from_slice(header_text.as_bytes());
     buffer.push(b'\n');
-    for (_, l) in &rows {
+    let rows = super::text::data_lines(text, comment.as_deref()).filter(|(n, _)| *n > header_line);
+    for (_, l) in rows {
         match delimiter {
             Delimiter::Byte(_) => buffer.extend_from_slice(l.as_bytes()),
             Delimiter::Whitespace => {
@@ -240,18 +246,24 @@ fn extract(
                 Unit::UnixSeconds => GpsTime::parse_unix_seconds,
                 _ => GpsTime::parse_utc_iso,
             };
-            let mut out = Vec::with_capacity(ca.len());
-            for (row, v) in ca.iter().enumerate() {
-                let text = v.ok_or_else(|| missing(row))?;
-                out.push(parse(text).map_err(|e| {
-                    Error::input(
-                        Location::line(path, prep.lines.get(row).copied().unwrap_or(0)),
-                        name,
-                        e.to_string(),
-                    )
-                })?);
-            }
-            ColumnData::Epochs(out)
+            // Parsed in parallel: exact decimal parsing is the costliest per-row step.
+            use rayon::prelude::*;
+            let texts: Vec<Option<&str>> = ca.iter().collect();
+            let out: Result<Vec<GpsTime>> = texts
+                .par_iter()
+                .enumerate()
+                .map(|(row, v)| {
+                    let text = v.ok_or_else(|| missing(row))?;
+                    parse(text).map_err(|e| {
+                        Error::input(
+                            Location::line(path, prep.lines.get(row).copied().unwrap_or(0)),
+                            name,
+                            e.to_string(),
+                        )
+                    })
+                })
+                .collect();
+            ColumnData::Epochs(out?)
         }
         DataType::Int64 => {
             let ca = col.i64().map_err(polars_err)?;
