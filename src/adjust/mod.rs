@@ -37,9 +37,18 @@ pub enum AdjustError {
     #[error("problem: {0}")]
     Problem(String),
     /// The observations do not determine these parameter blocks.
-    #[error("rank defect: {detail}; blocks involved: {}", blocks.join(", "))]
+    #[error("rank defect: {detail}; blocks involved: {}", list_blocks(blocks))]
     RankDefect { blocks: Vec<String>, detail: String },
     /// Non-finite values or a failed factorisation.
     #[error("numerical failure: {0}")]
     Numerical(String),
+}
+
+/// The first ten block names (largest share first), and how many more.
+fn list_blocks(blocks: &[String]) -> String {
+    if blocks.len() <= 10 {
+        blocks.join(", ")
+    } else {
+        format!("{} and {} more", blocks[..10].join(", "), blocks.len() - 10)
+    }
 }
