@@ -254,16 +254,6 @@ fn bad_project_inputs_give_clear_errors() {
             .join("\n")
     });
     assert!(e.contains("is measured in one image only"), "{e}");
-    // Several cameras are refused clearly (not supported yet).
-    let e = bad(&project, "project.toml", |t| {
-        let start = t.find("[[cameras]]").unwrap();
-        let end = t[start + 1..]
-            .find("\n[")
-            .map_or(t.len(), |k| start + 1 + k);
-        let cam = t[start..end].replace("id = \"cam1\"", "id = \"cam2\"");
-        format!("{}\n{cam}\n{}", &t[..end], &t[end..])
-    });
-    assert!(e.contains("several cameras"), "{e}");
     // A broken project file.
     let e = bad(&project, "project.toml", |t| {
         t.replace("control = ", "kontrol = ")
@@ -621,4 +611,37 @@ fn interior_orientation_is_self_calibrated_from_wrong_starting_values() {
         "{:?}",
         io.value
     );
+}
+
+#[test]
+fn two_cameras_are_calibrated_each_with_its_own_boresight_and_time_offset() {
+    let (m, _d, project) = simulate(
+        "pavia",
+        &["seed=71", "camera2={ boresight_deg = [-0.04, 0.06, -0.2], lever_arm_m = [0.3, 0.1, 1.0], dt_ms = 4.0 }"],
+    );
+    assert_eq!(m.images.len(), 262);
+    let o = run(&project);
+    assert_eq!(o.cameras.len(), 2);
+    assert_eq!(o.dt_estimates.len(), 2, "{:?}", o.dt_estimates);
+    let truth_dt = [("cam1", 10.0), ("cam2", 4.0)];
+    for (d, (id, t)) in o.dt_estimates.iter().zip(truth_dt) {
+        println!(
+            "Δt {}: {:.3} ± {:.3} ms (truth {t})",
+            d.strip, d.dt_ms, d.sigma_dt_ms
+        );
+        assert_eq!(d.strip, id);
+        assert!((d.dt_ms - t).abs() < 3.0 * d.sigma_dt_ms);
+    }
+    let truth_b = [[0.05, -0.03, 0.1], [-0.04, 0.06, -0.2]];
+    for (c, t) in o.cameras.iter().zip(truth_b) {
+        let b = c.boresight_mdeg.as_ref().unwrap();
+        println!("boresight {}: {:?} ± {:?} mdeg", c.id, b.value, b.sigma);
+        for k in 0..3 {
+            assert!(
+                (b.value[k] - t[k] * 1e3).abs() < 3.0 * b.sigma[k],
+                "{} {k}",
+                c.id
+            );
+        }
+    }
 }

@@ -61,6 +61,15 @@ pub enum ObsKind {
     },
 }
 
+/// The calibration blocks of one camera (those estimated).
+pub struct CameraBlocks {
+    pub id: String,
+    pub boresight: Option<ParamId>,
+    pub lever_arm: Option<ParamId>,
+    pub interior: Option<ParamId>,
+    pub distortion: Option<ParamId>,
+}
+
 /// The built problem and the meaning of its blocks.
 pub struct Built {
     pub problem: Problem,
@@ -75,6 +84,8 @@ pub struct Built {
     pub shift_names: Vec<String>,
     pub boresight: Option<ParamId>,
     pub lever_arm: Option<ParamId>,
+    /// Per camera (the fields above are the first camera's).
+    pub cameras: Vec<CameraBlocks>,
     pub dt: Option<ParamId>,
     /// Interior orientation [c, x0, y0] and distortion [k1, k2, p1, p2], when estimated.
     pub interior: Option<ParamId>,
@@ -100,15 +111,24 @@ fn intersect(rays: &[(Vector3<f64>, Vector3<f64>)]) -> Option<Vector3<f64>> {
 /// Builds the problem of a block.
 pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
     let adj = &project.adjustment;
-    let cam = project
-        .cameras
-        .first()
-        .ok_or_else(|| Error::Config("no camera in the project".into()))?;
-    if project.cameras.len() > 1 {
-        return Err(Error::Config(
-            "several cameras in one block are not supported yet: give one [[cameras]] entry".into(),
-        ));
+    let cams = &project.cameras;
+    if cams.is_empty() {
+        return Err(Error::Config("no camera in the project".into()));
     }
+    // The camera of each image (ids checked when the tables were read).
+    let cam_of: Vec<usize> = data
+        .images
+        .iter()
+        .map(|im| cams.iter().position(|c| c.id == im.camera_id).unwrap_or(0))
+        .collect();
+    let multi = cams.len() > 1;
+    let label = |what: &str, c: usize| {
+        if multi {
+            format!("{what} ({})", cams[c].id)
+        } else {
+            what.to_string()
+        }
+    };
     let control = adj.control;
     let relative = matches!(
         control,
@@ -120,13 +140,24 @@ pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
     );
     let mut prob = Problem::new();
     let o = data.frame.origin;
-    let b0 = cam.boresight_deg.map(f64::to_radians);
-    let body_from_camera0 = OmegaPhiKappa::new(b0[0], b0[1], b0[2]).matrix();
-    let an = Vector3::new(
-        cam.lever_arm_m[0],
-        cam.lever_arm_m[1],
-        cam.lever_arm_m[2] + cam.nodal_m,
-    );
+    let b0s: Vec<[f64; 3]> = cams
+        .iter()
+        .map(|c| c.boresight_deg.map(f64::to_radians))
+        .collect();
+    let body_from_camera0: Vec<Matrix3<f64>> = b0s
+        .iter()
+        .map(|b| OmegaPhiKappa::new(b[0], b[1], b[2]).matrix())
+        .collect();
+    let ans: Vec<Vector3<f64>> = cams
+        .iter()
+        .map(|c| {
+            Vector3::new(
+                c.lever_arm_m[0],
+                c.lever_arm_m[1],
+                c.lever_arm_m[2] + c.nodal_m,
+            )
+        })
+        .collect();
     let map_from_nav = |i: usize| match adj.map_from_nav {
         MapFromNavForm::Rigorous => {
             let p = data.exposures[i].position;
@@ -147,9 +178,10 @@ pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
                 format!("image '{}' has no attitude in its control", im.image_id),
             )
         })?;
+        let c = cam_of[i];
         let r =
-            map_from_nav(i) * att.nav_from_body() * body_frd_from_body_flu() * body_from_camera0;
-        let x = e.position_map_m - r * an;
+            map_from_nav(i) * att.nav_from_body() * body_frd_from_body_flu() * body_from_camera0[c];
+        let x = e.position_map_m - r * ans[c];
         let g = OmegaPhiKappa::from_matrix(&r);
         eo.push(prob.add_block(
             format!("EO {}", im.image_id),
@@ -162,6 +194,7 @@ pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
     let mut rays: Vec<Vec<(Vector3<f64>, Vector3<f64>)>> = vec![Vec::new(); data.points.len()];
     for m in &data.measurements {
         let (x, r) = rot0[m.image];
+        let cam = &cams[cam_of[m.image]];
         let d = r * Vector3::new(m.x_mm - cam.x0_mm, m.y_mm - cam.y0_mm, -cam.c_mm);
         rays[m.point].push((x, d.normalize()));
     }
@@ -253,23 +286,39 @@ pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
     let zero_shift = prob.add_block("GPS shift (none)", &[0.0; 3])?;
     prob.set_fixed(zero_shift, true)?;
     let has_control = control != ControlModel::None;
-    let lever = prob.add_block("lever arm", &cam.lever_arm_m)?;
-    if !(adj.estimate_lever_arm && has_control) {
-        prob.set_fixed(lever, true)?;
+    let mut levers = Vec::with_capacity(cams.len());
+    let mut boresights = Vec::with_capacity(cams.len());
+    for (c, cam) in cams.iter().enumerate() {
+        let lever = prob.add_block(label("lever arm", c), &cam.lever_arm_m)?;
+        if !(adj.estimate_lever_arm && has_control) {
+            prob.set_fixed(lever, true)?;
+        }
+        levers.push(lever);
+        let boresight = prob.add_block(label("boresight", c), &b0s[c])?;
+        if !(adj.estimate_boresight && has_control && !relative) {
+            prob.set_fixed(boresight, true)?;
+        }
+        boresights.push(boresight);
     }
-    let boresight = prob.add_block("boresight", &b0)?;
-    if !(adj.estimate_boresight && has_control && !relative) {
-        prob.set_fixed(boresight, true)?;
+    // A camera without images calibrates nothing: its blocks stay fixed.
+    for c in 0..cams.len() {
+        if !cam_of.contains(&c) {
+            prob.set_fixed(levers[c], true)?;
+            prob.set_fixed(boresights[c], true)?;
+        }
     }
+    let lever_of = |i: usize| levers[cam_of[i]];
+    let boresight_of = |i: usize| boresights[cam_of[i]];
     let dt_needed = has_control && (temporal || adj.attitude_rate);
     // One Δt, or one per strip.
     let mut dt_names: Vec<String> = Vec::new();
     let mut dt_index = vec![0usize; data.images.len()];
     for (i, im) in data.images.iter().enumerate() {
-        let name = if adj.dt_per_strip {
-            im.strip_id.clone()
-        } else {
-            "block".to_string()
+        let name = match (multi, adj.dt_per_strip) {
+            (false, false) => "block".to_string(),
+            (false, true) => im.strip_id.clone(),
+            (true, false) => im.camera_id.clone(),
+            (true, true) => format!("{} strip {}", im.camera_id, im.strip_id),
         };
         dt_index[i] = match dt_names.iter().position(|n| *n == name) {
             Some(k) => k,
@@ -281,8 +330,8 @@ pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
     }
     let mut dts = Vec::with_capacity(dt_names.len());
     for n in &dt_names {
-        let label = if adj.dt_per_strip {
-            format!("time offset (strip {n})")
+        let label = if adj.dt_per_strip || multi {
+            format!("time offset ({n})")
         } else {
             "time offset".to_string()
         };
@@ -302,39 +351,60 @@ pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
     let mut obs = Vec::new();
     let si = project.sigmas.image_mm;
     // Interior orientation and distortion blocks, when self-calibrated or distortion is given.
-    let distortion0 = [cam.k1_per_mm2, cam.k2_per_mm4, cam.p1_per_mm, cam.p2_per_mm];
-    let self_cal =
-        adj.estimate_interior || adj.estimate_distortion || distortion0.iter().any(|v| *v != 0.0);
-    let (interior, distortion) = if self_cal {
-        let io = prob.add_block("interior orientation", &[cam.c_mm, cam.x0_mm, cam.y0_mm])?;
-        prob.set_fixed(io, !adj.estimate_interior)?;
-        let di = prob.add_block("distortion", &distortion0)?;
-        prob.set_fixed(di, !adj.estimate_distortion)?;
-        (Some(io), Some(di))
-    } else {
-        (None, None)
+    let distortion0 = |c: &crate::io::project::CameraSection| {
+        [c.k1_per_mm2, c.k2_per_mm4, c.p1_per_mm, c.p2_per_mm]
+    };
+    let self_cal = adj.estimate_interior
+        || adj.estimate_distortion
+        || cams
+            .iter()
+            .any(|c| distortion0(c).iter().any(|v| *v != 0.0));
+    let mut self_cal_blocks = Vec::new();
+    if self_cal {
+        for (c, cam) in cams.iter().enumerate() {
+            let io = prob.add_block(
+                label("interior orientation", c),
+                &[cam.c_mm, cam.x0_mm, cam.y0_mm],
+            )?;
+            prob.set_fixed(io, !adj.estimate_interior)?;
+            let di = prob.add_block(label("distortion", c), &distortion0(cam))?;
+            prob.set_fixed(di, !adj.estimate_distortion)?;
+            if !cam_of.contains(&c) {
+                prob.set_fixed(io, true)?;
+                prob.set_fixed(di, true)?;
+            }
+            self_cal_blocks.push((io, di));
+        }
+    }
+    let (interior, distortion) = match self_cal_blocks.first() {
+        Some(&(io, di)) => (Some(io), Some(di)),
+        None => (None, None),
     };
     for m in &data.measurements {
-        let (model, params): (Arc<dyn crate::adjust::Model>, Vec<ParamId>) =
-            match (interior, distortion) {
-                (Some(io), Some(di)) => (
-                    Arc::new(CollinearitySelfCal {
-                        x_mm: m.x_mm,
-                        y_mm: m.y_mm,
-                    }),
-                    vec![eo[m.image], points[m.point], io, di],
-                ),
-                _ => (
-                    Arc::new(Collinearity {
-                        x_mm: m.x_mm,
-                        y_mm: m.y_mm,
-                        c_mm: cam.c_mm,
-                        x0_mm: cam.x0_mm,
-                        y0_mm: cam.y0_mm,
-                    }),
-                    vec![eo[m.image], points[m.point]],
-                ),
-            };
+        let cam = &cams[cam_of[m.image]];
+        let (model, params): (Arc<dyn crate::adjust::Model>, Vec<ParamId>) = match self_cal_blocks
+            .get(cam_of[m.image])
+            .copied()
+            .map_or((None, None), |(a, b)| (Some(a), Some(b)))
+        {
+            (Some(io), Some(di)) => (
+                Arc::new(CollinearitySelfCal {
+                    x_mm: m.x_mm,
+                    y_mm: m.y_mm,
+                }),
+                vec![eo[m.image], points[m.point], io, di],
+            ),
+            _ => (
+                Arc::new(Collinearity {
+                    x_mm: m.x_mm,
+                    y_mm: m.y_mm,
+                    c_mm: cam.c_mm,
+                    x0_mm: cam.x0_mm,
+                    y0_mm: cam.y0_mm,
+                }),
+                vec![eo[m.image], points[m.point]],
+            ),
+        };
         prob.add_residual(
             "image coordinates",
             obs.len() as u64,
@@ -383,7 +453,8 @@ pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
             data,
             &mut prob,
             &eo,
-            lever,
+            &cam_of,
+            &lever_of,
             &dt_of,
             temporal,
             &mut velocities,
@@ -399,8 +470,9 @@ pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
             &shifts,
             &shift_of_image,
             zero_shift,
-            lever,
-            boresight,
+            &cam_of,
+            &lever_of,
+            &boresight_of,
             &dt_of,
             &mut obs,
             &map_from_nav,
@@ -417,11 +489,11 @@ pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
             let x = e.position_map_m;
             let model = PositionControl {
                 observed_m: [x[0], x[1], x[2]],
-                nodal_m: cam.nodal_m,
+                nodal_m: cams[cam_of[i]].nodal_m,
                 temporal,
                 drift_tau_s: drift.then_some(drift_tau[i]),
             };
-            let mut params = vec![eo[i], shift, lever];
+            let mut params = vec![eo[i], shift, lever_of(i)];
             if drift {
                 params.push(drifts[shift_of_image[i]]);
             }
@@ -458,7 +530,7 @@ pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
                 map_from_nav: map_from_nav(i),
                 attitude_rate: rate,
             };
-            let mut params = vec![eo[i], boresight];
+            let mut params = vec![eo[i], boresight_of(i)];
             if rate.is_some() {
                 params.push(dt_of(i));
             }
@@ -485,22 +557,24 @@ pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
             }
         }
     }
-    if let Some(p) = &pr.boresight_mdeg {
-        if estimated(&prob, boresight) {
-            let v = p.value.map(|x| (x * 1e-3).to_radians());
-            let s = p.sigma.map(|x| (x * 1e-3).to_radians());
-            prob.add_prior(boresight, &v, &Noise::Sigmas(s.to_vec()))?;
-            obs.push(ObsKind::Prior {
-                what: "boresight".into(),
-            });
+    for c in 0..cams.len() {
+        if let Some(p) = &pr.boresight_mdeg {
+            if estimated(&prob, boresights[c]) {
+                let v = p.value.map(|x| (x * 1e-3).to_radians());
+                let s = p.sigma.map(|x| (x * 1e-3).to_radians());
+                prob.add_prior(boresights[c], &v, &Noise::Sigmas(s.to_vec()))?;
+                obs.push(ObsKind::Prior {
+                    what: label("boresight", c),
+                });
+            }
         }
-    }
-    if let Some(p) = &pr.lever_arm_m {
-        if estimated(&prob, lever) {
-            prob.add_prior(lever, &p.value, &Noise::Sigmas(p.sigma.to_vec()))?;
-            obs.push(ObsKind::Prior {
-                what: "lever arm".into(),
-            });
+        if let Some(p) = &pr.lever_arm_m {
+            if estimated(&prob, levers[c]) {
+                prob.add_prior(levers[c], &p.value, &Noise::Sigmas(p.sigma.to_vec()))?;
+                obs.push(ObsKind::Prior {
+                    what: label("lever arm", c),
+                });
+            }
         }
     }
     if let Some(p) = &pr.shift_m {
@@ -519,8 +593,26 @@ pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
         drifts,
         shift_of_image,
         shift_names,
-        boresight: (adj.estimate_boresight && has_control && !relative).then_some(boresight),
-        lever_arm: (adj.estimate_lever_arm && has_control).then_some(lever),
+        boresight: (adj.estimate_boresight && has_control && !relative).then_some(boresights[0]),
+        lever_arm: (adj.estimate_lever_arm && has_control).then_some(levers[0]),
+        cameras: cams
+            .iter()
+            .enumerate()
+            .map(|(c, cam)| CameraBlocks {
+                id: cam.id.clone(),
+                boresight: (adj.estimate_boresight && has_control && !relative)
+                    .then_some(boresights[c]),
+                lever_arm: (adj.estimate_lever_arm && has_control).then_some(levers[c]),
+                interior: self_cal_blocks
+                    .get(c)
+                    .map(|b| b.0)
+                    .filter(|_| adj.estimate_interior),
+                distortion: self_cal_blocks
+                    .get(c)
+                    .map(|b| b.1)
+                    .filter(|_| adj.estimate_distortion),
+            })
+            .collect(),
         dt: (adj.estimate_dt && dt_needed).then_some(dt),
         interior: interior.filter(|_| adj.estimate_interior),
         distortion: distortion.filter(|_| adj.estimate_distortion),
@@ -541,14 +633,14 @@ fn relative_control(
     data: &BlockData,
     prob: &mut Problem,
     eo: &[ParamId],
-    lever: ParamId,
+    cam_of: &[usize],
+    lever_of: &dyn Fn(usize) -> ParamId,
     dt_of: &dyn Fn(usize) -> ParamId,
     temporal: bool,
     velocities: &mut Vec<ParamId>,
     obs: &mut Vec<ObsKind>,
     map_from_nav: &dyn Fn(usize) -> Matrix3<f64>,
 ) -> Result<()> {
-    let cam = &project.cameras[0];
     let sg = &project.sigmas;
     let sp = sg.relative_position_m.unwrap_or(sg.position_m);
     let sa = sg
@@ -557,11 +649,13 @@ fn relative_control(
         .map(|v| (v * 1e-3).to_radians());
     let sv = sg.velocity_mps;
     let rates = project.adjustment.attitude_rate;
-    let mut strips: Vec<(String, Vec<usize>)> = Vec::new();
+    // Consecutive exposures of one camera in one strip (the boresight cancels only there).
+    let mut strips: Vec<((String, usize), Vec<usize>)> = Vec::new();
     for (i, im) in data.images.iter().enumerate() {
-        match strips.iter_mut().find(|(s, _)| s == &im.strip_id) {
+        let key = (im.strip_id.clone(), cam_of[i]);
+        match strips.iter_mut().find(|(k, _)| *k == key) {
             Some((_, v)) => v.push(i),
-            None => strips.push((im.strip_id.clone(), vec![i])),
+            None => strips.push((key, vec![i])),
         }
     }
     for (_, imgs) in strips.iter_mut() {
@@ -579,10 +673,10 @@ fn relative_control(
                     e1.velocity_map_mps[1],
                     e1.velocity_map_mps[2],
                 ],
-                nodal_m: cam.nodal_m,
+                nodal_m: project.cameras[cam_of[i2]].nodal_m,
                 temporal,
             };
-            let mut params = vec![eo[i1], eo[i2], lever];
+            let mut params = vec![eo[i1], eo[i2], lever_of(i2)];
             if temporal {
                 let vid = velocity_block(prob, obs, data, i2, sv)?;
                 velocities.push(vid);
@@ -659,8 +753,9 @@ fn exact_control(
     shifts: &[ParamId],
     shift_of_image: &[usize],
     zero_shift: ParamId,
-    lever: ParamId,
-    boresight: ParamId,
+    cam_of: &[usize],
+    lever_of: &dyn Fn(usize) -> ParamId,
+    boresight_of: &dyn Fn(usize) -> ParamId,
     dt_of: &dyn Fn(usize) -> ParamId,
     obs: &mut Vec<ObsKind>,
     map_from_nav: &dyn Fn(usize) -> Matrix3<f64>,
@@ -692,7 +787,6 @@ fn exact_control(
         crate::trajectory::validate::Limits::default().max_gap_s,
         Default::default(),
     )?);
-    let cam = &project.cameras[0];
     let sp = project.sigmas.position_m;
     let sa = project
         .sigmas
@@ -705,14 +799,14 @@ fn exact_control(
             trajectory: interp.clone(),
             frame: data.frame,
             t_recorded_s: t,
-            nodal_m: cam.nodal_m,
+            nodal_m: project.cameras[cam_of[i]].nodal_m,
         };
         prob.add_residual(
             "INS/GPS position",
             obs.len() as u64,
             Arc::new(model),
             &Noise::Sigmas(sp.to_vec()),
-            &[eo[i], shift, lever, dt_of(i)],
+            &[eo[i], shift, lever_of(i), dt_of(i)],
         )?;
         obs.push(ObsKind::Position { image: i });
         let model = AttitudeControlExact {
@@ -725,7 +819,7 @@ fn exact_control(
             obs.len() as u64,
             Arc::new(model),
             &Noise::Sigmas(sa.to_vec()),
-            &[eo[i], boresight, dt_of(i)],
+            &[eo[i], boresight_of(i), dt_of(i)],
         )?;
         obs.push(ObsKind::Attitude { image: i });
     }

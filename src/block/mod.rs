@@ -32,6 +32,15 @@ pub struct ShiftEstimate {
     pub corr_dt: Option<[f64; 3]>,
 }
 
+/// The calibration of one camera (what is estimated).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CameraCalibration {
+    pub id: String,
+    pub boresight_mdeg: Option<Estimate3>,
+    pub lever_arm_m: Option<Estimate3>,
+    pub interior_mm: Option<Estimate3>,
+}
+
 /// A time offset of one strip (or of the block).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct DtEstimate {
@@ -111,6 +120,8 @@ pub struct Outcome {
     pub corr_dt_lever_arm: Option<[f64; 3]>,
     /// Self-calibrated interior orientation (c, x0, y0 in mm).
     pub interior_mm: Option<Estimate3>,
+    /// Per camera (the single-camera fields above are the first camera's).
+    pub cameras: Vec<CameraCalibration>,
     /// Self-calibrated distortion (k1, k2, p1, p2) and σ's.
     pub distortion: Option<([f64; 4], [f64; 4])>,
     pub check_points: CheckPoints,
@@ -237,6 +248,25 @@ fn run(
         let s = adj.sigmas(prob, id).unwrap_or_else(|| vec![f64::NAN; 4]);
         ([v[0], v[1], v[2], v[3]], [s[0], s[1], s[2], s[3]])
     });
+    let cameras: Vec<CameraCalibration> = b
+        .cameras
+        .iter()
+        .map(|c| CameraCalibration {
+            id: c.id.clone(),
+            boresight_mdeg: c.boresight.map(|id| Estimate3 {
+                value: to3(prob.values(id)).map(|v| v.to_degrees() * 1e3),
+                sigma: to3(&sig(adj, id)).map(|v| v.to_degrees() * 1e3),
+            }),
+            lever_arm_m: c.lever_arm.map(|id| Estimate3 {
+                value: to3(prob.values(id)),
+                sigma: to3(&sig(adj, id)),
+            }),
+            interior_mm: c.interior.map(|id| Estimate3 {
+                value: to3(prob.values(id)),
+                sigma: to3(&sig(adj, id)),
+            }),
+        })
+        .collect();
     let corr_dt_lever_arm = match (b.dt, b.lever_arm) {
         (Some(dt), Some(la)) => adj
             .correlations(prob, &[dt, la])
@@ -391,6 +421,7 @@ fn run(
         lever_arm_m,
         corr_dt_lever_arm,
         interior_mm,
+        cameras,
         distortion,
         check_points,
         mean_eo_sigma_mm,

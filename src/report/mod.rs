@@ -82,7 +82,28 @@ pub fn text(o: &Outcome) -> String {
             fmt3(sh.sigma_m, 3)
         );
     }
-    if let Some(b) = &o.boresight_mdeg {
+    if o.cameras.len() > 1 {
+        for c in &o.cameras {
+            if let Some(b) = &c.boresight_mdeg {
+                let _ = writeln!(
+                    s,
+                    "  boresight {:<5}= {} ± {} mdeg",
+                    c.id,
+                    fmt3(b.value, 1),
+                    fmt3(b.sigma, 1)
+                );
+            }
+            if let Some(l) = &c.lever_arm_m {
+                let _ = writeln!(
+                    s,
+                    "  lever arm {:<5}= {} ± {} m",
+                    c.id,
+                    fmt3(l.value, 3),
+                    fmt3(l.sigma, 3)
+                );
+            }
+        }
+    } else if let Some(b) = &o.boresight_mdeg {
         let _ = writeln!(
             s,
             "  boresight      = {} ± {} mdeg",

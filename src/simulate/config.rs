@@ -14,6 +14,15 @@ pub enum ShiftTruth {
     Strip,
 }
 
+/// A second camera triggered with the first: its own mount and time offset.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Camera2 {
+    pub boresight_deg: [f64; 3],
+    pub lever_arm_m: [f64; 3],
+    pub dt_ms: f64,
+}
+
 /// All settings of a simulated mission.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -91,6 +100,8 @@ pub struct SimConfig {
     /// Correlation time (s) of the INS/GPS position, attitude and velocity errors: a
     /// first-order Gauss–Markov process sampled at the exposures (0: independent).
     pub nav_error_correlation_s: f64,
+    /// A second camera (same interior orientation), none by default.
+    pub camera2: Option<Camera2>,
     /// No noise at all (truth recovery tests).
     pub noise_free: bool,
     // Perturbations.
@@ -162,6 +173,7 @@ impl SimConfig {
             sigma_eo_m: [0.03, 0.03, 0.03],
             sigma_eo_mdeg: [2.0, 2.0, 2.0],
             nav_error_correlation_s: 0.0,
+            camera2: None,
             noise_free: false,
             slip_m: [0.0; 3],
             slip_strip: None,

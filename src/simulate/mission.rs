@@ -134,7 +134,18 @@ pub fn camera_pose(
     frame: &MappingFrame,
     st: &NavState,
 ) -> (Matrix3<f64>, Vector3<f64>) {
-    let b = cfg.boresight_deg;
+    camera_pose_with(frame, st, cfg.boresight_deg, cfg.lever_arm_m, cfg.nodal_m)
+}
+
+/// R_c^l and projection centre for a mount (boresight deg, lever arm m, nodal distance m).
+pub fn camera_pose_with(
+    frame: &MappingFrame,
+    st: &NavState,
+    boresight_deg: [f64; 3],
+    lever_arm_m: [f64; 3],
+    nodal_m: f64,
+) -> (Matrix3<f64>, Vector3<f64>) {
+    let b = boresight_deg;
     let body_from_camera =
         OmegaPhiKappa::new(b[0].to_radians(), b[1].to_radians(), b[2].to_radians()).matrix();
     let o = frame.origin;
@@ -146,11 +157,7 @@ pub fn camera_pose(
     );
     let map_from_camera =
         map_from_nav * st.attitude.nav_from_body() * body_frd_from_body_flu() * body_from_camera;
-    let a = Vector3::new(
-        cfg.lever_arm_m[0],
-        cfg.lever_arm_m[1],
-        cfg.lever_arm_m[2] + cfg.nodal_m,
-    );
+    let a = Vector3::new(lever_arm_m[0], lever_arm_m[1], lever_arm_m[2] + nodal_m);
     (map_from_camera, st.map_m - map_from_camera * a)
 }
 
@@ -238,46 +245,65 @@ impl Mission {
             std::array::from_fn(|i| strip_shifts_m[k][i] + cfg.shift_drift_mps[i] * (t - tb))
         };
 
-        // Images.
+        // Images: the first camera's, and (optionally) a second camera triggered with it.
         let mut images = Vec::new();
         let mut recorded_rel = Vec::new();
+        let mut mounts = vec![("cam1", "", cfg.boresight_deg, cfg.lever_arm_m, dt_s)];
+        if let Some(c2) = &cfg.camera2 {
+            mounts.push((
+                "cam2",
+                "_B",
+                c2.boresight_deg,
+                c2.lever_arm_m,
+                c2.dt_ms * 1e-3,
+            ));
+        }
         for st in &flight.strips {
             for &s in &st.exposure_s {
                 let t_true = flight.time_at(s);
-                let t_rec = t_true - dt_s;
                 let nav = flight.state(t_true);
-                let (r, x) = camera_pose(cfg, &frame, &nav);
-                let opk = OmegaPhiKappa::from_matrix(&r);
-                let ctrl = flight.state(t_rec);
-                let k = images.len();
-                images.push(ImageTruth {
-                    image_id: format!("IMG_{:04}", k + 1),
-                    camera_id: "cam1".into(),
-                    strip_id: st.id + 1,
-                    t_true_gps_s: t0.plus_seconds(t_true).to_gps_seconds_string(),
-                    t_recorded_gps_s: t0.plus_seconds(t_rec).to_gps_seconds_string(),
-                    x_m: [x[0], x[1], x[2]],
-                    omega_phi_kappa_deg: [
-                        opk.omega_rad.to_degrees(),
-                        opk.phi_rad.to_degrees(),
-                        opk.kappa_rad.to_degrees(),
-                    ],
-                    control_map_m: [ctrl.map_m[0], ctrl.map_m[1], ctrl.map_m[2]],
-                    control_velocity_map_mps: [
-                        ctrl.velocity_map_mps[0],
-                        ctrl.velocity_map_mps[1],
-                        ctrl.velocity_map_mps[2],
-                    ],
-                    control_heading_pitch_roll_deg: [
-                        ctrl.attitude.heading_rad.to_degrees(),
-                        ctrl.attitude.pitch_rad.to_degrees(),
-                        ctrl.attitude.roll_rad.to_degrees(),
-                    ],
-                    shift_m: shift_at(t_rec, ctrl.s_m),
-                    eo: [x[0], x[1], x[2], opk.omega_rad, opk.phi_rad, opk.kappa_rad],
-                    t_recorded: t0.plus_seconds(t_rec),
-                });
-                recorded_rel.push(t_rec);
+                let number = images
+                    .iter()
+                    .filter(|i: &&ImageTruth| i.camera_id == "cam1")
+                    .count()
+                    + 1;
+                for (cam_id, suffix, boresight, lever, dt) in &mounts {
+                    let t_rec = t_true - dt;
+                    let (r, x) = camera_pose_with(&frame, &nav, *boresight, *lever, cfg.nodal_m);
+                    let opk = OmegaPhiKappa::from_matrix(&r);
+                    let ctrl = flight.state(t_rec);
+                    images.push(ImageTruth {
+                        image_id: format!("IMG_{number:04}{suffix}"),
+                        camera_id: cam_id.to_string(),
+                        strip_id: st.id + 1,
+                        t_true_gps_s: t0.plus_seconds(t_true).to_gps_seconds_string(),
+                        t_recorded_gps_s: t0.plus_seconds(t_rec).to_gps_seconds_string(),
+                        x_m: [x[0], x[1], x[2]],
+                        omega_phi_kappa_deg: [
+                            opk.omega_rad.to_degrees(),
+                            opk.phi_rad.to_degrees(),
+                            opk.kappa_rad.to_degrees(),
+                        ],
+                        control_map_m: [ctrl.map_m[0], ctrl.map_m[1], ctrl.map_m[2]],
+                        control_velocity_map_mps: [
+                            ctrl.velocity_map_mps[0],
+                            ctrl.velocity_map_mps[1],
+                            ctrl.velocity_map_mps[2],
+                        ],
+                        control_heading_pitch_roll_deg: [
+                            ctrl.attitude.heading_rad.to_degrees(),
+                            ctrl.attitude.pitch_rad.to_degrees(),
+                            ctrl.attitude.roll_rad.to_degrees(),
+                        ],
+                        shift_m: shift_at(t_rec, ctrl.s_m),
+                        eo: [x[0], x[1], x[2], opk.omega_rad, opk.phi_rad, opk.kappa_rad],
+                        t_recorded: t0.plus_seconds(t_rec),
+                    });
+                    // The INS/GPS error nodes are the first camera's epochs.
+                    if *cam_id == "cam1" {
+                        recorded_rel.push(t_rec);
+                    }
+                }
             }
         }
 

@@ -18,6 +18,9 @@ pub use mission::Mission;
 pub use write::{write_project, Written};
 
 /// Applies TOML overrides (a file's table, then `key=value` items) to a configuration.
+/// Settings that are absent (None) by default and so missing from the serialised table.
+const OPTIONAL_SETTINGS: [&str; 2] = ["slip_strip", "camera2"];
+
 pub fn apply_overrides(
     cfg: &SimConfig,
     file_text: Option<&str>,
@@ -31,7 +34,7 @@ pub fn apply_overrides(
         let over: toml::Table =
             toml::from_str(text).map_err(|e| format!("configuration file: {}", e.message()))?;
         for (k, v) in over {
-            if !table.contains_key(&k) {
+            if !table.contains_key(&k) && !OPTIONAL_SETTINGS.contains(&k.as_str()) {
                 return Err(format!("unknown setting '{k}'"));
             }
             table.insert(k, v);
@@ -42,7 +45,7 @@ pub fn apply_overrides(
             .split_once('=')
             .ok_or_else(|| format!("--set '{item}' is not key=value"))?;
         let k = k.trim();
-        if !table.contains_key(k) {
+        if !table.contains_key(k) && !OPTIONAL_SETTINGS.contains(&k) {
             return Err(format!("unknown setting '{k}'"));
         }
         let parsed: toml::Table = toml::from_str(&format!("v = {}", v.trim()))

@@ -202,22 +202,31 @@ pub fn write_project(m: &Mission, dir: &Path) -> Result<Written> {
             trajectory: Some("trajectory.csv".into()),
             trajectory_gps_week: None,
         },
-        cameras: vec![CameraSection {
-            id: "cam1".into(),
-            c_mm: cfg.c_mm,
-            x0_mm: 0.0,
-            y0_mm: 0.0,
-            format_x_mm: cfg.format_mm,
-            format_y_mm: cfg.format_mm,
-            pixel_mm: cfg.pixel_mm,
-            lever_arm_m: cfg.lever_arm_m,
-            boresight_deg: [0.0; 3],
-            nodal_m: cfg.nodal_m,
-            k1_per_mm2: 0.0,
-            k2_per_mm4: 0.0,
-            p1_per_mm: 0.0,
-            p2_per_mm: 0.0,
-        }],
+        cameras: {
+            let mut cams = vec![CameraSection {
+                id: "cam1".into(),
+                c_mm: cfg.c_mm,
+                x0_mm: 0.0,
+                y0_mm: 0.0,
+                format_x_mm: cfg.format_mm,
+                format_y_mm: cfg.format_mm,
+                pixel_mm: cfg.pixel_mm,
+                lever_arm_m: cfg.lever_arm_m,
+                boresight_deg: [0.0; 3],
+                nodal_m: cfg.nodal_m,
+                k1_per_mm2: 0.0,
+                k2_per_mm4: 0.0,
+                p1_per_mm: 0.0,
+                p2_per_mm: 0.0,
+            }];
+            if let Some(c2) = &cfg.camera2 {
+                let mut second = cams[0].clone();
+                second.id = "cam2".into();
+                second.lever_arm_m = c2.lever_arm_m;
+                cams.push(second);
+            }
+            cams
+        },
         adjustment: AdjustmentSection {
             control: ControlModel::SpatioTemporalAbsolute,
             shift: match cfg.shift {
