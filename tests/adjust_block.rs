@@ -636,9 +636,9 @@ fn two_cameras_are_calibrated_each_with_its_own_boresight_and_time_offset() {
     for (c, t) in o.cameras.iter().zip(truth_b) {
         let b = c.boresight_mdeg.as_ref().unwrap();
         println!("boresight {}: {:?} ± {:?} mdeg", c.id, b.value, b.sigma);
-        for k in 0..3 {
+        for (k, tk) in t.iter().enumerate() {
             assert!(
-                (b.value[k] - t[k] * 1e3).abs() < 3.0 * b.sigma[k],
+                (b.value[k] - tk * 1e3).abs() < 3.0 * b.sigma[k],
                 "{} {k}",
                 c.id
             );
