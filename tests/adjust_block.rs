@@ -645,3 +645,47 @@ fn two_cameras_are_calibrated_each_with_its_own_boresight_and_time_offset() {
         }
     }
 }
+
+#[test]
+fn the_example_project_adjusts_and_pixel_coordinates_give_the_same_result() {
+    let fixture =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/example-project/project.toml");
+    let o = run(&fixture);
+    assert!(o.converged);
+    assert_eq!(o.images.len(), 12);
+    assert!((o.dt_ms.unwrap() - 10.0).abs() < 3.0 * o.sigma_dt_ms.unwrap());
+    // The same measurements as col_px, row_px (pixel corner origin at the top left,
+    // 12 µm pixels, 230 mm format).
+    let dir = tempfile::tempdir().unwrap();
+    let src = fixture.parent().unwrap();
+    for f in [
+        "project.toml",
+        "images.csv",
+        "points.csv",
+        "exposures.csv",
+        "trajectory.csv",
+    ] {
+        std::fs::copy(src.join(f), dir.path().join(f)).unwrap();
+    }
+    let text = std::fs::read_to_string(src.join("image_points.csv")).unwrap();
+    let mut px = String::from("image_id,point_id,col_px,row_px\n");
+    for l in text.lines().skip(1) {
+        let f: Vec<&str> = l.split(',').collect();
+        let (x, y): (f64, f64) = (f[2].parse().unwrap(), f[3].parse().unwrap());
+        px += &format!(
+            "{},{},{:.9},{:.9}\n",
+            f[0],
+            f[1],
+            (x + 115.0) / 0.012,
+            (115.0 - y) / 0.012
+        );
+    }
+    std::fs::write(dir.path().join("image_points.csv"), px).unwrap();
+    let o2 = run(&dir.path().join("project.toml"));
+    assert!((o2.dt_ms.unwrap() - o.dt_ms.unwrap()).abs() < 1e-6);
+    for (a, b) in o.images.iter().zip(&o2.images) {
+        for k in 0..3 {
+            assert!((a.x_m[k] - b.x_m[k]).abs() < 1e-6);
+        }
+    }
+}
