@@ -284,9 +284,12 @@ impl Adjusted {
     }
 
     /// The cofactor block Q between two parameter blocks (tangent space), or None if
-    /// either is fixed. Row-major size_a × size_b.
+    /// either is fixed or not a block of `problem`. Row-major size_a × size_b.
     pub fn cofactor(&mut self, problem: &Problem, a: ParamId, b: ParamId) -> Option<Vec<f64>> {
-        let _ = problem;
+        let n = problem.blocks().len().min(self.layout.roles.len());
+        if a.0 >= n || b.0 >= n {
+            return None;
+        }
         let (ra, rb) = (self.layout.roles[a.0], self.layout.roles[b.0]);
         self.q_roles(ra, rb)
     }

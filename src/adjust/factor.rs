@@ -201,12 +201,9 @@ impl Factoriser {
                 }
             }
         }
-        let (fwd, inv) = match chol.perm() {
-            Some(p) => {
-                let (f, i) = p.arrays();
-                (f.to_vec(), i.to_vec())
-            }
-            None => ((0..n).collect(), (0..n).collect()),
+        let inv = match chol.perm() {
+            Some(p) => p.arrays().1.to_vec(),
+            None => (0..n).collect(),
         };
         Some(SelectedInverse {
             z,
@@ -217,7 +214,6 @@ impl Factoriser {
             patterns: (0..nsup)
                 .map(|s| l.supernode(s).pattern().to_vec())
                 .collect(),
-            fwd,
             inv,
         })
     }
@@ -231,8 +227,7 @@ pub(crate) struct SelectedInverse {
     starts: Vec<usize>,
     ncols: Vec<usize>,
     patterns: Vec<Vec<usize>>,
-    #[allow(dead_code)]
-    fwd: Vec<usize>,
+    /// Permuted index of each original index.
     inv: Vec<usize>,
 }
 
