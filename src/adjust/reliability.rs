@@ -20,6 +20,7 @@ use super::problem::{Problem, ResidualId};
 use super::solver::{solve, IterationInfo, SolverOptions, Summary};
 use super::structure::Role;
 use super::AdjustError;
+use rayon::prelude::*;
 
 /// Reliability of one scalar observation.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -51,6 +52,7 @@ pub fn reliability(
     let n = adj.layout.n_residuals;
     // h_i = (J̃ Q J̃ᵀ)_ii per scalar observation, filled block by block.
     let mut h = vec![0.0; n];
+    // h (length m) of observation k, with the point's cofactor context when it has one.
     let fill = |k: usize, ctx: Option<&ElimContext>, h: &mut [f64]| {
         let rl = &adj.layout.residuals[k];
         let m = rl.m;
@@ -102,19 +104,38 @@ pub fn reliability(
                         };
                         acc += a * s;
                     }
-                    h[rl.e_offset + i] += factor * acc;
+                    h[i] += factor * acc;
                 }
             }
         }
     };
-    for &k in &adj.layout.direct {
-        fill(k, None, &mut h);
-    }
-    for p in 0..adj.layout.eliminated.len() {
-        let ctx = adj.elim_context(p);
-        for &k in adj.layout.elim_residuals(p) {
-            fill(k, Some(&ctx), &mut h);
-        }
+    // In parallel: observations without an eliminated block, then point by point (each
+    // point's cofactor context computed once).
+    let one = |k: usize, ctx: Option<&ElimContext>| {
+        let rl = &adj.layout.residuals[k];
+        let mut loc = vec![0.0; rl.m];
+        fill(k, ctx, &mut loc);
+        (rl.e_offset, loc)
+    };
+    let direct: Vec<(usize, Vec<f64>)> = adj
+        .layout
+        .direct
+        .par_iter()
+        .map(|&k| one(k, None))
+        .collect();
+    let per_point: Vec<Vec<(usize, Vec<f64>)>> = (0..adj.layout.eliminated.len())
+        .into_par_iter()
+        .map(|p| {
+            let ctx = adj.elim_context(p);
+            adj.layout
+                .elim_residuals(p)
+                .iter()
+                .map(|&k| one(k, Some(&ctx)))
+                .collect()
+        })
+        .collect();
+    for (off, v) in direct.into_iter().chain(per_point.into_iter().flatten()) {
+        h[off..off + v.len()].copy_from_slice(&v);
     }
     let mut out = Vec::with_capacity(n);
     let mut groups = adj.group_stats(problem);
