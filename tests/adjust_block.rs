@@ -414,29 +414,36 @@ fn an_offset_of_hundreds_of_milliseconds_is_recovered_with_the_exact_time_offset
     assert!(first.sigma0 > 50.0 * exact.sigma0);
 }
 
+/// Paper table 6 precisions of the ground control and of the INS/GPS positions.
+const TABLE6_GCP_SIGMA: &str = "sigma_gcp_m=[0.08,0.08,0.10]";
+const TABLE6_POSITION_SIGMA: &str = "sigma_position_m=[0.07,0.07,0.11]";
+
+/// The project adjusted twice: spatial absolute control with one block shift, and spatial
+/// relative control with the table 6 precisions of the relative observations.
+fn absolute_and_relative(project: &Path) -> (Outcome, Outcome) {
+    let abs = run(&variant(
+        project,
+        ControlModel::SpatialAbsolute,
+        ShiftModel::Block,
+        "abs.toml",
+    ));
+    let rel = run_edited(project, "rel.toml", |p| {
+        p.adjustment.control = ControlModel::SpatialRelative;
+        p.sigmas.relative_position_m = Some([0.04, 0.04, 0.08]);
+        p.sigmas.relative_attitude_mdeg = Some([2.7, 2.7, 2.7]);
+    });
+    (abs, rel)
+}
+
 #[test]
 fn spatial_relative_control_gives_larger_height_sigmas_than_absolute() {
     // Paper table 7: relative control determines heights of projection centres and tie
     // points less precisely (table 6 precisions).
     let (_m, _d, project) = simulate(
         "pavia",
-        &[
-            "dt_ms=0",
-            "sigma_gcp_m=[0.08,0.08,0.10]",
-            "sigma_position_m=[0.07,0.07,0.11]",
-        ],
+        &["dt_ms=0", TABLE6_GCP_SIGMA, TABLE6_POSITION_SIGMA],
     );
-    let abs = run(&variant(
-        &project,
-        ControlModel::SpatialAbsolute,
-        ShiftModel::Block,
-        "abs.toml",
-    ));
-    let rel = run_edited(&project, "rel.toml", |p| {
-        p.adjustment.control = ControlModel::SpatialRelative;
-        p.sigmas.relative_position_m = Some([0.04, 0.04, 0.08]);
-        p.sigmas.relative_attitude_mdeg = Some([2.7, 2.7, 2.7]);
-    });
+    let (abs, rel) = absolute_and_relative(&project);
     println!(
         "EO σ abs {:?} rel {:?} mm; TP σ abs {:?} rel {:?} mm",
         abs.mean_eo_sigma_mm, rel.mean_eo_sigma_mm, abs.mean_tie_sigma_mm, rel.mean_tie_sigma_mm
@@ -474,22 +481,12 @@ fn with_a_cycle_slip_relative_control_has_smaller_check_point_errors_than_absolu
     let (_m, _d, project) = simulate(
         "pavia-slip",
         &[
-            "sigma_gcp_m=[0.08,0.08,0.10]",
-            "sigma_position_m=[0.07,0.07,0.11]",
+            TABLE6_GCP_SIGMA,
+            TABLE6_POSITION_SIGMA,
             "nav_error_correlation_s=300",
         ],
     );
-    let abs = run(&variant(
-        &project,
-        ControlModel::SpatialAbsolute,
-        ShiftModel::Block,
-        "abs.toml",
-    ));
-    let rel = run_edited(&project, "rel.toml", |p| {
-        p.adjustment.control = ControlModel::SpatialRelative;
-        p.sigmas.relative_position_m = Some([0.04, 0.04, 0.08]);
-        p.sigmas.relative_attitude_mdeg = Some([2.7, 2.7, 2.7]);
-    });
+    let (abs, rel) = absolute_and_relative(&project);
     let norm = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
     println!(
         "CP RMS with the slip: absolute {:?}, relative {:?} mm",
