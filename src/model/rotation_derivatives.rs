@@ -47,27 +47,24 @@ mod tests {
 
     #[test]
     fn derivatives_match_central_differences() {
+        type WithDerivatives = fn(f64, f64, f64) -> (Matrix3<f64>, [Matrix3<f64>; 3]);
         let (a, b, c) = (0.3, -0.7, 1.9);
         let h = 1e-6;
-        let (_, d) = opk_with_derivatives(a, b, c);
-        let f = |x: f64, y: f64, z: f64| opk_with_derivatives(x, y, z).0;
-        let num = [
-            (f(a + h, b, c) - f(a - h, b, c)) / (2.0 * h),
-            (f(a, b + h, c) - f(a, b - h, c)) / (2.0 * h),
-            (f(a, b, c + h) - f(a, b, c - h)) / (2.0 * h),
+        let forms: [(&str, WithDerivatives); 2] = [
+            ("ω-φ-κ", opk_with_derivatives),
+            ("heading-pitch-roll", hpr_with_derivatives),
         ];
-        for k in 0..3 {
-            assert!((d[k] - num[k]).norm() < 1e-9, "{k}");
-        }
-        let (_, d) = hpr_with_derivatives(a, b, c);
-        let g = |x: f64, y: f64, z: f64| hpr_with_derivatives(x, y, z).0;
-        let num = [
-            (g(a + h, b, c) - g(a - h, b, c)) / (2.0 * h),
-            (g(a, b + h, c) - g(a, b - h, c)) / (2.0 * h),
-            (g(a, b, c + h) - g(a, b, c - h)) / (2.0 * h),
-        ];
-        for k in 0..3 {
-            assert!((d[k] - num[k]).norm() < 1e-9, "{k}");
+        for (name, with_derivatives) in forms {
+            let (_, d) = with_derivatives(a, b, c);
+            let f = |x: f64, y: f64, z: f64| with_derivatives(x, y, z).0;
+            let num = [
+                (f(a + h, b, c) - f(a - h, b, c)) / (2.0 * h),
+                (f(a, b + h, c) - f(a, b - h, c)) / (2.0 * h),
+                (f(a, b, c + h) - f(a, b, c - h)) / (2.0 * h),
+            ];
+            for k in 0..3 {
+                assert!((d[k] - num[k]).norm() < 1e-9, "{name} angle {k}");
+            }
         }
     }
 }
