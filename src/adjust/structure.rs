@@ -64,6 +64,11 @@ pub struct BlockInfo {
     pub size: usize,
 }
 
+/// The tangent dimension a list of consecutive blocks spans.
+fn end_of(list: &[BlockInfo]) -> usize {
+    list.last().map_or(0, |b| b.offset + b.size)
+}
+
 /// Everything precomputed for a solve.
 #[derive(Clone, Debug)]
 pub struct Layout {
@@ -118,7 +123,6 @@ impl Layout {
             }
         }
         let mut unobserved = Vec::new();
-        let (mut n, mut ne) = (0, 0);
         for (i, b) in problem.blocks.iter().enumerate() {
             if b.fixed {
                 continue;
@@ -131,24 +135,19 @@ impl Layout {
             if t == 0 {
                 continue;
             }
-            if schur && b.eliminable {
-                roles[i] = Role::Eliminated(eliminated.len());
-                eliminated.push(BlockInfo {
-                    param: i,
-                    offset: ne,
-                    size: t,
-                });
-                ne += t;
+            let (list, role): (&mut Vec<BlockInfo>, fn(usize) -> Role) = if schur && b.eliminable {
+                (&mut eliminated, Role::Eliminated)
             } else {
-                roles[i] = Role::Reduced(reduced.len());
-                reduced.push(BlockInfo {
-                    param: i,
-                    offset: n,
-                    size: t,
-                });
-                n += t;
-            }
+                (&mut reduced, Role::Reduced)
+            };
+            roles[i] = role(list.len());
+            list.push(BlockInfo {
+                param: i,
+                offset: end_of(list),
+                size: t,
+            });
         }
+        let (n, ne) = (end_of(&reduced), end_of(&eliminated));
         if !unobserved.is_empty() {
             return Err(AdjustError::RankDefect {
                 blocks: unobserved,
