@@ -8,7 +8,7 @@
 //! P = (Σ (I − d dᵀ))⁻¹ Σ (I − d dᵀ) X with d = R_c^l (x − x0, y − y0, −c)/|·|.
 
 use super::data::{BlockData, Kind};
-use crate::adjust::{Noise, ParamId, Problem};
+use crate::adjust::{Model, Noise, ParamId, Problem};
 use crate::error::{Error, Location, Result};
 use crate::frames::rotation::{
     body_frd_from_body_flu, map_from_nav_constant, map_from_nav_rigorous,
@@ -405,40 +405,43 @@ pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
                 vec![eo[m.image], points[m.point]],
             ),
         };
-        prob.add_residual(
+        observe(
+            &mut prob,
+            &mut obs,
             "image coordinates",
-            obs.len() as u64,
             model,
-            &Noise::Sigmas(si.to_vec()),
+            &si,
             &params,
+            ObsKind::Image {
+                image: m.image,
+                point: m.point,
+            },
         )?;
-        obs.push(ObsKind::Image {
-            image: m.image,
-            point: m.point,
-        });
     }
     for (k, p) in data.points.iter().enumerate() {
         if let (Kind::Gcp, Some(c), Some(s)) = (p.kind, p.coords_m, p.sigma_m) {
-            prob.add_residual(
+            observe(
+                &mut prob,
+                &mut obs,
                 "ground control",
-                obs.len() as u64,
                 Arc::new(PointObservation { observed_m: c }),
-                &Noise::Sigmas(s.to_vec()),
+                &s,
                 &[points[k]],
+                ObsKind::Gcp { point: k },
             )?;
-            obs.push(ObsKind::Gcp { point: k });
         }
     }
     for (i, e) in data.eo_observations.iter().enumerate() {
         if let Some((v, sg)) = e {
-            prob.add_residual(
+            observe(
+                &mut prob,
+                &mut obs,
                 "EO observations",
-                obs.len() as u64,
                 Arc::new(EoObservation { observed: *v }),
-                &Noise::Sigmas(sg.to_vec()),
+                &sg[..],
                 &[eo[i]],
+                ObsKind::Eo { image: i },
             )?;
-            obs.push(ObsKind::Eo { image: i });
         }
     }
     if data.measurements.is_empty() && data.eo_observations.iter().all(Option::is_none) {
@@ -503,14 +506,15 @@ pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
                 params.push(vid);
                 params.push(dt_of(i));
             }
-            prob.add_residual(
+            observe(
+                &mut prob,
+                &mut obs,
                 "INS/GPS position",
-                obs.len() as u64,
                 Arc::new(model),
-                &Noise::Sigmas(sp.to_vec()),
+                &sp,
                 &params,
+                ObsKind::Position { image: i },
             )?;
-            obs.push(ObsKind::Position { image: i });
             let att = e
                 .attitude
                 .ok_or_else(|| Error::Config("internal: attitude checked above".into()))?;
@@ -534,14 +538,15 @@ pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
             if rate.is_some() {
                 params.push(dt_of(i));
             }
-            prob.add_residual(
+            observe(
+                &mut prob,
+                &mut obs,
                 "INS/GPS attitude",
-                obs.len() as u64,
                 Arc::new(model),
-                &Noise::Sigmas(sa.to_vec()),
+                &sa,
                 &params,
+                ObsKind::Attitude { image: i },
             )?;
-            obs.push(ObsKind::Attitude { image: i });
         }
     }
     // Priors on the estimated calibration parameters.
@@ -683,17 +688,18 @@ fn relative_control(
                 params.push(vid);
                 params.push(dt_of(i2));
             }
-            prob.add_residual(
+            observe(
+                prob,
+                obs,
                 "INS/GPS relative position",
-                obs.len() as u64,
                 Arc::new(model),
-                &Noise::Sigmas(sp.to_vec()),
+                &sp,
                 &params,
+                ObsKind::RelativePosition {
+                    from: i1,
+                    image: i2,
+                },
             )?;
-            obs.push(ObsKind::RelativePosition {
-                from: i1,
-                image: i2,
-            });
             let (a1, a2) = match (e1.attitude, e2.attitude) {
                 (Some(a), Some(b)) => (a, b),
                 _ => {
@@ -727,17 +733,18 @@ fn relative_control(
             if rate_pair.is_some() {
                 params.push(dt_of(i2));
             }
-            prob.add_residual(
+            observe(
+                prob,
+                obs,
                 "INS/GPS relative attitude",
-                obs.len() as u64,
                 Arc::new(model),
-                &Noise::Sigmas(sa.to_vec()),
+                &sa,
                 &params,
+                ObsKind::RelativeAttitude {
+                    from: i1,
+                    image: i2,
+                },
             )?;
-            obs.push(ObsKind::RelativeAttitude {
-                from: i1,
-                image: i2,
-            });
         }
     }
     Ok(())
@@ -801,28 +808,52 @@ fn exact_control(
             t_recorded_s: t,
             nodal_m: project.cameras[cam_of[i]].nodal_m,
         };
-        prob.add_residual(
+        observe(
+            prob,
+            obs,
             "INS/GPS position",
-            obs.len() as u64,
             Arc::new(model),
-            &Noise::Sigmas(sp.to_vec()),
+            &sp,
             &[eo[i], shift, lever_of(i), dt_of(i)],
+            ObsKind::Position { image: i },
         )?;
-        obs.push(ObsKind::Position { image: i });
         let model = AttitudeControlExact {
             trajectory: interp.clone(),
             t_recorded_s: t,
             map_from_nav: map_from_nav(i),
         };
-        prob.add_residual(
+        observe(
+            prob,
+            obs,
             "INS/GPS attitude",
-            obs.len() as u64,
             Arc::new(model),
-            &Noise::Sigmas(sa.to_vec()),
+            &sa,
             &[eo[i], boresight_of(i), dt_of(i)],
+            ObsKind::Attitude { image: i },
         )?;
-        obs.push(ObsKind::Attitude { image: i });
     }
+    Ok(())
+}
+
+/// Adds one observation: its residual in `prob` with the given standard deviations,
+/// tagged with its index in `obs`, and its kind at that index — the two stay in step.
+fn observe(
+    prob: &mut Problem,
+    obs: &mut Vec<ObsKind>,
+    group: &str,
+    model: Arc<dyn Model>,
+    sigmas: &[f64],
+    params: &[ParamId],
+    kind: ObsKind,
+) -> Result<()> {
+    prob.add_residual(
+        group,
+        obs.len() as u64,
+        model,
+        &Noise::Sigmas(sigmas.to_vec()),
+        params,
+    )?;
+    obs.push(kind);
     Ok(())
 }
 
@@ -837,13 +868,14 @@ fn velocity_block(
     let v = data.exposures[i].velocity_map_mps;
     let v = [v[0], v[1], v[2]];
     let vid = prob.add_block(format!("velocity {}", data.images[i].image_id), &v)?;
-    prob.add_residual(
+    observe(
+        prob,
+        obs,
         "INS/GPS velocity",
-        obs.len() as u64,
         Arc::new(VelocityObservation { observed_mps: v }),
-        &Noise::Sigmas(sigma_mps.to_vec()),
+        &sigma_mps,
         &[vid],
+        ObsKind::Velocity { image: i },
     )?;
-    obs.push(ObsKind::Velocity { image: i });
     Ok(vid)
 }
