@@ -115,6 +115,21 @@ impl Model for PositionControl {
     }
 }
 
+/// The residual of a parameter block observed directly, e = x − x_obs, whose Jacobian is the
+/// identity (row-major, `observed.len()` square).
+fn observed_directly(x: &[f64], observed: &[f64], r: &mut [f64], jac: Option<&mut [f64]>) {
+    let n = observed.len();
+    for i in 0..n {
+        r[i] = x[i] - observed[i];
+    }
+    if let Some(j) = jac {
+        j.fill(0.0);
+        for i in 0..n {
+            j[i * n + i] = 1.0;
+        }
+    }
+}
+
 /// A direct observation of the exposure's velocity nuisance block: e = V − v_obs.
 #[derive(Clone, Debug, PartialEq)]
 pub struct VelocityObservation {
@@ -126,15 +141,7 @@ impl Model for VelocityObservation {
         3
     }
     fn evaluate(&self, p: &[&[f64]], r: &mut [f64], jac: Option<&mut [f64]>) {
-        for i in 0..3 {
-            r[i] = p[0][i] - self.observed_mps[i];
-        }
-        if let Some(j) = jac {
-            j.fill(0.0);
-            for i in 0..3 {
-                j[i * 3 + i] = 1.0;
-            }
-        }
+        observed_directly(p[0], &self.observed_mps, r, jac);
     }
 }
 
@@ -438,15 +445,7 @@ impl Model for PointObservation {
         3
     }
     fn evaluate(&self, p: &[&[f64]], r: &mut [f64], jac: Option<&mut [f64]>) {
-        for i in 0..3 {
-            r[i] = p[0][i] - self.observed_m[i];
-        }
-        if let Some(j) = jac {
-            j.fill(0.0);
-            for i in 0..3 {
-                j[i * 3 + i] = 1.0;
-            }
-        }
+        observed_directly(p[0], &self.observed_m, r, jac);
     }
 }
 
