@@ -7,7 +7,7 @@ use crate::io::exposures::{self, ExposureRecord};
 use crate::io::project::Project;
 use crate::io::text::{data_lines, split_fields, Delimiter};
 use std::collections::HashMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// A row of `images.csv`.
 #[derive(Clone, Debug, PartialEq)]
@@ -127,6 +127,19 @@ impl<'a> Table<'a> {
     }
 }
 
+/// The path (for messages) and text of an optional table; an absent one reads as an empty
+/// table with `empty_header`, named `absent_name` in messages.
+fn read_optional(
+    path: &Option<PathBuf>,
+    absent_name: &str,
+    empty_header: &str,
+) -> Result<(PathBuf, String)> {
+    match path {
+        Some(p) => Ok((p.clone(), read_text(p)?)),
+        None => Ok((PathBuf::from(absent_name), format!("{empty_header}\n"))),
+    }
+}
+
 fn read_text(path: &Path) -> Result<String> {
     std::fs::read_to_string(path).map_err(|e| Error::io(path, e))
 }
@@ -203,14 +216,8 @@ pub fn load(project: &Project) -> Result<BlockData> {
     }
     // Points.
     // Absent tables read as empty ones (an EO-only block has no image measurements).
-    let points_path = f
-        .points
-        .clone()
-        .unwrap_or_else(|| "points.csv (none)".into());
-    let text = match &f.points {
-        Some(p) => read_text(p)?,
-        None => "point_id,kind,e_m,n_m,u_m\n".to_string(),
-    };
+    let (points_path, text) =
+        read_optional(&f.points, "points.csv (none)", "point_id,kind,e_m,n_m,u_m")?;
     let t = Table::read(&points_path, &text)?;
     let (cp, ck) = (t.col("point_id")?, t.col("kind")?);
     let coords = [t.col("e_m")?, t.col("n_m")?, t.col("u_m")?];
@@ -296,14 +303,11 @@ pub fn load(project: &Project) -> Result<BlockData> {
         });
     }
     // Image points.
-    let ip_path = f
-        .image_points
-        .clone()
-        .unwrap_or_else(|| "image_points.csv (none)".into());
-    let text = match &f.image_points {
-        Some(p) => read_text(p)?,
-        None => "image_id,point_id,x_mm,y_mm\n".to_string(),
-    };
+    let (ip_path, text) = read_optional(
+        &f.image_points,
+        "image_points.csv (none)",
+        "image_id,point_id,x_mm,y_mm",
+    )?;
     let t = Table::read(&ip_path, &text)?;
     let (ci, cp) = (t.col("image_id")?, t.col("point_id")?);
     let px = t.opt_col("x_mm").zip(t.opt_col("y_mm"));
