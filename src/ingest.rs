@@ -17,14 +17,15 @@ use crate::frames::geodesy::{geodetic_to_ecef, ned_from_ecef};
 use crate::frames::navigation::{nav_from_body_rate, nav_rate_wrt_inertial_in_nav};
 use crate::frames::{Geodetic, GpsTime, MappingFrame};
 use crate::io::events::ExposureEvent;
+use crate::io::exposures::{ExposureRecord, ExposureTable};
 use crate::trajectory::interpolate::{AttitudeMethod, Interpolator, Refusal, State};
 use crate::trajectory::validate::{validate, Limits, Report};
 use crate::trajectory::{stencil, Source, Trajectory};
 use nalgebra::Vector3;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// Where exposure velocities come from.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum VelocityFrom {
     /// The log's velocities (or the stencil on the log's own samples when it has none).
     #[default]
@@ -44,9 +45,9 @@ pub struct IngestOptions {
     pub skip_refused: bool,
 }
 
-/// One row of the exposure table.
+/// One exposure's interpolated state, before it becomes a row of the table.
 #[derive(Clone, Debug)]
-pub struct ExposureRow {
+struct ExposureRow {
     pub image_id: String,
     pub epoch: GpsTime,
     pub state: State,
@@ -67,15 +68,33 @@ pub struct Refused {
 /// What ingestion produced.
 #[derive(Clone, Debug)]
 pub struct Ingested {
-    pub frame: MappingFrame,
-    pub rows: Vec<ExposureRow>,
+    /// The exposure table (mapping frame, provenance, one row per matched exposure).
+    pub table: ExposureTable,
     pub refused: Vec<Refused>,
     pub validation: Report,
     pub trajectory_records: usize,
     pub trajectory_span: (GpsTime, GpsTime),
     pub trajectory_rate_hz: f64,
-    pub trajectory_notes: Vec<String>,
-    pub trajectory_source: PathBuf,
+}
+
+impl ExposureRow {
+    fn into_record(self) -> ExposureRecord {
+        let s = self.state;
+        ExposureRecord {
+            image_id: self.image_id,
+            epoch: self.epoch,
+            position: s.position,
+            position_map_m: self.position_map_m,
+            velocity_map_mps: self.velocity_map_mps,
+            attitude: s.attitude(),
+            gyro_radps: s.gyro_radps,
+            velocity_source: self.velocity_source,
+            rates_source: self.rates_source,
+            nav_rate_radps: s.nav_rate_radps,
+            nav_from_body_rate: s.nav_from_body_rate,
+            line: 0,
+        }
+    }
 }
 
 /// Runs ingestion (see the module docs).
@@ -180,15 +199,17 @@ pub fn ingest(
         velocities_from_exposures(&mut rows, &frame)?;
     }
     Ok(Ingested {
-        frame,
-        rows,
+        table: ExposureTable {
+            frame,
+            trajectory_source: traj.source.clone(),
+            notes: traj.notes.clone(),
+            rows: rows.into_iter().map(ExposureRow::into_record).collect(),
+        },
         refused,
         validation,
         trajectory_records: traj.len(),
         trajectory_span: (first, last),
         trajectory_rate_hz: traj.median_interval_s().map_or(0.0, |d| 1.0 / d),
-        trajectory_notes: traj.notes.clone(),
-        trajectory_source: traj.source.clone(),
     })
 }
 

@@ -67,11 +67,11 @@ fn noise_free_spatial_absolute_block_recovers_the_truth() {
     );
     let o = run(&p);
     assert!(o.converged);
-    assert!(o.dt_ms.is_none());
+    assert!(o.dt_ms().is_none());
     let (ep, ea) = eo_errors(&m, &o);
     println!(
         "spatial, noise-free: EO position {ep:.2e} m, attitude {ea:.2e} rad, σ̂0 {:.2e}",
-        o.sigma0
+        o.sigma0.unwrap()
     );
     // Limits: R_l'^l is evaluated at the observed position, which carries the 0.2 m GPS
     // shift (0.2 m / 6.4e6 m ≈ 3e-8 rad of meridian convergence and level tilt, ≈ 1e-5 m at
@@ -82,7 +82,7 @@ fn noise_free_spatial_absolute_block_recovers_the_truth() {
     for k in 0..3 {
         assert!((s[k] - m.config.shift_m[k]).abs() < 3e-5, "shift {s:?}");
     }
-    let b = o.boresight_mdeg.as_ref().unwrap().value;
+    let b = o.boresight_mdeg().unwrap().value;
     for k in 0..3 {
         assert!(
             (b[k] - m.config.boresight_deg[k] * 1e3).abs() < 4e-3,
@@ -111,7 +111,7 @@ fn noise_free_spatio_temporal_block_recovers_dt_shift_and_boresight() {
     );
     let o = run(&project);
     assert!(o.converged);
-    let dt = o.dt_ms.unwrap();
+    let dt = o.dt_ms().unwrap();
     let (ep, ea) = eo_errors(&m, &o);
     println!(
         "spatio-temporal, noise-free: Δt {dt} ms, EO position {ep:.2e} m, attitude {ea:.2e} rad"
@@ -131,13 +131,15 @@ fn noisy_blocks_estimate_dt_within_three_sigma_and_test_c_is_diagnosed() {
     for seed in ["seed=11", "seed=12", "seed=13"] {
         let (m, _d, project) = simulate("pavia", &[seed]);
         let o = run(&project);
-        let (dt, sd) = (o.dt_ms.unwrap(), o.sigma_dt_ms.unwrap());
+        let (dt, sd) = (o.dt_ms().unwrap(), o.sigma_dt_ms().unwrap());
         println!(
             "{seed}: Δt = {dt:.3} ± {sd:.3} ms (truth {}), CP RMS {:?} mm",
             m.config.dt_ms, o.check_points.rms_mm
         );
         assert!((dt - m.config.dt_ms).abs() < 3.0 * sd, "{dt} ± {sd}");
-        assert!((0.5..2.0).contains(&o.sigma0), "{}", o.sigma0);
+        // Redundancy in the thousands: σ̂0 estimates 1 to a few per cent.
+        let s0 = o.sigma0.unwrap();
+        assert!((0.9..1.1).contains(&s0), "σ̂0 {s0} at r = {}", o.redundancy);
         assert!(o.diagnostics.is_empty(), "{:?}", o.diagnostics);
         sigma_d = sd;
     }
@@ -149,7 +151,7 @@ fn noisy_blocks_estimate_dt_within_three_sigma_and_test_c_is_diagnosed() {
         ShiftModel::Strip,
         "c.toml",
     ));
-    let sd_c = c.sigma_dt_ms.unwrap();
+    let sd_c = c.sigma_dt_ms().unwrap();
     println!(
         "test C: σ_Δt = {sd_c:.2} ms (test D {sigma_d:.3} ms); {:?}",
         c.diagnostics
@@ -180,10 +182,10 @@ fn test_e_speed_changes_at_strip_ends_decorrelate_dt_from_strip_shifts() {
         ShiftModel::Strip,
         "e.toml",
     ));
-    let (sc, se) = (c.sigma_dt_ms.unwrap(), e.sigma_dt_ms.unwrap());
+    let (sc, se) = (c.sigma_dt_ms().unwrap(), e.sigma_dt_ms().unwrap());
     println!("σ_Δt: test C {sc:.3} ms, test E (ΔV = 15 m/s) {se:.3} ms");
     assert!(se < 0.5 * sc, "{se} vs {sc}");
-    // The larger the speed change, the better: twice the change, well under the σ at 15 m/s.
+    // σ_Δt ∝ 1/ΔV (docs/VALIDATION.md fits ΔV^−0.98): twice the change halves σ_Δt.
     let (_m, _d3, project) = simulate(
         "pavia-nonconst",
         &[
@@ -198,9 +200,10 @@ fn test_e_speed_changes_at_strip_ends_decorrelate_dt_from_strip_shifts() {
         ShiftModel::Strip,
         "e30.toml",
     ));
-    let s30 = e30.sigma_dt_ms.unwrap();
-    println!("σ_Δt: test E with ΔV = 30 m/s {s30:.3} ms");
-    assert!(s30 < 0.75 * se, "{s30} vs {se}");
+    let s30 = e30.sigma_dt_ms().unwrap();
+    let ratio = s30 / se;
+    println!("σ_Δt: test E with ΔV = 30 m/s {s30:.3} ms, {ratio:.3} of ΔV = 15 m/s");
+    assert!((0.4..0.6).contains(&ratio), "{s30} vs {se}: ratio {ratio}");
 }
 
 fn bad(project: &Path, file: &str, edit: impl Fn(&str) -> String) -> String {
@@ -289,8 +292,8 @@ fn monte_carlo_spread_of_dt_matches_its_sigma() {
     for seed in 0..n {
         let (m, _d, project) = simulate("pavia", &[&format!("seed={}", 1000 + seed), "rate_hz=5"]);
         let o = run(&project);
-        err.push(o.dt_ms.unwrap() - m.config.dt_ms);
-        sig.push(o.sigma_dt_ms.unwrap());
+        err.push(o.dt_ms().unwrap() - m.config.dt_ms);
+        sig.push(o.sigma_dt_ms().unwrap());
     }
     let mean = err.iter().sum::<f64>() / n as f64;
     let sd = (err.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt();
@@ -312,11 +315,11 @@ fn noise_free_relative_control_recovers_the_block_without_shift_or_boresight() {
     );
     let o = run(&p);
     assert!(o.converged);
-    assert!(o.shifts.is_empty() && o.boresight_mdeg.is_none());
+    assert!(o.shifts.is_empty() && o.boresight_mdeg().is_none());
     let (ep, ea) = eo_errors(&m, &o);
     println!(
         "spatial relative, noise-free: EO position {ep:.2e} m, attitude {ea:.2e} rad, σ̂0 {:.2e}",
-        o.sigma0
+        o.sigma0.unwrap()
     );
     assert!(ep < 1e-5, "{ep}");
     assert!(ea < 5e-9, "{ea}");
@@ -331,7 +334,7 @@ fn noise_free_relative_control_recovers_the_block_without_shift_or_boresight() {
         p.adjustment.control = ControlModel::SpatioTemporalRelative;
         p.adjustment.attitude_rate = true;
     });
-    let dt = o.dt_ms.unwrap();
+    let dt = o.dt_ms().unwrap();
     println!(
         "spatio-temporal relative, noise-free: Δt {dt:.4} ms (truth {})",
         m.config.dt_ms
@@ -393,8 +396,8 @@ fn eo_observations_alone_calibrate_dt_shift_and_boresight() {
         let path = project.with_file_name("eo_only.toml");
         std::fs::write(&path, p.to_toml().unwrap()).unwrap();
         let o = run(&path);
-        let (dt, sd) = (o.dt_ms.unwrap(), o.sigma_dt_ms.unwrap());
-        let b = o.boresight_mdeg.as_ref().unwrap();
+        let (dt, sd) = (o.dt_ms().unwrap(), o.sigma_dt_ms().unwrap());
+        let b = o.boresight_mdeg().unwrap();
         println!("EO only (noise-free {noise_free}): Δt = {dt:.4} ± {sd:.4} ms, boresight {:?} ± {:?} mdeg", b.value, b.sigma);
         assert!(o.points.is_empty());
         if noise_free {
@@ -419,17 +422,20 @@ fn an_offset_of_hundreds_of_milliseconds_is_recovered_with_the_exact_time_offset
     let exact = run_edited(&project, "exact.toml", |p| {
         p.adjustment.time_offset = syncal::io::project::TimeOffsetModel::Exact;
     });
-    let (d1, d2) = (first.dt_ms.unwrap() - 300.0, exact.dt_ms.unwrap() - 300.0);
+    let (d1, d2) = (
+        first.dt_ms().unwrap() - 300.0,
+        exact.dt_ms().unwrap() - 300.0,
+    );
     let (e1, _) = eo_errors(&m, &first);
     let (e2, _) = eo_errors(&m, &exact);
-    println!("Δt = 300 ms, noise-free: first-order error {d1:.4} ms (EO {e1:.3} m, σ̂0 {:.3}), exact error {d2:.5} ms (EO {e2:.2e} m, σ̂0 {:.2e})", first.sigma0, exact.sigma0);
+    println!("Δt = 300 ms, noise-free: first-order error {d1:.4} ms (EO {e1:.3} m, σ̂0 {:.3}), exact error {d2:.5} ms (EO {e2:.2e} m, σ̂0 {:.2e})", first.sigma0.unwrap(), exact.sigma0.unwrap());
     assert!(d2.abs() < 1e-3, "{d2}");
     assert!(e2 < 1e-3, "{e2}");
     assert!(d1.abs() > 10.0 * d2.abs());
     // The first-order form leaves ½ a Δt² and the attitude change over Δt in the model:
     // centimetres of EO error and σ̂0 ≫ 0 on noise-free data; the exact form does not.
     assert!(e1 > 100.0 * e2, "{e1} vs {e2}");
-    assert!(first.sigma0 > 50.0 * exact.sigma0);
+    assert!(first.sigma0.unwrap() > 50.0 * exact.sigma0.unwrap());
 }
 
 /// Paper table 6 precisions of the ground control and of the INS/GPS positions.
@@ -482,7 +488,7 @@ fn a_prior_on_dt_bounds_an_otherwise_undeterminable_offset() {
     let path = project.with_file_name("prior.toml");
     std::fs::write(&path, p.to_toml().unwrap()).unwrap();
     let o = run(&path);
-    let (dt, sd) = (o.dt_ms.unwrap(), o.sigma_dt_ms.unwrap());
+    let (dt, sd) = (o.dt_ms().unwrap(), o.sigma_dt_ms().unwrap());
     println!("test C with a 1 ms prior: Δt = {dt:.3} ± {sd:.3} ms");
     assert!(sd < 1.0 && sd > 0.5, "{sd}");
     assert!((dt - m.config.dt_ms).abs() < 3.0 * sd);
@@ -572,6 +578,7 @@ fn shift_drift_per_strip_is_recovered() {
             .find(|g| g.name == "INS/GPS position")
             .unwrap()
             .sigma0
+            .unwrap()
     };
     println!(
         "σ̂0 INS/GPS position: with drift {:.2}, without {:.2}",
@@ -595,17 +602,22 @@ fn radial_distortion_is_self_calibrated() {
         p.adjustment.control = ControlModel::SpatialAbsolute;
         p.adjustment.estimate_distortion = true;
     });
-    let (v, s) = o.distortion.unwrap();
+    let d = o.cameras[0].distortion.clone().unwrap();
+    let (v, s) = (d.value, d.sigma);
     println!(
         "k1 = {:.4e} ± {:.1e} (truth {:.1e}); σ̂0 without self-calibration {:.2}, with {:.2e}",
-        v[0], s[0], m.config.k1_per_mm2, ignored.sigma0, o.sigma0
+        v[0],
+        s[0],
+        m.config.k1_per_mm2,
+        ignored.sigma0.unwrap(),
+        o.sigma0.unwrap()
     );
     assert!((v[0] - 1e-8).abs() < 1e-11, "{v:?}");
     assert!(
         v[1].abs() < 1e-15 && v[2].abs() < 1e-8 && v[3].abs() < 1e-8,
         "{v:?}"
     );
-    assert!(ignored.sigma0 > 100.0 * o.sigma0);
+    assert!(ignored.sigma0.unwrap() > 100.0 * o.sigma0.unwrap());
 }
 
 #[test]
@@ -618,7 +630,7 @@ fn interior_orientation_is_self_calibrated_from_wrong_starting_values() {
         p.cameras[0].x0_mm = 0.01;
         p.cameras[0].y0_mm = -0.01;
     });
-    let io = o.interior_mm.unwrap();
+    let io = o.interior_mm().unwrap();
     println!("interior orientation {:?} ± {:?} mm", io.value, io.sigma);
     assert!((io.value[0] - 150.0).abs() < 1e-5, "{:?}", io.value);
     assert!(
@@ -668,7 +680,7 @@ fn the_example_project_adjusts_and_pixel_coordinates_give_the_same_result() {
     let o = run(&fixture);
     assert!(o.converged);
     assert_eq!(o.images.len(), 12);
-    assert!((o.dt_ms.unwrap() - 10.0).abs() < 3.0 * o.sigma_dt_ms.unwrap());
+    assert!((o.dt_ms().unwrap() - 10.0).abs() < 3.0 * o.sigma_dt_ms().unwrap());
     // The same measurements as col_px, row_px (pixel corner origin at the top left,
     // 12 µm pixels, 230 mm format).
     let dir = tempfile::tempdir().unwrap();
@@ -697,7 +709,7 @@ fn the_example_project_adjusts_and_pixel_coordinates_give_the_same_result() {
     }
     std::fs::write(dir.path().join("image_points.csv"), px).unwrap();
     let o2 = run(&dir.path().join("project.toml"));
-    assert!((o2.dt_ms.unwrap() - o.dt_ms.unwrap()).abs() < 1e-6);
+    assert!((o2.dt_ms().unwrap() - o.dt_ms().unwrap()).abs() < 1e-6);
     for (a, b) in o.images.iter().zip(&o2.images) {
         for k in 0..3 {
             assert!((a.x_m[k] - b.x_m[k]).abs() < 1e-6);

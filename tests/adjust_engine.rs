@@ -3,8 +3,8 @@
 use nalgebra::{DMatrix, DVector};
 use std::sync::Arc;
 use syncal::adjust::{
-    adjust_with_snooping, check_jacobians, solve, AdjustError, Adjusted, LinearSolver, Model,
-    Noise, ParamId, Problem, Robust, SnoopingOptions, SolverOptions, SubsetManifold,
+    adjust_with_snooping, check_jacobians, solve, AdjustError, Adjusted, LinearSolver, Loss, Model,
+    Noise, ParamId, Problem, SnoopingOptions, SolverOptions, SubsetManifold,
 };
 
 /// e = a + b x − y.
@@ -15,6 +15,9 @@ struct Line {
 impl Model for Line {
     fn residual_count(&self) -> usize {
         1
+    }
+    fn parameter_sizes(&self) -> Vec<usize> {
+        vec![2]
     }
     fn evaluate(&self, p: &[&[f64]], r: &mut [f64], j: Option<&mut [f64]>) {
         r[0] = p[0][0] + p[0][1] * self.x - self.y;
@@ -57,7 +60,7 @@ fn linear_regression_matches_its_analytic_solution_and_covariance() {
         .unwrap();
     }
     let summary = solve(&mut prob, &SolverOptions::default(), &mut quiet()).unwrap();
-    assert!(summary.converged, "{summary:?}");
+    assert!(summary.converged(), "{summary:?}");
     // Analytic weighted least squares.
     let mut nm = DMatrix::<f64>::zeros(2, 2);
     let mut rhs = DVector::<f64>::zeros(2);
@@ -100,6 +103,9 @@ struct RangeBearing {
 impl Model for RangeBearing {
     fn residual_count(&self) -> usize {
         2
+    }
+    fn parameter_sizes(&self) -> Vec<usize> {
+        vec![3, 2, 1]
     }
     fn evaluate(&self, p: &[&[f64]], r: &mut [f64], j: Option<&mut [f64]>) {
         let (s, l, b) = (p[0], p[1], p[2]);
@@ -311,7 +317,7 @@ fn nonlinear_network_matches_a_dense_reference_and_schur_equals_plain() {
             ..Default::default()
         };
         let summary = solve(&mut net.prob, &opts, &mut quiet()).unwrap();
-        assert!(summary.converged, "{solver:?}: {summary:?}");
+        assert!(summary.converged(), "{solver:?}: {summary:?}");
         assert_eq!(summary.schur, solver == LinearSolver::Schur);
         let mut adj = Adjusted::new(&net.prob, &opts).unwrap();
         let ids: Vec<ParamId> = net
@@ -443,6 +449,9 @@ fn rank_defects_are_errors_naming_the_blocks() {
         fn residual_count(&self) -> usize {
             1
         }
+        fn parameter_sizes(&self) -> Vec<usize> {
+            vec![1, 1]
+        }
         fn evaluate(&self, p: &[&[f64]], r: &mut [f64], j: Option<&mut [f64]>) {
             r[0] = p[0][0] + p[1][0] - 1.0;
             if let Some(j) = j {
@@ -492,6 +501,9 @@ fn a_point_seen_once_is_a_named_defect_on_the_schur_path() {
         fn residual_count(&self) -> usize {
             1
         }
+        fn parameter_sizes(&self) -> Vec<usize> {
+            vec![3, 2]
+        }
         fn evaluate(&self, p: &[&[f64]], r: &mut [f64], j: Option<&mut [f64]>) {
             let (dx, dy) = (p[1][0] - p[0][0], p[1][1] - p[0][1]);
             let d = (dx * dx + dy * dy).sqrt();
@@ -516,41 +528,79 @@ fn a_point_seen_once_is_a_named_defect_on_the_schur_path() {
     assert!(e.contains("landmark lonely"), "{e}");
 }
 
-#[test]
-fn huber_reweighting_resists_a_blunder() {
-    let build = |robust: Option<Robust>| {
-        let mut prob = Problem::new();
-        let ab = prob.add_block("line", &[0.0, 0.0]).unwrap();
-        for i in 0..30 {
-            let x = i as f64;
-            let mut y = 2.0 + 0.5 * x + 0.01 * noise(i);
-            if i == 29 {
-                y += 1.0;
-            }
-            prob.add_residual(
-                "obs",
-                i as u64,
-                Arc::new(Line { x, y }),
-                &Noise::Sigmas(vec![0.01]),
-                &[ab],
-            )
-            .unwrap();
+/// A line fit with one blunder, the observations' group under `loss`.
+fn fit_line_with_blunder(loss: Option<Loss>) -> Vec<f64> {
+    let mut prob = Problem::new();
+    let ab = prob.add_block("line", &[0.0, 0.0]).unwrap();
+    for i in 0..30 {
+        let x = i as f64;
+        let mut y = 2.0 + 0.5 * x + 0.01 * noise(i);
+        if i == 29 {
+            y += 1.0;
         }
-        let opts = SolverOptions {
-            robust,
-            max_iterations: 100,
-            ..Default::default()
-        };
-        solve(&mut prob, &opts, &mut |_| {}).unwrap();
-        prob.values(ab).to_vec()
+        prob.add_residual(
+            "obs",
+            i as u64,
+            Arc::new(Line { x, y }),
+            &Noise::Sigmas(vec![0.01]),
+            &[ab],
+        )
+        .unwrap();
+    }
+    prob.set_loss("obs", loss).unwrap();
+    let opts = SolverOptions {
+        max_iterations: 100,
+        ..Default::default()
     };
-    let plain = build(None);
-    let huber = build(Some(Robust::Huber { k: 1.345 }));
+    solve(&mut prob, &opts, &mut |_| {}).unwrap();
+    prob.values(ab).to_vec()
+}
+
+#[test]
+fn robust_losses_of_a_group_resist_a_blunder() {
+    let plain = fit_line_with_blunder(None);
     assert!(
         (plain[1] - 0.5).abs() > 5e-3,
         "the blunder pulls the plain fit: {plain:?}"
     );
+    let huber = fit_line_with_blunder(Some(Loss::Huber { k: 1.345 }));
     assert!((huber[1] - 0.5).abs() < 1e-3, "Huber: {huber:?}");
+    let cauchy = fit_line_with_blunder(Some(Loss::Cauchy { k: 2.0 }));
+    assert!((cauchy[1] - 0.5).abs() < 1e-3, "Cauchy: {cauchy:?}");
+    let mut prob = Problem::new();
+    assert!(prob.set_loss("obs", Some(Loss::Huber { k: -1.0 })).is_err());
+}
+
+#[test]
+fn a_model_given_blocks_of_other_sizes_is_refused_when_added() {
+    let mut prob = Problem::new();
+    let three = prob.add_block("three", &[0.0, 0.0, 0.0]).unwrap();
+    let err = prob
+        .add_residual(
+            "obs",
+            7,
+            Arc::new(Line { x: 1.0, y: 2.0 }),
+            &Noise::Sigmas(vec![0.1]),
+            &[three],
+        )
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("tag 7") && err.contains("'three' (3)") && err.contains("[2]"),
+        "{err}"
+    );
+    let line = prob.add_block("line", &[0.0, 0.0]).unwrap();
+    let err = prob
+        .add_residual(
+            "obs",
+            8,
+            Arc::new(Line { x: 1.0, y: 2.0 }),
+            &Noise::Sigmas(vec![0.1]),
+            &[line, three],
+        )
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("tag 8"), "{err}");
 }
 
 #[test]
@@ -619,6 +669,9 @@ struct LinePair {
 impl Model for LinePair {
     fn residual_count(&self) -> usize {
         2
+    }
+    fn parameter_sizes(&self) -> Vec<usize> {
+        vec![2]
     }
     fn evaluate(&self, p: &[&[f64]], r: &mut [f64], j: Option<&mut [f64]>) {
         for (i, ri) in r.iter_mut().enumerate() {

@@ -106,7 +106,8 @@ fn run_ingest(log: &Path, events: &Path, out: &Path, extra: &[&str]) -> Output {
 /// (position m, velocity m/s, attitude rad, gyro rad/s, Ṙ 1/s).
 fn check(out: &Path) -> (f64, f64, f64, f64, f64, String) {
     let turn = CoordinatedTurn::example();
-    let (frame, rows) = exposures::read(out).unwrap();
+    let table = exposures::read(out).unwrap();
+    let (frame, rows) = (table.frame, table.rows);
     assert_eq!(rows.len(), EXPOSURE_TIMES_S.len());
     assert!((frame.origin.lat_rad - turn.frame.origin.lat_rad).abs() < 1e-12);
     let mut e = (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
@@ -129,7 +130,14 @@ fn check(out: &Path) -> (f64, f64, f64, f64, f64, String) {
             / (2.0 * h);
         e.4 = e.4.max((r.nav_from_body_rate.unwrap() - fd).norm());
     }
-    (e.0, e.1, e.2, e.3, e.4, rows[0].velocity_source.clone())
+    (
+        e.0,
+        e.1,
+        e.2,
+        e.3,
+        e.4,
+        rows[0].velocity_source.as_str().to_string(),
+    )
 }
 
 #[test]
@@ -213,7 +221,7 @@ fn exposure_outside_the_trajectory_is_refused_with_file_line_id_and_time() {
         stdout.contains("8 matched, 1 refused") && stdout.contains("refused 'IMG_LATE' (line 10)"),
         "{stdout}"
     );
-    assert_eq!(exposures::read(&out).unwrap().1.len(), 8);
+    assert_eq!(exposures::read(&out).unwrap().rows.len(), 8);
 }
 
 #[test]
@@ -254,7 +262,9 @@ fn demo_runs_on_its_embedded_default() {
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(stdout.contains("200 records at 200.0 Hz"), "{stdout}");
     assert!(stdout.contains("5 matched, 0 refused"), "{stdout}");
-    let (_, rows) = exposures::read(&dir.path().join("exposures.csv")).unwrap();
+    let rows = exposures::read(&dir.path().join("exposures.csv"))
+        .unwrap()
+        .rows;
     assert_eq!(rows.len(), 5);
     // 110 m/s airborne log, exposures 0.2 s apart: ≈ 22 m between them.
     let d = (rows[1].position_map_m - rows[0].position_map_m).norm();

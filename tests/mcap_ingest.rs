@@ -641,7 +641,7 @@ fn events_come_from_trigger_or_image_topics() {
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(text.contains("11 matched, 0 refused"), "{text}");
     assert!(text.contains("position ← topic '/fix'"), "{text}");
-    let (_, rows) = syncal::io::exposures::read(&out).unwrap();
+    let rows = syncal::io::exposures::read(&out).unwrap().rows;
     assert_eq!(rows.len(), 11);
     let tr = turn();
     for (k, r) in rows.iter().enumerate() {

@@ -531,10 +531,33 @@ fn novatel_inspva_inspvax_corrimu_carry_gnss_time() {
     );
     assert!((t2.position[0].lat_rad.to_degrees() - 51.1504).abs() < 1e-3);
     let w = t2.gyro_radps.as_ref().expect("rates from CORRIMU");
-    // A static receiver: the inertial rate is the Earth's, 7.29e-5 rad/s (plus gyro noise).
-    for r in w {
-        assert!((r.norm() - 7.292115e-5).abs() < 5e-5, "{r:?}");
-    }
+    let att = t2.attitude.as_ref().expect("attitude from INSPVA");
+    // A static receiver: the inertial rate is the Earth's. Rotated into NED with the
+    // attitude and averaged over the capture, it must be ω_ie^l' = ωe (cos φ, 0, −sin φ),
+    // direction and size, to the gyro's bias (measured: 1.5 % of ωe on this capture).
+    let lat = t2.position[0].lat_rad;
+    let earth = nalgebra::Vector3::new(lat.cos(), 0.0, -lat.sin()) * 7.292115e-5;
+    let mean = w
+        .iter()
+        .zip(att)
+        .map(|(r, a)| a.nav_from_body() * r)
+        .sum::<nalgebra::Vector3<f64>>()
+        / w.len() as f64;
+    let spread = (w
+        .iter()
+        .zip(att)
+        .map(|(r, a)| (a.nav_from_body() * r - mean).norm_squared())
+        .sum::<f64>()
+        / w.len() as f64)
+        .sqrt();
+    println!(
+        "CORRIMU: {} samples, mean ω in NED {mean:?} (Earth {earth:?}), spread {spread:.2e} rad/s",
+        w.len()
+    );
+    assert!(
+        (mean - earth).norm() < 0.05 * earth.norm(),
+        "mean {mean:?} vs Earth rate {earth:?}"
+    );
     assert!(
         t2.notes.iter().any(|s| s.contains("CORRIMU")),
         "{:?}",

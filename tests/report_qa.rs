@@ -170,15 +170,15 @@ fn report_json_has_exactly_the_documented_fields_and_outcome_json_round_trips() 
     for i in 0..n {
         assert!((c["matrix"][i][i].as_f64().unwrap() - 1.0).abs() < 1e-9);
     }
-    // outcome.json → Outcome → JSON is the identity, and its summary is report.json.
+    // outcome.json → Document → JSON is the identity, and its summary is report.json.
     let text = std::fs::read_to_string(out.join("outcome.json")).unwrap();
-    let o = syncal::report::read_outcome(&out).unwrap();
-    let again = serde_json::to_value(&o).unwrap();
+    let doc = syncal::report::read_document(&out).unwrap();
+    let again = serde_json::to_value(&doc).unwrap();
     assert_eq!(
         again,
         serde_json::from_str::<serde_json::Value>(&text).unwrap()
     );
-    assert_eq!(syncal::report::summary_json(&o).unwrap(), report);
+    assert_eq!(syncal::report::summary_json(&doc.outcome).unwrap(), report);
 }
 
 fn simulate(dir: &Path, name: &str, preset: &str, extra: &[&str]) -> PathBuf {
@@ -329,4 +329,51 @@ fn qa_exit_status_2_on_bad_input() {
     let o = syncal(&["qa", s(d.path()), "--thresholds", s(&qa)]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("report.json"));
+}
+
+#[test]
+fn a_log_without_attitude_or_rates_reports_and_renders_again() {
+    // The project's full log with positions only: the trajectory profile has no speed,
+    // heading or rates from the log; those are absent (null), not NaN, and `syncal report`
+    // reads outcome.json back.
+    let d = tempfile::tempdir().unwrap();
+    let src = root().join("fixtures/example-project");
+    for f in [
+        "images.csv",
+        "image_points.csv",
+        "points.csv",
+        "exposures.csv",
+    ] {
+        std::fs::copy(src.join(f), d.path().join(f)).unwrap();
+    }
+    let log = std::fs::read_to_string(src.join("trajectory.csv")).unwrap();
+    let thin: String = log
+        .lines()
+        .map(|l| l.split(',').take(4).collect::<Vec<_>>().join(",") + "\n")
+        .collect();
+    assert!(thin.starts_with("t_gps_s,lat_deg,lon_deg,h_m\n"));
+    std::fs::write(d.path().join("trajectory.csv"), thin).unwrap();
+    std::fs::copy(src.join("project.toml"), d.path().join("project.toml")).unwrap();
+    let out = d.path().join("out");
+    let project = d.path().join("project.toml");
+    let o = syncal(&["adjust", s(&project), "-o", s(&out), "--quiet"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("outcome.json")).unwrap()).unwrap();
+    let t = &doc["trajectory"];
+    assert!(t["rate_degps"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|v| v.is_null()));
+    // Velocities come from the stencil on the log's positions: speeds and courses exist.
+    assert!(t["speed_mps"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|v| v.is_f64()));
+    assert_eq!(t["velocity_source"], "stencil-log");
+    let o = syncal(&["report", s(&out), "--quiet"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.join("report.html").is_file());
 }

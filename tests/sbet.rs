@@ -1,4 +1,4 @@
-//! The SBET reader against real Applanix files (`fixtures/sbet/`, from `../shared/data/sbet/`).
+//! The SBET reader against real Applanix files (`fixtures/sbet/`; their origin is in fixtures/README.md).
 
 use std::path::{Path, PathBuf};
 use syncal::frames::geodesy::{geodetic_to_ecef, ned_from_ecef};
@@ -44,7 +44,7 @@ fn real_sbets_decode_bit_exactly_to_their_decoded_csvs() {
 #[test]
 fn wander_angle_convention_matches_position_differences() {
     // Velocities from the reader (wander removed, NED) against central differences of
-    // the ECEF positions rotated to NED: the convention of FORMATS.md §1 fits to a few
+    // the ECEF positions rotated to NED: the convention of docs/FORMATS.md §1.1 fits to a few
     // cm/s; taking y as east instead would miss by ~2 × 39 m/s.
     let traj = sbet::read_trajectory(&fixture("leeward_sbet.out"), 2100).unwrap();
     let v = traj.velocity_ned_mps.as_ref().unwrap();

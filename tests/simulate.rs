@@ -141,9 +141,9 @@ fn written_logs_read_back_to_the_simulated_values() {
     }
     // The exposure table made by the product's ingestion has one row per image, at the
     // recorded epochs, with log velocities.
-    let (_, rows) = exposures::read(&w.exposures).unwrap();
+    let rows = exposures::read(&w.exposures).unwrap().rows;
     assert_eq!(rows.len(), 131);
-    assert_eq!(rows[0].velocity_source, "log");
+    assert_eq!(rows[0].velocity_source, syncal::trajectory::Source::Log);
     let project = syncal::io::project::Project::load(&w.project).unwrap();
     assert!(project.files.exposures.exists());
 }
@@ -154,7 +154,7 @@ fn recorded_tags_lead_the_true_exposures_by_dt() {
     // epoch (eq. 3's first-order term), and the log's exposure table agrees.
     let (m, w, _) = mission();
     let dt = m.config.dt_ms * 1e-3;
-    let (_, rows) = exposures::read(&w.exposures).unwrap();
+    let rows = exposures::read(&w.exposures).unwrap().rows;
     for (im, row) in m.images.iter().zip(&rows) {
         let t_true = GpsTime::parse_gps_seconds(&im.t_true_gps_s).unwrap();
         let t_rec = GpsTime::parse_gps_seconds(&im.t_recorded_gps_s).unwrap();
@@ -281,7 +281,7 @@ fn test_e_speeds_differ_at_strip_ends_and_the_slip_moves_half_a_strip() {
 
 #[test]
 fn the_mcap_log_holds_the_simulated_values_in_ros_conventions() {
-    // Read with the mcap crate directly at FORMATS.md's byte offsets, independently of
+    // Read with the mcap crate directly at docs/FORMATS.md's byte offsets (§5.1), independently of
     // syncal's own reader (tested next): NavSatFix
     // latitude/longitude/altitude, Imu orientation (FLU in ENU) and TwistStamped ENU velocity.
     let (m, w, _) = mission();
@@ -310,8 +310,16 @@ fn the_mcap_log_holds_the_simulated_values_in_ros_conventions() {
                     f64_at(d, 4 + 32),
                     f64_at(d, 4 + 40),
                 ));
-                let want = syncal::io::mcap_write::ros_orientation(&s.attitude);
-                assert!(q.angle_to(&want) < 1e-12);
+                // REP 103 independently of the writer: yaw counter-clockwise from east
+                // = 90° − heading, pitch about the left axis = −pitch (nose up), roll as is;
+                // q = Rz(yaw) Ry(pitch) Rx(roll).
+                let a = &s.attitude;
+                let want = nalgebra::UnitQuaternion::from_euler_angles(
+                    a.roll_rad,
+                    -a.pitch_rad,
+                    std::f64::consts::FRAC_PI_2 - a.heading_rad,
+                );
+                assert!(q.angle_to(&want) < 1e-12, "{}", q.angle_to(&want));
                 imus += 1;
             }
             "/gnss/velocity" => {
@@ -326,6 +334,49 @@ fn the_mcap_log_holds_the_simulated_values_in_ros_conventions() {
     assert_eq!(imus, m.log.len());
     assert_eq!(fixes, m.log.len().div_ceil(2));
     assert_eq!(twists, fixes);
+}
+
+#[test]
+fn ros_orientations_of_known_attitudes() {
+    use syncal::frames::HeadingPitchRoll;
+    use syncal::io::mcap_write::ros_orientation;
+    let q = |h: f64, p: f64, r: f64| {
+        let q = ros_orientation(&HeadingPitchRoll::new(
+            h.to_radians(),
+            p.to_radians(),
+            r.to_radians(),
+        ));
+        let c = q.quaternion().coords;
+        // (x, y, z, w) with w ≥ 0.
+        let s = if c[3] < 0.0 { -1.0 } else { 1.0 };
+        [s * c[0], s * c[1], s * c[2], s * c[3]]
+    };
+    let h = std::f64::consts::FRAC_1_SQRT_2;
+    let close = |a: [f64; 4], b: [f64; 4]| a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-15);
+    // Level, heading east: FLU = ENU, the identity.
+    assert!(
+        close(q(90.0, 0.0, 0.0), [0.0, 0.0, 0.0, 1.0]),
+        "{:?}",
+        q(90.0, 0.0, 0.0)
+    );
+    // Level, heading north: the body's x is ENU's y, a yaw of +90°.
+    assert!(
+        close(q(0.0, 0.0, 0.0), [0.0, 0.0, h, h]),
+        "{:?}",
+        q(0.0, 0.0, 0.0)
+    );
+    // Heading east, nose up 90°: the body's x is up, a rotation of −90° about the left (y) axis.
+    assert!(
+        close(q(90.0, 90.0, 0.0), [0.0, -h, 0.0, h]),
+        "{:?}",
+        q(90.0, 90.0, 0.0)
+    );
+    // Heading east, right wing down 90°: the body's left axis (y) is up, +90° about x.
+    assert!(
+        close(q(90.0, 0.0, 90.0), [h, 0.0, 0.0, h]),
+        "{:?}",
+        q(90.0, 0.0, 90.0)
+    );
 }
 
 #[test]

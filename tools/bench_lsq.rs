@@ -209,7 +209,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         tol_cost: 0.0,
         tol_gradient: 0.0,
         linear_solver: LinearSolver::Schur,
-        robust: None,
     };
     let t = Instant::now();
     let mut stamps = vec![];

@@ -132,10 +132,10 @@ fn main() -> R<()> {
             pr.adjustment.shift = *s;
         })?;
         if p.0 == "C" {
-            sig_c = o.sigma_dt_ms.unwrap_or(0.0);
+            sig_c = o.sigma_dt_ms().unwrap_or(0.0);
         }
         if p.0 == "D" {
-            sig_d = o.sigma_dt_ms.unwrap_or(0.0);
+            sig_d = o.sigma_dt_ms().unwrap_or(0.0);
         }
         writeln!(
             doc,
@@ -146,8 +146,8 @@ fn main() -> R<()> {
             f3(o.check_points.rms_mm, 0),
             f3(o.mean_eo_sigma_mm, 0),
             f3(o.mean_tie_sigma_mm, 0),
-            o.sigma_dt_ms.map_or("—".into(), |v| format!("{v:.2}")),
-            o.dt_ms.map_or("—".into(), |v| format!("{v:.2}")),
+            o.sigma_dt_ms().map_or("—".into(), |v| format!("{v:.2}")),
+            o.dt_ms().map_or("—".into(), |v| format!("{v:.2}")),
             p.3,
             p.4,
             p.5,
@@ -184,11 +184,11 @@ fn main() -> R<()> {
         writeln!(
             doc,
             "| {dv:.0} | {:.3} | {:.2} |",
-            o.sigma_dt_ms.unwrap_or(f64::NAN),
-            o.dt_ms.unwrap_or(f64::NAN)
+            o.sigma_dt_ms().unwrap_or(f64::NAN),
+            o.dt_ms().unwrap_or(f64::NAN)
         )?;
         if dv > 0.0 {
-            sweep.push((dv, o.sigma_dt_ms.unwrap_or(f64::NAN)));
+            sweep.push((dv, o.sigma_dt_ms().unwrap_or(f64::NAN)));
         }
     }
     // σΔt ≈ c · ΔV^b by least squares in logs; the ΔV where it reaches the paper's 0.2 ms.
@@ -364,8 +364,8 @@ fn main() -> R<()> {
         writeln!(
             doc,
             "| {name} | {:.3} | {:.3} | {} |",
-            o.sigma_dt_ms.unwrap_or(f64::NAN),
-            o.dt_ms.unwrap_or(f64::NAN),
+            o.sigma_dt_ms().unwrap_or(f64::NAN),
+            o.dt_ms().unwrap_or(f64::NAN),
             f3(o.check_points.rms_mm, 0)
         )?;
     }

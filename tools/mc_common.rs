@@ -37,8 +37,8 @@ pub fn monte_carlo(
         let path = dir.path().join("mc.toml");
         std::fs::write(&path, p.to_toml()?)?;
         let o = adjust_file(&path, &mut |_| {})?;
-        err.push(o.dt_ms.ok_or("no dt")? - cfg.dt_ms);
-        sig.push(o.sigma_dt_ms.ok_or("no sigma")?);
+        err.push(o.dt_ms().ok_or("no dt")? - cfg.dt_ms);
+        sig.push(o.sigma_dt_ms().ok_or("no sigma")?);
     }
     let n = runs as f64;
     let mean = err.iter().sum::<f64>() / n;

@@ -14,11 +14,12 @@
 //! Cofactors are in the tangent space of each block (its own components for plain blocks).
 
 use super::dense::{matmul, matmul_at};
+use super::evaluate::Evaluation;
 use super::factor::{Factor, Factoriser, SelectedInverse};
 use super::problem::{ParamId, Problem};
-use super::solver::{
-    assemble, evaluate, use_schur, Assembled, ElimOffsets, Evaluation, SolverOptions,
-};
+use super::rank::check_conditioning;
+use super::schur::{Assembled, ElimOffsets, System};
+use super::solver::{use_schur, SolverOptions};
 use super::structure::{Layout, Role};
 use super::AdjustError;
 use std::collections::{HashMap, HashSet};
@@ -55,21 +56,17 @@ pub struct Adjusted {
 impl Adjusted {
     /// Re-evaluates and factorises the problem at its current values (the solution).
     pub fn new(problem: &Problem, opts: &SolverOptions) -> Result<Self, AdjustError> {
-        let layout = Layout::build(problem, use_schur(problem, opts))?;
-        let offs = ElimOffsets::new(&layout);
-        let fac = Factoriser::new(layout.n, &layout.col_ptr, &layout.row_idx)
-            .map_err(AdjustError::Numerical)?;
-        let ev = evaluate(problem, &layout, true, opts.robust)?;
-        let assembled = assemble(problem, &layout, &offs, &ev, 0.0)?;
-        let factor = if layout.n > 0 {
-            let f = fac.factor(&assembled.s).ok_or_else(|| {
-                super::solver::diagnose_defect(problem, &layout, &fac, &assembled.s)
-            })?;
-            super::solver::check_conditioning(problem, &layout, &fac, &f, &assembled.s)?;
+        let sys = System::new(problem, use_schur(problem, opts))?;
+        let ev = sys.evaluate(problem, true)?;
+        let assembled = sys.assemble(problem, &ev, 0.0)?;
+        let factor = if sys.layout.n > 0 {
+            let f = sys.factor(problem, &assembled.s)?;
+            check_conditioning(problem, &sys.layout, &sys.fac, &f, &assembled.s)?;
             Some(f)
         } else {
             None
         };
+        let System { layout, offs, fac } = sys;
         let observations = layout.n_residuals;
         let unknowns = layout.n + layout.n_eliminated;
         let redundancy = observations.saturating_sub(unknowns);

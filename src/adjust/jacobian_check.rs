@@ -1,6 +1,7 @@
 //! The shared Jacobian checker: analytic Jacobians of a [`Model`] against central
 //! finite differences, ∂e/∂x_j ≈ (e(x + h e_j) − e(x − h e_j)) / 2h with
-//! h = step · max(1, |x_j|). Every model's tests use it at generic states.
+//! h = step · max(1, |x_j|). Every model's tests use it at generic states. It also checks
+//! that the blocks given have the sizes the model declares ([`Model::parameter_sizes`]).
 
 use super::problem::Model;
 
@@ -11,6 +12,8 @@ pub struct JacobianReport {
     pub max_error: f64,
     /// (parameter block, component, residual) of the largest error.
     pub worst: (usize, usize, usize),
+    /// The blocks given have the sizes the model declares (if not, `max_error` is ∞).
+    pub sizes_match: bool,
 }
 
 /// Compares the model's Jacobians at `params` with central differences.
@@ -21,10 +24,15 @@ pub fn check_jacobians(model: &dyn Model, params: &[&[f64]], step: f64) -> Jacob
     let mut e = vec![0.0; m];
     let mut jac = vec![0.0; m * total];
     model.evaluate(params, &mut e, Some(&mut jac));
+    let sizes_match = model.parameter_sizes() == sizes;
     let mut report = JacobianReport {
-        max_error: 0.0,
+        max_error: if sizes_match { 0.0 } else { f64::INFINITY },
         worst: (0, 0, 0),
+        sizes_match,
     };
+    if !sizes_match {
+        return report;
+    }
     let mut offset = 0;
     let mut ep = vec![0.0; m];
     let mut em = vec![0.0; m];
@@ -66,6 +74,9 @@ mod tests {
         fn residual_count(&self) -> usize {
             2
         }
+        fn parameter_sizes(&self) -> Vec<usize> {
+            vec![2, 1]
+        }
         fn evaluate(&self, p: &[&[f64]], r: &mut [f64], jac: Option<&mut [f64]>) {
             let (x, y) = (p[0], p[1]);
             r[0] = x[0] * x[0] * x[1] - 3.0;
@@ -91,5 +102,9 @@ mod tests {
         let bad = check_jacobians(&Toy { wrong: true }, &[&x, &y], 1e-6);
         assert!(bad.max_error > 0.5);
         assert_eq!(bad.worst, (1, 0, 1));
+        // Blocks of other sizes than the model declares are refused.
+        let z = [0.4, 0.1];
+        let wrong = check_jacobians(&Toy { wrong: false }, &[&x, &z], 1e-6);
+        assert!(!wrong.sizes_match && wrong.max_error.is_infinite());
     }
 }

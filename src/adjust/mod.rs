@@ -5,30 +5,40 @@
 //! - [`problem`]: parameter blocks (fixed/free, eliminable, manifolds, priors) and
 //!   observation blocks (model + noise + group).
 //! - [`jacobian_check`]: central-difference check that every model's tests use.
+//! - [`loss`]: robust losses (Huber, Cauchy), one per observation group.
 //! - [`structure`]: the block-sparse layout and pattern of the reduced normal matrix.
-//! - [`solver`]: Gauss–Newton / Levenberg–Marquardt with Schur elimination and faer's
-//!   sparse Cholesky (the algebra is in its module docs).
+//! - `evaluate`: whitened residuals and Jacobians of every observation block, in parallel.
+//! - `schur`: the normal equations, their Schur reduction and back-substitution (the
+//!   algebra is in its module docs); faer's sparse Cholesky in `factor`.
+//! - `rank`: rank defects named by the parameter blocks that carry them.
+//! - [`solver`]: the Gauss–Newton / Levenberg–Marquardt loop and how it ends
+//!   ([`Termination`]).
 //! - [`covariance`]: redundancy, σ̂0, cofactor blocks without a dense inverse.
 //! - [`reliability`]: redundancy numbers, standardized residuals, MDB, data snooping.
 
 pub mod covariance;
 mod dense;
+mod evaluate;
 mod factor;
 pub mod jacobian_check;
+pub mod loss;
 pub mod problem;
+mod rank;
 pub mod reliability;
+mod schur;
 pub mod solver;
 pub mod structure;
 
 pub use covariance::{Adjusted, GroupStats};
 pub use jacobian_check::{check_jacobians, JacobianReport};
+pub use loss::Loss;
 pub use problem::{
     split_jacobians, Manifold, Model, Noise, ParamId, Problem, ResidualId, SubsetManifold,
 };
 pub use reliability::{
     adjust_with_snooping, reliability, ObservationReliability, Rejection, Snooped, SnoopingOptions,
 };
-pub use solver::{solve, IterationInfo, LinearSolver, Robust, SolverOptions, Summary};
+pub use solver::{solve, IterationInfo, LinearSolver, SolverOptions, Summary, Termination};
 
 /// Errors of the engine.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -11,6 +11,7 @@
 //!   ẽᵀẽ = eᵀ P e with P = Σ⁻¹. Each block belongs to a named observation group, so
 //!   statistics can be given per group.
 
+use super::loss::Loss;
 use super::AdjustError;
 use nalgebra::DMatrix;
 use std::sync::Arc;
@@ -31,6 +32,9 @@ pub struct GroupId(pub usize);
 pub trait Model: Send + Sync {
     /// Number of (scalar) observations of the block.
     fn residual_count(&self) -> usize;
+    /// The size of each parameter block the model takes, in order; [`Problem::add_residual`]
+    /// refuses blocks that do not match.
+    fn parameter_sizes(&self) -> Vec<usize>;
     /// Fills `residuals` (length m) with e = f(x) − l, and, when `jacobians` is given, the
     /// Jacobians ∂e/∂x_k of every parameter block k, concatenated in block order, each
     /// row-major m × size_k (see [`split_jacobians`]).
@@ -254,6 +258,9 @@ impl Model for PriorModel {
     fn residual_count(&self) -> usize {
         self.prior.len()
     }
+    fn parameter_sizes(&self) -> Vec<usize> {
+        vec![self.prior.len()]
+    }
     fn evaluate(&self, params: &[&[f64]], residuals: &mut [f64], jacobians: Option<&mut [f64]>) {
         let n = self.prior.len();
         for i in 0..n {
@@ -274,6 +281,8 @@ pub struct Problem {
     pub(crate) blocks: Vec<ParamBlock>,
     pub(crate) residuals: Vec<ResidualBlock>,
     pub(crate) groups: Vec<String>,
+    /// The robust loss of each group (None: least squares).
+    pub(crate) losses: Vec<Option<Loss>>,
 }
 
 impl Problem {
@@ -350,7 +359,27 @@ impl Problem {
             return GroupId(i);
         }
         self.groups.push(name.to_string());
+        self.losses.push(None);
         GroupId(self.groups.len() - 1)
+    }
+
+    /// Gives every observation block of a group a robust loss (None: plain least squares).
+    pub fn set_loss(&mut self, group: &str, loss: Option<Loss>) -> Result<(), AdjustError> {
+        if let Some(l) = &loss {
+            if !l.is_valid() {
+                return Err(AdjustError::Problem(format!(
+                    "loss of group '{group}': {l:?} needs a finite positive parameter"
+                )));
+            }
+        }
+        let g = self.group(group);
+        self.losses[g.0] = loss;
+        Ok(())
+    }
+
+    /// The robust loss of a group.
+    pub fn loss_of(&self, g: GroupId) -> Option<&Loss> {
+        self.losses.get(g.0).and_then(|l| l.as_ref())
     }
 
     /// Adds an observation block.
@@ -370,8 +399,20 @@ impl Problem {
         })?;
         if let Some(p) = params.iter().find(|p| p.0 >= self.blocks.len()) {
             return Err(AdjustError::Problem(format!(
-                "observation block refers to unknown parameter block {}",
+                "observation block (group '{group}', tag {tag}) refers to unknown parameter block {}",
                 p.0
+            )));
+        }
+        let sizes = model.parameter_sizes();
+        let given: Vec<usize> = params.iter().map(|p| self.blocks[p.0].size()).collect();
+        if sizes != given {
+            let names: Vec<String> = params
+                .iter()
+                .map(|p| format!("'{}' ({})", self.blocks[p.0].name, self.blocks[p.0].size()))
+                .collect();
+            return Err(AdjustError::Problem(format!(
+                "observation block (group '{group}', tag {tag}): the model takes blocks of sizes {sizes:?}, given {}",
+                names.join(", ")
             )));
         }
         for (i, a) in params.iter().enumerate() {

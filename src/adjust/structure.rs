@@ -111,227 +111,38 @@ impl Layout {
 
     /// Builds the layout. `schur` chooses elimination of eliminable blocks.
     pub fn build(problem: &Problem, schur: bool) -> Result<Layout, AdjustError> {
-        let nb = problem.blocks.len();
-        let mut roles = vec![Role::Fixed; nb];
-        let mut reduced = Vec::new();
-        let mut eliminated = Vec::new();
-        // Which blocks are touched by an active observation.
-        let mut touched = vec![false; nb];
-        for r in problem.residuals.iter().filter(|r| r.active) {
-            for p in &r.params {
-                touched[p.0] = true;
-            }
-        }
-        let mut unobserved = Vec::new();
-        for (i, b) in problem.blocks.iter().enumerate() {
-            if b.fixed {
-                continue;
-            }
-            if !touched[i] {
-                unobserved.push(b.name.clone());
-                continue;
-            }
-            let t = b.tangent_size();
-            if t == 0 {
-                continue;
-            }
-            let (list, role): (&mut Vec<BlockInfo>, fn(usize) -> Role) = if schur && b.eliminable {
-                (&mut eliminated, Role::Eliminated)
-            } else {
-                (&mut reduced, Role::Reduced)
-            };
-            roles[i] = role(list.len());
-            list.push(BlockInfo {
-                param: i,
-                offset: end_of(list),
-                size: t,
-            });
-        }
+        let (roles, reduced, eliminated) = assign_roles(problem, schur)?;
         let (n, ne) = (end_of(&reduced), end_of(&eliminated));
-        if !unobserved.is_empty() {
-            return Err(AdjustError::RankDefect {
-                blocks: unobserved,
-                detail: "free parameter block(s) that no active observation involves".into(),
-            });
-        }
-
-        // Observation layout.
-        let mut residuals = Vec::new();
-        let (mut e_off, mut j_off) = (0, 0);
-        for (idx, r) in problem
-            .residuals
-            .iter()
-            .enumerate()
-            .filter(|(_, r)| r.active)
-        {
-            let m = r.model.residual_count();
-            let mut free = Vec::new();
-            let mut jo = 0;
-            let mut elim = None;
-            for (pos, p) in r.params.iter().enumerate() {
-                let role = roles[p.0];
-                if role == Role::Fixed {
-                    continue;
-                }
-                let t = problem.blocks[p.0].tangent_size();
-                if let Role::Eliminated(e) = role {
-                    if elim.is_some() {
-                        return Err(AdjustError::Problem(format!(
-                            "observation block (group '{}', tag {}) involves two eliminable blocks; the Schur path allows one",
-                            problem.groups[r.group.0], r.tag
-                        )));
-                    }
-                    elim = Some(e);
-                }
-                free.push(FreeParam {
-                    position: pos,
-                    role,
-                    tangent: t,
-                    jac_offset: jo,
-                });
-                jo += m * t;
-            }
-            residuals.push(ResLayout {
-                index: idx,
-                m,
-                e_offset: e_off,
-                j_offset: j_off,
-                free,
-                eliminated: elim,
-                pairs: (0, 0),
-            });
-            e_off += m;
-            j_off += jo;
-        }
-
-        // Eliminated-block incidence.
-        let nel = eliminated.len();
-        let mut elim_count = vec![0usize; nel + 1];
-        for r in &residuals {
-            if let Some(e) = r.eliminated {
-                elim_count[e + 1] += 1;
-            }
-        }
-        for i in 0..nel {
-            elim_count[i + 1] += elim_count[i];
-        }
-        let elim_res_ptr = elim_count.clone();
-        let mut fill = elim_count;
-        let mut elim_res = vec![0; residuals.len()];
-        let mut direct = Vec::new();
-        for (k, r) in residuals.iter().enumerate() {
-            match r.eliminated {
-                Some(e) => {
-                    elim_res[fill[e]] = k;
-                    fill[e] += 1;
-                }
-                None => direct.push(k),
-            }
-        }
-        elim_res.truncate(elim_res_ptr[nel]);
-        let mut elim_cam_ptr = vec![0usize; nel + 1];
-        let mut elim_cam = Vec::new();
-        for e in 0..nel {
-            let mut cams: Vec<usize> = elim_res[elim_res_ptr[e]..elim_res_ptr[e + 1]]
-                .iter()
-                .flat_map(|&k| residuals[k].free.iter())
-                .filter_map(|f| match f.role {
-                    Role::Reduced(c) => Some(c),
-                    _ => None,
-                })
-                .collect();
-            cams.sort_unstable();
-            cams.dedup();
-            elim_cam.extend_from_slice(&cams);
-            elim_cam_ptr[e + 1] = elim_cam.len();
-        }
-
-        // Block pattern of S (upper: a ≤ b).
-        let nr = reduced.len();
-        let mut cols: Vec<Vec<u32>> = vec![Vec::new(); nr];
-        let add_pairs = |list: &[usize], cols: &mut Vec<Vec<u32>>| {
-            for (i, &a) in list.iter().enumerate() {
-                for &b in &list[i..] {
-                    let (a, b) = if a <= b { (a, b) } else { (b, a) };
-                    cols[b].push(a as u32);
-                }
-            }
-        };
-        for r in &residuals {
-            let list = r.reduced_blocks();
-            add_pairs(&list, &mut cols);
-        }
-        for e in 0..nel {
-            add_pairs(&elim_cam[elim_cam_ptr[e]..elim_cam_ptr[e + 1]], &mut cols);
-        }
-        let mut col_ptr = vec![0usize; n + 1];
-        let mut row_idx = Vec::new();
-        let mut pair_offset = HashMap::new();
-        for (b, rows) in cols.iter_mut().enumerate() {
-            rows.sort_unstable();
-            rows.dedup();
-            let mut off = 0;
-            for &a in rows.iter() {
-                pair_offset.insert((a, b as u32), off);
-                off += reduced[a as usize].size;
-            }
-            let bi = reduced[b];
-            for q in 0..bi.size {
-                let c = bi.offset + q;
-                for &a in rows.iter() {
-                    let ai = reduced[a as usize];
-                    if a as usize == b {
-                        row_idx.extend(ai.offset..=c);
-                    } else {
-                        row_idx.extend(ai.offset..ai.offset + ai.size);
-                    }
-                }
-                col_ptr[c + 1] = row_idx.len();
-            }
-        }
-
+        let (mut residuals, n_residuals, j_len) = residual_layout(problem, &roles)?;
+        let inc = Incidence::new(&residuals, eliminated.len());
+        let (col_ptr, row_idx, pair_offset) = pattern(&reduced, n, &residuals, &inc);
         // Pair positions per observation and per eliminated block.
         let mut pair_pos = Vec::new();
-        let push_pairs =
-            |list: &[usize], pair_pos: &mut Vec<(u32, u32, usize)>| -> (usize, usize) {
-                let start = pair_pos.len();
-                for (i, &a) in list.iter().enumerate() {
-                    for &b in &list[i..] {
-                        let (a, b) = if a <= b { (a, b) } else { (b, a) };
-                        let off = pair_offset[&(a as u32, b as u32)];
-                        pair_pos.push((a as u32, b as u32, off));
-                    }
-                }
-                (start, pair_pos.len())
-            };
         for r in residuals.iter_mut() {
-            let list = r.reduced_blocks();
-            r.pairs = push_pairs(&list, &mut pair_pos);
+            r.pairs = push_pairs(&r.reduced_blocks(), &pair_offset, &mut pair_pos);
         }
-        let mut elim_pairs = Vec::with_capacity(nel);
-        for e in 0..nel {
-            let list = elim_cam[elim_cam_ptr[e]..elim_cam_ptr[e + 1]].to_vec();
-            elim_pairs.push(push_pairs(&list, &mut pair_pos));
-        }
+        let elim_pairs = (0..eliminated.len())
+            .map(|e| push_pairs(inc.cams(e), &pair_offset, &mut pair_pos))
+            .collect();
         Ok(Layout {
             roles,
             reduced,
             eliminated,
             n,
             n_eliminated: ne,
-            n_residuals: e_off,
-            j_len: j_off,
+            n_residuals,
+            j_len,
             residuals,
             col_ptr,
             row_idx,
             pair_offset,
             pair_pos,
-            elim_res_ptr,
-            elim_res,
-            elim_cam_ptr,
-            elim_cam,
+            elim_res_ptr: inc.res_ptr,
+            elim_res: inc.res,
+            elim_cam_ptr: inc.cam_ptr,
+            elim_cam: inc.cam,
             elim_pairs,
-            direct,
+            direct: inc.direct,
         })
     }
 
@@ -344,4 +155,244 @@ impl Layout {
     pub fn elim_cams(&self, e: usize) -> &[usize] {
         &self.elim_cam[self.elim_cam_ptr[e]..self.elim_cam_ptr[e + 1]]
     }
+}
+
+/// Roles of all blocks, and the reduced and eliminated blocks in layout order.
+type Roles = (Vec<Role>, Vec<BlockInfo>, Vec<BlockInfo>);
+
+/// The role of every block: fixed (or unobserved: an error), reduced, or eliminated.
+fn assign_roles(problem: &Problem, schur: bool) -> Result<Roles, AdjustError> {
+    let nb = problem.blocks.len();
+    let mut roles = vec![Role::Fixed; nb];
+    let mut reduced = Vec::new();
+    let mut eliminated = Vec::new();
+    // Which blocks are touched by an active observation.
+    let mut touched = vec![false; nb];
+    for r in problem.residuals.iter().filter(|r| r.active) {
+        for p in &r.params {
+            touched[p.0] = true;
+        }
+    }
+    let mut unobserved = Vec::new();
+    for (i, b) in problem.blocks.iter().enumerate() {
+        if b.fixed {
+            continue;
+        }
+        if !touched[i] {
+            unobserved.push(b.name.clone());
+            continue;
+        }
+        let t = b.tangent_size();
+        if t == 0 {
+            continue;
+        }
+        let (list, role): (&mut Vec<BlockInfo>, fn(usize) -> Role) = if schur && b.eliminable {
+            (&mut eliminated, Role::Eliminated)
+        } else {
+            (&mut reduced, Role::Reduced)
+        };
+        roles[i] = role(list.len());
+        list.push(BlockInfo {
+            param: i,
+            offset: end_of(list),
+            size: t,
+        });
+    }
+    if !unobserved.is_empty() {
+        return Err(AdjustError::RankDefect {
+            blocks: unobserved,
+            detail: "free parameter block(s) that no active observation involves".into(),
+        });
+    }
+    Ok((roles, reduced, eliminated))
+}
+
+/// The layout of every active observation block in the residual and Jacobian buffers;
+/// the total residual count and Jacobian length.
+fn residual_layout(
+    problem: &Problem,
+    roles: &[Role],
+) -> Result<(Vec<ResLayout>, usize, usize), AdjustError> {
+    let mut residuals = Vec::new();
+    let (mut e_off, mut j_off) = (0, 0);
+    for (idx, r) in problem
+        .residuals
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| r.active)
+    {
+        let m = r.model.residual_count();
+        let mut free = Vec::new();
+        let mut jo = 0;
+        let mut elim = None;
+        for (pos, p) in r.params.iter().enumerate() {
+            let role = roles[p.0];
+            if role == Role::Fixed {
+                continue;
+            }
+            let t = problem.blocks[p.0].tangent_size();
+            if let Role::Eliminated(e) = role {
+                if elim.is_some() {
+                    return Err(AdjustError::Problem(format!(
+                        "observation block (group '{}', tag {}) involves two eliminable blocks; the Schur path allows one",
+                        problem.groups[r.group.0], r.tag
+                    )));
+                }
+                elim = Some(e);
+            }
+            free.push(FreeParam {
+                position: pos,
+                role,
+                tangent: t,
+                jac_offset: jo,
+            });
+            jo += m * t;
+        }
+        residuals.push(ResLayout {
+            index: idx,
+            m,
+            e_offset: e_off,
+            j_offset: j_off,
+            free,
+            eliminated: elim,
+            pairs: (0, 0),
+        });
+        e_off += m;
+        j_off += jo;
+    }
+    Ok((residuals, e_off, j_off))
+}
+
+/// Which observations and which reduced blocks touch each eliminated block.
+struct Incidence {
+    res_ptr: Vec<usize>,
+    res: Vec<usize>,
+    cam_ptr: Vec<usize>,
+    cam: Vec<usize>,
+    direct: Vec<usize>,
+}
+
+impl Incidence {
+    fn new(residuals: &[ResLayout], nel: usize) -> Incidence {
+        let mut count = vec![0usize; nel + 1];
+        for r in residuals {
+            if let Some(e) = r.eliminated {
+                count[e + 1] += 1;
+            }
+        }
+        for i in 0..nel {
+            count[i + 1] += count[i];
+        }
+        let res_ptr = count.clone();
+        let mut fill = count;
+        let mut res = vec![0; residuals.len()];
+        let mut direct = Vec::new();
+        for (k, r) in residuals.iter().enumerate() {
+            match r.eliminated {
+                Some(e) => {
+                    res[fill[e]] = k;
+                    fill[e] += 1;
+                }
+                None => direct.push(k),
+            }
+        }
+        res.truncate(res_ptr[nel]);
+        let mut cam_ptr = vec![0usize; nel + 1];
+        let mut cam = Vec::new();
+        for e in 0..nel {
+            let mut cams: Vec<usize> = res[res_ptr[e]..res_ptr[e + 1]]
+                .iter()
+                .flat_map(|&k| residuals[k].free.iter())
+                .filter_map(|f| match f.role {
+                    Role::Reduced(c) => Some(c),
+                    _ => None,
+                })
+                .collect();
+            cams.sort_unstable();
+            cams.dedup();
+            cam.extend_from_slice(&cams);
+            cam_ptr[e + 1] = cam.len();
+        }
+        Incidence {
+            res_ptr,
+            res,
+            cam_ptr,
+            cam,
+            direct,
+        }
+    }
+
+    fn cams(&self, e: usize) -> &[usize] {
+        &self.cam[self.cam_ptr[e]..self.cam_ptr[e + 1]]
+    }
+}
+
+type PairOffsets = HashMap<(u32, u32), usize>;
+
+/// The upper CSC pattern of S and the offset of each block pair (a ≤ b) in its columns.
+fn pattern(
+    reduced: &[BlockInfo],
+    n: usize,
+    residuals: &[ResLayout],
+    inc: &Incidence,
+) -> (Vec<usize>, Vec<usize>, PairOffsets) {
+    let nr = reduced.len();
+    let mut cols: Vec<Vec<u32>> = vec![Vec::new(); nr];
+    let add_pairs = |list: &[usize], cols: &mut Vec<Vec<u32>>| {
+        for (i, &a) in list.iter().enumerate() {
+            for &b in &list[i..] {
+                let (a, b) = if a <= b { (a, b) } else { (b, a) };
+                cols[b].push(a as u32);
+            }
+        }
+    };
+    for r in residuals {
+        add_pairs(&r.reduced_blocks(), &mut cols);
+    }
+    for e in 0..inc.cam_ptr.len().saturating_sub(1) {
+        add_pairs(inc.cams(e), &mut cols);
+    }
+    let mut col_ptr = vec![0usize; n + 1];
+    let mut row_idx = Vec::new();
+    let mut pair_offset = HashMap::new();
+    for (b, rows) in cols.iter_mut().enumerate() {
+        rows.sort_unstable();
+        rows.dedup();
+        let mut off = 0;
+        for &a in rows.iter() {
+            pair_offset.insert((a, b as u32), off);
+            off += reduced[a as usize].size;
+        }
+        let bi = reduced[b];
+        for q in 0..bi.size {
+            let c = bi.offset + q;
+            for &a in rows.iter() {
+                let ai = reduced[a as usize];
+                if a as usize == b {
+                    row_idx.extend(ai.offset..=c);
+                } else {
+                    row_idx.extend(ai.offset..ai.offset + ai.size);
+                }
+            }
+            col_ptr[c + 1] = row_idx.len();
+        }
+    }
+    (col_ptr, row_idx, pair_offset)
+}
+
+/// Appends the pair entries (a ≤ b) of a block list; their range in `pair_pos`.
+fn push_pairs(
+    list: &[usize],
+    pair_offset: &PairOffsets,
+    pair_pos: &mut Vec<(u32, u32, usize)>,
+) -> (usize, usize) {
+    let start = pair_pos.len();
+    for (i, &a) in list.iter().enumerate() {
+        for &b in &list[i..] {
+            let (a, b) = if a <= b { (a, b) } else { (b, a) };
+            let off = pair_offset[&(a as u32, b as u32)];
+            pair_pos.push((a as u32, b as u32, off));
+        }
+    }
+    (start, pair_pos.len())
 }

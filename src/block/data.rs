@@ -1,26 +1,27 @@
-//! Reading a block's tables (images, image points, points, exposures), validated: every
-//! error names the file, the line and the field.
+//! A block's tables read ([`crate::io::block_tables`], [`crate::io::exposures`]) and
+//! cross-checked: every image has a camera of the project and an exposure row, every
+//! measurement an image and a point, every point at least two rays, no id twice. Errors
+//! name the file, the line and the field. The full trajectory log, when the project names
+//! one, is read once here, validated with the project's limits, and kept for the exact
+//! time offset and the report.
 
 use crate::error::{Error, Location, Result};
 use crate::frames::MappingFrame;
+use crate::io::block_tables::{
+    self, EoObservationRow, ImageCoordinates, ImagePointRow, ImageRow, PointKind, PointRow,
+};
 use crate::io::exposures::{self, ExposureRecord};
-use crate::io::project::Project;
-use crate::io::text::{data_lines, split_fields, Delimiter};
-use std::collections::HashMap;
+use crate::io::project::{CameraSection, Project};
+use crate::io::trajectory::{read_trajectory, TrajectoryInput};
+use crate::trajectory::validate::{validate, Limits, Report};
+use crate::trajectory::Trajectory;
+use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 
-/// A row of `images.csv`.
+/// An image measurement, in mm in the camera frame, by index into the block's images and
+/// points.
 #[derive(Clone, Debug, PartialEq)]
-pub struct ImageRow {
-    pub image_id: String,
-    pub camera_id: String,
-    pub strip_id: String,
-    pub line: usize,
-}
-
-/// A row of `image_points.csv` (mm in the camera frame).
-#[derive(Clone, Debug, PartialEq)]
-pub struct ImagePointRow {
+pub struct Measurement {
     pub image: usize,
     pub point: usize,
     pub x_mm: f64,
@@ -28,23 +29,12 @@ pub struct ImagePointRow {
     pub line: usize,
 }
 
-/// Kind of a point of `points.csv`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Kind {
-    Gcp,
-    Check,
-    Tie,
-}
-
-/// A row of `points.csv`.
-#[derive(Clone, Debug, PartialEq)]
-pub struct PointRow {
-    pub point_id: String,
-    pub kind: Kind,
-    pub coords_m: Option<[f64; 3]>,
-    pub sigma_m: Option<[f64; 3]>,
-    pub line: usize,
+/// The full trajectory log of a project, validated and with its missing derivatives filled.
+#[derive(Clone, Debug)]
+pub struct FullTrajectory {
+    pub trajectory: Trajectory,
+    pub validation: Report,
+    pub limits: Limits,
 }
 
 /// All tables of a block.
@@ -54,102 +44,64 @@ pub struct BlockData {
     pub images: Vec<ImageRow>,
     /// Exposure record of each image (same order as `images`).
     pub exposures: Vec<ExposureRecord>,
+    /// The points measured at least twice.
     pub points: Vec<PointRow>,
-    pub measurements: Vec<ImagePointRow>,
+    pub measurements: Vec<Measurement>,
     /// External EO observations per image: (X, Y, Z m, ω, φ, κ rad) and their σ's.
-    pub eo_observations: Vec<Option<([f64; 6], [f64; 6])>>,
-}
-
-struct Table<'a> {
-    path: &'a Path,
-    header: Vec<String>,
-    header_line: usize,
-    rows: Vec<(usize, Vec<&'a str>)>,
-}
-
-impl<'a> Table<'a> {
-    fn read(path: &'a Path, text: &'a str) -> Result<Table<'a>> {
-        let mut lines = data_lines(text, Some("#"));
-        let (hl, h) = lines
-            .next()
-            .ok_or_else(|| Error::input_at(Location::file(path), "empty file: no header"))?;
-        let d = Delimiter::detect(h);
-        let header: Vec<String> = split_fields(h, d).iter().map(|s| s.to_string()).collect();
-        let rows = lines.map(|(n, l)| (n, split_fields(l, d))).collect();
-        Ok(Table {
-            path,
-            header,
-            header_line: hl,
-            rows,
-        })
-    }
-    fn col(&self, name: &str) -> Result<usize> {
-        self.header.iter().position(|h| h == name).ok_or_else(|| {
-            Error::input(
-                Location::line(self.path, self.header_line),
-                name,
-                format!("column missing (columns: {})", self.header.join(", ")),
-            )
-        })
-    }
-    fn opt_col(&self, name: &str) -> Option<usize> {
-        self.header.iter().position(|h| h == name)
-    }
-    fn get<'b>(&self, row: &'b [&'a str], line: usize, c: usize) -> Result<&'a str> {
-        row.get(c)
-            .copied()
-            .filter(|s| !s.is_empty())
-            .ok_or_else(|| {
-                Error::input(
-                    Location::line(self.path, line),
-                    self.header[c].as_str(),
-                    "missing value",
-                )
-            })
-    }
-    fn num(&self, row: &[&'a str], line: usize, c: usize) -> Result<f64> {
-        let s = self.get(row, line, c)?;
-        let v: f64 = s.parse().map_err(|_| {
-            Error::input(
-                Location::line(self.path, line),
-                self.header[c].as_str(),
-                format!("'{s}' is not a number"),
-            )
-        })?;
-        if !v.is_finite() {
-            return Err(Error::input(
-                Location::line(self.path, line),
-                self.header[c].as_str(),
-                "not finite",
-            ));
-        }
-        Ok(v)
-    }
-}
-
-/// The path (for messages) and text of an optional table; an absent one reads as an empty
-/// table with `empty_header`, named `absent_name` in messages.
-fn read_optional(
-    path: &Option<PathBuf>,
-    absent_name: &str,
-    empty_header: &str,
-) -> Result<(PathBuf, String)> {
-    match path {
-        Some(p) => Ok((p.clone(), read_text(p)?)),
-        None => Ok((PathBuf::from(absent_name), format!("{empty_header}\n"))),
-    }
-}
-
-fn read_text(path: &Path) -> Result<String> {
-    std::fs::read_to_string(path).map_err(|e| Error::io(path, e))
+    pub eo_observations: Vec<Option<EoObserved>>,
+    /// The project's full trajectory log (`[files] trajectory`), when it names one.
+    pub trajectory: Option<FullTrajectory>,
+    /// The file each table was read from (for messages).
+    pub points_path: PathBuf,
 }
 
 /// Reads and cross-checks the block's tables.
 pub fn load(project: &Project) -> Result<BlockData> {
     let f = &project.files;
-    // Exposures (with the mapping-frame origin of the ingestion).
-    let (frame, exps) = exposures::read(&f.exposures)?;
-    let o = frame.origin;
+    let (frame, exposures) = load_exposures(project)?;
+    let image_rows = block_tables::read_images(&f.images)?;
+    let (images, exposures) = match_images(project, image_rows, &exposures)?;
+    // Absent tables read as empty ones (an EO-only block has no image measurements).
+    let points_path = f
+        .points
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("points.csv (none)"));
+    let points = match &f.points {
+        Some(p) => block_tables::read_points(p)?,
+        None => Vec::new(),
+    };
+    let ip_path = f
+        .image_points
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("image_points.csv (none)"));
+    let ips = match &f.image_points {
+        Some(p) => block_tables::read_image_points(p)?,
+        None => Vec::new(),
+    };
+    let (points, measurements) =
+        match_measurements(project, &images, points, &points_path, ips, &ip_path)?;
+    let eo_observations = match &f.eo_observations {
+        Some(p) => match_eo(p, &images, block_tables::read_eo_observations(p)?)?,
+        None => vec![None; images.len()],
+    };
+    let trajectory = load_trajectory(project)?;
+    Ok(BlockData {
+        frame,
+        images,
+        exposures,
+        points,
+        measurements,
+        eo_observations,
+        trajectory,
+        points_path,
+    })
+}
+
+/// The exposure table, in the project's mapping frame, with unique ids.
+fn load_exposures(project: &Project) -> Result<(MappingFrame, Vec<ExposureRecord>)> {
+    let f = &project.files;
+    let table = exposures::read(&f.exposures)?;
+    let o = table.frame.origin;
     let po = &project.block;
     if (o.lat_rad.to_degrees() - po.origin_lat_deg).abs() > 1e-9
         || (o.lon_rad.to_degrees() - po.origin_lon_deg).abs() > 1e-9
@@ -160,9 +112,9 @@ pub fn load(project: &Project) -> Result<BlockData> {
             "the exposure table's mapping-frame origin differs from the project's [block] origin: re-run `syncal ingest --origin` with the project's origin",
         ));
     }
-    let mut exp_by_id: HashMap<&str, usize> = HashMap::new();
-    for (i, e) in exps.iter().enumerate() {
-        if exp_by_id.insert(e.image_id.as_str(), i).is_some() {
+    let mut seen: HashMap<&str, usize> = HashMap::new();
+    for e in &table.rows {
+        if seen.insert(e.image_id.as_str(), e.line).is_some() {
             return Err(Error::input(
                 Location::line(&f.exposures, e.line),
                 "image_id",
@@ -170,304 +122,222 @@ pub fn load(project: &Project) -> Result<BlockData> {
             ));
         }
     }
-    // Images.
-    let text = read_text(&f.images)?;
-    let t = Table::read(&f.images, &text)?;
-    let (ci, cc, cs) = (t.col("image_id")?, t.col("camera_id")?, t.col("strip_id")?);
-    t.col("t_recorded_gps_s")?;
-    let mut images = Vec::new();
-    let mut exposures_out = Vec::new();
-    let mut img_by_id: HashMap<String, usize> = HashMap::new();
-    for (line, row) in &t.rows {
-        let id = t.get(row, *line, ci)?.to_string();
-        let cam = t.get(row, *line, cc)?.to_string();
-        if !project.cameras.iter().any(|c| c.id == cam) {
+    Ok((table.frame, table.rows))
+}
+
+/// Each image with its camera checked and its exposure row.
+fn match_images(
+    project: &Project,
+    rows: Vec<ImageRow>,
+    exposures: &[ExposureRecord],
+) -> Result<(Vec<ImageRow>, Vec<ExposureRecord>)> {
+    let f = &project.files;
+    let by_id: HashMap<&str, usize> = exposures
+        .iter()
+        .enumerate()
+        .map(|(i, e)| (e.image_id.as_str(), i))
+        .collect();
+    let mut seen = HashSet::new();
+    let mut out = Vec::with_capacity(rows.len());
+    for im in &rows {
+        let at = || Location::line(&f.images, im.line);
+        if !project.cameras.iter().any(|c| c.id == im.camera_id) {
             return Err(Error::input(
-                Location::line(&f.images, *line),
+                at(),
                 "camera_id",
-                format!("camera '{cam}' is not in the project's [[cameras]]"),
+                format!(
+                    "camera '{}' is not in the project's [[cameras]]",
+                    im.camera_id
+                ),
             ));
         }
-        let strip = t.get(row, *line, cs)?.to_string();
-        if img_by_id.insert(id.clone(), images.len()).is_some() {
+        if !seen.insert(im.image_id.as_str()) {
             return Err(Error::input(
-                Location::line(&f.images, *line),
+                at(),
                 "image_id",
-                format!("duplicate image id '{id}'"),
+                format!("duplicate image id '{}'", im.image_id),
             ));
         }
-        let e = exp_by_id.get(id.as_str()).ok_or_else(|| {
+        let e = by_id.get(im.image_id.as_str()).ok_or_else(|| {
             Error::input(
-                Location::line(&f.images, *line),
+                at(),
                 "image_id",
                 format!(
-                    "image '{id}' has no row in the exposure table {} (no INS/GPS control)",
+                    "image '{}' has no row in the exposure table {} (no INS/GPS control)",
+                    im.image_id,
                     f.exposures.display()
                 ),
             )
         })?;
-        exposures_out.push(exps[*e].clone());
-        images.push(ImageRow {
-            image_id: id,
-            camera_id: cam,
-            strip_id: strip,
-            line: *line,
-        });
+        out.push(exposures[*e].clone());
     }
-    // Points.
-    // Absent tables read as empty ones (an EO-only block has no image measurements).
-    let (points_path, text) =
-        read_optional(&f.points, "points.csv (none)", "point_id,kind,e_m,n_m,u_m")?;
-    let t = Table::read(&points_path, &text)?;
-    let (cp, ck) = (t.col("point_id")?, t.col("kind")?);
-    let coords = [t.col("e_m")?, t.col("n_m")?, t.col("u_m")?];
-    let sig = ["sigma_e_m", "sigma_n_m", "sigma_u_m"].map(|c| t.opt_col(c));
-    let mut points = Vec::new();
-    let mut pt_by_id: HashMap<String, usize> = HashMap::new();
-    for (line, row) in &t.rows {
-        let id = t.get(row, *line, cp)?.to_string();
-        let kind = match t.get(row, *line, ck)? {
-            "gcp" => Kind::Gcp,
-            "check" => Kind::Check,
-            "tie" => Kind::Tie,
-            other => {
-                return Err(Error::input(
-                    Location::line(&points_path, *line),
-                    "kind",
-                    format!("'{other}' is not gcp, check or tie"),
-                ))
-            }
-        };
-        let has = |c: usize| row.get(c).is_some_and(|s| !s.is_empty());
-        let coords_m = if coords.iter().all(|&c| has(c)) {
-            Some([
-                t.num(row, *line, coords[0])?,
-                t.num(row, *line, coords[1])?,
-                t.num(row, *line, coords[2])?,
-            ])
-        } else {
-            None
-        };
-        if kind != Kind::Tie && coords_m.is_none() {
+    Ok((rows, out))
+}
+
+/// Image coordinates in mm: pixels converted with the camera's pixel size and format
+/// (origin at the corner of the top-left pixel, rows down → camera frame x right, y up,
+/// origin at the format centre).
+fn to_mm(c: ImageCoordinates, cam: &CameraSection) -> (f64, f64) {
+    match c {
+        ImageCoordinates::Mm { x, y } => (x, y),
+        ImageCoordinates::Px { col, row } => (
+            col * cam.pixel_mm - 0.5 * cam.format_x_mm,
+            0.5 * cam.format_y_mm - row * cam.pixel_mm,
+        ),
+    }
+}
+
+/// Points with unique ids, measurements by index (in mm), and the points measured fewer
+/// than twice refused (once) or dropped (never).
+fn match_measurements(
+    project: &Project,
+    images: &[ImageRow],
+    points: Vec<PointRow>,
+    points_path: &Path,
+    ips: Vec<ImagePointRow>,
+    ip_path: &Path,
+) -> Result<(Vec<PointRow>, Vec<Measurement>)> {
+    let img_by_id: HashMap<&str, usize> = images
+        .iter()
+        .enumerate()
+        .map(|(i, im)| (im.image_id.as_str(), i))
+        .collect();
+    let mut pt_by_id: HashMap<&str, usize> = HashMap::new();
+    for (k, p) in points.iter().enumerate() {
+        if pt_by_id.insert(p.point_id.as_str(), k).is_some() {
             return Err(Error::input(
-                Location::line(&points_path, *line),
-                "e_m",
-                format!(
-                    "{} point '{id}' needs coordinates",
-                    if kind == Kind::Gcp {
-                        "control"
-                    } else {
-                        "check"
-                    }
-                ),
-            ));
-        }
-        let sigma_m = match sig {
-            [Some(a), Some(b), Some(c)] if has(a) && has(b) && has(c) => {
-                let s = [
-                    t.num(row, *line, a)?,
-                    t.num(row, *line, b)?,
-                    t.num(row, *line, c)?,
-                ];
-                if s.iter().any(|v| *v <= 0.0) {
-                    return Err(Error::input(
-                        Location::line(&points_path, *line),
-                        "sigma_e_m",
-                        "sigmas must be positive",
-                    ));
-                }
-                Some(s)
-            }
-            _ => None,
-        };
-        if kind == Kind::Gcp && sigma_m.is_none() {
-            return Err(Error::input(
-                Location::line(&points_path, *line),
-                "sigma_e_m",
-                format!("control point '{id}' needs sigma_e_m, sigma_n_m, sigma_u_m"),
-            ));
-        }
-        if pt_by_id.insert(id.clone(), points.len()).is_some() {
-            return Err(Error::input(
-                Location::line(&points_path, *line),
+                Location::line(points_path, p.line),
                 "point_id",
-                format!("duplicate point id '{id}'"),
+                format!("duplicate point id '{}'", p.point_id),
             ));
         }
-        points.push(PointRow {
-            point_id: id,
-            kind,
-            coords_m,
-            sigma_m,
-            line: *line,
-        });
     }
-    // Image points.
-    let (ip_path, text) = read_optional(
-        &f.image_points,
-        "image_points.csv (none)",
-        "image_id,point_id,x_mm,y_mm",
-    )?;
-    let t = Table::read(&ip_path, &text)?;
-    let (ci, cp) = (t.col("image_id")?, t.col("point_id")?);
-    let px = t.opt_col("x_mm").zip(t.opt_col("y_mm"));
-    let pc = t.opt_col("col_px").zip(t.opt_col("row_px"));
-    if px.is_none() && pc.is_none() {
-        return Err(Error::input(
-            Location::line(&ip_path, t.header_line),
-            "x_mm",
-            "columns x_mm, y_mm (or col_px, row_px) missing",
-        ));
-    }
-    let mut measurements = Vec::new();
-    let mut seen = std::collections::HashSet::new();
-    for (line, row) in &t.rows {
-        let iid = t.get(row, *line, ci)?;
-        let pid = t.get(row, *line, cp)?;
-        let image = *img_by_id.get(iid).ok_or_else(|| {
-            Error::input(
-                Location::line(&ip_path, *line),
-                "image_id",
-                format!("unknown image '{iid}'"),
-            )
+    let mut measurements = Vec::with_capacity(ips.len());
+    let mut seen = HashSet::new();
+    for m in &ips {
+        let at = || Location::line(ip_path, m.line);
+        let image = *img_by_id.get(m.image_id.as_str()).ok_or_else(|| {
+            Error::input(at(), "image_id", format!("unknown image '{}'", m.image_id))
         })?;
-        let point = *pt_by_id.get(pid).ok_or_else(|| {
-            Error::input(
-                Location::line(&ip_path, *line),
-                "point_id",
-                format!("unknown point '{pid}'"),
-            )
+        let point = *pt_by_id.get(m.point_id.as_str()).ok_or_else(|| {
+            Error::input(at(), "point_id", format!("unknown point '{}'", m.point_id))
         })?;
         if !seen.insert((image, point)) {
             return Err(Error::input(
-                Location::line(&ip_path, *line),
+                at(),
                 "point_id",
-                format!("point '{pid}' measured twice in image '{iid}'"),
+                format!(
+                    "point '{}' measured twice in image '{}'",
+                    m.point_id, m.image_id
+                ),
             ));
         }
-        let (x_mm, y_mm) = match px {
-            Some((a, b)) => (t.num(row, *line, a)?, t.num(row, *line, b)?),
-            None => {
-                let (a, b) = pc.unwrap_or((0, 0));
-                let cam = project
-                    .cameras
-                    .iter()
-                    .find(|c| c.id == images[image].camera_id)
-                    .ok_or_else(|| Error::Config("internal: camera missing".into()))?;
-                let (col, rowp) = (t.num(row, *line, a)?, t.num(row, *line, b)?);
-                // Pixel corner origin at the top-left; x right, y up, origin at the format centre.
-                (
-                    col * cam.pixel_mm - 0.5 * cam.format_x_mm,
-                    0.5 * cam.format_y_mm - rowp * cam.pixel_mm,
-                )
-            }
-        };
-        measurements.push(ImagePointRow {
+        let cam = project
+            .cameras
+            .iter()
+            .find(|c| c.id == images[image].camera_id)
+            .ok_or_else(|| Error::Config("internal: camera missing".into()))?;
+        let (x_mm, y_mm) = to_mm(m.coordinates, cam);
+        measurements.push(Measurement {
             image,
             point,
             x_mm,
             y_mm,
-            line: *line,
+            line: m.line,
         });
     }
-    // Every point measured at least twice (check points too); GCPs may be measured once
-    // only if the control fixes them, which we still refuse: a single ray adds nothing.
+    // Every point measured at least twice (check points too); a single ray adds nothing.
     let mut rays = vec![0usize; points.len()];
     for m in &measurements {
         rays[m.point] += 1;
     }
-    for (p, r) in points.iter().zip(&rays) {
-        if *r == 1 {
+    if let Some((p, _)) = points.iter().zip(&rays).find(|(_, r)| **r == 1) {
+        return Err(Error::input(
+            Location::line(points_path, p.line),
+            "point_id",
+            format!(
+                "point '{}' is measured in one image only: it cannot be intersected",
+                p.point_id
+            ),
+        ));
+    }
+    // Points never measured are dropped; measurements re-indexed.
+    let mut new_index = vec![usize::MAX; points.len()];
+    let mut kept = Vec::with_capacity(points.len());
+    for (k, p) in points.into_iter().enumerate() {
+        if rays[k] >= 2 {
+            new_index[k] = kept.len();
+            kept.push(p);
+        }
+    }
+    for m in measurements.iter_mut() {
+        m.point = new_index[m.point];
+    }
+    Ok((kept, measurements))
+}
+
+/// An EO observation: X, Y, Z (m), ω, φ, κ (rad) and their σ's.
+pub type EoObserved = ([f64; 6], [f64; 6]);
+
+/// EO observations by image (angles and σ's in radians), one per image at most.
+fn match_eo(
+    path: &Path,
+    images: &[ImageRow],
+    rows: Vec<EoObservationRow>,
+) -> Result<Vec<Option<EoObserved>>> {
+    let img_by_id: HashMap<&str, usize> = images
+        .iter()
+        .enumerate()
+        .map(|(i, im)| (im.image_id.as_str(), i))
+        .collect();
+    let mut out = vec![None; images.len()];
+    for r in rows {
+        let at = || Location::line(path, r.line);
+        let k = *img_by_id.get(r.image_id.as_str()).ok_or_else(|| {
+            Error::input(at(), "image_id", format!("unknown image '{}'", r.image_id))
+        })?;
+        let mut v = r.values;
+        let mut sg = r.sigmas;
+        for i in 3..6 {
+            v[i] = v[i].to_radians();
+            sg[i] = (sg[i] * 1e-3).to_radians();
+        }
+        if out[k].replace((v, sg)).is_some() {
             return Err(Error::input(
-                Location::line(&points_path, p.line),
-                "point_id",
-                format!(
-                    "point '{}' is measured in one image only: it cannot be intersected",
-                    p.point_id
-                ),
+                at(),
+                "image_id",
+                format!("duplicate EO of image '{}'", r.image_id),
             ));
         }
     }
-    // External EO observations.
-    let mut eo_observations = vec![None; images.len()];
-    if let Some(path) = &f.eo_observations {
-        let text = read_text(path)?;
-        let t = Table::read(path, &text)?;
-        let ci = t.col("image_id")?;
-        let names = ["x_m", "y_m", "z_m", "omega_deg", "phi_deg", "kappa_deg"];
-        let snames = [
-            "sigma_x_m",
-            "sigma_y_m",
-            "sigma_z_m",
-            "sigma_omega_mdeg",
-            "sigma_phi_mdeg",
-            "sigma_kappa_mdeg",
-        ];
-        let cols: Vec<usize> = names.iter().map(|n| t.col(n)).collect::<Result<_>>()?;
-        let scols: Vec<usize> = snames.iter().map(|n| t.col(n)).collect::<Result<_>>()?;
-        for (line, row) in &t.rows {
-            let id = t.get(row, *line, ci)?;
-            let k = *img_by_id.get(id).ok_or_else(|| {
-                Error::input(
-                    Location::line(path, *line),
-                    "image_id",
-                    format!("unknown image '{id}'"),
-                )
-            })?;
-            let mut v = [0.0; 6];
-            let mut sg = [0.0; 6];
-            for i in 0..6 {
-                v[i] = t.num(row, *line, cols[i])?;
-                sg[i] = t.num(row, *line, scols[i])?;
-                if sg[i] <= 0.0 {
-                    return Err(Error::input(
-                        Location::line(path, *line),
-                        snames[i],
-                        "sigmas must be positive",
-                    ));
-                }
-                if i >= 3 {
-                    v[i] = v[i].to_radians();
-                    sg[i] = (sg[i] * 1e-3).to_radians();
-                }
-            }
-            if eo_observations[k].replace((v, sg)).is_some() {
-                return Err(Error::input(
-                    Location::line(path, *line),
-                    "image_id",
-                    format!("duplicate EO of image '{id}'"),
-                ));
-            }
-        }
-    }
-    Ok(BlockData {
-        eo_observations,
-        frame,
-        images,
-        exposures: exposures_out,
-        points: points
-            .into_iter()
-            .zip(&rays)
-            .filter(|(_, r)| **r >= 2)
-            .map(|(p, _)| p)
-            .collect::<Vec<_>>(),
-        measurements,
-    })
-    .map(|mut b| {
-        // Points never measured were dropped: re-index measurements.
-        let kept: Vec<usize> = rays
-            .iter()
-            .enumerate()
-            .filter(|(_, r)| **r >= 2)
-            .map(|(i, _)| i)
-            .collect();
-        let mut map = vec![usize::MAX; rays.len()];
-        for (new, &old) in kept.iter().enumerate() {
-            map[old] = new;
-        }
-        for m in b.measurements.iter_mut() {
-            m.point = map[m.point];
-        }
-        b
-    })
+    Ok(out)
+}
+
+/// Reads the project's full trajectory log (`[files] trajectory`) through the one
+/// trajectory entry point — SBET (with `trajectory_gps_week`), MCAP (topics by schema) or
+/// CSV with the product's column names — validated with the project's limits.
+fn load_trajectory(project: &Project) -> Result<Option<FullTrajectory>> {
+    let f = &project.files;
+    let Some(path) = f.trajectory.as_ref() else {
+        return Ok(None);
+    };
+    let limits = project.trajectory_limits();
+    let mut input = TrajectoryInput {
+        gps_week: f.trajectory_gps_week,
+        ..Default::default()
+    };
+    input.mcap.max_gap_s = limits.max_gap_s;
+    let mut trajectory = read_trajectory(path, &input)?;
+    let validation = validate(&trajectory, &limits)?;
+    trajectory.derive_missing();
+    Ok(Some(FullTrajectory {
+        trajectory,
+        validation,
+        limits,
+    }))
+}
+
+/// The kinds of the block's points, counted.
+pub fn count_kind(points: &[PointRow], kind: PointKind) -> usize {
+    points.iter().filter(|p| p.kind == kind).count()
 }

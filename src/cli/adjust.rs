@@ -33,7 +33,8 @@ pub fn run(args: AdjustArgs) -> Result<()> {
         pb.enable_steady_tick(std::time::Duration::from_millis(120));
         pb
     });
-    let outcome = syncal::block::adjust_file(&args.project, &mut |it| {
+    let project = syncal::io::project::Project::load(&args.project)?;
+    let adjustment = syncal::block::adjust(&project, &mut |it| {
         let line = format!(
             "iteration {:>2}: cost {:.6e} step {:.2e} λ {:.1e}{}",
             it.iteration,
@@ -51,21 +52,23 @@ pub fn run(args: AdjustArgs) -> Result<()> {
     if let Some(pb) = pb {
         pb.finish_and_clear();
     }
-    syncal::report::write_outputs(&outcome, &args.output)?;
+    let doc = syncal::report::Document::new(&adjustment);
+    let outcome = &doc.outcome;
+    syncal::report::write_outputs(&doc, &args.output)?;
     let html = if args.html {
-        Some(syncal::report::write_html(&outcome, &args.output)?)
+        Some(syncal::report::write_html(&doc, &args.output)?)
     } else {
         None
     };
     if args.json {
-        let j = syncal::report::summary_json(&outcome)?;
+        let j = syncal::report::summary_json(outcome)?;
         println!(
             "{}",
             serde_json::to_string_pretty(&j)
                 .map_err(|e| syncal::error::Error::Config(e.to_string()))?
         );
     } else if !quiet {
-        print!("{}", syncal::report::text(&outcome));
+        print!("{}", syncal::report::text(outcome));
         println!("wrote {}", args.output.display());
         if let Some(h) = html {
             println!("wrote {}", h.display());

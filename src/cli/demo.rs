@@ -7,14 +7,15 @@
 //!    configurations A–E; `pavia-nonconst` gives test E. Our figures are printed next to
 //!    the paper's.
 
-use super::ingest::{ingest_to_file, summary, IngestArgs, TrajectoryFormat};
+use super::ingest::{ingest_to_file, summary, Job};
 use clap::Args;
 use std::path::{Path, PathBuf};
 use syncal::block::Outcome;
 use syncal::error::{Error, Result};
-use syncal::ingest::VelocityFrom;
-use syncal::io::events::EventFormat;
+use syncal::ingest::IngestOptions;
+use syncal::io::events::EventsInput;
 use syncal::io::project::{ControlModel, Project, ShiftModel};
+use syncal::io::trajectory::{TrajectoryFormat, TrajectoryInput};
 use syncal::simulate::{write_project, Mission, SimConfig};
 
 const SBET: &[u8] = include_bytes!("../../fixtures/sbet/leeward_sbet.out");
@@ -41,29 +42,20 @@ fn ingestion(dir: &Path) -> Result<()> {
     let output = dir.join("exposures.csv");
     println!("1. Ingestion of a real airborne SBET (200 Hz) and 5 exposure events");
     println!("   (assumed GPS week {DEMO_GPS_WEEK} for the SBET's seconds of week)\n");
-    let a = IngestArgs {
-        trajectory: Some(traj),
-        format: TrajectoryFormat::Sbet,
-        columns: None,
-        columns_file: None,
-        names: None,
-        delimiter: None,
-        gps_week: Some(DEMO_GPS_WEEK),
-        gps_date: None,
-        events: Some(events),
-        events_format: EventFormat::Auto,
-        events_time_scale: None,
-        origin: None,
-        max_gap_s: 1.0,
-        max_speed_mps: 400.0,
-        velocity_from: VelocityFrom::Log,
-        skip_refused: false,
-        output: Some(output.clone()),
-        quiet: false,
-        json: false,
-        mcap: Default::default(),
+    let job = Job {
+        trajectory: traj,
+        input: TrajectoryInput {
+            format: TrajectoryFormat::Sbet,
+            gps_week: Some(DEMO_GPS_WEEK),
+            ..Default::default()
+        },
+        events_path: events,
+        events: EventsInput::default(),
+        options: IngestOptions::default(),
+        output: output.clone(),
+        progress: true,
     };
-    let ing = ingest_to_file(&a)?;
+    let ing = ingest_to_file(&job)?;
     print!("{}", summary(&ing, &output));
     println!(
         "\n{:<9} {:>14} {:>10} {:>10} {:>8} {:>8} {:>7} {:>8} {:>7} {:>7}",
@@ -73,21 +65,15 @@ fn ingestion(dir: &Path) -> Result<()> {
         "{:<9} {:>14} {:>10} {:>10} {:>8} {:>8} {:>7} {:>8} {:>7} {:>7}",
         "", "", "", "", "", "(m/s)", "(deg)", "(deg)", "(deg)", "(deg/s)"
     );
-    for r in &ing.rows {
-        let (h, p, ro) = r
-            .state
-            .attitude()
-            .map_or((f64::NAN, f64::NAN, f64::NAN), |a| {
-                (
-                    a.heading_rad.to_degrees(),
-                    a.pitch_rad.to_degrees(),
-                    a.roll_rad.to_degrees(),
-                )
-            });
-        let w = r
-            .state
-            .gyro_radps
-            .map_or(f64::NAN, |g| g.norm().to_degrees());
+    for r in &ing.table.rows {
+        let (h, p, ro) = r.attitude.map_or((f64::NAN, f64::NAN, f64::NAN), |a| {
+            (
+                a.heading_rad.to_degrees(),
+                a.pitch_rad.to_degrees(),
+                a.roll_rad.to_degrees(),
+            )
+        });
+        let w = r.gyro_radps.map_or(f64::NAN, |g| g.norm().to_degrees());
         println!(
             "{:<9} {:>14.6} {:>10.3} {:>10.3} {:>8.3} {:>8.2} {:>7.2} {:>8.3} {:>7.3} {:>7.3}",
             r.image_id,
@@ -197,11 +183,12 @@ fn pavia(dir: &Path) -> Result<()> {
         };
         for (name, control, shift, what) in tests {
             let p = variant(&w.project, *control, *shift, &format!("test_{name}.toml"))?;
-            let o = syncal::block::adjust_file(&p, &mut |_| {})?;
+            let a = syncal::block::adjust(&Project::load(&p)?, &mut |_| {})?;
+            let doc = syncal::report::Document::new(&a);
             let out = sim_dir.join(format!("test_{name}"));
-            syncal::report::write_outputs(&o, &out)?;
-            syncal::report::write_html(&o, &out)?;
-            rows.push((name, o, what));
+            syncal::report::write_outputs(&doc, &out)?;
+            syncal::report::write_html(&doc, &out)?;
+            rows.push((name, a.outcome, what));
         }
     }
     println!(
@@ -216,8 +203,8 @@ fn pavia(dir: &Path) -> Result<()> {
             fmt3(o.check_points.rms_mm),
             fmt3(o.mean_eo_sigma_mm),
             fmt3(o.mean_tie_sigma_mm),
-            o.sigma_dt_ms.map_or("—".into(), |v| format!("{v:.2}")),
-            o.dt_ms.map_or("—".into(), |v| format!("{v:.2}"))
+            o.sigma_dt_ms().map_or("—".into(), |v| format!("{v:.2}")),
+            o.dt_ms().map_or("—".into(), |v| format!("{v:.2}"))
         );
         println!(
             "   {:<4} {:<42} {:<15} {:<15} {:<15} {:>9}",

@@ -1,4 +1,8 @@
 //! `syncal ingest`: trajectory log + exposure events → exposure-epoch table.
+//!
+//! The flags map onto the library's options here (clap stays in `src/cli`): the
+//! trajectory onto [`TrajectoryInput`], the events onto [`EventsInput`], the limits and
+//! choices onto [`IngestOptions`].
 
 use clap::{Args, ValueEnum};
 use std::io::IsTerminal;
@@ -7,16 +11,16 @@ use syncal::error::{Error, Result};
 use syncal::frames::{Geodetic, GpsTime};
 use syncal::ingest::{ingest, IngestOptions, Ingested, VelocityFrom};
 use syncal::io::columns::ColumnMap;
-use syncal::io::csv_trajectory::{self, CsvOptions};
-use syncal::io::events::{read_events, EventFormat, ExposureEvent, TimeScale};
+use syncal::io::csv_trajectory::CsvOptions;
+use syncal::io::events::{read_exposure_events, EventFormat, EventsInput, TimeScale};
+use syncal::io::exposures;
 use syncal::io::mcap_read::{McapOptions, Stamp, TopicInfo};
-use syncal::io::{exposures, sbet};
-use syncal::trajectory::validate::Limits;
-use syncal::trajectory::Trajectory;
+use syncal::io::trajectory::{read_trajectory, TrajectoryFormat, TrajectoryInput};
+use syncal::trajectory::validate::{Limits, DEFAULT_MAX_GAP_S, DEFAULT_MAX_SPEED_MPS};
 
 /// Trajectory file formats.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum TrajectoryFormat {
+pub enum FormatArg {
     /// By extension: .out/.sbet → sbet, .mcap → mcap, anything else → csv.
     Auto,
     Csv,
@@ -25,8 +29,105 @@ pub enum TrajectoryFormat {
     Mcap,
 }
 
+impl From<FormatArg> for TrajectoryFormat {
+    fn from(f: FormatArg) -> Self {
+        match f {
+            FormatArg::Auto => TrajectoryFormat::Auto,
+            FormatArg::Csv => TrajectoryFormat::Csv,
+            FormatArg::Sbet => TrajectoryFormat::Sbet,
+            FormatArg::Mcap => TrajectoryFormat::Mcap,
+        }
+    }
+}
+
+/// Event file formats.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum EventFormatArg {
+    /// Detected from the content.
+    Auto,
+    /// CSV with an id column and a time column named by its scale.
+    Csv,
+    /// POSPac event export or EO text file.
+    Pospac,
+    /// Trigger logs: iXblue InsSynchro, logger PHOTO lines, one time per line.
+    Trigger,
+}
+
+impl From<EventFormatArg> for EventFormat {
+    fn from(f: EventFormatArg) -> Self {
+        match f {
+            EventFormatArg::Auto => EventFormat::Auto,
+            EventFormatArg::Csv => EventFormat::Csv,
+            EventFormatArg::Pospac => EventFormat::Pospac,
+            EventFormatArg::Trigger => EventFormat::Trigger,
+        }
+    }
+}
+
+/// Time scales of a plain trigger log.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum TimeScaleArg {
+    Gps,
+    GpsSow,
+    Utc,
+    UnixS,
+    UnixNs,
+}
+
+impl From<TimeScaleArg> for TimeScale {
+    fn from(t: TimeScaleArg) -> Self {
+        match t {
+            TimeScaleArg::Gps => TimeScale::Gps,
+            TimeScaleArg::GpsSow => TimeScale::GpsSow,
+            TimeScaleArg::Utc => TimeScale::Utc,
+            TimeScaleArg::UnixS => TimeScale::UnixS,
+            TimeScaleArg::UnixNs => TimeScale::UnixNs,
+        }
+    }
+}
+
+/// Which stamp is a message's epoch.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum StampArg {
+    /// The time the message defines (GNSS time in NovAtel messages, TimeReference
+    /// time_ref, Foxglove timestamp, else header.stamp).
+    Message,
+    /// header.stamp (UTC).
+    Header,
+    /// The recorder's MCAP log_time (UTC).
+    Log,
+}
+
+impl From<StampArg> for Stamp {
+    fn from(s: StampArg) -> Self {
+        match s {
+            StampArg::Message => Stamp::Message,
+            StampArg::Header => Stamp::Header,
+            StampArg::Log => Stamp::Log,
+        }
+    }
+}
+
+/// Where exposure velocities come from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum VelocityFromArg {
+    /// The log's velocities (or the stencil on the log's own samples when it has none).
+    Log,
+    /// Three-point stencil on the positions at the exposure epochs.
+    Exposures,
+}
+
+impl From<VelocityFromArg> for VelocityFrom {
+    fn from(v: VelocityFromArg) -> Self {
+        match v {
+            VelocityFromArg::Log => VelocityFrom::Log,
+            VelocityFromArg::Exposures => VelocityFrom::Exposures,
+        }
+    }
+}
+
 /// Options of MCAP logs.
-#[derive(Args, Debug, Clone, Default)]
+#[derive(Args, Debug, Clone)]
 pub struct McapArgs {
     /// List the topics of an MCAP file (topic, schema, encoding, count, rate, span) and exit.
     #[arg(long, value_name = "FILE")]
@@ -52,7 +153,7 @@ pub struct McapArgs {
     pub events_topic: Option<String>,
     /// Which stamp is a message's epoch.
     #[arg(long, value_enum, default_value = "message")]
-    pub stamp: Stamp,
+    pub stamp: StampArg,
     /// Refuse an MCAP file that ends early instead of reading what is there.
     #[arg(long)]
     pub strict: bool,
@@ -64,7 +165,7 @@ pub struct IngestArgs {
     #[arg(long, value_name = "FILE", required_unless_present = "list_topics")]
     pub trajectory: Option<PathBuf>,
     #[arg(long, value_enum, default_value = "auto")]
-    pub format: TrajectoryFormat,
+    pub format: FormatArg,
     /// Column map: field=column[:unit],… (fields: time, gps_week, lat, lon, h, ecef_x…, e, n, u, vn, ve, vd, vu, vx_ecef…, heading, pitch, roll, wx, wy, wz).
     #[arg(long, value_name = "MAP")]
     pub columns: Option<String>,
@@ -87,22 +188,22 @@ pub struct IngestArgs {
     #[arg(long, value_name = "FILE", required_unless_present_any = ["list_topics", "events_topic"])]
     pub events: Option<PathBuf>,
     #[arg(long, value_enum, default_value = "auto")]
-    pub events_format: EventFormat,
+    pub events_format: EventFormatArg,
     /// Time scale of a plain trigger log (one time per line).
     #[arg(long, value_enum)]
-    pub events_time_scale: Option<TimeScale>,
+    pub events_time_scale: Option<TimeScaleArg>,
     /// Mapping-frame origin lat_deg,lon_deg,h_m (default: the first exposure).
     #[arg(long, value_name = "LAT,LON,H")]
     pub origin: Option<String>,
     /// A sample interval longer than this is a gap (s); exposures inside gaps are refused.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = DEFAULT_MAX_GAP_S)]
     pub max_gap_s: f64,
     /// Largest plausible speed (m/s).
-    #[arg(long, default_value_t = 400.0)]
+    #[arg(long, default_value_t = DEFAULT_MAX_SPEED_MPS)]
     pub max_speed_mps: f64,
     /// Where exposure velocities come from.
     #[arg(long, value_enum, default_value = "log")]
-    pub velocity_from: VelocityFrom,
+    pub velocity_from: VelocityFromArg,
     /// List and omit exposures outside the trajectory or inside gaps instead of failing.
     #[arg(long)]
     pub skip_refused: bool,
@@ -124,24 +225,23 @@ pub struct IngestArgs {
     pub mcap: McapArgs,
 }
 
+/// One ingestion run in library terms: what the flags (or the demo) ask for.
+pub struct Job {
+    pub trajectory: PathBuf,
+    pub input: TrajectoryInput,
+    pub events_path: PathBuf,
+    pub events: EventsInput,
+    pub options: IngestOptions,
+    pub output: PathBuf,
+    /// Show a spinner while a large log is read (on a terminal).
+    pub progress: bool,
+}
+
 impl IngestArgs {
     fn trajectory_path(&self) -> Result<&Path> {
         self.trajectory
             .as_deref()
             .ok_or_else(|| Error::Config("give the trajectory log with --trajectory FILE".into()))
-    }
-
-    fn format(&self) -> Result<TrajectoryFormat> {
-        Ok(match self.format {
-            TrajectoryFormat::Auto => {
-                match self.trajectory_path()?.extension().and_then(|e| e.to_str()) {
-                    Some("out") | Some("sbet") => TrajectoryFormat::Sbet,
-                    Some("mcap") => TrajectoryFormat::Mcap,
-                    _ => TrajectoryFormat::Csv,
-                }
-            }
-            f => f,
-        })
     }
 
     fn mcap_options(&self) -> McapOptions {
@@ -152,10 +252,95 @@ impl IngestArgs {
             rates_topic: m.rates_topic.clone(),
             velocity_topic: m.velocity_topic.clone(),
             epochs_from: m.epochs_from.clone(),
-            stamp: m.stamp,
+            stamp: m.stamp.into(),
             strict: m.strict,
             max_gap_s: self.max_gap_s,
         }
+    }
+
+    fn csv_options(&self) -> Result<CsvOptions> {
+        let mut map = match &self.columns_file {
+            Some(p) => ColumnMap::from_toml_file(p)?,
+            None => ColumnMap::default(),
+        };
+        if let Some(c) = &self.columns {
+            map = map.merged_with(ColumnMap::parse_cli(c)?);
+        }
+        if let Some(n) = &self.names {
+            map.names = Some(n.split(',').map(|s| s.trim().to_string()).collect());
+        }
+        if let Some(d) = &self.delimiter {
+            map.delimiter = Some(d.clone());
+        }
+        Ok(CsvOptions {
+            map,
+            gps_week: None,
+            origin: self.origin.as_deref().map(parse_origin).transpose()?,
+        })
+    }
+
+    /// How to read the trajectory.
+    pub fn trajectory_input(&self) -> Result<TrajectoryInput> {
+        Ok(TrajectoryInput {
+            format: self.format.into(),
+            gps_week: gps_week(self)?,
+            csv: self.csv_options()?,
+            mcap: self.mcap_options(),
+        })
+    }
+
+    /// Where the events are and how to read them: an events file, or an MCAP topic (of
+    /// --events if given, else of the trajectory log).
+    pub fn events_input(&self) -> Result<(PathBuf, EventsInput)> {
+        if let Some(topic) = &self.mcap.events_topic {
+            let path = match &self.events {
+                Some(p) => p.clone(),
+                None => self.trajectory_path()?.to_path_buf(),
+            };
+            let input = EventsInput::McapTopic {
+                topic: topic.clone(),
+                stamp: self.mcap.stamp.into(),
+                strict: self.mcap.strict,
+            };
+            return Ok((path, input));
+        }
+        let path = self.events.clone().ok_or_else(|| {
+            Error::Config(
+                "give the exposure events with --events FILE (or --events-topic TOPIC)".into(),
+            )
+        })?;
+        let input = EventsInput::File {
+            format: self.events_format.into(),
+            scale: self.events_time_scale.map(Into::into),
+        };
+        Ok((path, input))
+    }
+
+    /// The run these flags ask for.
+    pub fn job(&self) -> Result<Job> {
+        let output = self
+            .output
+            .clone()
+            .ok_or_else(|| Error::Config("give the output table with -o FILE".into()))?;
+        let (events_path, events) = self.events_input()?;
+        Ok(Job {
+            trajectory: self.trajectory_path()?.to_path_buf(),
+            input: self.trajectory_input()?,
+            events_path,
+            events,
+            options: IngestOptions {
+                limits: Limits {
+                    max_gap_s: self.max_gap_s,
+                    max_speed_mps: self.max_speed_mps,
+                },
+                origin: self.origin.as_deref().map(parse_origin).transpose()?,
+                velocity_from: self.velocity_from.into(),
+                skip_refused: self.skip_refused,
+                ..Default::default()
+            },
+            output,
+            progress: !self.quiet,
+        })
     }
 }
 
@@ -186,52 +371,6 @@ fn gps_week(args: &IngestArgs) -> Result<Option<i64>> {
     }
 }
 
-/// Reads the trajectory named by the arguments.
-pub fn read_trajectory(args: &IngestArgs) -> Result<Trajectory> {
-    let format = args.format()?;
-    let path = args.trajectory_path()?;
-    let week = gps_week(args)?;
-    match format {
-        TrajectoryFormat::Mcap => {
-            let (mut traj, report) =
-                syncal::io::mcap_read::read_trajectory(path, &args.mcap_options())?;
-            traj.notes
-                .extend(report.warnings.into_iter().map(|w| format!("warning: {w}")));
-            Ok(traj)
-        }
-        TrajectoryFormat::Sbet => {
-            let week = week.ok_or_else(|| {
-                Error::Config(format!(
-                    "{}: SBET times are GPS seconds of week; give the week with --gps-week N or --gps-date YYYY-MM-DD",
-                    path.display()
-                ))
-            })?;
-            sbet::read_trajectory(path, week)
-        }
-        _ => {
-            let mut map = match &args.columns_file {
-                Some(p) => ColumnMap::from_toml_file(p)?,
-                None => ColumnMap::default(),
-            };
-            if let Some(c) = &args.columns {
-                map = map.merged_with(ColumnMap::parse_cli(c)?);
-            }
-            if let Some(n) = &args.names {
-                map.names = Some(n.split(',').map(|s| s.trim().to_string()).collect());
-            }
-            if let Some(d) = &args.delimiter {
-                map.delimiter = Some(d.clone());
-            }
-            let opts = CsvOptions {
-                map,
-                gps_week: week,
-                origin: args.origin.as_deref().map(parse_origin).transpose()?,
-            };
-            csv_trajectory::read_trajectory(path, &opts)
-        }
-    }
-}
-
 fn spinner(enabled: bool, msg: &str) -> Option<indicatif::ProgressBar> {
     if !enabled {
         return None;
@@ -242,58 +381,22 @@ fn spinner(enabled: bool, msg: &str) -> Option<indicatif::ProgressBar> {
     Some(pb)
 }
 
-/// Runs ingestion with these arguments and writes the table; returns what was ingested.
-/// The exposure events named by the arguments: an events file, or an MCAP topic.
-pub fn read_events_of(args: &IngestArgs) -> Result<(Vec<ExposureEvent>, PathBuf)> {
-    if let Some(topic) = &args.mcap.events_topic {
-        let path = match &args.events {
-            Some(p) => p.clone(),
-            None => args.trajectory_path()?.to_path_buf(),
-        };
-        let (events, _) =
-            syncal::io::mcap_read::read_events(&path, topic, args.mcap.stamp, args.mcap.strict)?;
-        return Ok((events, path));
-    }
-    let path = args.events.clone().ok_or_else(|| {
-        Error::Config(
-            "give the exposure events with --events FILE (or --events-topic TOPIC)".into(),
-        )
-    })?;
-    Ok((
-        read_events(&path, args.events_format, args.events_time_scale)?,
-        path,
-    ))
-}
-
-pub fn ingest_to_file(args: &IngestArgs) -> Result<Ingested> {
-    let output = args
-        .output
-        .clone()
-        .ok_or_else(|| Error::Config("give the output table with -o FILE".into()))?;
-    let big = std::fs::metadata(args.trajectory_path()?)
+/// Runs one ingestion: reads the trajectory and the events, interpolates, writes the table.
+pub fn ingest_to_file(job: &Job) -> Result<Ingested> {
+    let big = std::fs::metadata(&job.trajectory)
         .map(|m| m.len() > 16 << 20)
         .unwrap_or(false);
     let pb = spinner(
-        !args.quiet && big && std::io::stderr().is_terminal(),
+        job.progress && big && std::io::stderr().is_terminal(),
         "reading trajectory",
     );
-    let traj = read_trajectory(args)?;
-    let (events, events_path) = read_events_of(args)?;
+    let traj = read_trajectory(&job.trajectory, &job.input)?;
+    let events = read_exposure_events(&job.events_path, &job.events)?;
     if let Some(pb) = &pb {
         pb.set_message(format!("interpolating {} exposures", events.len()));
     }
-    let opts = IngestOptions {
-        limits: Limits {
-            max_gap_s: args.max_gap_s,
-            max_speed_mps: args.max_speed_mps,
-        },
-        origin: args.origin.as_deref().map(parse_origin).transpose()?,
-        velocity_from: args.velocity_from,
-        skip_refused: args.skip_refused,
-        ..Default::default()
-    };
-    let ing = ingest(traj, &events, &events_path, &opts)?;
-    exposures::write(&output, &ing, "syncal ingest")?;
+    let ing = ingest(traj, &events, &job.events_path, &job.options)?;
+    exposures::write(&job.output, &ing.table, "syncal ingest")?;
     if let Some(pb) = pb {
         pb.finish_and_clear();
     }
@@ -306,7 +409,7 @@ pub fn summary(ing: &Ingested, output: &Path) -> String {
     let mut s = String::new();
     s += &format!(
         "trajectory  {}: {} records at {:.1} Hz, {:.3} s from {} (GPS week {}, SOW {:.3})\n",
-        ing.trajectory_source.display(),
+        ing.table.trajectory_source.display(),
         ing.trajectory_records,
         ing.trajectory_rate_hz,
         t1.seconds_since(t0),
@@ -314,7 +417,7 @@ pub fn summary(ing: &Ingested, output: &Path) -> String {
         t0.week(),
         t0.seconds_of_week()
     );
-    for n in &ing.trajectory_notes {
+    for n in &ing.table.notes {
         s += &format!("  note: {n}\n");
     }
     if ing.validation.gaps.is_empty() {
@@ -330,7 +433,7 @@ pub fn summary(ing: &Ingested, output: &Path) -> String {
     }
     s += &format!(
         "exposures   {} matched, {} refused\n",
-        ing.rows.len(),
+        ing.table.rows.len(),
         ing.refused.len()
     );
     for r in &ing.refused {
@@ -344,10 +447,10 @@ pub fn summary(ing: &Ingested, output: &Path) -> String {
             r.reason
         );
     }
-    if let Some(r) = ing.rows.first() {
+    if let Some(r) = ing.table.rows.first() {
         s += &format!("  velocity source: {}\n", r.velocity_source.as_str());
     }
-    let o = ing.frame.origin;
+    let o = ing.table.frame.origin;
     s += &format!(
         "mapping frame origin {:.9} deg, {:.9} deg, {:.3} m\nwrote {}\n",
         o.lat_rad.to_degrees(),
@@ -389,17 +492,17 @@ pub fn topic_table(topics: &[TopicInfo]) -> String {
 pub fn summary_json(ing: &Ingested, output: &Path) -> serde_json::Value {
     let (t0, t1) = ing.trajectory_span;
     serde_json::json!({
-        "trajectory": ing.trajectory_source.display().to_string(),
+        "trajectory": ing.table.trajectory_source.display().to_string(),
         "records": ing.trajectory_records,
         "rate_hz": ing.trajectory_rate_hz,
         "span_s": t1.seconds_since(t0),
         "start_gps_s": t0.to_gps_seconds_string(),
-        "notes": ing.trajectory_notes,
+        "notes": ing.table.notes,
         "gaps": ing.validation.gaps.iter().map(|g| serde_json::json!({"start_s": g.start_s, "length_s": g.length_s})).collect::<Vec<_>>(),
-        "matched": ing.rows.len(),
+        "matched": ing.table.rows.len(),
         "refused": ing.refused.iter().map(|r| serde_json::json!({"id": r.event.id, "line": r.event.line, "reason": r.reason})).collect::<Vec<_>>(),
-        "velocity_source": ing.rows.first().map(|r| r.velocity_source.as_str()),
-        "origin_deg_m": [ing.frame.origin.lat_rad.to_degrees(), ing.frame.origin.lon_rad.to_degrees(), ing.frame.origin.h_m],
+        "velocity_source": ing.table.rows.first().map(|r| r.velocity_source.as_str()),
+        "origin_deg_m": [ing.table.frame.origin.lat_rad.to_degrees(), ing.table.frame.origin.lon_rad.to_degrees(), ing.table.frame.origin.h_m],
         "output": output.display().to_string(),
     })
 }
@@ -428,13 +531,12 @@ pub fn run(args: IngestArgs) -> Result<()> {
         }
         return Ok(());
     }
-    let ing = ingest_to_file(&args)?;
-    if let Some(out) = &args.output {
-        if args.json {
-            println!("{}", summary_json(&ing, out));
-        } else if !args.quiet {
-            print!("{}", summary(&ing, out));
-        }
+    let job = args.job()?;
+    let ing = ingest_to_file(&job)?;
+    if args.json {
+        println!("{}", summary_json(&ing, &job.output));
+    } else if !args.quiet {
+        print!("{}", summary(&ing, &job.output));
     }
     Ok(())
 }

@@ -13,8 +13,8 @@ pub struct ReportArgs {
 }
 
 pub fn run(args: ReportArgs) -> Result<()> {
-    let o = syncal::report::read_outcome(&args.outdir)?;
-    let path = syncal::report::write_html(&o, &args.outdir)?;
+    let doc = syncal::report::read_document(&args.outdir)?;
+    let path = syncal::report::write_html(&doc, &args.outdir)?;
     if !args.quiet {
         println!("wrote {}", path.display());
     }

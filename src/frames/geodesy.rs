@@ -8,7 +8,7 @@
 //!   Z = (N (1 − e²) + h) sin φ.
 //! - ECEF → geodetic: Bowring's parametric start followed by Newton-style fixed-point
 //!   iterations on φ until |Δφ| < 1e-14 rad (sub-micrometre), h from the normal.
-//! - Mapping frame l (CONVENTIONS.md): east-north-up Cartesian at the origin (φ0, λ0, h0):
+//! - Mapping frame l (docs/CONVENTIONS.md §2): east-north-up Cartesian at the origin (φ0, λ0, h0):
 //!   x^l = R_e^l(φ0, λ0) (X^e − X0^e), with R_e^l's rows the east, north and up unit
 //!   vectors of the origin expressed in ECEF.
 
@@ -22,7 +22,7 @@ pub const WGS84_F: f64 = 1.0 / 298.257_223_563;
 pub const WGS84_E2: f64 = WGS84_F * (2.0 - WGS84_F);
 /// WGS84 semi-minor axis (m).
 pub const WGS84_B_M: f64 = WGS84_A_M * (1.0 - WGS84_F);
-/// Earth rotation rate (rad/s), CONVENTIONS.md.
+/// Earth rotation rate (rad/s), docs/CONVENTIONS.md §5.
 pub const EARTH_RATE_RADPS: f64 = 7.292_115e-5;
 
 /// A geodetic position on WGS84 (radians, metres).

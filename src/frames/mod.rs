@@ -1,4 +1,4 @@
-//! The conventions of `CONVENTIONS.md` in one place: time scales ([`time`]), WGS84
+//! The conventions of `docs/CONVENTIONS.md` in one place: time scales ([`time`]), WGS84
 //! geodesy and the mapping frame ([`geodesy`]), rotations and Euler conventions
 //! ([`rotation`]), and navigation-frame rates and Ṙ ([`navigation`]).
 //!

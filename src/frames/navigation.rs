@@ -1,4 +1,4 @@
-//! Navigation-frame angular rates and the attitude-rate matrix Ṙ (CONVENTIONS.md,
+//! Navigation-frame angular rates and the attitude-rate matrix Ṙ (docs/CONVENTIONS.md §5,
 //! "Aerial control").
 //!
 //! - Earth rate in l' (NED): ω_ie^l' = ωe (cos φ, 0, −sin φ).

@@ -1,5 +1,5 @@
 //! Elementary rotations, the two Euler conventions and the fixed frame rotations of
-//! CONVENTIONS.md ("Frames", "Angles").
+//! docs/CONVENTIONS.md (§2 frames, §3 angles).
 //!
 //! - Active elementary rotations R1, R2, R3 (about x, y, z).
 //! - INS attitude χ = (ψ, ϑ, γ) (heading, pitch, roll): `nav_from_body` =
@@ -112,14 +112,16 @@ pub fn body_frd_from_body_flu() -> Matrix3<f64> {
     Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0))
 }
 
-/// How R_l'^l is formed (CONVENTIONS.md "Frames").
+/// How R_l'^l is formed (docs/CONVENTIONS.md §2); written `rigorous` or `paper-constant`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
+#[serde(rename_all = "kebab-case")]
 pub enum MapFromNavForm {
     /// R_e^l(φ0, λ0) · R_l'^e(φ, λ): includes meridian convergence (the default).
     #[default]
     Rigorous,
-    /// The paper's constant NED→ENU swap.
+    /// The paper's constant NED→ENU swap (`paper_constant` is read too, as earlier
+    /// releases wrote it).
+    #[serde(alias = "paper_constant")]
     PaperConstant,
 }
 

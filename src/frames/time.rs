@@ -1,6 +1,6 @@
 //! Time scales: GPS time, GPS week + seconds of week, UTC and Unix time.
 //!
-//! The product's time scale is GPS time (CONVENTIONS.md, "Time"). An epoch is held as
+//! The product's time scale is GPS time (docs/CONVENTIONS.md §1). An epoch is held as
 //! an integer count of nanoseconds since the GPS epoch 1980-01-06T00:00:00 (GPS), so
 //! that no microsecond is ever lost to the rounding of a large f64; arithmetic inside
 //! a block is done in f64 seconds relative to a reference epoch ([`GpsTime::seconds_since`]).
@@ -315,7 +315,7 @@ mod tests {
 
     #[test]
     fn ublox_nav_pvt_itow_matches_utc_plus_18_s() {
-        // FORMATS.md §9: NAV-PVT iTOW 140636.800 s ↔ UTC 2021-03-22T15:03:38.800.
+        // A real u-blox log (fixtures/mcap/ublox): NAV-PVT iTOW 140636.800 s ↔ UTC 2021-03-22T15:03:38.800.
         let utc = GpsTime::parse_utc_iso("2021-03-22T15:03:38.800Z").unwrap();
         assert_eq!(utc.week(), 2150);
         assert!((utc.seconds_of_week() - 140_636.800).abs() < 1e-9);

@@ -10,7 +10,7 @@
 //! `_mps`, `_radps`, `_degps`, `t_gps_s`, `_sow_s`, `_unix_s`, `_unix_ns`, `_utc`);
 //! a column whose unit is neither given nor evident from its name is refused.
 //!
-//! Fields and their frames (CONVENTIONS.md):
+//! Fields and their frames (docs/CONVENTIONS.md):
 //! - `time` (gps_s | gps_sow | utc_iso | unix_s | unix_ns), `gps_week` (week);
 //! - position: geodetic `lat`, `lon` (deg | rad), `h` (m, ellipsoidal); or ECEF
 //!   `ecef_x`, `ecef_y`, `ecef_z` (m); or mapping-frame `e`, `n`, `u` (m, needs the origin);

@@ -298,7 +298,7 @@ fn extract(
     })
 }
 
-fn need(data: &BTreeMap<Field, (ColumnData, Unit)>, f: Field) -> Option<(&[f64], Unit)> {
+fn need(data: &Columns, f: Field) -> Option<(&[f64], Unit)> {
     match data.get(&f) {
         Some((ColumnData::F64(v), u)) => Some((v.as_slice(), *u)),
         _ => None,
@@ -314,11 +314,7 @@ fn angle(v: f64, unit: Unit) -> f64 {
 }
 
 /// Which of a group of fields are mapped: all, none, or an error naming the missing ones.
-fn group(
-    cols: &BTreeMap<Field, (ColumnData, Unit)>,
-    fields: &[Field],
-    what: &str,
-) -> std::result::Result<bool, String> {
+fn group(cols: &Columns, fields: &[Field], what: &str) -> std::result::Result<bool, String> {
     let present: Vec<_> = fields.iter().filter(|f| cols.contains_key(f)).collect();
     if present.is_empty() {
         Ok(false)
@@ -423,195 +419,209 @@ pub fn read_trajectory(path: &Path, opts: &CsvOptions) -> Result<Trajectory> {
     build(path, &prep, data, opts)
 }
 
-fn build(
-    path: &Path,
-    prep: &Prepared,
-    data: BTreeMap<Field, (ColumnData, Unit)>,
-    opts: &CsvOptions,
-) -> Result<Trajectory> {
-    let n = prep.lines.len();
-    let loc = |row: usize| Location::line(path, prep.lines[row]);
-    let cfg = |m: String| Error::input_at(Location::file(path), m);
-    let mut notes = Vec::new();
+type Columns = BTreeMap<Field, (ColumnData, Unit)>;
 
-    // Time.
-    let (time_col, time_unit) = data
-        .get(&Field::Time)
-        .ok_or_else(|| cfg("no time column: map the field 'time'".into()))?;
-    let week_i64 = match data.get(&Field::GpsWeek) {
-        Some((ColumnData::I64(v), _)) => Some(v.as_slice()),
-        _ => None,
-    };
-    let mut epochs = Vec::with_capacity(n);
-    for row in 0..n {
-        let r = match (time_col, time_unit) {
-            (ColumnData::Epochs(v), _) => Ok(v[row]),
-            (ColumnData::I64(v), Unit::UnixNanoseconds) => GpsTime::from_unix_ns(v[row]),
-            (ColumnData::F64(v), Unit::GpsSecondsOfWeek) => {
-                let week = match (week_i64, opts.gps_week) {
-                    (Some(w), _) => w[row],
-                    (None, Some(w)) => w,
-                    (None, None) => {
-                        return Err(cfg(
-                            "times are GPS seconds of week but there is no gps_week column: give the week (--gps-week or --gps-date)".into(),
-                        ))
-                    }
-                };
-                GpsTime::from_week_sow(week, v[row])
-            }
-            _ => {
-                return Err(cfg(
-                    "internal: time column type does not match its unit".into()
-                ))
-            }
+/// The columns of a file turned into a trajectory, field group by field group.
+struct Builder<'a> {
+    path: &'a Path,
+    prep: &'a Prepared<'a>,
+    data: &'a Columns,
+    opts: &'a CsvOptions,
+    notes: Vec<String>,
+}
+
+impl<'a> Builder<'a> {
+    fn n(&self) -> usize {
+        self.prep.lines.len()
+    }
+
+    fn cfg(&self, m: String) -> Error {
+        Error::input_at(Location::file(self.path), m)
+    }
+
+    fn group(&self, fields: &[Field], what: &str) -> Result<bool> {
+        group(self.data, fields, what).map_err(|m| self.cfg(m))
+    }
+
+    fn col3(&self, a: Field, b: Field, c: Field) -> Result<[(&'a [f64], Unit); 3]> {
+        let data: &'a Columns = self.data;
+        let get =
+            |f| need(data, f).ok_or_else(|| self.cfg("internal: numeric column expected".into()));
+        Ok([get(a)?, get(b)?, get(c)?])
+    }
+
+    /// The epochs, in GPS time.
+    fn epochs(&mut self) -> Result<Vec<GpsTime>> {
+        let (time_col, time_unit) = self
+            .data
+            .get(&Field::Time)
+            .ok_or_else(|| self.cfg("no time column: map the field 'time'".into()))?;
+        let week_i64 = match self.data.get(&Field::GpsWeek) {
+            Some((ColumnData::I64(v), _)) => Some(v.as_slice()),
+            _ => None,
         };
-        epochs.push(r.map_err(|e| Error::input(loc(row), "time", e.to_string()))?);
+        let n = self.n();
+        let mut epochs = Vec::with_capacity(n);
+        for row in 0..n {
+            let r = match (time_col, time_unit) {
+                (ColumnData::Epochs(v), _) => Ok(v[row]),
+                (ColumnData::I64(v), Unit::UnixNanoseconds) => GpsTime::from_unix_ns(v[row]),
+                (ColumnData::F64(v), Unit::GpsSecondsOfWeek) => {
+                    let week = match (week_i64, self.opts.gps_week) {
+                        (Some(w), _) => w[row],
+                        (None, Some(w)) => w,
+                        (None, None) => {
+                            return Err(self.cfg(
+                                "times are GPS seconds of week but there is no gps_week column: give the week (--gps-week or --gps-date)".into(),
+                            ))
+                        }
+                    };
+                    GpsTime::from_week_sow(week, v[row])
+                }
+                _ => {
+                    return Err(
+                        self.cfg("internal: time column type does not match its unit".into())
+                    )
+                }
+            };
+            let loc = Location::line(self.path, self.prep.lines[row]);
+            epochs.push(r.map_err(|e| Error::input(loc, "time", e.to_string()))?);
+        }
+        match time_unit {
+            Unit::UnixSeconds | Unit::UnixNanoseconds | Unit::UtcIso => self.notes.push(
+                "UTC/Unix times converted to GPS time with the leap-second table".to_string(),
+            ),
+            Unit::GpsSecondsOfWeek if week_i64.is_none() => self.notes.push(format!(
+                "seconds of week placed in GPS week {}",
+                self.opts.gps_week.unwrap_or_default()
+            )),
+            _ => {}
+        }
+        Ok(epochs)
     }
-    match time_unit {
-        Unit::UnixSeconds | Unit::UnixNanoseconds | Unit::UtcIso => notes
-            .push("UTC/Unix times converted to GPS time with the leap-second table".to_string()),
-        Unit::GpsSecondsOfWeek if week_i64.is_none() => notes.push(format!(
-            "seconds of week placed in GPS week {}",
-            opts.gps_week.unwrap_or_default()
-        )),
-        _ => {}
-    }
-    let t_ref = epochs[0];
-    let t_s: Vec<f64> = epochs.iter().map(|t| t.seconds_since(t_ref)).collect();
 
-    // Position.
-    let geo = group(
-        &data,
-        &[Field::Lat, Field::Lon, Field::H],
-        "geodetic position",
-    )
-    .map_err(cfg)?;
-    let ecef = group(
-        &data,
-        &[Field::EcefX, Field::EcefY, Field::EcefZ],
-        "ECEF position",
-    )
-    .map_err(cfg)?;
-    let enu = group(
-        &data,
-        &[Field::E, Field::N, Field::U],
-        "mapping-frame position",
-    )
-    .map_err(cfg)?;
-    if [geo, ecef, enu].iter().filter(|&&b| b).count() != 1 {
-        return Err(cfg(
-            "map exactly one position: lat, lon, h (geodetic) or ecef_x, ecef_y, ecef_z or e, n, u (mapping frame)".into(),
-        ));
-    }
-    let col3 = |a: Field, b: Field, c: Field| -> Option<[(&[f64], Unit); 3]> {
-        Some([need(&data, a)?, need(&data, b)?, need(&data, c)?])
-    };
-    let missing3 = || cfg("internal: numeric column expected".into());
-    let position: Vec<Geodetic> = if geo {
-        let [(lat, ul), (lon, uo), (h, _)] =
-            col3(Field::Lat, Field::Lon, Field::H).ok_or_else(missing3)?;
-        (0..n)
-            .map(|i| Geodetic {
-                lat_rad: angle(lat[i], ul),
-                lon_rad: angle(lon[i], uo),
-                h_m: h[i],
-            })
-            .collect()
-    } else if ecef {
-        let [(x, _), (y, _), (z, _)] =
-            col3(Field::EcefX, Field::EcefY, Field::EcefZ).ok_or_else(missing3)?;
-        notes.push("ECEF positions converted to WGS84 geodetic".into());
-        (0..n)
-            .map(|i| ecef_to_geodetic(&Vector3::new(x[i], y[i], z[i])))
-            .collect()
-    } else {
-        let origin = opts
-            .origin
-            .ok_or_else(|| cfg("positions are mapping-frame e, n, u: give the frame origin (--origin lat_deg,lon_deg,h_m)".into()))?;
-        let frame = MappingFrame::new(origin);
-        let [(e, _), (nn, _), (u, _)] = col3(Field::E, Field::N, Field::U).ok_or_else(missing3)?;
-        notes.push("mapping-frame ENU positions converted to WGS84 geodetic".into());
-        (0..n)
-            .map(|i| frame.map_to_geodetic(&Vector3::new(e[i], nn[i], u[i])))
-            .collect()
-    };
-
-    // Velocity.
-    let has_vd = data.contains_key(&Field::Vd);
-    let has_vu = data.contains_key(&Field::Vu);
-    if has_vd && has_vu {
-        return Err(cfg(
-            "map either vd (NED velocity) or vu (ENU velocity), not both".into(),
-        ));
-    }
-    let (ned, enu_v) = if has_vu {
-        let enu = group(&data, &[Field::Ve, Field::Vn, Field::Vu], "ENU velocity");
-        (false, enu.map_err(cfg)?)
-    } else {
-        let ned = group(&data, &[Field::Vn, Field::Ve, Field::Vd], "NED velocity");
-        (ned.map_err(cfg)?, false)
-    };
-    let ecef_v = group(
-        &data,
-        &[Field::VxEcef, Field::VyEcef, Field::VzEcef],
-        "ECEF velocity",
-    )
-    .map_err(cfg)?;
-    if (ned || enu_v) && ecef_v {
-        return Err(cfg("map one velocity only (NED, ENU or ECEF)".into()));
-    }
-    let velocity: Option<Vec<Vector3<f64>>> = if ned {
-        let [(vn, _), (ve, _), (vd, _)] =
-            col3(Field::Vn, Field::Ve, Field::Vd).ok_or_else(missing3)?;
-        Some((0..n).map(|i| Vector3::new(vn[i], ve[i], vd[i])).collect())
-    } else if enu_v {
-        let [(ve, _), (vn, _), (vu, _)] =
-            col3(Field::Ve, Field::Vn, Field::Vu).ok_or_else(missing3)?;
-        notes.push("ENU velocities converted to NED".into());
-        Some((0..n).map(|i| Vector3::new(vn[i], ve[i], -vu[i])).collect())
-    } else if ecef_v {
-        let [(x, _), (y, _), (z, _)] =
-            col3(Field::VxEcef, Field::VyEcef, Field::VzEcef).ok_or_else(missing3)?;
-        notes.push("ECEF velocities rotated to NED at each sample".into());
-        Some(
-            (0..n)
-                .map(|i| {
-                    ned_from_ecef(position[i].lat_rad, position[i].lon_rad)
-                        * Vector3::new(x[i], y[i], z[i])
-                })
-                .collect(),
-        )
-    } else {
-        if data.contains_key(&Field::Vn) || data.contains_key(&Field::Ve) {
-            return Err(cfg(
-                "velocity is incomplete: map vn, ve and vd (NED) or vu (ENU)".into(),
+    /// Geodetic positions from geodetic, ECEF or mapping-frame columns.
+    fn positions(&mut self) -> Result<Vec<Geodetic>> {
+        let geo = self.group(&[Field::Lat, Field::Lon, Field::H], "geodetic position")?;
+        let ecef = self.group(&[Field::EcefX, Field::EcefY, Field::EcefZ], "ECEF position")?;
+        let enu = self.group(&[Field::E, Field::N, Field::U], "mapping-frame position")?;
+        if [geo, ecef, enu].iter().filter(|&&b| b).count() != 1 {
+            return Err(self.cfg(
+                "map exactly one position: lat, lon, h (geodetic) or ecef_x, ecef_y, ecef_z or e, n, u (mapping frame)".into(),
             ));
         }
-        None
-    };
+        let n = self.n();
+        if geo {
+            let [(lat, ul), (lon, uo), (h, _)] = self.col3(Field::Lat, Field::Lon, Field::H)?;
+            return Ok((0..n)
+                .map(|i| Geodetic {
+                    lat_rad: angle(lat[i], ul),
+                    lon_rad: angle(lon[i], uo),
+                    h_m: h[i],
+                })
+                .collect());
+        }
+        if ecef {
+            let [(x, _), (y, _), (z, _)] = self.col3(Field::EcefX, Field::EcefY, Field::EcefZ)?;
+            self.notes
+                .push("ECEF positions converted to WGS84 geodetic".into());
+            return Ok((0..n)
+                .map(|i| ecef_to_geodetic(&Vector3::new(x[i], y[i], z[i])))
+                .collect());
+        }
+        let origin = self.opts.origin.ok_or_else(|| {
+            self.cfg("positions are mapping-frame e, n, u: give the frame origin (--origin lat_deg,lon_deg,h_m)".into())
+        })?;
+        let frame = MappingFrame::new(origin);
+        let [(e, _), (nn, _), (u, _)] = self.col3(Field::E, Field::N, Field::U)?;
+        self.notes
+            .push("mapping-frame ENU positions converted to WGS84 geodetic".into());
+        Ok((0..n)
+            .map(|i| frame.map_to_geodetic(&Vector3::new(e[i], nn[i], u[i])))
+            .collect())
+    }
 
-    // Attitude.
-    let attitude = if group(
-        &data,
-        &[Field::Heading, Field::Pitch, Field::Roll],
-        "attitude",
-    )
-    .map_err(cfg)?
-    {
-        let [(h, uh), (p, up), (r, ur)] =
-            col3(Field::Heading, Field::Pitch, Field::Roll).ok_or_else(missing3)?;
-        Some(
-            (0..n)
+    /// NED velocities from NED, ENU or ECEF columns, when mapped.
+    fn velocities(&mut self, position: &[Geodetic]) -> Result<Option<Vec<Vector3<f64>>>> {
+        let has = |f| self.data.contains_key(&f);
+        if has(Field::Vd) && has(Field::Vu) {
+            return Err(
+                self.cfg("map either vd (NED velocity) or vu (ENU velocity), not both".into())
+            );
+        }
+        let (ned, enu) = if has(Field::Vu) {
+            (
+                false,
+                self.group(&[Field::Ve, Field::Vn, Field::Vu], "ENU velocity")?,
+            )
+        } else {
+            (
+                self.group(&[Field::Vn, Field::Ve, Field::Vd], "NED velocity")?,
+                false,
+            )
+        };
+        let ecef = self.group(
+            &[Field::VxEcef, Field::VyEcef, Field::VzEcef],
+            "ECEF velocity",
+        )?;
+        if (ned || enu) && ecef {
+            return Err(self.cfg("map one velocity only (NED, ENU or ECEF)".into()));
+        }
+        let n = self.n();
+        if ned {
+            let [(vn, _), (ve, _), (vd, _)] = self.col3(Field::Vn, Field::Ve, Field::Vd)?;
+            return Ok(Some(
+                (0..n).map(|i| Vector3::new(vn[i], ve[i], vd[i])).collect(),
+            ));
+        }
+        if enu {
+            let [(ve, _), (vn, _), (vu, _)] = self.col3(Field::Ve, Field::Vn, Field::Vu)?;
+            self.notes.push("ENU velocities converted to NED".into());
+            return Ok(Some(
+                (0..n).map(|i| Vector3::new(vn[i], ve[i], -vu[i])).collect(),
+            ));
+        }
+        if ecef {
+            let [(x, _), (y, _), (z, _)] =
+                self.col3(Field::VxEcef, Field::VyEcef, Field::VzEcef)?;
+            self.notes
+                .push("ECEF velocities rotated to NED at each sample".into());
+            return Ok(Some(
+                (0..n)
+                    .map(|i| {
+                        ned_from_ecef(position[i].lat_rad, position[i].lon_rad)
+                            * Vector3::new(x[i], y[i], z[i])
+                    })
+                    .collect(),
+            ));
+        }
+        if has(Field::Vn) || has(Field::Ve) {
+            return Err(
+                self.cfg("velocity is incomplete: map vn, ve and vd (NED) or vu (ENU)".into())
+            );
+        }
+        Ok(None)
+    }
+
+    /// Heading, pitch and roll, when mapped.
+    fn attitude(&self) -> Result<Option<Vec<HeadingPitchRoll>>> {
+        if !self.group(&[Field::Heading, Field::Pitch, Field::Roll], "attitude")? {
+            return Ok(None);
+        }
+        let [(h, uh), (p, up), (r, ur)] = self.col3(Field::Heading, Field::Pitch, Field::Roll)?;
+        Ok(Some(
+            (0..self.n())
                 .map(|i| HeadingPitchRoll::new(angle(h[i], uh), angle(p[i], up), angle(r[i], ur)))
-                .collect::<Vec<_>>(),
-        )
-    } else {
-        None
-    };
-    // Gyro rates.
-    let gyro = if group(&data, &[Field::Wx, Field::Wy, Field::Wz], "gyro rates").map_err(cfg)? {
-        let [(x, ux), (y, uy), (z, uz)] =
-            col3(Field::Wx, Field::Wy, Field::Wz).ok_or_else(missing3)?;
+                .collect(),
+        ))
+    }
+
+    /// Gyro rates in rad/s, when mapped.
+    fn gyro(&self) -> Result<Option<Vec<Vector3<f64>>>> {
+        if !self.group(&[Field::Wx, Field::Wy, Field::Wz], "gyro rates")? {
+            return Ok(None);
+        }
+        let [(x, ux), (y, uy), (z, uz)] = self.col3(Field::Wx, Field::Wy, Field::Wz)?;
         let k = |u: Unit| {
             if u == Unit::DegreesPerSecond {
                 std::f64::consts::PI / 180.0
@@ -619,14 +629,29 @@ fn build(
                 1.0
             }
         };
-        Some(
-            (0..n)
+        Ok(Some(
+            (0..self.n())
                 .map(|i| Vector3::new(x[i] * k(ux), y[i] * k(uy), z[i] * k(uz)))
-                .collect::<Vec<_>>(),
-        )
-    } else {
-        None
+                .collect(),
+        ))
+    }
+}
+
+fn build(path: &Path, prep: &Prepared, data: Columns, opts: &CsvOptions) -> Result<Trajectory> {
+    let mut b = Builder {
+        path,
+        prep,
+        data: &data,
+        opts,
+        notes: Vec::new(),
     };
+    let epochs = b.epochs()?;
+    let t_ref = epochs[0];
+    let t_s: Vec<f64> = epochs.iter().map(|t| t.seconds_since(t_ref)).collect();
+    let position = b.positions()?;
+    let velocity = b.velocities(&position)?;
+    let attitude = b.attitude()?;
+    let gyro = b.gyro()?;
     Ok(Trajectory {
         source: path.to_path_buf(),
         locator: SampleLocator::Lines(prep.lines.clone()),
@@ -638,7 +663,7 @@ fn build(
         rates_source: gyro.as_ref().map(|_| Source::Log),
         attitude,
         gyro_radps: gyro,
-        notes,
+        notes: b.notes,
     })
 }
 

@@ -1,6 +1,6 @@
 //! Exposure events: which image was taken when (its *recorded* time tag).
 //!
-//! Formats (`../shared/data/FORMATS.md` §2), detected from the content or given:
+//! Formats (docs/FORMATS.md §2), detected from the content or given:
 //! - **CSV** with a header: an id column (`image_id`, `event_id` or `id`) and a time column
 //!   whose name says its scale — `t_gps_s`; `gps_week` + `gps_sow_s`; `gps_sow_s` alone
 //!   (week resolved against the trajectory); `t_utc` (ISO-8601); `t_unix_s`; `t_unix_ns` —
@@ -54,7 +54,7 @@ impl ExposureEvent {
 }
 
 /// Event file formats.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum EventFormat {
     Auto,
     Csv,
@@ -63,7 +63,7 @@ pub enum EventFormat {
 }
 
 /// Time scale of a plain trigger log (one time per line).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum TimeScale {
     Gps,
     GpsSow,
@@ -378,4 +378,42 @@ pub fn read_events(
         }
     }
     Ok(events)
+}
+
+/// Where exposure events come from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum EventsInput {
+    /// An events file in one of the formats above.
+    File {
+        format: EventFormat,
+        /// Time scale of a plain trigger log.
+        scale: Option<TimeScale>,
+    },
+    /// A topic of an MCAP log (TimeReference, or the stamps of any header-carrying message).
+    McapTopic {
+        topic: String,
+        stamp: crate::io::mcap_read::Stamp,
+        strict: bool,
+    },
+}
+
+impl Default for EventsInput {
+    fn default() -> Self {
+        EventsInput::File {
+            format: EventFormat::Auto,
+            scale: None,
+        }
+    }
+}
+
+/// Reads the exposure events of `path` as `input` says (file formats or an MCAP topic).
+pub fn read_exposure_events(path: &Path, input: &EventsInput) -> Result<Vec<ExposureEvent>> {
+    match input {
+        EventsInput::File { format, scale } => read_events(path, *format, *scale),
+        EventsInput::McapTopic {
+            topic,
+            stamp,
+            strict,
+        } => crate::io::mcap_read::read_events(path, topic, *stamp, *strict).map(|(e, _)| e),
+    }
 }

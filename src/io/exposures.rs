@@ -22,9 +22,9 @@ use super::atomic::write_atomic;
 use super::text::{data_lines, split_fields, Delimiter};
 use crate::error::{Error, Location, Result};
 use crate::frames::{Geodetic, GpsTime, HeadingPitchRoll, MappingFrame};
-use crate::ingest::Ingested;
+use crate::trajectory::Source;
 use nalgebra::{Matrix3, Vector3};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// The column names, in order.
 pub const COLUMNS: [&str; 33] = [
@@ -63,10 +63,43 @@ pub const COLUMNS: [&str; 33] = [
     "rdot_22_per_s",
 ];
 
-/// Writes the exposure table atomically.
-pub fn write(path: &Path, ing: &Ingested, command: &str) -> Result<()> {
+/// One row of an exposure table: the INS/GPS state at an exposure's recorded epoch.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExposureRecord {
+    pub image_id: String,
+    pub epoch: GpsTime,
+    pub position: Geodetic,
+    pub position_map_m: Vector3<f64>,
+    pub velocity_map_mps: Vector3<f64>,
+    /// INS attitude χ of R_b'^l', when the log has attitude.
+    pub attitude: Option<HeadingPitchRoll>,
+    /// Gyro rates ω_ib'^b' (rad/s).
+    pub gyro_radps: Option<Vector3<f64>>,
+    pub velocity_source: Source,
+    pub rates_source: Option<Source>,
+    /// ω_il'^l' (NED, rad/s).
+    pub nav_rate_radps: Vector3<f64>,
+    /// Ṙ_b'^l' (1/s).
+    pub nav_from_body_rate: Option<Matrix3<f64>>,
+    /// 1-based line in the table (0 for rows not read from a file).
+    pub line: usize,
+}
+
+/// An exposure table: the mapping frame, where the states came from, and the rows.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExposureTable {
+    pub frame: MappingFrame,
+    /// The trajectory log the states were interpolated from.
+    pub trajectory_source: PathBuf,
+    /// The trajectory reader's notes (conversions done at the border).
+    pub notes: Vec<String>,
+    pub rows: Vec<ExposureRecord>,
+}
+
+/// Writes the exposure table atomically; `command` is named in its first line.
+pub fn write(path: &Path, table: &ExposureTable, command: &str) -> Result<()> {
     write_atomic(path, |w| {
-        let o = ing.frame.origin;
+        let o = table.frame.origin;
         writeln!(w, "# syncal exposure table v1 ({command})")?;
         writeln!(
             w,
@@ -75,8 +108,8 @@ pub fn write(path: &Path, ing: &Ingested, command: &str) -> Result<()> {
             o.lon_rad.to_degrees(),
             o.h_m
         )?;
-        writeln!(w, "# trajectory: {}", ing.trajectory_source.display())?;
-        for n in &ing.trajectory_notes {
+        writeln!(w, "# trajectory: {}", table.trajectory_source.display())?;
+        for n in &table.notes {
             writeln!(w, "# note: {n}")?;
         }
         writeln!(
@@ -84,84 +117,72 @@ pub fn write(path: &Path, ing: &Ingested, command: &str) -> Result<()> {
             "# frames: e/n/u and ve/vn/vu in the mapping frame (ENU at the origin); heading/pitch/roll of R_b'^l' (NED at the vehicle); w* gyro rates in b' (FRD); wil = omega_il'^l' (NED); rdot = dR_b'^l'/dt row-major"
         )?;
         writeln!(w, "{}", COLUMNS.join(","))?;
-        for r in &ing.rows {
-            let s = &r.state;
-            let p = &s.position;
-            write!(
-                w,
-                "{},{},{},{:.9},{:.12},{:.12},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6}",
-                r.image_id,
-                r.epoch.to_gps_seconds_string(),
-                r.epoch.week(),
-                r.epoch.seconds_of_week(),
-                p.lat_rad.to_degrees(),
-                p.lon_rad.to_degrees(),
-                p.h_m,
-                r.position_map_m[0],
-                r.position_map_m[1],
-                r.position_map_m[2],
-                r.velocity_map_mps[0],
-                r.velocity_map_mps[1],
-                r.velocity_map_mps[2],
-            )?;
-            match s.attitude() {
-                Some(a) => write!(
-                    w,
-                    ",{:.9},{:.9},{:.9}",
-                    a.heading_rad.to_degrees(),
-                    a.pitch_rad.to_degrees(),
-                    a.roll_rad.to_degrees()
-                )?,
-                None => write!(w, ",,,")?,
-            }
-            match &s.gyro_radps {
-                Some(g) => write!(w, ",{:.12e},{:.12e},{:.12e}", g[0], g[1], g[2])?,
-                None => write!(w, ",,,")?,
-            }
-            write!(
-                w,
-                ",{},{}",
-                r.velocity_source.as_str(),
-                r.rates_source.map_or("", |s| s.as_str())
-            )?;
-            let wil = s.nav_rate_radps;
-            write!(w, ",{:.12e},{:.12e},{:.12e}", wil[0], wil[1], wil[2])?;
-            match &s.nav_from_body_rate {
-                Some(m) => {
-                    for i in 0..3 {
-                        for j in 0..3 {
-                            write!(w, ",{:.12e}", m[(i, j)])?;
-                        }
-                    }
-                }
-                None => write!(w, ",,,,,,,,,")?,
-            }
-            writeln!(w)?;
+        for r in &table.rows {
+            write_row(w, r)?;
         }
         Ok(())
     })
 }
 
-/// One row of an exposure table as read back.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ExposureRecord {
-    pub image_id: String,
-    pub epoch: GpsTime,
-    pub position: Geodetic,
-    pub position_map_m: Vector3<f64>,
-    pub velocity_map_mps: Vector3<f64>,
-    pub attitude: Option<HeadingPitchRoll>,
-    pub gyro_radps: Option<Vector3<f64>>,
-    pub velocity_source: String,
-    pub nav_rate_radps: Vector3<f64>,
-    pub nav_from_body_rate: Option<Matrix3<f64>>,
-    pub line: usize,
+fn write_row(w: &mut dyn std::io::Write, r: &ExposureRecord) -> std::io::Result<()> {
+    let p = &r.position;
+    write!(
+        w,
+        "{},{},{},{:.9},{:.12},{:.12},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6}",
+        r.image_id,
+        r.epoch.to_gps_seconds_string(),
+        r.epoch.week(),
+        r.epoch.seconds_of_week(),
+        p.lat_rad.to_degrees(),
+        p.lon_rad.to_degrees(),
+        p.h_m,
+        r.position_map_m[0],
+        r.position_map_m[1],
+        r.position_map_m[2],
+        r.velocity_map_mps[0],
+        r.velocity_map_mps[1],
+        r.velocity_map_mps[2],
+    )?;
+    match r.attitude {
+        Some(a) => write!(
+            w,
+            ",{:.9},{:.9},{:.9}",
+            a.heading_rad.to_degrees(),
+            a.pitch_rad.to_degrees(),
+            a.roll_rad.to_degrees()
+        )?,
+        None => write!(w, ",,,")?,
+    }
+    match &r.gyro_radps {
+        Some(g) => write!(w, ",{:.12e},{:.12e},{:.12e}", g[0], g[1], g[2])?,
+        None => write!(w, ",,,")?,
+    }
+    write!(
+        w,
+        ",{},{}",
+        r.velocity_source.as_str(),
+        r.rates_source.map_or("", |s| s.as_str())
+    )?;
+    let wil = r.nav_rate_radps;
+    write!(w, ",{:.12e},{:.12e},{:.12e}", wil[0], wil[1], wil[2])?;
+    match &r.nav_from_body_rate {
+        Some(m) => {
+            for i in 0..3 {
+                for j in 0..3 {
+                    write!(w, ",{:.12e}", m[(i, j)])?;
+                }
+            }
+        }
+        None => write!(w, ",,,,,,,,,")?,
+    }
+    writeln!(w)
 }
 
-/// Reads an exposure table: the origin from its comment line, and the rows.
-pub fn read(path: &Path) -> Result<(MappingFrame, Vec<ExposureRecord>)> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+/// The origin, trajectory and notes of the table's `#` comment lines.
+fn read_header(path: &Path, text: &str) -> Result<(MappingFrame, PathBuf, Vec<String>)> {
     let mut origin = None;
+    let mut source = PathBuf::new();
+    let mut notes = Vec::new();
     for (i, line) in text.lines().enumerate() {
         if let Some(rest) = line.strip_prefix("# origin_lat_deg=") {
             let vals: Vec<f64> = rest
@@ -172,14 +193,25 @@ pub fn read(path: &Path) -> Result<(MappingFrame, Vec<ExposureRecord>)> {
                 .map_err(|_| {
                     Error::input(Location::line(path, i + 1), "origin", "not three numbers")
                 })?;
-            if vals.len() != 3 {
+            let [lat, lon, h] = vals[..] else {
                 return Err(Error::input(
                     Location::line(path, i + 1),
                     "origin",
                     "expected lat, lon, h",
                 ));
+            };
+            if !(lat.abs() <= 90.0 && lon.abs() <= 360.0 && h.is_finite()) {
+                return Err(Error::input(
+                    Location::line(path, i + 1),
+                    "origin",
+                    format!("({lat}, {lon}, {h}) is not a geodetic position"),
+                ));
             }
-            origin = Some(Geodetic::from_deg(vals[0], vals[1], vals[2]));
+            origin = Some(Geodetic::from_deg(lat, lon, h));
+        } else if let Some(rest) = line.strip_prefix("# trajectory: ") {
+            source = PathBuf::from(rest.trim_end_matches('\r'));
+        } else if let Some(rest) = line.strip_prefix("# note: ") {
+            notes.push(rest.trim_end_matches('\r').to_string());
         }
     }
     let origin = origin.ok_or_else(|| {
@@ -188,6 +220,111 @@ pub fn read(path: &Path) -> Result<(MappingFrame, Vec<ExposureRecord>)> {
             "no '# origin_lat_deg=…, origin_lon_deg=…, origin_h_m=…' line",
         )
     })?;
+    Ok((MappingFrame::new(origin), source, notes))
+}
+
+/// An exact GPS epoch from the decimal text of `t_gps_s`.
+fn parse_epoch(path: &Path, line: usize, t: &str) -> Result<GpsTime> {
+    GpsTime::parse_gps_seconds(t).map_err(|_| {
+        Error::input(
+            Location::line(path, line),
+            "t_gps_s",
+            format!("'{t}' is not a time"),
+        )
+    })
+}
+
+/// One data row (fields in the order of [`COLUMNS`] through `cols`).
+fn read_row(path: &Path, n: usize, f: &[&str], cols: &[usize]) -> Result<ExposureRecord> {
+    let get = |k: usize| f.get(cols[k]).copied().unwrap_or("");
+    let num = |k: usize| -> Result<f64> {
+        let v = get(k).parse::<f64>().map_err(|_| {
+            Error::input(
+                Location::line(path, n),
+                COLUMNS[k],
+                format!("'{}' is not a number", get(k)),
+            )
+        })?;
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(Error::input(
+                Location::line(path, n),
+                COLUMNS[k],
+                "not finite",
+            ))
+        }
+    };
+    let opt = |k: usize| -> Result<Option<f64>> {
+        if get(k).is_empty() {
+            Ok(None)
+        } else {
+            num(k).map(Some)
+        }
+    };
+    let source = |k: usize| -> Result<Option<Source>> {
+        match get(k) {
+            "" => Ok(None),
+            s => Source::parse(s).map(Some).ok_or_else(|| {
+                Error::input(
+                    Location::line(path, n),
+                    COLUMNS[k],
+                    format!("unknown source '{s}' (log, stencil-log, stencil-exposures)"),
+                )
+            }),
+        }
+    };
+    let epoch = parse_epoch(path, n, get(1))?;
+    let attitude = match (opt(13)?, opt(14)?, opt(15)?) {
+        (Some(h), Some(p), Some(r)) => Some(HeadingPitchRoll::new(
+            h.to_radians(),
+            p.to_radians(),
+            r.to_radians(),
+        )),
+        _ => None,
+    };
+    let gyro_radps = match (opt(16)?, opt(17)?, opt(18)?) {
+        (Some(x), Some(y), Some(z)) => Some(Vector3::new(x, y, z)),
+        _ => None,
+    };
+    let mut rdot = Matrix3::zeros();
+    let mut has_rdot = true;
+    for k in 0..9 {
+        match opt(24 + k)? {
+            Some(v) => rdot[(k / 3, k % 3)] = v,
+            None => has_rdot = false,
+        }
+    }
+    let (lat, lon, h) = (num(4)?, num(5)?, num(6)?);
+    if lat.abs() > 90.0 {
+        return Err(Error::input(
+            Location::line(path, n),
+            "lat_deg",
+            format!("{lat} is not a latitude"),
+        ));
+    }
+    Ok(ExposureRecord {
+        image_id: get(0).to_string(),
+        epoch,
+        position: Geodetic::from_deg(lat, lon, h),
+        position_map_m: Vector3::new(num(7)?, num(8)?, num(9)?),
+        velocity_map_mps: Vector3::new(num(10)?, num(11)?, num(12)?),
+        attitude,
+        gyro_radps,
+        velocity_source: source(19)?.ok_or_else(|| {
+            Error::input(Location::line(path, n), "velocity_source", "missing value")
+        })?,
+        rates_source: source(20)?,
+        nav_rate_radps: Vector3::new(num(21)?, num(22)?, num(23)?),
+        nav_from_body_rate: has_rdot.then_some(rdot),
+        line: n,
+    })
+}
+
+/// Reads an exposure table: the origin and provenance from its comment lines, and the rows.
+pub fn read(path: &Path) -> Result<ExposureTable> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let (frame, trajectory_source, notes) = read_header(path, &text)?;
     let mut lines = data_lines(&text, Some("#"));
     let (hl, header) = lines
         .next()
@@ -203,78 +340,13 @@ pub fn read(path: &Path) -> Result<(MappingFrame, Vec<ExposureRecord>)> {
         })
     };
     let cols: Vec<usize> = COLUMNS.iter().map(|c| idx(c)).collect::<Result<_>>()?;
-    let mut rows = Vec::new();
-    for (n, line) in lines {
-        let f = split_fields(line, Delimiter::Byte(b','));
-        let get = |k: usize| f.get(cols[k]).copied().unwrap_or("");
-        let num = |k: usize| -> Result<f64> {
-            get(k).parse::<f64>().map_err(|_| {
-                Error::input(
-                    Location::line(path, n),
-                    COLUMNS[k],
-                    format!("'{}' is not a number", get(k)),
-                )
-            })
-        };
-        let opt = |k: usize| -> Result<Option<f64>> {
-            if get(k).is_empty() {
-                Ok(None)
-            } else {
-                num(k).map(Some)
-            }
-        };
-        let t = get(1);
-        let (whole, frac) = t.split_once('.').unwrap_or((t, "0"));
-        let whole: i64 = whole.parse().map_err(|_| {
-            Error::input(
-                Location::line(path, n),
-                "t_gps_s",
-                format!("'{t}' is not a time"),
-            )
-        })?;
-        let frac_ns: i64 = format!("{:0<9}", &frac[..frac.len().min(9)])
-            .parse()
-            .map_err(|_| {
-                Error::input(
-                    Location::line(path, n),
-                    "t_gps_s",
-                    format!("'{t}' is not a time"),
-                )
-            })?;
-        let epoch = GpsTime::from_ns(whole * 1_000_000_000 + frac_ns);
-        let att = match (opt(13)?, opt(14)?, opt(15)?) {
-            (Some(h), Some(p), Some(r)) => Some(HeadingPitchRoll::new(
-                h.to_radians(),
-                p.to_radians(),
-                r.to_radians(),
-            )),
-            _ => None,
-        };
-        let gyro = match (opt(16)?, opt(17)?, opt(18)?) {
-            (Some(x), Some(y), Some(z)) => Some(Vector3::new(x, y, z)),
-            _ => None,
-        };
-        let mut rdot = Matrix3::zeros();
-        let mut has_rdot = true;
-        for k in 0..9 {
-            match opt(24 + k)? {
-                Some(v) => rdot[(k / 3, k % 3)] = v,
-                None => has_rdot = false,
-            }
-        }
-        rows.push(ExposureRecord {
-            image_id: get(0).to_string(),
-            epoch,
-            position: Geodetic::from_deg(num(4)?, num(5)?, num(6)?),
-            position_map_m: Vector3::new(num(7)?, num(8)?, num(9)?),
-            velocity_map_mps: Vector3::new(num(10)?, num(11)?, num(12)?),
-            attitude: att,
-            gyro_radps: gyro,
-            velocity_source: get(19).to_string(),
-            nav_rate_radps: Vector3::new(num(21)?, num(22)?, num(23)?),
-            nav_from_body_rate: has_rdot.then_some(rdot),
-            line: n,
-        });
-    }
-    Ok((MappingFrame::new(origin), rows))
+    let rows = lines
+        .map(|(n, line)| read_row(path, n, &split_fields(line, Delimiter::Byte(b',')), &cols))
+        .collect::<Result<_>>()?;
+    Ok(ExposureTable {
+        frame,
+        trajectory_source,
+        notes,
+        rows,
+    })
 }

@@ -291,7 +291,7 @@ mod tests {
         c.u16(1);
         c.f64(42.375812);
         let b = c.into_bytes();
-        // FORMATS.md §5.2: the husky NavSatFix: frame_id at P12, status P17, service P18, latitude P24.
+        // docs/FORMATS.md §5.1: the husky NavSatFix: frame_id at P12, status P17, service P18, latitude P24.
         assert_eq!(&b[..4], &[0, 1, 0, 0]);
         assert_eq!(&b[4 + 8..4 + 12], &5u32.to_le_bytes());
         assert_eq!(&b[4 + 12..4 + 17], b"/gps\0");

@@ -1,6 +1,7 @@
 //! I/O at the borders: readers convert to the project's conventions, writers are atomic.
 
 pub mod atomic;
+pub mod block_tables;
 pub mod columns;
 pub mod csv_trajectory;
 pub mod events;
@@ -10,3 +11,4 @@ pub mod mcap_write;
 pub mod project;
 pub mod sbet;
 pub mod text;
+pub mod trajectory;

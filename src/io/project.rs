@@ -13,6 +13,9 @@
 //! points = "points.csv"         # point_id, kind, e_m, n_m, u_m, sigma_e_m, sigma_n_m, sigma_u_m
 //! exposures = "exposures.csv"   # written by `syncal ingest`
 //! # eo_observations = "eo_obs.csv"  # optional: EO of an external AT with σ's
+//! # trajectory = "trajectory.csv"   # optional: the full log (exact time offset, report)
+//! # trajectory_gps_week = 2150       # the week of an SBET log's seconds of week
+//! # trajectory_max_gap_s = 1.0       # longer sample intervals are gaps
 //!
 //! [[cameras]]
 //! id = "cam1"
@@ -94,6 +97,12 @@ pub struct FilesSection {
     /// GPS week of an SBET trajectory's seconds of week.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub trajectory_gps_week: Option<i64>,
+    /// A sample interval of the trajectory longer than this is a gap (s; default 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trajectory_max_gap_s: Option<f64>,
+    /// Largest plausible speed of the trajectory (m/s; default 400).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trajectory_max_speed_mps: Option<f64>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -299,9 +308,79 @@ impl Project {
         Ok(p)
     }
 
+    /// The validation limits of the project's full trajectory log.
+    pub fn trajectory_limits(&self) -> crate::trajectory::validate::Limits {
+        let d = crate::trajectory::validate::Limits::default();
+        crate::trajectory::validate::Limits {
+            max_gap_s: self.files.trajectory_max_gap_s.unwrap_or(d.max_gap_s),
+            max_speed_mps: self
+                .files
+                .trajectory_max_speed_mps
+                .unwrap_or(d.max_speed_mps),
+        }
+    }
+
     /// The TOML text of the project.
     pub fn to_toml(&self) -> Result<String> {
         toml::to_string_pretty(self)
             .map_err(|e| Error::Config(format!("cannot write the project file: {e}")))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MINIMAL: &str = r#"
+[block]
+name = "b"
+origin_lat_deg = 45.0
+origin_lon_deg = 9.0
+origin_h_m = 100.0
+[files]
+images = "images.csv"
+exposures = "exposures.csv"
+[[cameras]]
+id = "cam1"
+c_mm = 150.0
+format_x_mm = 230.0
+format_y_mm = 230.0
+pixel_mm = 0.012
+[adjustment]
+control = "spatio-temporal-absolute"
+shift = "block"
+map_from_nav = "MAP"
+time_offset = "first-order"
+[sigmas]
+image_mm = [0.005, 0.005]
+position_m = [0.05, 0.05, 0.07]
+attitude_mdeg = [8.0, 5.0, 5.0]
+velocity_mps = [0.005, 0.005, 0.005]
+"#;
+
+    fn parse(map_from_nav: &str) -> std::result::Result<Project, toml::de::Error> {
+        toml::from_str(&MINIMAL.replace("MAP", map_from_nav))
+    }
+
+    #[test]
+    fn setting_values_are_kebab_case_as_documented() {
+        use crate::frames::MapFromNavForm;
+        let p = parse("paper-constant").unwrap();
+        assert_eq!(p.adjustment.map_from_nav, MapFromNavForm::PaperConstant);
+        assert_eq!(p.adjustment.control, ControlModel::SpatioTemporalAbsolute);
+        assert_eq!(p.adjustment.time_offset, TimeOffsetModel::FirstOrder);
+        // Projects written by earlier releases still read.
+        assert_eq!(
+            parse("paper_constant").unwrap().adjustment.map_from_nav,
+            MapFromNavForm::PaperConstant
+        );
+        assert!(parse("paperconstant").is_err());
+        // Written back kebab-case.
+        let text = p.to_toml().unwrap();
+        assert!(text.contains("map_from_nav = \"paper-constant\""), "{text}");
+        assert!(
+            text.contains("control = \"spatio-temporal-absolute\""),
+            "{text}"
+        );
     }
 }

@@ -1,6 +1,6 @@
 //! Applanix SBET (Smoothed Best Estimate of Trajectory) reader and writer.
 //!
-//! Layout (`../shared/data/FORMATS.md` §1): a headerless array of 136-byte records of
+//! Layout (docs/FORMATS.md §1.1): a headerless array of 136-byte records of
 //! 17 little-endian f64: time (GPS seconds of week), latitude, longitude (rad), height
 //! (m), x, y, z velocity (m/s, wander-azimuth frame, z up), roll, pitch, platform
 //! heading, wander angle α (rad), body accelerations (m/s²), body angular rates (rad/s).

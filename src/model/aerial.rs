@@ -1,4 +1,4 @@
-//! Aerial control models (paper section 2.3), in the conventions of CONVENTIONS.md.
+//! Aerial control models (paper section 2.3), in the conventions of docs/CONVENTIONS.md (§5).
 //!
 //! Parameter blocks: EO `[X, Y, Z, ω, φ, κ]` (m, rad), GPS shift S^l `[3]` (m), lever arm
 //! A^c `[3]` (m), boresight Υ `[3]` (rad), time offset Δt `[1]` (s), and, for the
@@ -21,7 +21,7 @@
 //! ∂M/∂Δt = −Ṙ.
 
 use super::rotation_derivatives::opk_with_derivatives;
-use crate::adjust::Model;
+use crate::adjust::{split_jacobians, Model};
 use crate::frames::rotation::{body_frd_from_body_flu, wrap_pi};
 use nalgebra::{Matrix3, Vector3};
 
@@ -55,16 +55,33 @@ pub struct PositionControl {
     pub drift_tau_s: Option<f64>,
 }
 
+impl PositionControl {
+    /// Whether the parameters include the drift block (after EO, shift, lever arm).
+    fn has_drift(&self) -> bool {
+        self.drift_tau_s.is_some()
+    }
+}
+
 impl Model for PositionControl {
     fn residual_count(&self) -> usize {
         3
+    }
+    fn parameter_sizes(&self) -> Vec<usize> {
+        let mut sizes = vec![6, 3, 3];
+        if self.has_drift() {
+            sizes.push(3);
+        }
+        if self.temporal {
+            sizes.extend([3, 1]);
+        }
+        sizes
     }
     fn evaluate(&self, p: &[&[f64]], r: &mut [f64], jac: Option<&mut [f64]>) {
         let (eo, s, a) = (p[0], p[1], p[2]);
         let (rot, drot) = opk_with_derivatives(eo[3], eo[4], eo[5]);
         let an = Vector3::new(a[0], a[1], a[2] + self.nodal_m);
         let ra = rot * an;
-        let k0 = if self.drift_tau_s.is_some() { 4 } else { 3 };
+        let k0 = if self.has_drift() { 4 } else { 3 };
         let tau = self.drift_tau_s.unwrap_or(0.0);
         let (v, dt) = if self.temporal {
             (Some(p[k0]), p[k0 + 1][0])
@@ -72,28 +89,22 @@ impl Model for PositionControl {
             (None, 0.0)
         };
         for i in 0..3 {
-            let drift = if self.drift_tau_s.is_some() {
-                p[3][i] * tau
-            } else {
-                0.0
-            };
+            let drift = if self.has_drift() { p[3][i] * tau } else { 0.0 };
             r[i] = eo[i] + ra[i] + s[i] + drift - self.observed_m[i] - v.map_or(0.0, |v| v[i] * dt);
         }
         let Some(j) = jac else { return };
-        // Blocks: EO 3×6, S 3×3, A 3×3, [D 3×3], [V 3×3, Δt 3×1].
         j.fill(0.0);
-        let (je, rest) = j.split_at_mut(18);
-        let (js, rest) = rest.split_at_mut(9);
-        let (ja, rest) = rest.split_at_mut(9);
-        let rest = if self.drift_tau_s.is_some() {
-            let (jd, rest) = rest.split_at_mut(9);
-            for i in 0..3 {
-                jd[i * 3 + i] = tau;
-            }
-            rest
-        } else {
-            rest
+        let mut blocks = split_jacobians(j, 3, &self.parameter_sizes()).into_iter();
+        let (Some(je), Some(js), Some(ja)) = (blocks.next(), blocks.next(), blocks.next()) else {
+            return;
         };
+        if self.has_drift() {
+            if let Some(jd) = blocks.next() {
+                for i in 0..3 {
+                    jd[i * 3 + i] = tau;
+                }
+            }
+        }
         let dk: [Vector3<f64>; 3] = std::array::from_fn(|k| drot[k] * an);
         for i in 0..3 {
             je[i * 6 + i] = 1.0;
@@ -105,8 +116,7 @@ impl Model for PositionControl {
                 ja[i * 3 + k] = rot[(i, k)];
             }
         }
-        if let Some(v) = v {
-            let (jv, jt) = rest.split_at_mut(9);
+        if let (Some(v), Some(jv), Some(jt)) = (v, blocks.next(), blocks.next()) {
             for i in 0..3 {
                 jv[i * 3 + i] = -dt;
                 jt[i] = -v[i];
@@ -140,6 +150,9 @@ impl Model for VelocityObservation {
     fn residual_count(&self) -> usize {
         3
     }
+    fn parameter_sizes(&self) -> Vec<usize> {
+        vec![3]
+    }
     fn evaluate(&self, p: &[&[f64]], r: &mut [f64], jac: Option<&mut [f64]>) {
         observed_directly(p[0], &self.observed_mps, r, jac);
     }
@@ -161,41 +174,53 @@ impl Model for AttitudeControl {
     fn residual_count(&self) -> usize {
         3
     }
+    fn parameter_sizes(&self) -> Vec<usize> {
+        if self.attitude_rate.is_some() {
+            vec![6, 3, 1]
+        } else {
+            vec![6, 3]
+        }
+    }
     fn evaluate(&self, p: &[&[f64]], r: &mut [f64], jac: Option<&mut [f64]>) {
         let (eo, b) = (p[0], p[1]);
-        let (rc, drc) = opk_with_derivatives(eo[3], eo[4], eo[5]);
-        let (rb, drb) = opk_with_derivatives(b[0], b[1], b[2]);
-        let lt = self.map_from_nav.transpose();
-        let bb = body_frd_from_body_flu().transpose();
+        let (map_from_camera, d_map_from_camera) = opk_with_derivatives(eo[3], eo[4], eo[5]);
+        let (body_from_camera, d_body_from_camera) = opk_with_derivatives(b[0], b[1], b[2]);
+        let camera_from_body = body_from_camera.transpose();
+        let nav_from_map = self.map_from_nav.transpose();
+        let flu_from_frd = body_frd_from_body_flu().transpose();
         let dt = if self.attitude_rate.is_some() {
             p[2][0]
         } else {
             0.0
         };
         let rdot = self.attitude_rate.unwrap_or_else(Matrix3::zeros);
-        let m = lt * rc * rb.transpose() * bb - rdot * dt;
+        // M = R_l^l' R_c^l R_b^c R_b'^b − Ṙ Δt, the implied R_b'^l' at the recorded epoch.
+        let m = nav_from_map * map_from_camera * camera_from_body * flu_from_frd - rdot * dt;
         let (hpr, d) = hpr_and_derivative(&m);
         for i in 0..3 {
             r[i] = wrap_pi(hpr[i] - self.observed_rad[i]);
         }
         let Some(j) = jac else { return };
-        // Blocks: EO 3×6, boresight 3×3, [Δt 3×1].
         j.fill(0.0);
+        let mut blocks = split_jacobians(j, 3, &self.parameter_sizes()).into_iter();
+        let (Some(je), Some(jb)) = (blocks.next(), blocks.next()) else {
+            return;
+        };
         for k in 0..3 {
-            let dm = lt * drc[k] * rb.transpose() * bb;
+            let dm = nav_from_map * d_map_from_camera[k] * camera_from_body * flu_from_frd;
             let dv = d(&dm);
             for i in 0..3 {
-                j[i * 6 + 3 + k] = dv[i];
+                je[i * 6 + 3 + k] = dv[i];
             }
-            let dm = lt * rc * drb[k].transpose() * bb;
+            let dm =
+                nav_from_map * map_from_camera * d_body_from_camera[k].transpose() * flu_from_frd;
             let dv = d(&dm);
             for i in 0..3 {
-                j[18 + i * 3 + k] = dv[i];
+                jb[i * 3 + k] = dv[i];
             }
         }
-        if self.attitude_rate.is_some() {
-            let dv = d(&(-rdot));
-            j[27..30].copy_from_slice(&dv);
+        if let Some(jt) = blocks.next() {
+            jt.copy_from_slice(&d(&(-rdot)));
         }
     }
 }
@@ -218,6 +243,13 @@ impl Model for RelativePositionControl {
     fn residual_count(&self) -> usize {
         3
     }
+    fn parameter_sizes(&self) -> Vec<usize> {
+        if self.temporal {
+            vec![6, 6, 3, 3, 1]
+        } else {
+            vec![6, 6, 3]
+        }
+    }
     fn evaluate(&self, p: &[&[f64]], r: &mut [f64], jac: Option<&mut [f64]>) {
         let (e1, e2, a) = (p[0], p[1], p[2]);
         let (r1, d1) = opk_with_derivatives(e1[3], e1[4], e1[5]);
@@ -234,11 +266,11 @@ impl Model for RelativePositionControl {
             r[i] = e1[i] - e2[i] + diff[i] - vt - (self.x1_m[i] - self.x2_m[i]);
         }
         let Some(j) = jac else { return };
-        // Blocks: EO1 3×6, EO2 3×6, A 3×3, [V2 3×3, Δt 3×1].
         j.fill(0.0);
-        let (j1, rest) = j.split_at_mut(18);
-        let (j2, rest) = rest.split_at_mut(18);
-        let (ja, rest) = rest.split_at_mut(9);
+        let mut blocks = split_jacobians(j, 3, &self.parameter_sizes()).into_iter();
+        let (Some(j1), Some(j2), Some(ja)) = (blocks.next(), blocks.next(), blocks.next()) else {
+            return;
+        };
         for i in 0..3 {
             j1[i * 6 + i] = 1.0;
             j2[i * 6 + i] = -1.0;
@@ -248,8 +280,7 @@ impl Model for RelativePositionControl {
                 ja[i * 3 + k] = r1[(i, k)] - r2[(i, k)];
             }
         }
-        if let Some(v) = v2 {
-            let (jv, jt) = rest.split_at_mut(9);
+        if let (Some(v), Some(jv), Some(jt)) = (v2, blocks.next(), blocks.next()) {
             for i in 0..3 {
                 jv[i * 3 + i] = dt;
                 jt[i] = -(self.v1_mps[i] - v[i]);
@@ -277,33 +308,61 @@ impl Model for RelativeAttitudeControl {
     fn residual_count(&self) -> usize {
         3
     }
+    fn parameter_sizes(&self) -> Vec<usize> {
+        if self.rates.is_some() {
+            vec![6, 6, 1]
+        } else {
+            vec![6, 6]
+        }
+    }
     fn evaluate(&self, p: &[&[f64]], r: &mut [f64], jac: Option<&mut [f64]>) {
         let (e1, e2) = (p[0], p[1]);
-        let (r1, d1) = opk_with_derivatives(e1[3], e1[4], e1[5]);
-        let (r2, d2) = opk_with_derivatives(e2[3], e2[4], e2[5]);
+        let (map_from_camera1, d_map_from_camera1) = opk_with_derivatives(e1[3], e1[4], e1[5]);
+        let (map_from_camera2, d_map_from_camera2) = opk_with_derivatives(e2[3], e2[4], e2[5]);
         let dt = if self.rates.is_some() { p[2][0] } else { 0.0 };
-        let (n1dot, n2dot) = self.rates.unwrap_or((Matrix3::zeros(), Matrix3::zeros()));
-        let n1 = self.nav_from_body1 + n1dot * dt;
-        let l2t = self.map_from_nav2.transpose();
-        let l1 = self.map_from_nav1;
-        let m = l2t * r2 * r1.transpose() * l1 * n1 - n2dot * dt;
+        let (rate1, rate2) = self.rates.unwrap_or((Matrix3::zeros(), Matrix3::zeros()));
+        let nav_from_body1 = self.nav_from_body1 + rate1 * dt;
+        let nav2_from_map = self.map_from_nav2.transpose();
+        let map_from_nav1 = self.map_from_nav1;
+        let m = nav2_from_map
+            * map_from_camera2
+            * map_from_camera1.transpose()
+            * map_from_nav1
+            * nav_from_body1
+            - rate2 * dt;
         let (hpr, d) = hpr_and_derivative(&m);
         for i in 0..3 {
             r[i] = wrap_pi(hpr[i] - self.observed2_rad[i]);
         }
         let Some(j) = jac else { return };
         j.fill(0.0);
+        let mut blocks = split_jacobians(j, 3, &self.parameter_sizes()).into_iter();
+        let (Some(j1), Some(j2)) = (blocks.next(), blocks.next()) else {
+            return;
+        };
         for k in 0..3 {
-            let dv1 = d(&(l2t * r2 * d1[k].transpose() * l1 * n1));
-            let dv2 = d(&(l2t * d2[k] * r1.transpose() * l1 * n1));
+            let dv1 = d(&(nav2_from_map
+                * map_from_camera2
+                * d_map_from_camera1[k].transpose()
+                * map_from_nav1
+                * nav_from_body1));
+            let dv2 = d(&(nav2_from_map
+                * d_map_from_camera2[k]
+                * map_from_camera1.transpose()
+                * map_from_nav1
+                * nav_from_body1));
             for i in 0..3 {
-                j[i * 6 + 3 + k] = dv1[i];
-                j[18 + i * 6 + 3 + k] = dv2[i];
+                j1[i * 6 + 3 + k] = dv1[i];
+                j2[i * 6 + 3 + k] = dv2[i];
             }
         }
-        if self.rates.is_some() {
-            let dv = d(&(l2t * r2 * r1.transpose() * l1 * n1dot - n2dot));
-            j[36..39].copy_from_slice(&dv);
+        if let Some(jt) = blocks.next() {
+            jt.copy_from_slice(&d(&(nav2_from_map
+                * map_from_camera2
+                * map_from_camera1.transpose()
+                * map_from_nav1
+                * rate1
+                - rate2)));
         }
     }
 }
@@ -324,6 +383,9 @@ impl Model for PositionControlExact {
     fn residual_count(&self) -> usize {
         3
     }
+    fn parameter_sizes(&self) -> Vec<usize> {
+        vec![6, 3, 3, 1]
+    }
     fn evaluate(&self, p: &[&[f64]], r: &mut [f64], jac: Option<&mut [f64]>) {
         let (eo, s, a, dt) = (p[0], p[1], p[2], p[3][0]);
         let Ok(st) = self.trajectory.at(self.t_recorded_s + dt) else {
@@ -340,9 +402,9 @@ impl Model for PositionControlExact {
         }
         let Some(j) = jac else { return };
         j.fill(0.0);
-        let (je, rest) = j.split_at_mut(18);
-        let (js, rest) = rest.split_at_mut(9);
-        let (ja, jt) = rest.split_at_mut(9);
+        let [je, js, ja, jt] = &mut split_jacobians(j, 3, &self.parameter_sizes())[..] else {
+            return;
+        };
         for i in 0..3 {
             je[i * 6 + i] = 1.0;
             for k in 0..3 {
@@ -368,6 +430,9 @@ impl Model for AttitudeControlExact {
     fn residual_count(&self) -> usize {
         3
     }
+    fn parameter_sizes(&self) -> Vec<usize> {
+        vec![6, 3, 1]
+    }
     fn evaluate(&self, p: &[&[f64]], r: &mut [f64], jac: Option<&mut [f64]>) {
         let (eo, b, dt) = (p[0], p[1], p[2][0]);
         let st = match self.trajectory.at(self.t_recorded_s + dt) {
@@ -382,28 +447,35 @@ impl Model for AttitudeControlExact {
             return;
         };
         let (obs, dobs) = hpr_and_derivative(&nav);
-        let (rc, drc) = opk_with_derivatives(eo[3], eo[4], eo[5]);
-        let (rb, drb) = opk_with_derivatives(b[0], b[1], b[2]);
-        let lt = self.map_from_nav.transpose();
-        let bb = body_frd_from_body_flu().transpose();
-        let m = lt * rc * rb.transpose() * bb;
+        let (map_from_camera, d_map_from_camera) = opk_with_derivatives(eo[3], eo[4], eo[5]);
+        let (body_from_camera, d_body_from_camera) = opk_with_derivatives(b[0], b[1], b[2]);
+        let camera_from_body = body_from_camera.transpose();
+        let nav_from_map = self.map_from_nav.transpose();
+        let flu_from_frd = body_frd_from_body_flu().transpose();
+        let m = nav_from_map * map_from_camera * camera_from_body * flu_from_frd;
         let (hpr, d) = hpr_and_derivative(&m);
         for i in 0..3 {
             r[i] = wrap_pi(hpr[i] - obs[i]);
         }
         let Some(j) = jac else { return };
         j.fill(0.0);
+        let [je, jb, jt] = &mut split_jacobians(j, 3, &self.parameter_sizes())[..] else {
+            return;
+        };
         for k in 0..3 {
-            let dv = d(&(lt * drc[k] * rb.transpose() * bb));
-            let dw = d(&(lt * rc * drb[k].transpose() * bb));
+            let dv = d(&(nav_from_map * d_map_from_camera[k] * camera_from_body * flu_from_frd));
+            let dw = d(&(nav_from_map
+                * map_from_camera
+                * d_body_from_camera[k].transpose()
+                * flu_from_frd));
             for i in 0..3 {
-                j[i * 6 + 3 + k] = dv[i];
-                j[18 + i * 3 + k] = dw[i];
+                je[i * 6 + 3 + k] = dv[i];
+                jb[i * 3 + k] = dw[i];
             }
         }
         let dt_obs = dobs(&ndot);
         for i in 0..3 {
-            j[27 + i] = -dt_obs[i];
+            jt[i] = -dt_obs[i];
         }
     }
 }
@@ -419,6 +491,9 @@ pub struct EoObservation {
 impl Model for EoObservation {
     fn residual_count(&self) -> usize {
         6
+    }
+    fn parameter_sizes(&self) -> Vec<usize> {
+        vec![6]
     }
     fn evaluate(&self, p: &[&[f64]], r: &mut [f64], jac: Option<&mut [f64]>) {
         for i in 0..6 {
@@ -443,6 +518,9 @@ pub struct PointObservation {
 impl Model for PointObservation {
     fn residual_count(&self) -> usize {
         3
+    }
+    fn parameter_sizes(&self) -> Vec<usize> {
+        vec![3]
     }
     fn evaluate(&self, p: &[&[f64]], r: &mut [f64], jac: Option<&mut [f64]>) {
         observed_directly(p[0], &self.observed_m, r, jac);

@@ -1,4 +1,4 @@
-//! Collinearity (the frame camera's sensor model), CONVENTIONS.md "Collinearity":
+//! Collinearity (the frame camera's sensor model), docs/CONVENTIONS.md §4:
 //!
 //! p = Rᵀ (P − X), R = R_c^l(ω, φ, κ) = R1(ω) R2(φ) R3(κ),
 //! x = x0 − c · p_x / p_z,  y = y0 − c · p_y / p_z   (mm, camera frame),
@@ -11,7 +11,7 @@
 //! ∂x/∂P = uᵀ Rᵀ, ∂x/∂X = −uᵀ Rᵀ, ∂x/∂Γ_k = uᵀ (∂R/∂Γ_k)ᵀ (P − X), and likewise for y.
 
 use super::rotation_derivatives::opk_with_derivatives;
-use crate::adjust::Model;
+use crate::adjust::{split_jacobians, Model};
 use nalgebra::Vector3;
 
 /// One image measurement (x, y) in mm of a camera with principal distance c and principal point (x0, y0).
@@ -44,6 +44,9 @@ impl Model for Collinearity {
     fn residual_count(&self) -> usize {
         2
     }
+    fn parameter_sizes(&self) -> Vec<usize> {
+        vec![6, 3]
+    }
 
     fn evaluate(&self, params: &[&[f64]], residuals: &mut [f64], jacobians: Option<&mut [f64]>) {
         let (eo, pt) = (params[0], params[1]);
@@ -61,7 +64,9 @@ impl Model for Collinearity {
         // ∂/∂P = (u, w)ᵀ Rᵀ: rows are R u, R w.
         let ru = r * u;
         let rw = r * w;
-        let (je, jp) = j.split_at_mut(12);
+        let [je, jp] = &mut split_jacobians(j, 2, &self.parameter_sizes())[..] else {
+            return;
+        };
         for k in 0..3 {
             jp[k] = ru[k];
             jp[3 + k] = rw[k];
@@ -94,6 +99,9 @@ impl Model for CollinearitySelfCal {
     fn residual_count(&self) -> usize {
         2
     }
+    fn parameter_sizes(&self) -> Vec<usize> {
+        vec![6, 3, 3, 4]
+    }
 
     fn evaluate(&self, params: &[&[f64]], residuals: &mut [f64], jacobians: Option<&mut [f64]>) {
         let (eo, pt, io, dist) = (params[0], params[1], params[2], params[3]);
@@ -121,9 +129,9 @@ impl Model for CollinearitySelfCal {
         let gx = u * dxdxb + w * dxdyb;
         let gy = u * dydxb + w * dydyb;
         let (rgx, rgy) = (r * gx, r * gy);
-        let (je, rest) = j.split_at_mut(12);
-        let (jp, rest) = rest.split_at_mut(6);
-        let (ji, jd) = rest.split_at_mut(6);
+        let [je, jp, ji, jd] = &mut split_jacobians(j, 2, &self.parameter_sizes())[..] else {
+            return;
+        };
         for k in 0..3 {
             jp[k] = rgx[k];
             jp[3 + k] = rgy[k];

@@ -1,5 +1,5 @@
 //! Observation models: pure functions with analytic Jacobians, in the conventions of
-//! `CONVENTIONS.md`. Each implements [`crate::adjust::Model`]; each module's docs state
+//! `docs/CONVENTIONS.md`. Each implements [`crate::adjust::Model`]; each module's docs state
 //! the exact form coded.
 
 pub mod aerial;

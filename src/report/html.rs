@@ -10,7 +10,9 @@
 //! well-formed XHTML; every plot is one `<svg class="plot">`.
 
 use super::svg::{colour, esc, heatmap, Plot};
-use crate::block::Outcome;
+use super::Document;
+use crate::block::{Outcome, PointResult};
+use crate::io::block_tables::PointKind;
 use std::collections::BTreeMap;
 use std::fmt::Write;
 
@@ -93,17 +95,13 @@ fn residual_histogram(name: &str, w: &[f64]) -> String {
 /// Check points with their horizontal differences (adjusted − known) as arrows, in the
 /// style of the paper's figures 2–3: one arrow set per (label, colour, points), one scale
 /// for all (the longest arrow is 8 % of the block's width).
-pub fn check_point_vectors(
-    title: &str,
-    sets: &[(&str, &str, &[crate::block::PointResult])],
-) -> String {
-    let cps = |pts: &'_ [crate::block::PointResult]| -> Vec<(crate::block::PointResult, [f64; 3])> {
+pub fn check_point_vectors(title: &str, sets: &[(&str, &str, &[PointResult])]) -> String {
+    let cps = |pts: &'_ [PointResult]| -> Vec<(PointResult, [f64; 3])> {
         pts.iter()
             .filter_map(|p| p.check_diff_mm.map(|d| (p.clone(), d)))
             .collect()
     };
-    let all: Vec<(crate::block::PointResult, [f64; 3])> =
-        sets.iter().flat_map(|s| cps(s.2)).collect();
+    let all: Vec<(PointResult, [f64; 3])> = sets.iter().flat_map(|s| cps(s.2)).collect();
     let maxd = all
         .iter()
         .map(|(_, d)| d[0].hypot(d[1]))
@@ -142,52 +140,78 @@ pub fn check_point_vectors(
         .render()
 }
 
-/// Renders the page.
-pub fn render(o: &Outcome) -> String {
-    let mut plots = 0usize;
-    let mut body = String::new();
-    let mut svg = |s: String, body: &mut String| {
-        plots += 1;
-        body.push_str("<figure>");
-        body.push_str(&s);
-        body.push_str("</figure>");
-    };
+/// A number with `d` decimals, or "–" when it does not exist.
+fn fo(v: Option<f64>, d: usize) -> String {
+    v.map_or("–".into(), |v| f(v, d))
+}
 
-    // --- Overview -------------------------------------------------------------------
-    body += r#"<section id="overview"><h2>1. The block at a glance</h2>"#;
+/// A setting's name as the project file writes it (`spatio-temporal-absolute`).
+fn setting(v: impl serde::Serialize) -> String {
+    serde_json::to_value(v)
+        .ok()
+        .and_then(|v| v.as_str().map(String::from))
+        .unwrap_or_default()
+}
+
+/// The page being written: its body and how many plots it has.
+struct Page {
+    body: String,
+    plots: usize,
+}
+
+impl Page {
+    fn figure(&mut self, svg: String) {
+        self.plots += 1;
+        self.body.push_str("<figure>");
+        self.body.push_str(&svg);
+        self.body.push_str("</figure>");
+    }
+}
+
+fn positions(o: &Outcome, kind: PointKind) -> Vec<[f64; 2]> {
+    o.points
+        .iter()
+        .filter(|p| p.kind == kind)
+        .map(|p| [p.coords_m[0], p.coords_m[1]])
+        .collect()
+}
+
+/// Section 1: the block at a glance, on a map.
+fn overview(page: &mut Page, doc: &Document) {
+    let o = &doc.outcome;
+    page.body += r#"<section id="overview"><h2>1. The block at a glance</h2>"#;
+    let count = |k| o.points.iter().filter(|p| p.kind == k).count();
     let _ = write!(
-        body,
+        page.body,
         "<p>Block <b>{}</b>: {} images in {} strips, {} GCPs, {} check points, {} tie points; control {}, shifts {}. {} iterations ({}), σ̂0 = {}, {} observations, {} unknowns, redundancy {}.</p>",
         esc(&o.block),
         o.images.len(),
-        o.exposures.iter().map(|e| e.strip_id.as_str()).collect::<std::collections::BTreeSet<_>>().len(),
-        o.points.iter().filter(|p| p.kind == crate::block::data::Kind::Gcp).count(),
+        doc.exposures.iter().map(|e| e.strip_id.as_str()).collect::<std::collections::BTreeSet<_>>().len(),
+        count(PointKind::Gcp),
         o.check_points.count,
-        o.points.iter().filter(|p| p.kind == crate::block::data::Kind::Tie).count(),
-        esc(&serde_json::to_value(o.control).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default()),
-        esc(&serde_json::to_value(o.shift_model).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default()),
+        count(PointKind::Tie),
+        esc(&setting(o.control)),
+        esc(&setting(o.shift_model)),
         o.iterations,
         if o.converged { "converged" } else { "NOT converged" },
-        f(o.sigma0, 3),
+        fo(o.sigma0, 3),
         o.observations,
         o.unknowns,
         o.redundancy
     );
     let mut map =
         Plot::new("Trajectory, exposures by strip, control", "E (m)", "N (m)").equal_aspect();
-    if let Some(t) = &o.trajectory {
-        let pts: Vec<[f64; 2]> = t.map_en_m.clone();
-        map = map.line(&pts, "#bbbbbb", Some("trajectory"));
+    if let Some(t) = &doc.trajectory {
+        map = map.line(&t.map_en_m, "#bbbbbb", Some("trajectory"));
     }
-    let tie: Vec<[f64; 2]> = o
-        .points
-        .iter()
-        .filter(|p| p.kind == crate::block::data::Kind::Tie)
-        .map(|p| [p.coords_m[0], p.coords_m[1]])
-        .collect();
-    map = map.points(&tie, 1.2, "#999999", Some("tie points"));
+    map = map.points(
+        &positions(o, PointKind::Tie),
+        1.2,
+        "#999999",
+        Some("tie points"),
+    );
     let mut strips: BTreeMap<&str, Vec<[f64; 2]>> = BTreeMap::new();
-    for e in &o.exposures {
+    for e in &doc.exposures {
         strips
             .entry(&e.strip_id)
             .or_default()
@@ -204,28 +228,29 @@ pub fn render(o: &Outcome) -> String {
         };
         map = map.points(pts, 3.0, colour(k), label.as_deref());
     }
-    let gcp: Vec<[f64; 2]> = o
-        .points
-        .iter()
-        .filter(|p| p.kind == crate::block::data::Kind::Gcp)
-        .map(|p| [p.coords_m[0], p.coords_m[1]])
-        .collect();
-    let cps: Vec<[f64; 2]> = o
-        .points
-        .iter()
-        .filter(|p| p.kind == crate::block::data::Kind::Check)
-        .map(|p| [p.coords_m[0], p.coords_m[1]])
-        .collect();
     map = map
-        .markers(&gcp, 4.0, "#d55e00", true, Some("GCP"))
-        .markers(&cps, 5.0, "#000000", false, Some("check point"));
-    svg(map.render(), &mut body);
-    body += "</section>";
+        .markers(
+            &positions(o, PointKind::Gcp),
+            4.0,
+            "#d55e00",
+            true,
+            Some("GCP"),
+        )
+        .markers(
+            &positions(o, PointKind::Check),
+            5.0,
+            "#000000",
+            false,
+            Some("check point"),
+        );
+    page.figure(map.render());
+    page.body += "</section>";
+}
 
-    // --- Calibration ----------------------------------------------------------------
-    body += r#"<section id="calibration"><h2>2. Calibration</h2>"#;
+/// The rows of the calibration table.
+fn calibration_rows(o: &Outcome) -> Vec<Vec<String>> {
     let mut rows = Vec::new();
-    if let (Some(d), Some(s)) = (o.dt_ms, o.sigma_dt_ms) {
+    if let Some(d) = o.dt() {
         let along = o.dt_along_track_mm.map_or(String::new(), |a| {
             format!(
                 "{} ± {} mm along track at {} m/s",
@@ -236,7 +261,7 @@ pub fn render(o: &Outcome) -> String {
         });
         rows.push(vec![
             "time offset Δt".into(),
-            format!("{} ± {} ms", f(d, 3), f(s, 3)),
+            format!("{} ± {} ms", f(d.dt_ms, 3), f(d.sigma_dt_ms, 3)),
             along,
         ]);
     }
@@ -280,69 +305,68 @@ pub fn render(o: &Outcome) -> String {
             ]);
         }
     }
+    rows
+}
+
+/// Section 2: the calibration and the correlations of its parameters.
+fn calibration(page: &mut Page, o: &Outcome) {
+    page.body += r#"<section id="calibration"><h2>2. Calibration</h2>"#;
+    let rows = calibration_rows(o);
     if rows.is_empty() {
-        body += "<p>No calibration parameter was estimated in this configuration.</p>";
+        page.body += "<p>No calibration parameter was estimated in this configuration.</p>";
     } else {
-        body += &table(&["parameter", "estimate ± σ", "note"], &rows);
+        page.body += &table(&["parameter", "estimate ± σ", "note"], &rows);
     }
     if let Some(c) = &o.calibration_correlation {
-        svg(
-            heatmap(
-                "Correlations of the calibration parameters",
-                &c.labels,
-                &c.matrix,
-            ),
-            &mut body,
-        );
+        page.figure(heatmap(
+            "Correlations of the calibration parameters",
+            &c.labels,
+            &c.matrix,
+        ));
     }
-    body += "</section>";
+    page.body += "</section>";
+}
 
-    // --- Quality --------------------------------------------------------------------
-    body += r#"<section id="quality"><h2>3. Quality</h2><h3>σ̂0 per observation group</h3>"#;
-    let rows: Vec<Vec<String>> = o
-        .groups
-        .iter()
-        .map(|g| {
-            vec![
-                g.name.clone(),
-                g.observations.to_string(),
-                f(g.redundancy, 1),
-                f(g.sigma0, 3),
-            ]
-        })
-        .collect();
-    body += &table(&["group", "observations", "redundancy", "σ̂0"], &rows);
-    let cp: Vec<&crate::block::PointResult> = o
+/// Check-point vectors and table.
+fn check_point_section(page: &mut Page, o: &Outcome) {
+    let cp: Vec<&PointResult> = o
         .points
         .iter()
         .filter(|p| p.check_diff_mm.is_some())
         .collect();
-    if !cp.is_empty() {
-        body += "<h3>Check points</h3>";
-        let plot = check_point_vectors(
-            "Check-point differences (adjusted − known), horizontal",
-            &[("difference", "#d55e00", &o.points)],
-        );
-        svg(plot, &mut body);
-        let mut rows: Vec<Vec<String>> = cp
-            .iter()
-            .map(|p| {
-                let d = p.check_diff_mm.unwrap_or_default();
-                vec![p.point_id.clone(), f(d[0], 1), f(d[1], 1), f(d[2], 1)]
-            })
-            .collect();
-        rows.push(vec![
-            "RMS".into(),
-            f(o.check_points.rms_mm[0], 1),
-            f(o.check_points.rms_mm[1], 1),
-            f(o.check_points.rms_mm[2], 1),
-        ]);
-        body += &table(&["check point", "ΔE (mm)", "ΔN (mm)", "ΔU (mm)"], &rows);
+    if cp.is_empty() {
+        return;
     }
-    body += "<h3>Residuals</h3>";
+    page.body += "<h3>Check points</h3>";
+    page.figure(check_point_vectors(
+        "Check-point differences (adjusted − known), horizontal",
+        &[("difference", "#d55e00", &o.points)],
+    ));
+    let mut rows: Vec<Vec<String>> = cp
+        .iter()
+        .map(|p| {
+            let d = p.check_diff_mm.unwrap_or_default();
+            vec![p.point_id.clone(), f(d[0], 1), f(d[1], 1), f(d[2], 1)]
+        })
+        .collect();
+    rows.push(vec![
+        "RMS".into(),
+        f(o.check_points.rms_mm[0], 1),
+        f(o.check_points.rms_mm[1], 1),
+        f(o.check_points.rms_mm[2], 1),
+    ]);
+    page.body += &table(&["check point", "ΔE (mm)", "ΔN (mm)", "ΔU (mm)"], &rows);
+}
+
+/// Residual histograms per group and the largest standardized residual per image.
+fn residual_section(page: &mut Page, o: &Outcome) {
+    page.body += "<h3>Residuals</h3>";
     let mut by_group: BTreeMap<&str, Vec<f64>> = BTreeMap::new();
     for r in &o.residuals {
-        by_group.entry(r.0.as_str()).or_default().push(r.5);
+        by_group
+            .entry(r.group.as_str())
+            .or_default()
+            .push(r.standardized.unwrap_or(f64::NAN));
     }
     let mut hists: Vec<(&str, Vec<f64>)> = by_group
         .into_iter()
@@ -350,44 +374,53 @@ pub fn render(o: &Outcome) -> String {
         .collect();
     hists.sort_by_key(|(_, w)| std::cmp::Reverse(w.len()));
     for (name, w) in hists.iter().take(4) {
-        svg(residual_histogram(name, w), &mut body);
+        page.figure(residual_histogram(name, w));
     }
-    // Standardized residuals per image (image-coordinate group): the largest |w| per image.
+    // The largest |w| per image (image-coordinate group).
     let mut per_image: BTreeMap<&str, f64> = BTreeMap::new();
-    for r in o.residuals.iter().filter(|r| r.0 == "image coordinates") {
-        let img = r.1.split(' ').next().unwrap_or("");
+    for r in o
+        .residuals
+        .iter()
+        .filter(|r| r.group == "image coordinates")
+    {
+        let img = r.observation.split(' ').next().unwrap_or("");
         let e = per_image.entry(img).or_insert(0.0);
-        *e = e.max(r.5.abs());
+        *e = e.max(r.standardized.map_or(f64::NAN, f64::abs));
     }
-    if !per_image.is_empty() {
-        let order: BTreeMap<&str, usize> = o
-            .images
-            .iter()
-            .enumerate()
-            .map(|(k, i)| (i.image_id.as_str(), k))
-            .collect();
-        let pts: Vec<[f64; 2]> = per_image
-            .iter()
-            .map(|(id, w)| [order.get(id).copied().unwrap_or(0) as f64, *w])
-            .collect();
-        let (crit, label) = match o.snooping_critical {
-            Some(c) => (c, format!("snooping critical {c}")),
-            None => (3.29, "3.29 (snooping was off)".to_string()),
-        };
-        let plot = Plot::new(
-            "Largest standardized image residual per image",
-            "image (in project order)",
-            "max |w|",
-        )
-        .points(&pts, 2.5, colour(0), Some("max |w| of the image"))
-        .hline(crit, "#d55e00", Some(&label));
-        svg(plot.render(), &mut body);
+    if per_image.is_empty() {
+        return;
     }
-    body += "<h3>Rejected by data snooping</h3>";
+    let order: BTreeMap<&str, usize> = o
+        .images
+        .iter()
+        .enumerate()
+        .map(|(k, i)| (i.image_id.as_str(), k))
+        .collect();
+    let pts: Vec<[f64; 2]> = per_image
+        .iter()
+        .map(|(id, w)| [order.get(id).copied().unwrap_or(0) as f64, *w])
+        .collect();
+    let (crit, label) = match o.snooping_critical {
+        Some(c) => (c, format!("snooping critical {c}")),
+        None => (3.29, "3.29 (snooping was off)".to_string()),
+    };
+    let plot = Plot::new(
+        "Largest standardized image residual per image",
+        "image (in project order)",
+        "max |w|",
+    )
+    .points(&pts, 2.5, colour(0), Some("max |w| of the image"))
+    .hline(crit, "#d55e00", Some(&label));
+    page.figure(plot.render());
+}
+
+/// What data snooping rejected.
+fn snooping_section(page: &mut Page, o: &Outcome) {
+    page.body += "<h3>Rejected by data snooping</h3>";
     if o.snooping_critical.is_none() {
-        body += "<p>Data snooping was off for this adjustment (<code>[snooping] enabled = true</code> in the project turns it on); nothing was rejected.</p>";
+        page.body += "<p>Data snooping was off for this adjustment (<code>[snooping] enabled = true</code> in the project turns it on); nothing was rejected.</p>";
     } else if o.rejected.is_empty() {
-        body += "<p>None: no standardized residual exceeded the critical value.</p>";
+        page.body += "<p>None: no standardized residual exceeded the critical value.</p>";
     } else {
         let rows: Vec<Vec<String>> = o
             .rejected
@@ -402,19 +435,53 @@ pub fn render(o: &Outcome) -> String {
                 ]
             })
             .collect();
-        body += &table(&["group", "observation", "component", "w", "why"], &rows);
+        page.body += &table(&["group", "observation", "component", "w", "why"], &rows);
     }
-    body += "</section>";
+}
 
-    // --- Trajectory -----------------------------------------------------------------
-    body += r#"<section id="trajectory"><h2>4. The trajectory</h2>"#;
-    let ex_t: Vec<f64> = o.exposures.iter().map(|e| e.t_s).collect();
-    let (t, speed, heading, rate, gaps, src) = match &o.trajectory {
+/// Section 3: σ̂0 per group, check points, residuals, rejections.
+fn quality(page: &mut Page, o: &Outcome) {
+    page.body += r#"<section id="quality"><h2>3. Quality</h2><h3>σ̂0 per observation group</h3>"#;
+    let rows: Vec<Vec<String>> = o
+        .groups
+        .iter()
+        .map(|g| {
+            vec![
+                g.name.clone(),
+                g.observations.to_string(),
+                f(g.redundancy, 1),
+                fo(g.sigma0, 3),
+            ]
+        })
+        .collect();
+    page.body += &table(&["group", "observations", "redundancy", "σ̂0"], &rows);
+    check_point_section(page, o);
+    residual_section(page, o);
+    snooping_section(page, o);
+    page.body += "</section>";
+}
+
+/// Section 4: speed, heading and angular rate along the log (or at the exposures).
+fn trajectory(page: &mut Page, doc: &Document) {
+    page.body += r#"<section id="trajectory"><h2>4. The trajectory</h2>"#;
+    let ex = &doc.exposures;
+    let ex_t: Vec<f64> = ex.iter().map(|e| e.t_s).collect();
+    let ex_speed: Vec<f64> = ex.iter().map(|e| e.speed_mps).collect();
+    let ex_heading: Vec<f64> = ex
+        .iter()
+        .map(|e| e.heading_deg.unwrap_or(e.course_deg))
+        .collect();
+    let ex_rate: Vec<f64> = ex
+        .iter()
+        .map(|e| e.rate_degps.unwrap_or(f64::NAN))
+        .collect();
+    let nan = |v: &[Option<f64>]| -> Vec<f64> { v.iter().map(|x| x.unwrap_or(f64::NAN)).collect() };
+    let (t, speed, heading, rate, gaps, src) = match &doc.trajectory {
         Some(t) => (
             t.t_s.clone(),
-            t.speed_mps.clone(),
-            t.heading_deg.clone(),
-            t.rate_degps.clone(),
+            nan(&t.speed_mps),
+            nan(&t.heading_deg),
+            nan(&t.rate_degps),
             t.gaps.clone(),
             format!(
                 "full log {} ({} samples), velocity source: {}",
@@ -423,26 +490,18 @@ pub fn render(o: &Outcome) -> String {
         ),
         None => (
             ex_t.clone(),
-            o.exposures.iter().map(|e| e.speed_mps).collect(),
-            o.exposures
-                .iter()
-                .map(|e| e.heading_deg.unwrap_or(e.course_deg))
-                .collect(),
-            o.exposures
-                .iter()
-                .map(|e| e.rate_degps.unwrap_or(f64::NAN))
-                .collect(),
+            ex_speed.clone(),
+            ex_heading.clone(),
+            ex_rate.clone(),
             Vec::new(),
             format!(
                 "values at the exposures (the project names no full log), velocity source: {}",
-                o.exposures
-                    .first()
-                    .map_or("–", |e| e.velocity_source.as_str())
+                ex.first().map_or("–", |e| e.velocity_source.as_str())
             ),
         ),
     };
     let _ = write!(
-        body,
+        page.body,
         "<p>{}. Gaps: {}.</p>",
         esc(&src),
         if gaps.is_empty() {
@@ -455,48 +514,26 @@ pub fn render(o: &Outcome) -> String {
         }
     );
     let band: Vec<[f64; 2]> = gaps.iter().map(|g| [g[0], g[0] + g[1]]).collect();
-    for (title, unit, y, ex) in [
-        (
-            "Speed",
-            "m/s",
-            &speed,
-            o.exposures
-                .iter()
-                .map(|e| e.speed_mps)
-                .collect::<Vec<f64>>(),
-        ),
-        (
-            "Heading",
-            "deg",
-            &heading,
-            o.exposures
-                .iter()
-                .map(|e| e.heading_deg.unwrap_or(e.course_deg))
-                .collect(),
-        ),
-        (
-            "Angular rate |ω|",
-            "deg/s",
-            &rate,
-            o.exposures
-                .iter()
-                .map(|e| e.rate_degps.unwrap_or(f64::NAN))
-                .collect(),
-        ),
+    for (title, unit, y, marks) in [
+        ("Speed", "m/s", &speed, &ex_speed),
+        ("Heading", "deg", &heading, &ex_heading),
+        ("Angular rate |ω|", "deg/s", &rate, &ex_rate),
     ] {
         let line: Vec<[f64; 2]> = t.iter().zip(y.iter()).map(|(a, b)| [*a, *b]).collect();
-        let marks: Vec<[f64; 2]> = ex_t.iter().zip(&ex).map(|(a, b)| [*a, *b]).collect();
+        let marks: Vec<[f64; 2]> = ex_t.iter().zip(marks).map(|(a, b)| [*a, *b]).collect();
         let plot = Plot::new(title, "time after the first exposure (s)", unit)
             .size(900.0, 260.0)
             .bands(&band, "#d55e00", (!band.is_empty()).then_some("gap"))
             .line(&line, colour(0), Some(title))
             .points(&marks, 2.5, colour(1), Some("exposures"));
-        svg(plot.render(), &mut body);
+        page.figure(plot.render());
     }
-    body += "</section>";
+    page.body += "</section>";
+}
 
-    // --- Diagnostics ----------------------------------------------------------------
-    body += r#"<section id="diagnostics"><h2>5. Diagnostics</h2><ul>"#;
+/// Section 5: the findings in plain words.
+fn diagnostics(page: &mut Page, o: &Outcome) {
+    page.body += r#"<section id="diagnostics"><h2>5. Diagnostics</h2><ul>"#;
     let mut words: Vec<String> = o.diagnostics.clone();
     if !o.converged {
         words.push("The adjustment did not converge; the figures above are not a solution.".into());
@@ -516,12 +553,15 @@ pub fn render(o: &Outcome) -> String {
             }
         }
     }
-    for g in o.groups.iter().filter(|g| g.sigma0 > 1.5 || g.sigma0 < 0.5) {
+    for g in &o.groups {
+        let Some(s0) = g.sigma0.filter(|s| *s > 1.5 || *s < 0.5) else {
+            continue;
+        };
         words.push(format!(
             "σ̂0 of {} is {}: its a-priori σ's are {} — revisit them before trusting the σ's above.",
             g.name,
-            f(g.sigma0, 2),
-            if g.sigma0 > 1.0 {
+            f(s0, 2),
+            if s0 > 1.0 {
                 "too optimistic"
             } else {
                 "too pessimistic"
@@ -532,10 +572,23 @@ pub fn render(o: &Outcome) -> String {
         words.push("Nothing to report: every group's σ̂0 is plausible and no calibration parameters are highly correlated.".into());
     }
     for w in &words {
-        let _ = write!(body, "<li>{}</li>", esc(w));
+        let _ = write!(page.body, "<li>{}</li>", esc(w));
     }
-    body += "</ul></section>";
+    page.body += "</ul></section>";
+}
 
+/// Renders the page.
+pub fn render(doc: &Document) -> String {
+    let o = &doc.outcome;
+    let mut p = Page {
+        body: String::new(),
+        plots: 0,
+    };
+    overview(&mut p, doc);
+    calibration(&mut p, o);
+    quality(&mut p, o);
+    trajectory(&mut p, doc);
+    diagnostics(&mut p, o);
     let mut page = String::from(
         r#"<!DOCTYPE html>
 <html xmlns="http://www.w3.org/1999/xhtml" lang="en"><head><meta charset="utf-8"/><meta name="viewport" content="width=device-width, initial-scale=1"/>"#,
@@ -552,9 +605,9 @@ td:first-child,th:first-child{text-align:left}figure{margin:0.8em 0;display:inli
         page,
         "<h1>syncal calibration report — {}</h1><p>{} plots. Numbers carry their units; σ's are a-posteriori (scaled by σ̂0).</p>",
         esc(&o.block),
-        plots
+        p.plots
     );
-    page += &body;
+    page += &p.body;
     page += "</body></html>\n";
     page
 }

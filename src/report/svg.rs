@@ -286,8 +286,8 @@ impl Plot {
         (pad(x), pad(y))
     }
 
-    /// The SVG element.
-    pub fn render(&self) -> String {
+    /// The plot area: margins, size and data ranges (equal aspect applied).
+    fn area(&self) -> Area {
         let (ml, mr, mt, mb) = (64.0, 16.0, 30.0, 44.0);
         let (pw, ph) = (self.w - ml - mr, self.h - mt - mb);
         let (mut xr, mut yr) = self.extent();
@@ -303,16 +303,19 @@ impl Plot {
                 xr = [c - sy * pw / 2.0, c + sy * pw / 2.0];
             }
         }
-        let px = |x: f64| ml + (x - xr[0]) / (xr[1] - xr[0]) * pw;
-        let py = |y: f64| mt + ph - (y - yr[0]) / (yr[1] - yr[0]) * ph;
-        let mut s = String::new();
-        let _ = write!(
-            s,
-            r#"<svg xmlns="http://www.w3.org/2000/svg" class="plot" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="sans-serif" font-size="11"><title>{t}</title>"#,
-            w = self.w,
-            h = self.h,
-            t = esc(&self.title)
-        );
+        Area {
+            ml,
+            mt,
+            pw,
+            ph,
+            xr,
+            yr,
+        }
+    }
+
+    /// Frame, title, ticks, grid and axis labels.
+    fn axes(&self, a: &Area, s: &mut String) {
+        let (ml, mt, pw, ph) = (a.ml, a.mt, a.pw, a.ph);
         let _ = write!(
             s,
             r##"<rect x="{ml}" y="{mt}" width="{pw}" height="{ph}" fill="#ffffff" stroke="#888888"/>"##
@@ -323,12 +326,11 @@ impl Plot {
             ml,
             esc(&self.title)
         );
-        // Ticks and grid.
-        let xs = nice_step(xr[1] - xr[0], 6.0);
-        let ys = nice_step(yr[1] - yr[0], 5.0);
-        let mut v = (xr[0] / xs).ceil() * xs;
-        while v <= xr[1] {
-            let x = px(v);
+        let xs = nice_step(a.xr[1] - a.xr[0], 6.0);
+        let ys = nice_step(a.yr[1] - a.yr[0], 5.0);
+        let mut v = (a.xr[0] / xs).ceil() * xs;
+        while v <= a.xr[1] {
+            let x = a.px(v);
             let _ = write!(
                 s,
                 r##"<line x1="{x:.1}" y1="{mt}" x2="{x:.1}" y2="{:.1}" stroke="#eeeeee"/><text x="{x:.1}" y="{:.1}" text-anchor="middle">{}</text>"##,
@@ -338,9 +340,9 @@ impl Plot {
             );
             v += xs;
         }
-        let mut v = (yr[0] / ys).ceil() * ys;
-        while v <= yr[1] {
-            let y = py(v);
+        let mut v = (a.yr[0] / ys).ceil() * ys;
+        while v <= a.yr[1] {
+            let y = a.py(v);
             let _ = write!(
                 s,
                 r##"<line x1="{ml}" y1="{y:.1}" x2="{:.1}" y2="{y:.1}" stroke="#eeeeee"/><text x="{:.1}" y="{:.1}" text-anchor="end">{}</text>"##,
@@ -365,106 +367,13 @@ impl Plot {
             mt + ph / 2.0,
             esc(&self.ylabel)
         );
-        s += "<g>";
-        for l in &self.layers {
-            match l {
-                Layer::Bands { ranges, colour } => {
-                    for r in ranges {
-                        let (a, b) = (px(r[0]).max(ml), px(r[1]).min(ml + pw));
-                        if b > a {
-                            let _ = write!(
-                                s,
-                                r#"<rect x="{a:.1}" y="{mt}" width="{:.1}" height="{ph}" fill="{colour}" fill-opacity="0.25"/>"#,
-                                b - a
-                            );
-                        }
-                    }
-                }
-                Layer::Bars { bars, colour } => {
-                    for b in bars {
-                        let (x0, x1) = (px(b[0]), px(b[1]));
-                        let (y0, y1) = (py(0.0f64.max(yr[0])), py(b[2]));
-                        let _ = write!(
-                            s,
-                            r##"<rect x="{x0:.1}" y="{:.1}" width="{:.1}" height="{:.1}" fill="{colour}" fill-opacity="0.6" stroke="#ffffff" stroke-width="0.5"/>"##,
-                            y1.min(y0),
-                            (x1 - x0).max(0.5),
-                            (y0 - y1).abs()
-                        );
-                    }
-                }
-                Layer::Line { pts, colour, width } => {
-                    if pts.len() > 1 {
-                        let d: Vec<String> = pts
-                            .iter()
-                            .map(|p| format!("{:.1},{:.1}", px(p[0]), py(p[1])))
-                            .collect();
-                        let _ = write!(
-                            s,
-                            r#"<polyline fill="none" stroke="{colour}" stroke-width="{width}" points="{}"/>"#,
-                            d.join(" ")
-                        );
-                    }
-                }
-                Layer::Points {
-                    pts,
-                    r,
-                    colour,
-                    hollow,
-                    square,
-                } => {
-                    for p in pts {
-                        let (x, y) = (px(p[0]), py(p[1]));
-                        if *square {
-                            let _ = write!(
-                                s,
-                                r#"<rect x="{:.1}" y="{:.1}" width="{:.1}" height="{:.1}" fill="{colour}"/>"#,
-                                x - r,
-                                y - r,
-                                2.0 * r,
-                                2.0 * r
-                            );
-                        } else if *hollow {
-                            let _ = write!(
-                                s,
-                                r#"<circle cx="{x:.1}" cy="{y:.1}" r="{r}" fill="none" stroke="{colour}" stroke-width="1.5"/>"#
-                            );
-                        } else {
-                            let _ = write!(
-                                s,
-                                r#"<circle cx="{x:.1}" cy="{y:.1}" r="{r}" fill="{colour}"/>"#
-                            );
-                        }
-                    }
-                }
-                Layer::Arrows { from, to, colour } => {
-                    for (a, b) in from.iter().zip(to) {
-                        let (x0, y0, x1, y1) = (px(a[0]), py(a[1]), px(b[0]), py(b[1]));
-                        let ang = (y1 - y0).atan2(x1 - x0);
-                        let hl = 7.0;
-                        let h1 = (x1 - hl * (ang - 0.4).cos(), y1 - hl * (ang - 0.4).sin());
-                        let h2 = (x1 - hl * (ang + 0.4).cos(), y1 - hl * (ang + 0.4).sin());
-                        let _ = write!(
-                            s,
-                            r#"<line x1="{x0:.1}" y1="{y0:.1}" x2="{x1:.1}" y2="{y1:.1}" stroke="{colour}" stroke-width="1.5"/><polygon points="{x1:.1},{y1:.1} {:.1},{:.1} {:.1},{:.1}" fill="{colour}"/>"#,
-                            h1.0, h1.1, h2.0, h2.1
-                        );
-                    }
-                }
-                Layer::HLine { y, colour } => {
-                    let yy = py(*y);
-                    let _ = write!(
-                        s,
-                        r#"<line x1="{ml}" y1="{yy:.1}" x2="{:.1}" y2="{yy:.1}" stroke="{colour}" stroke-dasharray="5,3"/>"#,
-                        ml + pw
-                    );
-                }
-            }
-        }
-        s += "</g>";
+    }
+
+    /// Legend and note.
+    fn legend(&self, a: &Area, s: &mut String) {
         for (k, (label, c)) in self.legend.iter().enumerate() {
-            let y = mt + 12.0 + 14.0 * k as f64;
-            let x = ml + pw - 150.0;
+            let y = a.mt + 12.0 + 14.0 * k as f64;
+            let x = a.ml + a.pw - 150.0;
             let _ = write!(
                 s,
                 r##"<rect x="{x:.1}" y="{:.1}" width="10" height="10" fill="{c}"/><text x="{:.1}" y="{:.1}" fill="#222222">{}</text>"##,
@@ -478,13 +387,153 @@ impl Plot {
             let _ = write!(
                 s,
                 r##"<text x="{:.1}" y="{:.1}" text-anchor="end" fill="#555555">{}</text>"##,
-                ml + pw,
+                a.ml + a.pw,
                 self.h - 8.0,
                 esc(n)
             );
         }
+    }
+
+    /// The SVG element.
+    pub fn render(&self) -> String {
+        let a = self.area();
+        let mut s = String::new();
+        let _ = write!(
+            s,
+            r#"<svg xmlns="http://www.w3.org/2000/svg" class="plot" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="sans-serif" font-size="11"><title>{t}</title>"#,
+            w = self.w,
+            h = self.h,
+            t = esc(&self.title)
+        );
+        self.axes(&a, &mut s);
+        s += "<g>";
+        for l in &self.layers {
+            a.layer(l, &mut s);
+        }
+        s += "</g>";
+        self.legend(&a, &mut s);
         s += "</svg>";
         s
+    }
+}
+
+/// The plot area of a rendered plot: left and top margins, width and height (px), and the
+/// data ranges mapped onto it.
+struct Area {
+    ml: f64,
+    mt: f64,
+    pw: f64,
+    ph: f64,
+    xr: [f64; 2],
+    yr: [f64; 2],
+}
+
+impl Area {
+    fn px(&self, x: f64) -> f64 {
+        self.ml + (x - self.xr[0]) / (self.xr[1] - self.xr[0]) * self.pw
+    }
+
+    fn py(&self, y: f64) -> f64 {
+        self.mt + self.ph - (y - self.yr[0]) / (self.yr[1] - self.yr[0]) * self.ph
+    }
+
+    /// One layer's SVG elements.
+    fn layer(&self, l: &Layer, s: &mut String) {
+        let (ml, mt, pw, ph) = (self.ml, self.mt, self.pw, self.ph);
+        match l {
+            Layer::Bands { ranges, colour } => {
+                for r in ranges {
+                    let (a, b) = (self.px(r[0]).max(ml), self.px(r[1]).min(ml + pw));
+                    if b > a {
+                        let _ = write!(
+                            s,
+                            r#"<rect x="{a:.1}" y="{mt}" width="{:.1}" height="{ph}" fill="{colour}" fill-opacity="0.25"/>"#,
+                            b - a
+                        );
+                    }
+                }
+            }
+            Layer::Bars { bars, colour } => {
+                for b in bars {
+                    let (x0, x1) = (self.px(b[0]), self.px(b[1]));
+                    let (y0, y1) = (self.py(0.0f64.max(self.yr[0])), self.py(b[2]));
+                    let _ = write!(
+                        s,
+                        r##"<rect x="{x0:.1}" y="{:.1}" width="{:.1}" height="{:.1}" fill="{colour}" fill-opacity="0.6" stroke="#ffffff" stroke-width="0.5"/>"##,
+                        y1.min(y0),
+                        (x1 - x0).max(0.5),
+                        (y0 - y1).abs()
+                    );
+                }
+            }
+            Layer::Line { pts, colour, width } => {
+                if pts.len() > 1 {
+                    let d: Vec<String> = pts
+                        .iter()
+                        .map(|p| format!("{:.1},{:.1}", self.px(p[0]), self.py(p[1])))
+                        .collect();
+                    let _ = write!(
+                        s,
+                        r#"<polyline fill="none" stroke="{colour}" stroke-width="{width}" points="{}"/>"#,
+                        d.join(" ")
+                    );
+                }
+            }
+            Layer::Points {
+                pts,
+                r,
+                colour,
+                hollow,
+                square,
+            } => {
+                for p in pts {
+                    let (x, y) = (self.px(p[0]), self.py(p[1]));
+                    if *square {
+                        let _ = write!(
+                            s,
+                            r#"<rect x="{:.1}" y="{:.1}" width="{:.1}" height="{:.1}" fill="{colour}"/>"#,
+                            x - r,
+                            y - r,
+                            2.0 * r,
+                            2.0 * r
+                        );
+                    } else if *hollow {
+                        let _ = write!(
+                            s,
+                            r#"<circle cx="{x:.1}" cy="{y:.1}" r="{r}" fill="none" stroke="{colour}" stroke-width="1.5"/>"#
+                        );
+                    } else {
+                        let _ = write!(
+                            s,
+                            r#"<circle cx="{x:.1}" cy="{y:.1}" r="{r}" fill="{colour}"/>"#
+                        );
+                    }
+                }
+            }
+            Layer::Arrows { from, to, colour } => {
+                for (a, b) in from.iter().zip(to) {
+                    let (x0, y0, x1, y1) =
+                        (self.px(a[0]), self.py(a[1]), self.px(b[0]), self.py(b[1]));
+                    let ang = (y1 - y0).atan2(x1 - x0);
+                    let hl = 7.0;
+                    let h1 = (x1 - hl * (ang - 0.4).cos(), y1 - hl * (ang - 0.4).sin());
+                    let h2 = (x1 - hl * (ang + 0.4).cos(), y1 - hl * (ang + 0.4).sin());
+                    let _ = write!(
+                        s,
+                        r#"<line x1="{x0:.1}" y1="{y0:.1}" x2="{x1:.1}" y2="{y1:.1}" stroke="{colour}" stroke-width="1.5"/><polygon points="{x1:.1},{y1:.1} {:.1},{:.1} {:.1},{:.1}" fill="{colour}"/>"#,
+                        h1.0, h1.1, h2.0, h2.1
+                    );
+                }
+            }
+            Layer::HLine { y, colour } => {
+                let yy = self.py(*y);
+                let _ = write!(
+                    s,
+                    r#"<line x1="{ml}" y1="{yy:.1}" x2="{:.1}" y2="{yy:.1}" stroke="{colour}" stroke-dasharray="5,3"/>"#,
+                    ml + pw
+                );
+            }
+        }
     }
 }
 

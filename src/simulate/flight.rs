@@ -233,102 +233,120 @@ pub struct NavState {
     pub gyro_radps: Vector3<f64>,
 }
 
+/// The planned exposure points and course of each line: the main strips (alternating
+/// directions, laid out to the right of the first), then the cross strips (perpendicular,
+/// spread along the strips).
+fn lines(cfg: &SimConfig) -> Vec<(Vec<[f64; 2]>, f64)> {
+    let base = cfg.base_m();
+    let spacing = cfg.strip_spacing_m();
+    let chi = cfg.strip_course_deg.to_radians();
+    let (dir, perp) = ([chi.sin(), chi.cos()], right_perp(chi));
+    let strip_len = (cfg.images_per_strip - 1) as f64 * base;
+    let line = |a: [f64; 2], d: [f64; 2], n: usize| -> Vec<[f64; 2]> {
+        (0..n)
+            .map(|k| [a[0] + k as f64 * base * d[0], a[1] + k as f64 * base * d[1]])
+            .collect()
+    };
+    let mut plans: Vec<(Vec<[f64; 2]>, f64)> = Vec::new();
+    for i in 0..cfg.strips {
+        let off = i as f64 * spacing - 0.5 * (cfg.strips - 1) as f64 * spacing;
+        let a = [
+            -0.5 * strip_len * dir[0] + off * perp[0],
+            -0.5 * strip_len * dir[1] + off * perp[1],
+        ];
+        let mut pts = line(a, dir, cfg.images_per_strip);
+        let mut course = chi;
+        if i % 2 == 1 {
+            pts.reverse();
+            course = chi + std::f64::consts::PI;
+        }
+        plans.push((pts, wrap_pi(course)));
+    }
+    let nc = cfg.cross_images.len();
+    for (j, &n) in cfg.cross_images.iter().enumerate() {
+        let along = (j as f64 + 0.5) / nc as f64 * strip_len - 0.5 * strip_len;
+        let len = (n - 1) as f64 * base;
+        let a = [
+            along * dir[0] - 0.5 * len * perp[0],
+            along * dir[1] - 0.5 * len * perp[1],
+        ];
+        let mut pts = line(a, perp, n);
+        let mut course = chi + std::f64::consts::FRAC_PI_2;
+        if j % 2 == 1 {
+            pts.reverse();
+            course += std::f64::consts::PI;
+        }
+        plans.push((pts, wrap_pi(course)));
+    }
+    plans
+}
+
+/// The path: each line with its run-in and run-out, joined to the next by Dubins turns of
+/// the radius of a coordinated turn at the nominal speed and bank.
+fn route(cfg: &SimConfig, plans: &[(Vec<[f64; 2]>, f64)]) -> (Vec<Segment>, Vec<StripPlan>) {
+    let base = cfg.base_m();
+    let radius = cfg.speed_mps * cfg.speed_mps / (G * cfg.bank_deg.to_radians().tan());
+    let mut segments = Vec::new();
+    let mut strips = Vec::new();
+    let mut s_acc = 0.0;
+    let mut prev_end: Option<([f64; 2], f64)> = None;
+    for (id, (pts, course)) in plans.iter().enumerate() {
+        let d = [course.sin(), course.cos()];
+        let start = [
+            pts[0][0] - cfg.run_in_m * d[0],
+            pts[0][1] - cfg.run_in_m * d[1],
+        ];
+        if let Some((p, c)) = prev_end {
+            for seg in dubins(p, c, start, *course, radius) {
+                s_acc += seg.length();
+                segments.push(seg);
+            }
+        }
+        let s_begin = s_acc;
+        let len = ((pts[pts.len() - 1][0] - pts[0][0]).powi(2)
+            + (pts[pts.len() - 1][1] - pts[0][1]).powi(2))
+        .sqrt();
+        let total = len + 2.0 * cfg.run_in_m;
+        segments.push(Segment::Straight {
+            start,
+            course: *course,
+            length: total,
+        });
+        let exposure_s: Vec<f64> = (0..pts.len())
+            .map(|k| s_begin + cfg.run_in_m + k as f64 * base)
+            .collect();
+        s_acc += total;
+        strips.push(StripPlan {
+            id,
+            exposures: pts.clone(),
+            course: *course,
+            exposure_s,
+            s_begin,
+            s_end: s_acc,
+        });
+        prev_end = Some(([start[0] + total * d[0], start[1] + total * d[1]], *course));
+    }
+    (segments, strips)
+}
+
+/// t(s) on a grid of `ds` (Simpson on each interval) up to path length `length`.
+fn time_nodes(speed: &SpeedProfile, length: f64, ds: f64) -> Vec<f64> {
+    let n = (length / ds).ceil() as usize + 2;
+    let mut t_nodes = Vec::with_capacity(n);
+    let mut t = 0.0;
+    for i in 0..n {
+        t_nodes.push(t);
+        let s = i as f64 * ds;
+        t += ds / 6.0 * (1.0 / speed.at(s) + 4.0 / speed.at(s + 0.5 * ds) + 1.0 / speed.at(s + ds));
+    }
+    t_nodes
+}
+
 impl Flight {
     /// Plans strips, cross strips and turns, and the speed and time profile.
     pub fn plan(cfg: &SimConfig, frame: MappingFrame) -> Flight {
         let base = cfg.base_m();
-        let spacing = cfg.strip_spacing_m();
-        let chi = cfg.strip_course_deg.to_radians();
-        let (dir, perp) = ([chi.sin(), chi.cos()], right_perp(chi));
-        let strip_len = (cfg.images_per_strip - 1) as f64 * base;
-        // Main strips, alternating directions, laid out to the right of the first.
-        let mut plans: Vec<(Vec<[f64; 2]>, f64)> = Vec::new();
-        for i in 0..cfg.strips {
-            let off = i as f64 * spacing - 0.5 * (cfg.strips - 1) as f64 * spacing;
-            let a = [
-                -0.5 * strip_len * dir[0] + off * perp[0],
-                -0.5 * strip_len * dir[1] + off * perp[1],
-            ];
-            let mut pts: Vec<[f64; 2]> = (0..cfg.images_per_strip)
-                .map(|k| {
-                    [
-                        a[0] + k as f64 * base * dir[0],
-                        a[1] + k as f64 * base * dir[1],
-                    ]
-                })
-                .collect();
-            let mut course = chi;
-            if i % 2 == 1 {
-                pts.reverse();
-                course = chi + std::f64::consts::PI;
-            }
-            plans.push((pts, wrap_pi(course)));
-        }
-        // Cross strips, perpendicular, spread along the strips.
-        let nc = cfg.cross_images.len();
-        for (j, &n) in cfg.cross_images.iter().enumerate() {
-            let along = (j as f64 + 0.5) / nc as f64 * strip_len - 0.5 * strip_len;
-            let len = (n - 1) as f64 * base;
-            let a = [
-                along * dir[0] - 0.5 * len * perp[0],
-                along * dir[1] - 0.5 * len * perp[1],
-            ];
-            let mut pts: Vec<[f64; 2]> = (0..n)
-                .map(|k| {
-                    [
-                        a[0] + k as f64 * base * perp[0],
-                        a[1] + k as f64 * base * perp[1],
-                    ]
-                })
-                .collect();
-            let mut course = chi + std::f64::consts::FRAC_PI_2;
-            if j % 2 == 1 {
-                pts.reverse();
-                course += std::f64::consts::PI;
-            }
-            plans.push((pts, wrap_pi(course)));
-        }
-        let radius = cfg.speed_mps * cfg.speed_mps / (G * cfg.bank_deg.to_radians().tan());
-        let mut segments = Vec::new();
-        let mut strips = Vec::new();
-        let mut s_acc = 0.0;
-        let mut prev_end: Option<([f64; 2], f64)> = None;
-        for (id, (pts, course)) in plans.iter().enumerate() {
-            let d = [course.sin(), course.cos()];
-            let start = [
-                pts[0][0] - cfg.run_in_m * d[0],
-                pts[0][1] - cfg.run_in_m * d[1],
-            ];
-            if let Some((p, c)) = prev_end {
-                for seg in dubins(p, c, start, *course, radius) {
-                    s_acc += seg.length();
-                    segments.push(seg);
-                }
-            }
-            let s_begin = s_acc;
-            let len = ((pts[pts.len() - 1][0] - pts[0][0]).powi(2)
-                + (pts[pts.len() - 1][1] - pts[0][1]).powi(2))
-            .sqrt();
-            let total = len + 2.0 * cfg.run_in_m;
-            segments.push(Segment::Straight {
-                start,
-                course: *course,
-                length: total,
-            });
-            let exposure_s: Vec<f64> = (0..pts.len())
-                .map(|k| s_begin + cfg.run_in_m + k as f64 * base)
-                .collect();
-            s_acc += total;
-            strips.push(StripPlan {
-                id,
-                exposures: pts.clone(),
-                course: *course,
-                exposure_s,
-                s_begin,
-                s_end: s_acc,
-            });
-            prev_end = Some(([start[0] + total * d[0], start[1] + total * d[1]], *course));
-        }
+        let (segments, strips) = route(cfg, &lines(cfg));
         let mut seg_start = Vec::with_capacity(segments.len());
         let mut arcs = Vec::new();
         let mut acc = 0.0;
@@ -360,17 +378,8 @@ impl Flight {
             r: 0.3 * base,
             w: 0.06 * base,
         };
-        // t(s) on a 1 m grid (Simpson on each interval).
         let ds = 1.0;
-        let n = (acc / ds).ceil() as usize + 2;
-        let mut t_nodes = Vec::with_capacity(n);
-        let mut t = 0.0;
-        for i in 0..n {
-            t_nodes.push(t);
-            let s = i as f64 * ds;
-            t += ds / 6.0
-                * (1.0 / speed.at(s) + 4.0 / speed.at(s + 0.5 * ds) + 1.0 / speed.at(s + ds));
-        }
+        let t_nodes = time_nodes(&speed, acc, ds);
         let wander: [(f64, f64, f64); 6] = std::array::from_fn(|_| {
             (
                 cfg.wander_deg.to_radians() * (0.5 + 0.5 * rng.uniform()) / 2f64.sqrt(),
@@ -380,7 +389,7 @@ impl Flight {
         });
         let chi_start = match segments.first() {
             Some(s) => s.eval(0.0).1,
-            None => chi,
+            None => cfg.strip_course_deg.to_radians(),
         };
         Flight {
             segments,

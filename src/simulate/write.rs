@@ -3,10 +3,14 @@
 //! exposure table (made by the product's own ingestion of the CSV log), the block CSVs,
 //! `project.toml`, and `truth.json`. Every file is written atomically.
 
-use super::mission::{Mission, PointKind};
+use super::mission::Mission;
 use crate::error::{Error, Result};
 use crate::frames::rotation::wrap_pi;
 use crate::io::atomic::write_atomic;
+use crate::io::block_tables::{
+    write_eo_observations, write_image_points, write_images, write_points, EoObservationRow,
+    ImageCoordinates, ImagePointRow, ImageRow, PointKind, PointRow,
+};
 use crate::io::project::{
     AdjustmentSection, BlockSection, CameraSection, ControlModel, FilesSection, Project,
     ShiftModel, SigmasSection, SnoopingSection,
@@ -37,16 +41,89 @@ fn csv(path: &Path, header: &str, rows: impl Iterator<Item = String>) -> Result<
     })
 }
 
-/// Writes everything into `dir` (created if needed).
-pub fn write_project(m: &Mission, dir: &Path) -> Result<Written> {
-    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    let cfg = &m.config;
-    let p = |name: &str| dir.join(name);
+fn image_rows(m: &Mission) -> Vec<ImageRow> {
+    m.images
+        .iter()
+        .map(|im| ImageRow {
+            image_id: im.image_id.clone(),
+            camera_id: im.camera_id.clone(),
+            strip_id: im.strip_id.to_string(),
+            t_recorded_gps_s: im.t_recorded_gps_s.clone(),
+            line: 0,
+        })
+        .collect()
+}
 
-    // Trajectory log, CSV.
-    let traj_csv = p("trajectory.csv");
+fn image_point_rows(m: &Mission) -> Vec<ImagePointRow> {
+    m.measurements
+        .iter()
+        .map(|o| ImagePointRow {
+            image_id: m.images[o.image].image_id.clone(),
+            point_id: m.points[o.point].id.clone(),
+            coordinates: ImageCoordinates::Mm {
+                x: o.x_mm,
+                y: o.y_mm,
+            },
+            line: 0,
+        })
+        .collect()
+}
+
+/// GCPs and check points with their surveyed coordinates and σ's; tie points without.
+fn point_rows(m: &Mission) -> Vec<PointRow> {
+    let cfg = &m.config;
+    m.points
+        .iter()
+        .map(|pt| {
+            let (coords_m, sigma_m) = match (pt.kind, pt.surveyed_m) {
+                (PointKind::Tie, _) | (_, None) => (None, None),
+                (PointKind::Check, Some(s)) => (Some(s), Some(cfg.sigma_check_m)),
+                (PointKind::Gcp, Some(s)) => (Some(s), Some(cfg.sigma_gcp_m)),
+            };
+            let kind = if coords_m.is_none() {
+                PointKind::Tie
+            } else {
+                pt.kind
+            };
+            PointRow {
+                point_id: pt.id.clone(),
+                kind,
+                coords_m,
+                sigma_m,
+                line: 0,
+            }
+        })
+        .collect()
+}
+
+/// The true exterior orientations with noise of σ_eo (none when noise-free).
+fn eo_rows(m: &Mission) -> Vec<EoObservationRow> {
+    let cfg = &m.config;
+    let mut rng = super::rng::Rng::stream(cfg.seed, "eo-observations");
+    let (se, sa) = (cfg.sigma_eo_m, cfg.sigma_eo_mdeg);
+    m.images
+        .iter()
+        .map(|im| {
+            let mut n = || if cfg.noise_free { 0.0 } else { rng.normal() };
+            let x: [f64; 3] = std::array::from_fn(|i| im.x_m[i] + se[i] * n());
+            let a: [f64; 3] =
+                std::array::from_fn(|i| im.omega_phi_kappa_deg[i] + sa[i] * 1e-3 * n());
+            EoObservationRow {
+                image_id: im.image_id.clone(),
+                values: [x[0], x[1], x[2], a[0], a[1], a[2]],
+                sigmas: [se[0], se[1], se[2], sa[0], sa[1], sa[2]],
+                line: 0,
+            }
+        })
+        .collect()
+}
+
+/// The log as CSV, SBET (with a slowly varying wander angle) and ROS 2 MCAP (NavSatFix +
+/// Imu + TwistStamped, the GNSS topics at ≤ 10 Hz).
+fn write_logs(m: &Mission, csv_path: &Path, sbet_path: &Path, mcap_path: &Path) -> Result<()> {
+    let cfg = &m.config;
     csv(
-        &traj_csv,
+        csv_path,
         crate::io::csv_trajectory::CANONICAL_HEADER,
         m.log.iter().map(|s| {
             crate::io::csv_trajectory::canonical_row(
@@ -58,8 +135,6 @@ pub fn write_project(m: &Mission, dir: &Path) -> Result<Written> {
             )
         }),
     )?;
-    // The same log as an SBET (with a slowly varying wander angle).
-    let traj_sbet = p("trajectory.out");
     let recs: Vec<SbetRecord> = m
         .log
         .iter()
@@ -77,10 +152,7 @@ pub fn write_project(m: &Mission, dir: &Path) -> Result<Written> {
         })
         .collect();
     let bytes = sbet::encode(&recs);
-    write_atomic(&traj_sbet, |w| w.write_all(&bytes))?;
-
-    // The same log as a ROS 2 MCAP: NavSatFix + Imu + TwistStamped (GNSS topics at ≤ 10 Hz).
-    let traj_mcap = p("trajectory.mcap");
+    write_atomic(sbet_path, |w| w.write_all(&bytes))?;
     let samples: Vec<crate::io::mcap_write::NavSample> = m
         .log
         .iter()
@@ -93,100 +165,59 @@ pub fn write_project(m: &Mission, dir: &Path) -> Result<Written> {
         })
         .collect();
     let gnss_every = (cfg.rate_hz / 10.0).round().max(1.0) as usize;
-    crate::io::mcap_write::write_ros2(&traj_mcap, &samples, gnss_every, cfg.sigma_position_m)?;
+    crate::io::mcap_write::write_ros2(mcap_path, &samples, gnss_every, cfg.sigma_position_m)
+}
 
-    // Events and the block tables.
-    let events = p("events.csv");
-    csv(
-        &events,
-        "image_id,t_gps_s",
-        m.images
-            .iter()
-            .map(|im| format!("{},{}", im.image_id, im.t_recorded_gps_s)),
-    )?;
-    csv(
-        &p("images.csv"),
-        "image_id,camera_id,strip_id,t_recorded_gps_s",
-        m.images.iter().map(|im| {
-            format!(
-                "{},{},{},{}",
-                im.image_id, im.camera_id, im.strip_id, im.t_recorded_gps_s
-            )
-        }),
-    )?;
-    csv(
-        &p("image_points.csv"),
-        "image_id,point_id,x_mm,y_mm",
-        m.measurements.iter().map(|o| {
-            format!(
-                "{},{},{:.9},{:.9}",
-                m.images[o.image].image_id, m.points[o.point].id, o.x_mm, o.y_mm
-            )
-        }),
-    )?;
-    let sg = cfg.sigma_gcp_m;
-    csv(
-        &p("points.csv"),
-        "point_id,kind,e_m,n_m,u_m,sigma_e_m,sigma_n_m,sigma_u_m",
-        m.points.iter().map(|pt| match (pt.kind, pt.surveyed_m) {
-            (PointKind::Tie, _) | (_, None) => format!("{},tie,,,,,,", pt.id),
-            (k, Some(s)) => {
-                let sg = if k == PointKind::Check {
-                    cfg.sigma_check_m
-                } else {
-                    sg
-                };
-                format!(
-                    "{},{},{:.6},{:.6},{:.6},{},{},{}",
-                    pt.id,
-                    k.as_str(),
-                    s[0],
-                    s[1],
-                    s[2],
-                    sg[0],
-                    sg[1],
-                    sg[2]
-                )
-            }
-        }),
-    )?;
-
-    // Exterior orientations as an external aerial triangulation would deliver them
-    // (truth + noise of σ_eo), for EO-only calibration; not referenced by project.toml.
-    let mut rng = super::rng::Rng::stream(cfg.seed, "eo-observations");
-    let (se, sa) = (cfg.sigma_eo_m, cfg.sigma_eo_mdeg);
-    csv(
-        &p("eo_observations.csv"),
-        "image_id,x_m,y_m,z_m,omega_deg,phi_deg,kappa_deg,sigma_x_m,sigma_y_m,sigma_z_m,sigma_omega_mdeg,sigma_phi_mdeg,sigma_kappa_mdeg",
-        m.images.iter().map(|im| {
-            let mut n = || if cfg.noise_free { 0.0 } else { rng.normal() };
-            let x: [f64; 3] = std::array::from_fn(|i| im.x_m[i] + se[i] * n());
-            let a: [f64; 3] = std::array::from_fn(|i| im.omega_phi_kappa_deg[i] + sa[i] * 1e-3 * n());
-            format!(
-                "{},{:.6},{:.6},{:.6},{:.10},{:.10},{:.10},{},{},{},{},{},{}",
-                im.image_id, x[0], x[1], x[2], a[0], a[1], a[2], se[0], se[1], se[2], sa[0], sa[1], sa[2]
-            )
-        }),
-    )?;
-
-    // The exposure table, by the product's own ingestion of the CSV log.
-    let exposures = p("exposures.csv");
-    let traj = crate::io::csv_trajectory::read_trajectory(&traj_csv, &Default::default())?;
-    let evs = crate::io::events::read_events(&events, crate::io::events::EventFormat::Csv, None)?;
+/// The exposure table, by the product's own ingestion of the CSV log.
+fn write_exposures(m: &Mission, log_csv: &Path, events: &Path, path: &Path) -> Result<()> {
+    let traj = crate::io::csv_trajectory::read_trajectory(log_csv, &Default::default())?;
+    let evs = crate::io::events::read_events(events, crate::io::events::EventFormat::Csv, None)?;
     let ing = crate::ingest::ingest(
         traj,
         &evs,
-        &events,
+        events,
         &crate::ingest::IngestOptions {
             origin: Some(m.frame.origin),
             ..Default::default()
         },
     )?;
-    crate::io::exposures::write(&exposures, &ing, "syncal simulate")?;
+    crate::io::exposures::write(path, &ing.table, "syncal simulate")
+}
 
-    // Project file.
+/// The mission's cameras as the project declares them: the nominal interior orientation,
+/// the lever arm known, the boresight to be estimated from zero.
+fn cameras(cfg: &super::config::SimConfig) -> Vec<CameraSection> {
+    let mut cams = vec![CameraSection {
+        id: "cam1".into(),
+        c_mm: cfg.c_mm,
+        x0_mm: 0.0,
+        y0_mm: 0.0,
+        format_x_mm: cfg.format_mm,
+        format_y_mm: cfg.format_mm,
+        pixel_mm: cfg.pixel_mm,
+        lever_arm_m: cfg.lever_arm_m,
+        boresight_deg: [0.0; 3],
+        nodal_m: cfg.nodal_m,
+        k1_per_mm2: 0.0,
+        k2_per_mm4: 0.0,
+        p1_per_mm: 0.0,
+        p2_per_mm: 0.0,
+    }];
+    if let Some(c2) = &cfg.camera2 {
+        let mut second = cams[0].clone();
+        second.id = "cam2".into();
+        second.lever_arm_m = c2.lever_arm_m;
+        cams.push(second);
+    }
+    cams
+}
+
+/// The project file of a mission: test D of the paper (spatio-temporal absolute control,
+/// the simulated shift model, boresight and Δt estimated), the simulated σ's.
+pub fn project_of(m: &Mission) -> Project {
+    let cfg = &m.config;
     let o = m.frame.origin;
-    let project = Project {
+    Project {
         block: BlockSection {
             name: format!("{} (simulated, seed {})", cfg.name, cfg.seed),
             origin_lat_deg: o.lat_rad.to_degrees(),
@@ -201,32 +232,10 @@ pub fn write_project(m: &Mission, dir: &Path) -> Result<Written> {
             eo_observations: None,
             trajectory: Some("trajectory.csv".into()),
             trajectory_gps_week: None,
+            trajectory_max_gap_s: None,
+            trajectory_max_speed_mps: None,
         },
-        cameras: {
-            let mut cams = vec![CameraSection {
-                id: "cam1".into(),
-                c_mm: cfg.c_mm,
-                x0_mm: 0.0,
-                y0_mm: 0.0,
-                format_x_mm: cfg.format_mm,
-                format_y_mm: cfg.format_mm,
-                pixel_mm: cfg.pixel_mm,
-                lever_arm_m: cfg.lever_arm_m,
-                boresight_deg: [0.0; 3],
-                nodal_m: cfg.nodal_m,
-                k1_per_mm2: 0.0,
-                k2_per_mm4: 0.0,
-                p1_per_mm: 0.0,
-                p2_per_mm: 0.0,
-            }];
-            if let Some(c2) = &cfg.camera2 {
-                let mut second = cams[0].clone();
-                second.id = "cam2".into();
-                second.lever_arm_m = c2.lever_arm_m;
-                cams.push(second);
-            }
-            cams
-        },
+        cameras: cameras(cfg),
         adjustment: AdjustmentSection {
             control: ControlModel::SpatioTemporalAbsolute,
             shift: match cfg.shift {
@@ -255,20 +264,12 @@ pub fn write_project(m: &Mission, dir: &Path) -> Result<Written> {
         },
         snooping: SnoopingSection::default(),
         priors: Default::default(),
-    };
-    let project_path = p("project.toml");
-    let text = project.to_toml()?;
-    write_atomic(&project_path, |w| {
-        writeln!(
-            w,
-            "# syncal block project, written by `syncal simulate` ({})",
-            cfg.name
-        )?;
-        w.write_all(text.as_bytes())
-    })?;
+    }
+}
 
-    // Truth.
-    let truth_path = p("truth.json");
+/// `truth.json`: the configuration, the true calibration and every image and point.
+fn write_truth(m: &Mission, path: &Path) -> Result<()> {
+    let cfg = &m.config;
     let truth = serde_json::json!({
         "config": cfg,
         "dt_ms": cfg.dt_ms,
@@ -285,7 +286,47 @@ pub fn write_project(m: &Mission, dir: &Path) -> Result<Written> {
         "flight": { "length_m": m.flight.length_m, "duration_s": m.flight.duration_s(), "log_records": m.log.len() },
     });
     let json = serde_json::to_string_pretty(&truth).map_err(|e| Error::Config(e.to_string()))?;
-    write_atomic(&truth_path, |w| w.write_all(json.as_bytes()))?;
+    write_atomic(path, |w| w.write_all(json.as_bytes()))
+}
+
+/// Writes everything into `dir` (created if needed).
+pub fn write_project(m: &Mission, dir: &Path) -> Result<Written> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let p = |name: &str| dir.join(name);
+    let (traj_csv, traj_sbet, traj_mcap) = (
+        p("trajectory.csv"),
+        p("trajectory.out"),
+        p("trajectory.mcap"),
+    );
+    write_logs(m, &traj_csv, &traj_sbet, &traj_mcap)?;
+    let events = p("events.csv");
+    csv(
+        &events,
+        "image_id,t_gps_s",
+        m.images
+            .iter()
+            .map(|im| format!("{},{}", im.image_id, im.t_recorded_gps_s)),
+    )?;
+    write_images(&p("images.csv"), &image_rows(m))?;
+    write_image_points(&p("image_points.csv"), &image_point_rows(m))?;
+    write_points(&p("points.csv"), &point_rows(m))?;
+    // Exterior orientations as an external aerial triangulation would deliver them
+    // (truth + noise of σ_eo), for EO-only calibration; not referenced by project.toml.
+    write_eo_observations(&p("eo_observations.csv"), &eo_rows(m))?;
+    let exposures = p("exposures.csv");
+    write_exposures(m, &traj_csv, &events, &exposures)?;
+    let project_path = p("project.toml");
+    let text = project_of(m).to_toml()?;
+    write_atomic(&project_path, |w| {
+        writeln!(
+            w,
+            "# syncal block project, written by `syncal simulate` ({})",
+            m.config.name
+        )?;
+        w.write_all(text.as_bytes())
+    })?;
+    let truth = p("truth.json");
+    write_truth(m, &truth)?;
     Ok(Written {
         dir: dir.to_path_buf(),
         project: project_path,
@@ -294,6 +335,6 @@ pub fn write_project(m: &Mission, dir: &Path) -> Result<Written> {
         trajectory_mcap: traj_mcap,
         events,
         exposures,
-        truth: truth_path,
+        truth,
     })
 }

@@ -52,6 +52,13 @@ impl Source {
             Source::StencilExposures => "stencil-exposures",
         }
     }
+
+    /// The source named by [`Source::as_str`].
+    pub fn parse(text: &str) -> Option<Source> {
+        [Source::Log, Source::StencilLog, Source::StencilExposures]
+            .into_iter()
+            .find(|s| s.as_str() == text)
+    }
 }
 
 /// A time-sorted INS/GPS trajectory in the project's conventions.

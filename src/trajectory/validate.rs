@@ -9,6 +9,11 @@ use super::Trajectory;
 use crate::error::{Error, Result};
 use crate::frames::geodesy::geodetic_to_ecef;
 
+/// Default longest sample interval that is not a gap (s).
+pub const DEFAULT_MAX_GAP_S: f64 = 1.0;
+/// Default largest plausible speed (m/s): an airliner at altitude; a faster log is an error.
+pub const DEFAULT_MAX_SPEED_MPS: f64 = 400.0;
+
 /// Limits of validation.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Limits {
@@ -21,8 +26,8 @@ pub struct Limits {
 impl Default for Limits {
     fn default() -> Self {
         Limits {
-            max_gap_s: 1.0,
-            max_speed_mps: 400.0,
+            max_gap_s: DEFAULT_MAX_GAP_S,
+            max_speed_mps: DEFAULT_MAX_SPEED_MPS,
         }
     }
 }

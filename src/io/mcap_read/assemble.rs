@@ -21,7 +21,7 @@
 
 use super::container::{self, Channel, Message, ReadReport, Schema, Visitor};
 use super::decode::{family_of, table_name, Decoder};
-use super::messages::{kind_for, Field, Kind, Sample, KINDS, STAMPED};
+use super::messages::{kind_for, Field, MessageKind, Sample, KINDS, STAMPED};
 use crate::error::{Error, Location, Result};
 use crate::frames::geodesy::EARTH_RATE_RADPS;
 use crate::frames::time::gps_minus_utc_s;
@@ -33,7 +33,7 @@ use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
 /// Which stamp is a message's epoch.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum Stamp {
     /// The time the message defines (GNSS time in NovAtel messages, TimeReference
     /// time_ref, Foxglove timestamp, else header.stamp).
@@ -71,7 +71,7 @@ impl Default for McapOptions {
             epochs_from: None,
             stamp: Stamp::Message,
             strict: false,
-            max_gap_s: 1.0,
+            max_gap_s: crate::trajectory::validate::DEFAULT_MAX_GAP_S,
         }
     }
 }
@@ -183,7 +183,7 @@ pub fn list_topics(path: &Path, strict: bool) -> Result<(Vec<TopicInfo>, ReadRep
 struct Series {
     topic: String,
     schema: String,
-    kind: &'static Kind,
+    kind: &'static MessageKind,
     decoder: Decoder,
     frames: Vec<String>,
     /// Every message: epoch and byte offset.
@@ -420,7 +420,7 @@ impl Series {
 }
 
 /// Preference of a schema as a source of a field (lower is better).
-fn preference(kind: &Kind, f: Field) -> usize {
+fn preference(kind: &MessageKind, f: Field) -> usize {
     let order: &[&str] = match f {
         Field::Position => &[
             "novatel_oem7_msgs/INSPVAX",
@@ -659,6 +659,243 @@ fn rate_track(t: &Tracks) -> Track<Vector3<f64>> {
     out
 }
 
+/// Every topic the user named must be in the file.
+fn check_named(path: &Path, c: &Collector, named: &[&String]) -> Result<()> {
+    for t in named {
+        if !c.seen.iter().any(|(topic, _)| topic == *t) {
+            let list: Vec<String> = c.seen.iter().map(|(t, s)| format!("{t} ({s})")).collect();
+            return Err(Error::input(
+                Location::file(path),
+                t.to_string(),
+                format!("no such topic; the file has: {}", list.join(", ")),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// A source found by schema whose time span misses the trajectory's is not used (e.g. a
+/// topic stamped by another clock); a named one is kept and will fail loudly. Returns the
+/// notes on the sources dropped.
+fn drop_disjoint_sources(
+    c: &Collector,
+    opts: &McapOptions,
+    base: &Series,
+    chosen: &mut BTreeMap<Field, usize>,
+) -> Vec<String> {
+    let span = |s: &Series| (s.all.times[0], s.all.times[s.all.times.len() - 1]);
+    let (b0, b1) = span(base);
+    let mut unused = Vec::new();
+    chosen.retain(|f, i| {
+        let s = &c.series[*i];
+        let (s0, s1) = span(s);
+        let keep = opts.topic_for(*f).is_some() || (s0 <= b1 && s1 >= b0);
+        if !keep {
+            unused.push(format!(
+                "{} from topic '{}' not used: its epochs ({} – {} GPS s) do not overlap the trajectory's ({} – {} GPS s); name it with {} to force it",
+                f.as_str(),
+                s.topic,
+                s0.to_gps_seconds_string(),
+                s1.to_gps_seconds_string(),
+                b0.to_gps_seconds_string(),
+                b1.to_gps_seconds_string(),
+                flag(*f)
+            ));
+        }
+        keep
+    });
+    unused
+}
+
+/// The chosen tracks of each field.
+struct Sources<'a> {
+    position: &'a Track<Geodetic>,
+    attitude: Option<&'a Track<UnitQuaternion<f64>>>,
+    rates: Option<Track<Vector3<f64>>>,
+    /// The velocity track and whether it is in the body frame (Odometry twist).
+    velocity: Option<(&'a Track<Vector3<f64>>, bool)>,
+    /// The rates are NovAtel CORRIMU increments (Earth rate excluded).
+    corrimu: bool,
+}
+
+impl<'a> Sources<'a> {
+    fn new(
+        path: &Path,
+        c: &'a Collector,
+        chosen: &BTreeMap<Field, usize>,
+        pos_i: usize,
+    ) -> Result<Sources<'a>> {
+        let attitude = chosen
+            .get(&Field::Attitude)
+            .map(|&i| &c.series[i].fields.attitude);
+        let velocity = chosen.get(&Field::Velocity).map(|&i| {
+            let f = &c.series[i].fields;
+            if f.velocity_ned.times.is_empty() {
+                (&f.velocity_body, true)
+            } else {
+                (&f.velocity_ned, false)
+            }
+        });
+        if velocity.is_some_and(|v| v.1) && attitude.is_none() {
+            return Err(Error::input(
+                Location::file(path),
+                c.series[chosen[&Field::Velocity]].topic.clone(),
+                "body-frame velocities (Odometry twist) need an attitude source to be turned into NED",
+            ));
+        }
+        Ok(Sources {
+            position: &c.series[pos_i].fields.position,
+            attitude,
+            rates: chosen
+                .get(&Field::Rates)
+                .map(|&i| rate_track(&c.series[i].fields)),
+            velocity,
+            corrimu: chosen
+                .get(&Field::Rates)
+                .is_some_and(|&i| c.series[i].kind.schema == "novatel_oem7_msgs/CORRIMU"),
+        })
+    }
+}
+
+/// The trajectory's samples at the base epochs, each field interpolated from its source.
+#[derive(Default)]
+struct Sampled {
+    t_abs: Vec<GpsTime>,
+    offsets: Vec<u64>,
+    position: Vec<Geodetic>,
+    attitude: Vec<UnitQuaternion<f64>>,
+    rates: Vec<Vector3<f64>>,
+    velocity: Vec<Vector3<f64>>,
+    /// Epochs not bracketed within the gap limit by every source.
+    dropped: usize,
+}
+
+/// Samples every source at the base epochs (the fixes themselves, or every message of the
+/// epochs topic); an epoch some source does not bracket is dropped.
+fn sample(src: &Sources, base_epochs: &[(GpsTime, u64)], gap: f64) -> Sampled {
+    let mut out = Sampled::default();
+    let mut last: Option<GpsTime> = None;
+    let mut hints = [0usize; 4];
+    for (t, off) in base_epochs {
+        if last == Some(*t) {
+            continue;
+        }
+        let p = src.position.at(*t, gap, &mut hints[0], |a, b, u| Geodetic {
+            lat_rad: a.lat_rad + (b.lat_rad - a.lat_rad) * u,
+            lon_rad: a.lon_rad + (b.lon_rad - a.lon_rad) * u,
+            h_m: a.h_m + (b.h_m - a.h_m) * u,
+        });
+        let q = src
+            .attitude
+            .map(|tr| tr.at(*t, gap, &mut hints[1], |a, b, u| a.slerp(b, u)));
+        let w = src
+            .rates
+            .as_ref()
+            .map(|tr| tr.at(*t, gap, &mut hints[2], lerp3));
+        let v = src
+            .velocity
+            .map(|tr| tr.0.at(*t, gap, &mut hints[3], lerp3));
+        let (Some(p), Some(q), Some(w), Some(v)) = (
+            p,
+            q.unwrap_or(Some(UnitQuaternion::identity())),
+            w.unwrap_or(Some(Vector3::zeros())),
+            v.unwrap_or(Some(Vector3::zeros())),
+        ) else {
+            out.dropped += 1;
+            continue;
+        };
+        last = Some(*t);
+        out.t_abs.push(*t);
+        out.offsets.push(*off);
+        out.position.push(p);
+        out.attitude.push(q);
+        out.rates.push(w);
+        out.velocity.push(if src.velocity.is_some_and(|v| v.1) {
+            q * v
+        } else {
+            v
+        });
+    }
+    out
+}
+
+/// Which topic fed which field, in which frames and time scale.
+fn source_notes(c: &Collector, chosen: &BTreeMap<Field, usize>, base_i: usize) -> Vec<String> {
+    let mut notes = Vec::new();
+    for (f, &i) in chosen {
+        let s = &c.series[i];
+        let frames = if s.frames.iter().any(|x| !x.is_empty()) {
+            format!(", frame ids: {}", s.frames.join(" → "))
+        } else {
+            String::new()
+        };
+        let leap = s
+            .leap_s
+            .map(|l| format!(", UTC → GPS +{l} s"))
+            .unwrap_or_default();
+        notes.push(format!(
+            "{} ← topic '{}' ({}, {} messages, epoch: {}{leap}{frames}){}",
+            f.as_str(),
+            s.topic,
+            s.schema,
+            s.messages,
+            s.time_from,
+            if i == base_i {
+                ""
+            } else {
+                ", interpolated at the trajectory epochs"
+            }
+        ));
+        notes.push(format!("  {}", s.kind.note));
+    }
+    notes
+}
+
+/// Gyro rates; CORRIMU's with Earth rotation added back, ω_ib' = ω_eb' + R_l'^b' ω_ie^l'.
+fn gyro_rates(src: &Sources, s: &Sampled) -> Option<Vec<Vector3<f64>>> {
+    src.rates.as_ref()?;
+    if !(src.corrimu && src.attitude.is_some()) {
+        return Some(s.rates.clone());
+    }
+    Some(
+        s.rates
+            .iter()
+            .zip(&s.attitude)
+            .zip(&s.position)
+            .map(|((w, q), p)| {
+                let wie = Vector3::new(p.lat_rad.cos(), 0.0, -p.lat_rad.sin()) * EARTH_RATE_RADPS;
+                w + q.inverse() * wie
+            })
+            .collect(),
+    )
+}
+
+/// The epochs of the trajectory with the byte offset of the message of each.
+fn base_epochs(
+    base: &Series,
+    pos_track: &Track<Geodetic>,
+    base_is_position: bool,
+) -> Vec<(GpsTime, u64)> {
+    if base_is_position {
+        // Offsets of the fixes: the messages at those epochs.
+        pos_track
+            .times
+            .iter()
+            .map(|t| {
+                let k = base.all.times.partition_point(|x| x < t);
+                (*t, base.all.values.get(k).copied().unwrap_or(0))
+            })
+            .collect()
+    } else {
+        base.all
+            .times
+            .iter()
+            .copied()
+            .zip(base.all.values.iter().copied())
+            .collect()
+    }
+}
+
 /// Reads a trajectory from an MCAP file.
 pub fn read_trajectory(path: &Path, opts: &McapOptions) -> Result<(Trajectory, ReadReport)> {
     let named = opts.named_topics();
@@ -673,16 +910,7 @@ pub fn read_trajectory(path: &Path, opts: &McapOptions) -> Result<(Trajectory, R
         opts.stamp,
         opts.strict,
     )?;
-    for t in &named {
-        if !c.seen.iter().any(|(topic, _)| topic == *t) {
-            let list: Vec<String> = c.seen.iter().map(|(t, s)| format!("{t} ({s})")).collect();
-            return Err(Error::input(
-                Location::file(path),
-                t.to_string(),
-                format!("no such topic; the file has: {}", list.join(", ")),
-            ));
-        }
-    }
+    check_named(path, &c, &named)?;
     let mut chosen = choose(&c, opts)?;
     let Some(&pos_i) = chosen.get(&Field::Position) else {
         let mut why = format!(
@@ -712,210 +940,58 @@ pub fn read_trajectory(path: &Path, opts: &McapOptions) -> Result<(Trajectory, R
             "zero messages on the chosen topic",
         ));
     }
-    // A source found by schema whose time span misses the trajectory's is not used
-    // (e.g. a topic stamped by another clock); a named one is kept and will fail loudly.
-    let span = |s: &Series| (s.all.times[0], s.all.times[s.all.times.len() - 1]);
-    let (b0, b1) = span(base);
-    let mut unused = Vec::new();
-    chosen.retain(|f, i| {
-        let s = &c.series[*i];
-        let (s0, s1) = span(s);
-        let keep = opts.topic_for(*f).is_some() || (s0 <= b1 && s1 >= b0);
-        if !keep {
-            unused.push(format!(
-                "{} from topic '{}' not used: its epochs ({} – {} GPS s) do not overlap the trajectory's ({} – {} GPS s); name it with {} to force it",
-                f.as_str(),
-                s.topic,
-                s0.to_gps_seconds_string(),
-                s1.to_gps_seconds_string(),
-                b0.to_gps_seconds_string(),
-                b1.to_gps_seconds_string(),
-                flag(*f)
-            ));
-        }
-        keep
-    });
+    let mut notes = drop_disjoint_sources(&c, opts, base, &mut chosen);
     let gap = opts.max_gap_s;
-    let pos_track = &c.series[pos_i].fields.position;
-    let att_track = chosen
-        .get(&Field::Attitude)
-        .map(|&i| &c.series[i].fields.attitude);
-    let rate_track = chosen
-        .get(&Field::Rates)
-        .map(|&i| rate_track(&c.series[i].fields));
-    let vel_track = chosen.get(&Field::Velocity).map(|&i| {
-        let f = &c.series[i].fields;
-        if f.velocity_ned.times.is_empty() {
-            (&f.velocity_body, true)
-        } else {
-            (&f.velocity_ned, false)
-        }
-    });
-    if vel_track.as_ref().is_some_and(|v| v.1) && att_track.is_none() {
-        return Err(Error::input(
-            Location::file(path),
-            c.series[chosen[&Field::Velocity]].topic.clone(),
-            "body-frame velocities (Odometry twist) need an attitude source to be turned into NED",
-        ));
-    }
-    let corrimu = chosen
-        .get(&Field::Rates)
-        .is_some_and(|&i| c.series[i].kind.schema == "novatel_oem7_msgs/CORRIMU");
-
-    let mut t_abs = Vec::new();
-    let mut offsets = Vec::new();
-    let mut position = Vec::new();
-    let mut attitude = Vec::new();
-    let mut rates = Vec::new();
-    let mut velocity = Vec::new();
-    let mut dropped = 0usize;
-    let mut last: Option<GpsTime> = None;
-    // The base epochs: the fixes themselves, or every message of the epochs topic.
-    let base_epochs: Vec<(GpsTime, u64)> = if base_i == pos_i {
-        // Offsets of the fixes: the messages at those epochs.
-        pos_track
-            .times
-            .iter()
-            .map(|t| {
-                let k = base.all.times.partition_point(|x| x < t);
-                (*t, base.all.values.get(k).copied().unwrap_or(0))
-            })
-            .collect()
-    } else {
-        base.all
-            .times
-            .iter()
-            .copied()
-            .zip(base.all.values.iter().copied())
-            .collect()
-    };
-    let mut hints = [0usize; 4];
-    for (t, off) in &base_epochs {
-        if last == Some(*t) {
-            continue;
-        }
-        let p = pos_track.at(*t, gap, &mut hints[0], |a, b, u| Geodetic {
-            lat_rad: a.lat_rad + (b.lat_rad - a.lat_rad) * u,
-            lon_rad: a.lon_rad + (b.lon_rad - a.lon_rad) * u,
-            h_m: a.h_m + (b.h_m - a.h_m) * u,
-        });
-        let q = att_track
-            .as_ref()
-            .map(|tr| tr.at(*t, gap, &mut hints[1], |a, b, u| a.slerp(b, u)));
-        let w = rate_track
-            .as_ref()
-            .map(|tr| tr.at(*t, gap, &mut hints[2], lerp3));
-        let v = vel_track
-            .as_ref()
-            .map(|tr| tr.0.at(*t, gap, &mut hints[3], lerp3));
-        let (Some(p), Some(q), Some(w), Some(v)) = (
-            p,
-            q.unwrap_or(Some(UnitQuaternion::identity())),
-            w.unwrap_or(Some(Vector3::zeros())),
-            v.unwrap_or(Some(Vector3::zeros())),
-        ) else {
-            dropped += 1;
-            continue;
-        };
-        last = Some(*t);
-        t_abs.push(*t);
-        offsets.push(*off);
-        position.push(p);
-        attitude.push(q);
-        rates.push(w);
-        velocity.push(if vel_track.as_ref().is_some_and(|v| v.1) {
-            q * v
-        } else {
-            v
-        });
-    }
-    if t_abs.is_empty() {
+    let src = Sources::new(path, &c, &chosen, pos_i)?;
+    let s = sample(&src, &base_epochs(base, src.position, base_i == pos_i), gap);
+    if s.t_abs.is_empty() {
         return Err(Error::input(
             Location::file(path),
             base.topic.clone(),
             "no epoch of the topic is covered by every chosen source",
         ));
     }
-    let t_ref = t_abs[0];
-    let mut notes = unused;
-    for (f, &i) in &chosen {
-        let s = &c.series[i];
-        let frames = if s.frames.iter().any(|x| !x.is_empty()) {
-            format!(", frame ids: {}", s.frames.join(" → "))
-        } else {
-            String::new()
-        };
-        let leap = s
-            .leap_s
-            .map(|l| format!(", UTC → GPS +{l} s"))
-            .unwrap_or_default();
-        notes.push(format!(
-            "{} ← topic '{}' ({}, {} messages, epoch: {}{leap}{frames}){}",
-            f.as_str(),
-            s.topic,
-            s.schema,
-            s.messages,
-            s.time_from,
-            if i == base_i {
-                ""
-            } else {
-                ", interpolated at the trajectory epochs"
-            }
-        ));
-        notes.push(format!("  {}", s.kind.note));
-    }
+    let t_ref = s.t_abs[0];
+    notes.extend(source_notes(&c, &chosen, base_i));
     if base_i != pos_i {
         notes.push(format!(
             "epochs of topic '{}'; positions linearly interpolated",
             base.topic
         ));
     }
-    if dropped > 0 {
+    if s.dropped > 0 {
         notes.push(format!(
-            "{dropped} epochs dropped: not bracketed within {gap} s by every source"
+            "{} epochs dropped: not bracketed within {gap} s by every source",
+            s.dropped
         ));
     }
-    let attitude_hpr = att_track.as_ref().map(|_| {
-        attitude
+    let attitude_hpr = src.attitude.map(|_| {
+        s.attitude
             .iter()
             .map(|q| HeadingPitchRoll::from_nav_from_body(&q.to_rotation_matrix().into_inner()))
             .collect::<Vec<_>>()
     });
-    let gyro = rate_track.as_ref().map(|_| {
-        if corrimu && att_track.is_some() {
-            // Add back Earth rotation: ω_ib' = ω_eb' + R_l'^b' ω_ie^l'.
-            rates
-                .iter()
-                .zip(&attitude)
-                .zip(&position)
-                .map(|((w, q), p)| {
-                    let wie =
-                        Vector3::new(p.lat_rad.cos(), 0.0, -p.lat_rad.sin()) * EARTH_RATE_RADPS;
-                    w + q.inverse() * wie
-                })
-                .collect::<Vec<_>>()
-        } else {
-            rates.clone()
-        }
-    });
-    if corrimu && att_track.is_none() {
+    let gyro = gyro_rates(&src, &s);
+    if src.corrimu && src.attitude.is_none() {
         notes
             .push("CORRIMU rates without an attitude source: Earth rotation not added back".into());
     }
     report
         .warnings
         .extend(c.refused.iter().map(|r| format!("topic not used: {r}")));
+    let has_velocity = src.velocity.is_some();
+    let has_rates = src.rates.is_some();
     let traj = Trajectory {
         source: path.to_path_buf(),
-        locator: SampleLocator::Offsets(offsets),
+        locator: SampleLocator::Offsets(s.offsets),
         t_ref,
-        t_s: t_abs.iter().map(|t| t.seconds_since(t_ref)).collect(),
-        position,
-        velocity_ned_mps: vel_track.as_ref().map(|_| velocity),
-        velocity_source: vel_track.as_ref().map(|_| Source::Log),
+        t_s: s.t_abs.iter().map(|t| t.seconds_since(t_ref)).collect(),
+        position: s.position,
+        velocity_ned_mps: has_velocity.then_some(s.velocity),
+        velocity_source: has_velocity.then_some(Source::Log),
         attitude: attitude_hpr,
         gyro_radps: gyro,
-        rates_source: rate_track.as_ref().map(|_| Source::Log),
+        rates_source: has_rates.then_some(Source::Log),
         notes,
     };
     Ok((traj, report))

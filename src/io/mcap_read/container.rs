@@ -1,4 +1,4 @@
-//! The MCAP container: records, chunks, summary (`../shared/data/FORMATS.md` §6).
+//! The MCAP container: records, chunks, summary (docs/FORMATS.md §4).
 //!
 //! Records are parsed by the `mcap` crate ([`mcap::parse_record`], [`mcap::read::ChunkReader`]
 //! for zstd/lz4/uncompressed chunks with their CRC checked); the walk over the file is ours,

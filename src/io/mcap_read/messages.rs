@@ -1,10 +1,10 @@
 //! The message table: which message types feed which trajectory fields, the field paths
 //! they are read from, and their conversion to the project's conventions.
 //!
-//! A new message type is one [`Kind`] entry: its schema name, encoding family, the paths
+//! A new message type is one [`MessageKind`] entry: its schema name, encoding family, the paths
 //! (decoded by the schema-driven decoders) and a conversion of those numbers.
 //!
-//! Conventions at this border (CONVENTIONS.md: l' = NED, b' = forward-right-down):
+//! Conventions at this border (docs/CONVENTIONS.md §2, §7: l' = NED, b' = forward-right-down):
 //! - **ROS REP 103/105** (`sensor_msgs/Imu`, `nav_msgs/Odometry`, `foxglove.PoseInFrame`):
 //!   the orientation q maps the body frame FLU into an ENU world frame, so
 //!   R_b'^l' = S · R(q) · D with S the ENU↔NED swap [[0,1,0],[1,0,0],[0,0,−1]] and
@@ -91,7 +91,7 @@ pub struct Sample {
 }
 
 /// One entry of the table.
-pub struct Kind {
+pub struct MessageKind {
     /// Normalized schema name (`pkg/Type` for ROS, `foxglove.X` for Foxglove).
     pub schema: &'static str,
     pub family: Family,
@@ -296,8 +296,8 @@ macro_rules! paths {
 }
 
 /// The table.
-pub static KINDS: &[Kind] = &[
-    Kind {
+pub static KINDS: &[MessageKind] = &[
+    MessageKind {
         schema: "sensor_msgs/NavSatFix",
         family: Family::Ros2,
         feeds: &[Field::Position],
@@ -306,7 +306,7 @@ pub static KINDS: &[Kind] = &[
         convert: nav_sat_fix,
         note: "NavSatFix: latitude/longitude deg, ellipsoidal altitude; no-fix samples dropped",
     },
-    Kind {
+    MessageKind {
         schema: "sensor_msgs/Imu",
         family: Family::Ros2,
         feeds: &[Field::Attitude, Field::Rates],
@@ -321,7 +321,7 @@ pub static KINDS: &[Kind] = &[
         convert: imu,
         note: "Imu: orientation of FLU in ENU (REP 103) → R_b'^l' = S R(q) D; rates FLU → FRD",
     },
-    Kind {
+    MessageKind {
         schema: "nav_msgs/Odometry",
         family: Family::Ros2,
         feeds: &[Field::Attitude, Field::Velocity, Field::Rates],
@@ -335,7 +335,7 @@ pub static KINDS: &[Kind] = &[
         convert: odometry,
         note: "Odometry: pose orientation taken as FLU in an ENU-aligned world frame (REP 105), twist in the child frame (turned into NED with the trajectory attitude)",
     },
-    Kind {
+    MessageKind {
         schema: "geometry_msgs/TwistStamped",
         family: Family::Ros2,
         feeds: &[Field::Velocity],
@@ -344,7 +344,7 @@ pub static KINDS: &[Kind] = &[
         convert: twist_enu,
         note: "TwistStamped: linear velocity taken as ENU (x east, y north, z up)",
     },
-    Kind {
+    MessageKind {
         schema: "geometry_msgs/TwistWithCovarianceStamped",
         family: Family::Ros2,
         feeds: &[Field::Velocity],
@@ -353,7 +353,7 @@ pub static KINDS: &[Kind] = &[
         convert: twist_enu,
         note: "TwistWithCovarianceStamped: linear velocity taken as ENU (x east, y north, z up)",
     },
-    Kind {
+    MessageKind {
         schema: "novatel_oem7_msgs/INSPVA",
         family: Family::Ros2,
         feeds: &[Field::Position, Field::Velocity, Field::Attitude],
@@ -366,7 +366,7 @@ pub static KINDS: &[Kind] = &[
         convert: inspva,
         note: "INSPVA: GNSS time from nov_header (week, ms); ellipsoidal height; azimuth/pitch/roll = heading/pitch/roll",
     },
-    Kind {
+    MessageKind {
         schema: "novatel_oem7_msgs/INSPVAX",
         family: Family::Ros2,
         feeds: &[Field::Position, Field::Velocity, Field::Attitude],
@@ -379,7 +379,7 @@ pub static KINDS: &[Kind] = &[
         convert: inspvax,
         note: "INSPVAX: GNSS time from nov_header; ellipsoidal height = height + undulation; azimuth/pitch/roll = heading/pitch/roll",
     },
-    Kind {
+    MessageKind {
         schema: "novatel_oem7_msgs/CORRIMU",
         family: Family::Ros2,
         feeds: &[Field::Rates],
@@ -391,7 +391,7 @@ pub static KINDS: &[Kind] = &[
         convert: corrimu,
         note: "CORRIMU: angle increments (RFU) per logging interval → FRD rates; Earth rotation added back",
     },
-    Kind {
+    MessageKind {
         schema: "sensor_msgs/TimeReference",
         family: Family::Ros2,
         feeds: &[],
@@ -400,7 +400,7 @@ pub static KINDS: &[Kind] = &[
         convert: time_reference,
         note: "TimeReference: the event epoch is time_ref (UTC)",
     },
-    Kind {
+    MessageKind {
         schema: "foxglove.LocationFix",
         family: Family::Json,
         feeds: &[Field::Position, Field::Velocity],
@@ -409,7 +409,7 @@ pub static KINDS: &[Kind] = &[
         convert: location_fix,
         note: "foxglove.LocationFix (JSON): latitude/longitude deg, altitude m; optional ENU velocity",
     },
-    Kind {
+    MessageKind {
         schema: "foxglove.LocationFix",
         family: Family::Protobuf,
         feeds: &[Field::Position, Field::Velocity],
@@ -418,7 +418,7 @@ pub static KINDS: &[Kind] = &[
         convert: location_fix,
         note: "foxglove.LocationFix (protobuf): latitude/longitude deg, altitude m; optional ENU velocity",
     },
-    Kind {
+    MessageKind {
         schema: "foxglove.PoseInFrame",
         family: Family::Json,
         feeds: &[Field::Attitude],
@@ -427,7 +427,7 @@ pub static KINDS: &[Kind] = &[
         convert: pose_in_frame,
         note: "foxglove.PoseInFrame (JSON): orientation taken as FLU in an ENU-aligned frame (REP 103)",
     },
-    Kind {
+    MessageKind {
         schema: "foxglove.PoseInFrame",
         family: Family::Protobuf,
         feeds: &[Field::Attitude],
@@ -439,7 +439,7 @@ pub static KINDS: &[Kind] = &[
 ];
 
 /// The stamp-only kind for event topics of any header-carrying ROS message.
-pub static STAMPED: Kind = Kind {
+pub static STAMPED: MessageKind = MessageKind {
     schema: "*",
     family: Family::Ros2,
     feeds: &[],
@@ -450,7 +450,7 @@ pub static STAMPED: Kind = Kind {
 };
 
 /// The table entry for a schema name and family.
-pub fn kind_for(schema_name: &str, family: Family) -> Option<&'static Kind> {
+pub fn kind_for(schema_name: &str, family: Family) -> Option<&'static MessageKind> {
     KINDS
         .iter()
         .find(|k| k.schema == schema_name && k.family == family)

@@ -1,6 +1,6 @@
 //! ROS 2 message schemas (`ros2msg` text) and a CDR decoder driven by them.
 //!
-//! **Schema text** (`../shared/data/FORMATS.md` §5.6): the top-level `.msg` text, then each
+//! **Schema text** (docs/FORMATS.md §5.1): the top-level `.msg` text, then each
 //! dependency after a line of `=` and a line `MSG: pkg/Type`. A field line is
 //! `type name [default]`; `type` is a primitive, `pkg/Type`, a bare `Type` of the same
 //! package (`Header` is `std_msgs/Header`, ROS 1 `time`/`duration` are
@@ -566,8 +566,8 @@ impl Plan {
     }
 
     /// Decodes one CDR payload (with its encapsulation header). `out` gets one value per
-    /// numeric slot (NaN where the message did not reach it is impossible: every slot is
-    /// written or the decode fails); `strings`, when given, the string slots.
+    /// numeric slot — every slot is written, or the decode fails —, and `strings`, when
+    /// given, the string slots.
     pub fn decode(
         &self,
         payload: &[u8],

@@ -1,0 +1,224 @@
+//! Builds the integrated sensor orientation problem of a block, phase by phase:
+//!
+//! 1. [`start`] — parameter blocks with starting values: exterior orientations from the
+//!    INS/GPS control, R_c^l = R_l'^l R_b'^l'(χ) R_b^b' R_c^b(Υ0), X0 = x − R_c^l (A + N)
+//!    (eqs. 1–2 without shift); GCPs at their surveyed values; tie and check points by
+//!    least-squares intersection of their rays, P = (Σ (I − d dᵀ))⁻¹ Σ (I − d dᵀ) X with
+//!    d = R_c^l (x − x0, y − y0, −c)/|·|.
+//! 2. [`calibration`] — the calibration blocks: GPS shifts (none, block, strip) and their
+//!    drifts, lever arm and boresight per camera, Δt (per block, strip or camera),
+//!    interior orientation and distortion; fixed where the settings do not estimate them.
+//! 3. [`observations`] — image coordinates (collinearity, with self-calibration when
+//!    asked), ground control, EO observations of an external triangulation.
+//! 4. [`control`] — the aerial control of the chosen model: absolute first order
+//!    (eqs. 1–4), absolute with the exact time offset, or relative (eqs. 5–8).
+//! 5. [`observations::add_priors`] — priors on the estimated calibration parameters.
+//!
+//! The order of the blocks and observations is part of the result (it fixes the
+//! summation order of the normal equations), so phases run in this order.
+
+mod calibration;
+mod control;
+mod observations;
+mod start;
+
+use super::data::BlockData;
+use crate::adjust::{ParamId, Problem};
+use crate::error::{Error, Result};
+use crate::frames::rotation::{map_from_nav_constant, map_from_nav_rigorous};
+use crate::frames::{MapFromNavForm, OmegaPhiKappa};
+use crate::io::project::{CameraSection, ControlModel, Project};
+use nalgebra::{Matrix3, Vector3};
+
+/// What an observation block is, for reports.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ObsKind {
+    Image {
+        image: usize,
+        point: usize,
+    },
+    Gcp {
+        point: usize,
+    },
+    Eo {
+        image: usize,
+    },
+    /// A prior on a calibration parameter.
+    Prior {
+        what: String,
+    },
+    Position {
+        image: usize,
+    },
+    /// Relative control between images `from` (t1) and `image` (t2).
+    RelativePosition {
+        from: usize,
+        image: usize,
+    },
+    RelativeAttitude {
+        from: usize,
+        image: usize,
+    },
+    Attitude {
+        image: usize,
+    },
+    Velocity {
+        image: usize,
+    },
+}
+
+/// The calibration blocks of one camera (those estimated).
+pub struct CameraBlocks {
+    pub id: String,
+    pub boresight: Option<ParamId>,
+    pub lever_arm: Option<ParamId>,
+    pub interior: Option<ParamId>,
+    pub distortion: Option<ParamId>,
+}
+
+/// The built problem and the meaning of its blocks.
+pub struct Built {
+    pub problem: Problem,
+    pub eo: Vec<ParamId>,
+    pub points: Vec<ParamId>,
+    pub shifts: Vec<ParamId>,
+    /// Shift drift blocks (m/s), one per shift, when estimated.
+    pub drifts: Vec<ParamId>,
+    /// Strip names in shift order (one "block" entry for a block shift).
+    pub shift_names: Vec<String>,
+    /// Per camera, the estimated calibration blocks.
+    pub cameras: Vec<CameraBlocks>,
+    /// Every estimated Δt block with its name ("block" for one Δt).
+    pub dts: Vec<(String, ParamId)>,
+    /// Per observation block (problem order): what it is.
+    pub obs: Vec<ObsKind>,
+}
+
+/// What every phase needs to know about the block and the settings.
+pub(super) struct Setup<'a> {
+    pub project: &'a Project,
+    pub data: &'a BlockData,
+    /// Camera index of each image.
+    pub cam_of: Vec<usize>,
+    /// Several cameras: block names carry the camera id.
+    pub multi: bool,
+    pub control: ControlModel,
+    /// Relative control (eqs. 5–8).
+    pub relative: bool,
+    /// Spatio-temporal control (eqs. 3–4, 7–8).
+    pub temporal: bool,
+    /// Any aerial control at all.
+    pub has_control: bool,
+    /// Starting boresight Υ0 (rad) and R_c^b(Υ0) per camera.
+    pub boresight0_rad: Vec<[f64; 3]>,
+    pub body_from_camera0: Vec<Matrix3<f64>>,
+    /// A^c + N^c per camera (m, camera frame).
+    pub lever_and_nodal_m: Vec<Vector3<f64>>,
+}
+
+impl<'a> Setup<'a> {
+    fn new(project: &'a Project, data: &'a BlockData) -> Result<Setup<'a>> {
+        let cams = &project.cameras;
+        if cams.is_empty() {
+            return Err(Error::Config("no camera in the project".into()));
+        }
+        // The camera of each image (ids checked when the tables were read).
+        let cam_of = data
+            .images
+            .iter()
+            .map(|im| cams.iter().position(|c| c.id == im.camera_id).unwrap_or(0))
+            .collect();
+        let control = project.adjustment.control;
+        let relative = matches!(
+            control,
+            ControlModel::SpatialRelative | ControlModel::SpatioTemporalRelative
+        );
+        let temporal = matches!(
+            control,
+            ControlModel::SpatioTemporalAbsolute | ControlModel::SpatioTemporalRelative
+        );
+        let boresight0_rad: Vec<[f64; 3]> = cams
+            .iter()
+            .map(|c| c.boresight_deg.map(f64::to_radians))
+            .collect();
+        let body_from_camera0 = boresight0_rad
+            .iter()
+            .map(|b| OmegaPhiKappa::new(b[0], b[1], b[2]).matrix())
+            .collect();
+        let lever_and_nodal_m = cams
+            .iter()
+            .map(|c| {
+                Vector3::new(
+                    c.lever_arm_m[0],
+                    c.lever_arm_m[1],
+                    c.lever_arm_m[2] + c.nodal_m,
+                )
+            })
+            .collect();
+        Ok(Setup {
+            project,
+            data,
+            cam_of,
+            multi: cams.len() > 1,
+            control,
+            relative,
+            temporal,
+            has_control: control != ControlModel::None,
+            boresight0_rad,
+            body_from_camera0,
+            lever_and_nodal_m,
+        })
+    }
+
+    /// A block name, with the camera id when the block has several cameras.
+    fn label(&self, what: &str, c: usize) -> String {
+        if self.multi {
+            format!("{what} ({})", self.project.cameras[c].id)
+        } else {
+            what.to_string()
+        }
+    }
+
+    /// The camera of image `i`.
+    fn camera(&self, i: usize) -> &'a CameraSection {
+        &self.project.cameras[self.cam_of[i]]
+    }
+
+    /// R_l'^l at exposure `i` (rigorous, or the paper's constant form).
+    fn map_from_nav(&self, i: usize) -> Matrix3<f64> {
+        match self.project.adjustment.map_from_nav {
+            MapFromNavForm::Rigorous => {
+                let o = self.data.frame.origin;
+                let p = self.data.exposures[i].position;
+                map_from_nav_rigorous(o.lat_rad, o.lon_rad, p.lat_rad, p.lon_rad)
+            }
+            MapFromNavForm::PaperConstant => map_from_nav_constant(),
+        }
+    }
+}
+
+/// Builds the problem of a block.
+pub fn build(project: &Project, data: &BlockData) -> Result<Built> {
+    let setup = Setup::new(project, data)?;
+    let mut problem = Problem::new();
+    let starts = start::add_blocks(&setup, &mut problem)?;
+    let cal = calibration::add_blocks(&setup, &mut problem)?;
+    let mut obs = observations::Observer::new(problem);
+    obs.add_photogrammetry(&setup, &starts, &cal)?;
+    control::add(&setup, &starts, &cal, &mut obs)?;
+    observations::add_priors(&setup, &cal, &mut obs)?;
+    let cameras = cal.camera_blocks(&setup);
+    let dts = cal.estimated_dts(&setup);
+    let (problem, obs) = obs.finish();
+    Ok(Built {
+        problem,
+        eo: starts.eo,
+        points: starts.points,
+        shifts: cal.shifts,
+        drifts: cal.drifts,
+        shift_names: cal.shift_names,
+        cameras,
+        dts,
+        obs,
+    })
+}

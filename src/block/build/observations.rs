@@ -1,0 +1,192 @@
+//! Phases 3 and 5: the photogrammetric observations (image coordinates, ground control,
+//! EO observations) and the priors; and the [`Observer`] that adds every observation
+//! block together with what it is (module docs of [`super`]).
+
+use super::calibration::Calibration;
+use super::start::Starts;
+use super::{ObsKind, Setup};
+use crate::adjust::{Model, Noise, ParamId, Problem};
+use crate::error::{Error, Result};
+use crate::io::block_tables::PointKind;
+use crate::model::aerial::{EoObservation, PointObservation, VelocityObservation};
+use crate::model::collinearity::{Collinearity, CollinearitySelfCal};
+use std::sync::Arc;
+
+/// The problem being built and the kind of each of its observation blocks, kept in step.
+pub(super) struct Observer {
+    pub problem: Problem,
+    obs: Vec<ObsKind>,
+}
+
+impl Observer {
+    pub fn new(problem: Problem) -> Observer {
+        Observer {
+            problem,
+            obs: Vec::new(),
+        }
+    }
+
+    /// Adds one observation: its residual with the given standard deviations, tagged with
+    /// its index in the kinds, and its kind at that index.
+    pub fn observe(
+        &mut self,
+        group: &str,
+        model: Arc<dyn Model>,
+        sigmas: &[f64],
+        params: &[ParamId],
+        kind: ObsKind,
+    ) -> Result<()> {
+        self.problem.add_residual(
+            group,
+            self.obs.len() as u64,
+            model,
+            &Noise::Sigmas(sigmas.to_vec()),
+            params,
+        )?;
+        self.obs.push(kind);
+        Ok(())
+    }
+
+    /// A prior on a block, recorded as an observation of kind [`ObsKind::Prior`].
+    fn prior(&mut self, id: ParamId, value: &[f64], sigma: &[f64], what: String) -> Result<()> {
+        self.problem
+            .add_prior(id, value, &Noise::Sigmas(sigma.to_vec()))?;
+        self.obs.push(ObsKind::Prior { what });
+        Ok(())
+    }
+
+    /// The velocity nuisance block of image `i` with its direct observation (eqs. 3, 7).
+    pub fn velocity_block(
+        &mut self,
+        setup: &Setup,
+        i: usize,
+        sigma_mps: [f64; 3],
+    ) -> Result<ParamId> {
+        let data = setup.data;
+        let v = data.exposures[i].velocity_map_mps;
+        let v = [v[0], v[1], v[2]];
+        let vid = self
+            .problem
+            .add_block(format!("velocity {}", data.images[i].image_id), &v)?;
+        self.observe(
+            "INS/GPS velocity",
+            Arc::new(VelocityObservation { observed_mps: v }),
+            &sigma_mps,
+            &[vid],
+            ObsKind::Velocity { image: i },
+        )?;
+        Ok(vid)
+    }
+
+    /// Image coordinates, ground control and EO observations.
+    pub fn add_photogrammetry(
+        &mut self,
+        setup: &Setup,
+        starts: &Starts,
+        cal: &Calibration,
+    ) -> Result<()> {
+        let data = setup.data;
+        let si = setup.project.sigmas.image_mm;
+        for m in &data.measurements {
+            let cam = setup.camera(m.image);
+            let (model, params): (Arc<dyn Model>, Vec<ParamId>) =
+                match cal.self_cal.get(setup.cam_of[m.image]) {
+                    Some(&(io, di)) => (
+                        Arc::new(CollinearitySelfCal {
+                            x_mm: m.x_mm,
+                            y_mm: m.y_mm,
+                        }),
+                        vec![starts.eo[m.image], starts.points[m.point], io, di],
+                    ),
+                    None => (
+                        Arc::new(Collinearity {
+                            x_mm: m.x_mm,
+                            y_mm: m.y_mm,
+                            c_mm: cam.c_mm,
+                            x0_mm: cam.x0_mm,
+                            y0_mm: cam.y0_mm,
+                        }),
+                        vec![starts.eo[m.image], starts.points[m.point]],
+                    ),
+                };
+            let kind = ObsKind::Image {
+                image: m.image,
+                point: m.point,
+            };
+            self.observe("image coordinates", model, &si, &params, kind)?;
+        }
+        for (k, p) in data.points.iter().enumerate() {
+            if let (PointKind::Gcp, Some(c), Some(s)) = (p.kind, p.coords_m, p.sigma_m) {
+                self.observe(
+                    "ground control",
+                    Arc::new(PointObservation { observed_m: c }),
+                    &s,
+                    &[starts.points[k]],
+                    ObsKind::Gcp { point: k },
+                )?;
+            }
+        }
+        for (i, e) in data.eo_observations.iter().enumerate() {
+            if let Some((v, sg)) = e {
+                self.observe(
+                    "EO observations",
+                    Arc::new(EoObservation { observed: *v }),
+                    &sg[..],
+                    &[starts.eo[i]],
+                    ObsKind::Eo { image: i },
+                )?;
+            }
+        }
+        if data.measurements.is_empty() && data.eo_observations.iter().all(Option::is_none) {
+            return Err(Error::Config(
+                "the block has neither image measurements nor EO observations".into(),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The problem and the observation kinds.
+    pub fn finish(self) -> (Problem, Vec<ObsKind>) {
+        (self.problem, self.obs)
+    }
+}
+
+/// Priors on the estimated calibration parameters (`[priors]` of the project).
+pub(super) fn add_priors(setup: &Setup, cal: &Calibration, obs: &mut Observer) -> Result<()> {
+    let pr = &setup.project.priors;
+    let estimated = |p: &Problem, id: ParamId| !p.block(id).fixed;
+    if let Some(p) = &pr.dt_ms {
+        for (k, &id) in cal.dts.iter().enumerate() {
+            if estimated(&obs.problem, id) {
+                let what = format!("time offset {}", cal.dt_names[k]);
+                obs.prior(id, &[p.value * 1e-3], &[p.sigma * 1e-3], what)?;
+            }
+        }
+    }
+    for c in 0..setup.project.cameras.len() {
+        if let Some(p) = &pr.boresight_mdeg {
+            if estimated(&obs.problem, cal.boresights[c]) {
+                let v = p.value.map(|x| (x * 1e-3).to_radians());
+                let s = p.sigma.map(|x| (x * 1e-3).to_radians());
+                obs.prior(cal.boresights[c], &v, &s, setup.label("boresight", c))?;
+            }
+        }
+        if let Some(p) = &pr.lever_arm_m {
+            if estimated(&obs.problem, cal.levers[c]) {
+                obs.prior(
+                    cal.levers[c],
+                    &p.value,
+                    &p.sigma,
+                    setup.label("lever arm", c),
+                )?;
+            }
+        }
+    }
+    if let Some(p) = &pr.shift_m {
+        for (k, &id) in cal.shifts.iter().enumerate() {
+            let what = format!("GPS shift {}", cal.shift_names[k]);
+            obs.prior(id, &p.value, &p.sigma, what)?;
+        }
+    }
+    Ok(())
+}

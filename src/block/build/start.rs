@@ -1,0 +1,86 @@
+//! Phase 1: exterior orientations and points with their starting values (module docs of
+//! [`super`]).
+
+use super::Setup;
+use crate::adjust::{ParamId, Problem};
+use crate::error::{Error, Location, Result};
+use crate::frames::rotation::body_frd_from_body_flu;
+use crate::frames::OmegaPhiKappa;
+use crate::io::block_tables::PointKind;
+use nalgebra::{Matrix3, Vector3};
+
+/// The EO and point blocks, with the starting projection centre and R_c^l of each image.
+pub(super) struct Starts {
+    pub eo: Vec<ParamId>,
+    pub points: Vec<ParamId>,
+}
+
+/// Least-squares intersection of rays (origin, unit direction).
+fn intersect(rays: &[(Vector3<f64>, Vector3<f64>)]) -> Option<Vector3<f64>> {
+    let mut a = Matrix3::zeros();
+    let mut b = Vector3::zeros();
+    for (x, d) in rays {
+        let p = Matrix3::identity() - d * d.transpose();
+        a += p;
+        b += p * x;
+    }
+    a.try_inverse().map(|ai| ai * b)
+}
+
+/// Adds one EO block per image (from the control) and one eliminable block per point.
+pub(super) fn add_blocks(setup: &Setup, prob: &mut Problem) -> Result<Starts> {
+    let data = setup.data;
+    let project = setup.project;
+    let mut eo = Vec::with_capacity(data.images.len());
+    let mut centre_and_rotation = Vec::with_capacity(data.images.len());
+    for (i, im) in data.images.iter().enumerate() {
+        let e = &data.exposures[i];
+        let att = e.attitude.ok_or_else(|| {
+            Error::input(
+                Location::line(&project.files.exposures, e.line),
+                "heading_deg",
+                format!("image '{}' has no attitude in its control", im.image_id),
+            )
+        })?;
+        let c = setup.cam_of[i];
+        let map_from_camera = setup.map_from_nav(i)
+            * att.nav_from_body()
+            * body_frd_from_body_flu()
+            * setup.body_from_camera0[c];
+        let x = e.position_map_m - map_from_camera * setup.lever_and_nodal_m[c];
+        let g = OmegaPhiKappa::from_matrix(&map_from_camera);
+        eo.push(prob.add_block(
+            format!("EO {}", im.image_id),
+            &[x[0], x[1], x[2], g.omega_rad, g.phi_rad, g.kappa_rad],
+        )?);
+        centre_and_rotation.push((x, map_from_camera));
+    }
+    // Points: surveyed values for GCPs, intersection for the others.
+    let mut rays: Vec<Vec<(Vector3<f64>, Vector3<f64>)>> = vec![Vec::new(); data.points.len()];
+    for m in &data.measurements {
+        let (x, r) = centre_and_rotation[m.image];
+        let cam = setup.camera(m.image);
+        let d = r * Vector3::new(m.x_mm - cam.x0_mm, m.y_mm - cam.y0_mm, -cam.c_mm);
+        rays[m.point].push((x, d.normalize()));
+    }
+    let mut points = Vec::with_capacity(data.points.len());
+    for (k, p) in data.points.iter().enumerate() {
+        let start = match (p.kind, p.coords_m) {
+            (PointKind::Gcp, Some(c)) => Vector3::from(c),
+            _ => intersect(&rays[k]).ok_or_else(|| {
+                Error::input(
+                    Location::line(&data.points_path, p.line),
+                    "point_id",
+                    format!("the rays of point '{}' do not intersect", p.point_id),
+                )
+            })?,
+        };
+        let id = prob.add_block(
+            format!("point {}", p.point_id),
+            &[start[0], start[1], start[2]],
+        )?;
+        prob.set_eliminable(id, true)?;
+        points.push(id);
+    }
+    Ok(Starts { eo, points })
+}

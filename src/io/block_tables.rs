@@ -1,0 +1,568 @@
+//! The block tables of a project — `images.csv`, `image_points.csv`, `points.csv` and
+//! `eo_observations.csv` — read and written through one set of row types, by the
+//! adjustment and by the simulator alike (docs/FORMATS.md §3.2).
+//!
+//! The readers check each row on its own (values present, numbers finite, σ's positive,
+//! kinds known) and name the file, line and column of anything wrong; the cross-checks
+//! between tables (ids that exist, cameras of the project) are the block's
+//! (`crate::block::data`). Columns are found by name, in any order; the delimiter is
+//! detected from the header; `#` lines are comments.
+
+use super::atomic::write_atomic;
+use super::text::{data_lines, split_fields, Delimiter};
+use crate::error::{Error, Location, Result};
+use std::io::Write;
+use std::path::Path;
+
+/// Kind of a point of `points.csv`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PointKind {
+    /// Ground control point: coordinates and σ's, observed.
+    Gcp,
+    /// Check point: coordinates known, not used by the adjustment, compared after it.
+    Check,
+    /// Tie point: coordinates unknown.
+    Tie,
+}
+
+impl PointKind {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            PointKind::Gcp => "gcp",
+            PointKind::Check => "check",
+            PointKind::Tie => "tie",
+        }
+    }
+
+    pub fn parse(text: &str) -> Option<PointKind> {
+        match text {
+            "gcp" => Some(PointKind::Gcp),
+            "check" => Some(PointKind::Check),
+            "tie" => Some(PointKind::Tie),
+            _ => None,
+        }
+    }
+}
+
+/// A row of `images.csv`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ImageRow {
+    pub image_id: String,
+    pub camera_id: String,
+    pub strip_id: String,
+    /// The recorded time tag as written (GPS seconds); informative, the exposure table's
+    /// epoch is the one used.
+    pub t_recorded_gps_s: String,
+    /// 1-based line in the file (0 for rows not read from a file).
+    pub line: usize,
+}
+
+/// Image coordinates of a measurement, as the file gives them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ImageCoordinates {
+    /// Camera frame, mm (x right, y up).
+    Mm { x: f64, y: f64 },
+    /// Pixels: column right, row down, origin at the corner of the top-left pixel.
+    Px { col: f64, row: f64 },
+}
+
+/// A row of `image_points.csv`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ImagePointRow {
+    pub image_id: String,
+    pub point_id: String,
+    pub coordinates: ImageCoordinates,
+    pub line: usize,
+}
+
+/// A row of `points.csv`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PointRow {
+    pub point_id: String,
+    pub kind: PointKind,
+    /// E, N, U in the mapping frame (m); required for GCPs and check points.
+    pub coords_m: Option<[f64; 3]>,
+    /// σ of E, N, U (m); required for GCPs.
+    pub sigma_m: Option<[f64; 3]>,
+    pub line: usize,
+}
+
+/// A row of `eo_observations.csv`: an exterior orientation observed by an external
+/// aerial triangulation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EoObservationRow {
+    pub image_id: String,
+    /// X, Y, Z (m), ω, φ, κ (deg).
+    pub values: [f64; 6],
+    /// σ of X, Y, Z (m), ω, φ, κ (mdeg).
+    pub sigmas: [f64; 6],
+    pub line: usize,
+}
+
+/// Column names of `eo_observations.csv`, values then σ's.
+pub const EO_COLUMNS: [&str; 12] = [
+    "x_m",
+    "y_m",
+    "z_m",
+    "omega_deg",
+    "phi_deg",
+    "kappa_deg",
+    "sigma_x_m",
+    "sigma_y_m",
+    "sigma_z_m",
+    "sigma_omega_mdeg",
+    "sigma_phi_mdeg",
+    "sigma_kappa_mdeg",
+];
+
+/// A delimited table: header and rows of fields with their line numbers.
+pub(crate) struct Table<'a> {
+    path: &'a Path,
+    header: Vec<String>,
+    pub header_line: usize,
+    pub rows: Vec<(usize, Vec<&'a str>)>,
+}
+
+impl<'a> Table<'a> {
+    pub fn parse(path: &'a Path, text: &'a str) -> Result<Table<'a>> {
+        let mut lines = data_lines(text, Some("#"));
+        let (hl, h) = lines
+            .next()
+            .ok_or_else(|| Error::input_at(Location::file(path), "empty file: no header"))?;
+        let d = Delimiter::detect(h);
+        let header: Vec<String> = split_fields(h, d).iter().map(|s| s.to_string()).collect();
+        let rows = lines.map(|(n, l)| (n, split_fields(l, d))).collect();
+        Ok(Table {
+            path,
+            header,
+            header_line: hl,
+            rows,
+        })
+    }
+
+    pub fn col(&self, name: &str) -> Result<usize> {
+        self.opt_col(name).ok_or_else(|| {
+            Error::input(
+                Location::line(self.path, self.header_line),
+                name,
+                format!("column missing (columns: {})", self.header.join(", ")),
+            )
+        })
+    }
+
+    pub fn opt_col(&self, name: &str) -> Option<usize> {
+        self.header.iter().position(|h| h == name)
+    }
+
+    fn at(&self, line: usize) -> Location {
+        Location::line(self.path, line)
+    }
+
+    /// Whether a row has a non-empty value in column `c`.
+    pub fn has(row: &[&str], c: usize) -> bool {
+        row.get(c).is_some_and(|s| !s.is_empty())
+    }
+
+    pub fn get(&self, row: &[&'a str], line: usize, c: usize) -> Result<&'a str> {
+        row.get(c)
+            .copied()
+            .filter(|s| !s.is_empty())
+            .ok_or_else(|| Error::input(self.at(line), self.header[c].as_str(), "missing value"))
+    }
+
+    /// A finite number.
+    pub fn num(&self, row: &[&'a str], line: usize, c: usize) -> Result<f64> {
+        let s = self.get(row, line, c)?;
+        let v: f64 = s.parse().map_err(|_| {
+            Error::input(
+                self.at(line),
+                self.header[c].as_str(),
+                format!("'{s}' is not a number"),
+            )
+        })?;
+        if !v.is_finite() {
+            return Err(Error::input(
+                self.at(line),
+                self.header[c].as_str(),
+                "not finite",
+            ));
+        }
+        Ok(v)
+    }
+
+    /// A finite, positive number (a σ).
+    pub fn sigma(&self, row: &[&'a str], line: usize, c: usize) -> Result<f64> {
+        let v = self.num(row, line, c)?;
+        if v <= 0.0 {
+            return Err(Error::input(
+                self.at(line),
+                self.header[c].as_str(),
+                "sigmas must be positive",
+            ));
+        }
+        Ok(v)
+    }
+
+    /// Three finite numbers.
+    pub fn num3(&self, row: &[&'a str], line: usize, c: [usize; 3]) -> Result<[f64; 3]> {
+        Ok([
+            self.num(row, line, c[0])?,
+            self.num(row, line, c[1])?,
+            self.num(row, line, c[2])?,
+        ])
+    }
+}
+
+/// Reads a text file for a table reader.
+pub(crate) fn read_text(path: &Path) -> Result<String> {
+    std::fs::read_to_string(path).map_err(|e| Error::io(path, e))
+}
+
+/// Reads `images.csv`.
+pub fn read_images(path: &Path) -> Result<Vec<ImageRow>> {
+    let text = read_text(path)?;
+    parse_images(path, &text)
+}
+
+/// Parses the text of `images.csv` (named `path` in messages).
+pub fn parse_images(path: &Path, text: &str) -> Result<Vec<ImageRow>> {
+    let t = Table::parse(path, text)?;
+    let (ci, cc, cs) = (t.col("image_id")?, t.col("camera_id")?, t.col("strip_id")?);
+    let ct = t.col("t_recorded_gps_s")?;
+    t.rows
+        .iter()
+        .map(|(line, row)| {
+            Ok(ImageRow {
+                image_id: t.get(row, *line, ci)?.to_string(),
+                camera_id: t.get(row, *line, cc)?.to_string(),
+                strip_id: t.get(row, *line, cs)?.to_string(),
+                t_recorded_gps_s: row.get(ct).copied().unwrap_or("").to_string(),
+                line: *line,
+            })
+        })
+        .collect()
+}
+
+/// Reads `points.csv`: kinds known, GCPs and check points with coordinates, GCPs with
+/// positive σ's.
+pub fn read_points(path: &Path) -> Result<Vec<PointRow>> {
+    let text = read_text(path)?;
+    parse_points(path, &text)
+}
+
+/// Parses the text of `points.csv` (named `path` in messages).
+pub fn parse_points(path: &Path, text: &str) -> Result<Vec<PointRow>> {
+    let t = Table::parse(path, text)?;
+    let (cp, ck) = (t.col("point_id")?, t.col("kind")?);
+    let coords = [t.col("e_m")?, t.col("n_m")?, t.col("u_m")?];
+    let sig = ["sigma_e_m", "sigma_n_m", "sigma_u_m"].map(|c| t.opt_col(c));
+    let mut out = Vec::with_capacity(t.rows.len());
+    for (line, row) in &t.rows {
+        let line = *line;
+        let id = t.get(row, line, cp)?.to_string();
+        let kind_text = t.get(row, line, ck)?;
+        let kind = PointKind::parse(kind_text).ok_or_else(|| {
+            Error::input(
+                Location::line(path, line),
+                "kind",
+                format!("'{kind_text}' is not gcp, check or tie"),
+            )
+        })?;
+        let coords_m = if coords.iter().all(|&c| Table::has(row, c)) {
+            Some(t.num3(row, line, coords)?)
+        } else {
+            None
+        };
+        if kind != PointKind::Tie && coords_m.is_none() {
+            let what = if kind == PointKind::Gcp {
+                "control"
+            } else {
+                "check"
+            };
+            return Err(Error::input(
+                Location::line(path, line),
+                "e_m",
+                format!("{what} point '{id}' needs coordinates"),
+            ));
+        }
+        let sigma_m = match sig {
+            [Some(a), Some(b), Some(c)] if [a, b, c].iter().all(|&c| Table::has(row, c)) => Some([
+                t.sigma(row, line, a)?,
+                t.sigma(row, line, b)?,
+                t.sigma(row, line, c)?,
+            ]),
+            _ => None,
+        };
+        if kind == PointKind::Gcp && sigma_m.is_none() {
+            return Err(Error::input(
+                Location::line(path, line),
+                "sigma_e_m",
+                format!("control point '{id}' needs sigma_e_m, sigma_n_m, sigma_u_m"),
+            ));
+        }
+        out.push(PointRow {
+            point_id: id,
+            kind,
+            coords_m,
+            sigma_m,
+            line,
+        });
+    }
+    Ok(out)
+}
+
+/// Reads `image_points.csv`: mm (`x_mm`, `y_mm`) or pixel (`col_px`, `row_px`) columns.
+pub fn read_image_points(path: &Path) -> Result<Vec<ImagePointRow>> {
+    let text = read_text(path)?;
+    parse_image_points(path, &text)
+}
+
+/// Parses the text of `image_points.csv` (named `path` in messages).
+pub fn parse_image_points(path: &Path, text: &str) -> Result<Vec<ImagePointRow>> {
+    let t = Table::parse(path, text)?;
+    let (ci, cp) = (t.col("image_id")?, t.col("point_id")?);
+    let mm = t.opt_col("x_mm").zip(t.opt_col("y_mm"));
+    let px = t.opt_col("col_px").zip(t.opt_col("row_px"));
+    if mm.is_none() && px.is_none() {
+        return Err(Error::input(
+            Location::line(path, t.header_line),
+            "x_mm",
+            "columns x_mm, y_mm (or col_px, row_px) missing",
+        ));
+    }
+    t.rows
+        .iter()
+        .map(|(line, row)| {
+            let line = *line;
+            let coordinates = match (mm, px) {
+                (Some((a, b)), _) => ImageCoordinates::Mm {
+                    x: t.num(row, line, a)?,
+                    y: t.num(row, line, b)?,
+                },
+                (None, Some((a, b))) => ImageCoordinates::Px {
+                    col: t.num(row, line, a)?,
+                    row: t.num(row, line, b)?,
+                },
+                (None, None) => unreachable_columns(path)?,
+            };
+            Ok(ImagePointRow {
+                image_id: t.get(row, line, ci)?.to_string(),
+                point_id: t.get(row, line, cp)?.to_string(),
+                coordinates,
+                line,
+            })
+        })
+        .collect()
+}
+
+/// The (already refused) case of neither mm nor pixel columns, as an error, not a panic.
+fn unreachable_columns(path: &Path) -> Result<ImageCoordinates> {
+    Err(Error::input_at(
+        Location::file(path),
+        "columns x_mm, y_mm (or col_px, row_px) missing",
+    ))
+}
+
+/// Reads `eo_observations.csv`.
+pub fn read_eo_observations(path: &Path) -> Result<Vec<EoObservationRow>> {
+    let text = read_text(path)?;
+    let t = Table::parse(path, &text)?;
+    let ci = t.col("image_id")?;
+    let cols: Vec<usize> = EO_COLUMNS.iter().map(|n| t.col(n)).collect::<Result<_>>()?;
+    t.rows
+        .iter()
+        .map(|(line, row)| {
+            let line = *line;
+            let mut values = [0.0; 6];
+            let mut sigmas = [0.0; 6];
+            for i in 0..6 {
+                values[i] = t.num(row, line, cols[i])?;
+                sigmas[i] = t.sigma(row, line, cols[6 + i])?;
+            }
+            Ok(EoObservationRow {
+                image_id: t.get(row, line, ci)?.to_string(),
+                values,
+                sigmas,
+                line,
+            })
+        })
+        .collect()
+}
+
+fn write_table<T>(
+    path: &Path,
+    header: &str,
+    rows: &[T],
+    row: impl Fn(&mut dyn Write, &T) -> std::io::Result<()>,
+) -> Result<()> {
+    write_atomic(path, |w| {
+        writeln!(w, "{header}")?;
+        for r in rows {
+            row(w, r)?;
+        }
+        Ok(())
+    })
+}
+
+/// Writes `images.csv` atomically.
+pub fn write_images(path: &Path, rows: &[ImageRow]) -> Result<()> {
+    write_table(
+        path,
+        "image_id,camera_id,strip_id,t_recorded_gps_s",
+        rows,
+        |w, r| {
+            writeln!(
+                w,
+                "{},{},{},{}",
+                r.image_id, r.camera_id, r.strip_id, r.t_recorded_gps_s
+            )
+        },
+    )
+}
+
+/// Writes `image_points.csv` atomically, in mm (1e-9 mm) or pixels, as the first row is.
+pub fn write_image_points(path: &Path, rows: &[ImagePointRow]) -> Result<()> {
+    let pixels = matches!(
+        rows.first().map(|r| r.coordinates),
+        Some(ImageCoordinates::Px { .. })
+    );
+    let header = if pixels {
+        "image_id,point_id,col_px,row_px"
+    } else {
+        "image_id,point_id,x_mm,y_mm"
+    };
+    write_table(path, header, rows, |w, r| {
+        let (a, b) = match r.coordinates {
+            ImageCoordinates::Mm { x, y } => (x, y),
+            ImageCoordinates::Px { col, row } => (col, row),
+        };
+        writeln!(w, "{},{},{a:.9},{b:.9}", r.image_id, r.point_id)
+    })
+}
+
+/// Writes `points.csv` atomically (coordinates to the µm, σ's as given).
+pub fn write_points(path: &Path, rows: &[PointRow]) -> Result<()> {
+    write_table(
+        path,
+        "point_id,kind,e_m,n_m,u_m,sigma_e_m,sigma_n_m,sigma_u_m",
+        rows,
+        |w, p| {
+            let c = p.coords_m.map_or(",,".to_string(), |c| {
+                format!("{:.6},{:.6},{:.6}", c[0], c[1], c[2])
+            });
+            let s = p
+                .sigma_m
+                .map_or(",,".to_string(), |s| format!("{},{},{}", s[0], s[1], s[2]));
+            writeln!(w, "{},{},{c},{s}", p.point_id, p.kind.as_str())
+        },
+    )
+}
+
+/// Writes `eo_observations.csv` atomically.
+pub fn write_eo_observations(path: &Path, rows: &[EoObservationRow]) -> Result<()> {
+    let header = format!("image_id,{}", EO_COLUMNS.join(","));
+    write_table(path, &header, rows, |w, r| {
+        let (v, s) = (r.values, r.sigmas);
+        writeln!(
+            w,
+            "{},{:.6},{:.6},{:.6},{:.10},{:.10},{:.10},{},{},{},{},{},{}",
+            r.image_id, v[0], v[1], v[2], v[3], v[4], v[5], s[0], s[1], s[2], s[3], s[4], s[5]
+        )
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_table_round_trips_through_its_writer_and_reader() {
+        let dir = tempfile::tempdir().unwrap();
+        let images = vec![ImageRow {
+            image_id: "IMG_1".into(),
+            camera_id: "cam1".into(),
+            strip_id: "3".into(),
+            t_recorded_gps_s: "1400000000.123456789".into(),
+            line: 2,
+        }];
+        let p = dir.path().join("images.csv");
+        write_images(&p, &images).unwrap();
+        assert_eq!(read_images(&p).unwrap(), images);
+        let points = vec![
+            PointRow {
+                point_id: "G1".into(),
+                kind: PointKind::Gcp,
+                coords_m: Some([1.5, -2.25, 100.125]),
+                sigma_m: Some([0.02, 0.02, 0.03]),
+                line: 2,
+            },
+            PointRow {
+                point_id: "T1".into(),
+                kind: PointKind::Tie,
+                coords_m: None,
+                sigma_m: None,
+                line: 3,
+            },
+        ];
+        let p = dir.path().join("points.csv");
+        write_points(&p, &points).unwrap();
+        assert_eq!(read_points(&p).unwrap(), points);
+        for coordinates in [
+            ImageCoordinates::Mm { x: 1.25, y: -3.5 },
+            ImageCoordinates::Px {
+                col: 1024.5,
+                row: 7.0,
+            },
+        ] {
+            let ips = vec![ImagePointRow {
+                image_id: "IMG_1".into(),
+                point_id: "G1".into(),
+                coordinates,
+                line: 2,
+            }];
+            let p = dir.path().join("image_points.csv");
+            write_image_points(&p, &ips).unwrap();
+            assert_eq!(read_image_points(&p).unwrap(), ips);
+        }
+        let eo = vec![EoObservationRow {
+            image_id: "IMG_1".into(),
+            values: [10.0, 20.0, 1500.0, 0.5, -0.25, 90.0],
+            sigmas: [0.1, 0.1, 0.2, 5.0, 5.0, 8.0],
+            line: 2,
+        }];
+        let p = dir.path().join("eo.csv");
+        write_eo_observations(&p, &eo).unwrap();
+        assert_eq!(read_eo_observations(&p).unwrap(), eo);
+    }
+
+    #[test]
+    fn bad_rows_name_file_line_and_column() {
+        let p = Path::new("points.csv");
+        let e = parse_points(p, "point_id,kind,e_m,n_m,u_m\nA,gcp,1,2,3\n")
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "points.csv, line 2: field 'sigma_e_m': control point 'A' needs sigma_e_m, sigma_n_m, sigma_u_m"
+        );
+        let e = parse_points(p, "point_id,kind,e_m,n_m,u_m\nA,road,1,2,3\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("line 2") && e.contains("'kind'"), "{e}");
+        let text = "point_id,kind,e_m,n_m,u_m,sigma_e_m,sigma_n_m,sigma_u_m\n# c\nA,gcp,1,2,3,0.1,-1,0.1\n";
+        let e = parse_points(p, text).unwrap_err().to_string();
+        assert!(e.contains("line 3") && e.contains("sigma_n_m"), "{e}");
+        let e = parse_image_points(
+            Path::new("ip.csv"),
+            "image_id,point_id,x_mm,y_mm\na,b,1,inf\n",
+        )
+        .unwrap_err()
+        .to_string();
+        assert_eq!(e, "ip.csv, line 2: field 'y_mm': not finite");
+        let e = parse_images(Path::new("im.csv"), "image_id,camera_id\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("strip_id") && e.contains("line 1"), "{e}");
+    }
+}

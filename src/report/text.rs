@@ -1,0 +1,164 @@
+//! `report.txt`: the adjustment's tables for a person, in the layout of the paper's tables
+//! 5 and 7.
+
+use crate::block::Outcome;
+use std::fmt::Write as _;
+
+/// A number with `d` decimals, or "—" when it does not exist.
+fn opt(v: Option<f64>, d: usize) -> String {
+    v.map_or("—".to_string(), |v| format!("{v:.d$}"))
+}
+
+fn fmt3(v: [f64; 3], prec: usize) -> String {
+    format!("({:.p$}, {:.p$}, {:.p$})", v[0], v[1], v[2], p = prec)
+}
+
+/// The human tables.
+pub fn text(o: &Outcome) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "syncal adjustment — {}", o.block);
+    let _ = writeln!(
+        s,
+        "model: {:?} control, shift {:?}",
+        o.control, o.shift_model
+    );
+    let _ = writeln!(
+        s,
+        "{} iterations ({}), n = {}, u = {}, r = {}, σ̂0 = {}",
+        o.iterations,
+        if o.converged {
+            "converged"
+        } else {
+            "NOT converged"
+        },
+        o.observations,
+        o.unknowns,
+        o.redundancy,
+        opt(o.sigma0, 3)
+    );
+    let _ = writeln!(s, "\n{:<22} {:>8} {:>12} {:>8}", "group", "n", "Σr", "σ̂0");
+    for g in &o.groups {
+        let _ = writeln!(
+            s,
+            "{:<22} {:>8} {:>12.1} {:>8}",
+            g.name,
+            g.observations,
+            g.redundancy,
+            opt(g.sigma0, 3)
+        );
+    }
+    let _ = writeln!(s, "\nTable (as the paper's tables 5 and 7):");
+    let _ = writeln!(
+        s,
+        "{:<20} {:<20} {:<20} {:<20} {:>10}",
+        "CP RMS (mm)", "EO σ (mm)", "EO σ (mdeg)", "TP σ (mm)", "σΔt (ms)"
+    );
+    let _ = writeln!(
+        s,
+        "{:<20} {:<20} {:<20} {:<20} {:>10}",
+        fmt3(o.check_points.rms_mm, 0),
+        fmt3(o.mean_eo_sigma_mm, 0),
+        fmt3(o.mean_eo_sigma_mdeg, 1),
+        fmt3(o.mean_tie_sigma_mm, 0),
+        o.sigma_dt_ms()
+            .map_or("—".to_string(), |v| format!("{v:.2}"))
+    );
+    let _ = writeln!(s, "\ncalibration:");
+    if o.dt_estimates.len() > 1 {
+        for d in &o.dt_estimates {
+            let _ = writeln!(
+                s,
+                "  Δt strip {:<6} = {:.3} ± {:.3} ms",
+                d.strip, d.dt_ms, d.sigma_dt_ms
+            );
+        }
+    } else if let (Some(dt), Some(sd)) = (o.dt_ms(), o.sigma_dt_ms()) {
+        let _ = writeln!(s, "  Δt = {dt:.3} ± {sd:.3} ms");
+    }
+    for sh in &o.shifts {
+        let _ = writeln!(
+            s,
+            "  shift {:<10} = {} ± {} m",
+            sh.name,
+            fmt3(sh.value_m, 3),
+            fmt3(sh.sigma_m, 3)
+        );
+    }
+    if o.cameras.len() > 1 {
+        for c in &o.cameras {
+            if let Some(b) = &c.boresight_mdeg {
+                let _ = writeln!(
+                    s,
+                    "  boresight {:<5}= {} ± {} mdeg",
+                    c.id,
+                    fmt3(b.value, 1),
+                    fmt3(b.sigma, 1)
+                );
+            }
+            if let Some(l) = &c.lever_arm_m {
+                let _ = writeln!(
+                    s,
+                    "  lever arm {:<5}= {} ± {} m",
+                    c.id,
+                    fmt3(l.value, 3),
+                    fmt3(l.sigma, 3)
+                );
+            }
+        }
+    } else if let Some(b) = o.boresight_mdeg() {
+        let _ = writeln!(
+            s,
+            "  boresight      = {} ± {} mdeg",
+            fmt3(b.value, 1),
+            fmt3(b.sigma, 1)
+        );
+    }
+    if let Some(i) = o.interior_mm() {
+        let _ = writeln!(
+            s,
+            "  c, x0, y0      = {} ± {} mm",
+            fmt3(i.value, 4),
+            fmt3(i.sigma, 4)
+        );
+    }
+    if let Some(d) = o.first_camera().and_then(|c| c.distortion.as_ref()) {
+        let (v, sg) = (d.value, d.sigma);
+        let _ = writeln!(
+            s,
+            "  distortion     = k1 {:.3e} ± {:.1e}, k2 {:.3e} ± {:.1e}, p1 {:.3e} ± {:.1e}, p2 {:.3e} ± {:.1e}",
+            v[0], sg[0], v[1], sg[1], v[2], sg[2], v[3], sg[3]
+        );
+    }
+    if let Some(l) = o.lever_arm_m() {
+        let _ = writeln!(
+            s,
+            "  lever arm      = {} ± {} m",
+            fmt3(l.value, 3),
+            fmt3(l.sigma, 3)
+        );
+    }
+    let _ = writeln!(
+        s,
+        "check points: {} , RMS {} mm, max {} mm",
+        o.check_points.count,
+        fmt3(o.check_points.rms_mm, 0),
+        fmt3(o.check_points.max_mm, 0)
+    );
+    if !o.rejected.is_empty() {
+        let _ = writeln!(s, "\nrejected by data snooping:");
+        for r in &o.rejected {
+            let _ = writeln!(
+                s,
+                "  {} {} component {} (w = {:.2})",
+                r.group, r.what, r.component, r.w
+            );
+        }
+    }
+    if !o.diagnostics.is_empty() {
+        let _ = writeln!(s, "\ndiagnostics:");
+        for d in &o.diagnostics {
+            let _ = writeln!(s, "  - {d}");
+        }
+    }
+    s
+}
