@@ -6,18 +6,40 @@ use std::process::ExitCode;
 
 mod cli;
 
+/// The message of an error and of each cause whose text the message does not already carry
+/// (an I/O error's OS text is part of the message and is not repeated).
+fn message(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut src = e.source();
+    while let Some(s) = src {
+        let cause = s.to_string();
+        if !text.contains(&cause) {
+            text += &format!("\n  caused by: {cause}");
+        }
+        src = s.source();
+    }
+    text
+}
+
 fn main() -> ExitCode {
     let args = cli::Cli::parse();
     match cli::run(args) {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("error: {e}");
-            let mut src = std::error::Error::source(&e);
-            while let Some(s) = src {
-                eprintln!("  caused by: {s}");
-                src = s.source();
-            }
+            eprintln!("error: {}", message(&e));
             ExitCode::from(2)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn a_cause_already_in_the_message_is_not_repeated() {
+        let os = std::io::Error::from(std::io::ErrorKind::NotFound);
+        let e = syncal::error::Error::io("a.csv", os);
+        let m = super::message(&e);
+        assert_eq!(m.matches("not found").count(), 1, "{m}");
+        assert!(!m.contains("caused by"), "{m}");
     }
 }

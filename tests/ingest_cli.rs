@@ -281,4 +281,25 @@ fn demo_runs_on_its_embedded_default() {
     );
     assert!((dt - 10.0).abs() < 3.0 * sd && sd < 0.2, "{dt} ± {sd}");
     assert!(dir.path().join("pavia-nonconst/test_E/report.txt").exists());
+    // The results table: every row's columns start where the header's do.
+    let lines: Vec<&str> = stdout.lines().collect();
+    let head = lines
+        .iter()
+        .position(|l| l.trim_start().starts_with("test") && l.contains("CP RMS (mm)"))
+        .expect("table header");
+    let cp = |l: &str| {
+        let chars: Vec<char> = l.chars().collect();
+        chars.iter().position(|&c| c == '(')
+    };
+    let header_cp = lines[head].chars().collect::<Vec<_>>();
+    let want = header_cp
+        .windows(2)
+        .position(|w| w[0] == 'C' && w[1] == 'P')
+        .unwrap();
+    // Five tests, each with the paper's row beneath.
+    let table: Vec<&str> = lines[head + 1..head + 11].to_vec();
+    assert!(table[8].trim_start().starts_with('E'), "{table:?}");
+    for l in &table {
+        assert_eq!(cp(l), Some(want), "misaligned row: {l:?}\n{}", lines[head]);
+    }
 }

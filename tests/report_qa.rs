@@ -98,6 +98,27 @@ fn the_html_report_is_well_formed_with_every_section_and_one_svg_per_plot() {
             "{want} not in {titles:?}"
         );
     }
+    // On the map, the strips' exposures (filled circles) never wear the GCP orange or the
+    // check-point black.
+    let map = svgs
+        .iter()
+        .find(|s| {
+            s.children().any(|c| {
+                c.text()
+                    .is_some_and(|t| t.starts_with("Trajectory, exposures"))
+            })
+        })
+        .unwrap();
+    let fills: std::collections::BTreeSet<&str> = map
+        .descendants()
+        .filter(|n| n.tag_name().name() == "circle" && n.attribute("r") == Some("3"))
+        .filter_map(|n| n.attribute("fill"))
+        .collect();
+    assert!(!fills.is_empty());
+    assert!(
+        !fills.contains("#d55e00") && !fills.contains("#000000"),
+        "strip colours {fills:?}"
+    );
     // The check-point table lists every check point of points.csv and the RMS of report.json.
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();

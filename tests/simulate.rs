@@ -7,7 +7,9 @@ use syncal::frames::rotation::{so3_exp, so3_log};
 use syncal::frames::GpsTime;
 use syncal::io::{csv_trajectory, exposures, sbet};
 use syncal::simulate::mission::{camera, PointKind};
-use syncal::simulate::{apply_overrides, write_project, Mission, SimConfig, Written};
+use syncal::simulate::{
+    apply_overrides, write_project_with, LogFormats, Mission, SimConfig, Written,
+};
 
 /// One pavia mission at 20 Hz (the default 200 Hz only makes the files larger), shared.
 fn mission() -> &'static (Mission, Written, tempfile::TempDir) {
@@ -16,7 +18,7 @@ fn mission() -> &'static (Mission, Written, tempfile::TempDir) {
         let cfg = apply_overrides(&SimConfig::pavia(), None, &["rate_hz=20".to_string()]).unwrap();
         let m = Mission::simulate(&cfg).unwrap();
         let dir = tempfile::tempdir().unwrap();
-        let w = write_project(&m, dir.path()).unwrap();
+        let w = write_project_with(&m, dir.path(), LogFormats::all()).unwrap();
         (m, w, dir)
     })
 }
@@ -120,8 +122,10 @@ fn noise_free_measurements_satisfy_collinearity() {
 #[test]
 fn written_logs_read_back_to_the_simulated_values() {
     let (m, w, _) = mission();
-    let csv = csv_trajectory::read_trajectory(&w.trajectory_csv, &Default::default()).unwrap();
-    let sb = sbet::read_trajectory(&w.trajectory_sbet, m.config.gps_week).unwrap();
+    let csv =
+        csv_trajectory::read_trajectory(w.trajectory_csv.as_ref().unwrap(), &Default::default())
+            .unwrap();
+    let sb = sbet::read_trajectory(w.trajectory_sbet.as_ref().unwrap(), m.config.gps_week).unwrap();
     assert_eq!(csv.len(), m.log.len());
     assert_eq!(sb.len(), m.log.len());
     for i in (0..m.log.len()).step_by(997) {
@@ -285,7 +289,7 @@ fn the_mcap_log_holds_the_simulated_values_in_ros_conventions() {
     // syncal's own reader (tested next): NavSatFix
     // latitude/longitude/altitude, Imu orientation (FLU in ENU) and TwistStamped ENU velocity.
     let (m, w, _) = mission();
-    let bytes = std::fs::read(&w.trajectory_mcap).unwrap();
+    let bytes = std::fs::read(w.trajectory_mcap.as_ref().unwrap()).unwrap();
     let f64_at = |d: &[u8], off: usize| f64::from_le_bytes(d[off..off + 8].try_into().unwrap());
     let (mut fixes, mut imus, mut twists) = (0, 0, 0);
     for msg in mcap::MessageStream::new(&bytes).unwrap() {
@@ -386,7 +390,8 @@ fn the_mcap_log_ingests_back_to_the_simulated_trajectory() {
     use syncal::io::mcap_read::{read_trajectory, McapOptions};
     let (m, w, _) = mission();
     let index = |t: GpsTime| (t.seconds_since(m.t0) * m.config.rate_hz).round() as usize;
-    let (traj, _) = read_trajectory(&w.trajectory_mcap, &McapOptions::default()).unwrap();
+    let (traj, _) =
+        read_trajectory(w.trajectory_mcap.as_ref().unwrap(), &McapOptions::default()).unwrap();
     assert_eq!(traj.len(), m.log.len().div_ceil(2));
     for k in 0..traj.len() {
         let s = &m.log[index(traj.epoch(k))];
@@ -400,7 +405,7 @@ fn the_mcap_log_ingests_back_to_the_simulated_trajectory() {
         assert!((traj.gyro_radps.as_ref().unwrap()[k] - s.gyro_radps).norm() < 1e-12);
     }
     let (all, _) = read_trajectory(
-        &w.trajectory_mcap,
+        w.trajectory_mcap.as_ref().unwrap(),
         &McapOptions {
             epochs_from: Some("/imu/data".into()),
             ..Default::default()
@@ -423,4 +428,62 @@ fn the_mcap_log_ingests_back_to_the_simulated_trajectory() {
     }
     // Linear interpolation over 0.4 s of a turn at ≈ 70 m/s: centimetres at most.
     assert!(worst_m < 0.05, "{worst_m}");
+}
+
+#[test]
+fn simulate_writes_the_log_formats_asked_for() {
+    let run = |args: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_syncal"))
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    let d = tempfile::tempdir().unwrap();
+    let base = [
+        "simulate",
+        "--preset",
+        "pavia",
+        "--set",
+        "rate_hz=5",
+        "--quiet",
+    ];
+    // Default: one log, the CSV the project reads.
+    let a = d.path().join("a");
+    let o = run(&[&base[..], &["-o", a.to_str().unwrap()]].concat());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(a.join("trajectory.csv").is_file());
+    assert!(!a.join("trajectory.out").exists() && !a.join("trajectory.mcap").exists());
+    // SBET only: the project reads it with its week, and adjusts.
+    let b = d.path().join("b");
+    let o = run(&[&base[..], &["--logs", "sbet", "-o", b.to_str().unwrap()]].concat());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(b.join("trajectory.out").is_file() && !b.join("trajectory.csv").exists());
+    let p = syncal::io::project::Project::load(&b.join("project.toml")).unwrap();
+    assert_eq!(
+        p.files.trajectory.as_deref(),
+        Some(b.join("trajectory.out").as_path())
+    );
+    assert!(p.files.trajectory_gps_week.is_some());
+    let out = b.join("out");
+    let o = run(&[
+        "adjust",
+        b.join("project.toml").to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // An unknown format is refused.
+    let o = run(&[
+        &base[..],
+        &[
+            "--logs",
+            "csv,kml",
+            "-o",
+            d.path().join("c").to_str().unwrap(),
+        ],
+    ]
+    .concat());
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("unknown log format 'kml'"));
 }

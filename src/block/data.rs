@@ -6,7 +6,7 @@
 //! time offset and the report.
 
 use crate::error::{Error, Location, Result};
-use crate::frames::MappingFrame;
+use crate::frames::{Geodetic, MappingFrame};
 use crate::io::block_tables::{
     self, EoObservationRow, ImageCoordinates, ImagePointRow, ImageRow, PointKind, PointRow,
 };
@@ -53,12 +53,15 @@ pub struct BlockData {
     pub trajectory: Option<FullTrajectory>,
     /// The file each table was read from (for messages).
     pub points_path: PathBuf,
+    /// What was converted or assumed while reading, for the outputs.
+    pub notes: Vec<String>,
 }
 
 /// Reads and cross-checks the block's tables.
 pub fn load(project: &Project) -> Result<BlockData> {
     let f = &project.files;
-    let (frame, exposures) = load_exposures(project)?;
+    let mut notes = Vec::new();
+    let (frame, exposures) = load_exposures(project, &mut notes)?;
     let image_rows = block_tables::read_images(&f.images)?;
     let (images, exposures) = match_images(project, image_rows, &exposures)?;
     // Absent tables read as empty ones (an EO-only block has no image measurements).
@@ -94,23 +97,43 @@ pub fn load(project: &Project) -> Result<BlockData> {
         eo_observations,
         trajectory,
         points_path,
+        notes,
     })
 }
 
-/// The exposure table, in the project's mapping frame, with unique ids.
-fn load_exposures(project: &Project) -> Result<(MappingFrame, Vec<ExposureRecord>)> {
+/// The exposure table in the project's mapping frame, with unique ids. A table ingested
+/// with another origin is converted (its geodetic positions and ECEF-rotated velocities
+/// carry all that is needed), and a note says so.
+fn load_exposures(
+    project: &Project,
+    notes: &mut Vec<String>,
+) -> Result<(MappingFrame, Vec<ExposureRecord>)> {
     let f = &project.files;
-    let table = exposures::read(&f.exposures)?;
+    let mut table = exposures::read(&f.exposures)?;
     let o = table.frame.origin;
     let po = &project.block;
+    let frame = MappingFrame::new(Geodetic::from_deg(
+        po.origin_lat_deg,
+        po.origin_lon_deg,
+        po.origin_h_m,
+    ));
     if (o.lat_rad.to_degrees() - po.origin_lat_deg).abs() > 1e-9
         || (o.lon_rad.to_degrees() - po.origin_lon_deg).abs() > 1e-9
         || (o.h_m - po.origin_h_m).abs() > 1e-4
     {
-        return Err(Error::input_at(
-            Location::file(&f.exposures),
-            "the exposure table's mapping-frame origin differs from the project's [block] origin: re-run `syncal ingest --origin` with the project's origin",
+        let rotate = frame.map_from_ecef() * table.frame.map_from_ecef().transpose();
+        for e in table.rows.iter_mut() {
+            e.position_map_m = frame.geodetic_to_map(&e.position);
+            e.velocity_map_mps = rotate * e.velocity_map_mps;
+        }
+        notes.push(format!(
+            "{}: the exposure table's mapping-frame origin ({:.9}°, {:.9}°, {:.3} m) differs from the project's [block] origin; positions and velocities converted to the project's frame",
+            f.exposures.display(),
+            o.lat_rad.to_degrees(),
+            o.lon_rad.to_degrees(),
+            o.h_m
         ));
+        table.frame = frame;
     }
     let mut seen: HashMap<&str, usize> = HashMap::new();
     for e in &table.rows {

@@ -171,6 +171,8 @@ pub struct Outcome {
     /// Critical |w| of data snooping, or None when snooping was off.
     pub snooping_critical: Option<f64>,
     pub diagnostics: Vec<String>,
+    /// What was converted or assumed while reading the block.
+    pub notes: Vec<String>,
     pub images: Vec<ImageResult>,
     pub points: Vec<PointResult>,
     pub residuals: Vec<ResidualRow>,
@@ -617,6 +619,7 @@ pub(super) fn summarise(
             .enabled
             .then_some(project.snooping.critical),
         diagnostics,
+        notes: data.notes.clone(),
         images,
         points,
         residuals,

@@ -111,6 +111,73 @@ fn fmt3(v: [f64; 3]) -> String {
     format!("({:.0}, {:.0}, {:.0})", v[0], v[1], v[2])
 }
 
+/// The paper's figures of one test: name, CP RMS, EO σ, TP σ (mm), σΔt (ms).
+type PaperRow = (
+    &'static str,
+    &'static str,
+    &'static str,
+    &'static str,
+    &'static str,
+);
+
+/// Our results next to the paper's, every column as wide as its widest cell.
+fn results_table(rows: &[(&str, Outcome, &str)], paper: &[PaperRow]) -> String {
+    let head = [
+        "test",
+        "configuration",
+        "CP RMS (mm)",
+        "EO σ (mm)",
+        "TP σ (mm)",
+        "σΔt (ms)",
+        "Δt (ms)",
+    ];
+    let dash = || "—".to_string();
+    let mut cells: Vec<[String; 7]> = vec![head.map(String::from)];
+    for ((name, o, what), p) in rows.iter().zip(paper) {
+        cells.push([
+            name.to_string(),
+            what.to_string(),
+            fmt3(o.check_points.rms_mm),
+            fmt3(o.mean_eo_sigma_mm),
+            fmt3(o.mean_tie_sigma_mm),
+            o.sigma_dt_ms().map_or_else(dash, |v| format!("{v:.2}")),
+            o.dt_ms().map_or_else(dash, |v| format!("{v:.2}")),
+        ]);
+        cells.push([
+            String::new(),
+            "  paper".into(),
+            p.1.into(),
+            p.2.into(),
+            p.3.into(),
+            p.4.into(),
+            String::new(),
+        ]);
+    }
+    let width: Vec<usize> = (0..7)
+        .map(|k| {
+            cells
+                .iter()
+                .map(|r| r[k].chars().count())
+                .max()
+                .unwrap_or(0)
+        })
+        .collect();
+    let pad = |s: &str, w: usize, right: bool| {
+        let fill = " ".repeat(w.saturating_sub(s.chars().count()));
+        if right {
+            format!("{fill}{s}")
+        } else {
+            format!("{s}{fill}")
+        }
+    };
+    let mut out = String::from("\n");
+    for r in &cells {
+        let line: Vec<String> = (0..7).map(|k| pad(&r[k], width[k], k >= 5)).collect();
+        out += &format!("   {}\n", line.join("  ").trim_end());
+    }
+    out
+}
+
 fn pavia(dir: &Path) -> Result<()> {
     println!("2. The paper's Pavia experiment (Blázquez 2008, tables 3–5) on a simulated block");
     let mut rows: Vec<(&str, Outcome, &str)> = Vec::new();
@@ -191,26 +258,7 @@ fn pavia(dir: &Path) -> Result<()> {
             rows.push((name, a.outcome, what));
         }
     }
-    println!(
-        "\n   {:<4} {:<42} {:<15} {:<15} {:<15} {:>9} {:>9}",
-        "test", "configuration", "CP RMS (mm)", "EO σ (mm)", "TP σ (mm)", "σΔt (ms)", "Δt (ms)"
-    );
-    for ((name, o, what), p) in rows.iter().zip(&paper) {
-        println!(
-            "   {:<4} {:<42} {:<15} {:<15} {:<15} {:>9} {:>9}",
-            name,
-            what,
-            fmt3(o.check_points.rms_mm),
-            fmt3(o.mean_eo_sigma_mm),
-            fmt3(o.mean_tie_sigma_mm),
-            o.sigma_dt_ms().map_or("—".into(), |v| format!("{v:.2}")),
-            o.dt_ms().map_or("—".into(), |v| format!("{v:.2}"))
-        );
-        println!(
-            "   {:<4} {:<42} {:<15} {:<15} {:<15} {:>9}",
-            "", "  paper", p.1, p.2, p.3, p.4
-        );
-    }
+    print!("{}", results_table(&rows, &paper));
     println!(
         "\n   Truth: Δt = 10 ms, boresight (50, −30, 100) mdeg, one GPS shift (0.12, −0.08, 0.15) m for the block.\n   A and B ignore Δt: 10 ms is 0.7 m along track, which one shift per strip absorbs (each strip keeps\n   its direction) but one shift per block cannot on strips flown in alternate directions — B's σ's grow."
     );

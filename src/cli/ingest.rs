@@ -21,12 +21,15 @@ use syncal::trajectory::validate::{Limits, DEFAULT_MAX_GAP_S, DEFAULT_MAX_SPEED_
 /// Trajectory file formats.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum FormatArg {
-    /// By extension: .out/.sbet → sbet, .mcap → mcap, anything else → csv.
+    /// From the content (MCAP magic, PHOTO lines) or the extension (.out/.sbet → sbet);
+    /// anything else → csv.
     Auto,
     Csv,
     Sbet,
     /// MCAP log (ROS 2 CDR, Foxglove JSON/protobuf messages).
     Mcap,
+    /// Logger PHOTO lines (position and attitude at each exposure).
+    Photo,
 }
 
 impl From<FormatArg> for TrajectoryFormat {
@@ -36,6 +39,7 @@ impl From<FormatArg> for TrajectoryFormat {
             FormatArg::Csv => TrajectoryFormat::Csv,
             FormatArg::Sbet => TrajectoryFormat::Sbet,
             FormatArg::Mcap => TrajectoryFormat::Mcap,
+            FormatArg::Photo => TrajectoryFormat::Photo,
         }
     }
 }
@@ -47,9 +51,19 @@ pub enum EventFormatArg {
     Auto,
     /// CSV with an id column and a time column named by its scale.
     Csv,
-    /// POSPac event export or EO text file.
+    /// A POSPac export, event or EO file (detected).
     Pospac,
-    /// Trigger logs: iXblue InsSynchro, logger PHOTO lines, one time per line.
+    /// POSPac "POS Output Utility" event export.
+    PospacEvent,
+    /// POSPac EO text file (ID #EVENT TIME …).
+    PospacEo,
+    /// iXblue InsSynchro export (UTC date, time, counter).
+    Inssynchro,
+    /// Logger PHOTO lines (Unix time, position, attitude).
+    Photo,
+    /// One time per line, in the scale of --events-time-scale.
+    Times,
+    /// Any trigger log: InsSynchro, PHOTO or one time per line (detected).
     Trigger,
 }
 
@@ -59,6 +73,11 @@ impl From<EventFormatArg> for EventFormat {
             EventFormatArg::Auto => EventFormat::Auto,
             EventFormatArg::Csv => EventFormat::Csv,
             EventFormatArg::Pospac => EventFormat::Pospac,
+            EventFormatArg::PospacEvent => EventFormat::PospacEvent,
+            EventFormatArg::PospacEo => EventFormat::PospacEo,
+            EventFormatArg::Inssynchro => EventFormat::InsSynchro,
+            EventFormatArg::Photo => EventFormat::Photo,
+            EventFormatArg::Times => EventFormat::Times,
             EventFormatArg::Trigger => EventFormat::Trigger,
         }
     }

@@ -3,7 +3,7 @@
 use clap::Args;
 use std::path::PathBuf;
 use syncal::error::{Error, Result};
-use syncal::simulate::{apply_overrides, write_project, Mission, SimConfig};
+use syncal::simulate::{apply_overrides, write_project_with, LogFormats, Mission, SimConfig};
 
 #[derive(Args, Debug)]
 pub struct SimulateArgs {
@@ -19,6 +19,10 @@ pub struct SimulateArgs {
     /// Override one setting: key=value (TOML syntax), repeatable, e.g. --set dt_ms=25 --set rate_hz=50.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
+    /// Log formats to write, comma separated: csv, sbet, mcap (the first is the project's
+    /// full log and the source of the exposure table).
+    #[arg(long, value_name = "LIST", default_value = "csv")]
+    pub logs: String,
     /// Output folder.
     #[arg(short, long, value_name = "DIR")]
     pub output: PathBuf,
@@ -52,7 +56,8 @@ pub fn config(args: &SimulateArgs) -> Result<SimConfig> {
 pub fn run(args: SimulateArgs) -> Result<()> {
     let cfg = config(&args)?;
     let mission = Mission::simulate(&cfg).map_err(Error::Config)?;
-    let w = write_project(&mission, &args.output)?;
+    let logs = LogFormats::parse(&args.logs).map_err(|e| Error::Config(format!("--logs: {e}")))?;
+    let w = write_project_with(&mission, &args.output, logs)?;
     if !args.quiet {
         let n_obs = mission.measurements.len();
         let kinds = |k| mission.points.iter().filter(|p| p.kind == k).count();

@@ -11,8 +11,11 @@
 //!   numbers), and the POSPac EO text file (a `(position in Meters, …)` units line, then
 //!   `ID #EVENT TIME(s) …` records).
 //! - **Trigger logs**: iXblue InsSynchro (`yyyy/mm/dd<TAB>hh:mm:ss.ssss<TAB>counter`, UTC);
-//!   logger `PHOTO unix_s lon lat alt heading pitch roll logger_s` lines; or one time per
-//!   line in a scale the caller gives.
+//!   logger `PHOTO unix_s lon lat alt heading pitch roll logger_s` lines (ids: line numbers,
+//!   [`super::photo_log`]); or one time per line in a scale the caller gives.
+//!
+//! Every format can be named ([`EventFormat::NAMES`]: `auto`, `csv`, `pospac`,
+//! `pospac-event`, `pospac-eo`, `inssynchro`, `photo`, `times`, `trigger`) or detected.
 //!
 //! Seconds of week without a week are resolved to the week that puts the event nearest
 //! the trajectory ([`crate::frames::time::resolve_seconds_of_week`]).
@@ -56,10 +59,46 @@ impl ExposureEvent {
 /// Event file formats.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum EventFormat {
+    /// Detected from the content.
     Auto,
+    /// CSV with an id column and a time column named by its scale.
     Csv,
+    /// Either POSPac export (event export or EO file), detected.
     Pospac,
+    /// POSPac "POS Output Utility" event export.
+    PospacEvent,
+    /// POSPac EO text file.
+    PospacEo,
+    /// iXblue InsSynchro export.
+    InsSynchro,
+    /// Logger PHOTO lines.
+    Photo,
+    /// One time per line, in the scale given.
+    Times,
+    /// Any trigger log (InsSynchro, PHOTO or one time per line), line by line.
     Trigger,
+}
+
+impl EventFormat {
+    /// Every format with its name as the command line writes it.
+    pub const NAMES: [(EventFormat, &'static str); 9] = [
+        (EventFormat::Auto, "auto"),
+        (EventFormat::Csv, "csv"),
+        (EventFormat::Pospac, "pospac"),
+        (EventFormat::PospacEvent, "pospac-event"),
+        (EventFormat::PospacEo, "pospac-eo"),
+        (EventFormat::InsSynchro, "inssynchro"),
+        (EventFormat::Photo, "photo"),
+        (EventFormat::Times, "times"),
+        (EventFormat::Trigger, "trigger"),
+    ];
+
+    pub fn name(self) -> &'static str {
+        Self::NAMES
+            .iter()
+            .find(|(f, _)| *f == self)
+            .map_or("?", |(_, n)| n)
+    }
 }
 
 /// Time scale of a plain trigger log (one time per line).
@@ -212,113 +251,199 @@ fn read_csv(text: &str, path: &Path) -> Result<Vec<ExposureEvent>> {
 const POSPAC_EVENT_HEADER: &str = "(time in Sec, distance in Meters";
 const POSPAC_EO_UNITS: &str = "(position in Meters";
 
-fn read_pospac(text: &str, path: &Path) -> Result<Vec<ExposureEvent>> {
-    let lines: Vec<(usize, &str)> = text
-        .lines()
+/// The file's lines with their numbers, CR stripped.
+fn numbered(text: &str) -> Vec<(usize, &str)> {
+    text.lines()
         .enumerate()
         .map(|(i, l)| (i + 1, l.trim_end_matches('\r')))
-        .collect();
-    if let Some(k) = lines
-        .iter()
-        .position(|(_, l)| l.trim_start().starts_with(POSPAC_EVENT_HEADER))
-    {
-        // Event export: one more header line, then records with TIME (SOW) first.
-        let mut out = Vec::new();
-        for &(n, l) in lines.iter().skip(k + 2) {
-            if l.trim().is_empty() {
-                continue;
-            }
-            let f: Vec<&str> = l.split_whitespace().collect();
-            let t = parse_time(f[0], TimeScale::GpsSow, None)
-                .map_err(|m| Error::input(Location::line(path, n), "TIME", m))?;
-            out.push(ExposureEvent {
-                id: (out.len() + 1).to_string(),
-                time: t,
-                line: n,
-            });
-        }
-        return Ok(out);
-    }
-    if let Some(k) = lines
-        .iter()
-        .position(|(_, l)| l.trim_start().starts_with(POSPAC_EO_UNITS))
-    {
-        let mut out = Vec::new();
-        for &(n, l) in lines.iter().skip(k + 1) {
-            let f: Vec<&str> = l.split_whitespace().collect();
-            if f.is_empty() || f[0].starts_with('#') {
-                continue;
-            }
-            if f.len() < 9 {
-                return Err(Error::input_at(
-                    Location::line(path, n),
-                    format!("POSPac EO record has {} fields, expected ID #EVENT TIME E N H OMEGA PHI KAPPA [LAT LON]", f.len()),
-                ));
-            }
-            // Skip a column-title line.
-            if f[2].parse::<f64>().is_err() && out.is_empty() {
-                continue;
-            }
-            let t = parse_time(f[2], TimeScale::GpsSow, None)
-                .map_err(|m| Error::input(Location::line(path, n), "TIME", m))?;
-            out.push(ExposureEvent {
-                id: f[0].to_string(),
-                time: t,
-                line: n,
-            });
-        }
-        return Ok(out);
-    }
-    Err(Error::input_at(
-        Location::file(path),
-        "not a POSPac event or EO export: no '(time in Sec, …' header line and no '(position in Meters, …' units line",
-    ))
+        .collect()
 }
 
-fn read_trigger(text: &str, path: &Path, scale: Option<TimeScale>) -> Result<Vec<ExposureEvent>> {
+/// POSPac event export: one more header line after the units line, then records with TIME
+/// (seconds of week) first; ids are the record numbers.
+fn read_pospac_event(text: &str, path: &Path) -> Result<Vec<ExposureEvent>> {
+    let lines = numbered(text);
+    let k = lines
+        .iter()
+        .position(|(_, l)| l.trim_start().starts_with(POSPAC_EVENT_HEADER))
+        .ok_or_else(|| {
+            Error::input_at(
+                Location::file(path),
+                "not a POSPac event export: no '(time in Sec, distance in Meters, …' header line",
+            )
+        })?;
+    let mut out = Vec::new();
+    for &(n, l) in lines.iter().skip(k + 2) {
+        let Some(first) = l.split_whitespace().next() else {
+            continue;
+        };
+        let t = parse_time(first, TimeScale::GpsSow, None)
+            .map_err(|m| Error::input(Location::line(path, n), "TIME", m))?;
+        out.push(ExposureEvent {
+            id: (out.len() + 1).to_string(),
+            time: t,
+            line: n,
+        });
+    }
+    Ok(out)
+}
+
+/// POSPac EO text file: `ID #EVENT TIME(s) E N H OMEGA PHI KAPPA [LAT LON]` after the units
+/// line; the ID (image name) is the event id.
+fn read_pospac_eo(text: &str, path: &Path) -> Result<Vec<ExposureEvent>> {
+    let lines = numbered(text);
+    let k = lines
+        .iter()
+        .position(|(_, l)| l.trim_start().starts_with(POSPAC_EO_UNITS))
+        .ok_or_else(|| {
+            Error::input_at(
+                Location::file(path),
+                "not a POSPac EO file: no '(position in Meters, …' units line",
+            )
+        })?;
+    let mut out = Vec::new();
+    for &(n, l) in lines.iter().skip(k + 1) {
+        let f: Vec<&str> = l.split_whitespace().collect();
+        if f.is_empty() || f[0].starts_with('#') {
+            continue;
+        }
+        if f.len() < 9 {
+            return Err(Error::input_at(
+                Location::line(path, n),
+                format!("POSPac EO record has {} fields, expected ID #EVENT TIME E N H OMEGA PHI KAPPA [LAT LON]", f.len()),
+            ));
+        }
+        // Skip a column-title line.
+        if f[2].parse::<f64>().is_err() && out.is_empty() {
+            continue;
+        }
+        let t = parse_time(f[2], TimeScale::GpsSow, None)
+            .map_err(|m| Error::input(Location::line(path, n), "TIME", m))?;
+        out.push(ExposureEvent {
+            id: f[0].to_string(),
+            time: t,
+            line: n,
+        });
+    }
+    Ok(out)
+}
+
+fn read_pospac(text: &str, path: &Path) -> Result<Vec<ExposureEvent>> {
+    if text.contains(POSPAC_EVENT_HEADER) {
+        read_pospac_event(text, path)
+    } else if text.contains(POSPAC_EO_UNITS) {
+        read_pospac_eo(text, path)
+    } else {
+        Err(Error::input_at(
+            Location::file(path),
+            "not a POSPac event or EO export: no '(time in Sec, …' header line and no '(position in Meters, …' units line",
+        ))
+    }
+}
+
+/// An iXblue InsSynchro line: UTC date, time of day, counter (the id).
+fn inssynchro_line(f: &[&str], loc: Location, n: usize) -> Result<Option<ExposureEvent>> {
+    if !(f.len() >= 3 && f[0].contains('/') && f[1].contains(':')) {
+        return Ok(None);
+    }
+    let t = GpsTime::parse_utc_iso(&format!("{} {}", f[0], f[1]))
+        .map_err(|e| Error::input(loc, "time", e.to_string()))?;
+    Ok(Some(ExposureEvent {
+        id: f[2].to_string(),
+        time: EventTime::Gps(t),
+        line: n,
+    }))
+}
+
+/// An iXblue InsSynchro export.
+fn read_inssynchro(text: &str, path: &Path) -> Result<Vec<ExposureEvent>> {
     let mut out = Vec::new();
     for (n, line) in data_lines(text, Some("#")) {
         let f: Vec<&str> = line.split_whitespace().collect();
-        let loc = || Location::line(path, n);
-        let ev = if f.len() >= 3 && f[0].contains('/') && f[1].contains(':') {
-            // iXblue InsSynchro: date, time of day (UTC), counter.
-            let t = GpsTime::parse_utc_iso(&format!("{} {}", f[0], f[1]))
-                .map_err(|e| Error::input(loc(), "time", e.to_string()))?;
-            ExposureEvent {
-                id: f[2].to_string(),
-                time: EventTime::Gps(t),
-                line: n,
-            }
-        } else if f.first() == Some(&"PHOTO") {
-            let v = f
-                .get(1)
-                .ok_or_else(|| Error::input(loc(), "unix_s", "missing value"))?;
-            let t = parse_time(v, TimeScale::UnixS, None)
-                .map_err(|m| Error::input(loc(), "unix_s", m))?;
-            ExposureEvent {
-                id: (out.len() + 1).to_string(),
-                time: t,
-                line: n,
-            }
-        } else if f.len() == 1 {
-            let scale = scale.ok_or_else(|| {
-                Error::input_at(loc(), "a plain trigger log (one time per line) needs its time scale (--events-time-scale)")
-            })?;
-            let t = parse_time(f[0], scale, None).map_err(|m| Error::input(loc(), "time", m))?;
-            ExposureEvent {
-                id: (out.len() + 1).to_string(),
-                time: t,
-                line: n,
-            }
-        } else {
-            return Err(Error::input_at(
-                loc(),
-                "unrecognised trigger line (expected 'yyyy/mm/dd hh:mm:ss.s counter', 'PHOTO unix_s …' or one time)",
-            ));
-        };
+        let ev = inssynchro_line(&f, Location::line(path, n), n)?.ok_or_else(|| {
+            Error::input_at(
+                Location::line(path, n),
+                "not an InsSynchro line ('yyyy/mm/dd hh:mm:ss.ssss counter')",
+            )
+        })?;
         out.push(ev);
     }
     Ok(out)
+}
+
+/// Logger PHOTO lines; the id of an event is its line number.
+fn read_photo(text: &str, path: &Path) -> Result<Vec<ExposureEvent>> {
+    Ok(super::photo_log::parse(path, text)?
+        .into_iter()
+        .map(|p| ExposureEvent {
+            id: p.line.to_string(),
+            time: EventTime::Gps(p.epoch),
+            line: p.line,
+        })
+        .collect())
+}
+
+/// One time per line in the given scale; ids are the 1-based event numbers.
+fn read_times(text: &str, path: &Path, scale: Option<TimeScale>) -> Result<Vec<ExposureEvent>> {
+    let mut out = Vec::new();
+    for (n, line) in data_lines(text, Some("#")) {
+        let loc = || Location::line(path, n);
+        let scale = scale.ok_or_else(|| {
+            Error::input_at(loc(), "a plain trigger log (one time per line) needs its time scale (--events-time-scale)")
+        })?;
+        let t = parse_time(line.trim(), scale, None).map_err(|m| Error::input(loc(), "time", m))?;
+        out.push(ExposureEvent {
+            id: (out.len() + 1).to_string(),
+            time: t,
+            line: n,
+        });
+    }
+    Ok(out)
+}
+
+/// A trigger log detected from its lines: InsSynchro, PHOTO lines, or one time per line.
+fn read_trigger(text: &str, path: &Path, scale: Option<TimeScale>) -> Result<Vec<ExposureEvent>> {
+    if super::photo_log::is_photo_log(text) {
+        return read_photo(text, path);
+    }
+    let first = data_lines(text, Some("#")).next();
+    match first.map(|(_, l)| l.split_whitespace().collect::<Vec<_>>()) {
+        Some(f) if f.len() >= 3 && f[0].contains('/') && f[1].contains(':') => {
+            read_inssynchro(text, path)
+        }
+        Some(f) if f.len() == 1 => read_times(text, path, scale),
+        Some(_) => Err(Error::input_at(
+            Location::line(path, first.map_or(1, |(n, _)| n)),
+            format!(
+                "unrecognised trigger line (expected 'yyyy/mm/dd hh:mm:ss.s counter', 'PHOTO unix_s …' or one time); event formats: {}",
+                EventFormat::NAMES.map(|(_, n)| n).join(", ")
+            ),
+        )),
+        None => Ok(Vec::new()),
+    }
+}
+
+/// The format of an events text, from its content.
+fn detect(text: &str) -> EventFormat {
+    if text.contains(POSPAC_EVENT_HEADER) {
+        return EventFormat::PospacEvent;
+    }
+    if text.contains(POSPAC_EO_UNITS) {
+        return EventFormat::PospacEo;
+    }
+    let first = data_lines(text, Some("#"))
+        .next()
+        .map(|(_, l)| l.to_ascii_lowercase());
+    match first {
+        Some(l)
+            if ["image_id", "event_id", "id"]
+                .iter()
+                .any(|k| split_fields(&l, Delimiter::detect(&l)).contains(k)) =>
+        {
+            EventFormat::Csv
+        }
+        _ => EventFormat::Trigger,
+    }
 }
 
 /// Reads an events file; checks that ids are unique and that there is at least one event.
@@ -327,39 +452,21 @@ pub fn read_events(
     format: EventFormat,
     scale: Option<TimeScale>,
 ) -> Result<Vec<ExposureEvent>> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    let text = std::str::from_utf8(&bytes).map_err(|e| {
-        Error::input_at(
-            Location::byte(path, e.valid_up_to() as u64),
-            "the file is not valid UTF-8 text",
-        )
-    })?;
+    let text = super::text::read_to_string(path)?;
+    let text = text.as_str();
     let format = match format {
-        EventFormat::Auto => {
-            if text.contains(POSPAC_EVENT_HEADER) || text.contains(POSPAC_EO_UNITS) {
-                EventFormat::Pospac
-            } else {
-                let first = data_lines(text, Some("#"))
-                    .next()
-                    .map(|(_, l)| l.to_ascii_lowercase());
-                match first {
-                    Some(l)
-                        if ["image_id", "event_id", "id"]
-                            .iter()
-                            .any(|k| split_fields(&l, Delimiter::detect(&l)).contains(k)) =>
-                    {
-                        EventFormat::Csv
-                    }
-                    _ => EventFormat::Trigger,
-                }
-            }
-        }
+        EventFormat::Auto => detect(text),
         f => f,
     };
     let events = match format {
-        EventFormat::Csv => read_csv(text, path)?,
+        EventFormat::Auto | EventFormat::Csv => read_csv(text, path)?,
         EventFormat::Pospac => read_pospac(text, path)?,
-        _ => read_trigger(text, path, scale)?,
+        EventFormat::PospacEvent => read_pospac_event(text, path)?,
+        EventFormat::PospacEo => read_pospac_eo(text, path)?,
+        EventFormat::InsSynchro => read_inssynchro(text, path)?,
+        EventFormat::Photo => read_photo(text, path)?,
+        EventFormat::Times => read_times(text, path, scale)?,
+        EventFormat::Trigger => read_trigger(text, path, scale)?,
     };
     if events.is_empty() {
         return Err(Error::input_at(

@@ -8,6 +8,7 @@ pub mod events;
 pub mod exposures;
 pub mod mcap_read;
 pub mod mcap_write;
+pub mod photo_log;
 pub mod project;
 pub mod sbet;
 pub mod text;

@@ -2,6 +2,20 @@
 //! splitting, and iteration over data lines with their 1-based line numbers (comment
 //! and blank lines skipped, CRLF accepted).
 
+use crate::error::{Error, Location, Result};
+use std::path::Path;
+
+/// Reads a text file; bytes that are not UTF-8 are an error at their byte offset.
+pub fn read_to_string(path: &Path) -> Result<String> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    String::from_utf8(bytes).map_err(|e| {
+        Error::input_at(
+            Location::byte(path, e.utf8_error().valid_up_to() as u64),
+            "the file is not valid UTF-8 text",
+        )
+    })
+}
+
 /// How the fields of a line are separated.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Delimiter {

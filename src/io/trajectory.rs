@@ -14,32 +14,53 @@ use std::path::Path;
 /// Trajectory file formats.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum TrajectoryFormat {
-    /// By extension: `.out`/`.sbet` → SBET, `.mcap` → MCAP, anything else → CSV/text.
+    /// From the first bytes (MCAP magic, `PHOTO` lines), else the extension (`.out`/`.sbet`
+    /// → SBET), else CSV/text.
     #[default]
     Auto,
     Csv,
     Sbet,
     Mcap,
+    /// Logger PHOTO lines ([`super::photo_log`]).
+    Photo,
 }
 
+/// How much of a file format detection reads.
+const SNIFF_BYTES: usize = 4096;
+
 impl TrajectoryFormat {
-    /// The format of `path`: this one, or (Auto) the one its extension names.
-    pub fn resolve(self, path: &Path) -> TrajectoryFormat {
-        match self {
-            TrajectoryFormat::Auto => {
-                match path
-                    .extension()
-                    .and_then(|e| e.to_str())
-                    .map(|e| e.to_ascii_lowercase())
-                    .as_deref()
-                {
-                    Some("out") | Some("sbet") => TrajectoryFormat::Sbet,
-                    Some("mcap") => TrajectoryFormat::Mcap,
-                    _ => TrajectoryFormat::Csv,
-                }
-            }
-            f => f,
+    /// The format of `path`: this one, or (Auto) the one its first bytes or its extension
+    /// say. Reads at most 4 KiB.
+    pub fn resolve(self, path: &Path) -> Result<TrajectoryFormat> {
+        if self != TrajectoryFormat::Auto {
+            return Ok(self);
         }
+        let mut head = Vec::with_capacity(SNIFF_BYTES);
+        let f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+        std::io::Read::read_to_end(&mut std::io::Read::take(f, SNIFF_BYTES as u64), &mut head)
+            .map_err(|e| Error::io(path, e))?;
+        if head.starts_with(b"\x89MCAP") {
+            return Ok(TrajectoryFormat::Mcap);
+        }
+        let text = String::from_utf8_lossy(&head);
+        // The last line may be cut by the sniff limit: then only whole lines count.
+        let whole = if head.len() < SNIFF_BYTES {
+            text.as_ref()
+        } else {
+            text.rsplit_once('\n').map_or(text.as_ref(), |(a, _)| a)
+        };
+        if super::photo_log::is_photo_log(whole) {
+            return Ok(TrajectoryFormat::Photo);
+        }
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(|e| e.to_ascii_lowercase());
+        Ok(match ext.as_deref() {
+            Some("out") | Some("sbet") => TrajectoryFormat::Sbet,
+            Some("mcap") => TrajectoryFormat::Mcap,
+            _ => TrajectoryFormat::Csv,
+        })
     }
 }
 
@@ -57,7 +78,7 @@ pub struct TrajectoryInput {
 
 /// Reads a trajectory log in any supported format.
 pub fn read_trajectory(path: &Path, input: &TrajectoryInput) -> Result<Trajectory> {
-    match input.format.resolve(path) {
+    match input.format.resolve(path)? {
         TrajectoryFormat::Mcap => {
             let (mut traj, report) = mcap_read::read_trajectory(path, &input.mcap)?;
             traj.notes
@@ -73,6 +94,7 @@ pub fn read_trajectory(path: &Path, input: &TrajectoryInput) -> Result<Trajector
             })?;
             sbet::read_trajectory(path, week)
         }
+        TrajectoryFormat::Photo => super::photo_log::read_trajectory(path),
         TrajectoryFormat::Csv | TrajectoryFormat::Auto => {
             let mut opts = input.csv.clone();
             if opts.gps_week.is_none() {

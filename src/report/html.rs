@@ -9,7 +9,7 @@
 //! exposures marked, gaps, velocity source) and `diagnostics` (plain words). The page is
 //! well-formed XHTML; every plot is one `<svg class="plot">`.
 
-use super::svg::{colour, esc, heatmap, Plot};
+use super::svg::{colour, esc, heatmap, strip_colour, Plot, CHECK_COLOUR, GCP_COLOUR};
 use super::Document;
 use crate::block::{Outcome, PointResult};
 use crate::io::block_tables::PointKind;
@@ -120,7 +120,7 @@ pub fn check_point_vectors(title: &str, sets: &[(&str, &str, &[PointResult])]) -
     let mut plot = Plot::new(title, "E (m)", "N (m)").equal_aspect().markers(
         &from,
         3.0,
-        "#000000",
+        CHECK_COLOUR,
         false,
         Some("check point"),
     );
@@ -226,20 +226,20 @@ fn overview(page: &mut Page, doc: &Document) {
         } else {
             Some(format!("strip {name}"))
         };
-        map = map.points(pts, 3.0, colour(k), label.as_deref());
+        map = map.points(pts, 3.0, strip_colour(k), label.as_deref());
     }
     map = map
         .markers(
             &positions(o, PointKind::Gcp),
             4.0,
-            "#d55e00",
+            GCP_COLOUR,
             true,
             Some("GCP"),
         )
         .markers(
             &positions(o, PointKind::Check),
             5.0,
-            "#000000",
+            CHECK_COLOUR,
             false,
             Some("check point"),
         );

@@ -126,6 +126,7 @@ pub struct ReportJson {
     pub snooping_critical: Option<f64>,
     pub trajectory_max_gap_s: Option<f64>,
     pub diagnostics: Vec<String>,
+    pub notes: Vec<String>,
 }
 
 fn shifts(o: &Outcome) -> Vec<ShiftJson> {
@@ -223,6 +224,7 @@ impl ReportJson {
             snooping_critical: o.snooping_critical,
             trajectory_max_gap_s: o.trajectory_max_gap_s,
             diagnostics: o.diagnostics.clone(),
+            notes: o.notes.clone(),
         }
     }
 }

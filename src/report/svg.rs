@@ -26,6 +26,26 @@ pub fn colour(k: usize) -> &'static str {
     C[k % C.len()]
 }
 
+/// The colour of ground control points on a map.
+pub const GCP_COLOUR: &str = "#d55e00";
+/// The colour of check points on a map.
+pub const CHECK_COLOUR: &str = "#000000";
+
+/// Colours for the strips of a map: distinct from each other and from the GCP and
+/// check-point colours.
+pub fn strip_colour(k: usize) -> &'static str {
+    const C: [&str; 10] = [
+        "#0072b2", "#e69f00", "#009e73", "#cc79a7", "#56b4e9", "#f0e442", "#8c564b", "#17becf",
+        "#7f7f7f", "#bcbd22",
+    ];
+    C[k % C.len()]
+}
+
+/// Width (px) of a text of `chars` characters at font size `size` (sans-serif, generous).
+fn text_width(chars: usize, size: f64) -> f64 {
+    0.62 * size * chars as f64
+}
+
 #[derive(Clone, Debug)]
 enum Layer {
     Line {
@@ -541,9 +561,17 @@ impl Area {
 pub fn heatmap(title: &str, labels: &[String], m: &[Vec<f64>]) -> String {
     let n = labels.len();
     let cell = (480.0 / n.max(1) as f64).clamp(14.0, 40.0);
-    let left = 110.0;
+    let longest = labels.iter().map(|l| l.chars().count()).max().unwrap_or(0);
+    let label_w = text_width(longest, 10.0);
+    let left = label_w + 12.0;
     let top = 40.0;
-    let (w, h) = (left + cell * n as f64 + 20.0, top + cell * n as f64 + 100.0);
+    // The x labels are turned by 60°: they reach cos 60° of their length to the right of
+    // their column and sin 60° of it below the matrix.
+    let (right, bottom) = (label_w * 0.5 + 12.0, label_w * 0.87 + 16.0);
+    let (w, h) = (
+        left + cell * n as f64 + right.max(20.0),
+        top + cell * n as f64 + bottom.max(30.0),
+    );
     let mut s = String::new();
     let _ = write!(
         s,
@@ -601,6 +629,45 @@ pub fn heatmap(title: &str, labels: &[String], m: &[Vec<f64>]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn heatmap_labels_fit_inside_the_picture() {
+        let labels: Vec<String> = ["Δt", "shift strip 12 dU/dt", "boresight x", "lever arm z"]
+            .map(String::from)
+            .to_vec();
+        let m = vec![vec![0.5; 4]; 4];
+        let svg = heatmap("c", &labels, &m);
+        let num = |key: &str, from: usize| -> f64 {
+            let i = svg[from..].find(key).unwrap() + from + key.len();
+            let j = svg[i..].find('"').unwrap() + i;
+            svg[i..j].parse().unwrap()
+        };
+        let (w, h) = (num("width=\"", 0), num("height=\"", 0));
+        let longest = text_width(labels[1].chars().count(), 10.0);
+        // Every rotated x label, and the row labels' left edge, inside the picture.
+        let mut at = 0;
+        while let Some(k) = svg[at..].find("rotate(60 ") {
+            let k = at + k + "rotate(60 ".len();
+            let end = svg[k..].find(')').unwrap() + k;
+            let xy: Vec<f64> = svg[k..end].split(' ').map(|v| v.parse().unwrap()).collect();
+            assert!(
+                xy[0] + 0.5 * longest <= w,
+                "x label leaves the picture: {xy:?}, width {w}"
+            );
+            assert!(
+                xy[1] + 0.87 * longest <= h,
+                "x label below the picture: {xy:?}, height {h}"
+            );
+            at = end;
+        }
+        let first_rect = num("<rect x=\"", 0);
+        assert!(
+            first_rect - 4.0 >= longest,
+            "row labels need {longest} px, have {first_rect}"
+        );
+        // Strip colours never take the GCP or check-point colour.
+        assert!((0..40).all(|k| strip_colour(k) != GCP_COLOUR && strip_colour(k) != CHECK_COLOUR));
+    }
 
     #[test]
     fn nice_steps_and_escaping() {

@@ -154,6 +154,12 @@ pub fn text(o: &Outcome) -> String {
             );
         }
     }
+    if !o.notes.is_empty() {
+        let _ = writeln!(s, "\nnotes:");
+        for n in &o.notes {
+            let _ = writeln!(s, "  - {n}");
+        }
+    }
     if !o.diagnostics.is_empty() {
         let _ = writeln!(s, "\ndiagnostics:");
         for d in &o.diagnostics {

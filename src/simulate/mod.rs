@@ -15,7 +15,7 @@ pub mod write;
 
 pub use config::SimConfig;
 pub use mission::Mission;
-pub use write::{write_project, Written};
+pub use write::{write_project, write_project_with, LogFormats, Written};
 
 /// Applies TOML overrides (a file's table, then `key=value` items) to a configuration.
 /// Settings that are absent (None) by default and so missing from the serialised table.

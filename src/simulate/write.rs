@@ -18,17 +18,78 @@ use crate::io::project::{
 use crate::io::sbet::{self, SbetRecord};
 use std::path::{Path, PathBuf};
 
-/// The files written.
+/// Which formats the trajectory log is written in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct LogFormats {
+    pub csv: bool,
+    pub sbet: bool,
+    pub mcap: bool,
+}
+
+impl Default for LogFormats {
+    /// CSV only (the log read by the project and the exposure table).
+    fn default() -> Self {
+        LogFormats {
+            csv: true,
+            sbet: false,
+            mcap: false,
+        }
+    }
+}
+
+impl LogFormats {
+    /// Every format.
+    pub fn all() -> Self {
+        LogFormats {
+            csv: true,
+            sbet: true,
+            mcap: true,
+        }
+    }
+
+    /// From a list like `csv,sbet,mcap`.
+    pub fn parse(text: &str) -> std::result::Result<Self, String> {
+        let mut f = LogFormats {
+            csv: false,
+            sbet: false,
+            mcap: false,
+        };
+        for item in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+            match item {
+                "csv" => f.csv = true,
+                "sbet" => f.sbet = true,
+                "mcap" => f.mcap = true,
+                other => return Err(format!("unknown log format '{other}' (csv, sbet, mcap)")),
+            }
+        }
+        if !(f.csv || f.sbet || f.mcap) {
+            return Err("give at least one log format (csv, sbet, mcap)".into());
+        }
+        Ok(f)
+    }
+}
+
+/// The files written (the logs only in the formats asked for).
 #[derive(Clone, Debug)]
 pub struct Written {
     pub dir: PathBuf,
     pub project: PathBuf,
-    pub trajectory_csv: PathBuf,
-    pub trajectory_sbet: PathBuf,
-    pub trajectory_mcap: PathBuf,
+    pub trajectory_csv: Option<PathBuf>,
+    pub trajectory_sbet: Option<PathBuf>,
+    pub trajectory_mcap: Option<PathBuf>,
     pub events: PathBuf,
     pub exposures: PathBuf,
     pub truth: PathBuf,
+}
+
+impl Written {
+    /// The log the project reads: CSV, else SBET, else MCAP.
+    pub fn trajectory(&self) -> Option<&PathBuf> {
+        self.trajectory_csv
+            .as_ref()
+            .or(self.trajectory_sbet.as_ref())
+            .or(self.trajectory_mcap.as_ref())
+    }
 }
 
 fn csv(path: &Path, header: &str, rows: impl Iterator<Item = String>) -> Result<()> {
@@ -118,12 +179,10 @@ fn eo_rows(m: &Mission) -> Vec<EoObservationRow> {
         .collect()
 }
 
-/// The log as CSV, SBET (with a slowly varying wander angle) and ROS 2 MCAP (NavSatFix +
-/// Imu + TwistStamped, the GNSS topics at ≤ 10 Hz).
-fn write_logs(m: &Mission, csv_path: &Path, sbet_path: &Path, mcap_path: &Path) -> Result<()> {
-    let cfg = &m.config;
+/// The log as CSV.
+fn write_csv_log(m: &Mission, path: &Path) -> Result<()> {
     csv(
-        csv_path,
+        path,
         crate::io::csv_trajectory::CANONICAL_HEADER,
         m.log.iter().map(|s| {
             crate::io::csv_trajectory::canonical_row(
@@ -134,7 +193,11 @@ fn write_logs(m: &Mission, csv_path: &Path, sbet_path: &Path, mcap_path: &Path) 
                 &s.gyro_radps,
             )
         }),
-    )?;
+    )
+}
+
+/// The log as an SBET, with a slowly varying wander angle.
+fn write_sbet_log(m: &Mission, path: &Path) -> Result<()> {
     let recs: Vec<SbetRecord> = m
         .log
         .iter()
@@ -152,7 +215,12 @@ fn write_logs(m: &Mission, csv_path: &Path, sbet_path: &Path, mcap_path: &Path) 
         })
         .collect();
     let bytes = sbet::encode(&recs);
-    write_atomic(sbet_path, |w| w.write_all(&bytes))?;
+    write_atomic(path, |w| w.write_all(&bytes))
+}
+
+/// The log as a ROS 2 MCAP: NavSatFix + Imu + TwistStamped (the GNSS topics at ≤ 10 Hz).
+fn write_mcap_log(m: &Mission, path: &Path) -> Result<()> {
+    let cfg = &m.config;
     let samples: Vec<crate::io::mcap_write::NavSample> = m
         .log
         .iter()
@@ -165,12 +233,37 @@ fn write_logs(m: &Mission, csv_path: &Path, sbet_path: &Path, mcap_path: &Path) 
         })
         .collect();
     let gnss_every = (cfg.rate_hz / 10.0).round().max(1.0) as usize;
-    crate::io::mcap_write::write_ros2(mcap_path, &samples, gnss_every, cfg.sigma_position_m)
+    crate::io::mcap_write::write_ros2(path, &samples, gnss_every, cfg.sigma_position_m)
 }
 
-/// The exposure table, by the product's own ingestion of the CSV log.
-fn write_exposures(m: &Mission, log_csv: &Path, events: &Path, path: &Path) -> Result<()> {
-    let traj = crate::io::csv_trajectory::read_trajectory(log_csv, &Default::default())?;
+/// The logs in the formats asked for.
+fn write_logs(m: &Mission, dir: &Path, logs: LogFormats) -> Result<[Option<PathBuf>; 3]> {
+    let mut out = [None, None, None];
+    if logs.csv {
+        let p = dir.join("trajectory.csv");
+        write_csv_log(m, &p)?;
+        out[0] = Some(p);
+    }
+    if logs.sbet {
+        let p = dir.join("trajectory.out");
+        write_sbet_log(m, &p)?;
+        out[1] = Some(p);
+    }
+    if logs.mcap {
+        let p = dir.join("trajectory.mcap");
+        write_mcap_log(m, &p)?;
+        out[2] = Some(p);
+    }
+    Ok(out)
+}
+
+/// The exposure table, by the product's own ingestion of the written log.
+fn write_exposures(m: &Mission, log: &Path, events: &Path, path: &Path) -> Result<()> {
+    let input = crate::io::trajectory::TrajectoryInput {
+        gps_week: Some(m.config.gps_week),
+        ..Default::default()
+    };
+    let traj = crate::io::trajectory::read_trajectory(log, &input)?;
     let evs = crate::io::events::read_events(events, crate::io::events::EventFormat::Csv, None)?;
     let ing = crate::ingest::ingest(
         traj,
@@ -213,8 +306,9 @@ fn cameras(cfg: &super::config::SimConfig) -> Vec<CameraSection> {
 }
 
 /// The project file of a mission: test D of the paper (spatio-temporal absolute control,
-/// the simulated shift model, boresight and Δt estimated), the simulated σ's.
-pub fn project_of(m: &Mission) -> Project {
+/// the simulated shift model, boresight and Δt estimated), the simulated σ's; its full log
+/// is `trajectory` (a file name in the project's folder).
+pub fn project_of(m: &Mission, trajectory: &str) -> Project {
     let cfg = &m.config;
     let o = m.frame.origin;
     Project {
@@ -230,8 +324,8 @@ pub fn project_of(m: &Mission) -> Project {
             points: Some("points.csv".into()),
             exposures: "exposures.csv".into(),
             eo_observations: None,
-            trajectory: Some("trajectory.csv".into()),
-            trajectory_gps_week: None,
+            trajectory: Some(trajectory.into()),
+            trajectory_gps_week: trajectory.ends_with(".out").then_some(cfg.gps_week),
             trajectory_max_gap_s: None,
             trajectory_max_speed_mps: None,
         },
@@ -289,16 +383,16 @@ fn write_truth(m: &Mission, path: &Path) -> Result<()> {
     write_atomic(path, |w| w.write_all(json.as_bytes()))
 }
 
-/// Writes everything into `dir` (created if needed).
+/// Writes everything into `dir` (created if needed), the log as CSV.
 pub fn write_project(m: &Mission, dir: &Path) -> Result<Written> {
+    write_project_with(m, dir, LogFormats::default())
+}
+
+/// Writes everything into `dir` (created if needed), the log in the formats asked for.
+pub fn write_project_with(m: &Mission, dir: &Path, logs: LogFormats) -> Result<Written> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let p = |name: &str| dir.join(name);
-    let (traj_csv, traj_sbet, traj_mcap) = (
-        p("trajectory.csv"),
-        p("trajectory.out"),
-        p("trajectory.mcap"),
-    );
-    write_logs(m, &traj_csv, &traj_sbet, &traj_mcap)?;
+    let [traj_csv, traj_sbet, traj_mcap] = write_logs(m, dir, logs)?;
     let events = p("events.csv");
     csv(
         &events,
@@ -313,11 +407,27 @@ pub fn write_project(m: &Mission, dir: &Path) -> Result<Written> {
     // Exterior orientations as an external aerial triangulation would deliver them
     // (truth + noise of σ_eo), for EO-only calibration; not referenced by project.toml.
     write_eo_observations(&p("eo_observations.csv"), &eo_rows(m))?;
-    let exposures = p("exposures.csv");
-    write_exposures(m, &traj_csv, &events, &exposures)?;
-    let project_path = p("project.toml");
-    let text = project_of(m).to_toml()?;
-    write_atomic(&project_path, |w| {
+    let written = Written {
+        dir: dir.to_path_buf(),
+        project: p("project.toml"),
+        trajectory_csv: traj_csv,
+        trajectory_sbet: traj_sbet,
+        trajectory_mcap: traj_mcap,
+        events,
+        exposures: p("exposures.csv"),
+        truth: p("truth.json"),
+    };
+    let log = written
+        .trajectory()
+        .cloned()
+        .ok_or_else(|| Error::Config("no log format to write".into()))?;
+    write_exposures(m, &log, &written.events, &written.exposures)?;
+    let log_name = log
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let text = project_of(m, &log_name).to_toml()?;
+    write_atomic(&written.project, |w| {
         writeln!(
             w,
             "# syncal block project, written by `syncal simulate` ({})",
@@ -325,16 +435,6 @@ pub fn write_project(m: &Mission, dir: &Path) -> Result<Written> {
         )?;
         w.write_all(text.as_bytes())
     })?;
-    let truth = p("truth.json");
-    write_truth(m, &truth)?;
-    Ok(Written {
-        dir: dir.to_path_buf(),
-        project: project_path,
-        trajectory_csv: traj_csv,
-        trajectory_sbet: traj_sbet,
-        trajectory_mcap: traj_mcap,
-        events,
-        exposures,
-        truth,
-    })
+    write_truth(m, &written.truth)?;
+    Ok(written)
 }
