@@ -104,6 +104,11 @@ pub fn ingest(
     events_path: &Path,
     opts: &IngestOptions,
 ) -> Result<Ingested> {
+    opts.limits.check()?;
+    if let Some(o) = &opts.origin {
+        o.check()
+            .map_err(|e| Error::Config(format!("mapping-frame origin: {e}")))?;
+    }
     let validation = validate(&traj, &opts.limits)?;
     if traj.len() < 3 && (traj.velocity_ned_mps.is_none() || traj.len() < 2) {
         return Err(Error::input_at(
@@ -158,6 +163,25 @@ pub fn ingest(
                 ),
             ));
         }
+    }
+    if states.is_empty() {
+        let first = refused.first().map_or(String::new(), |r| {
+            format!(
+                " — the first, '{}' at {} GPS s: {}",
+                r.event.id,
+                r.epoch
+                    .map(|e| e.to_gps_seconds_string())
+                    .unwrap_or_default(),
+                r.reason
+            )
+        });
+        return Err(Error::input_at(
+            Location::file(events_path),
+            format!(
+                "no exposure could be interpolated: all {} refused{first}",
+                refused.len()
+            ),
+        ));
     }
     states.sort_by_key(|(_, epoch, _)| *epoch);
     for w in states.windows(2) {

@@ -25,6 +25,13 @@ fn main() -> ExitCode {
     let args = cli::Cli::parse();
     match cli::run(args) {
         Ok(code) => code,
+        // stdout closed by the reader (`| head`): nothing more to say, and no one to say it to.
+        Err(syncal::error::Error::Io { path, source })
+            if path.as_os_str() == cli::STDOUT
+                && source.kind() == std::io::ErrorKind::BrokenPipe =>
+        {
+            ExitCode::from(2)
+        }
         Err(e) => {
             eprintln!("error: {}", message(&e));
             ExitCode::from(2)

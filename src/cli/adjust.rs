@@ -34,6 +34,9 @@ pub fn run(args: AdjustArgs) -> Result<()> {
         pb
     });
     let project = syncal::io::project::Project::load(&args.project)?;
+    let mut inputs = project.input_files();
+    inputs.push(("the project file".into(), args.project.clone()));
+    syncal::io::atomic::refuse_output_over_inputs(&args.output, true, &inputs)?;
     let adjustment = syncal::block::adjust(&project, &mut |it| {
         let line = format!(
             "iteration {:>2}: cost {:.6e} step {:.2e} λ {:.1e}{}",
@@ -54,24 +57,20 @@ pub fn run(args: AdjustArgs) -> Result<()> {
     }
     let doc = syncal::report::Document::new(&adjustment);
     let outcome = &doc.outcome;
-    syncal::report::write_outputs(&doc, &args.output)?;
-    let html = if args.html {
-        Some(syncal::report::write_html(&doc, &args.output)?)
-    } else {
-        None
-    };
+    syncal::report::write_result_set(&doc, &args.output, args.html)?;
+    let html = args.html.then(|| args.output.join("report.html"));
     if args.json {
         let j = syncal::report::summary_json(outcome)?;
-        println!(
+        sayln!(
             "{}",
             serde_json::to_string_pretty(&j)
                 .map_err(|e| syncal::error::Error::Config(e.to_string()))?
         );
     } else if !quiet {
-        print!("{}", syncal::report::text(outcome));
-        println!("wrote {}", args.output.display());
+        say!("{}", syncal::report::text(outcome));
+        sayln!("wrote {}", args.output.display());
         if let Some(h) = html {
-            println!("wrote {}", h.display());
+            sayln!("wrote {}", h.display());
         }
     }
     Ok(())

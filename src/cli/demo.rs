@@ -40,8 +40,8 @@ fn ingestion(dir: &Path) -> Result<()> {
     std::fs::write(&traj, SBET).map_err(|e| Error::io(&traj, e))?;
     std::fs::write(&events, EVENTS).map_err(|e| Error::io(&events, e))?;
     let output = dir.join("exposures.csv");
-    println!("1. Ingestion of a real airborne SBET (200 Hz) and 5 exposure events");
-    println!("   (assumed GPS week {DEMO_GPS_WEEK} for the SBET's seconds of week)\n");
+    sayln!("1. Ingestion of a real airborne SBET (200 Hz) and 5 exposure events");
+    sayln!("   (assumed GPS week {DEMO_GPS_WEEK} for the SBET's seconds of week)\n");
     let job = Job {
         trajectory: traj,
         input: TrajectoryInput {
@@ -53,17 +53,36 @@ fn ingestion(dir: &Path) -> Result<()> {
         events: EventsInput::default(),
         options: IngestOptions::default(),
         output: output.clone(),
+        columns_file: None,
         progress: true,
     };
     let ing = ingest_to_file(&job)?;
-    print!("{}", summary(&ing, &output));
-    println!(
+    say!("{}", summary(&ing, &output));
+    sayln!(
         "\n{:<9} {:>14} {:>10} {:>10} {:>8} {:>8} {:>7} {:>8} {:>7} {:>7}",
-        "image", "SOW (s)", "e (m)", "n (m)", "u (m)", "speed", "hdg", "pitch", "roll", "|w|"
+        "image",
+        "SOW (s)",
+        "e (m)",
+        "n (m)",
+        "u (m)",
+        "speed",
+        "hdg",
+        "pitch",
+        "roll",
+        "|w|"
     );
-    println!(
+    sayln!(
         "{:<9} {:>14} {:>10} {:>10} {:>8} {:>8} {:>7} {:>8} {:>7} {:>7}",
-        "", "", "", "", "", "(m/s)", "(deg)", "(deg)", "(deg)", "(deg/s)"
+        "",
+        "",
+        "",
+        "",
+        "",
+        "(m/s)",
+        "(deg)",
+        "(deg)",
+        "(deg)",
+        "(deg/s)"
     );
     for r in &ing.table.rows {
         let (h, p, ro) = r.attitude.map_or((f64::NAN, f64::NAN, f64::NAN), |a| {
@@ -74,7 +93,7 @@ fn ingestion(dir: &Path) -> Result<()> {
             )
         });
         let w = r.gyro_radps.map_or(f64::NAN, |g| g.norm().to_degrees());
-        println!(
+        sayln!(
             "{:<9} {:>14.6} {:>10.3} {:>10.3} {:>8.3} {:>8.2} {:>7.2} {:>8.3} {:>7.3} {:>7.3}",
             r.image_id,
             r.epoch.seconds_of_week(),
@@ -88,7 +107,7 @@ fn ingestion(dir: &Path) -> Result<()> {
             w
         );
     }
-    println!("   full exposure table: {}\n", output.display());
+    sayln!("   full exposure table: {}\n", output.display());
     Ok(())
 }
 
@@ -179,7 +198,7 @@ fn results_table(rows: &[(&str, Outcome, &str)], paper: &[PaperRow]) -> String {
 }
 
 fn pavia(dir: &Path) -> Result<()> {
-    println!("2. The paper's Pavia experiment (Blázquez 2008, tables 3–5) on a simulated block");
+    sayln!("2. The paper's Pavia experiment (Blázquez 2008, tables 3–5) on a simulated block");
     let mut rows: Vec<(&str, Outcome, &str)> = Vec::new();
     let paper = [
         ("A", "(36, 27, 25)", "(35, 36, 32)", "(29, 30, 47)", "—"),
@@ -196,7 +215,7 @@ fn pavia(dir: &Path) -> Result<()> {
         let sim_dir = dir.join(preset);
         let w = write_project(&m, &sim_dir)?;
         if preset == "pavia" {
-            println!(
+            sayln!(
                 "   simulated {}: {} images in {} strips, {} image points, {} points; truth Δt = {} ms, shift per block; log {} records at {} Hz",
                 preset,
                 m.images.len(),
@@ -208,7 +227,7 @@ fn pavia(dir: &Path) -> Result<()> {
                 cfg.rate_hz
             );
         } else {
-            println!(
+            sayln!(
                 "   simulated {preset}: the first and last image of every strip at +{} m/s",
                 cfg.end_speed_change_mps
             );
@@ -253,21 +272,20 @@ fn pavia(dir: &Path) -> Result<()> {
             let a = syncal::block::adjust(&Project::load(&p)?, &mut |_| {})?;
             let doc = syncal::report::Document::new(&a);
             let out = sim_dir.join(format!("test_{name}"));
-            syncal::report::write_outputs(&doc, &out)?;
-            syncal::report::write_html(&doc, &out)?;
+            syncal::report::write_result_set(&doc, &out, true)?;
             rows.push((name, a.outcome, what));
         }
     }
-    print!("{}", results_table(&rows, &paper));
-    println!(
+    say!("{}", results_table(&rows, &paper));
+    sayln!(
         "\n   Truth: Δt = 10 ms, boresight (50, −30, 100) mdeg, one GPS shift (0.12, −0.08, 0.15) m for the block.\n   A and B ignore Δt: 10 ms is 0.7 m along track, which one shift per strip absorbs (each strip keeps\n   its direction) but one shift per block cannot on strips flown in alternate directions — B's σ's grow."
     );
     for (name, o, _) in &rows {
         for d in &o.diagnostics {
-            println!("\n   test {name}: {d}");
+            sayln!("\n   test {name}: {d}");
         }
     }
-    println!(
+    sayln!(
         "\n   Full reports (report.html, report.json, report.txt, eo.csv, points.csv, residuals.csv) in {}/pavia*/test_*",
         dir.display()
     );
@@ -279,7 +297,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
         .dir
         .unwrap_or_else(|| std::env::temp_dir().join("syncal-demo"));
     std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
-    println!("syncal demo\n");
+    sayln!("syncal demo\n");
     ingestion(&dir)?;
     if !args.ingest_only {
         pavia(&dir)?;

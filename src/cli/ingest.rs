@@ -212,7 +212,7 @@ pub struct IngestArgs {
     #[arg(long, value_enum)]
     pub events_time_scale: Option<TimeScaleArg>,
     /// Mapping-frame origin lat_deg,lon_deg,h_m (default: the first exposure).
-    #[arg(long, value_name = "LAT,LON,H")]
+    #[arg(long, value_name = "LAT,LON,H", allow_hyphen_values = true)]
     pub origin: Option<String>,
     /// A sample interval longer than this is a gap (s); exposures inside gaps are refused.
     #[arg(long, default_value_t = DEFAULT_MAX_GAP_S)]
@@ -252,6 +252,8 @@ pub struct Job {
     pub events: EventsInput,
     pub options: IngestOptions,
     pub output: PathBuf,
+    /// The column-map file, when one is used (an input the output must not replace).
+    pub columns_file: Option<PathBuf>,
     /// Show a spinner while a large log is read (on a terminal).
     pub progress: bool,
 }
@@ -342,22 +344,25 @@ impl IngestArgs {
             .clone()
             .ok_or_else(|| Error::Config("give the output table with -o FILE".into()))?;
         let (events_path, events) = self.events_input()?;
+        let limits = Limits {
+            max_gap_s: self.max_gap_s,
+            max_speed_mps: self.max_speed_mps,
+        };
+        limits.check()?;
         Ok(Job {
             trajectory: self.trajectory_path()?.to_path_buf(),
             input: self.trajectory_input()?,
             events_path,
             events,
             options: IngestOptions {
-                limits: Limits {
-                    max_gap_s: self.max_gap_s,
-                    max_speed_mps: self.max_speed_mps,
-                },
+                limits,
                 origin: self.origin.as_deref().map(parse_origin).transpose()?,
                 velocity_from: self.velocity_from.into(),
                 skip_refused: self.skip_refused,
                 ..Default::default()
             },
             output,
+            columns_file: self.columns_file.clone(),
             progress: !self.quiet,
         })
     }
@@ -370,7 +375,12 @@ fn parse_origin(text: &str) -> Result<Geodetic> {
         .collect::<std::result::Result<_, _>>()
         .map_err(|_| Error::Config(format!("--origin '{text}' is not lat_deg,lon_deg,h_m")))?;
     match v.as_slice() {
-        [lat, lon, h] => Ok(Geodetic::from_deg(*lat, *lon, *h)),
+        [lat, lon, h] => {
+            let g = Geodetic::from_deg(*lat, *lon, *h);
+            g.check()
+                .map_err(|e| Error::Config(format!("--origin '{text}': {e}")))?;
+            Ok(g)
+        }
         _ => Err(Error::Config(format!(
             "--origin '{text}' is not lat_deg,lon_deg,h_m"
         ))),
@@ -402,6 +412,14 @@ fn spinner(enabled: bool, msg: &str) -> Option<indicatif::ProgressBar> {
 
 /// Runs one ingestion: reads the trajectory and the events, interpolates, writes the table.
 pub fn ingest_to_file(job: &Job) -> Result<Ingested> {
+    let mut inputs = vec![
+        ("--trajectory".to_string(), job.trajectory.clone()),
+        ("--events".to_string(), job.events_path.clone()),
+    ];
+    if let Some(p) = &job.columns_file {
+        inputs.push(("--columns-file".to_string(), p.clone()));
+    }
+    syncal::io::atomic::refuse_output_over_inputs(&job.output, false, &inputs)?;
     let big = std::fs::metadata(&job.trajectory)
         .map(|m| m.len() > 16 << 20)
         .unwrap_or(false);
@@ -541,9 +559,9 @@ pub fn run(args: IngestArgs) -> Result<()> {
                     })
                 })
                 .collect();
-            println!("{}", serde_json::Value::Array(v));
+            sayln!("{}", serde_json::Value::Array(v));
         } else {
-            print!("{}", topic_table(&topics));
+            say!("{}", topic_table(&topics));
         }
         for w in &report.warnings {
             eprintln!("warning: {w}");
@@ -553,9 +571,9 @@ pub fn run(args: IngestArgs) -> Result<()> {
     let job = args.job()?;
     let ing = ingest_to_file(&job)?;
     if args.json {
-        println!("{}", summary_json(&ing, &job.output));
+        sayln!("{}", summary_json(&ing, &job.output));
     } else if !args.quiet {
-        print!("{}", summary(&ing, &job.output));
+        say!("{}", summary(&ing, &job.output));
     }
     Ok(())
 }

@@ -1,4 +1,23 @@
-//! Subcommands, one file each.
+//! Subcommands, one file each. Everything a subcommand prints on stdout goes through
+//! [`print`], so that a closed pipe (`syncal qa … --json | head`) is an error `main` ends
+//! quietly on, never a panic.
+
+/// Prints formatted text on stdout (no newline added); `?` on a closed pipe.
+macro_rules! say {
+    ($($t:tt)*) => {
+        $crate::cli::print(&format!($($t)*))?
+    };
+}
+
+/// Prints formatted text and a newline on stdout; `?` on a closed pipe.
+macro_rules! sayln {
+    () => {
+        $crate::cli::print("\n")?
+    };
+    ($($t:tt)*) => {
+        $crate::cli::print(&(format!($($t)*) + "\n"))?
+    };
+}
 
 mod adjust;
 mod demo;
@@ -31,6 +50,18 @@ pub enum Command {
     Simulate(simulate::SimulateArgs),
     /// Runs the main job on an embedded default and says what it did.
     Demo(demo::DemoArgs),
+}
+
+/// The name of standard output in errors.
+pub const STDOUT: &str = "<stdout>";
+
+/// Writes text to stdout; a write error (a closed pipe) is an I/O error on [`STDOUT`].
+pub fn print(text: &str) -> syncal::Result<()> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    out.write_all(text.as_bytes())
+        .and_then(|_| out.flush())
+        .map_err(|e| syncal::error::Error::io(STDOUT, e))
 }
 
 /// Runs a subcommand; its exit status (errors become status 2 in `main`).

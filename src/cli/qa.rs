@@ -24,15 +24,7 @@ pub struct QaArgs {
 pub fn run(args: QaArgs) -> Result<ExitCode> {
     let t = Thresholds::load(&args.thresholds)?;
     let report = if args.input.is_dir() {
-        let path = args.input.join("report.json");
-        let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
-        serde_json::from_str::<serde_json::Value>(&text).map_err(|e| {
-            Error::input(
-                syncal::error::Location::line(&path, e.line()),
-                "report",
-                e.to_string(),
-            )
-        })?
+        syncal::report::read_json::<serde_json::Value>(&args.input.join("report.json"), "report")?
     } else {
         let o = syncal::block::adjust_file(&args.input, &mut |_| {})?;
         syncal::report::summary_json(&o)?
@@ -41,12 +33,12 @@ pub fn run(args: QaArgs) -> Result<ExitCode> {
     if args.json {
         let all = checks.iter().all(|c| c.pass);
         let v = serde_json::json!({"pass": all, "checks": checks});
-        println!(
+        sayln!(
             "{}",
             serde_json::to_string_pretty(&v).map_err(|e| Error::Config(e.to_string()))?
         );
     } else {
-        print!("{}", lines(&checks));
+        say!("{}", lines(&checks));
     }
     Ok(if checks.iter().all(|c| c.pass) {
         ExitCode::SUCCESS

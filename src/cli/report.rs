@@ -16,7 +16,7 @@ pub fn run(args: ReportArgs) -> Result<()> {
     let doc = syncal::report::read_document(&args.outdir)?;
     let path = syncal::report::write_html(&doc, &args.outdir)?;
     if !args.quiet {
-        println!("wrote {}", path.display());
+        sayln!("wrote {}", path.display());
     }
     Ok(())
 }

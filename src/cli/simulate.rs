@@ -62,7 +62,7 @@ pub fn run(args: SimulateArgs) -> Result<()> {
         let n_obs = mission.measurements.len();
         let kinds = |k| mission.points.iter().filter(|p| p.kind == k).count();
         use syncal::simulate::mission::PointKind;
-        println!(
+        sayln!(
             "simulated '{}' (seed {}): {} strips, {} images, {} image points ({:.1} per image), {} tie points, {} GCPs, {} check points",
             cfg.name,
             cfg.seed,
@@ -74,7 +74,7 @@ pub fn run(args: SimulateArgs) -> Result<()> {
             kinds(PointKind::Gcp),
             kinds(PointKind::Check)
         );
-        println!(
+        sayln!(
             "flight {:.1} km in {:.0} s; trajectory log {} records at {} Hz; Δt = {} ms",
             mission.flight.length_m / 1000.0,
             mission.flight.duration_s(),
@@ -82,7 +82,7 @@ pub fn run(args: SimulateArgs) -> Result<()> {
             cfg.rate_hz,
             cfg.dt_ms
         );
-        println!(
+        sayln!(
             "wrote {} (project {}, truth {})",
             w.dir.display(),
             w.project.display(),

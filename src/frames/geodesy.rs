@@ -34,6 +34,22 @@ pub struct Geodetic {
 }
 
 impl Geodetic {
+    /// Latitude within ±90°, longitude within ±360°, height finite and within
+    /// [−12 km, 10 000 km]: a position on or near the Earth.
+    pub fn check(&self) -> Result<(), String> {
+        let (lat, lon) = (self.lat_rad.to_degrees(), self.lon_rad.to_degrees());
+        if lat.is_nan() || lat.abs() > 90.0 {
+            return Err(format!("latitude {lat}° is outside ±90°"));
+        }
+        if lon.is_nan() || lon.abs() > 360.0 {
+            return Err(format!("longitude {lon}° is outside ±360°"));
+        }
+        if !(self.h_m.is_finite() && (-12_000.0..=1e7).contains(&self.h_m)) {
+            return Err(format!("height {} m is not a height on Earth", self.h_m));
+        }
+        Ok(())
+    }
+
     /// From degrees and metres.
     pub fn from_deg(lat_deg: f64, lon_deg: f64, h_m: f64) -> Self {
         Geodetic {

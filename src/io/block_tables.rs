@@ -214,15 +214,15 @@ impl<'a> Table<'a> {
     }
 }
 
-/// Reads a text file for a table reader.
-pub(crate) fn read_text(path: &Path) -> Result<String> {
-    std::fs::read_to_string(path).map_err(|e| Error::io(path, e))
+/// Maps a table's text (UTF-8 checked; no copy of the file in the heap).
+pub(crate) fn read_text(path: &Path) -> Result<super::text::MappedText> {
+    super::text::MappedText::open(path)
 }
 
 /// Reads `images.csv`.
 pub fn read_images(path: &Path) -> Result<Vec<ImageRow>> {
     let text = read_text(path)?;
-    parse_images(path, &text)
+    parse_images(path, text.as_str())
 }
 
 /// Parses the text of `images.csv` (named `path` in messages).
@@ -248,7 +248,7 @@ pub fn parse_images(path: &Path, text: &str) -> Result<Vec<ImageRow>> {
 /// positive σ's.
 pub fn read_points(path: &Path) -> Result<Vec<PointRow>> {
     let text = read_text(path)?;
-    parse_points(path, &text)
+    parse_points(path, text.as_str())
 }
 
 /// Parses the text of `points.csv` (named `path` in messages).
@@ -315,7 +315,7 @@ pub fn parse_points(path: &Path, text: &str) -> Result<Vec<PointRow>> {
 /// Reads `image_points.csv`: mm (`x_mm`, `y_mm`) or pixel (`col_px`, `row_px`) columns.
 pub fn read_image_points(path: &Path) -> Result<Vec<ImagePointRow>> {
     let text = read_text(path)?;
-    parse_image_points(path, &text)
+    parse_image_points(path, text.as_str())
 }
 
 /// Parses the text of `image_points.csv` (named `path` in messages).
@@ -367,7 +367,7 @@ fn unreachable_columns(path: &Path) -> Result<ImageCoordinates> {
 /// Reads `eo_observations.csv`.
 pub fn read_eo_observations(path: &Path) -> Result<Vec<EoObservationRow>> {
     let text = read_text(path)?;
-    let t = Table::parse(path, &text)?;
+    let t = Table::parse(path, text.as_str())?;
     let ci = t.col("image_id")?;
     let cols: Vec<usize> = EO_COLUMNS.iter().map(|n| t.col(n)).collect::<Result<_>>()?;
     t.rows

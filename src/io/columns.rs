@@ -368,7 +368,8 @@ impl ColumnMap {
 
     /// Parses a TOML map file.
     pub fn from_toml_file(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text =
+            super::text::read_small_text(path, super::text::MAX_SETTINGS_BYTES, "a column map")?;
         let parsed: MapToml = toml::from_str(&text).map_err(|e| {
             let line = e
                 .span()

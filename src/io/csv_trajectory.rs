@@ -174,6 +174,16 @@ fn locate_bad_field(prep: &Prepared, cols: &[(Field, usize, Unit)], path: &Path)
     for (row, line) in text.lines().skip(1).take(prep.lines.len()).enumerate() {
         let fields = split_fields(line, Delimiter::Byte(prep.separator));
         let line_no = prep.lines[row];
+        if fields.len() > prep.header.len() {
+            return Some(Error::input_at(
+                Location::line(path, line_no),
+                format!(
+                    "the line has {} fields, the header {}",
+                    fields.len(),
+                    prep.header.len()
+                ),
+            ));
+        }
         for &(f, idx, unit) in cols {
             let name = &prep.header[idx];
             let Some(v) = fields.get(idx) else {
@@ -335,14 +345,8 @@ fn group(cols: &Columns, fields: &[Field], what: &str) -> std::result::Result<bo
 
 /// Reads a CSV / text trajectory log.
 pub fn read_trajectory(path: &Path, opts: &CsvOptions) -> Result<Trajectory> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    let text = std::str::from_utf8(&bytes).map_err(|e| {
-        Error::input_at(
-            Location::byte(path, e.valid_up_to() as u64),
-            "the file is not valid UTF-8 text",
-        )
-    })?;
-    let prep = prepare(text, path, &opts.map)?;
+    let mapped = super::text::MappedText::open(path)?;
+    let prep = prepare(mapped.as_str(), path, &opts.map)?;
     let header_loc = if prep.header_line > 0 {
         Location::line(path, prep.header_line)
     } else {

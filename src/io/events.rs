@@ -452,8 +452,8 @@ pub fn read_events(
     format: EventFormat,
     scale: Option<TimeScale>,
 ) -> Result<Vec<ExposureEvent>> {
-    let text = super::text::read_to_string(path)?;
-    let text = text.as_str();
+    let mapped = super::text::MappedText::open(path)?;
+    let text = mapped.as_str();
     let format = match format {
         EventFormat::Auto => detect(text),
         f => f,

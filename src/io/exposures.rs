@@ -323,9 +323,10 @@ fn read_row(path: &Path, n: usize, f: &[&str], cols: &[usize]) -> Result<Exposur
 
 /// Reads an exposure table: the origin and provenance from its comment lines, and the rows.
 pub fn read(path: &Path) -> Result<ExposureTable> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let (frame, trajectory_source, notes) = read_header(path, &text)?;
-    let mut lines = data_lines(&text, Some("#"));
+    let mapped = super::text::MappedText::open(path)?;
+    let text = mapped.as_str();
+    let (frame, trajectory_source, notes) = read_header(path, text)?;
+    let mut lines = data_lines(text, Some("#"));
     let (hl, header) = lines
         .next()
         .ok_or_else(|| Error::input_at(Location::file(path), "empty exposure table"))?;

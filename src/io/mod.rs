@@ -10,6 +10,7 @@ pub mod mcap_read;
 pub mod mcap_write;
 pub mod photo_log;
 pub mod project;
+pub mod project_check;
 pub mod sbet;
 pub mod text;
 pub mod trajectory;

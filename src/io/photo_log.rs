@@ -97,8 +97,8 @@ pub fn parse(path: &Path, text: &str) -> Result<Vec<PhotoLine>> {
 
 /// A PHOTO log as a trajectory: positions and attitudes at the logged epochs, sorted.
 pub fn read_trajectory(path: &Path) -> Result<Trajectory> {
-    let text = super::text::read_to_string(path)?;
-    let mut lines = parse(path, &text)?;
+    let text = super::text::MappedText::open(path)?;
+    let mut lines = parse(path, text.as_str())?;
     lines.sort_by_key(|l| l.epoch);
     let t_ref = lines[0].epoch;
     Ok(Trajectory {

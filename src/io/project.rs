@@ -278,7 +278,8 @@ pub struct Project {
 impl Project {
     /// Reads a project file; file paths are made relative to its folder.
     pub fn load(path: &Path) -> Result<Project> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text =
+            super::text::read_small_text(path, super::text::MAX_SETTINGS_BYTES, "a project file")?;
         let mut p: Project = toml::from_str(&text).map_err(|e| {
             let line = e
                 .span()
@@ -305,7 +306,28 @@ impl Project {
                 "at least one [[cameras]] entry is needed",
             ));
         }
+        super::project_check::check(&p, path, &text)?;
         Ok(p)
+    }
+
+    /// Every input file of the project, named by its key (`[files] images`, …).
+    pub fn input_files(&self) -> Vec<(String, PathBuf)> {
+        let f = &self.files;
+        let mut v = vec![
+            ("[files] images".to_string(), f.images.clone()),
+            ("[files] exposures".to_string(), f.exposures.clone()),
+        ];
+        for (k, p) in [
+            ("image_points", &f.image_points),
+            ("points", &f.points),
+            ("eo_observations", &f.eo_observations),
+            ("trajectory", &f.trajectory),
+        ] {
+            if let Some(p) = p {
+                v.push((format!("[files] {k}"), p.clone()));
+            }
+        }
+        v
     }
 
     /// The validation limits of the project's full trajectory log.

@@ -138,36 +138,44 @@ impl SbetRecord {
     }
 }
 
-/// Decodes SBET bytes into records.
-pub fn decode(bytes: &[u8], path: &Path) -> Result<Vec<SbetRecord>> {
-    if bytes.is_empty() {
+/// Checks an SBET's size (from the file system, before reading): not empty, a whole
+/// number of records.
+fn check_size(len: u64, path: &Path) -> Result<()> {
+    if len == 0 {
         return Err(Error::input_at(
             Location::file(path),
             "empty SBET file (no records)",
         ));
     }
-    let rem = bytes.len() % RECORD_BYTES;
+    let rem = len % RECORD_BYTES as u64;
     if rem != 0 {
-        let offset = (bytes.len() - rem) as u64;
         return Err(Error::input_at(
-            Location::byte(path, offset),
+            Location::byte(path, len - rem),
             format!(
-                "truncated SBET record: {rem} of {RECORD_BYTES} bytes (file size {} is not a multiple of {RECORD_BYTES})",
-                bytes.len()
+                "truncated SBET record: {rem} of {RECORD_BYTES} bytes (file size {len} is not a multiple of {RECORD_BYTES})"
             ),
         ));
     }
-    let mut out = Vec::with_capacity(bytes.len() / RECORD_BYTES);
-    let mut f = [0.0f64; 17];
-    for rec in bytes.chunks_exact(RECORD_BYTES) {
+    Ok(())
+}
+
+/// The records of SBET bytes, decoded one by one.
+fn records(bytes: &[u8]) -> impl ExactSizeIterator<Item = SbetRecord> + '_ {
+    bytes.chunks_exact(RECORD_BYTES).map(|rec| {
+        let mut f = [0.0f64; 17];
         for (k, v) in rec.chunks_exact(8).enumerate() {
             let mut b = [0u8; 8];
             b.copy_from_slice(v);
             f[k] = f64::from_le_bytes(b);
         }
-        out.push(SbetRecord::from_fields(&f));
-    }
-    Ok(out)
+        SbetRecord::from_fields(&f)
+    })
+}
+
+/// Decodes SBET bytes into records.
+pub fn decode(bytes: &[u8], path: &Path) -> Result<Vec<SbetRecord>> {
+    check_size(bytes.len() as u64, path)?;
+    Ok(records(bytes).collect())
 }
 
 /// Encodes records as SBET bytes.
@@ -183,8 +191,18 @@ pub fn encode(records: &[SbetRecord]) -> Vec<u8> {
 
 /// Converts decoded records to a trajectory, with the GPS week of the first record.
 pub fn to_trajectory(records: &[SbetRecord], gps_week: i64, path: &Path) -> Result<Trajectory> {
-    let first = records
-        .first()
+    build(records.iter().copied(), gps_week, path)
+}
+
+/// A trajectory from records as they come (no copy of the file is kept).
+fn build(
+    records: impl ExactSizeIterator<Item = SbetRecord>,
+    gps_week: i64,
+    path: &Path,
+) -> Result<Trajectory> {
+    let mut records = records.peekable();
+    let first = *records
+        .peek()
         .ok_or_else(|| Error::input_at(Location::file(path), "empty SBET file (no records)"))?;
     let field_err = |i: usize, field: &str, e: crate::frames::time::TimeError| {
         Error::input(
@@ -207,7 +225,7 @@ pub fn to_trajectory(records: &[SbetRecord], gps_week: i64, path: &Path) -> Resu
         "SBET wander angle removed: velocities rotated to NED, heading = platform heading - wander"
             .to_string(),
     ];
-    for (i, r) in records.iter().enumerate() {
+    for (i, r) in records.enumerate() {
         if !r.time_sow_s.is_finite() {
             return Err(Error::input(
                 Location::byte(path, (i * RECORD_BYTES) as u64),
@@ -248,8 +266,12 @@ pub fn to_trajectory(records: &[SbetRecord], gps_week: i64, path: &Path) -> Resu
     })
 }
 
-/// Reads an SBET file as a trajectory.
+/// Reads an SBET file as a trajectory: its size checked first, then mapped and decoded
+/// record by record.
 pub fn read_trajectory(path: &Path, gps_week: i64) -> Result<Trajectory> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    to_trajectory(&decode(&bytes, path)?, gps_week, path)
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let len = file.metadata().map_err(|e| Error::io(path, e))?.len();
+    check_size(len, path)?;
+    let map = super::text::map_file(&file, path)?;
+    build(records(&map), gps_week, path)
 }

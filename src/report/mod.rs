@@ -52,16 +52,33 @@ pub fn summary_json(o: &Outcome) -> Result<serde_json::Value> {
     schema::to_value(&ReportJson::new(o))
 }
 
+/// Reads a JSON file as it streams in (no copy of the text is kept); an error names its
+/// line and column.
+pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path, what: &str) -> Result<T> {
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    serde_json::from_reader(std::io::BufReader::new(file)).map_err(|e| {
+        Error::input(
+            Location::line(path, e.line()),
+            what,
+            format!("column {}: {e}", e.column()),
+        )
+    })
+}
+
 /// Reads `outcome.json` of an output folder.
 pub fn read_document(dir: &Path) -> Result<Document> {
     let path = dir.join("outcome.json");
-    let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
-    serde_json::from_str(&text).map_err(|e| {
-        Error::input(
-            Location::line(&path, e.line()),
-            "outcome",
-            format!("not an outcome.json of this syncal: {e}"),
-        )
+    read_json(&path, "outcome").map_err(|e| match e {
+        Error::Input {
+            location,
+            field,
+            message,
+        } => Error::Input {
+            location,
+            field,
+            message: format!("not an outcome.json of this syncal: {message}"),
+        },
+        other => other,
     })
 }
 
@@ -73,7 +90,31 @@ pub fn write_html(doc: &Document, dir: &Path) -> Result<PathBuf> {
     Ok(path)
 }
 
-/// Writes every output but the page into `dir`.
+/// The files of a result folder.
+pub const OUTPUT_FILES: [&str; 8] = [
+    "report.json",
+    "outcome.json",
+    "report.txt",
+    "eo.csv",
+    "points.csv",
+    "residuals.csv",
+    "calibration.json",
+    "report.html",
+];
+
+/// Writes the result folder `dir` all at once ([`write_dir_atomic`]): every output, and
+/// the page when `html`. A folder holding other files is refused.
+pub fn write_result_set(doc: &Document, dir: &Path, html: bool) -> Result<()> {
+    crate::io::atomic::write_dir_atomic(dir, &OUTPUT_FILES, |tmp| {
+        write_outputs(doc, tmp)?;
+        if html {
+            write_html(doc, tmp)?;
+        }
+        Ok(())
+    })
+}
+
+/// Writes every output but the page into `dir` (each file atomically).
 pub fn write_outputs(doc: &Document, dir: &Path) -> Result<()> {
     let o = &doc.outcome;
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;

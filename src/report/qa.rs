@@ -33,7 +33,11 @@ pub struct Thresholds {
 
 impl Thresholds {
     pub fn load(path: &Path) -> Result<Thresholds> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text = crate::io::text::read_small_text(
+            path,
+            crate::io::text::MAX_SETTINGS_BYTES,
+            "a thresholds file",
+        )?;
         #[derive(Deserialize)]
         #[serde(deny_unknown_fields)]
         struct File {

@@ -63,6 +63,41 @@ pub fn text(o: &Outcome) -> String {
         o.sigma_dt_ms()
             .map_or("—".to_string(), |v| format!("{v:.2}"))
     );
+    calibration(&mut s, o);
+    let _ = writeln!(
+        s,
+        "check points: {} , RMS {} mm, max {} mm",
+        o.check_points.count,
+        fmt3(o.check_points.rms_mm, 0),
+        fmt3(o.check_points.max_mm, 0)
+    );
+    if !o.rejected.is_empty() {
+        let _ = writeln!(s, "\nrejected by data snooping:");
+        for r in &o.rejected {
+            let _ = writeln!(
+                s,
+                "  {} {} component {} (w = {:.2})",
+                r.group, r.what, r.component, r.w
+            );
+        }
+    }
+    if !o.notes.is_empty() {
+        let _ = writeln!(s, "\nnotes:");
+        for n in &o.notes {
+            let _ = writeln!(s, "  - {n}");
+        }
+    }
+    if !o.diagnostics.is_empty() {
+        let _ = writeln!(s, "\ndiagnostics:");
+        for d in &o.diagnostics {
+            let _ = writeln!(s, "  - {d}");
+        }
+    }
+    s
+}
+
+/// The calibration lines: Δt's, shifts, boresight, lever arm, interior orientation.
+fn calibration(s: &mut String, o: &Outcome) {
     let _ = writeln!(s, "\ncalibration:");
     if o.dt_estimates.len() > 1 {
         for d in &o.dt_estimates {
@@ -137,34 +172,4 @@ pub fn text(o: &Outcome) -> String {
             fmt3(l.sigma, 3)
         );
     }
-    let _ = writeln!(
-        s,
-        "check points: {} , RMS {} mm, max {} mm",
-        o.check_points.count,
-        fmt3(o.check_points.rms_mm, 0),
-        fmt3(o.check_points.max_mm, 0)
-    );
-    if !o.rejected.is_empty() {
-        let _ = writeln!(s, "\nrejected by data snooping:");
-        for r in &o.rejected {
-            let _ = writeln!(
-                s,
-                "  {} {} component {} (w = {:.2})",
-                r.group, r.what, r.component, r.w
-            );
-        }
-    }
-    if !o.notes.is_empty() {
-        let _ = writeln!(s, "\nnotes:");
-        for n in &o.notes {
-            let _ = writeln!(s, "  - {n}");
-        }
-    }
-    if !o.diagnostics.is_empty() {
-        let _ = writeln!(s, "\ndiagnostics:");
-        for d in &o.diagnostics {
-            let _ = writeln!(s, "  - {d}");
-        }
-    }
-    s
 }

@@ -23,6 +23,23 @@ pub struct Limits {
     pub max_speed_mps: f64,
 }
 
+impl Limits {
+    /// Both limits are finite and positive.
+    pub fn check(&self) -> Result<()> {
+        for (name, v) in [
+            ("max_gap_s", self.max_gap_s),
+            ("max_speed_mps", self.max_speed_mps),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(Error::Config(format!(
+                    "{name} = {v}: a limit must be a finite positive number"
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
 impl Default for Limits {
     fn default() -> Self {
         Limits {

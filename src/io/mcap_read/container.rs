@@ -1,8 +1,11 @@
 //! The MCAP container: records, chunks, summary (docs/FORMATS.md §4).
 //!
-//! Records are parsed by the `mcap` crate ([`mcap::parse_record`], [`mcap::read::ChunkReader`]
-//! for zstd/lz4/uncompressed chunks with their CRC checked); the walk over the file is ours,
-//! so that every error names the byte offset of the record (or chunk) where it happened.
+//! Records are parsed by the `mcap` crate ([`mcap::parse_record`]) after [`super::bounds`]
+//! has checked every length they declare; chunks are decompressed by us (zstd, lz4 or
+//! none) into exactly their checked size and their CRC verified. The walk over the file is
+//! ours, so that every error names the byte offset of the record (or chunk) where it
+//! happened. The file is memory-mapped, not read into the heap, after its magic bytes are
+//! checked.
 //!
 //! Two ways through a file, same messages:
 //! - **indexed**: the summary has chunk indexes and channel copies — read the channels
@@ -81,10 +84,51 @@ pub struct ReadReport {
     pub chunks_skipped: usize,
 }
 
-/// Reads the file into memory and walks it.
+/// Maps the file (after checking its magic bytes) and walks it.
 pub fn read_file(path: &Path, strict: bool, visitor: &mut dyn Visitor) -> Result<ReadReport> {
-    let buf = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    read_bytes(path, &buf, strict, visitor)
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let mut magic = [0u8; 8];
+    let n = std::io::Read::read(&mut std::io::Read::take(&file, 8), &mut magic)
+        .map_err(|e| Error::io(path, e))?;
+    if n < 8 || magic != *mcap::MAGIC {
+        return Err(err(path, 0, NOT_MCAP));
+    }
+    // SAFETY: the map is read-only and private; a file changed by another process while
+    // it is read can give wrong bytes (caught as damage), not undefined behaviour of ours.
+    let map = unsafe { memmap2::Mmap::map(&file) }.map_err(|e| Error::io(path, e))?;
+    read_bytes(path, &map, strict, visitor)
+}
+
+const NOT_MCAP: &str = "not an MCAP file: the magic bytes \\x89MCAP0\\r\\n are missing";
+
+/// The record at `pos`: (opcode, content, end), or None when the buffer ends first.
+fn next_record(buf: &[u8], pos: usize) -> std::result::Result<(u8, &[u8], usize), (u8, u64)> {
+    let op = buf.get(pos).copied().unwrap_or(0);
+    let Some(len) = buf
+        .get(pos + 1..pos + 9)
+        .and_then(|b| b.try_into().ok())
+        .map(u64::from_le_bytes)
+    else {
+        return Err((op, 0));
+    };
+    let body_start = pos + 9;
+    match usize::try_from(len)
+        .ok()
+        .and_then(|l| l.checked_add(body_start))
+        .filter(|&e| e <= buf.len())
+    {
+        Some(end) => Ok((op, &buf[body_start..end], end)),
+        None => Err((op, len)),
+    }
+}
+
+/// Parses a record whose lengths [`super::bounds::record`] accepted.
+fn parse(path: &Path, offset: u64, op: u8, body: &[u8]) -> Result<Record<'static>> {
+    super::bounds::record(op, body)
+        .map_err(|e| err(path, offset, format!("record {op:#04x}: {e}")))?;
+    mcap::parse_record(op, body)
+        .map(|r| r.into_owned())
+        .map_err(|e| err(path, offset, format!("record {op:#04x}: {e}")))
 }
 
 struct Walk<'p> {
@@ -180,20 +224,30 @@ impl Walk<'_> {
         Ok(())
     }
 
-    fn chunk(
-        &mut self,
-        header: mcap::records::ChunkHeader,
-        data: &[u8],
-        offset: u64,
-        visitor: &mut dyn Visitor,
-    ) -> Result<()> {
-        let compression = header.compression.clone();
-        let reader = mcap::read::ChunkReader::new(header, data)
-            .map_err(|e| err(self.path, offset, format!("chunk ({compression}): {e}")))?;
-        for rec in reader {
-            let rec =
-                rec.map_err(|e| err(self.path, offset, format!("chunk ({compression}): {e}")))?;
+    /// A chunk record's content at `offset`: its sizes checked, decompressed, its CRC
+    /// verified, and its records walked (each checked like the file's own).
+    fn chunk(&mut self, body: &[u8], offset: u64, visitor: &mut dyn Visitor) -> Result<()> {
+        let sizes = super::bounds::chunk(body).map_err(|e| err(self.path, offset, e))?;
+        let crc = u32::from_le_bytes(body[24..28].try_into().unwrap_or([0; 4]));
+        let records = super::bounds::decompress(&sizes, crc).map_err(|e| {
+            err(
+                self.path,
+                offset,
+                format!("chunk ({}): {e}", sizes.compression),
+            )
+        })?;
+        let mut pos = 0;
+        while pos < records.len() {
+            let (op, inner, end) = next_record(&records, pos).map_err(|(op, len)| {
+                err(
+                    self.path,
+                    offset,
+                    format!("chunk: record {op:#04x} at {pos} of the chunk claims {len} bytes past its end"),
+                )
+            })?;
+            let rec = parse(self.path, offset, op, inner)?;
             self.record(rec, offset, visitor)?;
+            pos = end;
         }
         self.report.chunks_read += 1;
         Ok(())
@@ -236,11 +290,7 @@ pub fn read_bytes_mode(
     visitor: &mut dyn Visitor,
 ) -> Result<ReadReport> {
     if buf.len() < 8 || &buf[..8] != mcap::MAGIC {
-        return Err(err(
-            path,
-            0,
-            "not an MCAP file: the magic bytes \\x89MCAP0\\r\\n are missing",
-        ));
+        return Err(err(path, 0, NOT_MCAP));
     }
     let mut walk = Walk {
         path,
@@ -274,25 +324,25 @@ pub fn read_bytes_mode(
             walk.truncated(strict, pos as u64, "a record header is cut")?;
             break;
         }
-        let op = buf[pos];
-        let len = u64::from_le_bytes(buf[pos + 1..pos + 9].try_into().unwrap_or([0; 8]));
-        let body_start = pos + 9;
-        let Some(end) = (len as usize)
-            .checked_add(body_start)
-            .filter(|&e| e <= buf.len())
-        else {
-            walk.truncated(
-                strict,
-                pos as u64,
-                &format!("record {op:#04x} claims {len} bytes"),
-            )?;
-            break;
+        let (op, body, end) = match next_record(buf, pos) {
+            Ok(r) => r,
+            Err((op, len)) => {
+                walk.truncated(
+                    strict,
+                    pos as u64,
+                    &format!("record {op:#04x} claims {len} bytes"),
+                )?;
+                break;
+            }
         };
-        let body = &buf[body_start..end];
-        let rec = mcap::parse_record(op, body)
-            .map_err(|e| err(path, pos as u64, format!("record {op:#04x}: {e}")))?;
-        match rec {
-            Record::Chunk { header, data } => walk.chunk(header, &data, pos as u64, visitor)?,
+        if op == 0x06 {
+            super::bounds::record(op, body)
+                .map_err(|e| err(path, pos as u64, format!("record {op:#04x}: {e}")))?;
+            walk.chunk(body, pos as u64, visitor)?;
+            pos = end;
+            continue;
+        }
+        match parse(path, pos as u64, op, body)? {
             Record::Footer(f) => {
                 walk.record(Record::Footer(f), pos as u64, visitor)?;
                 if buf.len() < end + 8 || &buf[end..end + 8] != mcap::MAGIC {
@@ -307,8 +357,40 @@ pub fn read_bytes_mode(
     Ok(walk.report)
 }
 
+/// Whether the summary section (from the footer's `summary_start` to the footer) is a run
+/// of records whose lengths all check, so that it can be handed to the mcap crate.
+fn summary_is_sound(buf: &[u8]) -> bool {
+    // Footer record: opcode 0x02, length 20, then 20 bytes, then the magic.
+    let Some(footer) = buf.len().checked_sub(8 + 29) else {
+        return false;
+    };
+    if buf[footer] != 0x02 || buf[footer + 1..footer + 9] != 20u64.to_le_bytes() {
+        return false;
+    }
+    let start = u64::from_le_bytes(buf[footer + 9..footer + 17].try_into().unwrap_or([0; 8]));
+    let Ok(mut pos) = usize::try_from(start) else {
+        return false;
+    };
+    if start == 0 {
+        return true;
+    }
+    if pos < 8 || pos > footer {
+        return false;
+    }
+    while pos < footer {
+        match next_record(&buf[..footer], pos) {
+            Ok((op, body, end)) if super::bounds::record(op, body).is_ok() => pos = end,
+            _ => return false,
+        }
+    }
+    pos == footer
+}
+
 /// The summary, if the file can be read through its chunk indexes.
 fn indexable_summary(buf: &[u8]) -> Option<mcap::Summary> {
+    if !summary_is_sound(buf) {
+        return None;
+    }
     let summary = mcap::Summary::read(buf).ok()??;
     if summary.chunk_indexes.is_empty() || summary.channels.is_empty() {
         return None;
@@ -385,18 +467,17 @@ fn read_indexed(
                 "the chunk index points outside the file",
             ));
         };
-        let rec = mcap::parse_record(buf[start], &buf[start + 9..end])
-            .map_err(|e| err(path, start as u64, format!("chunk: {e}")))?;
-        match rec {
-            Record::Chunk { header, data } => walk.chunk(header, &data, start as u64, visitor)?,
-            _ => {
-                return Err(err(
-                    path,
-                    start as u64,
-                    "the chunk index does not point at a chunk",
-                ))
-            }
+        if buf[start] != 0x06 {
+            return Err(err(
+                path,
+                start as u64,
+                "the chunk index does not point at a chunk",
+            ));
         }
+        let body = &buf[start + 9..end];
+        super::bounds::record(0x06, body)
+            .map_err(|e| err(path, start as u64, format!("chunk: {e}")))?;
+        walk.chunk(body, start as u64, visitor)?;
     }
     Ok(())
 }

@@ -2,6 +2,7 @@
 //!
 //! - [`container`]: the MCAP records, chunks and summary; indexed or streaming reading,
 //!   errors at byte offsets, truncated files.
+//! - [`bounds`]: every declared length checked before it is parsed or allocated.
 //! - [`ros2msg`]: `ros2msg` schema text and a CDR decoder compiled from it.
 //! - [`protobuf`]: protobuf decoding from the schema's FileDescriptorSet.
 //! - [`decode`]: one interface over CDR, protobuf and JSON.
@@ -9,6 +10,7 @@
 //! - [`assemble`]: topics → one trajectory (sources, epochs, time scales), events, listing.
 
 pub mod assemble;
+pub mod bounds;
 pub mod container;
 pub mod decode;
 pub mod messages;

@@ -300,7 +300,8 @@ impl MsgSchema {
     }
 
     /// Every scalar leaf path of the message (arrays and sequences of messages are not
-    /// expanded; fixed arrays of primitives are listed element by element).
+    /// expanded; fixed arrays of primitives are listed element by element), at most
+    /// 100 000 of them.
     pub fn leaf_paths(&self) -> Vec<String> {
         let mut out = Vec::new();
         self.collect_leaves(0, "", &mut out);
@@ -309,6 +310,9 @@ impl MsgSchema {
 
     fn collect_leaves(&self, def: usize, prefix: &str, out: &mut Vec<String>) {
         for f in &self.defs[def].fields {
+            if out.len() >= MAX_FIELDS {
+                return;
+            }
             let path = if prefix.is_empty() {
                 f.name.clone()
             } else {
@@ -318,6 +322,7 @@ impl MsgSchema {
                 (Elem::Prim(Prim::Str), _) | (_, Arity::Seq) => {}
                 (Elem::Prim(_), Arity::One) => out.push(path),
                 (Elem::Prim(_), Arity::Fixed(n)) => {
+                    let n = n.min(MAX_FIELDS - out.len());
                     out.extend((0..n).map(|k| format!("{path}[{k}]")));
                 }
                 (Elem::Msg(i), Arity::One) => self.collect_leaves(*i, &path, out),
@@ -344,6 +349,9 @@ enum Op {
     },
     /// A sequence of primitives, skipped.
     Seq { prim: Prim, field: usize },
+    /// A fixed array of `n` strings, skipped (one op, however large `n`: the payload
+    /// bounds the work).
+    FixedStrings { n: usize, field: usize },
     /// A fixed array (`Some(n)`) or a sequence (`None`) of messages, skipped.
     Structs {
         n: Option<usize>,
@@ -496,16 +504,7 @@ impl Plan {
                         field,
                     });
                 }
-                (Elem::Prim(p), Arity::Fixed(n)) => {
-                    // A fixed array of strings: n string ops, skipped.
-                    for _ in 0..n {
-                        ops.push(Op::One {
-                            prim: *p,
-                            slot: None,
-                            field,
-                        });
-                    }
-                }
+                (Elem::Prim(_), Arity::Fixed(n)) => ops.push(Op::FixedStrings { n, field }),
                 (Elem::Prim(p), Arity::Seq) => ops.push(Op::Seq { prim: *p, field }),
                 (Elem::Msg(i), Arity::One) => {
                     let sub_num: Vec<bool> = (0..num.len())
@@ -629,12 +628,13 @@ impl Plan {
                     let size = prim.size();
                     cur.align(size);
                     let start = cur.pos;
-                    cur.need(size * n).map_err(|e| self.truncated(*field, e))?;
+                    let bytes = size.saturating_mul(*n);
+                    cur.need(bytes).map_err(|e| self.truncated(*field, e))?;
                     for &(i, k) in picks {
                         cur.pos = start + i * size;
                         out[k] = cur.prim(*prim).map_err(|e| self.truncated(*field, e))?;
                     }
-                    cur.pos = start + size * n;
+                    cur.pos = start + bytes;
                 }
                 Op::Seq { prim, field } => {
                     let count =
@@ -651,6 +651,18 @@ impl Plan {
                         let bytes = size.saturating_mul(count);
                         cur.need(bytes).map_err(|e| self.truncated(*field, e))?;
                         cur.pos += bytes;
+                    }
+                }
+                Op::FixedStrings { n, field } => {
+                    // Each string takes at least its 4-byte length: a count beyond the
+                    // payload fails at once.
+                    if n.saturating_mul(4) > cur.buf.len() {
+                        return Err(
+                            self.truncated(*field, (cur.pos, n.saturating_mul(4), cur.buf.len()))
+                        );
+                    }
+                    for _ in 0..*n {
+                        cur.string().map_err(|e| self.truncated(*field, e))?;
                     }
                 }
                 Op::Structs { n, body, field } => {
@@ -897,6 +909,21 @@ float64 b
             .unwrap_err()
             .to_string()
             .contains("deeper than 32"));
+    }
+
+    #[test]
+    fn huge_declared_arrays_cost_nothing_until_a_payload_is_there() {
+        // 1e8 strings or doubles: one op each, refused at decode against the payload.
+        let text = "string[100000000] names\nfloat64[100000000] big\nfloat64 x\n";
+        let s = parse_schema("pkg/Huge", text).unwrap();
+        let plan = Plan::compile(&s, &["x"], &[]).unwrap();
+        assert!(plan.ops.len() <= 3, "{} ops", plan.ops.len());
+        let mut out = [0.0];
+        let e = plan
+            .decode(&[0, 1, 0, 0, 1, 0, 0, 0, b'a', 0], &mut out, None)
+            .unwrap_err();
+        assert!(e.to_string().contains("names"), "{e}");
+        assert!(s.leaf_paths().len() <= MAX_FIELDS);
     }
 
     #[test]
