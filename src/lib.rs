@@ -26,6 +26,8 @@ pub mod adjust;
 pub mod block;
 pub mod error;
 pub mod frames;
+#[doc(hidden)]
+pub mod fuzzing;
 pub mod ingest;
 pub mod io;
 pub mod model;

@@ -1,0 +1,271 @@
+//! Entry points for the fuzz targets (`fuzz/`, run by hand with `cargo +nightly fuzz`) and
+//! for the stable regression test that replays what they found (`tests/fuzz_regressions.rs`,
+//! inputs in `fixtures/fuzz/<target>/`). Each feeds arbitrary bytes to one reader the way
+//! the program does — through a file where the reader takes a path — and ignores the
+//! result: a reader may accept or refuse the bytes, but must not panic, abort or allocate
+//! without bound.
+
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+/// The reader a target exercises.
+pub type Target = fn(&[u8]);
+
+/// Every target by name.
+pub const TARGETS: [(&str, Target); 13] = [
+    ("csv_trajectory", csv_trajectory),
+    ("sbet", sbet),
+    ("events", events),
+    ("exposures", exposures),
+    ("mcap_container", mcap_container),
+    ("mcap_trajectory", mcap_trajectory),
+    ("cdr", cdr),
+    ("protobuf", protobuf),
+    ("json", json),
+    ("project", project),
+    ("block_tables", block_tables),
+    ("qa_thresholds", qa_thresholds),
+    ("outcome", outcome),
+];
+
+fn scratch() -> &'static Path {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let base = if Path::new("/dev/shm").is_dir() {
+            PathBuf::from("/dev/shm")
+        } else {
+            std::env::temp_dir()
+        };
+        let d = base.join(format!("syncal-fuzz-{}", std::process::id()));
+        let _ = std::fs::create_dir_all(&d);
+        d
+    })
+}
+
+/// Writes `data` as file `name` of the scratch folder.
+fn file(name: &str, data: &[u8]) -> PathBuf {
+    let p = scratch().join(name);
+    let _ = std::fs::write(&p, data);
+    p
+}
+
+/// A CSV/text trajectory log, without and with a column map.
+pub fn csv_trajectory(data: &[u8]) {
+    use crate::io::columns::ColumnMap;
+    use crate::io::csv_trajectory::{read_trajectory, CsvOptions};
+    let p = file("log.csv", data);
+    let _ = read_trajectory(&p, &CsvOptions::default());
+    if let Ok(map) = ColumnMap::parse_cli("time=t:gps_sow_s,lat=a:deg,lon=b:deg,h=c:m") {
+        let opts = CsvOptions {
+            map,
+            gps_week: Some(2000),
+            origin: None,
+        };
+        let _ = read_trajectory(&p, &opts);
+    }
+}
+
+/// An SBET log.
+pub fn sbet(data: &[u8]) {
+    let p = file("log.out", data);
+    let _ = crate::io::sbet::read_trajectory(&p, 2100);
+}
+
+/// An events file, in the format the first byte picks.
+pub fn events(data: &[u8]) {
+    use crate::io::events::{read_events, EventFormat, TimeScale};
+    let Some((&first, rest)) = data.split_first() else {
+        return;
+    };
+    let (format, _) = EventFormat::NAMES[first as usize % EventFormat::NAMES.len()];
+    let p = file("events.txt", rest);
+    let _ = read_events(&p, format, Some(TimeScale::GpsSow));
+}
+
+/// An exposure table.
+pub fn exposures(data: &[u8]) {
+    let p = file("exposures.csv", data);
+    let _ = crate::io::exposures::read(&p);
+}
+
+/// A visitor that wants every channel and touches every message.
+struct Everything(usize);
+
+impl crate::io::mcap_read::container::Visitor for Everything {
+    fn channel(
+        &mut self,
+        _c: &crate::io::mcap_read::container::Channel,
+        _s: Option<&crate::io::mcap_read::container::Schema>,
+    ) -> crate::Result<bool> {
+        Ok(true)
+    }
+    fn message(&mut self, m: &crate::io::mcap_read::container::Message) -> crate::Result<()> {
+        self.0 += m.data.len();
+        Ok(())
+    }
+}
+
+/// The MCAP container, both ways through it.
+pub fn mcap_container(data: &[u8]) {
+    use crate::io::mcap_read::container::{read_bytes_mode, Mode};
+    let p = Path::new("fuzz.mcap");
+    for mode in [Mode::Indexed, Mode::Streaming] {
+        for strict in [false, true] {
+            let _ = read_bytes_mode(p, data, strict, mode, &mut Everything(0));
+        }
+    }
+}
+
+/// An MCAP log as a trajectory and as events (schemas and every decoder).
+pub fn mcap_trajectory(data: &[u8]) {
+    let p = file("log.mcap", data);
+    let _ = crate::io::mcap_read::read_trajectory(&p, &Default::default());
+    let _ = crate::io::mcap_read::list_topics(&p, false);
+}
+
+/// Splits `data` at the first `sep` byte: (before, after).
+fn split(data: &[u8], sep: u8) -> (&[u8], &[u8]) {
+    match data.iter().position(|&b| b == sep) {
+        Some(k) => (&data[..k], &data[k + 1..]),
+        None => (data, &[]),
+    }
+}
+
+/// A ros2msg schema text and a CDR payload (separated by a NUL byte).
+pub fn cdr(data: &[u8]) {
+    use crate::io::mcap_read::ros2msg::{parse_schema, Plan};
+    let (schema, payload) = split(data, 0);
+    let Ok(text) = std::str::from_utf8(schema) else {
+        return;
+    };
+    let Ok(s) = parse_schema("fuzz/msg/Fuzz", text) else {
+        return;
+    };
+    let leaves: Vec<String> = s.leaf_paths().into_iter().take(8).collect();
+    let paths: Vec<&str> = leaves.iter().map(String::as_str).collect();
+    if let Ok(plan) = Plan::compile(&s, &paths, &[]) {
+        let mut out = vec![0.0; paths.len()];
+        let _ = plan.decode(payload, &mut out, Some(&mut Vec::new()));
+    }
+}
+
+/// A FileDescriptorSet and a protobuf payload (length-prefixed by a u16).
+pub fn protobuf(data: &[u8]) {
+    use crate::io::mcap_read::protobuf::{Descriptors, ProtoPlan};
+    if data.len() < 2 {
+        return;
+    }
+    let n = (u16::from_le_bytes([data[0], data[1]]) as usize).min(data.len() - 2);
+    let (set, payload) = data[2..].split_at(n);
+    let Ok(d) = Descriptors::parse(set) else {
+        return;
+    };
+    for name in ["foxglove.LocationFix", "foxglove.PoseInFrame", "fuzz.Fuzz"] {
+        for paths in [
+            &["latitude", "timestamp.seconds"][..],
+            &["pose.position.x"][..],
+        ] {
+            if let Ok(plan) = ProtoPlan::compile(&d, name, paths) {
+                let mut out = vec![0.0; paths.len()];
+                let _ = plan.decode(payload, &mut out);
+            }
+        }
+    }
+}
+
+/// A JSON message of the Foxglove schemas.
+pub fn json(data: &[u8]) {
+    use crate::io::mcap_read::container::Schema;
+    use crate::io::mcap_read::decode::Decoder;
+    use crate::io::mcap_read::messages::Family;
+    let schema = Schema {
+        id: 1,
+        name: "foxglove.LocationFix".into(),
+        encoding: "jsonschema".into(),
+        data: Vec::new(),
+    };
+    let paths = [
+        "latitude",
+        "timestamp.sec",
+        "velocity.x",
+        "position_covariance[3]",
+    ];
+    if let Ok(d) = Decoder::compile(&schema, Family::Json, &paths, &["frame_id"]) {
+        let mut out = vec![0.0; paths.len()];
+        let _ = d.decode(data, &mut out, Some(&mut Vec::new()));
+    }
+}
+
+/// The example block (fixtures/example-project) copied into a scratch folder once.
+fn example_block() -> &'static Path {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let dir = scratch().join("block");
+        let _ = std::fs::create_dir_all(&dir);
+        let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/example-project");
+        for f in [
+            "images.csv",
+            "image_points.csv",
+            "points.csv",
+            "exposures.csv",
+        ] {
+            let _ = std::fs::copy(src.join(f), dir.join(f));
+        }
+        // Without its full log: the tables are what is exercised.
+        let text = std::fs::read_to_string(src.join("project.toml")).unwrap_or_default();
+        let text: String = text
+            .lines()
+            .filter(|l| !l.starts_with("trajectory"))
+            .map(|l| format!("{l}\n"))
+            .collect();
+        let _ = std::fs::write(dir.join("project.toml"), text);
+        dir
+    })
+}
+
+/// A project file (TOML) over the example block's tables, loaded and read.
+pub fn project(data: &[u8]) {
+    let p = example_block().join("fuzzed.toml");
+    let _ = std::fs::write(&p, data);
+    if let Ok(project) = crate::io::project::Project::load(&p) {
+        let _ = crate::block::data::load(&project);
+    }
+}
+
+/// One of the example block's tables (the first byte picks which) replaced by the bytes,
+/// the block loaded and cross-checked.
+pub fn block_tables(data: &[u8]) {
+    let Some((&first, rest)) = data.split_first() else {
+        return;
+    };
+    let dir = scratch().join("tables");
+    let _ = std::fs::create_dir_all(&dir);
+    let src = example_block();
+    let names = [
+        "images.csv",
+        "image_points.csv",
+        "points.csv",
+        "exposures.csv",
+    ];
+    for f in names.iter().chain(&["project.toml"]) {
+        let _ = std::fs::copy(src.join(f), dir.join(f));
+    }
+    let _ = std::fs::write(dir.join(names[first as usize % names.len()]), rest);
+    if let Ok(project) = crate::io::project::Project::load(&dir.join("project.toml")) {
+        let _ = crate::block::data::load(&project);
+    }
+}
+
+/// A thresholds file of `syncal qa`.
+pub fn qa_thresholds(data: &[u8]) {
+    let p = file("qa.toml", data);
+    let _ = crate::report::qa::Thresholds::load(&p);
+}
+
+/// An `outcome.json` of a result folder.
+pub fn outcome(data: &[u8]) {
+    let dir = scratch().join("result");
+    let _ = std::fs::create_dir_all(&dir);
+    let _ = std::fs::write(dir.join("outcome.json"), data);
+    let _ = crate::report::read_document(&dir);
+}

@@ -1,0 +1,43 @@
+//! Replays every input the fuzz targets found troublesome (`fixtures/fuzz/<target>/`)
+//! through the same entry points (`syncal::fuzzing`), on the stable toolchain: each must
+//! be read or refused without a panic. The fuzzers themselves run by hand (README).
+
+use std::path::Path;
+
+#[test]
+fn every_saved_fuzz_input_is_read_or_refused_without_a_panic() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/fuzz");
+    let mut replayed = 0;
+    for (name, target) in syncal::fuzzing::TARGETS {
+        let dir = root.join(name);
+        let Ok(entries) = std::fs::read_dir(&dir) else {
+            continue;
+        };
+        for e in entries {
+            let p = e.unwrap().path();
+            if p.extension().is_some_and(|x| x == "md") {
+                continue;
+            }
+            let data = std::fs::read(&p).unwrap();
+            let r = std::panic::catch_unwind(|| target(&data));
+            assert!(r.is_ok(), "{name}: {} panics", p.display());
+            replayed += 1;
+        }
+    }
+    println!("replayed {replayed} saved fuzz inputs");
+    // The targets also take the real files they were seeded with.
+    let f = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures");
+    for (target, file) in [
+        ("sbet", "sbet/leeward_sbet.out"),
+        ("mcap_container", "mcap/rosbag2/talker.mcap"),
+        ("exposures", "example-project/exposures.csv"),
+    ] {
+        let data = std::fs::read(f.join(file)).unwrap();
+        let t = syncal::fuzzing::TARGETS
+            .iter()
+            .find(|(n, _)| *n == target)
+            .unwrap()
+            .1;
+        t(&data);
+    }
+}

@@ -1,0 +1,448 @@
+//! A seeded mutation campaign over every reader, through the binary as a user runs it:
+//! real fixture files mutated (bit flips, byte runs, truncations, insertions, huge numbers,
+//! NaN, broken headers, dropped and doubled lines), each mutant run by `syncal` under a
+//! memory limit, and the outcome classified:
+//! - accepted (exit 0), or a clean refusal (exit 2, one `error:` message, no panic);
+//! - a defect: any other status (a panic exits 101, an abort 134, a signal), a panic
+//!   message, a time-out, or an input file changed. Defects are printed with their command
+//!   and saved under the output folder.
+//!
+//! `cargo run --release --example mutate -- [--seed N] [--per-reader N] [--out DIR]`
+//! (the binary must be built: `cargo build --release`). By hand, not in CI.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+use syncal::simulate::rng::Rng;
+
+const MEMORY_LIMIT_KB: u64 = 4 << 20;
+const TIME_LIMIT: Duration = Duration::from_secs(60);
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).to_path_buf()
+}
+
+fn fixture(p: &str) -> PathBuf {
+    root().join("fixtures").join(p)
+}
+
+/// One mutation of the bytes.
+fn mutate_once(d: &mut Vec<u8>, rng: &mut Rng) {
+    let n = d.len().max(1);
+    let at = |rng: &mut Rng| (rng.uniform() * n as f64) as usize % n;
+    match (rng.uniform() * 10.0) as u32 {
+        0 => {
+            if !d.is_empty() {
+                let k = at(rng);
+                d[k] ^= 1 << ((rng.uniform() * 8.0) as u32);
+            }
+        }
+        1 => {
+            // A run of 0x00 / 0xff / random bytes.
+            let k = at(rng);
+            let len = 1 + (rng.uniform() * 16.0) as usize;
+            let v = [0u8, 0xff, (rng.uniform() * 256.0) as u8][(rng.uniform() * 3.0) as usize % 3];
+            for b in d.iter_mut().skip(k).take(len) {
+                *b = v;
+            }
+        }
+        2 => d.truncate(at(rng)),
+        3 => {
+            let k = at(rng).min(d.len());
+            let len = 1 + (rng.uniform() * 64.0) as usize;
+            let ins: Vec<u8> = (0..len).map(|_| (rng.uniform() * 256.0) as u8).collect();
+            d.splice(k..k, ins);
+        }
+        4 | 5 => {
+            // A number in text replaced by a hostile one.
+            let nums = [
+                "1e308",
+                "-1e308",
+                "NaN",
+                "inf",
+                "-inf",
+                "99999999999999999999",
+                "-0",
+                "1e-320",
+                "0",
+            ];
+            let w = nums[(rng.uniform() * nums.len() as f64) as usize % nums.len()];
+            let k = at(rng);
+            if let Some(s) = (k..d.len()).find(|&i| d[i].is_ascii_digit()) {
+                let e = (s..d.len())
+                    .find(|&i| {
+                        !(d[i].is_ascii_digit() || d[i] == b'.' || d[i] == b'e' || d[i] == b'-')
+                    })
+                    .unwrap_or(d.len());
+                d.splice(s..e, w.bytes());
+            }
+        }
+        6 => {
+            // A broken first line / header (text) or magic (binary).
+            let end = d.iter().position(|&b| b == b'\n').unwrap_or(d.len().min(8));
+            for b in d.iter_mut().take(end) {
+                if rng.uniform() < 0.3 {
+                    *b = b'#' + (rng.uniform() * 20.0) as u8;
+                }
+            }
+        }
+        7 => {
+            // A line dropped.
+            let lines: Vec<usize> = d
+                .iter()
+                .enumerate()
+                .filter(|(_, b)| **b == b'\n')
+                .map(|(i, _)| i)
+                .collect();
+            if lines.len() > 2 {
+                let k = (rng.uniform() * (lines.len() - 1) as f64) as usize;
+                d.drain(lines[k] + 1..=lines[k + 1]);
+            }
+        }
+        8 => {
+            // A line doubled.
+            let lines: Vec<usize> = d
+                .iter()
+                .enumerate()
+                .filter(|(_, b)| **b == b'\n')
+                .map(|(i, _)| i)
+                .collect();
+            if lines.len() > 2 {
+                let k = (rng.uniform() * (lines.len() - 1) as f64) as usize;
+                let line: Vec<u8> = d[lines[k] + 1..=lines[k + 1]].to_vec();
+                d.splice(lines[k] + 1..lines[k] + 1, line);
+            }
+        }
+        _ => {
+            // A field separator changed.
+            let k = at(rng);
+            if let Some(i) = (k..d.len()).find(|&i| d[i] == b',' || d[i] == b' ') {
+                d[i] = [b';', b'\t', b'"', b',', b' '][(rng.uniform() * 5.0) as usize % 5];
+            }
+        }
+    }
+}
+
+/// A reader under test: the file it mutates and how the binary is run on the mutant.
+struct Case {
+    name: &'static str,
+    seed: PathBuf,
+    /// Where the mutant goes in the work folder.
+    file: &'static str,
+    /// The command (after `syncal`), with `{work}` for the work folder.
+    args: Vec<String>,
+    /// Files copied into the work folder first (from, to).
+    setup: Vec<(PathBuf, &'static str)>,
+}
+
+fn cases() -> Vec<Case> {
+    let ex = |f: &str| fixture(&format!("example-project/{f}"));
+    let example: Vec<(PathBuf, &'static str)> = [
+        "project.toml",
+        "images.csv",
+        "image_points.csv",
+        "points.csv",
+        "exposures.csv",
+        "events.csv",
+        "trajectory.csv",
+    ]
+    .iter()
+    .map(|f| (ex(f), *f))
+    .collect();
+    let strs = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    let sbet = fixture("sbet/leeward_sbet.out").display().to_string();
+    let demo_ev = fixture("demo/events.csv").display().to_string();
+    let mut v = vec![
+        Case {
+            name: "csv trajectory",
+            seed: ex("trajectory.csv"),
+            file: "trajectory.csv",
+            args: strs(&[
+                "ingest",
+                "--trajectory",
+                "{work}/trajectory.csv",
+                "--events",
+                "{work}/events.csv",
+                "-o",
+                "{work}/out.csv",
+            ]),
+            setup: vec![(ex("events.csv"), "events.csv")],
+        },
+        Case {
+            name: "sbet",
+            seed: fixture("sbet/leeward_sbet.out"),
+            file: "log.out",
+            args: strs(&[
+                "ingest",
+                "--trajectory",
+                "{work}/log.out",
+                "--gps-week",
+                "2100",
+                "--events",
+                &demo_ev,
+                "-o",
+                "{work}/out.csv",
+            ]),
+            setup: vec![],
+        },
+        Case {
+            name: "events csv",
+            seed: fixture("demo/events.csv"),
+            file: "events.csv",
+            args: strs(&[
+                "ingest",
+                "--trajectory",
+                &sbet,
+                "--gps-week",
+                "2100",
+                "--events",
+                "{work}/events.csv",
+                "-o",
+                "{work}/out.csv",
+            ]),
+            setup: vec![],
+        },
+        Case {
+            name: "photo log",
+            seed: root().join("tools/fuzz/photo.log"),
+            file: "photo.log",
+            args: strs(&[
+                "ingest",
+                "--trajectory",
+                "{work}/photo.log",
+                "--events",
+                "{work}/photo.log",
+                "--skip-refused",
+                "-o",
+                "{work}/out.csv",
+            ]),
+            setup: vec![],
+        },
+        Case {
+            name: "project toml",
+            seed: ex("project.toml"),
+            file: "project.toml",
+            args: strs(&[
+                "adjust",
+                "{work}/project.toml",
+                "-o",
+                "{work}/out",
+                "--quiet",
+            ]),
+            setup: example.clone(),
+        },
+        Case {
+            name: "qa thresholds",
+            seed: fixture("qa.toml"),
+            file: "qa.toml",
+            args: strs(&[
+                "qa",
+                "{work}/project.toml",
+                "--thresholds",
+                "{work}/qa.toml",
+            ]),
+            setup: example.clone(),
+        },
+    ];
+    for t in [
+        "images.csv",
+        "image_points.csv",
+        "points.csv",
+        "exposures.csv",
+    ] {
+        v.push(Case {
+            name: t,
+            seed: ex(t),
+            file: t,
+            args: strs(&[
+                "adjust",
+                "{work}/project.toml",
+                "-o",
+                "{work}/out",
+                "--quiet",
+            ]),
+            setup: example.clone(),
+        });
+    }
+    for (name, f, topic) in [
+        (
+            "mcap novatel",
+            "mcap/novatel/novatel_bestpos.mcap",
+            "/novatel/oem7/fix",
+        ),
+        (
+            "mcap rosbag2",
+            "mcap/rosbag2/cdr_test_0.mcap",
+            "/test_topic",
+        ),
+        (
+            "mcap ublox zstd",
+            "mcap/ublox/ublox_cdr_zstd.mcap",
+            "/gps/fix",
+        ),
+        (
+            "mcap foxglove protobuf",
+            "mcap/husky/husky_foxglove_protobuf.mcap",
+            "/fix",
+        ),
+    ] {
+        v.push(Case {
+            name,
+            seed: fixture(f),
+            file: "log.mcap",
+            args: strs(&[
+                "ingest",
+                "--trajectory",
+                "{work}/log.mcap",
+                "--events",
+                "{work}/log.mcap",
+                "--events-topic",
+                topic,
+                "--skip-refused",
+                "-o",
+                "{work}/out.csv",
+            ]),
+            setup: vec![],
+        });
+        v.push(Case {
+            name,
+            seed: fixture(f),
+            file: "log.mcap",
+            args: strs(&["ingest", "--list-topics", "{work}/log.mcap"]),
+            setup: vec![],
+        });
+    }
+    v
+}
+
+/// How one run ended.
+enum Verdict {
+    Accepted,
+    /// A clean refusal; whether its message names the mutated file.
+    Refused(bool),
+    Defect(String),
+}
+
+fn run(bin: &Path, case: &Case, work: &Path) -> Verdict {
+    let args: Vec<String> = case
+        .args
+        .iter()
+        .map(|a| a.replace("{work}", &work.display().to_string()))
+        .collect();
+    let quoted: Vec<String> = args.iter().map(|a| format!("'{a}'")).collect();
+    let script = format!(
+        "ulimit -v {MEMORY_LIMIT_KB}; exec timeout {} '{}' {}",
+        TIME_LIMIT.as_secs(),
+        bin.display(),
+        quoted.join(" ")
+    );
+    let o = match Command::new("sh").arg("-c").arg(&script).output() {
+        Ok(o) => o,
+        Err(e) => return Verdict::Defect(format!("could not run: {e}")),
+    };
+    let err = String::from_utf8_lossy(&o.stderr);
+    // `qa` exits 1 when a check fails: an answer, not a defect.
+    let answered = |c: i32| c == 0 || (c == 1 && case.args[0] == "qa");
+    match o.status.code() {
+        Some(c) if answered(c) && !err.contains("panicked") => Verdict::Accepted,
+        Some(2) if err.starts_with("error:") && !err.contains("panicked") => {
+            let names = err.contains(case.file);
+            if !names && std::env::var_os("SHOW_UNNAMED").is_some() {
+                println!("  unnamed ({}): {}", case.name, err.trim());
+            }
+            Verdict::Refused(names)
+        }
+        Some(124) => Verdict::Defect(format!("time-out after {} s", TIME_LIMIT.as_secs())),
+        code => Verdict::Defect(format!(
+            "status {code:?}: {}",
+            err.lines().take(3).collect::<Vec<_>>().join(" | ")
+        )),
+    }
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let mut seed = 1u64;
+    let mut per = 300usize;
+    let mut out = std::env::temp_dir().join("syncal-mutants");
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mut i = 0;
+    while i < args.len() {
+        match args[i].as_str() {
+            "--seed" => seed = args[i + 1].parse()?,
+            "--per-reader" => per = args[i + 1].parse()?,
+            "--out" => out = PathBuf::from(&args[i + 1]),
+            other => return Err(format!("unknown option {other}").into()),
+        }
+        i += 2;
+    }
+    let bin = root().join("target/release/syncal");
+    if !bin.is_file() {
+        return Err("build the binary first: cargo build --release".into());
+    }
+    std::fs::create_dir_all(&out)?;
+    let t0 = Instant::now();
+    let (mut total, mut accepted, mut refused, mut defects) = (0, 0, 0, 0);
+    println!(
+        "{:<26} {:>8} {:>9} {:>8} {:>8} {:>8}",
+        "reader", "mutants", "accepted", "refused", "naming", "defects"
+    );
+    let mut naming_all = 0;
+    for (ci, case) in cases().iter().enumerate() {
+        let original = std::fs::read(&case.seed)?;
+        let mut rng = Rng::stream(seed, &format!("{}-{ci}", case.name));
+        let (mut a, mut r, mut d, mut named) = (0, 0, 0, 0);
+        for k in 0..per {
+            let work = tempfile::tempdir()?;
+            for (from, to) in &case.setup {
+                std::fs::copy(from, work.path().join(to))?;
+            }
+            let mut m = original.clone();
+            for _ in 0..1 + (rng.uniform() * 3.0) as usize {
+                mutate_once(&mut m, &mut rng);
+            }
+            let path = work.path().join(case.file);
+            std::fs::write(&path, &m)?;
+            match run(&bin, case, work.path()) {
+                Verdict::Accepted => a += 1,
+                Verdict::Refused(names) => {
+                    r += 1;
+                    named += names as usize;
+                }
+                Verdict::Defect(why) => {
+                    d += 1;
+                    let keep = out.join(format!("{}-{ci}-{k}", case.name.replace(' ', "_")));
+                    std::fs::write(&keep, &m)?;
+                    println!(
+                        "  DEFECT {} #{k}: {why} (saved {})",
+                        case.name,
+                        keep.display()
+                    );
+                }
+            }
+            // Inputs are never changed by a run.
+            if std::fs::read(&path)? != m {
+                d += 1;
+                println!("  DEFECT {} #{k}: the input was overwritten", case.name);
+            }
+        }
+        println!(
+            "{:<26} {:>8} {:>9} {:>8} {:>8} {:>8}",
+            case.name, per, a, r, named, d
+        );
+        naming_all += named;
+        total += per;
+        accepted += a;
+        refused += r;
+        defects += d;
+    }
+    println!(
+        "{:<26} {total:>8} {accepted:>9} {refused:>8} {naming_all:>8} {defects:>8}   ({:.0} s, seed {seed})",
+        "all",
+        t0.elapsed().as_secs_f64()
+    );
+    println!("naming: refusals whose message names the mutated file");
+    if defects > 0 {
+        return Err(format!("{defects} defects").into());
+    }
+    Ok(())
+}
