@@ -1,5 +1,6 @@
 //! The `syncal` command line. Only this file turns errors into messages and exit codes:
-//! 0 success, 2 the run failed (bad input, bad options, I/O).
+//! 0 success, 2 the run failed (bad input, bad options, I/O); `qa --json` also gets the
+//! message as one JSON object on stdout.
 
 use clap::Parser;
 use std::process::ExitCode;
@@ -23,6 +24,8 @@ fn message(e: &dyn std::error::Error) -> String {
 
 fn main() -> ExitCode {
     let args = cli::Cli::parse();
+    // `qa --json` answers a pipeline in JSON even when the run fails.
+    let json_errors = matches!(&args.command, cli::Command::Qa(a) if a.json);
     match cli::run(args) {
         Ok(code) => code,
         // stdout closed by the reader (`| head`): nothing more to say, and no one to say it to.
@@ -33,7 +36,13 @@ fn main() -> ExitCode {
             ExitCode::from(2)
         }
         Err(e) => {
-            eprintln!("error: {}", message(&e));
+            let text = message(&e);
+            eprintln!("error: {text}");
+            if json_errors {
+                let v = syncal::report::qa::error_json(&text);
+                // Nothing more can be done if stdout is closed too.
+                let _ = cli::print(&format!("{v}\n"));
+            }
             ExitCode::from(2)
         }
     }

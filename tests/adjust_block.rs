@@ -1,5 +1,8 @@
 //! Integrated sensor orientation of simulated blocks against their truth.
 
+#[path = "../tools/mc_common.rs"]
+mod mc_common;
+
 use std::path::{Path, PathBuf};
 use syncal::block::{adjust_file, Outcome};
 use syncal::io::project::{ControlModel, Project, ShiftModel};
@@ -107,7 +110,12 @@ fn noise_free_spatio_temporal_block_recovers_dt_shift_and_boresight() {
     // remaining model error is the attitude change over Δt (≈ 1e-7 rad) that eq. 2 ignores.
     let (m, _d, project) = simulate(
         "pavia",
-        &["noise_free=true", "wander_deg=0", "speed_variation=0"],
+        &[
+            "noise_free=true",
+            "wander_deg=0",
+            "speed_variation=0",
+            "speed_rms_mps=0",
+        ],
     );
     let o = run(&project);
     assert!(o.converged);
@@ -140,11 +148,20 @@ fn noisy_blocks_estimate_dt_within_three_sigma_and_test_c_is_diagnosed() {
         // Redundancy in the thousands: σ̂0 estimates 1 to a few per cent.
         let s0 = o.sigma0.unwrap();
         assert!((0.9..1.1).contains(&s0), "σ̂0 {s0} at r = {}", o.redundancy);
-        assert!(o.diagnostics.is_empty(), "{:?}", o.diagnostics);
+        let warnings: Vec<_> = o
+            .diagnostics
+            .iter()
+            .filter(|d| d.severity >= syncal::block::Severity::Warning)
+            .collect();
+        assert!(warnings.is_empty(), "{warnings:?}");
         sigma_d = sd;
     }
-    // Test C: one shift per strip at near-constant speed → Δt barely determinable.
-    let (_m, _d, project) = simulate("pavia", &["seed=11", "speed_variation=0.002"]);
+    // Test C: one shift per strip at near-constant speed → Δt barely determinable, said
+    // with the cure that fits (one shift per block, speed changes, cross strips).
+    let (_m, _d, project) = simulate(
+        "pavia",
+        &["seed=11", "speed_variation=0.002", "speed_rms_mps=0"],
+    );
     let c = run(&variant(
         &project,
         ControlModel::SpatioTemporalAbsolute,
@@ -157,25 +174,32 @@ fn noisy_blocks_estimate_dt_within_three_sigma_and_test_c_is_diagnosed() {
         c.diagnostics
     );
     assert!(sd_c > 5.0 * sigma_d, "σ_Δt C {sd_c} vs D {sigma_d}");
-    assert_eq!(c.diagnostics.len(), 1, "{:?}", c.diagnostics);
-    assert!(
-        c.diagnostics[0].contains("shift per block"),
-        "{}",
-        c.diagnostics[0]
-    );
+    let d = c
+        .diagnostics
+        .iter()
+        .find(|d| d.code == syncal::block::diagnostics::Code::DtStripShiftCorrelation)
+        .unwrap_or_else(|| panic!("{:?}", c.diagnostics));
+    assert!(d.message.contains("one shift per block"), "{}", d.message);
+    assert!(d.values["max_abs_correlation"] > 0.99, "{d:?}");
     assert_eq!(c.shifts.len(), 11);
 }
 
 #[test]
 fn test_e_speed_changes_at_strip_ends_decorrelate_dt_from_strip_shifts() {
-    let (_m, _d, project) = simulate("pavia", &["seed=21", "speed_variation=0.002"]);
+    let (_m, _d, project) = simulate(
+        "pavia",
+        &["seed=21", "speed_variation=0.002", "speed_rms_mps=0"],
+    );
     let c = run(&variant(
         &project,
         ControlModel::SpatioTemporalAbsolute,
         ShiftModel::Strip,
         "c.toml",
     ));
-    let (_m, _d2, project) = simulate("pavia-nonconst", &["seed=21", "speed_variation=0.002"]);
+    let (_m, _d2, project) = simulate(
+        "pavia-nonconst",
+        &["seed=21", "speed_variation=0.002", "speed_rms_mps=0"],
+    );
     let e = run(&variant(
         &project,
         ControlModel::SpatioTemporalAbsolute,
@@ -191,6 +215,7 @@ fn test_e_speed_changes_at_strip_ends_decorrelate_dt_from_strip_shifts() {
         &[
             "seed=21",
             "speed_variation=0.002",
+            "speed_rms_mps=0",
             "end_speed_change_mps=30",
         ],
     );
@@ -283,24 +308,53 @@ fn bad_project_inputs_give_clear_errors() {
 }
 
 #[test]
-fn monte_carlo_spread_of_dt_matches_its_sigma() {
-    // CI-sized (20 runs) check of the covariance: the empirical spread of Δt over the mean
-    // σ_Δt must lie in 0.6–1.5 (tools/monte_carlo runs ≥ 100 for the 0.85–1.15 claim).
-    let n = 20;
-    let mut err = Vec::new();
-    let mut sig = Vec::new();
-    for seed in 0..n {
-        let (m, _d, project) = simulate("pavia", &[&format!("seed={}", 1000 + seed), "rate_hz=5"]);
-        let o = run(&project);
-        err.push(o.dt_ms().unwrap() - m.config.dt_ms);
-        sig.push(o.sigma_dt_ms().unwrap());
+fn monte_carlo_spread_of_every_calibration_parameter_matches_its_sigma() {
+    // CI-sized (30 runs) check of the covariance of every calibration component (Δt, each
+    // shift component, each boresight angle, the lever arm): the empirical spread of its
+    // error over the rms σ the adjustment reported must lie in 0.6–1.5 (the 200-run
+    // `cargo run --release --example monte_carlo` gives 0.91–1.04, docs/VALIDATION.md),
+    // and the mean error within 4 σ of the mean.
+    let variants = [
+        mc_common::Variant::d(),
+        mc_common::Variant::c(),
+        mc_common::Variant::lever(),
+    ];
+    let results = mc_common::monte_carlo(&variants, 30, 1000, 5.0, &|_| {}).unwrap();
+    print!("{}", mc_common::table(&results));
+    let mut seen = std::collections::BTreeSet::new();
+    for (config, stats) in &results {
+        for st in stats {
+            seen.insert(st.name.clone());
+            assert!(
+                (0.6..1.5).contains(&st.ratio),
+                "{config} {}: spread/σ {:.3}",
+                st.name,
+                st.ratio
+            );
+            assert!(
+                st.bias.abs() < 4.0 * st.bias_sigma,
+                "{config} {}: mean error {} ± {}",
+                st.name,
+                st.bias,
+                st.bias_sigma
+            );
+        }
     }
-    let mean = err.iter().sum::<f64>() / n as f64;
-    let sd = (err.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt();
-    let ms = sig.iter().sum::<f64>() / n as f64;
-    println!("Monte Carlo ({n} runs, test D): mean error {mean:.4} ms, spread {sd:.4} ms, mean σ {ms:.4} ms, ratio {:.2}", sd / ms);
-    assert!((0.6..1.5).contains(&(sd / ms)), "ratio {}", sd / ms);
-    assert!(mean.abs() < 3.0 * ms / (n as f64).sqrt(), "bias {mean}");
+    for want in [
+        "Δt",
+        "shift E",
+        "shift N",
+        "shift U",
+        "strip shifts E",
+        "boresight ω",
+        "boresight φ",
+        "boresight κ",
+        "lever arm x",
+        "lever arm y",
+        "lever arm z",
+    ] {
+        assert!(seen.contains(want), "{want} not estimated: {seen:?}");
+    }
 }
 
 #[test]
@@ -384,7 +438,12 @@ fn eo_observations_alone_calibrate_dt_shift_and_boresight() {
     // An engineer with an external AT result: EO + trajectory, no image measurements.
     for noise_free in [true, false] {
         let sets: Vec<&str> = if noise_free {
-            vec!["noise_free=true", "wander_deg=0", "speed_variation=0"]
+            vec![
+                "noise_free=true",
+                "wander_deg=0",
+                "speed_variation=0",
+                "speed_rms_mps=0",
+            ]
         } else {
             vec!["seed=31"]
         };
@@ -478,7 +537,10 @@ fn spatial_relative_control_gives_larger_height_sigmas_than_absolute() {
 
 #[test]
 fn a_prior_on_dt_bounds_an_otherwise_undeterminable_offset() {
-    let (m, _d, project) = simulate("pavia", &["seed=41", "speed_variation=0.002"]);
+    let (m, _d, project) = simulate(
+        "pavia",
+        &["seed=41", "speed_variation=0.002", "speed_rms_mps=0"],
+    );
     let mut p = Project::load(&project).unwrap();
     p.adjustment.shift = ShiftModel::Strip;
     p.priors.dt_ms = Some(syncal::io::project::Prior {

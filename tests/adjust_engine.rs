@@ -76,7 +76,10 @@ fn linear_regression_matches_its_analytic_solution_and_covariance() {
     let q = nm.clone().try_inverse().unwrap();
     let sol = &q * &rhs;
     let v = prob.values(ab);
-    assert!((v[0] - sol[0]).abs() < 1e-12 && (v[1] - sol[1]).abs() < 1e-12);
+    assert!(
+        (v[0] - sol[0]).abs() < 1e-12 && (v[1] - sol[1]).abs() < 1e-12,
+        "{v:?} vs {sol:?}: {summary:?}"
+    );
     let vtpv: f64 = rows
         .iter()
         .map(|&(x, y, s)| ((sol[0] + sol[1] * x - y) / s).powi(2))
@@ -723,5 +726,52 @@ fn full_covariance_noise_gives_the_generalised_least_squares_solution() {
         for j in 0..2 {
             assert!((qe[i * 2 + j] - q[(i, j)]).abs() < 1e-12 * q[(i, i)]);
         }
+    }
+}
+
+#[test]
+fn the_cofactor_of_a_linear_combination_matches_the_dense_reference() {
+    // gᵀQg for a combination over landmarks (eliminated), a station and the bias (reduced),
+    // against the dense inverse of the same problem.
+    let net0 = network(true, None);
+    let (_, _, q) = dense_reference(&net0.prob);
+    for solver in [LinearSolver::Schur, LinearSolver::Plain] {
+        let mut net = network(true, None);
+        let opts = SolverOptions {
+            linear_solver: solver,
+            ..Default::default()
+        };
+        solve(&mut net.prob, &opts, &mut quiet()).unwrap();
+        let adj = Adjusted::new(&net.prob, &opts).unwrap();
+        // Problem order: stations (3 each), landmarks (2 each), bias (1).
+        let terms = vec![
+            (net.landmarks[0], vec![0.5, -1.0]),
+            (net.landmarks[7], vec![0.25, 0.75]),
+            (net.stations[2], vec![1.0, 0.0, -2.0]),
+            (net.bias, vec![3.0]),
+        ];
+        let mut g = vec![0.0; q.nrows()];
+        let offset = |id: ParamId| -> usize {
+            let s = net.stations.len() * 3;
+            if let Some(k) = net.stations.iter().position(|x| *x == id) {
+                3 * k
+            } else if let Some(k) = net.landmarks.iter().position(|x| *x == id) {
+                s + 2 * k
+            } else {
+                s + 2 * net.landmarks.len()
+            }
+        };
+        for (id, c) in &terms {
+            for (k, v) in c.iter().enumerate() {
+                g[offset(*id) + k] = *v;
+            }
+        }
+        let g = DVector::from_vec(g);
+        let want = (g.transpose() * &q * &g)[(0, 0)];
+        let got = adj.linear_cofactor(&net.prob, &terms).unwrap();
+        assert!(
+            (got - want).abs() <= 1e-9 * want.abs(),
+            "{solver:?}: {got} vs {want}"
+        );
     }
 }

@@ -122,11 +122,24 @@ fn the_html_report_is_well_formed_with_every_section_and_one_svg_per_plot() {
     // The check-point table lists every check point of points.csv and the RMS of report.json.
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
-    let rms = report["check_points"]["rms_mm"][2].as_f64().unwrap();
-    assert!(
-        html.contains(&format!("<td>{rms:.1}</td>")),
-        "RMS ΔU {rms:.1} not in the table"
+    // The check-point table gives the RMS beside the predicted RMS, every difference
+    // beside its predicted σ.
+    let cp = &report["check_points"];
+    let (rms, pred) = (
+        cp["rms_mm"][2].as_f64().unwrap(),
+        cp["predicted_rms_mm"][2].as_f64().unwrap(),
     );
+    assert!(
+        html.contains(&format!("<td>{rms:.1} ({pred:.1})</td>")),
+        "RMS ΔU {rms:.1} ({pred:.1}) not in the table"
+    );
+    for p in cp["points"].as_array().unwrap() {
+        let (d, sg) = (
+            p["diff_mm"][0].as_f64().unwrap(),
+            p["predicted_sigma_mm"][0].as_f64().unwrap(),
+        );
+        assert!(html.contains(&format!("<td>{d:.1} ± {sg:.1}</td>")), "{p}");
+    }
     // No network: nothing is fetched.
     assert!(
         !html.contains("http://") || !html.replace("http://www.w3.org", "").contains("http://")
@@ -143,11 +156,19 @@ fn the_html_report_is_well_formed_with_every_section_and_one_svg_per_plot() {
     );
 }
 
-/// Field names of docs/REPORT_SCHEMA.md's table (first column, back-quoted, top level).
-fn documented_fields() -> Vec<String> {
+/// The back-quoted names in the first column of the table of a section of
+/// docs/REPORT_SCHEMA.md (the section from the heading starting with `heading`, or the
+/// first section for "").
+fn documented(heading: &str) -> Vec<String> {
     let doc = std::fs::read_to_string(root().join("docs/REPORT_SCHEMA.md")).unwrap();
+    let section: Vec<&str> = doc
+        .lines()
+        .skip_while(|l| !heading.is_empty() && !l.starts_with(heading))
+        .skip(1)
+        .take_while(|l| !l.starts_with("## "))
+        .collect();
     let mut v = Vec::new();
-    for line in doc.lines().filter(|l| l.starts_with("| `")) {
+    for line in section.into_iter().filter(|l| l.starts_with("| `")) {
         let first = line.split('|').nth(1).unwrap();
         for part in first.split('`').skip(1).step_by(2) {
             v.push(part.trim_end_matches("[]").to_string());
@@ -163,7 +184,7 @@ fn report_json_has_exactly_the_documented_fields_and_outcome_json_round_trips() 
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
     assert_eq!(report["schema_version"], syncal::report::SCHEMA_VERSION);
-    let doc = documented_fields();
+    let doc = documented("");
     let keys: Vec<&String> = report.as_object().unwrap().keys().collect();
     for k in &keys {
         assert!(
@@ -241,9 +262,17 @@ fn qa_passes_good_blocks_and_fails_a_large_time_offset_or_a_cycle_slip() {
         let o = syncal(&["qa", input, "--thresholds", s(&qa)]);
         let text = String::from_utf8_lossy(&o.stdout);
         assert_eq!(o.status.code(), Some(0), "{text}");
-        // 9 checks + one σ̂0 per observation group (5 groups).
+        // 9 checks + one σ̂0 per observation group (5 groups); the velocity group's σ̂0
+        // is not testable (Σr ≈ 0): n/a, not a pass.
         assert_eq!(text.lines().count(), 14, "{text}");
-        assert!(text.lines().all(|l| l.starts_with("PASS ")), "{text}");
+        let na: Vec<&str> = text.lines().filter(|l| l.starts_with("N/A ")).collect();
+        assert_eq!(na.len(), 1, "{text}");
+        assert!(na[0].contains("sigma0_ins_gps_velocity"), "{text}");
+        assert!(
+            text.lines()
+                .all(|l| l.starts_with("PASS ") || l.starts_with("N/A ")),
+            "{text}"
+        );
     }
     // Δt of 80 ms against a 50 ms limit: exit 1 naming the check.
     let small = [
@@ -295,7 +324,7 @@ fn qa_passes_good_blocks_and_fails_a_large_time_offset_or_a_cycle_slip() {
     let fail: Vec<&str> = text.lines().filter(|l| l.starts_with("FAIL")).collect();
     assert!(
         fail.iter()
-            .any(|l| l.starts_with("FAIL sigma0[INS/GPS position]")),
+            .any(|l| l.starts_with("FAIL sigma0_ins_gps_position ")),
         "{text}"
     );
     // With data snooping on, the slipped control is rejected: more rejections than the
@@ -397,4 +426,433 @@ fn a_log_without_attitude_or_rates_reports_and_renders_again() {
     let o = syncal(&["report", s(&out), "--quiet"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(out.join("report.html").is_file());
+}
+
+/// A thresholds file with `body` under [thresholds].
+fn thresholds(dir: &Path, name: &str, body: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, format!("[thresholds]\n{body}")).unwrap();
+    p
+}
+
+#[test]
+fn qa_json_is_a_versioned_contract_with_n_a_apart_from_fail() {
+    let d = tempfile::tempdir().unwrap();
+    let out = adjust_example(d.path());
+    let t = thresholds(
+        d.path(),
+        "t.toml",
+        "max_abs_dt_ms = 50.0\nmax_group_sigma0 = 1.5\nmax_cp_rms_u_mm = 250.0\n",
+    );
+    let o = syncal(&["qa", s(&out), "--thresholds", s(&t), "--json"]);
+    assert_eq!(o.status.code(), Some(0));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    // Every top-level field documented, and no other.
+    let doc = documented("## `syncal qa --json`");
+    for k in v.as_object().unwrap().keys() {
+        assert!(doc.contains(k), "qa field '{k}' is not documented");
+    }
+    for f in doc.iter().filter(|f| *f != "error") {
+        assert!(v.get(f).is_some(), "documented qa field '{f}' missing");
+    }
+    assert_eq!(v["schema_version"], syncal::report::qa::QA_SCHEMA_VERSION);
+    assert_eq!(v["tool_version"], env!("CARGO_PKG_VERSION"));
+    assert_eq!(v["status"], "pass");
+    assert_eq!(v["input_kind"], "output_folder");
+    assert_eq!(v["inputs"][0]["role"], "report");
+    assert!(v["inputs"][0]["path"]
+        .as_str()
+        .unwrap()
+        .ends_with("report.json"));
+    assert_eq!(v["thresholds_file"], s(&t));
+    assert_eq!(v["report_schema_version"], syncal::report::SCHEMA_VERSION);
+    let checks = v["checks"].as_array().unwrap();
+    for c in checks {
+        let id = c["id"].as_str().unwrap();
+        assert!(
+            !id.is_empty()
+                && id
+                    .chars()
+                    .all(|ch| ch.is_ascii_lowercase() || ch.is_ascii_digit() || ch == '_'),
+            "{id}"
+        );
+    }
+    // Convergence was not asked for: not checked.
+    assert!(checks.iter().all(|c| c["id"] != "converged"));
+    let velocity = checks
+        .iter()
+        .find(|c| c["id"] == "sigma0_ins_gps_velocity")
+        .unwrap();
+    assert_eq!(velocity["status"], "na");
+    assert!(velocity["value"].is_null());
+    assert!(velocity["note"].as_str().unwrap().contains("not testable"));
+    assert_eq!(v["counts"]["na"], 1);
+    assert_eq!(v["counts"]["fail"], 0);
+    assert_eq!(
+        v["counts"]["pass"].as_u64().unwrap() as usize,
+        checks.len() - 1
+    );
+
+    // A pipeline that wants every check answered: n/a fails the run.
+    let strict = thresholds(
+        d.path(),
+        "strict.toml",
+        "max_group_sigma0 = 1.5\nna_is_failure = true\nrequire_converged = true\n",
+    );
+    let o = syncal(&["qa", s(&out), "--thresholds", s(&strict), "--json"]);
+    assert_eq!(o.status.code(), Some(1));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["status"], "fail");
+    assert_eq!(v["counts"]["fail"], 0);
+    assert!(v["checks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|c| c["id"] == "converged" && c["status"] == "pass"));
+
+    // From a project: adjusted now, its input files listed by key.
+    let project = root().join("fixtures/example-project/project.toml");
+    let o = syncal(&["qa", s(&project), "--thresholds", s(&t), "--json"]);
+    assert_eq!(o.status.code(), Some(0));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["input_kind"], "project");
+    let roles: Vec<&str> = v["inputs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|i| i["role"].as_str().unwrap())
+        .collect();
+    assert!(
+        roles.contains(&"project") && roles.contains(&"[files] exposures"),
+        "{roles:?}"
+    );
+}
+
+#[test]
+fn qa_json_answers_a_failed_run_with_one_error_object() {
+    let d = tempfile::tempdir().unwrap();
+    let qa = root().join("fixtures/qa.toml");
+    let missing = d.path().join("missing.toml");
+    let o = syncal(&["qa", s(&missing), "--thresholds", s(&qa), "--json"]);
+    assert_eq!(o.status.code(), Some(2));
+    let text = String::from_utf8_lossy(&o.stdout);
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(v["status"], "error");
+    assert_eq!(v["pass"], false);
+    assert!(
+        v["error"].as_str().unwrap().contains("missing.toml"),
+        "{text}"
+    );
+    assert_eq!(
+        text.trim().lines().count(),
+        1,
+        "one object on one line: {text}"
+    );
+    // A bad thresholds file too.
+    let bad = thresholds(d.path(), "bad.toml", "max_dt = 3\n");
+    let out = adjust_example(d.path());
+    let o = syncal(&["qa", s(&out), "--thresholds", s(&bad), "--json"]);
+    assert_eq!(o.status.code(), Some(2));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["error"].as_str().unwrap().contains("max_dt"));
+}
+
+/// The example project's small block (2 strips of 6 images) simulated again with `extra`
+/// and its project edited by `edit`.
+fn small_block(dir: &Path, name: &str, extra: &[&str], edit: &[(&str, &str)]) -> PathBuf {
+    let mut args = vec![
+        "--seed",
+        "7",
+        "--set",
+        "strips=2",
+        "--set",
+        "images_per_strip=6",
+        "--set",
+        "cross_images=[]",
+        "--set",
+        "gcps=6",
+        "--set",
+        "check_points=4",
+    ];
+    args.extend_from_slice(extra);
+    let p = simulate(dir, name, "pavia", &args);
+    let mut text = std::fs::read_to_string(&p).unwrap();
+    for (from, to) in edit {
+        assert!(text.contains(from), "{from}");
+        text = text.replacen(from, to, 1);
+    }
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// Adjusts `project` into `out` with the HTML page; stdout, report.json, report.txt, page.
+fn adjust_all(project: &Path) -> (String, serde_json::Value, String, String) {
+    let out = project.parent().unwrap().join("out");
+    let o = syncal(&["adjust", s(project), "-o", s(&out), "--html"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let read = |f: &str| std::fs::read_to_string(out.join(f)).unwrap();
+    (
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        serde_json::from_str(&read("report.json")).unwrap(),
+        read("report.txt"),
+        read("report.html"),
+    )
+}
+
+fn codes(report: &serde_json::Value) -> Vec<String> {
+    report["diagnostics"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|d| d["code"].as_str().unwrap().to_string())
+        .collect()
+}
+
+#[test]
+fn diagnostics_reach_every_output_with_the_cure_that_fits_the_pair() {
+    let d = tempfile::tempdir().unwrap();
+    // A free lever arm with a free block shift: the vertical components are not separable.
+    let lever = small_block(
+        d.path(),
+        "lever",
+        &[],
+        &[("estimate_lever_arm = false", "estimate_lever_arm = true")],
+    );
+    let (stdout, report, txt, html) = adjust_all(&lever);
+    let found = codes(&report);
+    assert!(
+        found.contains(&"lever_arm_vertical_shift_correlation".into()),
+        "{found:?}"
+    );
+    for d in report["diagnostics"].as_array().unwrap() {
+        let line = format!(
+            "{} {}: {}",
+            d["severity"].as_str().unwrap(),
+            d["code"].as_str().unwrap(),
+            d["message"].as_str().unwrap()
+        );
+        assert!(txt.contains(&line), "report.txt lacks {line}");
+        assert!(stdout.contains(&line), "stdout lacks {line}");
+        assert!(html.contains(&format!("<code>{}</code>", d["code"].as_str().unwrap())));
+    }
+    let vertical = report["diagnostics"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|d| d["code"] == "lever_arm_vertical_shift_correlation")
+        .unwrap();
+    let m = vertical["message"].as_str().unwrap();
+    // The cure that fits: measure the lever arm; not "fly cross strips".
+    assert!(
+        m.contains("measure the lever arm") && !m.contains("cross strips"),
+        "{m}"
+    );
+    assert!(vertical["values"]["max_abs_correlation"].as_f64().unwrap() > 0.99);
+    assert!(vertical["subjects"][0]
+        .as_str()
+        .unwrap()
+        .contains("lever arm z"));
+
+    // One shift per strip on two short strips: Δt and the strip shifts (test C).
+    let strip = small_block(
+        d.path(),
+        "strip",
+        &[],
+        &[("shift = \"block\"", "shift = \"strip\"")],
+    );
+    let (_, report, _, _) = adjust_all(&strip);
+    assert!(
+        codes(&report).contains(&"dt_strip_shift_correlation".into()),
+        "{:?}",
+        codes(&report)
+    );
+
+    // One strip: every exposure flown the same way, Δt and the along-track block shift.
+    let one = simulate(
+        d.path(),
+        "one",
+        "pavia",
+        &[
+            "--seed",
+            "7",
+            "--set",
+            "strips=1",
+            "--set",
+            "images_per_strip=12",
+            "--set",
+            "cross_images=[]",
+            "--set",
+            "gcps=6",
+            "--set",
+            "check_points=4",
+        ],
+    );
+    let (_, report, _, _) = adjust_all(&one);
+    assert!(
+        codes(&report).contains(&"dt_along_track_shift_correlation".into()),
+        "{:?}",
+        codes(&report)
+    );
+
+    // The clean example block: no warning at all, only the untestable velocity group.
+    let out = adjust_example(d.path());
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let warnings: Vec<&serde_json::Value> = r["diagnostics"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|d| d["severity"] != "info")
+        .collect();
+    assert!(warnings.is_empty(), "{warnings:?}");
+    assert!(codes(&r).contains(&"sigma0_not_testable".into()));
+    let g = r["groups"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|g| g["name"] == "INS/GPS velocity")
+        .unwrap();
+    assert_eq!(g["testable"], false);
+    assert!(g["sigma0"].is_null());
+}
+
+#[test]
+fn check_points_carry_predicted_sigmas_and_a_datum_bias_is_found() {
+    let d = tempfile::tempdir().unwrap();
+    let project = small_block(d.path(), "clean", &[], &[]);
+    let (_, clean, txt, html) = adjust_all(&project);
+    let cp = &clean["check_points"];
+    assert_eq!(cp["count"], 4);
+    let points = cp["points"].as_array().unwrap();
+    assert_eq!(points.len(), 4);
+    for p in points {
+        for k in 0..3 {
+            let sigma = p["predicted_sigma_mm"][k].as_f64().unwrap();
+            // Above the survey σ alone (simulated 20/20/30 mm or so), below a metre.
+            assert!(sigma > 1.0 && sigma < 1000.0, "{p}");
+        }
+    }
+    for k in 0..3 {
+        let pred = cp["predicted_rms_mm"][k].as_f64().unwrap();
+        let mean_sigma = cp["mean_sigma_mm"][k].as_f64().unwrap();
+        // σ of the mean of 4 correlated points: between σ/√4 (independent) and σ (fully correlated).
+        assert!(mean_sigma > 0.45 * pred && mean_sigma < 1.05 * pred, "{cp}");
+    }
+    assert!(txt.contains("predicted"), "{txt}");
+    assert!(html.contains("σ_pred"));
+    assert!(!codes(&clean).contains(&"check_point_bias".into()));
+
+    // The known heights of the check points in another datum: +0.5 m. A common bias,
+    // not a scatter: the bias test finds it, the scatter test does not.
+    let pts = project.parent().unwrap().join("points.csv");
+    let original = std::fs::read_to_string(&pts).unwrap();
+    std::fs::write(&pts, lower_check_heights(&original, &[0.5; 4])).unwrap();
+    let (_, biased, _, _) = adjust_all(&project);
+    let bias: Vec<&serde_json::Value> = biased["diagnostics"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|d| d["code"] == "check_point_bias")
+        .collect();
+    assert_eq!(bias.len(), 1, "{}", biased["diagnostics"]);
+    assert_eq!(bias[0]["values"]["axis"], 2.0);
+    assert!((bias[0]["values"]["mean_mm"].as_f64().unwrap() - 500.0).abs() < 150.0);
+    assert!(!codes(&biased).contains(&"check_point_rms_above_prediction".into()));
+    // One check point's height wrong by 0.5 m: a scatter the adjustment does not predict.
+    std::fs::write(&pts, lower_check_heights(&original, &[0.5, 0.0, 0.0, 0.0])).unwrap();
+    let (_, outlier, _, _) = adjust_all(&project);
+    let scatter: Vec<&serde_json::Value> = outlier["diagnostics"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|d| d["code"] == "check_point_rms_above_prediction")
+        .collect();
+    assert_eq!(scatter.len(), 1, "{}", outlier["diagnostics"]);
+    assert_eq!(scatter[0]["values"]["axis"], 2.0);
+}
+
+/// points.csv with the i-th check point's known height lowered by `by_m[i]`.
+fn lower_check_heights(text: &str, by_m: &[f64]) -> String {
+    let mut lines = text.lines();
+    let head = lines.next().unwrap().to_string();
+    let cols: Vec<&str> = head.split(',').collect();
+    let (kind, u) = (
+        cols.iter().position(|c| *c == "kind").unwrap(),
+        cols.iter().position(|c| *c == "u_m").unwrap(),
+    );
+    let mut out = head.clone() + "\n";
+    let mut i = 0;
+    for l in lines {
+        let mut f: Vec<String> = l.split(',').map(String::from).collect();
+        if f[kind] == "check" {
+            f[u] = format!("{}", f[u].parse::<f64>().unwrap() - by_m[i]);
+            i += 1;
+        }
+        out += &(f.join(",") + "\n");
+    }
+    assert_eq!(i, by_m.len());
+    out
+}
+
+#[test]
+fn report_txt_speaks_the_project_files_language() {
+    let d = tempfile::tempdir().unwrap();
+    let out = adjust_example(d.path());
+    let txt = std::fs::read_to_string(out.join("report.txt")).unwrap();
+    assert!(
+        txt.contains("model: spatio-temporal-absolute control, shift block"),
+        "{txt}"
+    );
+    assert!(!txt.contains("SpatioTemporal"));
+    // residuals.csv names components and units.
+    let res = std::fs::read_to_string(out.join("residuals.csv")).unwrap();
+    let mut lines = res.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "group,observation,component,residual,unit,redundancy_number,standardized_residual,rejected"
+    );
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let pair = |g: &str| -> std::collections::BTreeSet<(String, String)> {
+        rows.iter()
+            .filter(|r| r[0] == g)
+            .map(|r| (r[2].to_string(), r[4].to_string()))
+            .collect()
+    };
+    let set = |v: &[(&str, &str)]| {
+        v.iter()
+            .map(|(a, b)| (a.to_string(), b.to_string()))
+            .collect()
+    };
+    assert_eq!(pair("image coordinates"), set(&[("x", "mm"), ("y", "mm")]));
+    assert_eq!(
+        pair("INS/GPS position"),
+        set(&[("E", "m"), ("N", "m"), ("U", "m")])
+    );
+    assert_eq!(
+        pair("INS/GPS attitude"),
+        set(&[("heading", "rad"), ("pitch", "rad"), ("roll", "rad")])
+    );
+    assert_eq!(
+        pair("INS/GPS velocity"),
+        set(&[("E", "m/s"), ("N", "m/s"), ("U", "m/s")])
+    );
+    // A block without check points says so, not as zeros.
+    let none = small_block(d.path(), "nocp", &["--set", "check_points=0"], &[]);
+    let (_, report, txt, _) = adjust_all(&none);
+    assert_eq!(report["check_points"]["count"], 0);
+    assert!(report["check_points"]["mean_sigma_mm"].is_null());
+    assert!(txt.contains("check points: none"), "{txt}");
+}
+
+#[test]
+fn every_diagnostic_code_is_documented_and_every_documented_code_exists() {
+    let documented = documented("## Diagnostic codes");
+    let codes: Vec<String> = syncal::block::diagnostics::Code::ALL
+        .iter()
+        .map(|c| c.as_str().to_string())
+        .collect();
+    assert_eq!(
+        documented.iter().collect::<std::collections::BTreeSet<_>>(),
+        codes.iter().collect::<std::collections::BTreeSet<_>>()
+    );
 }

@@ -249,6 +249,8 @@ fn test_e_speeds_differ_at_strip_ends_and_the_slip_moves_half_a_strip() {
             "rate_hz=5".into(),
             "cross_images=[]".into(),
             "strips=3".into(),
+            // Constant speed between the plateaus, so that the difference is theirs alone.
+            "speed_rms_mps=0".into(),
         ],
     )
     .unwrap();
@@ -486,4 +488,35 @@ fn simulate_writes_the_log_formats_asked_for() {
     .concat());
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("unknown log format 'kml'"));
+}
+
+#[test]
+fn the_default_flight_varies_its_speed_as_aircraft_do_and_zero_flies_constant() {
+    let along_track_rms = |extra: &[&str]| {
+        let mut set = vec!["rate_hz=5".to_string(), "cross_images=[]".to_string()];
+        set.extend(extra.iter().map(|s| s.to_string()));
+        let cfg = apply_overrides(&SimConfig::pavia(), None, &set).unwrap();
+        let m = Mission::simulate(&cfg).unwrap();
+        let mut speeds = Vec::new();
+        for st in &m.flight.strips {
+            let (a, b) = (st.exposure_s[0], st.exposure_s[st.exposure_s.len() - 1]);
+            for k in 0..=200 {
+                let s = a + (b - a) * k as f64 / 200.0;
+                speeds.push(m.flight.state(m.flight.time_at(s)).velocity_map_mps.norm());
+            }
+        }
+        let mean = speeds.iter().sum::<f64>() / speeds.len() as f64;
+        let rms =
+            (speeds.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / speeds.len() as f64).sqrt();
+        (mean, rms)
+    };
+    let (mean, rms) = along_track_rms(&[]);
+    println!("default: mean {mean:.2} m/s, rms {rms:.3} m/s");
+    // 1.5 m/s rms by default; strips of 7 km see only part of the longest waves.
+    assert!((0.9..2.1).contains(&rms), "{rms}");
+    assert!((mean - SimConfig::pavia().speed_mps).abs() < 1.5, "{mean}");
+    let (_, rms0) = along_track_rms(&["speed_rms_mps=0"]);
+    assert!(rms0 < 0.05, "{rms0}");
+    let (_, rms3) = along_track_rms(&["speed_rms_mps=3"]);
+    assert!((rms3 / rms - 2.0).abs() < 0.05, "{rms3} vs {rms}");
 }

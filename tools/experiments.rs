@@ -1,6 +1,6 @@
 //! The paper's experiments on simulated Pavia blocks, written as `docs/VALIDATION.md`.
 //!
-//! Run: `cargo run --release --example experiments [-- RUNS]` (Monte Carlo runs, default 100).
+//! Run: `cargo run --release --example experiments [-- RUNS]` (Monte Carlo runs, default 200).
 //! Simulations use 10 Hz logs (the adjustment only needs the exposure epochs; 200 Hz is
 //! the simulator's default and changes nothing here but file sizes).
 
@@ -32,6 +32,23 @@ fn adjust(project: &Path, name: &str, edit: impl Fn(&mut Project)) -> R<Outcome>
     Ok(adjust_file(&path, &mut |_| {})?)
 }
 
+/// The rms deviation of the exposures' speed from their strip's mean speed, and the sum of
+/// the squared deviations.
+fn within_strip_speed(m: &Mission) -> (f64, f64) {
+    let mut by: std::collections::BTreeMap<usize, Vec<f64>> = Default::default();
+    for im in &m.images {
+        let v = im.control_velocity_map_mps;
+        by.entry(im.strip_id).or_default().push(v[0].hypot(v[1]));
+    }
+    let (mut sum, mut n) = (0.0, 0usize);
+    for speeds in by.values() {
+        let mean = speeds.iter().sum::<f64>() / speeds.len() as f64;
+        sum += speeds.iter().map(|v| (v - mean).powi(2)).sum::<f64>();
+        n += speeds.len();
+    }
+    ((sum / n.max(1) as f64).sqrt(), sum)
+}
+
 fn f3(v: [f64; 3], d: usize) -> String {
     format!("({:.d$}, {:.d$}, {:.d$})", v[0], v[1], v[2], d = d)
 }
@@ -41,7 +58,7 @@ fn main() -> R<()> {
         .nth(1)
         .map(|s| s.parse())
         .transpose()?
-        .unwrap_or(100);
+        .unwrap_or(200);
     let tmp = tempfile::tempdir()?;
     let mut doc = String::new();
     writeln!(
@@ -61,7 +78,16 @@ fn main() -> R<()> {
 
     // 1. Tables 3–5.
     let d1 = tmp.path().join("pavia");
-    let (_m, p1) = simulate("pavia", &["seed=1".into()], &d1)?;
+    let (m1, p1) = simulate("pavia", &["seed=1".into()], &d1)?;
+    let cfg1 = m1.config.clone();
+    let d0 = tmp.path().join("constant");
+    let (_m, p0) = simulate("pavia", &["seed=1".into(), "speed_rms_mps=0".into()], &d0)?;
+    let sig_c0 = adjust(&p0, "c0.toml", |pr| {
+        pr.adjustment.control = ControlModel::SpatioTemporalAbsolute;
+        pr.adjustment.shift = ShiftModel::Strip;
+    })?
+    .sigma_dt_ms()
+    .unwrap_or(f64::NAN);
     let d2 = tmp.path().join("nonconst");
     let (_m, p2) = simulate("pavia-nonconst", &["seed=1".into()], &d2)?;
     let paper5 = [
@@ -126,6 +152,7 @@ fn main() -> R<()> {
     ];
     let mut sig_c = 0.0;
     let mut sig_d = 0.0;
+    let mut eo_sigma_d = 0.0;
     for ((proj, c, s), p) in configs.iter().zip(&paper5) {
         let o = adjust(proj, &format!("t{}.toml", p.0), |pr| {
             pr.adjustment.control = *c;
@@ -136,6 +163,8 @@ fn main() -> R<()> {
         }
         if p.0 == "D" {
             sig_d = o.sigma_dt_ms().unwrap_or(0.0);
+            // Along-track σ of the projection centres (strips run east–west).
+            eo_sigma_d = o.mean_eo_sigma_mm[0];
         }
         writeln!(
             doc,
@@ -154,15 +183,29 @@ fn main() -> R<()> {
             p.6
         )?;
     }
+    // What separates Δt from a shift per strip: the speed's variation along each strip.
+    let (dev_rms, sum_sq) = within_strip_speed(&m1);
+    let along_mm = (cfg1.sigma_position_m[0].powi(2) * 1e6 + eo_sigma_d.powi(2)).sqrt();
     writeln!(
         doc,
-        "\nD determines Δt to {sig_d:.2} ms (paper 0.1 ms). C (one shift per strip at nearly constant speed) leaves Δt\n\
-         {:.0}× less precise ({sig_c:.1} ms; paper 2.2 ms): our simulated speed varies by only ±1 % along a strip, less than\n\
-         a real aircraft's, so v·Δt is closer to a constant per strip. A and B ignore Δt: 10 ms is 0.7 m along track, which\n\
-         a shift per strip absorbs (each strip keeps its direction) but one shift per block cannot on strips flown in\n\
-         alternate directions, so B's σ̂0 and σ's grow — the paper's B suggests its time perturbation was smaller. Our CP RMS\n\
-         includes 1–1.5 cm of check-point survey noise.\n",
-        sig_c / sig_d.max(1e-12)
+        "\nD determines Δt to {sig_d:.2} ms (paper 0.1 ms): one shift cannot follow strips flown in alternate directions.\n\
+         C (one shift per strip) gives {sig_c:.2} ms (paper 2.2 ms). A shift per strip takes up the strip's mean v·Δt, so\n\
+         only the variation of the speed along each strip separates Δt from the shifts. The simulator flies as aircraft\n\
+         do, with {} m/s rms of along-track speed variation over {:.1}–{:.0} km wavelengths (`speed_rms_mps`,\n\
+         `speed_wavelengths_m`): at this block's exposures the speed deviates from its strip's mean by {dev_rms:.2} m/s rms,\n\
+         Σ (v_i − v̄_strip)² = {sum_sq:.0} (m/s)². With the along-track difference of INS/GPS and photogrammetric\n\
+         position known to √(σ_GPS² + σ_EO²) ≈ {along_mm:.0} mm, σΔt ≈ {along_mm:.0} mm / √{sum_sq:.0} (m/s) = {:.1} ms — the\n\
+         figure above. The paper's 2.2 ms means its flight had more speed variation along its strips (Σ ≈ {:.0} (m/s)² at\n\
+         our σ's), or more precise control; with a constant speed (`speed_rms_mps = 0`) C's σΔt is {sig_c0:.1} ms. Over seeds\n\
+         the figure varies with the realised variation (Monte Carlo below: rms σΔt of C). A and B ignore Δt: 10 ms is\n\
+         0.7 m along track, which a shift per strip absorbs (each strip keeps its direction) but one shift per block\n\
+         cannot on strips flown in alternate directions, so B's σ̂0 and σ's grow — the paper's B suggests its time\n\
+         perturbation was smaller. Our CP RMS includes 1–1.5 cm of check-point survey noise.\n",
+        cfg1.speed_rms_mps,
+        cfg1.speed_wavelengths_m[0] / 1e3,
+        cfg1.speed_wavelengths_m[1] / 1e3,
+        along_mm / sum_sq.sqrt(),
+        (along_mm / 2.2).powi(2),
     )?;
 
     // Speed-change sweep for test E.
@@ -370,30 +413,30 @@ fn main() -> R<()> {
         )?;
     }
     // Monte Carlo.
-    writeln!(doc, "\n### Monte Carlo of Δt ({runs} runs each)\n")?;
     writeln!(
         doc,
-        "| test | mean error (ms) | empirical spread (ms) | mean σΔt (ms) | spread / σ |"
+        "\n### Monte Carlo of every calibration parameter ({runs} runs each, seeds 5000…)\n"
     )?;
-    writeln!(doc, "|---|---|---|---|---|")?;
-    for (test, preset, shift) in [
-        ("D", "pavia", ShiftModel::Block),
-        ("E", "pavia-nonconst", ShiftModel::Strip),
-    ] {
-        let st = mc_common::monte_carlo(preset, shift, runs)?;
-        writeln!(
-            doc,
-            "| {test} | {:+.4} ± {:.4} | {:.4} | {:.4} | {:.3} |",
-            st.mean_ms,
-            st.mean_sigma_ms,
-            st.spread_ms,
-            st.mean_reported_sigma_ms,
-            st.spread_ms / st.mean_reported_sigma_ms
-        )?;
-    }
     writeln!(
         doc,
-        "\nA spread/σ near 1 says the reported σΔt is the real precision of the estimate."
+        "`cargo run --release --example monte_carlo -- {runs}` prints the same table. Per component: the mean error with\n\
+         its σ, the empirical spread (sd) of the error, the rms of the σ's the adjustment reported, and their ratio;\n\
+         strip shifts are pooled over the 11 strips as sd(error/σ). L estimates the lever arm with no shift (a vertical\n\
+         lever arm and a vertical shift are not separable, `lever_arm_vertical_shift_correlation`) on blocks simulated\n\
+         without a shift.\n"
+    )?;
+    let variants = [
+        mc_common::Variant::d(),
+        mc_common::Variant::c(),
+        mc_common::Variant::lever(),
+    ];
+    let results = mc_common::monte_carlo(&variants, runs, 5000, 10.0, &|_| {})?;
+    doc += &mc_common::table(&results);
+    writeln!(
+        doc,
+        "\nA spread/σ near 1 says the reported σ is the real precision of the estimate; with {runs} runs a ratio is\n\
+         itself uncertain by ≈ {:.0} % (1/√(2(N − 1))).",
+        100.0 / (2.0 * (runs as f64 - 1.0)).sqrt()
     )?;
     std::fs::create_dir_all("docs")?;
     std::fs::write("docs/VALIDATION.md", &doc)?;

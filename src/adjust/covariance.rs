@@ -11,6 +11,10 @@
 //!   (the blocks of the inverse of [[U, W], [Wᵀ, V]]).
 //! - Σ_xx = σ̂0² Q_xx; σ of a component = σ̂0 √q_ii. Correlations ρ_ij = q_ij / √(q_ii q_jj).
 //!
+//! - A linear combination gᵀx of any components (e.g. the mean of the check points): with
+//!   g = (g_c, g_p), gᵀQg = Σ_p g_pᵀ V_p⁻¹ g_p + uᵀ S⁻¹ u, u = g_c − Σ_p Y_p g_p — one solve
+//!   with the factor, whatever the number of blocks involved.
+//!
 //! Cofactors are in the tangent space of each block (its own components for plain blocks).
 
 use super::dense::{matmul, matmul_at};
@@ -307,6 +311,55 @@ impl Adjusted {
                 .map(|i| self.sigma0 * q[i * n + i].max(0.0).sqrt())
                 .collect(),
         )
+    }
+
+    /// The cofactor gᵀQg of a linear combination of block components: `terms` are
+    /// (block, coefficients over its tangent components). None if a block is fixed or the
+    /// system is not factorised.
+    pub fn linear_cofactor(&self, problem: &Problem, terms: &[(ParamId, Vec<f64>)]) -> Option<f64> {
+        let n = self.layout.n;
+        let mut u = vec![0.0; n];
+        let mut q = 0.0;
+        for (id, g) in terms {
+            match self.layout.roles.get(id.0).copied()? {
+                Role::Reduced(c) => {
+                    let info = self.layout.reduced[c];
+                    for (k, v) in g.iter().enumerate().take(info.size) {
+                        u[info.offset + k] += v;
+                    }
+                }
+                Role::Eliminated(p) => {
+                    let t = self.layout.eliminated[p].size;
+                    if g.len() != t {
+                        return None;
+                    }
+                    let vinv = &self.assembled.vinv[self.offs.vinv[p]..self.offs.vinv[p] + t * t];
+                    for a in 0..t {
+                        for b in 0..t {
+                            q += g[a] * vinv[a * t + b] * g[b];
+                        }
+                    }
+                    // u −= Y_c g_p for every camera c of p.
+                    for (i, &c) in self.layout.elim_cams(p).iter().enumerate() {
+                        let sc = self.layout.reduced[c].size;
+                        let wo = self.offs.w[self.layout.elim_cam_ptr[p] + i];
+                        let y = matmul(&self.assembled.w[wo..wo + sc * t], vinv, sc, t, t);
+                        let off = self.layout.reduced[c].offset;
+                        for r in 0..sc {
+                            u[off + r] -= (0..t).map(|k| y[r * t + k] * g[k]).sum::<f64>();
+                        }
+                    }
+                }
+                Role::Fixed => return None,
+            }
+        }
+        let _ = problem;
+        if n > 0 && u.iter().any(|v| *v != 0.0) {
+            let f = self.factor.as_ref()?;
+            let x = self.fac.solve(f, &u, 1);
+            q += u.iter().zip(&x).map(|(a, b)| a * b).sum::<f64>();
+        }
+        q.is_finite().then_some(q)
     }
 
     /// The correlation matrix of a set of blocks (their tangent components, in order).

@@ -8,6 +8,11 @@
 //! (‖x‖ + tol_step), |Δcost| ≤ tol_cost · cost, ‖b‖∞ ≤ tol_gradient, the iteration limit,
 //! or damping beyond 1e16 with no step that lowers the cost.
 //!
+//! At the minimum rounding makes the cost of any further step look higher: a step below the
+//! step tolerance whose cost is within rounding (10⁻¹²) of the current one is taken and ends
+//! the solve; a rejected step below the tolerance, or one that predicts less reduction than
+//! the cost tolerance, ends it too — as converged, not with more damping.
+//!
 //! Once, in the first iteration, the undamped reduced system is checked for a rank defect
 //! hidden by rounding (`rank`).
 
@@ -297,8 +302,13 @@ pub fn solve(
         let new_cost = sys
             .evaluate(problem, false)
             .map_or(f64::INFINITY, |t| t.cost);
+        // A cost within rounding of the current one is accepted for a Gauss–Newton step
+        // and for a step already below the tolerance (which then ends the solve).
+        let small_step = step_norm <= opts.tol_step * (x_norm + opts.tol_step);
         let accepted = new_cost <= ev.cost
-            || (lambda == 0.0 && new_cost.is_finite() && new_cost <= ev.cost * (1.0 + 1e-12));
+            || ((lambda == 0.0 || small_step)
+                && new_cost.is_finite()
+                && new_cost <= ev.cost * (1.0 + 1e-12));
         let mut info = IterationInfo {
             iteration: it,
             cost: if accepted { new_cost } else { ev.cost },
@@ -321,7 +331,7 @@ pub fn solve(
                 1.0
             };
             damping.accept(rho);
-            if step_norm <= opts.tol_step * (x_norm + opts.tol_step) {
+            if small_step {
                 termination = Termination::StepTolerance { step: step_norm };
                 break;
             }
@@ -337,6 +347,13 @@ pub fn solve(
             progress(&info);
             history.push(info);
             rollback(problem, saved);
+            // At the minimum rounding makes every further step "raise" the cost: a step
+            // already below the step tolerance, or one that predicts less than the cost
+            // tolerance, means convergence, not more damping.
+            if small_step || pred.abs() <= opts.tol_cost * ev.cost.max(f64::MIN_POSITIVE) {
+                termination = Termination::StepTolerance { step: step_norm };
+                break;
+            }
             damping.reject();
             if damping.lambda > 1e16 {
                 termination = Termination::DampingExhausted {

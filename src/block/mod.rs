@@ -1,13 +1,14 @@
 //! Integrated sensor orientation of a block: read the project's tables ([`data`]), build
 //! the problem ([`build`]), adjust with the engine (optionally with Baarda's data
-//! snooping), and summarise the calibration, precision and check-point accuracy
-//! ([`outcome`]).
+//! snooping), summarise the calibration, precision and check-point accuracy
+//! ([`outcome`]), and make the findings every output carries ([`diagnostics`]).
 //!
 //! Nothing here writes files or formats reports: [`adjust`] returns the [`Outcome`] with
 //! the [`BlockData`] it came from, for `crate::report` to present.
 
 pub mod build;
 pub mod data;
+pub mod diagnostics;
 pub mod outcome;
 
 use crate::adjust::{adjust_with_snooping, IterationInfo, SnoopingOptions, SolverOptions};
@@ -16,6 +17,7 @@ use crate::io::project::Project;
 use std::path::Path;
 
 pub use data::BlockData;
+pub use diagnostics::{Diagnostic, Severity};
 pub use outcome::{
     CameraCalibration, CheckPoints, CorrelationMatrix, Distortion, DtEstimate, Estimate3, Group,
     ImageResult, Outcome, PointResult, Rejected, ResidualRow, ShiftEstimate,
@@ -45,7 +47,8 @@ pub fn adjust(project: &Project, progress: &mut dyn FnMut(&IterationInfo)) -> Re
         project.snooping.enabled.then_some(&snoop),
         progress,
     )?;
-    let outcome = outcome::summarise(project, &data, &built, &mut snooped)?;
+    let mut outcome = outcome::summarise(project, &data, &built, &mut snooped)?;
+    outcome.diagnostics = diagnostics::diagnose(&outcome, &data);
     Ok(Adjustment { outcome, data })
 }
 

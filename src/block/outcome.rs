@@ -61,12 +61,37 @@ pub struct DtEstimate {
     pub sigma_dt_ms: f64,
 }
 
-/// Check-point accuracy.
+/// Check-point accuracy, against what the adjustment predicts.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CheckPoints {
     pub count: usize,
     pub rms_mm: [f64; 3],
     pub max_mm: [f64; 3],
+    /// √(mean σ_pred²) per axis: the RMS the adjustment predicts, σ_pred² = σ_adj² + σ_survey².
+    pub predicted_rms_mm: [f64; 3],
+    /// Mean difference (adjusted − known) per axis.
+    pub mean_mm: [f64; 3],
+    /// σ of the mean from the full covariance of the adjusted check points (their
+    /// correlations through the common calibration included) and the survey σ's; None
+    /// without check points.
+    pub mean_sigma_mm: Option<[f64; 3]>,
+    /// Whether the check points' survey σ's were known (`sigma_*_m` in points.csv).
+    pub survey_sigmas_known: bool,
+}
+
+/// A group's σ̂0 is testable from this redundancy on: below it σ̂0 is uncertain by more than
+/// half its value (σ(σ̂0)/σ̂0 ≈ 1/√(2 Σr)).
+pub const MIN_GROUP_REDUNDANCY: f64 = 2.0;
+
+/// A redundancy Σr in words that show a near-zero one as such: 310.3, 9.6885, 2.1e-4.
+pub fn format_redundancy(r: f64) -> String {
+    if r >= 10.0 {
+        format!("{r:.1}")
+    } else if r >= 1e-3 || r == 0.0 {
+        format!("{r:.4}")
+    } else {
+        format!("{r:.1e}")
+    }
 }
 
 /// σ̂0 of an observation group.
@@ -75,7 +100,36 @@ pub struct Group {
     pub name: String,
     pub observations: usize,
     pub redundancy: f64,
+    /// None when the group is not testable (Σr below [`MIN_GROUP_REDUNDANCY`]).
     pub sigma0: Option<f64>,
+    pub testable: bool,
+}
+
+/// What a calibration component is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ComponentKind {
+    Dt,
+    Shift,
+    ShiftDrift,
+    Boresight,
+    LeverArm,
+    Interior,
+    Distortion,
+}
+
+/// One estimated scalar of the calibration, in the order of the correlation matrix.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CalibrationComponent {
+    pub label: String,
+    pub kind: ComponentKind,
+    /// Axis or element: 0–2 (E N U, x y z, c x0 y0), 0–3 (k1 k2 p1 p2), 0 (Δt).
+    pub axis: usize,
+    /// The strip (shifts, drifts, Δt per strip) or camera it belongs to.
+    pub owner: String,
+    pub value: f64,
+    pub sigma: f64,
+    pub unit: String,
 }
 
 /// A rejected observation.
@@ -84,6 +138,8 @@ pub struct Rejected {
     pub group: String,
     pub what: String,
     pub component: usize,
+    /// The component's name (x, y; E, N, U; heading, pitch, roll; …).
+    pub component_name: String,
     pub w: f64,
 }
 
@@ -106,6 +162,8 @@ pub struct PointResult {
     pub sigma_mm: [f64; 3],
     /// Adjusted − known, for check points (mm).
     pub check_diff_mm: Option<[f64; 3]>,
+    /// For check points: the predicted σ of that difference, √(σ_adj² + σ_survey²) (mm).
+    pub check_sigma_mm: Option<[f64; 3]>,
 }
 
 /// One scalar observation after the adjustment.
@@ -115,8 +173,12 @@ pub struct ResidualRow {
     /// What was observed (image and point, point, image, prior).
     pub observation: String,
     pub component: usize,
-    /// v = f(x̂) − l in the observation's unit (None for correlated observations).
+    /// The component's name (x, y; E, N, U; heading, pitch, roll; …).
+    pub component_name: String,
+    /// v = f(x̂) − l in `unit` (None for correlated observations).
     pub residual: Option<f64>,
+    /// mm (image coordinates), m, m/s, rad or s.
+    pub unit: String,
     /// Redundancy number r_i.
     pub redundancy: f64,
     /// Standardized residual w_i (None where r_i ≈ 0).
@@ -155,7 +217,10 @@ pub struct Outcome {
     pub cameras: Vec<CameraCalibration>,
     /// Correlation of Δt with the first camera's lever arm.
     pub corr_dt_lever_arm: Option<[f64; 3]>,
-    /// Correlations among Δt, the shifts, boresight and lever arm (first camera).
+    /// Every estimated calibration scalar (Δt's, shifts and drifts, boresight, lever arm,
+    /// interior orientation, distortion of every camera).
+    pub calibration_components: Vec<CalibrationComponent>,
+    /// Their correlations, in the same order (labels = the components' labels).
     pub calibration_correlation: Option<CorrelationMatrix>,
     /// Mean INS/GPS speed at the exposures (m/s).
     pub mean_speed_mps: f64,
@@ -170,7 +235,8 @@ pub struct Outcome {
     pub rejected: Vec<Rejected>,
     /// Critical |w| of data snooping, or None when snooping was off.
     pub snooping_critical: Option<f64>,
-    pub diagnostics: Vec<String>,
+    /// Findings made after the adjustment ([`super::diagnostics::diagnose`]).
+    pub diagnostics: Vec<super::diagnostics::Diagnostic>,
     /// What was converted or assumed while reading the block.
     pub notes: Vec<String>,
     pub images: Vec<ImageResult>,
@@ -270,7 +336,7 @@ fn describe(data: &BlockData, obs: &[ObsKind], k: usize) -> String {
             format!("{} {}", image(*i), data.points[*point].point_id)
         }
         ObsKind::Gcp { point } => data.points[*point].point_id.clone(),
-        ObsKind::Prior { what } => what.clone(),
+        ObsKind::Prior { what, .. } => what.clone(),
         ObsKind::Eo { image: i }
         | ObsKind::Position { image: i }
         | ObsKind::Attitude { image: i }
@@ -280,6 +346,11 @@ fn describe(data: &BlockData, obs: &[ObsKind], k: usize) -> String {
             format!("{}→{}", image(*from), image(*i))
         }
     }
+}
+
+/// Name and unit of component `c` of observation block `k`.
+fn component(obs: &[ObsKind], k: usize, c: usize) -> (&'static str, &'static str) {
+    obs.get(k).map_or(("?", ""), |o| o.component(c))
 }
 
 /// The calibration part: Δt's, shifts with drift and correlation with Δt, cameras.
@@ -357,46 +428,169 @@ fn calibration(s: &mut Solved, b: &Built) -> Result<CalibrationSummary> {
     })
 }
 
-/// Labels of a calibration block's components.
-fn component_labels(name: &str, n: usize) -> Vec<String> {
-    let axes = ["E", "N", "U", "dE/dt", "dN/dt", "dU/dt"];
-    (0..n)
-        .map(|k| format!("{name} {}", axes.get(k).copied().unwrap_or("?")))
-        .collect()
+/// One calibration block as the report lists it: label stem, kind, owner, unit, scale
+/// from the block's internal unit, and labels of its axes.
+struct CalBlock {
+    id: ParamId,
+    stem: String,
+    kind: ComponentKind,
+    owner: String,
+    unit: &'static str,
+    scale: fn(f64) -> f64,
+    axes: &'static [&'static str],
 }
 
-/// Correlations among Δt, the GPS shifts, the boresight and the lever arm (first camera).
-fn calibration_correlations(s: &mut Solved, b: &Built) -> Option<CorrelationMatrix> {
-    let mut ids = Vec::new();
-    let mut labels = Vec::new();
-    if let Some((_, dt)) = b.dts.first() {
-        ids.push(*dt);
-        labels.push("Δt".to_string());
+fn ms(v: f64) -> f64 {
+    v * 1e3
+}
+
+/// Every estimated calibration block, in the order of the correlation matrix.
+fn calibration_blocks(b: &Built) -> Vec<CalBlock> {
+    let mut v = Vec::new();
+    let one_dt = b.dts.len() == 1;
+    for (name, id) in &b.dts {
+        v.push(CalBlock {
+            id: *id,
+            stem: if one_dt && name == "block" {
+                "Δt".into()
+            } else {
+                format!("Δt ({name})")
+            },
+            kind: ComponentKind::Dt,
+            owner: name.clone(),
+            unit: "ms",
+            scale: ms,
+            axes: &[""],
+        });
     }
     for (k, &id) in b.shifts.iter().enumerate() {
-        ids.push(id);
-        let name = b
-            .shift_names
-            .get(k)
-            .cloned()
-            .unwrap_or_else(|| (k + 1).to_string());
-        let size = s.prob.block(id).tangent_size();
-        labels.extend(component_labels(&format!("shift {name}"), size));
+        let name = b.shift_names.get(k).cloned().unwrap_or_default();
+        v.push(CalBlock {
+            id,
+            stem: format!("shift {name}"),
+            kind: ComponentKind::Shift,
+            owner: name.clone(),
+            unit: "m",
+            scale: identity,
+            axes: &["E", "N", "U"],
+        });
+        if let Some(&d) = b.drifts.get(k) {
+            v.push(CalBlock {
+                id: d,
+                stem: format!("shift {name}"),
+                kind: ComponentKind::ShiftDrift,
+                owner: name,
+                unit: "m/s",
+                scale: identity,
+                axes: &["dE/dt", "dN/dt", "dU/dt"],
+            });
+        }
     }
-    let first = b.cameras.first();
-    if let Some(id) = first.and_then(|c| c.boresight) {
-        ids.push(id);
-        labels.extend(["boresight x", "boresight y", "boresight z"].map(String::from));
+    let multi = b.cameras.len() > 1;
+    for c in &b.cameras {
+        let named = |what: &str| {
+            if multi {
+                format!("{what} ({})", c.id)
+            } else {
+                what.to_string()
+            }
+        };
+        let mut push =
+            |id: Option<ParamId>, what: &str, kind, unit, scale: fn(f64) -> f64, axes| {
+                if let Some(id) = id {
+                    v.push(CalBlock {
+                        id,
+                        stem: named(what),
+                        kind,
+                        owner: c.id.clone(),
+                        unit,
+                        scale,
+                        axes,
+                    });
+                }
+            };
+        push(
+            c.boresight,
+            "boresight",
+            ComponentKind::Boresight,
+            "mdeg",
+            mdeg,
+            &["x", "y", "z"],
+        );
+        push(
+            c.lever_arm,
+            "lever arm",
+            ComponentKind::LeverArm,
+            "m",
+            identity,
+            &["x", "y", "z"],
+        );
+        push(
+            c.interior,
+            "interior",
+            ComponentKind::Interior,
+            "mm",
+            identity,
+            &["c", "x0", "y0"],
+        );
+        push(
+            c.distortion,
+            "distortion",
+            ComponentKind::Distortion,
+            "",
+            identity,
+            &["k1", "k2", "p1", "p2"],
+        );
     }
-    if let Some(id) = first.and_then(|c| c.lever_arm) {
-        ids.push(id);
-        labels.extend(["lever arm x", "lever arm y", "lever arm z"].map(String::from));
+    v
+}
+
+/// The label of one component: the stem and the axis.
+fn component_label(stem: &str, axis: &str) -> String {
+    match (axis.is_empty(), stem.rsplit_once(" (")) {
+        (true, _) => stem.to_string(),
+        // "boresight (cam2)" + "x" → "boresight x (cam2)".
+        (false, Some((head, tail))) if stem.ends_with(')') && !stem.starts_with("Δt") => {
+            format!("{head} {axis} ({tail}")
+        }
+        _ => format!("{stem} {axis}"),
     }
-    if ids.is_empty() || labels.len() > 64 {
-        return None;
+}
+
+/// Every estimated calibration component with value and σ, and their correlations.
+fn calibration_components(
+    s: &mut Solved,
+    b: &Built,
+) -> Result<(Vec<CalibrationComponent>, Option<CorrelationMatrix>)> {
+    let blocks = calibration_blocks(b);
+    let mut comps = Vec::new();
+    for blk in &blocks {
+        let sig = s.sigmas(blk.id)?;
+        let val = s.values(blk.id).to_vec();
+        for (k, axis) in blk.axes.iter().enumerate() {
+            comps.push(CalibrationComponent {
+                label: component_label(&blk.stem, axis),
+                kind: blk.kind,
+                axis: k,
+                owner: blk.owner.clone(),
+                value: (blk.scale)(val[k]),
+                sigma: (blk.scale)(sig[k]),
+                unit: blk.unit.to_string(),
+            });
+        }
     }
-    let matrix = s.correlations(&ids)?;
-    (matrix.len() == labels.len()).then_some(CorrelationMatrix { labels, matrix })
+    if blocks.is_empty() {
+        return Ok((comps, None));
+    }
+    let ids: Vec<ParamId> = blocks.iter().map(|b| b.id).collect();
+    let matrix = s.correlations(&ids);
+    let corr = matrix
+        .filter(|m| m.len() == comps.len())
+        .map(|matrix| CorrelationMatrix {
+            labels: comps.iter().map(|c| c.label.clone()).collect(),
+            matrix,
+        });
+    Ok((comps, corr))
 }
 
 /// Exterior orientations and points with their σ's; check-point differences.
@@ -427,26 +621,67 @@ fn images_and_points(
             (PointKind::Check, Some(c)) => Some(std::array::from_fn(|i| (v[i] - c[i]) * 1e3)),
             _ => None,
         };
+        let survey = p.sigma_m.unwrap_or([0.0; 3]);
+        let check_sigma_mm =
+            check_diff_mm.map(|_| std::array::from_fn(|i| sg[i].hypot(survey[i]) * 1e3));
         points.push(PointResult {
             point_id: p.point_id.clone(),
             kind: p.kind,
             coords_m: v,
             sigma_mm: [sg[0] * 1e3, sg[1] * 1e3, sg[2] * 1e3],
             check_diff_mm,
+            check_sigma_mm,
         });
     }
     Ok((images, points))
 }
 
-/// RMS and largest |difference| of the check points.
-fn check_points(points: &[PointResult]) -> CheckPoints {
+/// RMS and largest |difference| of the check points; the RMS the adjustment predicts; the
+/// mean difference and its σ from the full covariance of the adjusted check points (one
+/// solve per axis, [`Adjusted::linear_cofactor`]) and the survey σ's.
+fn check_points(s: &Solved, b: &Built, data: &BlockData, points: &[PointResult]) -> CheckPoints {
     let diffs: Vec<[f64; 3]> = points.iter().filter_map(|p| p.check_diff_mm).collect();
+    let n = diffs.len();
+    let nf = n.max(1) as f64;
+    let preds: Vec<[f64; 3]> = points.iter().filter_map(|p| p.check_sigma_mm).collect();
+    let cps: Vec<usize> = (0..points.len())
+        .filter(|&k| points[k].check_diff_mm.is_some())
+        .collect();
+    let survey_sigmas_known = cps.iter().all(|&k| data.points[k].sigma_m.is_some());
+    let s0 = s.adj.sigma0;
+    let mut mean_sigma_mm = Some([0.0; 3]);
+    for axis in 0..3 {
+        let terms: Vec<(ParamId, Vec<f64>)> = cps
+            .iter()
+            .map(|&k| {
+                let mut g = vec![0.0; 3];
+                g[axis] = 1.0 / nf;
+                (b.points[k], g)
+            })
+            .collect();
+        let q = s.adj.linear_cofactor(s.prob, &terms);
+        let survey: f64 = cps
+            .iter()
+            .map(|&k| data.points[k].sigma_m.map_or(0.0, |v| v[axis] * v[axis]))
+            .sum::<f64>()
+            / (nf * nf);
+        match (q, mean_sigma_mm.as_mut()) {
+            (Some(q), Some(m)) if n > 0 => m[axis] = (s0 * s0 * q + survey).max(0.0).sqrt() * 1e3,
+            _ => mean_sigma_mm = None,
+        }
+    }
     CheckPoints {
-        count: diffs.len(),
+        count: n,
         rms_mm: std::array::from_fn(|i| {
-            (diffs.iter().map(|d| d[i] * d[i]).sum::<f64>() / diffs.len().max(1) as f64).sqrt()
+            (diffs.iter().map(|d| d[i] * d[i]).sum::<f64>() / nf).sqrt()
         }),
         max_mm: std::array::from_fn(|i| diffs.iter().map(|d| d[i].abs()).fold(0.0, f64::max)),
+        predicted_rms_mm: std::array::from_fn(|i| {
+            (preds.iter().map(|p| p[i] * p[i]).sum::<f64>() / nf).sqrt()
+        }),
+        mean_mm: std::array::from_fn(|i| diffs.iter().map(|d| d[i]).sum::<f64>() / nf),
+        mean_sigma_mm,
+        survey_sigmas_known,
     }
 }
 
@@ -465,11 +700,15 @@ fn statistics(
         .groups
         .iter()
         .filter(|g| g.observations > 0)
-        .map(|g| Group {
-            name: g.name.clone(),
-            observations: g.observations,
-            redundancy: g.redundancy,
-            sigma0: finite(g.sigma0),
+        .map(|g| {
+            let testable = g.redundancy >= MIN_GROUP_REDUNDANCY;
+            Group {
+                name: g.name.clone(),
+                observations: g.observations,
+                redundancy: g.redundancy,
+                sigma0: finite(g.sigma0).filter(|_| testable),
+                testable,
+            }
         })
         .collect();
     let rejected = sn
@@ -479,6 +718,7 @@ fn statistics(
             group: r.group.clone(),
             what: describe(data, &b.obs, r.residual_block),
             component: r.component,
+            component_name: component(&b.obs, r.residual_block, r.component).0.into(),
             w: r.standardized,
         })
         .collect();
@@ -493,7 +733,9 @@ fn statistics(
                 .to_string(),
             observation: describe(data, &b.obs, o.residual_block),
             component: o.component,
+            component_name: component(&b.obs, o.residual_block, o.component).0.into(),
             residual: finite(o.residual),
+            unit: component(&b.obs, o.residual_block, o.component).1.into(),
             redundancy: o.redundancy,
             standardized: finite(o.standardized),
             rejected: rejected_blocks.contains(&o.residual_block),
@@ -512,39 +754,6 @@ pub(super) fn mean_speed_mps(data: &BlockData) -> f64 {
         / data.images.len().max(1) as f64
 }
 
-/// Findings in words: Δt barely determinable next to the shifts; no convergence.
-fn diagnostics(sn: &Snooped, cal: &CalibrationSummary, data: &BlockData) -> Vec<String> {
-    let mut out = Vec::new();
-    if let Some(d) = cal.dt_estimates.first() {
-        let sdt = d.sigma_dt_ms;
-        let worst = cal
-            .shifts
-            .iter()
-            .filter_map(|s| s.corr_dt)
-            .flat_map(|c| c.into_iter())
-            .fold(0.0f64, |m, v| m.max(v.abs()));
-        let speed = data
-            .exposures
-            .iter()
-            .map(|e| e.velocity_map_mps.norm())
-            .sum::<f64>()
-            / data.exposures.len().max(1) as f64;
-        if worst > 0.99 {
-            out.push(format!(
-                "the time offset is barely determinable: σ_Δt = {sdt:.2} ms ({:.0} mm along track at {speed:.0} m/s), correlation with the GPS shifts up to {worst:.3}. At near-constant speed a shift per strip absorbs v·Δt. Cure: one shift per block (if the GPS reference allows), speed changes at the strip ends, or cross strips.",
-                sdt * 1e-3 * speed * 1e3
-            ));
-        }
-    }
-    if !sn.summary.converged() {
-        out.push(format!(
-            "the adjustment did not converge: {}",
-            sn.summary.termination
-        ));
-    }
-    out
-}
-
 /// The outcome of an adjusted block.
 pub(super) fn summarise(
     project: &Project,
@@ -559,8 +768,9 @@ pub(super) fn summarise(
         adj: &mut sn.adjusted,
     };
     let cal = calibration(&mut s, b)?;
-    let calibration_correlation = calibration_correlations(&mut s, b);
+    let (calibration_components, calibration_correlation) = calibration_components(&mut s, b)?;
     let (images, points) = images_and_points(&mut s, b, data)?;
+    let cps = check_points(&s, b, data, &points);
     let adj = &*s.adj;
     let (observations, unknowns, redundancy, sigma0) = (
         adj.observations,
@@ -573,7 +783,6 @@ pub(super) fn summarise(
         .dt_estimates
         .first()
         .map(|d| [d.dt_ms * mean_speed_mps, d.sigma_dt_ms * mean_speed_mps]);
-    let diagnostics = diagnostics(sn, &cal, data);
     let trajectory_max_gap_s = data.trajectory.as_ref().map(|t| {
         t.validation
             .gaps
@@ -605,11 +814,12 @@ pub(super) fn summarise(
         shifts: cal.shifts,
         cameras: cal.cameras,
         corr_dt_lever_arm: cal.corr_dt_lever_arm,
+        calibration_components,
         calibration_correlation,
         mean_speed_mps,
         dt_along_track_mm,
         trajectory_max_gap_s,
-        check_points: check_points(&points),
+        check_points: cps,
         mean_eo_sigma_mm: sigma_mm(|i| i.sigma_x_mm),
         mean_eo_sigma_mdeg: sigma_mm(|i| i.sigma_opk_mdeg),
         mean_tie_sigma_mm: mean3(&ties),
@@ -618,7 +828,7 @@ pub(super) fn summarise(
             .snooping
             .enabled
             .then_some(project.snooping.critical),
-        diagnostics,
+        diagnostics: Vec::new(),
         notes: data.notes.clone(),
         images,
         points,

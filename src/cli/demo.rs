@@ -10,7 +10,7 @@
 use super::ingest::{ingest_to_file, summary, Job};
 use clap::Args;
 use std::path::{Path, PathBuf};
-use syncal::block::Outcome;
+use syncal::block::{Outcome, Severity};
 use syncal::error::{Error, Result};
 use syncal::ingest::IngestOptions;
 use syncal::io::events::EventsInput;
@@ -20,8 +20,11 @@ use syncal::simulate::{write_project, Mission, SimConfig};
 
 const SBET: &[u8] = include_bytes!("../../fixtures/sbet/leeward_sbet.out");
 const EVENTS: &[u8] = include_bytes!("../../fixtures/demo/events.csv");
-/// The SBET carries seconds of week only and its week is not documented; the demo
-/// states the week it assumes (it changes only the calendar date printed).
+/// An SBET carries GPS seconds of week only, and the leeward file's week is documented
+/// nowhere (the data were published in October 2020). Ingestion needs a week to place the
+/// seconds on the GPS time scale; any week gives the same positions, velocities, attitudes
+/// and rates (only `t_gps_s`, `gps_week` and calendar dates change), so the demo takes
+/// one of 2020 and says so.
 const DEMO_GPS_WEEK: i64 = 2100;
 
 #[derive(Args, Debug)]
@@ -41,7 +44,9 @@ fn ingestion(dir: &Path) -> Result<()> {
     std::fs::write(&events, EVENTS).map_err(|e| Error::io(&events, e))?;
     let output = dir.join("exposures.csv");
     sayln!("1. Ingestion of a real airborne SBET (200 Hz) and 5 exposure events");
-    sayln!("   (assumed GPS week {DEMO_GPS_WEEK} for the SBET's seconds of week)\n");
+    sayln!(
+        "   An SBET records GPS seconds of week only and this file's week is not documented: the demo\n   places them in week {DEMO_GPS_WEEK} (2020). Another week changes t_gps_s and the dates, nothing else.\n"
+    );
     let job = Job {
         trajectory: traj,
         input: TrajectoryInput {
@@ -216,7 +221,7 @@ fn pavia(dir: &Path) -> Result<()> {
         let w = write_project(&m, &sim_dir)?;
         if preset == "pavia" {
             sayln!(
-                "   simulated {}: {} images in {} strips, {} image points, {} points; truth Δt = {} ms, shift per block; log {} records at {} Hz",
+                "   simulated {}: {} images in {} strips, {} image points, {} points; truth Δt = {} ms, shift per block; log {} records at {} Hz;\n   along-track speed varies as flown ({} m/s rms over {}–{} km)",
                 preset,
                 m.images.len(),
                 m.flight.strips.len(),
@@ -224,7 +229,10 @@ fn pavia(dir: &Path) -> Result<()> {
                 m.points.len(),
                 cfg.dt_ms,
                 m.log.len(),
-                cfg.rate_hz
+                cfg.rate_hz,
+                cfg.speed_rms_mps,
+                cfg.speed_wavelengths_m[0] / 1e3,
+                cfg.speed_wavelengths_m[1] / 1e3
             );
         } else {
             sayln!(
@@ -250,13 +258,13 @@ fn pavia(dir: &Path) -> Result<()> {
                     "C",
                     ControlModel::SpatioTemporalAbsolute,
                     ShiftModel::Strip,
-                    "spatio-temporal, per strip, const speed",
+                    "spatio-temporal, 1 shift per strip",
                 ),
                 (
                     "D",
                     ControlModel::SpatioTemporalAbsolute,
                     ShiftModel::Block,
-                    "spatio-temporal, per block",
+                    "spatio-temporal, 1 shift per block",
                 ),
             ]
         } else {
@@ -264,7 +272,7 @@ fn pavia(dir: &Path) -> Result<()> {
                 "E",
                 ControlModel::SpatioTemporalAbsolute,
                 ShiftModel::Strip,
-                "spatio-temporal, per strip, non-const speed",
+                "spatio-temporal, 1 shift per strip, speed changes",
             )]
         };
         for (name, control, shift, what) in tests {
@@ -278,10 +286,14 @@ fn pavia(dir: &Path) -> Result<()> {
     }
     say!("{}", results_table(&rows, &paper));
     sayln!(
-        "\n   Truth: Δt = 10 ms, boresight (50, −30, 100) mdeg, one GPS shift (0.12, −0.08, 0.15) m for the block.\n   A and B ignore Δt: 10 ms is 0.7 m along track, which one shift per strip absorbs (each strip keeps\n   its direction) but one shift per block cannot on strips flown in alternate directions — B's σ's grow."
+        "\n   Truth: Δt = 10 ms, boresight (50, −30, 100) mdeg, one GPS shift (0.12, −0.08, 0.15) m for the block.\n   A and B ignore Δt: 10 ms is 0.7 m along track, which one shift per strip absorbs (each strip keeps\n   its direction) but one shift per block cannot on strips flown in alternate directions — B's σ's grow.\n   C separates Δt from a shift per strip only through the speed's variation along each strip; D's one\n   shift cannot follow the alternating headings, so Δt is sharp; E adds speed changes at the strip ends."
     );
     for (name, o, _) in &rows {
-        for d in &o.diagnostics {
+        for d in o
+            .diagnostics
+            .iter()
+            .filter(|d| d.severity >= Severity::Warning)
+        {
             sayln!("\n   test {name}: {d}");
         }
     }

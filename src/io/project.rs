@@ -146,6 +146,25 @@ pub enum ControlModel {
     SpatioTemporalRelative,
 }
 
+impl ControlModel {
+    /// The name a project file uses (`spatio-temporal-absolute`, …).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ControlModel::None => "none",
+            ControlModel::SpatialAbsolute => "spatial-absolute",
+            ControlModel::SpatioTemporalAbsolute => "spatio-temporal-absolute",
+            ControlModel::SpatialRelative => "spatial-relative",
+            ControlModel::SpatioTemporalRelative => "spatio-temporal-relative",
+        }
+    }
+}
+
+impl std::fmt::Display for ControlModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
 /// GPS shift parameters.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -153,6 +172,23 @@ pub enum ShiftModel {
     None,
     Block,
     Strip,
+}
+
+impl ShiftModel {
+    /// The name a project file uses (`none`, `block`, `strip`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ShiftModel::None => "none",
+            ShiftModel::Block => "block",
+            ShiftModel::Strip => "strip",
+        }
+    }
+}
+
+impl std::fmt::Display for ShiftModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -404,5 +440,24 @@ velocity_mps = [0.005, 0.005, 0.005]
             text.contains("control = \"spatio-temporal-absolute\""),
             "{text}"
         );
+    }
+
+    #[test]
+    fn display_names_are_the_project_file_names() {
+        use ControlModel::*;
+        for c in [
+            None,
+            SpatialAbsolute,
+            SpatioTemporalAbsolute,
+            SpatialRelative,
+            SpatioTemporalRelative,
+        ] {
+            let written = toml::Value::try_from(c).unwrap();
+            assert_eq!(written.as_str(), Some(c.as_str()));
+        }
+        for m in [ShiftModel::None, ShiftModel::Block, ShiftModel::Strip] {
+            let written = toml::Value::try_from(m).unwrap();
+            assert_eq!(written.as_str(), Some(m.as_str()));
+        }
     }
 }

@@ -6,7 +6,8 @@
 //! lever arm, the correlation heat map), `quality` (σ̂0 per group, check-point vectors and
 //! table, residual histograms against the normal curve, standardized residuals per image,
 //! rejected observations), `trajectory` (speed, heading and angular-rate profiles with the
-//! exposures marked, gaps, velocity source) and `diagnostics` (plain words). The page is
+//! exposures marked, gaps, velocity source) and `diagnostics` (the findings of
+//! `crate::block::diagnostics`, as report.json and report.txt carry them). The page is
 //! well-formed XHTML; every plot is one `<svg class="plot">`.
 
 use super::svg::{colour, esc, heatmap, strip_colour, Plot, CHECK_COLOUR, GCP_COLOUR};
@@ -145,14 +146,6 @@ fn fo(v: Option<f64>, d: usize) -> String {
     v.map_or("–".into(), |v| f(v, d))
 }
 
-/// A setting's name as the project file writes it (`spatio-temporal-absolute`).
-fn setting(v: impl serde::Serialize) -> String {
-    serde_json::to_value(v)
-        .ok()
-        .and_then(|v| v.as_str().map(String::from))
-        .unwrap_or_default()
-}
-
 /// The page being written: its body and how many plots it has.
 struct Page {
     body: String,
@@ -190,8 +183,8 @@ fn overview(page: &mut Page, doc: &Document) {
         count(PointKind::Gcp),
         o.check_points.count,
         count(PointKind::Tie),
-        esc(&setting(o.control)),
-        esc(&setting(o.shift_model)),
+        o.control.as_str(),
+        o.shift_model.as_str(),
         o.iterations,
         if o.converged { "converged" } else { "NOT converged" },
         fo(o.sigma0, 3),
@@ -317,17 +310,30 @@ fn calibration(page: &mut Page, o: &Outcome) {
     } else {
         page.body += &table(&["parameter", "estimate ± σ", "note"], &rows);
     }
-    if let Some(c) = &o.calibration_correlation {
-        page.figure(heatmap(
+    match &o.calibration_correlation {
+        Some(c) if c.labels.len() <= MAX_HEATMAP_LABELS => page.figure(heatmap(
             "Correlations of the calibration parameters",
             &c.labels,
             &c.matrix,
-        ));
+        )),
+        Some(c) => {
+            let _ = write!(
+                page.body,
+                "<p>{} calibration components are too many for a readable correlation map: the pairs above {} are in section 5, the full matrix in report.json (<code>calibration_correlation</code>).</p>",
+                c.labels.len(),
+                crate::block::diagnostics::CORRELATION_LIMIT
+            );
+        }
+        None => {}
     }
     page.body += "</section>";
 }
 
-/// Check-point vectors and table.
+/// A correlation map with more labels than this is not drawn.
+const MAX_HEATMAP_LABELS: usize = 64;
+
+/// Check-point vectors and table: each difference beside its predicted σ, the RMS beside
+/// the predicted RMS, the mean beside its σ.
 fn check_point_section(page: &mut Page, o: &Outcome) {
     let cp: Vec<&PointResult> = o
         .points
@@ -342,20 +348,39 @@ fn check_point_section(page: &mut Page, o: &Outcome) {
         "Check-point differences (adjusted − known), horizontal",
         &[("difference", "#d55e00", &o.points)],
     ));
+    let pm = |v: f64, s: f64| format!("{} ± {}", f(v, 1), f(s, 1));
+    let c = &o.check_points;
     let mut rows: Vec<Vec<String>> = cp
         .iter()
         .map(|p| {
             let d = p.check_diff_mm.unwrap_or_default();
-            vec![p.point_id.clone(), f(d[0], 1), f(d[1], 1), f(d[2], 1)]
+            let s = p.check_sigma_mm.unwrap_or_default();
+            let mut row = vec![p.point_id.clone()];
+            row.extend((0..3).map(|k| pm(d[k], s[k])));
+            row
         })
         .collect();
-    rows.push(vec![
-        "RMS".into(),
-        f(o.check_points.rms_mm[0], 1),
-        f(o.check_points.rms_mm[1], 1),
-        f(o.check_points.rms_mm[2], 1),
-    ]);
-    page.body += &table(&["check point", "ΔE (mm)", "ΔN (mm)", "ΔU (mm)"], &rows);
+    let mut rms = vec!["RMS (predicted)".to_string()];
+    rms.extend((0..3).map(|k| format!("{} ({})", f(c.rms_mm[k], 1), f(c.predicted_rms_mm[k], 1))));
+    rows.push(rms);
+    let mut mean = vec!["mean ± σ of the mean".to_string()];
+    mean.extend((0..3).map(|k| match c.mean_sigma_mm {
+        Some(m) => pm(c.mean_mm[k], m[k]),
+        None => f(c.mean_mm[k], 1),
+    }));
+    rows.push(mean);
+    page.body += &table(
+        &[
+            "check point",
+            "ΔE ± σ_pred (mm)",
+            "ΔN ± σ_pred (mm)",
+            "ΔU ± σ_pred (mm)",
+        ],
+        &rows,
+    );
+    if !c.survey_sigmas_known {
+        page.body += "<p>The check points' survey σ's are not given (points.csv <code>sigma_*_m</code>): the predicted σ's are the adjustment's alone.</p>";
+    }
 }
 
 /// Residual histograms per group and the largest standardized residual per image.
@@ -368,9 +393,11 @@ fn residual_section(page: &mut Page, o: &Outcome) {
             .or_default()
             .push(r.standardized.unwrap_or(f64::NAN));
     }
+    // A group whose σ̂0 is not testable has r_i ≈ 0: its w's are noise, not a test.
+    let testable = |name: &str| o.groups.iter().any(|g| g.name == name && g.testable);
     let mut hists: Vec<(&str, Vec<f64>)> = by_group
         .into_iter()
-        .filter(|(_, w)| w.len() >= 10)
+        .filter(|(name, w)| w.len() >= 10 && testable(name))
         .collect();
     hists.sort_by_key(|(_, w)| std::cmp::Reverse(w.len()));
     for (name, w) in hists.iter().take(4) {
@@ -429,7 +456,7 @@ fn snooping_section(page: &mut Page, o: &Outcome) {
                 vec![
                     r.group.clone(),
                     r.what.clone(),
-                    r.component.to_string(),
+                    r.component_name.clone(),
                     f(r.w, 2),
                     "|w| above the critical value: removed and re-adjusted".into(),
                 ]
@@ -449,12 +476,16 @@ fn quality(page: &mut Page, o: &Outcome) {
             vec![
                 g.name.clone(),
                 g.observations.to_string(),
-                f(g.redundancy, 1),
-                fo(g.sigma0, 3),
+                crate::block::outcome::format_redundancy(g.redundancy),
+                if g.testable {
+                    fo(g.sigma0, 3)
+                } else {
+                    "not testable".into()
+                },
             ]
         })
         .collect();
-    page.body += &table(&["group", "observations", "redundancy", "σ̂0"], &rows);
+    page.body += &table(&["group", "observations", "redundancy Σr", "σ̂0"], &rows);
     check_point_section(page, o);
     residual_section(page, o);
     snooping_section(page, o);
@@ -531,50 +562,27 @@ fn trajectory(page: &mut Page, doc: &Document) {
     page.body += "</section>";
 }
 
-/// Section 5: the findings in plain words.
+/// Section 5: the findings made after the adjustment (the same as report.json's
+/// `diagnostics[]` and report.txt's), most severe first.
 fn diagnostics(page: &mut Page, o: &Outcome) {
-    page.body += r#"<section id="diagnostics"><h2>5. Diagnostics</h2><ul>"#;
-    let mut words: Vec<String> = o.diagnostics.clone();
-    if !o.converged {
-        words.push("The adjustment did not converge; the figures above are not a solution.".into());
-    }
-    if let Some(c) = &o.calibration_correlation {
-        for i in 0..c.labels.len() {
-            for j in i + 1..c.labels.len() {
-                let r = c.matrix[i][j];
-                if r.abs() > 0.9 {
-                    words.push(format!(
-                        "{} and {} are highly correlated ({}): the data barely separate them; fly cross strips or speed changes, or fix one of them.",
-                        c.labels[i],
-                        c.labels[j],
-                        f(r, 3)
-                    ));
-                }
-            }
+    page.body += r#"<section id="diagnostics"><h2>5. Diagnostics</h2>"#;
+    if o.diagnostics.is_empty() {
+        page.body += "<p>Nothing to report: the adjustment converged, every testable group's σ̂0 is plausible, the check points agree with their predicted σ's and no calibration parameters are highly correlated.</p>";
+    } else {
+        page.body += "<ul>";
+        for d in &o.diagnostics {
+            let _ = write!(
+                page.body,
+                r#"<li class="{}"><b>{}</b> <code>{}</code>: {}</li>"#,
+                d.severity.as_str(),
+                d.severity.as_str(),
+                d.code.as_str(),
+                esc(&d.message)
+            );
         }
+        page.body += "</ul>";
     }
-    for g in &o.groups {
-        let Some(s0) = g.sigma0.filter(|s| *s > 1.5 || *s < 0.5) else {
-            continue;
-        };
-        words.push(format!(
-            "σ̂0 of {} is {}: its a-priori σ's are {} — revisit them before trusting the σ's above.",
-            g.name,
-            f(s0, 2),
-            if s0 > 1.0 {
-                "too optimistic"
-            } else {
-                "too pessimistic"
-            }
-        ));
-    }
-    if words.is_empty() {
-        words.push("Nothing to report: every group's σ̂0 is plausible and no calibration parameters are highly correlated.".into());
-    }
-    for w in &words {
-        let _ = write!(page.body, "<li>{}</li>", esc(w));
-    }
-    page.body += "</ul></section>";
+    page.body += "</section>";
 }
 
 /// Renders the page.

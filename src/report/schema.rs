@@ -13,8 +13,11 @@ use serde::Serialize;
 
 /// Version of the `report.json` layout (docs/REPORT_SCHEMA.md). 2: added
 /// `calibration_correlation`, `mean_speed_mps`, `dt_along_track_mm`, `snooping_critical`,
-/// `trajectory_max_gap_s`.
-pub const SCHEMA_VERSION: u32 = 2;
+/// `trajectory_max_gap_s`. 3: `diagnostics` are objects with a code; groups say whether
+/// σ̂0 is testable; check points carry their predicted σ's, mean and σ of the mean;
+/// `calibration_components`; the correlation covers every calibration component; rejected
+/// observations name their component.
+pub const SCHEMA_VERSION: u32 = 3;
 
 /// `{value: [3], sigma: [3]}`.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -41,7 +44,9 @@ pub struct GroupJson {
     pub name: String,
     pub observations: usize,
     pub redundancy: f64,
+    /// null when not testable.
     pub sigma0: Option<f64>,
+    pub testable: bool,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -75,10 +80,24 @@ pub struct CorrelationJson {
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CheckPointJson {
+    pub point_id: String,
+    /// Adjusted − known (E, N, U).
+    pub diff_mm: [f64; 3],
+    /// Predicted σ of the difference: √(σ_adjusted² + σ_survey²).
+    pub predicted_sigma_mm: [f64; 3],
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct CheckPointsJson {
     pub count: usize,
     pub rms_mm: [f64; 3],
     pub max_mm: [f64; 3],
+    pub predicted_rms_mm: [f64; 3],
+    pub mean_mm: [f64; 3],
+    pub mean_sigma_mm: Option<[f64; 3]>,
+    pub survey_sigmas_known: bool,
+    pub points: Vec<CheckPointJson>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -86,10 +105,34 @@ pub struct RejectedJson {
     pub group: String,
     pub what: String,
     pub component: usize,
+    pub component_name: String,
     pub w: f64,
 }
 
-/// `report.json`, schema version 2.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ComponentJson {
+    pub label: String,
+    /// dt, shift, shift_drift, boresight, lever_arm, interior, distortion.
+    pub kind: crate::block::outcome::ComponentKind,
+    pub axis: usize,
+    pub owner: String,
+    pub value: f64,
+    pub sigma: f64,
+    pub unit: String,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct DiagnosticJson {
+    /// docs/REPORT_SCHEMA.md, "Diagnostic codes".
+    pub code: String,
+    /// info, warning, error.
+    pub severity: crate::block::Severity,
+    pub message: String,
+    pub subjects: Vec<String>,
+    pub values: std::collections::BTreeMap<String, f64>,
+}
+
+/// `report.json`, schema version 3.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ReportJson {
     pub schema_version: u32,
@@ -117,6 +160,7 @@ pub struct ReportJson {
     /// [[k1, k2, p1, p2], [σ…]].
     pub distortion: Option<[[f64; 4]; 2]>,
     pub corr_dt_lever_arm: Option<[f64; 3]>,
+    pub calibration_components: Vec<ComponentJson>,
     pub calibration_correlation: Option<CorrelationJson>,
     pub check_points: CheckPointsJson,
     pub mean_eo_sigma_mm: [f64; 3],
@@ -125,7 +169,7 @@ pub struct ReportJson {
     pub rejected: Vec<RejectedJson>,
     pub snooping_critical: Option<f64>,
     pub trajectory_max_gap_s: Option<f64>,
-    pub diagnostics: Vec<String>,
+    pub diagnostics: Vec<DiagnosticJson>,
     pub notes: Vec<String>,
 }
 
@@ -140,6 +184,30 @@ fn shifts(o: &Outcome) -> Vec<ShiftJson> {
             corr_dt: s.corr_dt,
         })
         .collect()
+}
+
+fn check_points(o: &Outcome) -> CheckPointsJson {
+    let cp = &o.check_points;
+    CheckPointsJson {
+        count: cp.count,
+        rms_mm: cp.rms_mm,
+        max_mm: cp.max_mm,
+        predicted_rms_mm: cp.predicted_rms_mm,
+        mean_mm: cp.mean_mm,
+        mean_sigma_mm: cp.mean_sigma_mm,
+        survey_sigmas_known: cp.survey_sigmas_known,
+        points: o
+            .points
+            .iter()
+            .filter_map(|p| {
+                Some(CheckPointJson {
+                    point_id: p.point_id.clone(),
+                    diff_mm: p.check_diff_mm?,
+                    predicted_sigma_mm: p.check_sigma_mm?,
+                })
+            })
+            .collect(),
+    }
 }
 
 impl ReportJson {
@@ -166,6 +234,7 @@ impl ReportJson {
                     observations: g.observations,
                     redundancy: g.redundancy,
                     sigma0: g.sigma0,
+                    testable: g.testable,
                 })
                 .collect(),
             dt_ms: o.dt_ms(),
@@ -203,11 +272,20 @@ impl ReportJson {
                 labels: c.labels.clone(),
                 matrix: c.matrix.clone(),
             }),
-            check_points: CheckPointsJson {
-                count: o.check_points.count,
-                rms_mm: o.check_points.rms_mm,
-                max_mm: o.check_points.max_mm,
-            },
+            calibration_components: o
+                .calibration_components
+                .iter()
+                .map(|c| ComponentJson {
+                    label: c.label.clone(),
+                    kind: c.kind,
+                    axis: c.axis,
+                    owner: c.owner.clone(),
+                    value: c.value,
+                    sigma: c.sigma,
+                    unit: c.unit.clone(),
+                })
+                .collect(),
+            check_points: check_points(o),
             mean_eo_sigma_mm: o.mean_eo_sigma_mm,
             mean_eo_sigma_mdeg: o.mean_eo_sigma_mdeg,
             mean_tie_sigma_mm: o.mean_tie_sigma_mm,
@@ -218,12 +296,23 @@ impl ReportJson {
                     group: r.group.clone(),
                     what: r.what.clone(),
                     component: r.component,
+                    component_name: r.component_name.clone(),
                     w: r.w,
                 })
                 .collect(),
             snooping_critical: o.snooping_critical,
             trajectory_max_gap_s: o.trajectory_max_gap_s,
-            diagnostics: o.diagnostics.clone(),
+            diagnostics: o
+                .diagnostics
+                .iter()
+                .map(|d| DiagnosticJson {
+                    code: d.code.as_str().into(),
+                    severity: d.severity,
+                    message: d.message.clone(),
+                    subjects: d.subjects.clone(),
+                    values: d.values.clone(),
+                })
+                .collect(),
             notes: o.notes.clone(),
         }
     }

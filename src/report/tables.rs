@@ -1,7 +1,8 @@
 //! The per-image, per-point and per-observation results as CSV: `eo.csv` (adjusted
 //! exterior orientations with σ's), `points.csv` (adjusted points with σ's and the
-//! check-point differences, adjusted − known) and `residuals.csv` (every scalar
-//! observation: residual, redundancy number, standardized residual, rejected or not).
+//! check-point differences, adjusted − known, with their predicted σ's) and
+//! `residuals.csv` (every scalar observation: component name, residual and its unit,
+//! redundancy number, standardized residual, rejected or not).
 
 use crate::block::Outcome;
 use crate::error::Result;
@@ -39,11 +40,14 @@ pub fn write_eo(path: &Path, o: &Outcome) -> Result<()> {
 /// Writes `points.csv`.
 pub fn write_points(path: &Path, o: &Outcome) -> Result<()> {
     write_atomic(path, |w| {
-        writeln!(w, "point_id,kind,e_m,n_m,u_m,sigma_e_mm,sigma_n_mm,sigma_u_mm,check_de_mm,check_dn_mm,check_du_mm")?;
-        for p in &o.points {
-            let d = p.check_diff_mm.map_or(",,".to_string(), |d| {
+        writeln!(w, "point_id,kind,e_m,n_m,u_m,sigma_e_mm,sigma_n_mm,sigma_u_mm,check_de_mm,check_dn_mm,check_du_mm,check_sigma_e_mm,check_sigma_n_mm,check_sigma_u_mm")?;
+        let three = |v: Option<[f64; 3]>| {
+            v.map_or(",,".to_string(), |d| {
                 format!("{:.1},{:.1},{:.1}", d[0], d[1], d[2])
-            });
+            })
+        };
+        for p in &o.points {
+            let d = format!("{},{}", three(p.check_diff_mm), three(p.check_sigma_mm));
             let (c, s) = (p.coords_m, p.sigma_mm);
             writeln!(
                 w,
@@ -68,15 +72,15 @@ pub fn write_residuals(path: &Path, o: &Outcome) -> Result<()> {
     write_atomic(path, |w| {
         writeln!(
             w,
-            "group,observation,component,residual,redundancy,standardized,rejected"
+            "group,observation,component,residual,unit,redundancy_number,standardized_residual,rejected"
         )?;
         for r in &o.residuals {
             let v = r.residual.map_or(String::new(), |v| format!("{v:.6e}"));
             let ws = r.standardized.map_or(String::new(), |v| format!("{v:.3}"));
             writeln!(
                 w,
-                "{},{},{},{v},{:.4},{ws},{}",
-                r.group, r.observation, r.component, r.redundancy, r.rejected
+                "{},{},{},{v},{},{:.4},{ws},{}",
+                r.group, r.observation, r.component_name, r.unit, r.redundancy, r.rejected
             )?;
         }
         Ok(())

@@ -17,11 +17,7 @@ fn fmt3(v: [f64; 3], prec: usize) -> String {
 pub fn text(o: &Outcome) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "syncal adjustment — {}", o.block);
-    let _ = writeln!(
-        s,
-        "model: {:?} control, shift {:?}",
-        o.control, o.shift_model
-    );
+    let _ = writeln!(s, "model: {} control, shift {}", o.control, o.shift_model);
     let _ = writeln!(
         s,
         "{} iterations ({}), n = {}, u = {}, r = {}, σ̂0 = {}",
@@ -40,11 +36,15 @@ pub fn text(o: &Outcome) -> String {
     for g in &o.groups {
         let _ = writeln!(
             s,
-            "{:<22} {:>8} {:>12.1} {:>8}",
+            "{:<22} {:>8} {:>12} {:>8}",
             g.name,
             g.observations,
-            g.redundancy,
-            opt(g.sigma0, 3)
+            crate::block::outcome::format_redundancy(g.redundancy),
+            if g.testable {
+                opt(g.sigma0, 3)
+            } else {
+                "not testable".into()
+            }
         );
     }
     let _ = writeln!(s, "\nTable (as the paper's tables 5 and 7):");
@@ -64,20 +64,14 @@ pub fn text(o: &Outcome) -> String {
             .map_or("—".to_string(), |v| format!("{v:.2}"))
     );
     calibration(&mut s, o);
-    let _ = writeln!(
-        s,
-        "check points: {} , RMS {} mm, max {} mm",
-        o.check_points.count,
-        fmt3(o.check_points.rms_mm, 0),
-        fmt3(o.check_points.max_mm, 0)
-    );
+    check_points(&mut s, o);
     if !o.rejected.is_empty() {
         let _ = writeln!(s, "\nrejected by data snooping:");
         for r in &o.rejected {
             let _ = writeln!(
                 s,
-                "  {} {} component {} (w = {:.2})",
-                r.group, r.what, r.component, r.w
+                "  {} {} {} (w = {:.2})",
+                r.group, r.what, r.component_name, r.w
             );
         }
     }
@@ -94,6 +88,46 @@ pub fn text(o: &Outcome) -> String {
         }
     }
     s
+}
+
+/// Check points: RMS against the predicted RMS, the mean against its σ, the largest.
+fn check_points(s: &mut String, o: &Outcome) {
+    let cp = &o.check_points;
+    if cp.count == 0 {
+        let _ = writeln!(s, "check points: none");
+        return;
+    }
+    let mean_sigma = cp.mean_sigma_mm.map_or("—".to_string(), |m| fmt3(m, 0));
+    let _ = writeln!(
+        s,
+        "check points: {}, RMS {} mm (predicted {} mm), mean {} ± {} mm, max {} mm{}",
+        cp.count,
+        fmt3(cp.rms_mm, 0),
+        fmt3(cp.predicted_rms_mm, 0),
+        fmt3(cp.mean_mm, 0),
+        mean_sigma,
+        fmt3(cp.max_mm, 0),
+        if cp.survey_sigmas_known {
+            ""
+        } else {
+            " (survey σ's not given)"
+        }
+    );
+    let _ = writeln!(
+        s,
+        "  {:<12} {:>8} {:>8} {:>8}   {:>8} {:>8} {:>8}",
+        "point", "dE mm", "dN mm", "dU mm", "σE mm", "σN mm", "σU mm"
+    );
+    for p in &o.points {
+        let (Some(d), Some(sg)) = (p.check_diff_mm, p.check_sigma_mm) else {
+            continue;
+        };
+        let _ = writeln!(
+            s,
+            "  {:<12} {:>8.1} {:>8.1} {:>8.1}   {:>8.1} {:>8.1} {:>8.1}",
+            p.point_id, d[0], d[1], d[2], sg[0], sg[1], sg[2]
+        );
+    }
 }
 
 /// The calibration lines: Δt's, shifts, boresight, lever arm, interior orientation.

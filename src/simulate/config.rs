@@ -3,6 +3,10 @@
 
 use serde::{Deserialize, Serialize};
 
+fn default_speed_wavelengths() -> [f64; 2] {
+    [1500.0, 6000.0]
+}
+
 /// GPS shift truth.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -55,8 +59,15 @@ pub struct SimConfig {
     /// Course of the first strip (deg, clockwise from north).
     pub strip_course_deg: f64,
     pub speed_mps: f64,
-    /// Relative amplitude of the slow along-track speed variation.
+    /// Relative amplitude of a slow (9 km) along-track speed variation.
     pub speed_variation: f64,
+    /// Along-track speed variation as flown (gusts, throttle): its rms (m/s), a sum of
+    /// sinusoids of random phase with wavelengths spread log-uniformly over
+    /// `speed_wavelengths_m` (0: constant speed).
+    #[serde(default)]
+    pub speed_rms_mps: f64,
+    #[serde(default = "default_speed_wavelengths")]
+    pub speed_wavelengths_m: [f64; 2],
     /// Speed change while taking the first and last image of each strip (m/s; paper test E).
     pub end_speed_change_mps: f64,
     pub bank_deg: f64,
@@ -144,7 +155,9 @@ impl SimConfig {
             cross_images: vec![14, 13, 14, 13],
             strip_course_deg: 90.0,
             speed_mps: 70.0,
-            speed_variation: 0.01,
+            speed_variation: 0.0,
+            speed_rms_mps: 1.5,
+            speed_wavelengths_m: default_speed_wavelengths(),
             end_speed_change_mps: 0.0,
             bank_deg: 25.0,
             run_in_m: 800.0,
@@ -248,6 +261,13 @@ impl SimConfig {
         }
         if self.end_speed_change_mps.abs() >= 0.5 * self.speed_mps {
             return Err("end_speed_change_mps must be below half the speed".into());
+        }
+        if !(self.speed_rms_mps >= 0.0 && 4.0 * self.speed_rms_mps < self.speed_mps) {
+            return Err("speed_rms_mps must be in [0, speed_mps / 4)".into());
+        }
+        let [a, b] = self.speed_wavelengths_m;
+        if !(a > 0.0 && b >= a && b.is_finite()) {
+            return Err("speed_wavelengths_m must be [shortest, longest] > 0".into());
         }
         if let Some(s) = self.slip_strip {
             if s >= self.strips + self.cross_images.len() {

@@ -8,7 +8,11 @@
 //! p(u) = c − R (cos χ(u), −sin χ(u)), χ(u) = χ0 + u/R; a left arc p(u) = c + R (cos χ, −sin χ),
 //! χ(u) = χ0 − u/R.
 //!
-//! **Speed** V(s) along the arc length s: V0 (1 + ε sin(2π s/λ + φ)) plus, for paper test E,
+//! **Speed** V(s) along the arc length s: V0 (1 + ε sin(2π s/λ + φ)) plus the variation
+//! of a real flight (gusts, throttle), Σ_k a sin(2π s/λ_k + φ_k) over 8 waves with λ_k
+//! log-uniform in `speed_wavelengths_m` (default 1.5–6 km), random φ_k, and
+//! a = rms·√(2/8) so that the sum has rms `speed_rms_mps` (default 1.5 m/s: it is what
+//! makes Δt separable from one GPS shift per strip, paper test C), plus, for paper test E,
 //! a smooth plateau of ΔV around the first and last exposure of every strip. Time is
 //! t(s) = ∫ ds / V(s) (Simpson on a 1 m grid, inverted by Newton steps).
 //!
@@ -192,16 +196,41 @@ struct SpeedProfile {
     eps: f64,
     lambda: f64,
     phase: f64,
+    /// Speed variation as flown: (amplitude m/s, wavenumber rad/m, phase rad) of each wave.
+    waves: Vec<(f64, f64, f64)>,
     dv: f64,
     bumps: Vec<f64>,
     r: f64,
     w: f64,
 }
 
+/// Waves whose sum has rms `rms` (m/s), wavelengths log-uniform in `range` (m).
+fn speed_waves(rms: f64, range: [f64; 2], rng: &mut Rng) -> Vec<(f64, f64, f64)> {
+    const WAVES: usize = 8;
+    if rms == 0.0 {
+        return Vec::new();
+    }
+    let amplitude = rms * (2.0 / WAVES as f64).sqrt();
+    let (a, b) = (range[0].ln(), range[1].ln());
+    (0..WAVES)
+        .map(|_| {
+            let lambda = (a + (b - a) * rng.uniform()).exp();
+            (
+                amplitude,
+                2.0 * std::f64::consts::PI / lambda,
+                2.0 * std::f64::consts::PI * rng.uniform(),
+            )
+        })
+        .collect()
+}
+
 impl SpeedProfile {
     fn at(&self, s: f64) -> f64 {
         let mut v = self.v0
             * (1.0 + self.eps * (2.0 * std::f64::consts::PI * s / self.lambda + self.phase).sin());
+        for &(a, k, p) in &self.waves {
+            v += a * (k * s + p).sin();
+        }
         if self.dv != 0.0 {
             for &c in &self.bumps {
                 let x = (s - c).abs();
@@ -373,6 +402,11 @@ impl Flight {
             eps: cfg.speed_variation,
             lambda: 9000.0,
             phase: 2.0 * std::f64::consts::PI * rng.uniform(),
+            waves: speed_waves(
+                cfg.speed_rms_mps,
+                cfg.speed_wavelengths_m,
+                &mut Rng::stream(cfg.seed, "speed"),
+            ),
             dv: cfg.end_speed_change_mps,
             bumps,
             r: 0.3 * base,

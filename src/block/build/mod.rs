@@ -43,9 +43,11 @@ pub enum ObsKind {
     Eo {
         image: usize,
     },
-    /// A prior on a calibration parameter.
+    /// A prior on a calibration parameter: its label, component names and unit.
     Prior {
         what: String,
+        components: &'static [&'static str],
+        unit: &'static str,
     },
     Position {
         image: usize,
@@ -65,6 +67,34 @@ pub enum ObsKind {
     Velocity {
         image: usize,
     },
+}
+
+impl ObsKind {
+    /// The name and unit of component `k` of this observation's residual (v = f(x̂) − l in
+    /// the model's units: image coordinates in mm, positions in m, angles in rad).
+    pub fn component(&self, k: usize) -> (&'static str, &'static str) {
+        const ENU: [&str; 3] = ["E", "N", "U"];
+        const HPR: [&str; 3] = ["heading", "pitch", "roll"];
+        let pick = |names: &[&'static str], unit: &'static str| {
+            (names.get(k).copied().unwrap_or("?"), unit)
+        };
+        match self {
+            ObsKind::Image { .. } => pick(&["x", "y"], "mm"),
+            ObsKind::Gcp { .. } | ObsKind::Position { .. } => pick(&ENU, "m"),
+            ObsKind::RelativePosition { .. } => pick(&["dE", "dN", "dU"], "m"),
+            ObsKind::Velocity { .. } => pick(&ENU, "m/s"),
+            ObsKind::Attitude { .. } => pick(&HPR, "rad"),
+            ObsKind::RelativeAttitude { .. } => pick(&["dheading", "dpitch", "droll"], "rad"),
+            ObsKind::Eo { .. } if k < 3 => pick(&["X", "Y", "Z"], "m"),
+            ObsKind::Eo { .. } => (
+                ["omega", "phi", "kappa"].get(k - 3).copied().unwrap_or("?"),
+                "rad",
+            ),
+            ObsKind::Prior {
+                components, unit, ..
+            } => pick(components, unit),
+        }
+    }
 }
 
 /// The calibration blocks of one camera (those estimated).

@@ -48,10 +48,14 @@ impl Observer {
     }
 
     /// A prior on a block, recorded as an observation of kind [`ObsKind::Prior`].
-    fn prior(&mut self, id: ParamId, value: &[f64], sigma: &[f64], what: String) -> Result<()> {
+    fn prior(&mut self, id: ParamId, p: Prior<'_>, what: String) -> Result<()> {
         self.problem
-            .add_prior(id, value, &Noise::Sigmas(sigma.to_vec()))?;
-        self.obs.push(ObsKind::Prior { what });
+            .add_prior(id, p.value, &Noise::Sigmas(p.sigma.to_vec()))?;
+        self.obs.push(ObsKind::Prior {
+            what,
+            components: p.components,
+            unit: p.unit,
+        });
         Ok(())
     }
 
@@ -151,6 +155,17 @@ impl Observer {
     }
 }
 
+/// A prior's value and σ in the block's units, with its component names and unit.
+struct Prior<'a> {
+    value: &'a [f64],
+    sigma: &'a [f64],
+    components: &'static [&'static str],
+    unit: &'static str,
+}
+
+const XYZ: &[&str] = &["x", "y", "z"];
+const ENU: &[&str] = &["E", "N", "U"];
+
 /// Priors on the estimated calibration parameters (`[priors]` of the project).
 pub(super) fn add_priors(setup: &Setup, cal: &Calibration, obs: &mut Observer) -> Result<()> {
     let pr = &setup.project.priors;
@@ -159,7 +174,14 @@ pub(super) fn add_priors(setup: &Setup, cal: &Calibration, obs: &mut Observer) -
         for (k, &id) in cal.dts.iter().enumerate() {
             if estimated(&obs.problem, id) {
                 let what = format!("time offset {}", cal.dt_names[k]);
-                obs.prior(id, &[p.value * 1e-3], &[p.sigma * 1e-3], what)?;
+                let (value, sigma) = ([p.value * 1e-3], [p.sigma * 1e-3]);
+                let prior = Prior {
+                    value: &value,
+                    sigma: &sigma,
+                    components: &["dt"],
+                    unit: "s",
+                };
+                obs.prior(id, prior, what)?;
             }
         }
     }
@@ -168,24 +190,37 @@ pub(super) fn add_priors(setup: &Setup, cal: &Calibration, obs: &mut Observer) -
             if estimated(&obs.problem, cal.boresights[c]) {
                 let v = p.value.map(|x| (x * 1e-3).to_radians());
                 let s = p.sigma.map(|x| (x * 1e-3).to_radians());
-                obs.prior(cal.boresights[c], &v, &s, setup.label("boresight", c))?;
+                let prior = Prior {
+                    value: &v,
+                    sigma: &s,
+                    components: &["omega", "phi", "kappa"],
+                    unit: "rad",
+                };
+                obs.prior(cal.boresights[c], prior, setup.label("boresight", c))?;
             }
         }
         if let Some(p) = &pr.lever_arm_m {
             if estimated(&obs.problem, cal.levers[c]) {
-                obs.prior(
-                    cal.levers[c],
-                    &p.value,
-                    &p.sigma,
-                    setup.label("lever arm", c),
-                )?;
+                let prior = Prior {
+                    value: &p.value,
+                    sigma: &p.sigma,
+                    components: XYZ,
+                    unit: "m",
+                };
+                obs.prior(cal.levers[c], prior, setup.label("lever arm", c))?;
             }
         }
     }
     if let Some(p) = &pr.shift_m {
         for (k, &id) in cal.shifts.iter().enumerate() {
             let what = format!("GPS shift {}", cal.shift_names[k]);
-            obs.prior(id, &p.value, &p.sigma, what)?;
+            let prior = Prior {
+                value: &p.value,
+                sigma: &p.sigma,
+                components: ENU,
+                unit: "m",
+            };
+            obs.prior(id, prior, what)?;
         }
     }
     Ok(())
