@@ -110,6 +110,7 @@ pub fn ingest(
             .map_err(|e| Error::Config(format!("mapping-frame origin: {e}")))?;
     }
     let validation = validate(&traj, &opts.limits)?;
+    low_rate_check(&traj, &validation, opts.limits.max_gap_s)?;
     if traj.len() < 3 && (traj.velocity_ned_mps.is_none() || traj.len() < 2) {
         return Err(Error::input_at(
             Location::file(&traj.source),
@@ -146,12 +147,12 @@ pub fn ingest(
                 Location::line(events_path, r.event.line),
                 "time",
                 format!(
-                    "exposure '{}' at {} GPS s is refused: {}{}",
+                    "exposure '{}' at {} is refused: {}; the trajectory spans {} to {}{}",
                     r.event.id,
-                    r.epoch
-                        .map(|e| e.to_gps_seconds_string())
-                        .unwrap_or_default(),
+                    r.epoch.map(|e| e.describe()).unwrap_or_default(),
                     r.reason,
+                    first.describe(),
+                    last.describe(),
                     if refused.len() > 1 {
                         format!(
                             " ({} exposures refused in all; --skip-refused lists and omits them)",
@@ -238,7 +239,35 @@ pub fn ingest(
 }
 
 fn refusal_text(r: &Refusal) -> String {
-    r.to_string()
+    match r {
+        Refusal::InGap { length_s, .. } => format!(
+            "{r} (if the log may be interpolated over {length_s:.3} s, raise --max-gap-s above it)"
+        ),
+        _ => r.to_string(),
+    }
+}
+
+/// A log whose every interval is longer than the gap limit is a low-rate log, not a log
+/// full of gaps: say so, with the figure to give `--max-gap-s`.
+fn low_rate_check(traj: &Trajectory, v: &Report, max_gap_s: f64) -> Result<()> {
+    let n = traj.len();
+    if n < 2 || v.gaps.len() < n - 1 {
+        return Ok(());
+    }
+    let shortest = v
+        .gaps
+        .iter()
+        .map(|g| g.length_s)
+        .fold(f64::INFINITY, f64::min);
+    let median = traj.median_interval_s().unwrap_or(shortest);
+    Err(Error::input_at(
+        Location::file(&traj.source),
+        format!(
+            "every one of the log's {} sample intervals is longer than the gap limit of {max_gap_s} s (shortest {shortest:.3} s, median {median:.3} s): a low-rate log — give --max-gap-s a value above its interval (e.g. --max-gap-s {:.1}) to interpolate across it",
+            n - 1,
+            (median * 1.5).max(shortest * 1.01)
+        ),
+    ))
 }
 
 /// Splits exposures into runs at intervals above 2.5× the median and differentiates

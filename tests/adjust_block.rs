@@ -495,6 +495,22 @@ fn an_offset_of_hundreds_of_milliseconds_is_recovered_with_the_exact_time_offset
     // centimetres of EO error and σ̂0 ≫ 0 on noise-free data; the exact form does not.
     assert!(e1 > 100.0 * e2, "{e1} vs {e2}");
     assert!(first.sigma0.unwrap() > 50.0 * exact.sigma0.unwrap());
+    // The exact form takes its gap limit from the project: below the log's 50 ms interval
+    // nothing can be interpolated, and the error names the image and the project key.
+    let mut p = Project::load(&project).unwrap();
+    p.adjustment.time_offset = syncal::io::project::TimeOffsetModel::Exact;
+    p.files.trajectory_max_gap_s = Some(0.01);
+    let path = project.with_file_name("exact_gap.toml");
+    std::fs::write(&path, p.to_toml().unwrap()).unwrap();
+    let err = syncal::block::adjust_file(&path, &mut |_| {})
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        err.contains("image '") && err.contains("trajectory_max_gap_s = 0.01 s"),
+        "{err}"
+    );
+    assert!(err.contains("gap"), "{err}");
 }
 
 /// Paper table 6 precisions of the ground control and of the INS/GPS positions.

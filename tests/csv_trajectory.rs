@@ -322,3 +322,207 @@ fn contiguous_crlf_file_with_trailing_blank_lines_reads_fully() {
     assert!((t.t_s[2] - 0.2).abs() < 1e-12);
     assert!((t.position[2].h_m - 1200.0).abs() < 1e-12);
 }
+
+/// The analytic turn as a CSV with attitude as quaternions, in the given frames and
+/// column order (ROS's x, y, z, w or w first), plus a wander-azimuth variant.
+fn quaternion_log(frd_ned: bool, w_first: bool) -> String {
+    use nalgebra::{Matrix3, Rotation3, UnitQuaternion};
+    let turn = CoordinatedTurn::example();
+    let t_ref = GpsTime::from_week_sow(2200, 1000.0).unwrap();
+    let mut s = String::from(if w_first {
+        "t_gps_s,lat_deg,lon_deg,h_m,qw,qx,qy,qz\n"
+    } else {
+        "t_gps_s,lat_deg,lon_deg,h_m,qx,qy,qz,qw\n"
+    });
+    // S: ENU ↔ NED, D: FLU ↔ FRD (docs/CONVENTIONS.md).
+    let sw = Matrix3::new(0.0, 1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, -1.0);
+    let d = Matrix3::from_diagonal(&nalgebra::Vector3::new(1.0, -1.0, -1.0));
+    for i in 0..30 {
+        let t = i as f64 * 0.1;
+        let st = turn.state(t);
+        let r = st.attitude.nav_from_body();
+        let m = if frd_ned { r } else { sw * r * d };
+        let q = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(m));
+        let p = st.position;
+        let (w, x, y, z) = (q.w, q.i, q.j, q.k);
+        let qs = if w_first {
+            format!("{w:.15},{x:.15},{y:.15},{z:.15}")
+        } else {
+            format!("{x:.15},{y:.15},{z:.15},{w:.15}")
+        };
+        s += &format!(
+            "{},{:.13},{:.13},{:.9},{qs}\n",
+            t_ref.plus_seconds(t).to_gps_seconds_string(),
+            p.lat_rad.to_degrees(),
+            p.lon_rad.to_degrees(),
+            p.h_m
+        );
+    }
+    s
+}
+
+fn max_attitude_error(t: &Trajectory) -> f64 {
+    let turn = CoordinatedTurn::example();
+    let a = t.attitude.as_ref().expect("attitude from the quaternions");
+    (0..t.len())
+        .map(|i| {
+            let r = a[i].nav_from_body();
+            let truth = turn.state(t.t_s[i]).attitude.nav_from_body();
+            syncal::frames::rotation::so3_log(&(r.transpose() * truth)).norm()
+        })
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn quaternion_attitudes_in_ros_or_ned_frames_and_either_order_give_the_true_attitude() {
+    let dir = tempfile::tempdir().unwrap();
+    // ROS (FLU in ENU), x y z w: no map needed.
+    let p = write(&dir, "ros.csv", &quaternion_log(false, false));
+    let t = read_trajectory(&p, &CsvOptions::default()).unwrap();
+    let e = max_attitude_error(&t);
+    assert!(e < 1e-12, "{e}");
+    assert!(
+        t.notes.iter().any(|n| n.contains("flu-enu")),
+        "{:?}",
+        t.notes
+    );
+    // FRD in NED, w first, named in the map.
+    let p = write(&dir, "ned.csv", &quaternion_log(true, true));
+    let map = ColumnMap {
+        quaternion_frame: syncal::io::columns::QuaternionFrame::parse("frd-ned"),
+        ..Default::default()
+    };
+    let o = CsvOptions {
+        map,
+        ..Default::default()
+    };
+    let e = max_attitude_error(&read_trajectory(&p, &o).unwrap());
+    assert!(e < 1e-12, "{e}");
+    // The same file read as ROS is not the truth: the frames matter.
+    let e = max_attitude_error(&read_trajectory(&p, &CsvOptions::default()).unwrap());
+    assert!(e > 0.1, "{e}");
+    // A quaternion that is not a unit one: the line and the field.
+    let bad = quaternion_log(false, false).replacen(
+        &quaternion_log(false, false)
+            .lines()
+            .nth(3)
+            .unwrap()
+            .to_string(),
+        "1300000000.3,45,9,1200,0.5,0.5,0.5,0.2",
+        1,
+    );
+    let p = write(&dir, "bad.csv", &bad);
+    let e = read_trajectory(&p, &CsvOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("line 4: field 'quaternion'") && e.contains("norm"),
+        "{e}"
+    );
+    // Incomplete quaternion and both attitudes are refused by name.
+    let half = "t_gps_s,lat_deg,lon_deg,h_m,qw,qx\n1300000000,45,9,1200,1,0\n";
+    let e = read_trajectory(&write(&dir, "half.csv", half), &CsvOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("quaternion attitude is incomplete") && e.contains("qy"),
+        "{e}"
+    );
+    let both = "t_gps_s,lat_deg,lon_deg,h_m,heading_deg,pitch_deg,roll_deg,qw,qx,qy,qz\n1300000000,45,9,1200,0,0,0,1,0,0,0\n";
+    let e = read_trajectory(&write(&dir, "both.csv", both), &CsvOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("map one attitude"), "{e}");
+}
+
+#[test]
+fn a_wander_angle_column_turns_the_platform_heading_into_the_true_heading() {
+    // The real SBET decoded to CSV: its heading column is the platform heading.
+    let map = "time=time_s_gps_sow,lat=latitude_rad,lon=longitude_rad,h=altitude_m,heading=platform_heading_rad,pitch=pitch_rad,roll=roll_rad";
+    let mut o = opts(map);
+    o.gps_week = Some(2100);
+    let path = fixture("sbet/leeward_sbet.decoded.csv");
+    let plain = read_trajectory(&path, &o).unwrap();
+    let mut o = opts(&format!("{map},wander=wander_angle_rad"));
+    o.gps_week = Some(2100);
+    let with_wander = read_trajectory(&path, &o).unwrap();
+    let sbet = leeward_sbet();
+    let h = |t: &Trajectory| t.attitude.as_ref().unwrap()[0].heading_rad.to_degrees();
+    let truth = h(&sbet);
+    println!(
+        "heading: platform {:.3}°, with wander {:.3}°, SBET reader {truth:.3}°",
+        h(&plain),
+        h(&with_wander)
+    );
+    assert!(
+        (h(&with_wander) - truth).abs() < 1e-9,
+        "{} vs {truth}",
+        h(&with_wander)
+    );
+    assert!((h(&plain) - truth).abs() > 0.5);
+}
+
+#[test]
+fn tum_files_with_or_without_a_commented_header_and_euroc_headers_read() {
+    use syncal::frames::{Geodetic, MappingFrame};
+    let origin = Geodetic::from_deg(48.0, 11.0, 500.0);
+    let o = CsvOptions {
+        origin: Some(origin),
+        ..Default::default()
+    };
+    // Real TUM RGB-D ground truth: `# timestamp tx ty tz qx qy qz qw`, Unix seconds.
+    let path = fixture("tum/freiburg1_xyz-groundtruth-head.txt");
+    let t = read_trajectory(&path, &o).unwrap();
+    assert_eq!(t.len(), 200);
+    let first = std::fs::read_to_string(&path).unwrap();
+    let row: Vec<f64> = first
+        .lines()
+        .nth(3)
+        .unwrap()
+        .split_whitespace()
+        .map(|v| v.parse().unwrap())
+        .collect();
+    let expect = GpsTime::parse_unix_seconds("1305031098.6659").unwrap();
+    assert_eq!(t.t_ref, expect);
+    let frame = MappingFrame::new(origin);
+    let enu =
+        frame.map_from_ecef() * (geodetic_to_ecef(&t.position[0]) - geodetic_to_ecef(&origin));
+    for k in 0..3 {
+        assert!((enu[k] - row[1 + k]).abs() < 1e-6, "{enu:?} vs {row:?}");
+    }
+    assert!(t.attitude.is_some() && t.notes.iter().any(|n| n.contains("TUM")));
+    assert_eq!(
+        t.location(0).to_string(),
+        format!("{}, line 4", path.display())
+    );
+    // Real TUM without a header (evo's georeferenced example, %.18e numbers).
+    let t = read_trajectory(&fixture("tum/georeferenced-head.tum"), &o).unwrap();
+    assert_eq!(t.len(), 50);
+    assert!(t.attitude.is_some());
+    // EuRoC/ASL ground truth: a commented header with bracketed units, w-first quaternions.
+    let dir = tempfile::tempdir().unwrap();
+    let euroc = "#timestamp [ns],p_RS_R_x [m],p_RS_R_y [m],p_RS_R_z [m],q_RS_w [],q_RS_x [],q_RS_y [],q_RS_z [],v_RS_R_x [m s^-1],v_RS_R_y [m s^-1],v_RS_R_z [m s^-1]\n\
+1403636579758555392,4.688319,-1.786938,0.783338,0.534108,-0.153029,-0.827383,-0.082152,-0.027876,0.033207,0.800006\n\
+1403636579763555584,4.688177,-1.786770,0.787350,0.534640,-0.152990,-0.826976,-0.082863,-0.029272,0.033992,0.804259\n\
+1403636579768555520,4.688028,-1.786598,0.791382,0.535178,-0.152945,-0.826562,-0.083605,-0.030043,0.034588,0.808463\n";
+    let p = write(&dir, "data.csv", euroc);
+    let t = read_trajectory(&p, &o).unwrap();
+    assert_eq!(t.len(), 3);
+    assert_eq!(t.t_ref, GpsTime::from_unix_ns(1403636579758555392).unwrap());
+    let v = t.velocity_ned_mps.as_ref().unwrap()[0];
+    // v_R (taken as ENU) = (−0.027876, 0.033207, 0.800006) → NED (0.033207, −0.027876, −0.800006).
+    assert!(
+        (v - nalgebra::Vector3::new(0.033207, -0.027876, -0.800006)).norm() < 1e-9,
+        "{v}"
+    );
+    assert!(t.attitude.is_some());
+    assert_eq!(
+        t.location(0).to_string(),
+        format!("{}, line 2", p.display())
+    );
+    // Numbers in the first line and no way to name them: one clear error.
+    let e = read_trajectory(&write(&dir, "n.csv", "1,2,3\n4,5,6\n"), &o)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("no header") && e.contains("--names"), "{e}");
+}

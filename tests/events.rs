@@ -29,6 +29,9 @@ fn csv_events_in_every_time_scale_give_the_same_epochs() {
         "id,t_unix_ns\nA,1616425418800000000\n".to_string(),
         "image_id,time,time_scale\nA,2021-03-22 15:03:38.8,utc\n".to_string(),
         "# comment\nimage_id  time  time_scale\nA  140636.8  gps_sow\n".to_string(),
+        // The scale spelt as the CLI flag spells it.
+        "image_id,time,time_scale\nA,140636.8,gps-sow\n".to_string(),
+        format!("image_id,time,time_scale\nA,{unix_s},Unix-S\n"),
     ];
     for (k, text) in files.iter().enumerate() {
         let p = write(&dir, &format!("e{k}.csv"), text);

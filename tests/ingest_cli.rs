@@ -222,6 +222,32 @@ fn exposure_outside_the_trajectory_is_refused_with_file_line_id_and_time() {
         "{stdout}"
     );
     assert_eq!(exposures::read(&out).unwrap().rows.len(), 8);
+    // The refusal gives the epoch as GPS week/SOW and ISO UTC, and the trajectory's span.
+    assert!(err.contains("week 2200 SOW 200031.500 (20"), "{err}");
+    assert!(
+        err.contains("the trajectory spans week 2200 SOW 200000.000"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_low_rate_log_is_named_as_such_and_max_gap_s_is_the_cure() {
+    let dir = tempfile::tempdir().unwrap();
+    // 0.3 Hz: every interval (3.3 s) is above the default gap limit of 1 s.
+    let log = write_log(dir.path(), 0.3, true);
+    let ev = write_events(dir.path(), "");
+    let out = dir.path().join("exposures.csv");
+    let o = run_ingest(&log, &ev, &out, &[]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("low-rate log"), "{err}");
+    assert!(err.contains("--max-gap-s"), "{err}");
+    assert!(!err.contains("--skip-refused"), "{err}");
+    assert!(err.contains("median 3.333 s"), "{err}");
+    assert!(!out.exists());
+    let o = run_ingest(&log, &ev, &out, &["--max-gap-s", "5"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(exposures::read(&out).unwrap().rows.len(), 8);
 }
 
 #[test]
@@ -302,4 +328,90 @@ fn demo_runs_on_its_embedded_default() {
     for l in &table {
         assert_eq!(cp(l), Some(want), "misaligned row: {l:?}\n{}", lines[head]);
     }
+}
+
+/// The log of `write_log` with `bad` lines before its first record (after the header) and
+/// its time column given as Unix seconds when `unix` is set.
+fn with_leading_lines(log: &Path, bad: &[&str], unix: bool) -> PathBuf {
+    let text = std::fs::read_to_string(log).unwrap();
+    let mut out = String::new();
+    for (k, l) in text.lines().enumerate() {
+        let l = if unix && k == 1 {
+            l.replacen("t_gps_s", "t_unix_s", 1)
+        } else if unix && k > 1 {
+            let (t, rest) = l.split_once(',').unwrap();
+            let t = GpsTime::parse_gps_seconds(t).unwrap();
+            format!("{:.6},{rest}", t.to_unix_ns() as f64 * 1e-9)
+        } else {
+            l.to_string()
+        };
+        out += &l;
+        out += "\n";
+        if k == 1 {
+            for b in bad {
+                out += b;
+                out += "\n";
+            }
+        }
+    }
+    let p = log.with_file_name(if unix {
+        "leading_unix.csv"
+    } else {
+        "leading.csv"
+    });
+    std::fs::write(&p, out).unwrap();
+    p
+}
+
+#[test]
+fn records_without_a_fix_or_before_the_gps_epoch_are_refused_and_min_time_drops_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = write_log(dir.path(), 10.0, true);
+    let ev = write_events(dir.path(), "");
+    let out = dir.path().join("exposures.csv");
+    // A logger's lines before its first fix: lat = lon = 0, 5 and 4 s before the log.
+    let early = |dt: f64| t_ref().plus_seconds(-dt).to_gps_seconds_string();
+    let nofix: Vec<String> = [5.0, 4.0]
+        .iter()
+        .map(|&dt| format!("{},0,0,0,0,0,0,0,0,0,0,0,0", early(dt)))
+        .collect();
+    let refs: Vec<&str> = nofix.iter().map(|s| s.as_str()).collect();
+    let bad = with_leading_lines(&log, &refs, false);
+    let o = run_ingest(&bad, &ev, &out, &[]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("leading.csv, line 3: field 'position'"),
+        "{err}"
+    );
+    assert!(
+        err.contains("no fix") && err.contains("--min-time"),
+        "{err}"
+    );
+    let min = t_ref().to_gps_seconds_string();
+    let o = run_ingest(&bad, &ev, &out, &["--min-time", &min]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (ep, ev_err, ..) = check(&out);
+    assert!(ep < 1e-3 && ev_err < 1e-3, "{ep} {ev_err}");
+    // WEEK:SOW names the same time.
+    let o = run_ingest(&bad, &ev, &out, &["--min-time", "2200:200000"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+
+    // A logger whose clock was not set yet: Unix time 32.8 s, before the GPS epoch.
+    let bad = with_leading_lines(&log, &["32.8,0,0,0,0,0,0,0,0,0,0,0,0"], true);
+    let o = run_ingest(&bad, &ev, &out, &[]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("line 3: field 'time'"), "{err}");
+    assert!(
+        err.contains("before the GPS epoch") && err.contains("--min-time"),
+        "{err}"
+    );
+    let iso = t_ref().to_utc().format("%Y-%m-%dT%H:%M:%SZ").to_string();
+    let o = run_ingest(&bad, &ev, &out, &["--min-time", &iso]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(exposures::read(&out).unwrap().rows.len(), 8);
+    let o = run_ingest(&bad, &ev, &out, &["--min-time", "tomorrow"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--min-time 'tomorrow'"));
 }

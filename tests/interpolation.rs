@@ -42,8 +42,9 @@ fn interpolation_errors_on_a_coordinated_turn_at_200_hz() {
     let (ep, ev, ea, ew) = errors(&turn, &traj, AttitudeMethod::GyroHermite);
     println!("200 Hz: position {ep:.3e} m, velocity {ev:.3e} m/s, attitude {ea:.3e} rad, gyro {ew:.3e} rad/s");
     assert!(ep < 1e-7, "position {ep}");
-    // The floor: nanometre round trips of geodetic storage divided by a 5 ms step.
-    assert!(ev < 5e-6, "velocity {ev}");
+    // From the log's velocities; the position cubic's slope would have a floor of
+    // nanometre round trips of geodetic storage divided by a 5 ms step (1e-6 m/s).
+    assert!(ev < 1e-9, "velocity {ev}");
     assert!(ea < 1e-12, "attitude {ea}");
     assert!(ew < 1e-7, "gyro {ew}");
 }
@@ -56,7 +57,8 @@ fn interpolation_errors_on_a_coordinated_turn_at_1_hz() {
     let (_, _, ea_slerp, _) = errors(&turn, &traj, AttitudeMethod::Slerp);
     println!("1 Hz: position {ep:.3e} m, velocity {ev:.3e} m/s, attitude {ea:.3e} rad (slerp {ea_slerp:.3e}), gyro {ew:.3e} rad/s");
     assert!(ep < 1e-4, "position {ep}");
-    assert!(ev < 5e-4, "velocity {ev}");
+    // From the log's velocities (the slope of the position cubic gives 9e-5 m/s).
+    assert!(ev < 2e-5, "velocity {ev}");
     assert!(ea < 5e-6, "attitude {ea}");
     assert!(
         ea_slerp > 20.0 * ea,
@@ -164,4 +166,30 @@ fn epochs_outside_or_in_gaps_are_refused() {
     assert!(interp.at(4.0).is_err(), "inside the gap");
     assert!(interp.at(2.95).is_ok());
     assert!(interp.at(10.0).is_ok(), "the last sample itself");
+}
+
+#[test]
+fn jittered_time_tags_leave_velocities_from_the_logs_velocities_exact() {
+    // A 200 Hz log whose time tags carry ±2 µs of logger jitter; its positions and
+    // velocities are the true ones at the true epochs.
+    let turn = CoordinatedTurn::example();
+    let mut traj = turn.sample(t_ref(), 200.0, 20.0, true, true);
+    let mut x = 12345u64;
+    for t in traj.t_s.iter_mut().skip(1) {
+        x = x
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        *t += ((x >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 4e-6;
+    }
+    let (ep, ev, _, _) = errors(&turn, &traj, AttitudeMethod::GyroHermite);
+    // The same log with its velocities taken as stencil values: the slope of the position cubic.
+    traj.velocity_source = Some(syncal::trajectory::Source::StencilLog);
+    let (_, ev_slope, _, _) = errors(&turn, &traj, AttitudeMethod::GyroHermite);
+    println!("±2 µs jitter at 200 Hz: position {ep:.2e} m, velocity {ev:.2e} m/s from the log's velocities, {ev_slope:.2e} m/s as the position slope");
+    assert!(ep < 5e-4, "position {ep}");
+    assert!(ev < 1e-4, "velocity {ev}");
+    assert!(
+        ev_slope > 1e-2,
+        "the position slope should show the jitter: {ev_slope}"
+    );
 }

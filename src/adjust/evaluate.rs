@@ -96,10 +96,11 @@ pub(crate) fn evaluate(
                     r.model.evaluate(&params, er, None);
                 }
                 if er.iter().any(|v| !v.is_finite()) {
-                    return Err(AdjustError::Numerical(format!(
-                        "observation block (group '{}', tag {}) evaluated to a non-finite residual",
-                        problem.groups[r.group.0], r.tag
-                    )));
+                    return Err(AdjustError::NonFinite {
+                        group: problem.groups[r.group.0].clone(),
+                        tag: r.tag,
+                        what: "residual",
+                    });
                 }
                 r.whitening.apply(er);
                 let (scale, c) = weigh(problem.loss_of(r.group), er);
@@ -142,10 +143,11 @@ pub(crate) fn evaluate(
                         dst.iter_mut().for_each(|v| *v *= scale);
                     }
                     if dst.iter().any(|v| !v.is_finite()) {
-                        return Err(AdjustError::Numerical(format!(
-                            "observation block (group '{}', tag {}) has a non-finite Jacobian",
-                            problem.groups[r.group.0], r.tag
-                        )));
+                        return Err(AdjustError::NonFinite {
+                            group: problem.groups[r.group.0].clone(),
+                            tag: r.tag,
+                            what: "Jacobian",
+                        });
                     }
                 }
             }

@@ -52,6 +52,16 @@ pub enum AdjustError {
     /// Non-finite values or a failed factorisation.
     #[error("numerical failure: {0}")]
     Numerical(String),
+    /// An observation block evaluated to a non-finite residual or Jacobian (its group and
+    /// tag let the caller name the observation).
+    #[error(
+        "numerical failure: observation block (group '{group}', tag {tag}) has a non-finite {what}"
+    )]
+    NonFinite {
+        group: String,
+        tag: u64,
+        what: &'static str,
+    },
 }
 
 /// The first ten block names (largest share first), and how many more.

@@ -46,10 +46,41 @@ pub fn adjust(project: &Project, progress: &mut dyn FnMut(&IterationInfo)) -> Re
         &opts,
         project.snooping.enabled.then_some(&snoop),
         progress,
-    )?;
+    )
+    .map_err(|e| name_the_observation(e, project, &data, &built.obs))?;
     let mut outcome = outcome::summarise(project, &data, &built, &mut snooped)?;
     outcome.diagnostics = diagnostics::diagnose(&outcome, &data);
     Ok(Adjustment { outcome, data })
+}
+
+/// A non-finite residual or Jacobian named by its observation (image, point) instead of
+/// the solver's tag; with the exact time offset, what usually causes it.
+fn name_the_observation(
+    e: crate::adjust::AdjustError,
+    project: &Project,
+    data: &BlockData,
+    obs: &[build::ObsKind],
+) -> crate::error::Error {
+    let crate::adjust::AdjustError::NonFinite { group, tag, what } = &e else {
+        return e.into();
+    };
+    let name = outcome::describe(data, obs, *tag as usize);
+    let exact = project.adjustment.time_offset == crate::io::project::TimeOffsetModel::Exact
+        && matches!(
+            obs.get(*tag as usize),
+            Some(build::ObsKind::Position { .. } | build::ObsKind::Attitude { .. })
+        );
+    let hint = if exact {
+        format!(
+            ": with time_offset = \"exact\" the log is re-interpolated at t + Δt, and for this exposure t + Δt left the log or fell into a gap longer than trajectory_max_gap_s = {} s ([files] in the project; a low-rate log needs a larger value)",
+            data.trajectory.as_ref().map_or(f64::NAN, |t| t.limits.max_gap_s)
+        )
+    } else {
+        String::new()
+    };
+    crate::error::Error::Config(format!(
+        "the adjustment failed: {group} observation of {name} has a non-finite {what}{hint}"
+    ))
 }
 
 /// Loads a project file and adjusts it; the outcome only.

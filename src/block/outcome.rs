@@ -326,7 +326,7 @@ fn mean3(v: &[[f64; 3]]) -> [f64; 3] {
 }
 
 /// What observation block `k` observed, in words.
-fn describe(data: &BlockData, obs: &[ObsKind], k: usize) -> String {
+pub(crate) fn describe(data: &BlockData, obs: &[ObsKind], k: usize) -> String {
     let Some(kind) = obs.get(k) else {
         return format!("observation {k}");
     };

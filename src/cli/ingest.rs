@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use syncal::error::{Error, Result};
 use syncal::frames::{Geodetic, GpsTime};
 use syncal::ingest::{ingest, IngestOptions, Ingested, VelocityFrom};
-use syncal::io::columns::ColumnMap;
+use syncal::io::columns::{ColumnMap, QuaternionFrame};
 use syncal::io::csv_trajectory::CsvOptions;
 use syncal::io::events::{read_exposure_events, EventFormat, EventsInput, TimeScale};
 use syncal::io::exposures;
@@ -197,6 +197,10 @@ pub struct IngestArgs {
     /// CSV delimiter: , ; tab whitespace (default: detected).
     #[arg(long)]
     pub delimiter: Option<String>,
+    /// Frames of quaternion attitude columns (qw, qx, qy, qz): flu-enu (the body FLU in an
+    /// ENU world, as ROS, TUM and EuRoC; default) or frd-ned (R_b'^l' itself).
+    #[arg(long, value_name = "FRAMES")]
+    pub quaternion_frame: Option<String>,
     /// GPS week of seconds-of-week times (SBET, CSV without a week column).
     #[arg(long)]
     pub gps_week: Option<i64>,
@@ -214,6 +218,10 @@ pub struct IngestArgs {
     /// Mapping-frame origin lat_deg,lon_deg,h_m (default: the first exposure).
     #[arg(long, value_name = "LAT,LON,H", allow_hyphen_values = true)]
     pub origin: Option<String>,
+    /// Drop the log's records before this time: continuous GPS seconds, WEEK:SOW or ISO UTC
+    /// (a logger's lines before its first fix or before its clock was set).
+    #[arg(long, value_name = "TIME", allow_hyphen_values = true)]
+    pub min_time: Option<String>,
     /// A sample interval longer than this is a gap (s); exposures inside gaps are refused.
     #[arg(long, default_value_t = DEFAULT_MAX_GAP_S)]
     pub max_gap_s: f64,
@@ -293,10 +301,18 @@ impl IngestArgs {
         if let Some(d) = &self.delimiter {
             map.delimiter = Some(d.clone());
         }
+        if let Some(q) = &self.quaternion_frame {
+            map.quaternion_frame = Some(QuaternionFrame::parse(q).ok_or_else(|| {
+                Error::Config(format!(
+                    "--quaternion-frame '{q}': expected flu-enu (ROS, TUM, EuRoC) or frd-ned"
+                ))
+            })?);
+        }
         Ok(CsvOptions {
             map,
             gps_week: None,
             origin: self.origin.as_deref().map(parse_origin).transpose()?,
+            min_time: None,
         })
     }
 
@@ -307,6 +323,7 @@ impl IngestArgs {
             gps_week: gps_week(self)?,
             csv: self.csv_options()?,
             mcap: self.mcap_options(),
+            min_time: self.min_time.as_deref().map(parse_min_time).transpose()?,
         })
     }
 
@@ -576,4 +593,27 @@ pub fn run(args: IngestArgs) -> Result<()> {
         say!("{}", summary(&ing, &job.output));
     }
     Ok(())
+}
+
+/// `--min-time`: continuous GPS seconds, WEEK:SOW, or an ISO-8601 UTC time.
+fn parse_min_time(text: &str) -> Result<GpsTime> {
+    let bad = |why: String| Error::Config(format!("--min-time '{text}': {why}"));
+    let t = text.trim();
+    if let Some((w, sow)) = t
+        .split_once(':')
+        .filter(|(w, _)| w.chars().all(|c| c.is_ascii_digit()))
+    {
+        let week: i64 = w
+            .parse()
+            .map_err(|_| bad("the week is not an integer".into()))?;
+        let sow: f64 = sow
+            .parse()
+            .map_err(|_| bad("the seconds of week are not a number".into()))?;
+        return GpsTime::from_week_sow(week, sow).map_err(|e| bad(e.to_string()));
+    }
+    if let Ok(v) = t.parse::<f64>() {
+        return GpsTime::from_gps_seconds(v).map_err(|e| bad(e.to_string()));
+    }
+    GpsTime::parse_utc_iso(t)
+        .map_err(|e| bad(format!("{e}; or give continuous GPS seconds or WEEK:SOW")))
 }

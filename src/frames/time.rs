@@ -227,6 +227,17 @@ impl GpsTime {
         }
     }
 
+    /// The epoch as people read it: GPS week and seconds of week, and ISO UTC, e.g.
+    /// `week 2200 SOW 300000.000 (2022-03-10T11:19:42.000Z)`.
+    pub fn describe(self) -> String {
+        format!(
+            "week {} SOW {:.3} ({})",
+            self.week(),
+            self.seconds_of_week(),
+            self.to_utc().format("%Y-%m-%dT%H:%M:%S%.3fZ")
+        )
+    }
+
     /// Decimal text of the continuous GPS seconds with nine exact decimals.
     pub fn to_gps_seconds_string(self) -> String {
         format!(

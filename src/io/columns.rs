@@ -16,7 +16,12 @@
 //!   `ecef_x`, `ecef_y`, `ecef_z` (m); or mapping-frame `e`, `n`, `u` (m, needs the origin);
 //! - velocity (optional): NED `vn`, `ve`, `vd`; or local ENU `ve`, `vn`, `vu`; or ECEF
 //!   `vx_ecef`, `vy_ecef`, `vz_ecef` (m/s);
-//! - attitude (optional): `heading`, `pitch`, `roll` of R_b'^l' (deg | rad);
+//! - attitude (optional): `heading`, `pitch`, `roll` of R_b'^l' (deg | rad), with an
+//!   optional `wander` angle α (deg | rad) when the heading is a wander-azimuth platform
+//!   heading (an SBET decoded to text: true heading = platform heading − α); or a unit
+//!   quaternion `qw`, `qx`, `qy`, `qz` (any column order; unitless) whose frames are
+//!   named by the map's `quaternion_frame`: `flu-enu` (default; the body FLU in an ENU
+//!   world, as ROS REP 103, TUM and EuRoC logs) or `frd-ned` (R_b'^l' itself);
 //! - gyro rates (optional): `wx`, `wy`, `wz` in b' (rad/s | deg/s).
 
 use crate::error::{Error, Result};
@@ -39,26 +44,59 @@ pub enum Unit {
     MetresPerSecond,
     RadiansPerSecond,
     DegreesPerSecond,
+    /// A pure number (quaternion components).
+    Unitless,
+}
+
+/// The frames of a quaternion attitude column set.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum QuaternionFrame {
+    /// The body FLU (x forward, y left, z up) in an ENU world (ROS REP 103, TUM, EuRoC).
+    #[default]
+    FluEnu,
+    /// The body FRD in NED: the quaternion of R_b'^l' itself.
+    FrdNed,
+}
+
+impl QuaternionFrame {
+    /// From `flu-enu` / `frd-ned`.
+    pub fn parse(text: &str) -> Option<Self> {
+        match text.trim().to_ascii_lowercase().replace('_', "-").as_str() {
+            "flu-enu" | "ros" => Some(QuaternionFrame::FluEnu),
+            "frd-ned" => Some(QuaternionFrame::FrdNed),
+            _ => None,
+        }
+    }
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            QuaternionFrame::FluEnu => "flu-enu",
+            QuaternionFrame::FrdNed => "frd-ned",
+        }
+    }
 }
 
 impl Unit {
     /// From the unit names used in maps.
     pub fn parse(text: &str) -> Option<Unit> {
-        Some(match text.trim().to_ascii_lowercase().as_str() {
-            "gps_s" | "gps" => Unit::GpsSeconds,
-            "gps_sow" | "sow" | "sow_s" => Unit::GpsSecondsOfWeek,
-            "week" | "gps_week" => Unit::GpsWeek,
-            "utc_iso" | "utc" | "iso" | "iso8601" => Unit::UtcIso,
-            "unix_s" | "unix" => Unit::UnixSeconds,
-            "unix_ns" => Unit::UnixNanoseconds,
-            "deg" | "degree" | "degrees" => Unit::Degrees,
-            "rad" | "radian" | "radians" => Unit::Radians,
-            "m" | "metre" | "meter" | "metres" | "meters" => Unit::Metres,
-            "mps" | "m/s" => Unit::MetresPerSecond,
-            "radps" | "rad/s" => Unit::RadiansPerSecond,
-            "degps" | "deg/s" => Unit::DegreesPerSecond,
-            _ => return None,
-        })
+        Some(
+            match text.trim().to_ascii_lowercase().replace('-', "_").as_str() {
+                "gps_s" | "gps" => Unit::GpsSeconds,
+                "gps_sow" | "sow" | "sow_s" => Unit::GpsSecondsOfWeek,
+                "week" | "gps_week" => Unit::GpsWeek,
+                "utc_iso" | "utc" | "iso" | "iso8601" => Unit::UtcIso,
+                "unix_s" | "unix" => Unit::UnixSeconds,
+                "unix_ns" => Unit::UnixNanoseconds,
+                "deg" | "degree" | "degrees" => Unit::Degrees,
+                "rad" | "radian" | "radians" => Unit::Radians,
+                "m" | "metre" | "meter" | "metres" | "meters" => Unit::Metres,
+                "mps" | "m/s" => Unit::MetresPerSecond,
+                "radps" | "rad/s" => Unit::RadiansPerSecond,
+                "degps" | "deg/s" => Unit::DegreesPerSecond,
+                "1" | "unitless" | "none" => Unit::Unitless,
+                _ => return None,
+            },
+        )
     }
 
     /// The unit evident from a column name, if any.
@@ -72,6 +110,8 @@ impl Unit {
         if let Some(u) = bracket {
             return match u.as_str() {
                 "m" => Some(Unit::Metres),
+                "ns" => Some(Unit::UnixNanoseconds),
+                "" => Some(Unit::Unitless),
                 "m s^-1" | "m/s" => Some(Unit::MetresPerSecond),
                 "rad s^-1" | "rad/s" => Some(Unit::RadiansPerSecond),
                 "deg" => Some(Unit::Degrees),
@@ -123,6 +163,7 @@ impl Unit {
             Unit::MetresPerSecond => "mps",
             Unit::RadiansPerSecond => "radps",
             Unit::DegreesPerSecond => "degps",
+            Unit::Unitless => "1",
         }
     }
 }
@@ -154,10 +195,15 @@ pub enum Field {
     Wx,
     Wy,
     Wz,
+    Qw,
+    Qx,
+    Qy,
+    Qz,
+    Wander,
 }
 
 impl Field {
-    pub const ALL: [Field; 24] = [
+    pub const ALL: [Field; 29] = [
         Field::Time,
         Field::GpsWeek,
         Field::Lat,
@@ -182,6 +228,11 @@ impl Field {
         Field::Wx,
         Field::Wy,
         Field::Wz,
+        Field::Qw,
+        Field::Qx,
+        Field::Qy,
+        Field::Qz,
+        Field::Wander,
     ];
 
     pub fn key(self) -> &'static str {
@@ -210,6 +261,11 @@ impl Field {
             Field::Wx => "wx",
             Field::Wy => "wy",
             Field::Wz => "wz",
+            Field::Qw => "qw",
+            Field::Qx => "qx",
+            Field::Qy => "qy",
+            Field::Qz => "qz",
+            Field::Wander => "wander",
         }
     }
 
@@ -229,9 +285,13 @@ impl Field {
                 UnixNanoseconds,
             ],
             Field::GpsWeek => &[GpsWeek],
-            Field::Lat | Field::Lon | Field::Heading | Field::Pitch | Field::Roll => {
-                &[Degrees, Radians]
-            }
+            Field::Lat
+            | Field::Lon
+            | Field::Heading
+            | Field::Pitch
+            | Field::Roll
+            | Field::Wander => &[Degrees, Radians],
+            Field::Qw | Field::Qx | Field::Qy | Field::Qz => &[Unitless],
             Field::H
             | Field::EcefX
             | Field::EcefY
@@ -253,7 +313,14 @@ impl Field {
     /// Canonical column names recognised without a map.
     fn canonical_names(self) -> &'static [&'static str] {
         match self {
-            Field::Time => &["t_gps_s", "gps_sow_s", "t_utc", "t_unix_s", "t_unix_ns"],
+            Field::Time => &[
+                "t_gps_s",
+                "gps_sow_s",
+                "t_utc",
+                "t_unix_s",
+                "t_unix_ns",
+                "timestamp [ns]",
+            ],
             Field::GpsWeek => &["gps_week"],
             Field::Lat => &["lat_deg", "lat_rad", "latitude_deg", "latitude_rad"],
             Field::Lon => &["lon_deg", "lon_rad", "longitude_deg", "longitude_rad"],
@@ -261,13 +328,13 @@ impl Field {
             Field::EcefX => &["ecef_x_m", "x_ecef_m"],
             Field::EcefY => &["ecef_y_m", "y_ecef_m"],
             Field::EcefZ => &["ecef_z_m", "z_ecef_m"],
-            Field::E => &["e_m"],
-            Field::N => &["n_m"],
-            Field::U => &["u_m"],
-            Field::Vn => &["vn_mps"],
-            Field::Ve => &["ve_mps"],
+            Field::E => &["e_m", "p_RS_R_x [m]"],
+            Field::N => &["n_m", "p_RS_R_y [m]"],
+            Field::U => &["u_m", "p_RS_R_z [m]"],
+            Field::Vn => &["vn_mps", "v_RS_R_y [m s^-1]"],
+            Field::Ve => &["ve_mps", "v_RS_R_x [m s^-1]"],
             Field::Vd => &["vd_mps"],
-            Field::Vu => &["vu_mps"],
+            Field::Vu => &["vu_mps", "v_RS_R_z [m s^-1]"],
             Field::VxEcef => &["vx_ecef_mps"],
             Field::VyEcef => &["vy_ecef_mps"],
             Field::VzEcef => &["vz_ecef_mps"],
@@ -277,6 +344,11 @@ impl Field {
             Field::Wx => &["wx_radps", "wx_degps"],
             Field::Wy => &["wy_radps", "wy_degps"],
             Field::Wz => &["wz_radps", "wz_degps"],
+            Field::Qw => &["qw", "q_w", "q_RS_w []"],
+            Field::Qx => &["qx", "q_x", "q_RS_x []"],
+            Field::Qy => &["qy", "q_y", "q_RS_y []"],
+            Field::Qz => &["qz", "q_z", "q_RS_z []"],
+            Field::Wander => &["wander_deg", "wander_rad"],
         }
     }
 }
@@ -296,6 +368,8 @@ pub struct ColumnMap {
     pub comment: Option<String>,
     /// Column names for a file without a header line.
     pub names: Option<Vec<String>>,
+    /// The frames of `qw, qx, qy, qz` (default FLU in ENU).
+    pub quaternion_frame: Option<QuaternionFrame>,
 }
 
 #[derive(Deserialize)]
@@ -315,6 +389,7 @@ struct MapToml {
     comment: Option<String>,
     header: Option<bool>,
     names: Option<Vec<String>>,
+    quaternion_frame: Option<String>,
     #[serde(default)]
     columns: BTreeMap<String, SpecToml>,
 }
@@ -380,10 +455,20 @@ impl ColumnMap {
                 e.message().to_string(),
             )
         })?;
+        let quaternion_frame = match parsed.quaternion_frame.as_deref() {
+            None => None,
+            Some(t) => Some(QuaternionFrame::parse(t).ok_or_else(|| {
+                Error::input_at(
+                    crate::error::Location::file(path),
+                    format!("quaternion_frame = '{t}': expected 'flu-enu' or 'frd-ned'"),
+                )
+            })?),
+        };
         let mut map = ColumnMap {
             delimiter: parsed.delimiter,
             comment: parsed.comment,
             names: parsed.names,
+            quaternion_frame,
             ..Default::default()
         };
         if parsed.header == Some(false) && map.names.is_none() {
@@ -409,6 +494,7 @@ impl ColumnMap {
         self.delimiter = other.delimiter.or(self.delimiter);
         self.comment = other.comment.or(self.comment);
         self.names = other.names.or(self.names);
+        self.quaternion_frame = other.quaternion_frame.or(self.quaternion_frame);
         self
     }
 
@@ -453,7 +539,8 @@ impl ColumnMap {
                         header.join(", ")
                     )
                 })?;
-            let unit = spec.unit.or_else(|| Unit::from_column_name(&spec.column)).ok_or_else(|| {
+            let unitless = (f.accepts() == [Unit::Unitless]).then_some(Unit::Unitless);
+            let unit = spec.unit.or_else(|| Unit::from_column_name(&spec.column)).or(unitless).ok_or_else(|| {
                 format!(
                     "the unit of column '{}' (field '{}') is unknown: name it with a unit suffix or give it in the map, e.g. {}={}:{}",
                     spec.column,

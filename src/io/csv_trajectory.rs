@@ -14,7 +14,7 @@
 //! week with a week column or the caller's week). Continuous GPS and Unix seconds are
 //! parsed from their decimal text exactly to the nanosecond; Unix nanoseconds as integers.
 
-use super::columns::{ColumnMap, Field, Unit};
+use super::columns::{ColumnMap, Field, QuaternionFrame, Unit};
 use super::text::{split_fields, Delimiter};
 use crate::error::{Error, Location, Result};
 use crate::frames::geodesy::{ecef_to_geodetic, ned_from_ecef};
@@ -33,6 +33,9 @@ pub struct CsvOptions {
     pub gps_week: Option<i64>,
     /// Mapping-frame origin, needed for `e, n, u` positions.
     pub origin: Option<Geodetic>,
+    /// Records before this epoch are to be dropped (`--min-time`): a time before the GPS
+    /// epoch (a logger whose clock was not yet set) is then no error, the record goes.
+    pub min_time: Option<GpsTime>,
 }
 
 /// The file reduced to header + data lines.
@@ -44,6 +47,45 @@ struct Prepared<'a> {
     separator: u8,
     /// Original 1-based line number of each data row.
     lines: Vec<usize>,
+    /// How the header was found when it is not the first line.
+    format_note: Option<String>,
+}
+
+/// TUM's layout `t x y z qx qy qz qw` in canonical names.
+const TUM_NAMES: [&str; 8] = ["t_unix_s", "e_m", "n_m", "u_m", "qx", "qy", "qz", "qw"];
+const TUM_NOTE: &str = "read as TUM (t x y z qx qy qz qw): Unix seconds, positions in the local ENU frame of --origin (a projected CRS such as UTM is not converted), quaternion of the body FLU in ENU";
+
+/// A commented header naming TUM's columns (`# timestamp tx ty tz qx qy qz qw`).
+fn tum_like(names: &[String]) -> bool {
+    let n: Vec<String> = names
+        .iter()
+        .map(|s| s.to_ascii_lowercase().replace('_', ""))
+        .collect();
+    n.len() == 8
+        && ["timestamp", "t", "time"].contains(&n[0].as_str())
+        && (n[1..4] == ["x", "y", "z"] || n[1..4] == ["tx", "ty", "tz"])
+        && n[4..8] == ["qx", "qy", "qz", "qw"]
+}
+
+/// The last `#` line before data line `first_data` whose fields, uncommented, are as many
+/// as the data's and are names (not numbers).
+fn commented_header(
+    text: &str,
+    first_data: usize,
+    count: usize,
+    clean: &dyn Fn(&str) -> Vec<String>,
+) -> Option<(usize, Vec<String>)> {
+    let before: Vec<&str> = text.lines().take(first_data.saturating_sub(1)).collect();
+    let (i, l) = before
+        .iter()
+        .enumerate()
+        .rev()
+        .find(|(_, l)| l.trim_start().starts_with('#'))?;
+    let names = clean(l.trim_start().trim_start_matches('#'));
+    let named = names
+        .iter()
+        .all(|f| !f.is_empty() && f.parse::<f64>().is_err());
+    (names.len() == count && named).then_some((i + 1, names))
 }
 
 fn prepare<'a>(text: &'a str, path: &Path, map: &ColumnMap) -> Result<Prepared<'a>> {
@@ -54,6 +96,7 @@ fn prepare<'a>(text: &'a str, path: &Path, map: &ColumnMap) -> Result<Prepared<'
         Some(comment)
     };
     let mut it = super::text::data_lines(text, comment.as_deref());
+    let mut format_note = None;
     let forced = match &map.delimiter {
         Some(d) => Some(Delimiter::parse(d).ok_or_else(|| {
             Error::Config(format!(
@@ -75,16 +118,43 @@ fn prepare<'a>(text: &'a str, path: &Path, map: &ColumnMap) -> Result<Prepared<'
                 Error::input_at(Location::file(path), "empty file: no header and no records")
             })?;
             let d = forced.unwrap_or_else(|| Delimiter::detect(line));
-            let names: Vec<String> = split_fields(line, d)
-                .iter()
-                .map(|s| {
-                    s.trim_start_matches('#')
-                        .trim()
-                        .trim_matches('"')
-                        .to_string()
-                })
-                .collect();
-            (names, n, d, None)
+            let clean = |l: &str| -> Vec<String> {
+                split_fields(l, d)
+                    .iter()
+                    .map(|s| {
+                        s.trim_start_matches('#')
+                            .trim()
+                            .trim_matches('"')
+                            .to_string()
+                    })
+                    .collect()
+            };
+            let names = clean(line);
+            if names.first().is_none_or(|f| f.parse::<f64>().is_err()) {
+                (names, n, d, None)
+            } else if let Some((hn, _)) =
+                commented_header(text, n, names.len(), &clean).filter(|(_, h)| tum_like(h))
+            {
+                format_note = Some(TUM_NOTE.into());
+                (TUM_NAMES.map(String::from).to_vec(), hn, d, Some((n, line)))
+            } else if let Some((hn, h)) = commented_header(text, n, names.len(), &clean) {
+                // A header written as a comment (EuRoC/ASL: `#timestamp [ns],p_RS_R_x [m],…`).
+                format_note = Some(
+                    "the header is the commented line before the data (EuRoC/ASL style)".into(),
+                );
+                (h, hn, d, Some((n, line)))
+            } else if names.len() == 8 && map.fields.is_empty() {
+                format_note = Some(TUM_NOTE.into());
+                (TUM_NAMES.map(String::from).to_vec(), 0, d, Some((n, line)))
+            } else {
+                return Err(Error::input_at(
+                    Location::line(path, n),
+                    format!(
+                        "no header: the first line holds {} numbers; name the columns (--names or names = [...] in a column map)",
+                        names.len()
+                    ),
+                ));
+            }
         }
     };
     let separator = match delimiter {
@@ -110,6 +180,7 @@ fn prepare<'a>(text: &'a str, path: &Path, map: &ColumnMap) -> Result<Prepared<'
     // Fast path: a byte-delimited file whose header is exactly as polars will read it and
     // whose data lines follow it without comments or blanks is handed to polars as is.
     let contiguous = map.names.is_none()
+        && header_line > 0
         && matches!(delimiter, Delimiter::Byte(_))
         && lines.first() == Some(&(header_line + 1))
         && lines.windows(2).all(|w| w[1] == w[0] + 1);
@@ -126,6 +197,7 @@ fn prepare<'a>(text: &'a str, path: &Path, map: &ColumnMap) -> Result<Prepared<'
                 buffer: std::borrow::Cow::Borrowed(&text.as_bytes()[start..end]),
                 separator,
                 lines,
+                format_note,
             });
         }
     }
@@ -155,6 +227,7 @@ fn prepare<'a>(text: &'a str, path: &Path, map: &ColumnMap) -> Result<Prepared<'
         buffer: std::borrow::Cow::Owned(buffer),
         separator,
         lines,
+        format_note,
     })
 }
 
@@ -198,6 +271,7 @@ fn locate_bad_field(prep: &Prepared, cols: &[(Field, usize, Unit)], path: &Path)
                 ));
             };
             let ok = match dtype_of(unit) {
+                DataType::String if before_gps_epoch(v, unit) => true,
                 DataType::String => match unit {
                     Unit::GpsSeconds => GpsTime::parse_gps_seconds(v).is_ok(),
                     Unit::UnixSeconds => GpsTime::parse_unix_seconds(v).is_ok(),
@@ -264,6 +338,9 @@ fn extract(
                 .enumerate()
                 .map(|(row, v)| {
                     let text = v.ok_or_else(|| missing(row))?;
+                    if before_gps_epoch(text, unit) {
+                        return Ok(BEFORE_GPS_EPOCH);
+                    }
                     parse(text).map_err(|e| {
                         Error::input(
                             Location::line(path, prep.lines.get(row).copied().unwrap_or(0)),
@@ -341,6 +418,20 @@ fn group(cols: &Columns, fields: &[Field], what: &str) -> std::result::Result<bo
             missing.join(", ")
         ))
     }
+}
+
+/// Marks a time before the GPS epoch (a logger whose clock was not yet set) until
+/// [`Builder::epochs`] refuses it or drops it for `--min-time`.
+const BEFORE_GPS_EPOCH: GpsTime = GpsTime::from_ns(i64::MIN);
+
+/// Unix or GPS seconds before 1980-01-06 (the GPS epoch).
+fn before_gps_epoch(text: &str, unit: Unit) -> bool {
+    let epoch_in_scale = match unit {
+        Unit::UnixSeconds => 315_964_800.0,
+        Unit::GpsSeconds => 0.0,
+        _ => return false,
+    };
+    text.trim().parse::<f64>().is_ok_and(|v| v < epoch_in_scale)
 }
 
 /// Reads a CSV / text trajectory log.
@@ -468,6 +559,19 @@ impl<'a> Builder<'a> {
         let mut epochs = Vec::with_capacity(n);
         for row in 0..n {
             let r = match (time_col, time_unit) {
+                (ColumnData::Epochs(v), _) if v[row] == BEFORE_GPS_EPOCH => {
+                    match self.opts.min_time {
+                        // Dropped later with the other records before --min-time.
+                        Some(m) => Ok(m.plus_seconds(-1.0)),
+                        None => {
+                            return Err(Error::input(
+                                Location::line(self.path, self.prep.lines[row]),
+                                "time",
+                                "the time is before the GPS epoch 1980-01-06 (a logger whose clock was not set yet); --min-time drops the records before a given time",
+                            ))
+                        }
+                    }
+                }
                 (ColumnData::Epochs(v), _) => Ok(v[row]),
                 (ColumnData::I64(v), Unit::UnixNanoseconds) => GpsTime::from_unix_ns(v[row]),
                 (ColumnData::F64(v), Unit::GpsSecondsOfWeek) => {
@@ -607,17 +711,99 @@ impl<'a> Builder<'a> {
         Ok(None)
     }
 
-    /// Heading, pitch and roll, when mapped.
-    fn attitude(&self) -> Result<Option<Vec<HeadingPitchRoll>>> {
-        if !self.group(&[Field::Heading, Field::Pitch, Field::Roll], "attitude")? {
-            return Ok(None);
+    /// Heading, pitch and roll (less a wander angle), or a quaternion, when mapped.
+    fn attitude(&mut self) -> Result<Option<Vec<HeadingPitchRoll>>> {
+        let hpr = self.group(&[Field::Heading, Field::Pitch, Field::Roll], "attitude")?;
+        let quat = self.group(
+            &[Field::Qw, Field::Qx, Field::Qy, Field::Qz],
+            "quaternion attitude",
+        )?;
+        let wander = self.data.contains_key(&Field::Wander);
+        match (hpr, quat) {
+            (true, true) => {
+                return Err(self.cfg(
+                    "map one attitude: heading, pitch, roll or qw, qx, qy, qz, not both".into(),
+                ))
+            }
+            (false, true) => return self.quaternions().map(Some),
+            (false, false) if wander => {
+                return Err(self.cfg("a wander angle needs the heading it applies to".into()))
+            }
+            (false, false) => return Ok(None),
+            (true, false) => {}
         }
         let [(h, uh), (p, up), (r, ur)] = self.col3(Field::Heading, Field::Pitch, Field::Roll)?;
+        let alpha = match need(self.data, Field::Wander) {
+            Some((a, ua)) => {
+                self.notes.push("true heading = platform heading − wander angle (wander-azimuth heading, as SBET)".into());
+                Some((a, ua))
+            }
+            None => None,
+        };
         Ok(Some(
             (0..self.n())
-                .map(|i| HeadingPitchRoll::new(angle(h[i], uh), angle(p[i], up), angle(r[i], ur)))
+                .map(|i| {
+                    let a = alpha.map_or(0.0, |(a, ua)| angle(a[i], ua));
+                    HeadingPitchRoll::new(
+                        crate::frames::rotation::wrap_pi(angle(h[i], uh) - a),
+                        angle(p[i], up),
+                        angle(r[i], ur),
+                    )
+                })
                 .collect(),
         ))
+    }
+
+    /// Attitudes from unit quaternions in the map's frames; a norm off 1 by more than 1 %
+    /// is an error naming the line.
+    fn quaternions(&mut self) -> Result<Vec<HeadingPitchRoll>> {
+        let frame = self.opts.map.quaternion_frame.unwrap_or_default();
+        let get = |f| need(self.data, f).map(|c| c.0);
+        let (Some(w), Some(x), Some(y), Some(z)) = (
+            get(Field::Qw),
+            get(Field::Qx),
+            get(Field::Qy),
+            get(Field::Qz),
+        ) else {
+            return Err(self.cfg("internal: numeric quaternion columns expected".into()));
+        };
+        let mut out = Vec::with_capacity(self.n());
+        for i in 0..self.n() {
+            let q = nalgebra::Quaternion::new(w[i], x[i], y[i], z[i]);
+            let norm = q.norm();
+            if !(norm.is_finite() && (norm - 1.0).abs() <= 0.01) {
+                return Err(Error::input(
+                    Location::line(self.path, self.prep.lines[i]),
+                    "quaternion",
+                    format!("norm {norm:.6} is not 1 (a unit quaternion w, x, y, z is expected)"),
+                ));
+            }
+            let r = match frame {
+                QuaternionFrame::FluEnu => {
+                    super::mcap_read::messages::nav_from_ros_quaternion(x[i], y[i], z[i], w[i])
+                        .map(|u| u.to_rotation_matrix().into_inner())
+                }
+                QuaternionFrame::FrdNed => Some(
+                    nalgebra::UnitQuaternion::from_quaternion(q)
+                        .to_rotation_matrix()
+                        .into_inner(),
+                ),
+            };
+            let Some(r) = r else {
+                return Err(self.cfg("internal: quaternion conversion failed".into()));
+            };
+            out.push(HeadingPitchRoll::from_nav_from_body(&r));
+        }
+        self.notes.push(format!(
+            "attitude from quaternions ({}{})",
+            frame.as_str(),
+            if frame == QuaternionFrame::FluEnu {
+                ": body FLU in an ENU world, as ROS; R_b'^l' = S R(q) D"
+            } else {
+                ": R_b'^l' itself"
+            }
+        ));
+        Ok(out)
     }
 
     /// Gyro rates in rad/s, when mapped.
@@ -647,7 +833,7 @@ fn build(path: &Path, prep: &Prepared, data: Columns, opts: &CsvOptions) -> Resu
         prep,
         data: &data,
         opts,
-        notes: Vec::new(),
+        notes: prep.format_note.iter().cloned().collect(),
     };
     let epochs = b.epochs()?;
     let t_ref = epochs[0];

@@ -4,7 +4,8 @@
 //! - **CSV** with a header: an id column (`image_id`, `event_id` or `id`) and a time column
 //!   whose name says its scale — `t_gps_s`; `gps_week` + `gps_sow_s`; `gps_sow_s` alone
 //!   (week resolved against the trajectory); `t_utc` (ISO-8601); `t_unix_s`; `t_unix_ns` —
-//!   or a `time` column plus a `time_scale` column (gps | gps_sow | utc | unix_s | unix_ns).
+//!   or a `time` column plus a `time_scale` column (gps | gps_sow | utc | unix_s | unix_ns,
+//!   also spelt as the CLI does: gps-sow, unix-s, unix-ns).
 //! - **POSPac** exports: the "POS Output Utility" event export (`…eventN.txt`, header
 //!   ending with the `(time in Sec, distance in Meters, …)` line and one more line, then
 //!   whitespace records with TIME = GPS seconds of week first; ids are the record
@@ -112,15 +113,19 @@ pub enum TimeScale {
 }
 
 impl TimeScale {
-    fn parse(text: &str) -> Option<TimeScale> {
-        Some(match text.trim().to_ascii_lowercase().as_str() {
-            "gps" | "gps_s" => TimeScale::Gps,
-            "gps_sow" | "sow" => TimeScale::GpsSow,
-            "utc" | "utc_iso" | "iso" => TimeScale::Utc,
-            "unix" | "unix_s" => TimeScale::UnixS,
-            "unix_ns" => TimeScale::UnixNs,
-            _ => return None,
-        })
+    /// The scale named as the CLI (`gps-sow`), the column maps (`gps_sow`) or in short
+    /// (`sow`) spell it: case, `-` and `_` do not matter.
+    pub fn parse(text: &str) -> Option<TimeScale> {
+        Some(
+            match text.trim().to_ascii_lowercase().replace('-', "_").as_str() {
+                "gps" | "gps_s" => TimeScale::Gps,
+                "gps_sow" | "sow" => TimeScale::GpsSow,
+                "utc" | "utc_iso" | "iso" => TimeScale::Utc,
+                "unix" | "unix_s" => TimeScale::UnixS,
+                "unix_ns" => TimeScale::UnixNs,
+                _ => return None,
+            },
+        )
     }
 }
 

@@ -8,6 +8,7 @@ use super::csv_trajectory::{self, CsvOptions};
 use super::mcap_read::{self, McapOptions};
 use super::sbet;
 use crate::error::{Error, Result};
+use crate::frames::GpsTime;
 use crate::trajectory::Trajectory;
 use std::path::Path;
 
@@ -74,10 +75,33 @@ pub struct TrajectoryInput {
     /// is taken from [`TrajectoryInput::gps_week`] when unset.
     pub csv: CsvOptions,
     pub mcap: McapOptions,
+    /// Records before this epoch are dropped (a logger's records before its first fix or
+    /// before its clock was set).
+    pub min_time: Option<GpsTime>,
 }
 
 /// Reads a trajectory log in any supported format.
 pub fn read_trajectory(path: &Path, input: &TrajectoryInput) -> Result<Trajectory> {
+    let mut traj = read_format(path, input)?;
+    if let Some(m) = input.min_time {
+        let dropped = traj.drop_before(m);
+        if traj.is_empty() {
+            return Err(Error::input_at(
+                crate::error::Location::file(path),
+                format!("--min-time {}: every record is earlier", m.describe()),
+            ));
+        }
+        if dropped > 0 {
+            traj.notes.push(format!(
+                "{dropped} records before {} dropped (--min-time)",
+                m.describe()
+            ));
+        }
+    }
+    Ok(traj)
+}
+
+fn read_format(path: &Path, input: &TrajectoryInput) -> Result<Trajectory> {
     match input.format.resolve(path)? {
         TrajectoryFormat::Mcap => {
             let (mut traj, report) = mcap_read::read_trajectory(path, &input.mcap)?;
@@ -100,6 +124,7 @@ pub fn read_trajectory(path: &Path, input: &TrajectoryInput) -> Result<Trajector
             if opts.gps_week.is_none() {
                 opts.gps_week = input.gps_week;
             }
+            opts.min_time = opts.min_time.or(input.min_time);
             csv_trajectory::read_trajectory(path, &opts)
         }
     }

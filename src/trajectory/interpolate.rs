@@ -4,8 +4,15 @@
 //! h00 = 2s³ − 3s² + 1, h10 = s³ − 2s² + s, h01 = −2s³ + 3s², h11 = s³ − s²:
 //!
 //! - **Position** in ECEF: p(s) = h00 p0 + h10 h v0 + h01 p1 + h11 h v1, with the log's
-//!   velocities (rotated NED → ECEF) or, where the log has none, stencil velocities;
-//!   the velocity is the derivative of the same cubic.
+//!   velocities (rotated NED → ECEF) or, where the log has none, stencil velocities.
+//! - **Velocity**, where the log has velocities ([`Source::Log`]): the same cubic on the
+//!   velocities, v(s) = h00 v0 + h10 h a0 + h01 v1 + h11 h a1, with the accelerations a_k
+//!   the derivative at t_k of the Lagrange polynomial through the log's velocities at five
+//!   neighbouring samples (t_{k−2} … t_{k+2}, shifted at the ends; none across a gap). It depends on the
+//!   velocities and on time differences only, so time-tag jitter δ moves it by a·δ, not by
+//!   v·δ/h as the slope of the position cubic would (80 m/s, ±2 µs at 200 Hz: 32 mm/s).
+//!   Where the velocities are stencil values they carry no information beyond the
+//!   positions, and the velocity is the derivative of the position cubic.
 //! - **Attitude** on SO(3), never on Euler angles (no ±180° heading wrap problem):
 //!   R(s) = R0 exp([r(s)×]) with r(s) = h10 m0 + h01 θ + h11 m1, θ = log(R0ᵀ R1),
 //!   m0 = h ω0 and m1 = h J_r⁻¹(θ) ω1, where ωk = ω_l'b'^b' is the body rate relative to
@@ -23,10 +30,13 @@
 //!
 //! | log rate | position | velocity | attitude (gyro Hermite) | attitude (slerp) | gyro |
 //! |---|---|---|---|---|---|
-//! | 200 Hz | 4e-9 m | 1e-6 m/s (numerical floor) | 5e-16 rad | — | 2e-9 rad/s |
-//! | 1 Hz | 3.0e-5 m | 9.2e-5 m/s | 7.2e-7 rad | 2.6e-4 rad | 8.9e-5 rad/s |
+//! | 200 Hz | 4e-9 m | 4e-14 m/s | 5e-16 rad | — | 2e-9 rad/s |
+//! | 1 Hz | 3.0e-5 m | 1.8e-6 m/s (9.2e-5 as the position cubic's slope) | 7.2e-7 rad | 2.6e-4 rad | 8.9e-5 rad/s |
+//!
+//! With ±2 µs of time-tag jitter at 200 Hz (test `jittered_time_tags_*`) the velocity
+//! from the log's velocities stays within 1e-4 m/s.
 
-use super::Trajectory;
+use super::{Source, Trajectory};
 use crate::error::{Error, Result};
 use crate::frames::geodesy::{ecef_to_geodetic, geodetic_to_ecef, ned_from_ecef};
 use crate::frames::navigation::{
@@ -105,6 +115,57 @@ pub struct Interpolator {
     rot: Option<Vec<Matrix3<f64>>>,
     /// ω_l'b'^b' at the samples.
     body_rate_rel: Option<Vec<Vector3<f64>>>,
+    /// ECEF accelerations from the log's velocities (None: velocities are stencil values).
+    acc_ecef: Option<Vec<Vector3<f64>>>,
+}
+
+/// d/dt at `t[k]` of the Lagrange polynomial through (t[j], v[j]), j in `lo..=hi`.
+fn lagrange_slope(t: &[f64], v: &[Vector3<f64>], k: usize, lo: usize, hi: usize) -> Vector3<f64> {
+    let mut out = Vector3::zeros();
+    for j in lo..=hi {
+        let w = if j == k {
+            (lo..=hi)
+                .filter(|&l| l != k)
+                .map(|l| 1.0 / (t[k] - t[l]))
+                .sum::<f64>()
+        } else {
+            let num: f64 = (lo..=hi)
+                .filter(|&l| l != k && l != j)
+                .map(|l| t[k] - t[l])
+                .product();
+            let den: f64 = (lo..=hi).filter(|&l| l != j).map(|l| t[j] - t[l]).product();
+            num / den
+        };
+        out += v[j] * w;
+    }
+    out
+}
+
+/// Accelerations at every sample from its velocities at five neighbouring samples
+/// (centred where it can, fewer where the run is shorter), never across an interval longer than `max_gap_s` (zero for an isolated sample).
+fn accelerations(t: &[f64], v: &[Vector3<f64>], max_gap_s: f64) -> Vec<Vector3<f64>> {
+    let n = t.len();
+    let ok = |i: usize| t[i + 1] - t[i] <= max_gap_s && t[i + 1] > t[i];
+    (0..n)
+        .map(|k| {
+            // The gap-free run around k (up to 4 either side), then 5 nodes as centred
+            // on k as the run allows.
+            let (mut a, mut b) = (k, k);
+            while a > 0 && k - a < 4 && ok(a - 1) {
+                a -= 1;
+            }
+            while b + 1 < n && b - k < 4 && ok(b) {
+                b += 1;
+            }
+            let lo = a.max(k.saturating_sub(2).min(b.saturating_sub(4)));
+            let hi = b.min(lo + 4);
+            if hi == lo {
+                Vector3::zeros()
+            } else {
+                lagrange_slope(t, v, k, lo, hi)
+            }
+        })
+        .collect()
 }
 
 impl Interpolator {
@@ -138,7 +199,10 @@ impl Interpolator {
             ),
             _ => None,
         };
+        let acc_ecef = (traj.velocity_source == Some(Source::Log))
+            .then(|| accelerations(&traj.t_s, &vel_ecef, max_gap_s));
         Ok(Interpolator {
+            acc_ecef,
             t_s: traj.t_s.clone(),
             gyro: traj.gyro_radps.clone(),
             max_gap_s,
@@ -199,7 +263,13 @@ impl Interpolator {
             let (p0, dp) = (self.ecef[k], self.ecef[k + 1] - self.ecef[k]);
             let (v0, v1) = (self.vel_ecef[k] * h, self.vel_ecef[k + 1] * h);
             let p = p0 + (dp * h01 + v0 * h10 + v1 * h11);
-            let v = (dp * d01 + v0 * d10 + v1 * d11) / h;
+            let v = match &self.acc_ecef {
+                Some(a) => {
+                    let (w0, w1) = (self.vel_ecef[k], self.vel_ecef[k + 1]);
+                    w0 + ((w1 - w0) * h01 + a[k] * (h * h10) + a[k + 1] * (h * h11))
+                }
+                None => (dp * d01 + v0 * d10 + v1 * d11) / h,
+            };
             (p, v, k + 1, s, h)
         };
         let position = ecef_to_geodetic(&pos_ecef);

@@ -132,6 +132,46 @@ impl Trajectory {
         Some(*m)
     }
 
+    /// Drops the samples before `t` (t_ref moves to the first kept one); returns how many.
+    pub fn drop_before(&mut self, t: GpsTime) -> usize {
+        let first = (0..self.len())
+            .find(|&i| self.epoch(i) >= t)
+            .unwrap_or(self.len());
+        if first == 0 {
+            return 0;
+        }
+        let new_ref = (first < self.len()).then(|| self.epoch(first));
+        fn cut<T>(v: &mut Vec<T>, k: usize) {
+            v.drain(..k.min(v.len()));
+        }
+        cut(&mut self.t_s, first);
+        cut(&mut self.position, first);
+        if let Some(v) = &mut self.velocity_ned_mps {
+            cut(v, first);
+        }
+        if let Some(v) = &mut self.attitude {
+            cut(v, first);
+        }
+        if let Some(v) = &mut self.gyro_radps {
+            cut(v, first);
+        }
+        let n = self.len() + first;
+        match &mut self.locator {
+            SampleLocator::Lines(v) => cut(v, first),
+            SampleLocator::Offsets(v) => cut(v, first),
+            SampleLocator::Records { record_bytes } => {
+                let rb = *record_bytes;
+                self.locator = SampleLocator::Offsets((first..n).map(|i| i as u64 * rb).collect());
+            }
+        }
+        if let Some(r) = new_ref {
+            let shift = r.seconds_since(self.t_ref);
+            self.t_s.iter_mut().for_each(|t| *t -= shift);
+            self.t_ref = r;
+        }
+        first
+    }
+
     /// Fills velocities and gyro rates that the log does not carry by three-point
     /// stencils on its own samples, and flags them ([`Source::StencilLog`]).
     pub fn derive_missing(&mut self) {

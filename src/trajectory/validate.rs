@@ -1,6 +1,7 @@
 //! Validation of a trajectory as read: every value finite, time strictly increasing
 //! (a repeated stamp and a stamp going backwards are errors, each naming the sample's
-//! place in its file), plausible values (|φ| ≤ 90°, |λ| ≤ 180°, height within
+//! place in its file), a fix (φ = λ = 0 exactly is a logger's placeholder before its first
+//! fix, refused), plausible values (|φ| ≤ 90°, |λ| ≤ 180°, height within
 //! [−1 km, 100 km], speeds — from the log's velocities and from position differences —
 //! below a bound), and gaps above a maximum (reported; exposures inside them are refused
 //! by the interpolator).
@@ -90,6 +91,13 @@ pub fn validate(traj: &Trajectory, limits: &Limits) -> Result<Report> {
         check_finite(traj, i, "latitude", p.lat_rad)?;
         check_finite(traj, i, "longitude", p.lon_rad)?;
         check_finite(traj, i, "height", p.h_m)?;
+        if p.lat_rad == 0.0 && p.lon_rad == 0.0 {
+            return Err(Error::input(
+                traj.location(i),
+                "position",
+                "latitude = longitude = 0: no fix (a logger's placeholder before its first fix); --min-time drops the records before a given time",
+            ));
+        }
         if p.lat_rad.abs() > std::f64::consts::FRAC_PI_2 + 1e-12 {
             return Err(Error::input(
                 traj.location(i),

@@ -132,6 +132,15 @@ fn absolute_exact(
     let (sp, sa) = (sg.position_m, attitude_sigmas_rad(sg.attitude_mdeg));
     for (i, e) in setup.data.exposures.iter().enumerate() {
         let t = e.epoch.seconds_since(traj.t_ref);
+        if let Err(r) = interp.at(t) {
+            return Err(Error::Config(format!(
+                "time_offset = \"exact\": image '{}' (exposure at {}) cannot be interpolated in the log {}: {r}; trajectory_max_gap_s = {} s ([files] in the project) is the longest interval interpolated across",
+                setup.data.images[i].image_id,
+                e.epoch.describe(),
+                traj.source.display(),
+                full.limits.max_gap_s
+            )));
+        }
         let model = PositionControlExact {
             trajectory: interp.clone(),
             frame: setup.data.frame,
