@@ -415,3 +415,69 @@ fn records_without_a_fix_or_before_the_gps_epoch_are_refused_and_min_time_drops_
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--min-time 'tomorrow'"));
 }
+
+fn fixture(rel: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("fixtures")
+        .join(rel)
+        .display()
+        .to_string()
+}
+
+#[test]
+fn info_describes_a_log_without_events() {
+    // The real SBET: format, records, rate, span in week/SOW and UTC, fields.
+    let o = syncal(&[
+        "info",
+        &fixture("sbet/leeward_sbet.out"),
+        "--gps-week",
+        "2100",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.contains("format: sbet") && out.contains("records: 200"),
+        "{out}"
+    );
+    assert!(out.contains("rate: 200.000 Hz"), "{out}");
+    assert!(
+        out.contains("week 2100 SOW 400825.001 (2020-04-09T15:20:07.001Z)"),
+        "{out}"
+    );
+    assert!(
+        out.contains("fields: position (log), velocity (log), attitude (log), gyro rates (log)"),
+        "{out}"
+    );
+    // JSON, and gaps against --max-gap-s: a 10 Hz log with 2 s cut out.
+    let dir = tempfile::tempdir().unwrap();
+    let log = write_log(dir.path(), 10.0, false);
+    let text = std::fs::read_to_string(&log).unwrap();
+    let cut: String = text
+        .lines()
+        .enumerate()
+        .filter(|(k, _)| !(100..120).contains(k))
+        .map(|(_, l)| format!("{l}\n"))
+        .collect();
+    std::fs::write(&log, cut).unwrap();
+    let o = syncal(&["info", log.to_str().unwrap(), "--json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["format"], "csv");
+    assert_eq!(v["records"], 281);
+    assert_eq!(v["gaps"], 1);
+    assert!(
+        (v["longest_gap_s"].as_f64().unwrap() - 2.1).abs() < 1e-6,
+        "{v}"
+    );
+    assert_eq!(v["fields"][1]["field"], "attitude");
+    // A file that is no format we read.
+    let junk = dir.path().join("junk.dat");
+    std::fs::write(&junk, [0u8, 159, 146, 150, 7, 0, 1, 2, 3]).unwrap();
+    let o = syncal(&["info", junk.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("format not recognised") && err.contains("SBET"),
+        "{err}"
+    );
+}

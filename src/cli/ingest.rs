@@ -178,11 +178,9 @@ pub struct McapArgs {
     pub strict: bool,
 }
 
+/// How to read a trajectory log: the options `ingest` and `info` share.
 #[derive(Args, Debug, Clone)]
-pub struct IngestArgs {
-    /// Trajectory log (CSV/text, SBET or MCAP).
-    #[arg(long, value_name = "FILE", required_unless_present = "list_topics")]
-    pub trajectory: Option<PathBuf>,
+pub struct LogArgs {
     #[arg(long, value_enum, default_value = "auto")]
     pub format: FormatArg,
     /// Column map: field=column[:unit],… (fields: time, gps_week, lat, lon, h, ecef_x…, e, n, u, vn, ve, vd, vu, vx_ecef…, heading, pitch, roll, wx, wy, wz).
@@ -207,14 +205,6 @@ pub struct IngestArgs {
     /// A UTC date (YYYY-MM-DD) in the GPS week of seconds-of-week times.
     #[arg(long)]
     pub gps_date: Option<chrono::NaiveDate>,
-    /// Exposure events file (or an MCAP file with --events-topic).
-    #[arg(long, value_name = "FILE", required_unless_present_any = ["list_topics", "events_topic"])]
-    pub events: Option<PathBuf>,
-    #[arg(long, value_enum, default_value = "auto")]
-    pub events_format: EventFormatArg,
-    /// Time scale of a plain trigger log (one time per line).
-    #[arg(long, value_enum)]
-    pub events_time_scale: Option<TimeScaleArg>,
     /// Mapping-frame origin lat_deg,lon_deg,h_m (default: the first exposure).
     #[arg(long, value_name = "LAT,LON,H", allow_hyphen_values = true)]
     pub origin: Option<String>,
@@ -228,6 +218,23 @@ pub struct IngestArgs {
     /// Largest plausible speed (m/s).
     #[arg(long, default_value_t = DEFAULT_MAX_SPEED_MPS)]
     pub max_speed_mps: f64,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct IngestArgs {
+    /// Trajectory log (CSV/text, SBET or MCAP).
+    #[arg(long, value_name = "FILE", required_unless_present = "list_topics")]
+    pub trajectory: Option<PathBuf>,
+    #[command(flatten)]
+    pub log: LogArgs,
+    /// Exposure events file (or an MCAP file with --events-topic).
+    #[arg(long, value_name = "FILE", required_unless_present_any = ["list_topics", "events_topic"])]
+    pub events: Option<PathBuf>,
+    #[arg(long, value_enum, default_value = "auto")]
+    pub events_format: EventFormatArg,
+    /// Time scale of a plain trigger log (one time per line).
+    #[arg(long, value_enum)]
+    pub events_time_scale: Option<TimeScaleArg>,
     /// Where exposure velocities come from.
     #[arg(long, value_enum, default_value = "log")]
     pub velocity_from: VelocityFromArg,
@@ -266,25 +273,23 @@ pub struct Job {
     pub progress: bool,
 }
 
-impl IngestArgs {
-    fn trajectory_path(&self) -> Result<&Path> {
-        self.trajectory
-            .as_deref()
-            .ok_or_else(|| Error::Config("give the trajectory log with --trajectory FILE".into()))
+impl LogArgs {
+    /// The validation limits.
+    pub fn limits(&self) -> Limits {
+        Limits {
+            max_gap_s: self.max_gap_s,
+            max_speed_mps: self.max_speed_mps,
+        }
     }
 
-    fn mcap_options(&self) -> McapOptions {
-        let m = &self.mcap;
-        McapOptions {
-            position_topic: m.position_topic.clone(),
-            attitude_topic: m.attitude_topic.clone(),
-            rates_topic: m.rates_topic.clone(),
-            velocity_topic: m.velocity_topic.clone(),
-            epochs_from: m.epochs_from.clone(),
-            stamp: m.stamp.into(),
-            strict: m.strict,
-            max_gap_s: self.max_gap_s,
-        }
+    /// The format asked for (`--format`).
+    pub fn input_format(&self) -> TrajectoryFormat {
+        self.format.into()
+    }
+
+    /// The mapping-frame origin, when given.
+    pub fn origin(&self) -> Result<Option<Geodetic>> {
+        self.origin.as_deref().map(parse_origin).transpose()
     }
 
     fn csv_options(&self) -> Result<CsvOptions> {
@@ -311,20 +316,42 @@ impl IngestArgs {
         Ok(CsvOptions {
             map,
             gps_week: None,
-            origin: self.origin.as_deref().map(parse_origin).transpose()?,
+            origin: self.origin()?,
             min_time: None,
         })
     }
 
     /// How to read the trajectory.
-    pub fn trajectory_input(&self) -> Result<TrajectoryInput> {
+    pub fn trajectory_input(&self, mcap: McapOptions) -> Result<TrajectoryInput> {
         Ok(TrajectoryInput {
             format: self.format.into(),
             gps_week: gps_week(self)?,
             csv: self.csv_options()?,
-            mcap: self.mcap_options(),
+            mcap,
             min_time: self.min_time.as_deref().map(parse_min_time).transpose()?,
         })
+    }
+}
+
+impl IngestArgs {
+    fn trajectory_path(&self) -> Result<&Path> {
+        self.trajectory
+            .as_deref()
+            .ok_or_else(|| Error::Config("give the trajectory log with --trajectory FILE".into()))
+    }
+
+    fn mcap_options(&self) -> McapOptions {
+        let m = &self.mcap;
+        McapOptions {
+            position_topic: m.position_topic.clone(),
+            attitude_topic: m.attitude_topic.clone(),
+            rates_topic: m.rates_topic.clone(),
+            velocity_topic: m.velocity_topic.clone(),
+            epochs_from: m.epochs_from.clone(),
+            stamp: m.stamp.into(),
+            strict: m.strict,
+            max_gap_s: self.log.max_gap_s,
+        }
     }
 
     /// Where the events are and how to read them: an events file, or an MCAP topic (of
@@ -361,25 +388,22 @@ impl IngestArgs {
             .clone()
             .ok_or_else(|| Error::Config("give the output table with -o FILE".into()))?;
         let (events_path, events) = self.events_input()?;
-        let limits = Limits {
-            max_gap_s: self.max_gap_s,
-            max_speed_mps: self.max_speed_mps,
-        };
+        let limits = self.log.limits();
         limits.check()?;
         Ok(Job {
             trajectory: self.trajectory_path()?.to_path_buf(),
-            input: self.trajectory_input()?,
+            input: self.log.trajectory_input(self.mcap_options())?,
             events_path,
             events,
             options: IngestOptions {
                 limits,
-                origin: self.origin.as_deref().map(parse_origin).transpose()?,
+                origin: self.log.origin()?,
                 velocity_from: self.velocity_from.into(),
                 skip_refused: self.skip_refused,
                 ..Default::default()
             },
             output,
-            columns_file: self.columns_file.clone(),
+            columns_file: self.log.columns_file.clone(),
             progress: !self.quiet,
         })
     }
@@ -404,7 +428,7 @@ fn parse_origin(text: &str) -> Result<Geodetic> {
     }
 }
 
-fn gps_week(args: &IngestArgs) -> Result<Option<i64>> {
+fn gps_week(args: &LogArgs) -> Result<Option<i64>> {
     match (args.gps_week, args.gps_date) {
         (Some(_), Some(_)) => Err(Error::Config(
             "give --gps-week or --gps-date, not both".into(),

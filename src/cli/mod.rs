@@ -21,6 +21,7 @@ macro_rules! sayln {
 
 mod adjust;
 mod demo;
+mod info;
 mod ingest;
 mod qa;
 mod report;
@@ -40,6 +41,8 @@ pub struct Cli {
 pub enum Command {
     /// Trajectory log + exposure events → exposure-epoch table (positions, velocities, attitude, rates, Ṙ).
     Ingest(Box<ingest::IngestArgs>),
+    /// What a trajectory log holds: format, records, rate, span, fields, gaps (no events needed).
+    Info(info::InfoArgs),
     /// Adjusts a block: exterior orientations, points, Δt, GPS shifts, boresight, lever arm.
     Adjust(adjust::AdjustArgs),
     /// Writes report.html (plots, tables, diagnostics) for an output folder of `adjust`.
@@ -69,6 +72,7 @@ pub fn run(cli: Cli) -> syncal::Result<std::process::ExitCode> {
     let ok = std::process::ExitCode::SUCCESS;
     match cli.command {
         Command::Ingest(a) => ingest::run(*a).map(|_| ok),
+        Command::Info(a) => info::run(a).map(|_| ok),
         Command::Adjust(a) => adjust::run(a).map(|_| ok),
         Command::Report(a) => report::run(a).map(|_| ok),
         Command::Qa(a) => qa::run(a),

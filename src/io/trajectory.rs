@@ -60,9 +60,45 @@ impl TrajectoryFormat {
         Ok(match ext.as_deref() {
             Some("out") | Some("sbet") => TrajectoryFormat::Sbet,
             Some("mcap") => TrajectoryFormat::Mcap,
+            _ if is_binary(&head) => {
+                return Err(Error::input_at(
+                    crate::error::Location::file(path),
+                    format!("format not recognised: binary data that is no MCAP (no magic) and not named .out/.sbet; supported: {SUPPORTED} (or name one with --format)"),
+                ))
+            }
             _ => TrajectoryFormat::Csv,
         })
     }
+
+    /// The format's name as `--format` and `syncal info` spell it.
+    pub fn name(self) -> &'static str {
+        match self {
+            TrajectoryFormat::Auto => "auto",
+            TrajectoryFormat::Csv => "csv",
+            TrajectoryFormat::Sbet => "sbet",
+            TrajectoryFormat::Mcap => "mcap",
+            TrajectoryFormat::Photo => "photo",
+        }
+    }
+}
+
+/// The trajectory formats read, for "format not recognised".
+pub const SUPPORTED: &str = "CSV/text with a header or a column map (also TUM and EuRoC/ASL), Applanix SBET (.out/.sbet), MCAP (ROS 2 CDR, Foxglove JSON/protobuf, NovAtel), logger PHOTO lines";
+
+/// NUL bytes or invalid UTF-8 (a cut last character allowed) in the first bytes.
+fn is_binary(head: &[u8]) -> bool {
+    if head.contains(&0) {
+        return true;
+    }
+    match std::str::from_utf8(head) {
+        Ok(_) => false,
+        Err(e) => e.error_len().is_some() || e.valid_up_to() + 4 < head.len(),
+    }
+}
+
+/// The format `input` reads `path` as (after detection).
+pub fn detected_format_name(path: &Path, format: &TrajectoryFormat) -> Result<&'static str> {
+    Ok(format.resolve(path)?.name())
 }
 
 /// How to read a trajectory log.

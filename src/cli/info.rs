@@ -1,0 +1,137 @@
+//! `syncal info FILE`: what a trajectory log holds, before it is used — the format read,
+//! records, rate, span (GPS week/SOW and ISO UTC), the fields present and where they come
+//! from, gaps against `--max-gap-s`, and the reader's notes. No events needed.
+
+use super::ingest::LogArgs;
+use clap::Args;
+use std::path::PathBuf;
+use syncal::error::Result;
+use syncal::io::mcap_read::McapOptions;
+use syncal::io::trajectory::read_trajectory;
+use syncal::trajectory::validate::validate;
+use syncal::trajectory::Trajectory;
+
+#[derive(Args, Debug, Clone)]
+pub struct InfoArgs {
+    /// Trajectory log (CSV/text, TUM, EuRoC, SBET, PHOTO or MCAP).
+    #[arg(value_name = "FILE")]
+    pub file: PathBuf,
+    #[command(flatten)]
+    pub log: LogArgs,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// What `info` says of a log.
+struct Info {
+    format: &'static str,
+    records: usize,
+    median_interval_s: Option<f64>,
+    first: String,
+    last: String,
+    duration_s: f64,
+    fields: Vec<(&'static str, String)>,
+    gaps: usize,
+    longest_gap_s: f64,
+    notes: Vec<String>,
+}
+
+fn describe(args: &InfoArgs, traj: &Trajectory) -> Result<Info> {
+    let limits = args.log.limits();
+    limits.check()?;
+    let v = validate(traj, &limits)?;
+    let source = |s: Option<syncal::trajectory::Source>| s.map_or("log", |s| s.as_str());
+    let mut fields = vec![("position", "log".to_string())];
+    if traj.velocity_ned_mps.is_some() {
+        fields.push(("velocity", source(traj.velocity_source).to_string()));
+    }
+    if traj.attitude.is_some() {
+        fields.push(("attitude", "log".to_string()));
+    }
+    if traj.gyro_radps.is_some() {
+        fields.push(("gyro rates", source(traj.rates_source).to_string()));
+    }
+    let (first, last) = traj
+        .span()
+        .map_or((String::new(), String::new()), |(a, b)| {
+            (a.describe(), b.describe())
+        });
+    Ok(Info {
+        format: syncal::io::trajectory::detected_format_name(&args.file, &args.log.input_format())?,
+        records: traj.len(),
+        median_interval_s: traj.median_interval_s(),
+        first,
+        last,
+        duration_s: traj.t_s.last().copied().unwrap_or(0.0),
+        fields,
+        gaps: v.gaps.len(),
+        longest_gap_s: v.gaps.iter().map(|g| g.length_s).fold(0.0, f64::max),
+        notes: traj.notes.clone(),
+    })
+}
+
+fn text(i: &Info, args: &InfoArgs) -> String {
+    let rate = i.median_interval_s.map_or("–".to_string(), |d| {
+        format!("{:.3} Hz (median interval {d:.4} s)", 1.0 / d)
+    });
+    let mut s = format!(
+        "{}\n  format: {}\n  records: {}\n  rate: {rate}\n  span: {} to {} ({:.3} s)\n  fields: {}\n",
+        args.file.display(),
+        i.format,
+        i.records,
+        i.first,
+        i.last,
+        i.duration_s,
+        i.fields
+            .iter()
+            .map(|(f, s)| format!("{f} ({s})"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    s += &if i.gaps == 0 {
+        format!("  gaps: none above --max-gap-s {} s\n", args.log.max_gap_s)
+    } else {
+        format!(
+            "  gaps: {} intervals above --max-gap-s {} s, the longest {:.3} s\n",
+            i.gaps, args.log.max_gap_s, i.longest_gap_s
+        )
+    };
+    for n in &i.notes {
+        s += &format!("  note: {n}\n");
+    }
+    s
+}
+
+fn json(i: &Info, args: &InfoArgs) -> serde_json::Value {
+    serde_json::json!({
+        "file": args.file.display().to_string(),
+        "format": i.format,
+        "records": i.records,
+        "median_interval_s": i.median_interval_s,
+        "first": i.first,
+        "last": i.last,
+        "duration_s": i.duration_s,
+        "fields": i.fields.iter().map(|(f, s)| serde_json::json!({"field": f, "source": s})).collect::<Vec<_>>(),
+        "max_gap_s": args.log.max_gap_s,
+        "gaps": i.gaps,
+        "longest_gap_s": i.longest_gap_s,
+        "notes": i.notes,
+    })
+}
+
+pub fn run(args: InfoArgs) -> Result<()> {
+    let mcap = McapOptions {
+        max_gap_s: args.log.max_gap_s,
+        ..Default::default()
+    };
+    let input = args.log.trajectory_input(mcap)?;
+    let traj = read_trajectory(&args.file, &input)?;
+    let info = describe(&args, &traj)?;
+    if args.json {
+        sayln!("{}", json(&info, &args));
+    } else {
+        say!("{}", text(&info, &args));
+    }
+    Ok(())
+}
