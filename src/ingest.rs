@@ -43,6 +43,8 @@ pub struct IngestOptions {
     pub attitude_method: AttitudeMethod,
     /// List refused events instead of failing.
     pub skip_refused: bool,
+    /// Implausible trajectories ([`crate::trajectory::plausibility`]) are errors, not warnings.
+    pub strict: bool,
 }
 
 /// One exposure's interpolated state, before it becomes a row of the table.
@@ -121,6 +123,15 @@ pub fn ingest(
         ));
     }
     traj.derive_missing();
+    for finding in crate::trajectory::plausibility::check(&traj, opts.limits.max_gap_s) {
+        if opts.strict {
+            return Err(Error::input_at(
+                Location::file(&traj.source),
+                format!("{finding} (--strict)"),
+            ));
+        }
+        traj.notes.push(format!("warning: {finding}"));
+    }
     let (first, last) = traj
         .span()
         .ok_or_else(|| Error::input_at(Location::file(&traj.source), "no trajectory records"))?;

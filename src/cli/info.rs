@@ -1,6 +1,7 @@
 //! `syncal info FILE`: what a trajectory log holds, before it is used — the format read,
 //! records, rate, span (GPS week/SOW and ISO UTC), the fields present and where they come
-//! from, gaps against `--max-gap-s`, and the reader's notes. No events needed.
+//! from, gaps against `--max-gap-s`, the reader's notes and the plausibility findings
+//! ([`syncal::trajectory::plausibility`]). No events needed.
 
 use super::ingest::LogArgs;
 use clap::Args;
@@ -67,7 +68,16 @@ fn describe(args: &InfoArgs, traj: &Trajectory) -> Result<Info> {
         fields,
         gaps: v.gaps.len(),
         longest_gap_s: v.gaps.iter().map(|g| g.length_s).fold(0.0, f64::max),
-        notes: traj.notes.clone(),
+        notes: traj
+            .notes
+            .iter()
+            .cloned()
+            .chain(
+                syncal::trajectory::plausibility::check(traj, limits.max_gap_s)
+                    .into_iter()
+                    .map(|f| format!("warning: {f}")),
+            )
+            .collect(),
     })
 }
 

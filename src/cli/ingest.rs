@@ -173,7 +173,8 @@ pub struct McapArgs {
     /// Which stamp is a message's epoch.
     #[arg(long, value_enum, default_value = "message")]
     pub stamp: StampArg,
-    /// Refuse an MCAP file that ends early instead of reading what is there.
+    /// Refuse instead of warn: an MCAP file that ends early, an implausible trajectory
+    /// (velocities against positions, heading against track, roll).
     #[arg(long)]
     pub strict: bool,
 }
@@ -400,6 +401,7 @@ impl IngestArgs {
                 origin: self.log.origin()?,
                 velocity_from: self.velocity_from.into(),
                 skip_refused: self.skip_refused,
+                strict: self.mcap.strict,
                 ..Default::default()
             },
             output,

@@ -6,6 +6,7 @@
 //! these conventions at the border and record what they did in `notes`.
 //!
 //! - [`validate`]: finite values, strictly increasing time, plausible values, gaps.
+//! - [`plausibility`]: velocities against positions, heading against track, roll.
 //! - [`stencil`]: three-point derivatives on non-uniform spacing (velocities from
 //!   positions, rates from attitudes) where the log has none.
 //! - [`interpolate`]: the state at any epoch (exposures): cubic Hermite positions,
@@ -13,6 +14,7 @@
 
 pub mod analytic;
 pub mod interpolate;
+pub mod plausibility;
 pub mod stencil;
 pub mod validate;
 
