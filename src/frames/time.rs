@@ -249,7 +249,8 @@ impl GpsTime {
 }
 
 /// Parses a decimal number of seconds exactly to integer nanoseconds ("1300000000.123456789"),
-/// rounding beyond the ninth decimal; exponent notation falls back to f64 parsing.
+/// rounding beyond the ninth decimal; exponent notation falls back to f64 parsing. None for
+/// text that is no number or beyond ±9.2e9 s (i64 nanoseconds).
 pub fn parse_decimal_seconds_ns(text: &str) -> Option<i64> {
     let t = text.trim();
     if t.contains(['e', 'E']) {
@@ -276,7 +277,8 @@ pub fn parse_decimal_seconds_ns(text: &str) -> Option<i64> {
     if frac.len() > 9 && frac.as_bytes()[9] >= b'5' {
         ns += 1;
     }
-    let v = whole * NS_PER_S + ns;
+    // Ten integer digits can exceed i64 nanoseconds (9.2e9 s): none, never a wrap.
+    let v = whole.checked_mul(NS_PER_S)?.checked_add(ns)?;
     Some(if neg { -v } else { v })
 }
 
@@ -401,7 +403,24 @@ mod tests {
             parse_decimal_seconds_ns("1.3e9"),
             Some(1_300_000_000_000_000_000)
         );
-        for bad in ["", ".", "abc", "1.2.3", "1,5", "NaN", "inf"] {
+        // Ten digits beyond i64 nanoseconds (found by the events and exposures fuzz
+        // targets: an overflow, a silent wrap in release builds).
+        assert_eq!(
+            parse_decimal_seconds_ns("9223372036.854775807"),
+            Some(i64::MAX)
+        );
+        for bad in [
+            "",
+            ".",
+            "abc",
+            "1.2.3",
+            "1,5",
+            "NaN",
+            "inf",
+            "9616425418.81",
+            "9999999999",
+            "-9999999999.5",
+        ] {
             assert_eq!(parse_decimal_seconds_ns(bad), None, "{bad}");
         }
         let t = GpsTime::parse_gps_seconds("1300000000.000000001").unwrap();
