@@ -49,12 +49,13 @@ fn file(name: &str, data: &[u8]) -> PathBuf {
     p
 }
 
-/// A CSV/text trajectory log, without and with a column map.
+/// A CSV/text trajectory log, without and with a column map; the same text as NMEA.
 pub fn csv_trajectory(data: &[u8]) {
     use crate::io::columns::ColumnMap;
     use crate::io::csv_trajectory::{read_trajectory, CsvOptions};
     let p = file("log.csv", data);
     let _ = read_trajectory(&p, &CsvOptions::default());
+    let _ = crate::io::nmea::read_trajectory(&p);
     if let Ok(map) = ColumnMap::parse_cli("time=t:gps_sow_s,lat=a:deg,lon=b:deg,h=c:m") {
         let opts = CsvOptions {
             map,

@@ -21,7 +21,7 @@ use syncal::trajectory::validate::{Limits, DEFAULT_MAX_GAP_S, DEFAULT_MAX_SPEED_
 /// Trajectory file formats.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum FormatArg {
-    /// From the content (MCAP magic, PHOTO lines) or the extension (.out/.sbet → sbet);
+    /// From the content (MCAP magic, PHOTO lines, NMEA sentences) or the extension (.out/.sbet → sbet);
     /// anything else → csv.
     Auto,
     Csv,
@@ -30,6 +30,8 @@ pub enum FormatArg {
     Mcap,
     /// Logger PHOTO lines (position and attitude at each exposure).
     Photo,
+    /// NMEA 0183 sentences (GGA, RMC, ZDA; PASHR, PTNTHPR attitude).
+    Nmea,
 }
 
 impl From<FormatArg> for TrajectoryFormat {
@@ -40,6 +42,7 @@ impl From<FormatArg> for TrajectoryFormat {
             FormatArg::Sbet => TrajectoryFormat::Sbet,
             FormatArg::Mcap => TrajectoryFormat::Mcap,
             FormatArg::Photo => TrajectoryFormat::Photo,
+            FormatArg::Nmea => TrajectoryFormat::Nmea,
         }
     }
 }

@@ -8,6 +8,7 @@ pub mod events;
 pub mod exposures;
 pub mod mcap_read;
 pub mod mcap_write;
+pub mod nmea;
 pub mod photo_log;
 pub mod project;
 pub mod project_check;

@@ -24,6 +24,8 @@ pub enum TrajectoryFormat {
     Mcap,
     /// Logger PHOTO lines ([`super::photo_log`]).
     Photo,
+    /// NMEA 0183 sentences ([`super::nmea`]).
+    Nmea,
 }
 
 /// How much of a file format detection reads.
@@ -53,6 +55,9 @@ impl TrajectoryFormat {
         if super::photo_log::is_photo_log(whole) {
             return Ok(TrajectoryFormat::Photo);
         }
+        if super::nmea::is_nmea(whole) {
+            return Ok(TrajectoryFormat::Nmea);
+        }
         let ext = path
             .extension()
             .and_then(|e| e.to_str())
@@ -60,10 +65,10 @@ impl TrajectoryFormat {
         Ok(match ext.as_deref() {
             Some("out") | Some("sbet") => TrajectoryFormat::Sbet,
             Some("mcap") => TrajectoryFormat::Mcap,
-            _ if is_binary(&head) => {
+            _ if binary_at(&head).is_some() => {
                 return Err(Error::input_at(
-                    crate::error::Location::file(path),
-                    format!("format not recognised: binary data that is no MCAP (no magic) and not named .out/.sbet; supported: {SUPPORTED} (or name one with --format)"),
+                    crate::error::Location::byte(path, binary_at(&head).unwrap_or(0) as u64),
+                    format!("format not recognised: binary data, not a text file, no MCAP (no magic) and not named .out/.sbet; supported: {SUPPORTED} (or name one with --format)"),
                 ))
             }
             _ => TrajectoryFormat::Csv,
@@ -78,21 +83,28 @@ impl TrajectoryFormat {
             TrajectoryFormat::Sbet => "sbet",
             TrajectoryFormat::Mcap => "mcap",
             TrajectoryFormat::Photo => "photo",
+            TrajectoryFormat::Nmea => "nmea",
         }
     }
 }
 
 /// The trajectory formats read, for "format not recognised".
-pub const SUPPORTED: &str = "CSV/text with a header or a column map (also TUM and EuRoC/ASL), Applanix SBET (.out/.sbet), MCAP (ROS 2 CDR, Foxglove JSON/protobuf, NovAtel), logger PHOTO lines";
+pub const SUPPORTED: &str = "CSV/text with a header or a column map (also TUM and EuRoC/ASL), Applanix SBET (.out/.sbet), MCAP (ROS 2 CDR, Foxglove JSON/protobuf, NovAtel), NMEA 0183 (GGA, RMC, ZDA, PASHR, PTNTHPR), logger PHOTO lines";
 
-/// NUL bytes or invalid UTF-8 (a cut last character allowed) in the first bytes.
-fn is_binary(head: &[u8]) -> bool {
-    if head.contains(&0) {
-        return true;
-    }
-    match std::str::from_utf8(head) {
-        Ok(_) => false,
-        Err(e) => e.error_len().is_some() || e.valid_up_to() + 4 < head.len(),
+/// The offset of the first NUL byte or invalid UTF-8 (a cut last character allowed) in
+/// the first bytes, if any.
+fn binary_at(head: &[u8]) -> Option<usize> {
+    let nul = head.iter().position(|&b| b == 0);
+    let bad = match std::str::from_utf8(head) {
+        Ok(_) => None,
+        Err(e) if e.error_len().is_some() || e.valid_up_to() + 4 < head.len() => {
+            Some(e.valid_up_to())
+        }
+        Err(_) => None,
+    };
+    match (nul, bad) {
+        (Some(a), Some(b)) => Some(a.min(b)),
+        (a, b) => a.or(b),
     }
 }
 
@@ -155,6 +167,7 @@ fn read_format(path: &Path, input: &TrajectoryInput) -> Result<Trajectory> {
             sbet::read_trajectory(path, week)
         }
         TrajectoryFormat::Photo => super::photo_log::read_trajectory(path),
+        TrajectoryFormat::Nmea => super::nmea::read_trajectory(path),
         TrajectoryFormat::Csv | TrajectoryFormat::Auto => {
             let mut opts = input.csv.clone();
             if opts.gps_week.is_none() {
