@@ -686,7 +686,20 @@ fn events_come_from_trigger_or_image_topics() {
             .find(|l| l.starts_with(topic))
             .unwrap_or_else(|| panic!("{text}"));
         assert!(line.split_whitespace().any(|w| w == count), "{line}");
+        // First and last log time of the topic, as ISO UTC.
+        assert_eq!(
+            line.matches("Z ").count() + line.ends_with('Z') as usize,
+            2,
+            "{line}"
+        );
     }
+    assert!(
+        text.lines()
+            .next()
+            .unwrap()
+            .contains("first (log time, UTC)"),
+        "{text}"
+    );
 }
 
 fn input_message(e: &Error) -> String {

@@ -544,16 +544,36 @@ pub fn summary(ing: &Ingested, output: &Path) -> String {
     s
 }
 
+/// A recorder log time (Unix ns, UTC) as ISO UTC, "-" when absent.
+fn log_time_utc(ns: Option<u64>) -> String {
+    ns.and_then(|n| i64::try_from(n).ok())
+        .map(|n| {
+            chrono::DateTime::<chrono::Utc>::from_timestamp_nanos(n)
+                .format("%Y-%m-%dT%H:%M:%S%.3fZ")
+                .to_string()
+        })
+        .unwrap_or_else(|| "-".into())
+}
+
 /// The `--list-topics` table.
 pub fn topic_table(topics: &[TopicInfo]) -> String {
     let mut s = format!(
-        "{:<40} {:<44} {:<10} {:<9} {:>8} {:>8} {:>9}  {}\n",
-        "topic", "schema", "schema enc", "msg enc", "count", "rate Hz", "span s", "syncal reads"
+        "{:<40} {:<44} {:<10} {:<9} {:>8} {:>8} {:>9}  {:<24} {:<24}  {}\n",
+        "topic",
+        "schema",
+        "schema enc",
+        "msg enc",
+        "count",
+        "rate Hz",
+        "span s",
+        "first (log time, UTC)",
+        "last (log time, UTC)",
+        "syncal reads"
     );
     for t in topics {
         let feeds: Vec<&str> = t.feeds.iter().map(|f| f.as_str()).collect();
         s += &format!(
-            "{:<40} {:<44} {:<10} {:<9} {:>8} {:>8.2} {:>9.3}  {}\n",
+            "{:<40} {:<44} {:<10} {:<9} {:>8} {:>8.2} {:>9.3}  {:<24} {:<24}  {}\n",
             t.topic,
             t.schema,
             t.schema_encoding,
@@ -561,6 +581,8 @@ pub fn topic_table(topics: &[TopicInfo]) -> String {
             t.count,
             t.rate_hz(),
             t.span_s(),
+            log_time_utc(t.first_log_ns),
+            log_time_utc(t.last_log_ns),
             if feeds.is_empty() {
                 "-".to_string()
             } else {
@@ -601,6 +623,8 @@ pub fn run(args: IngestArgs) -> Result<()> {
                         "topic": t.topic, "schema": t.schema, "schema_encoding": t.schema_encoding,
                         "message_encoding": t.message_encoding, "count": t.count,
                         "rate_hz": t.rate_hz(), "span_s": t.span_s(),
+                        "first_log_time_utc": log_time_utc(t.first_log_ns),
+                        "last_log_time_utc": log_time_utc(t.last_log_ns),
                         "feeds": t.feeds.iter().map(|f| f.as_str()).collect::<Vec<_>>(),
                     })
                 })
