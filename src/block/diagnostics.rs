@@ -406,7 +406,7 @@ fn scatter_test(o: &Outcome, k: usize, axis: &str) -> Option<Diagnostic> {
     if pairs.len() < 2 {
         return None;
     }
-    let mean = pairs.iter().map(|p| p.0).sum::<f64>() / n;
+    let mean = cp.mean_mm[k];
     let scatter2 = pairs.iter().map(|p| (p.0 - mean).powi(2)).sum::<f64>();
     let trace = pairs.iter().map(|p| p.1 * p.1).sum::<f64>();
     let expected = match cp.mean_sigma_mm {

@@ -38,7 +38,7 @@ struct Info {
     notes: Vec<String>,
 }
 
-fn describe(args: &InfoArgs, traj: &Trajectory) -> Result<Info> {
+fn describe(args: &InfoArgs, format: &'static str, traj: &Trajectory) -> Result<Info> {
     let limits = args.log.limits();
     limits.check()?;
     let v = validate(traj, &limits)?;
@@ -59,7 +59,7 @@ fn describe(args: &InfoArgs, traj: &Trajectory) -> Result<Info> {
             (a.describe(), b.describe())
         });
     Ok(Info {
-        format: syncal::io::trajectory::detected_format_name(&args.file, &args.log.input_format())?,
+        format,
         records: traj.len(),
         median_interval_s: traj.median_interval_s(),
         first,
@@ -135,9 +135,11 @@ pub fn run(args: InfoArgs) -> Result<()> {
         max_gap_s: args.log.max_gap_s,
         ..Default::default()
     };
-    let input = args.log.trajectory_input(mcap)?;
+    let mut input = args.log.trajectory_input(mcap)?;
+    // Detected once: the reader is then told the format it was found to be.
+    input.format = input.format.resolve(&args.file)?;
     let traj = read_trajectory(&args.file, &input)?;
-    let info = describe(&args, &traj)?;
+    let info = describe(&args, input.format.name(), &traj)?;
     if args.json {
         sayln!("{}", json(&info, &args));
     } else {

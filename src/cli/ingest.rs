@@ -286,11 +286,6 @@ impl LogArgs {
         }
     }
 
-    /// The format asked for (`--format`).
-    pub fn input_format(&self) -> TrajectoryFormat {
-        self.format.into()
-    }
-
     /// The mapping-frame origin, when given.
     pub fn origin(&self) -> Result<Option<Geodetic>> {
         self.origin.as_deref().map(parse_origin).transpose()
@@ -664,8 +659,8 @@ fn parse_min_time(text: &str) -> Result<GpsTime> {
             .map_err(|_| bad("the seconds of week are not a number".into()))?;
         return GpsTime::from_week_sow(week, sow).map_err(|e| bad(e.to_string()));
     }
-    if let Ok(v) = t.parse::<f64>() {
-        return GpsTime::from_gps_seconds(v).map_err(|e| bad(e.to_string()));
+    if t.parse::<f64>().is_ok() {
+        return GpsTime::parse_gps_seconds(t).map_err(|e| bad(e.to_string()));
     }
     GpsTime::parse_utc_iso(t)
         .map_err(|e| bad(format!("{e}; or give continuous GPS seconds or WEEK:SOW")))

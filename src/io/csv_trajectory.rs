@@ -130,14 +130,21 @@ fn prepare<'a>(text: &'a str, path: &Path, map: &ColumnMap) -> Result<Prepared<'
                     .collect()
             };
             let names = clean(line);
-            if names.first().is_none_or(|f| f.parse::<f64>().is_err()) {
+            let numeric = names.first().is_some_and(|f| f.parse::<f64>().is_ok());
+            let commented = numeric
+                .then(|| commented_header(text, n, names.len(), &clean))
+                .flatten();
+            if !numeric {
                 (names, n, d, None)
-            } else if let Some((hn, _)) =
-                commented_header(text, n, names.len(), &clean).filter(|(_, h)| tum_like(h))
-            {
+            } else if let Some((hn, _)) = commented.as_ref().filter(|(_, h)| tum_like(h)) {
                 format_note = Some(TUM_NOTE.into());
-                (TUM_NAMES.map(String::from).to_vec(), hn, d, Some((n, line)))
-            } else if let Some((hn, h)) = commented_header(text, n, names.len(), &clean) {
+                (
+                    TUM_NAMES.map(String::from).to_vec(),
+                    *hn,
+                    d,
+                    Some((n, line)),
+                )
+            } else if let Some((hn, h)) = commented {
                 // A header written as a comment (EuRoC/ASL: `#timestamp [ns],p_RS_R_x [m],…`).
                 format_note = Some(
                     "the header is the commented line before the data (EuRoC/ASL style)".into(),

@@ -381,13 +381,9 @@ pub fn read_trajectory(path: &Path) -> Result<Trajectory> {
         .map(|d| d.and_utc())
         .ok_or_else(|| Error::input_at(Location::file(path), "bad NMEA date"))?;
     let to_gps = |e: &NmeaEpoch| -> Result<GpsTime> {
-        let t =
-            GpsTime::from_utc(midnight).map_err(|x| err(path, e.line, "time", x.to_string()))?;
-        // Leap seconds: the table's offset at this epoch (from its own UTC second).
-        let utc_s = e.day * 86_400 + e.seconds_of_day.floor() as i64;
-        let shift = crate::frames::time::gps_minus_utc_s(midnight.timestamp() + utc_s)
-            - crate::frames::time::gps_minus_utc_s(midnight.timestamp());
-        Ok(t.plus_seconds(e.day as f64 * 86_400.0 + e.seconds_of_day + shift as f64))
+        let unix_ns = (midnight.timestamp() + e.day * 86_400) * 1_000_000_000
+            + (e.seconds_of_day * 1e9).round() as i64;
+        GpsTime::from_unix_ns(unix_ns).map_err(|x| err(path, e.line, "time", x.to_string()))
     };
     let mut times = Vec::with_capacity(epochs.len());
     for e in &epochs {

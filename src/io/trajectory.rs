@@ -65,9 +65,9 @@ impl TrajectoryFormat {
         Ok(match ext.as_deref() {
             Some("out") | Some("sbet") => TrajectoryFormat::Sbet,
             Some("mcap") => TrajectoryFormat::Mcap,
-            _ if binary_at(&head).is_some() => {
+            _ if let Some(at) = binary_at(&head) => {
                 return Err(Error::input_at(
-                    crate::error::Location::byte(path, binary_at(&head).unwrap_or(0) as u64),
+                    crate::error::Location::byte(path, at as u64),
                     format!("format not recognised: binary data, not a text file, no MCAP (no magic) and not named .out/.sbet; supported: {SUPPORTED} (or name one with --format)"),
                 ))
             }
@@ -106,11 +106,6 @@ fn binary_at(head: &[u8]) -> Option<usize> {
         (Some(a), Some(b)) => Some(a.min(b)),
         (a, b) => a.or(b),
     }
-}
-
-/// The format `input` reads `path` as (after detection).
-pub fn detected_format_name(path: &Path, format: &TrajectoryFormat) -> Result<&'static str> {
-    Ok(format.resolve(path)?.name())
 }
 
 /// How to read a trajectory log.
