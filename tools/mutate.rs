@@ -18,6 +18,15 @@ use syncal::simulate::rng::Rng;
 const MEMORY_LIMIT_KB: u64 = 4 << 20;
 const TIME_LIMIT: Duration = Duration::from_secs(60);
 
+/// Offsets of the newline bytes.
+fn newlines(d: &[u8]) -> Vec<usize> {
+    d.iter()
+        .enumerate()
+        .filter(|(_, b)| **b == b'\n')
+        .map(|(i, _)| i)
+        .collect()
+}
+
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).to_path_buf()
 }
@@ -88,12 +97,7 @@ fn mutate_once(d: &mut Vec<u8>, rng: &mut Rng) {
         }
         7 => {
             // A line dropped.
-            let lines: Vec<usize> = d
-                .iter()
-                .enumerate()
-                .filter(|(_, b)| **b == b'\n')
-                .map(|(i, _)| i)
-                .collect();
+            let lines = newlines(d);
             if lines.len() > 2 {
                 let k = (rng.uniform() * (lines.len() - 1) as f64) as usize;
                 d.drain(lines[k] + 1..=lines[k + 1]);
@@ -101,12 +105,7 @@ fn mutate_once(d: &mut Vec<u8>, rng: &mut Rng) {
         }
         8 => {
             // A line doubled.
-            let lines: Vec<usize> = d
-                .iter()
-                .enumerate()
-                .filter(|(_, b)| **b == b'\n')
-                .map(|(i, _)| i)
-                .collect();
+            let lines = newlines(d);
             if lines.len() > 2 {
                 let k = (rng.uniform() * (lines.len() - 1) as f64) as usize;
                 let line: Vec<u8> = d[lines[k] + 1..=lines[k + 1]].to_vec();
