@@ -56,6 +56,8 @@ pub fn csv_trajectory(data: &[u8]) {
     let p = file("log.csv", data);
     let _ = read_trajectory(&p, &CsvOptions::default());
     let _ = crate::io::nmea::read_trajectory(&p);
+    let _ = crate::io::rtklib_pos::read_trajectory(&p, &[]);
+    let _ = crate::io::novatel_ascii::read_trajectory(&p);
     if let Ok(map) = ColumnMap::parse_cli("time=t:gps_sow_s,lat=a:deg,lon=b:deg,h=c:m") {
         let opts = CsvOptions {
             map,

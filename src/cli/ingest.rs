@@ -32,6 +32,10 @@ pub enum FormatArg {
     Photo,
     /// NMEA 0183 sentences (GGA, RMC, ZDA; PASHR, PTNTHPR attitude).
     Nmea,
+    /// RTKLIB / Emlid Studio solution (.pos: lat/lon/height, ECEF or baselines; GPST, UTC, JST).
+    Rtklib,
+    /// NovAtel OEM ASCII logs (INSPVAA/INSPVASA, INSPVAXA; BESTPOSA without INS).
+    Novatel,
 }
 
 impl From<FormatArg> for TrajectoryFormat {
@@ -43,6 +47,8 @@ impl From<FormatArg> for TrajectoryFormat {
             FormatArg::Mcap => TrajectoryFormat::Mcap,
             FormatArg::Photo => TrajectoryFormat::Photo,
             FormatArg::Nmea => TrajectoryFormat::Nmea,
+            FormatArg::Rtklib => TrajectoryFormat::Rtklib,
+            FormatArg::Novatel => TrajectoryFormat::Novatel,
         }
     }
 }
@@ -68,6 +74,10 @@ pub enum EventFormatArg {
     Times,
     /// Any trigger log: InsSynchro, PHOTO or one time per line (detected).
     Trigger,
+    /// RTKLIB / Emlid Studio `_events.pos` (one line per camera event mark; id = ordinal).
+    Rtklib,
+    /// NovAtel ASCII mark logs: MARKTIMEA, MARKnPVAA, MARKnPOSA (id = ordinal).
+    Novatel,
 }
 
 impl From<EventFormatArg> for EventFormat {
@@ -82,6 +92,8 @@ impl From<EventFormatArg> for EventFormat {
             EventFormatArg::Photo => EventFormat::Photo,
             EventFormatArg::Times => EventFormat::Times,
             EventFormatArg::Trigger => EventFormat::Trigger,
+            EventFormatArg::Rtklib => EventFormat::Rtklib,
+            EventFormatArg::Novatel => EventFormat::Novatel,
         }
     }
 }
@@ -222,6 +234,11 @@ pub struct LogArgs {
     /// Largest plausible speed (m/s).
     #[arg(long, default_value_t = DEFAULT_MAX_SPEED_MPS)]
     pub max_speed_mps: f64,
+    /// GNSS solution qualities to keep, names or RTKLIB Q codes: fix (1), float (2), sbas (3),
+    /// dgps (4), single (5), ppp (6); e.g. --keep-q fix,float (default: all, with a warning
+    /// when they are mixed).
+    #[arg(long, value_name = "LIST")]
+    pub keep_q: Option<String>,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -328,6 +345,11 @@ impl LogArgs {
             csv: self.csv_options()?,
             mcap,
             min_time: self.min_time.as_deref().map(parse_min_time).transpose()?,
+            keep_q: match &self.keep_q {
+                Some(k) => syncal::io::rtklib_pos::parse_qualities(k)
+                    .map_err(|m| Error::Config(format!("--keep-q: {m}")))?,
+                None => Vec::new(),
+            },
         })
     }
 }

@@ -78,11 +78,15 @@ pub enum EventFormat {
     Times,
     /// Any trigger log (InsSynchro, PHOTO or one time per line), line by line.
     Trigger,
+    /// RTKLIB / Emlid Studio `_events.pos` ([`super::rtklib_pos`]).
+    Rtklib,
+    /// NovAtel ASCII mark logs ([`super::novatel_ascii`]).
+    Novatel,
 }
 
 impl EventFormat {
     /// Every format with its name as the command line writes it.
-    pub const NAMES: [(EventFormat, &'static str); 9] = [
+    pub const NAMES: [(EventFormat, &'static str); 11] = [
         (EventFormat::Auto, "auto"),
         (EventFormat::Csv, "csv"),
         (EventFormat::Pospac, "pospac"),
@@ -92,6 +96,8 @@ impl EventFormat {
         (EventFormat::Photo, "photo"),
         (EventFormat::Times, "times"),
         (EventFormat::Trigger, "trigger"),
+        (EventFormat::Rtklib, "rtklib"),
+        (EventFormat::Novatel, "novatel"),
     ];
 
     pub fn name(self) -> &'static str {
@@ -436,6 +442,12 @@ fn detect(text: &str) -> EventFormat {
     if text.contains(POSPAC_EO_UNITS) {
         return EventFormat::PospacEo;
     }
+    if super::rtklib_pos::is_rtklib_pos(text) {
+        return EventFormat::Rtklib;
+    }
+    if super::novatel_ascii::is_novatel_ascii(text) {
+        return EventFormat::Novatel;
+    }
     let first = data_lines(text, Some("#"))
         .next()
         .map(|(_, l)| l.to_ascii_lowercase());
@@ -472,6 +484,8 @@ pub fn read_events(
         EventFormat::Photo => read_photo(text, path)?,
         EventFormat::Times => read_times(text, path, scale)?,
         EventFormat::Trigger => read_trigger(text, path, scale)?,
+        EventFormat::Rtklib => super::rtklib_pos::read_events(text, path)?,
+        EventFormat::Novatel => super::novatel_ascii::read_events(text, path)?.0,
     };
     if events.is_empty() {
         return Err(Error::input_at(

@@ -26,6 +26,10 @@ pub enum TrajectoryFormat {
     Photo,
     /// NMEA 0183 sentences ([`super::nmea`]).
     Nmea,
+    /// RTKLIB / Emlid Studio solution (`.pos`, [`super::rtklib_pos`]).
+    Rtklib,
+    /// NovAtel OEM ASCII logs (INSPVA(S)A, INSPVAXA, BESTPOSA; [`super::novatel_ascii`]).
+    Novatel,
 }
 
 /// How much of a file format detection reads.
@@ -58,6 +62,12 @@ impl TrajectoryFormat {
         if super::nmea::is_nmea(whole) {
             return Ok(TrajectoryFormat::Nmea);
         }
+        if super::rtklib_pos::is_rtklib_pos(whole) {
+            return Ok(TrajectoryFormat::Rtklib);
+        }
+        if super::novatel_ascii::is_novatel_ascii(whole) {
+            return Ok(TrajectoryFormat::Novatel);
+        }
         let ext = path
             .extension()
             .and_then(|e| e.to_str())
@@ -84,12 +94,14 @@ impl TrajectoryFormat {
             TrajectoryFormat::Mcap => "mcap",
             TrajectoryFormat::Photo => "photo",
             TrajectoryFormat::Nmea => "nmea",
+            TrajectoryFormat::Rtklib => "rtklib",
+            TrajectoryFormat::Novatel => "novatel",
         }
     }
 }
 
 /// The trajectory formats read, for "format not recognised".
-pub const SUPPORTED: &str = "CSV/text with a header or a column map (also TUM and EuRoC/ASL), Applanix SBET (.out/.sbet), MCAP (ROS 2 CDR, Foxglove JSON/protobuf, NovAtel), NMEA 0183 (GGA, RMC, ZDA, PASHR, PTNTHPR), logger PHOTO lines";
+pub const SUPPORTED: &str = "CSV/text with a header or a column map (also TUM and EuRoC/ASL), Applanix SBET (.out/.sbet), MCAP (ROS 2 CDR, Foxglove JSON/protobuf, NovAtel), NMEA 0183 (GGA, RMC, ZDA, PASHR, PTNTHPR), RTKLIB/Emlid .pos solutions, NovAtel ASCII (INSPVA(S)A, INSPVAXA, BESTPOSA), logger PHOTO lines";
 
 /// The offset of the first NUL byte or invalid UTF-8 (a cut last character allowed) in
 /// the first bytes, if any.
@@ -121,6 +133,8 @@ pub struct TrajectoryInput {
     /// Records before this epoch are dropped (a logger's records before its first fix or
     /// before its clock was set).
     pub min_time: Option<GpsTime>,
+    /// GNSS solution qualities kept (RTKLIB `Q` codes: 1 fix, 2 float, …); all when empty.
+    pub keep_q: Vec<u8>,
 }
 
 /// Reads a trajectory log in any supported format.
@@ -163,6 +177,8 @@ fn read_format(path: &Path, input: &TrajectoryInput) -> Result<Trajectory> {
         }
         TrajectoryFormat::Photo => super::photo_log::read_trajectory(path),
         TrajectoryFormat::Nmea => super::nmea::read_trajectory(path),
+        TrajectoryFormat::Rtklib => super::rtklib_pos::read_trajectory(path, &input.keep_q),
+        TrajectoryFormat::Novatel => super::novatel_ascii::read_trajectory(path),
         TrajectoryFormat::Csv | TrajectoryFormat::Auto => {
             let mut opts = input.csv.clone();
             if opts.gps_week.is_none() {

@@ -1,0 +1,684 @@
+//! RTKLIB / Emlid Studio solution files (`.pos`) as trajectories, and their `_events.pos`
+//! companions as exposure events (docs/FORMATS.md §1.6).
+//!
+//! A solution file is `%`-commented header lines, then one line per epoch. Two header
+//! lines fix its meaning and are required (RTKLIB writes them unless `out-outhead=off`):
+//! - the legend `% (lat/lon/height=WGS84/ellipsoidal,Q=1:fix,…)`, or `% (x/y/z-ecef=WGS84,…)`
+//!   or `% (e/n/u-baseline=WGS84,…)`: the coordinate kind and, for lat/lon/height, the
+//!   height kind — `geodetic` heights are above RTKLIB's own geoid model and are refused
+//!   (no geoid is guessed: write the file with `out-height=ellipsoidal`);
+//! - the column line `%  GPST  latitude(deg) longitude(deg) height(m) Q ns sdn(m) …`: the
+//!   time system (GPST, UTC or JST = UTC + 9 h) and the columns, found by name.
+//!
+//! Each epoch's time takes two fields: `yyyy/mm/dd hh:mm:ss.sss` (a calendar date and time in
+//! the time system — a GPST calendar has no leap seconds) or `wwww ssssss.sss` (GPS week and
+//! seconds of week). Coordinates are `latitude(deg)`/`longitude(deg)` or, with
+//! `out-degform=dms`, `latitude(d'")` as three fields `ddd mm ss.sssss` (sign on the
+//! degrees); `x-ecef(m)` …; or `e-baseline(m)` … relative to the `% ref pos` line's
+//! base (latitude, longitude, height). `Q` is the solution quality (1 fix, 2 float, 3 SBAS,
+//! 4 DGPS, 5 single, 6 PPP); `sdn sde sdu` (or `sdx …`) are σ's in metres, the cross terms
+//! signed square roots. With `out-outvel=on` velocities follow: `vn ve vu` (lat/lon/height),
+//! `vx vy vz` (ECEF) or `ve vn vu` (baseline), with their σ's. RTKLIB writes velocities
+//! even when it does not estimate them (dynamics off: zero with σ ≥ 10 m/s); such
+//! velocities are not used and the notes say so. A field separator other than blanks
+//! (`out-fieldsep`) is accepted.
+//!
+//! `_events.pos` (RTKLIB demo5 / Emlid Studio, one line per camera event mark in the
+//! rover's RINEX) has the same layout; as events, the time of each line is the exposure
+//! time and its id is its ordinal (1, 2, …) in the file.
+
+use super::text::data_lines;
+use crate::error::{Error, Location, Result};
+use crate::frames::geodesy::{ecef_to_geodetic, enu_from_ecef, geodetic_to_ecef, ned_from_ecef};
+use crate::frames::time::{parse_decimal_seconds_ns, GPS_EPOCH_UNIX_S};
+use crate::frames::{Geodetic, GpsTime};
+use crate::trajectory::{SampleLocator, Source, Trajectory};
+use nalgebra::Vector3;
+use std::path::Path;
+
+/// Whether a text is an RTKLIB solution: a `%` comment line with the column header
+/// (`%  GPST`, `%  UTC` or `%  JST` followed by coordinate column names) before the first
+/// data line.
+pub fn is_rtklib_pos(text: &str) -> bool {
+    text.lines()
+        .take_while(|l| l.trim_start().starts_with('%') || l.trim().is_empty())
+        .any(|l| column_line(l).is_some())
+}
+
+/// The time system of the time column.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TimeSystem {
+    Gpst,
+    Utc,
+    /// Japan standard time, UTC + 9 h.
+    Jst,
+}
+
+impl TimeSystem {
+    /// The name RTKLIB writes.
+    pub fn name(self) -> &'static str {
+        match self {
+            TimeSystem::Gpst => "GPST",
+            TimeSystem::Utc => "UTC",
+            TimeSystem::Jst => "JST",
+        }
+    }
+}
+
+/// The coordinate kind of a solution.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Coordinates {
+    Llh,
+    Ecef,
+    Baseline,
+}
+
+/// Solution quality codes (`Q`).
+pub const QUALITY_NAMES: [(u8, &str); 6] = [
+    (1, "fix"),
+    (2, "float"),
+    (3, "sbas"),
+    (4, "dgps"),
+    (5, "single"),
+    (6, "ppp"),
+];
+
+/// The name of quality code `q`.
+pub fn quality_name(q: u8) -> &'static str {
+    QUALITY_NAMES
+        .iter()
+        .find(|(k, _)| *k == q)
+        .map_or("other", |(_, n)| n)
+}
+
+/// Parses a list of qualities, names or codes: `fix,float` or `1,2`.
+pub fn parse_qualities(text: &str) -> std::result::Result<Vec<u8>, String> {
+    text.split(',')
+        .map(|t| {
+            let t = t.trim().to_ascii_lowercase();
+            QUALITY_NAMES
+                .iter()
+                .find(|(k, n)| *n == t || k.to_string() == t)
+                .map(|(k, _)| *k)
+                .ok_or_else(|| {
+                    format!(
+                        "unknown solution quality '{t}' (one of {})",
+                        QUALITY_NAMES
+                            .iter()
+                            .map(|(k, n)| format!("{n} = {k}"))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    )
+                })
+        })
+        .collect()
+}
+
+/// One epoch of a solution file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PosEpoch {
+    /// 1-based line in the file.
+    pub line: usize,
+    pub time: GpsTime,
+    pub position: Geodetic,
+    /// Solution quality (1 fix … 6 PPP).
+    pub q: u8,
+    /// σ north, east, up (m) where the file gives them as such.
+    pub sd_neu_m: Option<[f64; 3]>,
+    /// Velocity (NED, m/s) and its largest σ (m/s), where the file gives one.
+    pub velocity: Option<(Vector3<f64>, f64)>,
+}
+
+/// What a solution file held.
+#[derive(Clone, Debug)]
+pub struct PosFile {
+    pub time_system: TimeSystem,
+    /// `% program` of the header, if any.
+    pub program: Option<String>,
+    pub epochs: Vec<PosEpoch>,
+}
+
+/// The column line: the time system and the column names after it.
+fn column_line(l: &str) -> Option<(TimeSystem, Vec<String>)> {
+    let body = l.trim_start().strip_prefix('%')?;
+    let body = body.replace([',', ';', '\t'], " ");
+    let mut words = body.split_whitespace();
+    let system = match words.next()? {
+        "GPST" => TimeSystem::Gpst,
+        "UTC" => TimeSystem::Utc,
+        "JST" => TimeSystem::Jst,
+        _ => return None,
+    };
+    let names: Vec<String> = words.map(str::to_string).collect();
+    let coordinate = |n: &String| {
+        n.starts_with("latitude(") || n.starts_with("x-ecef(") || n.starts_with("e-baseline(")
+    };
+    names.first().filter(|n| coordinate(n))?;
+    Some((system, names))
+}
+
+fn err(path: &Path, line: usize, field: &str, m: impl Into<String>) -> Error {
+    Error::input(Location::line(path, line), field, m.into())
+}
+
+/// The header: coordinate kind, height kind, time system, columns, base position.
+struct Header {
+    coordinates: Coordinates,
+    system: TimeSystem,
+    names: Vec<String>,
+    base: Option<Geodetic>,
+    program: Option<String>,
+}
+
+fn header(text: &str, path: &Path) -> Result<Header> {
+    let mut legend: Option<(usize, String)> = None;
+    let mut columns = None;
+    let mut base_line = None;
+    let mut program = None;
+    for (i, l) in text.lines().enumerate() {
+        let t = l.trim();
+        if !t.starts_with('%') {
+            if t.is_empty() {
+                continue;
+            }
+            break;
+        }
+        let body = t[1..].trim();
+        if body.starts_with('(') {
+            legend = Some((i + 1, body.to_string()));
+        } else if let Some(c) = column_line(t) {
+            columns = Some(c);
+        } else if let Some(rest) = body.strip_prefix("ref pos") {
+            base_line = Some((i + 1, rest.trim_start_matches([' ', ':']).to_string()));
+        } else if let Some(rest) = body.strip_prefix("program") {
+            program = Some(rest.trim_start_matches([' ', ':']).trim().to_string());
+        }
+    }
+    let (system, names) = columns.ok_or_else(|| {
+        Error::input_at(
+            Location::file(path),
+            "no RTKLIB column header ('%  GPST  latitude(deg) …'): the columns and their time system are unknown; write the solution with out-outhead=on",
+        )
+    })?;
+    let (legend_line, legend) = legend.ok_or_else(|| {
+        Error::input_at(
+            Location::file(path),
+            "no RTKLIB legend line ('% (lat/lon/height=WGS84/ellipsoidal,…)'): the height kind is unknown; write the solution with out-outhead=on",
+        )
+    })?;
+    let coordinates = if let Some(rest) = legend.strip_prefix("(lat/lon/height=") {
+        let kind = rest
+            .split(',')
+            .next()
+            .unwrap_or("");
+        match kind {
+            "WGS84/ellipsoidal" => Coordinates::Llh,
+            "WGS84/geodetic" => {
+                return Err(err(path, legend_line, "height", "heights are geodetic (above RTKLIB's geoid model, out-height=geodetic); syncal needs ellipsoidal heights and guesses no geoid: write the solution with out-height=ellipsoidal"))
+            }
+            other => {
+                return Err(err(path, legend_line, "datum", format!("'{other}': only WGS84 with ellipsoidal heights is read (out-datum=wgs84, out-height=ellipsoidal)")))
+            }
+        }
+    } else if legend.starts_with("(x/y/z-ecef=WGS84") {
+        Coordinates::Ecef
+    } else if legend.starts_with("(e/n/u-baseline=WGS84") {
+        Coordinates::Baseline
+    } else {
+        return Err(err(
+            path,
+            legend_line,
+            "legend",
+            format!("unknown solution kind {legend}"),
+        ));
+    };
+    let base = match (coordinates, base_line) {
+        (Coordinates::Baseline, None) => {
+            return Err(Error::input_at(
+                Location::file(path),
+                "e/n/u baselines without a '% ref pos' line: the base position is unknown",
+            ))
+        }
+        (Coordinates::Baseline, Some((n, t))) => {
+            let v: Vec<f64> = t
+                .split_whitespace()
+                .map(|w| w.parse::<f64>())
+                .collect::<std::result::Result<_, _>>()
+                .map_err(|_| err(path, n, "ref pos", format!("'{t}' is not lat lon height")))?;
+            match v.as_slice() {
+                [lat, lon, h] if lat.abs() <= 90.0 && lon.abs() <= 360.0 => {
+                    Some(Geodetic::from_deg(*lat, *lon, *h))
+                }
+                [x, y, z] => Some(ecef_to_geodetic(&Vector3::new(*x, *y, *z))),
+                _ => {
+                    return Err(err(
+                        path,
+                        n,
+                        "ref pos",
+                        format!("'{t}' is not lat lon height"),
+                    ))
+                }
+            }
+        }
+        _ => None,
+    };
+    Ok(Header {
+        coordinates,
+        system,
+        names,
+        base,
+        program,
+    })
+}
+
+/// Days from 1970-01-01 to a proleptic Gregorian date.
+fn days_from_civil(y: i64, m: i64, d: i64) -> i64 {
+    let y = if m <= 2 { y - 1 } else { y };
+    let era = y.div_euclid(400);
+    let yoe = y - era * 400;
+    let doy = (153 * (m + if m > 2 { -3 } else { 9 }) + 2) / 5 + d - 1;
+    let doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
+    era * 146_097 + doe - 719_468
+}
+
+/// The epoch of the two time fields.
+fn epoch(a: &str, b: &str, system: TimeSystem) -> Option<GpsTime> {
+    const NS: i64 = 1_000_000_000;
+    if a.contains('/') {
+        let d: Vec<i64> = a
+            .split('/')
+            .map(|x| x.parse().ok())
+            .collect::<Option<_>>()?;
+        let [y, m, day] = d.as_slice() else {
+            return None;
+        };
+        if !(1..=12).contains(m) || !(1..=31).contains(day) {
+            return None;
+        }
+        let hms: Vec<&str> = b.split(':').collect();
+        let [h, mi, s] = hms.as_slice() else {
+            return None;
+        };
+        let (h, mi): (i64, i64) = (h.parse().ok()?, mi.parse().ok()?);
+        let s_ns = parse_decimal_seconds_ns(s)?;
+        if !(0..24).contains(&h) || !(0..60).contains(&mi) || !(0..61 * NS).contains(&s_ns) {
+            return None;
+        }
+        let calendar_ns = (days_from_civil(*y, *m, *day) * 86_400 + h * 3600 + mi * 60)
+            .checked_mul(NS)?
+            .checked_add(s_ns)?;
+        match system {
+            TimeSystem::Gpst => {
+                let ns = calendar_ns.checked_sub(GPS_EPOCH_UNIX_S * NS)?;
+                (ns >= 0).then_some(GpsTime::from_ns(ns))
+            }
+            TimeSystem::Utc => GpsTime::from_unix_ns(calendar_ns).ok(),
+            TimeSystem::Jst => GpsTime::from_unix_ns(calendar_ns - 9 * 3600 * NS).ok(),
+        }
+    } else {
+        let week: i64 = a.parse().ok()?;
+        let sow_ns = parse_decimal_seconds_ns(b)?;
+        if !(0..=15_000).contains(&week) || !(0..=604_800 * NS).contains(&sow_ns) {
+            return None;
+        }
+        let ns = week * 604_800 * NS + sow_ns;
+        match system {
+            TimeSystem::Gpst => Some(GpsTime::from_ns(ns)),
+            // RTKLIB writes week/seconds only for GPST; in another system they would be a
+            // UTC-based count, which nobody uses.
+            _ => None,
+        }
+    }
+}
+
+/// Degrees from `ddd mm ss.sss` (sign on the degrees, "-0" included).
+fn dms(d: &str, m: &str, s: &str) -> Option<f64> {
+    let (deg, min, sec): (f64, f64, f64) = (d.parse().ok()?, m.parse().ok()?, s.parse().ok()?);
+    let v = deg.abs() + min / 60.0 + sec / 3600.0;
+    Some(if d.trim_start().starts_with('-') {
+        -v
+    } else {
+        v
+    })
+}
+
+/// Parses a solution file.
+pub fn parse(text: &str, path: &Path) -> Result<PosFile> {
+    let h = header(text, path)?;
+    // Number of whitespace fields of each column (the time takes two).
+    let width = |n: &str| if n.contains("(d'") { 3 } else { 1 };
+    let col = |name: &str| -> Option<usize> {
+        let mut at = 2;
+        for n in &h.names {
+            if n == name {
+                return Some(at);
+            }
+            at += width(n);
+        }
+        None
+    };
+    let need = |name: &str| {
+        col(name).ok_or_else(|| {
+            Error::input_at(
+                Location::file(path),
+                format!("RTKLIB column '{name}' missing from the column header"),
+            )
+        })
+    };
+    let total: usize = 2 + h.names.iter().map(|n| width(n)).sum::<usize>();
+    let (c0, c1, c2, vel_names) = match h.coordinates {
+        Coordinates::Llh => {
+            let dms_form = h.names.first().is_some_and(|n| n.contains("(d'"));
+            let (la, lo) = if dms_form {
+                ("latitude(d'\")", "longitude(d'\")")
+            } else {
+                ("latitude(deg)", "longitude(deg)")
+            };
+            (
+                need(la)?,
+                need(lo)?,
+                need("height(m)")?,
+                ["vn(m/s)", "ve(m/s)", "vu(m/s)"],
+            )
+        }
+        Coordinates::Ecef => (
+            need("x-ecef(m)")?,
+            need("y-ecef(m)")?,
+            need("z-ecef(m)")?,
+            ["vx(m/s)", "vy(m/s)", "vz(m/s)"],
+        ),
+        Coordinates::Baseline => (
+            need("e-baseline(m)")?,
+            need("n-baseline(m)")?,
+            need("u-baseline(m)")?,
+            ["ve(m/s)", "vn(m/s)", "vu(m/s)"],
+        ),
+    };
+    let cq = need("Q")?;
+    let sd = match h.coordinates {
+        Coordinates::Llh | Coordinates::Baseline => {
+            match (col("sdn(m)"), col("sde(m)"), col("sdu(m)")) {
+                (Some(a), Some(b), Some(c)) => Some([a, b, c]),
+                _ => None,
+            }
+        }
+        Coordinates::Ecef => None,
+    };
+    let vel = match (col(vel_names[0]), col(vel_names[1]), col(vel_names[2])) {
+        (Some(a), Some(b), Some(c)) => Some([a, b, c]),
+        _ => None,
+    };
+    let vel_sd: Vec<usize> = ["sdvn", "sdve", "sdvu", "sdvx", "sdvy", "sdvz"]
+        .iter()
+        .filter_map(|n| col(n))
+        .collect();
+    // The base's ENU-from-ECEF rotation and ECEF position.
+    let base_frame = h
+        .base
+        .as_ref()
+        .map(|b| (enu_from_ecef(b.lat_rad, b.lon_rad), geodetic_to_ecef(b)));
+    let mut epochs = Vec::new();
+    for (n, l) in data_lines(text, Some("%")) {
+        let l = l.replace([',', ';'], " ");
+        let f: Vec<&str> = l.split_whitespace().collect();
+        if f.len() < total {
+            return Err(Error::input_at(
+                Location::line(path, n),
+                format!(
+                    "{} fields, the column header names {total} (time = 2 fields)",
+                    f.len()
+                ),
+            ));
+        }
+        let time = epoch(f[0], f[1], h.system).ok_or_else(|| {
+            err(
+                path,
+                n,
+                "time",
+                format!(
+                    "'{} {}' is not a {} time (yyyy/mm/dd hh:mm:ss.sss or week seconds)",
+                    f[0],
+                    f[1],
+                    h.system.name()
+                ),
+            )
+        })?;
+        let num = |k: usize, name: &str| -> Result<f64> {
+            f[k].parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| err(path, n, name, format!("'{}' is not a number", f[k])))
+        };
+        let position = match h.coordinates {
+            Coordinates::Llh => {
+                let (lat, lon) = if h.names[0].contains("(d'") {
+                    let g = |k: usize, name: &str| {
+                        dms(f[k], f[k + 1], f[k + 2]).ok_or_else(|| {
+                            err(
+                                path,
+                                n,
+                                name,
+                                format!("'{} {} {}' is not ddd mm ss.s", f[k], f[k + 1], f[k + 2]),
+                            )
+                        })
+                    };
+                    (g(c0, "latitude")?, g(c1, "longitude")?)
+                } else {
+                    (num(c0, "latitude")?, num(c1, "longitude")?)
+                };
+                Geodetic::from_deg(lat, lon, num(c2, "height")?)
+            }
+            Coordinates::Ecef => ecef_to_geodetic(&Vector3::new(
+                num(c0, "x-ecef")?,
+                num(c1, "y-ecef")?,
+                num(c2, "z-ecef")?,
+            )),
+            Coordinates::Baseline => {
+                let enu = Vector3::new(
+                    num(c0, "e-baseline")?,
+                    num(c1, "n-baseline")?,
+                    num(c2, "u-baseline")?,
+                );
+                let (base, base_ecef) = base_frame
+                    .as_ref()
+                    .ok_or_else(|| err(path, n, "ref pos", "no base position"))?;
+                ecef_to_geodetic(&(base_ecef + base.transpose() * enu))
+            }
+        };
+        position.check().map_err(|m| err(path, n, "position", m))?;
+        let q = f[cq]
+            .parse::<u8>()
+            .map_err(|_| err(path, n, "Q", format!("'{}' is not a quality code", f[cq])))?;
+        let sd_neu_m = match sd {
+            Some([a, b, c]) => Some([num(a, "sdn")?, num(b, "sde")?, num(c, "sdu")?]),
+            None => None,
+        };
+        let velocity = match vel {
+            Some([a, b, c]) => {
+                let v = Vector3::new(
+                    num(a, "velocity")?,
+                    num(b, "velocity")?,
+                    num(c, "velocity")?,
+                );
+                let ned = match h.coordinates {
+                    Coordinates::Llh => Vector3::new(v.x, v.y, -v.z),
+                    Coordinates::Baseline => Vector3::new(v.y, v.x, -v.z),
+                    Coordinates::Ecef => ned_from_ecef(position.lat_rad, position.lon_rad) * v,
+                };
+                let mut sd_max = 0.0_f64;
+                for &k in &vel_sd {
+                    sd_max = sd_max.max(num(k, "velocity sd")?);
+                }
+                Some((ned, sd_max))
+            }
+            None => None,
+        };
+        epochs.push(PosEpoch {
+            line: n,
+            time,
+            position,
+            q,
+            sd_neu_m,
+            velocity,
+        });
+    }
+    Ok(PosFile {
+        time_system: h.system,
+        program: h.program,
+        epochs,
+    })
+}
+
+/// Velocities whose σ reaches this are not estimates (RTKLIB with dynamics off writes
+/// zero velocities with σ 10 m/s or more).
+const MAX_VELOCITY_SD_MPS: f64 = 1.0;
+
+fn median(mut v: Vec<f64>) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    let mid = v.len() / 2;
+    let (_, m, _) = v.select_nth_unstable_by(mid, f64::total_cmp);
+    Some(*m)
+}
+
+/// Reads a solution file as a trajectory, keeping the epochs whose quality is in `keep_q`
+/// (all when empty).
+pub fn read_trajectory(path: &Path, keep_q: &[u8]) -> Result<Trajectory> {
+    let mapped = super::text::MappedText::open(path)?;
+    let file = parse(mapped.as_str(), path)?;
+    let mut counts = std::collections::BTreeMap::new();
+    for e in &file.epochs {
+        *counts.entry(e.q).or_insert(0usize) += 1;
+    }
+    let count_text = counts
+        .iter()
+        .map(|(q, n)| format!("{} (Q={q}) {n}", quality_name(*q)))
+        .collect::<Vec<_>>()
+        .join(", ");
+    let total = file.epochs.len();
+    let epochs: Vec<PosEpoch> = file
+        .epochs
+        .into_iter()
+        .filter(|e| keep_q.is_empty() || keep_q.contains(&e.q))
+        .collect();
+    if epochs.is_empty() {
+        return Err(Error::input_at(
+            Location::file(path),
+            if total == 0 {
+                "no solution epochs in the RTKLIB file".to_string()
+            } else {
+                format!("no epoch of the kept qualities ({count_text})")
+            },
+        ));
+    }
+    let mut notes = vec![format!(
+        "RTKLIB solution{}: {} times{}; qualities: {count_text}",
+        file.program
+            .as_deref()
+            .map_or(String::new(), |p| format!(" ({p})")),
+        file.time_system.name(),
+        match file.time_system {
+            TimeSystem::Gpst => "",
+            _ => ", converted to GPS time with the leap-second table",
+        }
+    )];
+    if epochs.len() < total {
+        notes.push(format!(
+            "{} epochs of other qualities dropped (kept: {})",
+            total - epochs.len(),
+            keep_q
+                .iter()
+                .map(|q| quality_name(*q))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+    } else if counts.len() > 1 {
+        notes.push("warning: the solution mixes qualities; keep the precise ones with --keep-q (e.g. --keep-q fix)".into());
+    }
+    let sds: Vec<[f64; 3]> = epochs.iter().filter_map(|e| e.sd_neu_m).collect();
+    if !sds.is_empty() {
+        let m = |k: usize| median(sds.iter().map(|s| s[k]).collect()).unwrap_or(f64::NAN);
+        notes.push(format!(
+            "median σ north/east/up {:.3}/{:.3}/{:.3} m",
+            m(0),
+            m(1),
+            m(2)
+        ));
+    }
+    let velocity_ok = epochs
+        .iter()
+        .all(|e| e.velocity.is_some_and(|(_, s)| s < MAX_VELOCITY_SD_MPS));
+    if !velocity_ok && epochs.iter().any(|e| e.velocity.is_some()) {
+        let worst = epochs
+            .iter()
+            .filter_map(|e| e.velocity.map(|(_, s)| s))
+            .fold(0.0_f64, f64::max);
+        notes.push(format!("the file's velocities are not used: their σ reach {worst:.2} m/s (RTKLIB writes zeros when dynamics are off); velocities come from the positions"));
+    }
+    let t_ref = epochs[0].time;
+    Ok(Trajectory {
+        source: path.to_path_buf(),
+        locator: SampleLocator::Lines(epochs.iter().map(|e| e.line).collect()),
+        t_ref,
+        t_s: epochs.iter().map(|e| e.time.seconds_since(t_ref)).collect(),
+        position: epochs.iter().map(|e| e.position).collect(),
+        velocity_ned_mps: velocity_ok.then(|| {
+            epochs
+                .iter()
+                .map(|e| e.velocity.map_or(Vector3::zeros(), |(v, _)| v))
+                .collect()
+        }),
+        velocity_source: velocity_ok.then_some(Source::Log),
+        attitude: None,
+        gyro_radps: None,
+        rates_source: None,
+        notes,
+    })
+}
+
+/// Reads an `_events.pos` file as exposure events: one per line, id = ordinal.
+pub fn read_events(text: &str, path: &Path) -> Result<Vec<super::events::ExposureEvent>> {
+    let file = parse(text, path)?;
+    Ok(file
+        .epochs
+        .iter()
+        .enumerate()
+        .map(|(k, e)| super::events::ExposureEvent {
+            id: (k + 1).to_string(),
+            time: super::events::EventTime::Gps(e.time),
+            line: e.line,
+        })
+        .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn civil_days_match_known_dates() {
+        assert_eq!(days_from_civil(1970, 1, 1), 0);
+        assert_eq!(days_from_civil(1980, 1, 6), GPS_EPOCH_UNIX_S / 86_400);
+        assert_eq!(days_from_civil(2000, 3, 1), 11_017);
+    }
+
+    #[test]
+    fn gpst_calendar_has_no_leap_seconds_and_utc_has() {
+        let g = epoch("2005/04/02", "00:00:00.000", TimeSystem::Gpst).unwrap();
+        let w = epoch("1316", "518400.000", TimeSystem::Gpst).unwrap();
+        assert_eq!(g, w);
+        let u = epoch("2005/04/01", "23:59:47.000", TimeSystem::Utc).unwrap();
+        assert_eq!(u, g, "2005: GPS − UTC = 13 s");
+        let j = epoch("2005/04/02", "08:59:47.000", TimeSystem::Jst).unwrap();
+        assert_eq!(j, g);
+        assert!(epoch("2005/13/02", "00:00:00", TimeSystem::Gpst).is_none());
+        assert!(epoch("1316", "518400", TimeSystem::Utc).is_none());
+    }
+
+    #[test]
+    fn dms_sign_is_on_the_degrees() {
+        assert!((dms("35", "09", "39.14009").unwrap() - 35.160872247).abs() < 1e-9);
+        assert!((dms("-0", "30", "00").unwrap() + 0.5).abs() < 1e-12);
+    }
+}

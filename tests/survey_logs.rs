@@ -1,0 +1,515 @@
+//! The survey logs engineers have, read against their own values:
+//! - NMEA 0183: a real RMC + PTNTHPR log, and GGA/RMC/ZDA/PASHR logs written here with
+//!   their checksums;
+//! - RTKLIB `.pos` / `_events.pos` written by RTKLIB's rnx2rtkp (fixtures/rtklib/README.md):
+//!   every layout against the lat/lon/height GPST file, time systems against each other.
+
+use std::path::{Path, PathBuf};
+use syncal::frames::GpsTime;
+use syncal::io::nmea;
+use syncal::io::trajectory::{read_trajectory, TrajectoryFormat, TrajectoryInput};
+
+fn fixture(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("fixtures")
+        .join(rel)
+}
+
+/// `$body*hh` with the XOR checksum.
+fn sentence(body: &str) -> String {
+    let x = body.bytes().fold(0u8, |a, b| a ^ b);
+    format!("${body}*{x:02X}")
+}
+
+#[test]
+fn the_real_rmc_and_ptnthpr_log_gives_its_epochs_and_is_refused_without_heights() {
+    let path = fixture("nmea/Geotag2.log");
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(nmea::is_nmea(&text));
+    let log = nmea::parse(&text, &path).unwrap();
+    assert_eq!(log.date, chrono::NaiveDate::from_ymd_opt(2010, 4, 24));
+    assert_eq!(log.epochs.len(), 3);
+    let e = &log.epochs[0];
+    assert_eq!(e.seconds_of_day, 11.0 * 3600.0 + 27.0 * 60.0 + 23.0);
+    assert!((e.lat_deg.unwrap() - (50.0 + 40.3182 / 60.0)).abs() < 1e-12);
+    assert!((e.lon_deg.unwrap() - (5.0 + 5.9469 / 60.0)).abs() < 1e-12);
+    // Its PTNTHPR lines were edited by hand without their checksums (ExifTool does not
+    // check them): every one fails, and is dropped and counted, not trusted.
+    assert!(log.epochs.iter().all(|e| e.hpr_deg.is_none()));
+    assert!(
+        log.notes.iter().any(
+            |n| n.contains("4 sentence(s) with a wrong checksum dropped (the first at line 1)")
+        ),
+        "{:?}",
+        log.notes
+    );
+    // With their checksums repaired, the PTNTHPR after each RMC belongs to it; the first,
+    // before any time, is dropped.
+    let repaired: String = text
+        .lines()
+        .map(|l| {
+            let body = l[1..].rsplit_once('*').unwrap().0;
+            sentence(body) + "\n"
+        })
+        .collect();
+    let log = nmea::parse(&repaired, &path).unwrap();
+    assert_eq!(log.epochs[0].hpr_deg, Some([253.9, -2.2, -10.7]));
+    assert_eq!(log.epochs[2].hpr_deg, Some([254.3, -3.7, -5.5]));
+    assert!(
+        log.notes.iter().any(|n| n.contains("1 PTNTHPR")),
+        "{:?}",
+        log.notes
+    );
+    // RMC has no height: the trajectory is refused at the first epoch, not given h = 0.
+    let e = read_trajectory(&path, &TrajectoryInput::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("Geotag2.log, line 2: field 'height'") && e.contains("RMC carries none"),
+        "{e}"
+    );
+}
+
+#[test]
+fn gga_rmc_zda_and_pashr_give_positions_heights_gps_times_and_attitudes() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut s = String::new();
+    for (k, t) in ["235959.50", "000000.00", "000000.50"].iter().enumerate() {
+        let lat = format!("4807.{:04}", 38 + k);
+        s += &(sentence(&format!("GPZDA,{t},31,12,2019,00,00")) + "\n");
+        s += &(sentence(&format!(
+            "GNGGA,{t},{lat},N,01131.000,E,4,12,0.9,545.4,M,46.9,M,,"
+        )) + "\n");
+        s += &(sentence("GPVTG,054.7,T,034.4,M,005.5,N,010.2,K") + "\n");
+        s += &(sentence(&format!("GPHDT,{}.0,T", 10 + k)) + "\n");
+        s += &(sentence(&format!(
+            "PASHR,{t},{}.50,T,-1.25,2.50,0.00,0.01,0.01,0.02,1,1",
+            10 + k
+        )) + "\n");
+    }
+    let p = dir.path().join("log.nmea");
+    std::fs::write(&p, &s).unwrap();
+    assert_eq!(
+        TrajectoryFormat::Auto.resolve(&p).unwrap(),
+        TrajectoryFormat::Nmea
+    );
+    let t = read_trajectory(&p, &TrajectoryInput::default()).unwrap();
+    assert_eq!(t.len(), 3);
+    // 2019-12-31 23:59:59.5 UTC = GPS + 18 s; the next two cross midnight.
+    let want = GpsTime::parse_utc_iso("2019-12-31T23:59:59.5Z").unwrap();
+    assert_eq!(t.t_ref, want);
+    assert!(
+        (t.t_s[1] - 0.5).abs() < 1e-9 && (t.t_s[2] - 1.0).abs() < 1e-9,
+        "{:?}",
+        t.t_s
+    );
+    let p0 = t.position[0];
+    assert!((p0.lat_rad.to_degrees() - (48.0 + 7.0038 / 60.0)).abs() < 1e-12);
+    assert!((p0.lon_rad.to_degrees() - (11.0 + 31.0 / 60.0)).abs() < 1e-12);
+    assert!((p0.h_m - (545.4 + 46.9)).abs() < 1e-9, "{}", p0.h_m);
+    let a = t.attitude.as_ref().unwrap()[2];
+    assert!((a.heading_rad.to_degrees() - 12.5).abs() < 1e-9);
+    assert!(
+        (a.pitch_rad.to_degrees() - 2.5).abs() < 1e-9
+            && (a.roll_rad.to_degrees() + 1.25).abs() < 1e-9
+    );
+    assert!(t.notes.iter().any(|n| n.contains("VTG")) && t.notes.iter().any(|n| n.contains("HDT")));
+    // An epoch's place is its first sentence (here the ZDA).
+    assert_eq!(
+        t.location(1).to_string(),
+        format!("{}, line 6", p.display())
+    );
+
+    // A corrupted sentence: its line and the checksum.
+    let bad = s.replacen("545.4", "555.4", 1);
+    std::fs::write(&p, bad).unwrap();
+    let t = read_trajectory(&p, &TrajectoryInput::default()).unwrap();
+    assert_eq!(t.len(), 2, "the corrupted GGA's epoch has no position left");
+    assert!(
+        t.notes.iter().any(
+            |n| n.contains("1 sentence(s) with a wrong checksum dropped (the first at line 2)")
+        ),
+        "{:?}",
+        t.notes
+    );
+    // Times of day without any date.
+    let nodate: String = s
+        .lines()
+        .filter(|l| !l.contains("ZDA"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    std::fs::write(&p, nodate).unwrap();
+    let e = read_trajectory(&p, &TrajectoryInput::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("without a date") && e.contains("GGA ×3"), "{e}");
+}
+
+// ---------------------------------------------------------------- RTKLIB
+
+fn rtklib(name: &str) -> syncal::trajectory::Trajectory {
+    read_trajectory(
+        &fixture(&format!("rtklib/{name}")),
+        &TrajectoryInput::default(),
+    )
+    .unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+/// Largest distance (m) between the positions of two trajectories with the same epochs.
+fn max_distance_m(a: &syncal::trajectory::Trajectory, b: &syncal::trajectory::Trajectory) -> f64 {
+    use syncal::frames::geodesy::geodetic_to_ecef;
+    assert_eq!(a.len(), b.len());
+    (0..a.len())
+        .map(|i| {
+            assert_eq!(a.epoch(i), b.epoch(i), "epoch {i}");
+            (geodetic_to_ecef(&a.position[i]) - geodetic_to_ecef(&b.position[i])).norm()
+        })
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn rtklib_pos_files_give_the_same_epochs_and_positions_in_every_layout() {
+    let llh = rtklib("kin_gpst.pos");
+    assert_eq!(llh.len(), 11);
+    // First line: 2005/04/02 00:00:00.000 GPST = week 1316, SOW 518400 (no leap seconds).
+    assert_eq!(
+        llh.epoch(0),
+        GpsTime::from_week_sow(1316, 518_400.0).unwrap()
+    );
+    assert_eq!(llh.epoch(10).seconds_since(llh.epoch(0)), 300.0);
+    let p = llh.position[0];
+    assert!((p.lat_rad.to_degrees() - 35.160872247).abs() < 1e-12);
+    assert!((p.lon_rad.to_degrees() - 139.613829942).abs() < 1e-12);
+    assert!((p.h_m - 70.6869).abs() < 1e-12);
+    assert!(llh.velocity_ned_mps.is_none());
+    assert!(
+        llh.notes
+            .iter()
+            .any(|n| n.contains("fix (Q=1) 7, float (Q=2) 4")),
+        "{:?}",
+        llh.notes
+    );
+    // Week/SOW times: identical. Degrees-minutes-seconds: 1e-5″ ≈ 0.3 mm. ECEF and the
+    // baselines from the header's base: RTKLIB rounds them to 0.1 mm.
+    assert_eq!(max_distance_m(&llh, &rtklib("kin_tow.pos")), 0.0);
+    let dms = max_distance_m(&llh, &rtklib("kin_dms.pos"));
+    assert!(dms < 5e-4, "dms {dms}");
+    let xyz = max_distance_m(&llh, &rtklib("kin_xyz.pos"));
+    assert!(xyz < 5e-4, "xyz {xyz}");
+    let enu = max_distance_m(&llh, &rtklib("kin_enu.pos"));
+    assert!(enu < 5e-4, "enu {enu}");
+}
+
+#[test]
+fn rtklib_utc_times_are_gps_times_minus_the_leap_seconds_and_unestimated_velocities_are_not_used() {
+    let utc = rtklib("kin_utc_vel.pos");
+    let gpst = rtklib("kin_gpst_vel_comma.pos");
+    // 2005: GPS − UTC = 13 s; the UTC file prints 2005/04/01 23:59:47 for 00:00:00 GPST.
+    assert_eq!(max_distance_m(&utc, &gpst), 0.0);
+    assert_eq!(
+        utc.epoch(0),
+        GpsTime::from_week_sow(1316, 518_400.0).unwrap()
+    );
+    for t in [&utc, &gpst] {
+        assert!(
+            t.velocity_ned_mps.is_none(),
+            "velocities of σ 10–300 m/s must not be used"
+        );
+        assert!(
+            t.notes
+                .iter()
+                .any(|n| n.contains("velocities are not used")),
+            "{:?}",
+            t.notes
+        );
+    }
+}
+
+#[test]
+fn rtklib_velocities_with_small_sigmas_are_the_logs_in_ned() {
+    // RTKLIB's lat/lon/height layout with velocities (values written here).
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("vel.pos");
+    let mut text = String::from("% (lat/lon/height=WGS84/ellipsoidal,Q=1:fix,2:float,3:sbas,4:dgps,5:single,6:ppp,ns=# of satellites)\n%  GPST          latitude(deg) longitude(deg)  height(m)   Q  ns   sdn(m)   sde(m)   sdu(m)  sdne(m)  sdeu(m)  sdun(m) age(s)  ratio    vn(m/s)    ve(m/s)    vu(m/s)      sdvn     sdve     sdvu    sdvne    sdveu    sdvun\n");
+    for k in 0..5 {
+        text += &format!(
+            "2100 {:.3}   45.000000000   {:.9}   500.0000   1  12   0.0100   0.0100   0.0200   0.0000   0.0000   0.0000   0.00  999.9   1.00000   50.00000   -2.00000   0.01000  0.01000  0.02000  0.00000  0.00000  0.00000\n",
+            1000.0 + 0.2 * k as f64,
+            7.0 + 0.2 * k as f64 * 50.0 / (6_388_838.0 * 45f64.to_radians().cos()) * 57.29577951308232
+        );
+    }
+    std::fs::write(&p, text).unwrap();
+    let t = read_trajectory(&p, &TrajectoryInput::default()).unwrap();
+    let v = t.velocity_ned_mps.as_ref().expect("velocities used");
+    assert_eq!(
+        v[2],
+        nalgebra::Vector3::new(1.0, 50.0, 2.0),
+        "vu −2 m/s (sinking) is vd +2"
+    );
+    assert_eq!(t.velocity_source, Some(syncal::trajectory::Source::Log));
+}
+
+#[test]
+fn rtklib_keep_q_drops_other_qualities_and_refusals_name_their_place() {
+    let fix = read_trajectory(
+        &fixture("rtklib/kin_gpst.pos"),
+        &TrajectoryInput {
+            keep_q: vec![1],
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(fix.len(), 7);
+    assert!(fix
+        .notes
+        .iter()
+        .any(|n| n.contains("4 epochs of other qualities dropped")));
+    let geodetic = read_trajectory(
+        &fixture("rtklib/kin_geodetic.pos"),
+        &TrajectoryInput::default(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        geodetic.contains("kin_geodetic.pos, line 9")
+            && geodetic.contains("out-height=ellipsoidal"),
+        "{geodetic}"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let src = std::fs::read_to_string(fixture("rtklib/kin_gpst.pos")).unwrap();
+    let cases = [
+        (
+            src.replace("2005/04/02 00:01:30.000", "2005/04/02 00:61:30.000"),
+            "line 14",
+            "time",
+        ),
+        (
+            src.replace("  70.0215   2   7", "  70.0215"),
+            "line 14",
+            "fields",
+        ),
+        (src.replace("  70.0215 ", "  7O.0215 "), "line 14", "height"),
+        (
+            src.lines()
+                .filter(|l| !l.starts_with("%  GPST"))
+                .collect::<Vec<_>>()
+                .join("\n"),
+            "",
+            "no RTKLIB column header",
+        ),
+    ];
+    for (k, (text, place, what)) in cases.iter().enumerate() {
+        let p = dir.path().join(format!("bad{k}.pos"));
+        std::fs::write(&p, text).unwrap();
+        let format = if what.starts_with("no RTKLIB") {
+            TrajectoryFormat::Rtklib
+        } else {
+            TrajectoryFormat::Auto
+        };
+        let e = read_trajectory(
+            &p,
+            &TrajectoryInput {
+                format,
+                ..Default::default()
+            },
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains(&format!("bad{k}.pos")) && e.contains(place) && e.contains(what),
+            "case {k}: {e}"
+        );
+    }
+}
+
+#[test]
+fn rtklib_events_pos_gives_one_event_per_mark_at_its_gps_time() {
+    use syncal::io::events::{read_events, EventFormat, EventTime};
+    let events = read_events(&fixture("rtklib/ev_events.pos"), EventFormat::Auto, None).unwrap();
+    let times: Vec<_> = events.iter().map(|e| (e.id.clone(), e.time)).collect();
+    assert_eq!(
+        times,
+        vec![
+            (
+                "1".to_string(),
+                EventTime::Gps(GpsTime::from_week_sow(1316, 518_441.25).unwrap())
+            ),
+            (
+                "2".to_string(),
+                EventTime::Gps(GpsTime::from_week_sow(1316, 518_624.0).unwrap())
+            ),
+        ]
+    );
+}
+
+// ---------------------------------------------------------------- NovAtel ASCII
+
+fn novatel(name: &str) -> PathBuf {
+    fixture(&format!("novatel_ascii/{name}"))
+}
+
+#[test]
+fn novatel_ascii_inspvasa_agrees_with_the_drivers_mcap_of_the_same_capture() {
+    let ascii = read_trajectory(&novatel("bestpos.asc"), &TrajectoryInput::default()).unwrap();
+    let mcap = read_trajectory(
+        &fixture("mcap/novatel/novatel_bestpos.mcap"),
+        &TrajectoryInput::default(),
+    )
+    .unwrap();
+    // 10 INSPVASA, the first two INS_ALIGNING (no solution): 8, at 1 Hz from SOW 506712.
+    assert_eq!(ascii.len(), 8);
+    assert_eq!(
+        ascii.epoch(0),
+        GpsTime::from_week_sow(2134, 506_712.0).unwrap()
+    );
+    assert!(ascii
+        .notes
+        .iter()
+        .any(|n| n.contains("2 records skipped: INSPVA INS_ALIGNING")));
+    let mut matched = 0;
+    for i in 0..ascii.len() {
+        let Some(j) = (0..mcap.len()).find(|&j| mcap.epoch(j) == ascii.epoch(i)) else {
+            continue;
+        };
+        matched += 1;
+        let (a, b) = (ascii.position[i], mcap.position[j]);
+        assert!(
+            (a.lat_rad - b.lat_rad).abs() < 1e-13 && (a.h_m - b.h_m).abs() < 1e-4,
+            "epoch {i}"
+        );
+        let (va, vb) = (
+            ascii.velocity_ned_mps.as_ref().unwrap()[i],
+            mcap.velocity_ned_mps.as_ref().unwrap()[j],
+        );
+        assert!((va - vb).norm() < 1e-4, "velocity {i}: {va} vs {vb}");
+        let (ha, hb) = (
+            ascii.attitude.as_ref().unwrap()[i],
+            mcap.attitude.as_ref().unwrap()[j],
+        );
+        for (x, y) in [
+            (ha.heading_rad, hb.heading_rad),
+            (ha.pitch_rad, hb.pitch_rad),
+            (ha.roll_rad, hb.roll_rad),
+        ] {
+            assert!((x - y).abs() < 1e-8, "attitude {i}: {x} vs {y}");
+        }
+    }
+    assert_eq!(matched, 8, "every ASCII epoch is one of the driver's");
+    // Azimuth 90.001352967° → heading; INSPVASA line of SOW 506712.
+    assert!(
+        (ascii.attitude.as_ref().unwrap()[0].heading_rad.to_degrees() - 90.001352967).abs() < 1e-9
+    );
+}
+
+#[test]
+fn novatel_inspvaxa_heights_plus_undulation_are_the_inspvasa_ellipsoidal_heights() {
+    let text = std::fs::read_to_string(novatel("ins2.asc")).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let only = |kind: &str| {
+        let p = dir.path().join(format!("{kind}.asc"));
+        std::fs::write(
+            &p,
+            text.lines()
+                .filter(|l| l.starts_with(kind))
+                .collect::<Vec<_>>()
+                .join("\n"),
+        )
+        .unwrap();
+        read_trajectory(&p, &TrajectoryInput::default()).unwrap()
+    };
+    let (x, s) = (only("#INSPVAXA"), only("%INSPVASA"));
+    assert_eq!(x.len(), 3);
+    assert!(x.notes[0].contains("INSPVAX records"), "{:?}", x.notes);
+    assert_eq!(
+        max_distance_m(&x, &s),
+        0.0,
+        "same epochs, h = MSL height + undulation"
+    );
+    // Both kinds in one file: the INS kind with the most records, ties to INSPVAS.
+    let both = read_trajectory(&novatel("ins2.asc"), &TrajectoryInput::default()).unwrap();
+    assert!(both.notes[0].contains("INSPVA records"), "{:?}", both.notes);
+}
+
+#[test]
+fn novatel_lines_with_a_wrong_crc_are_dropped_and_counted() {
+    let text = std::fs::read_to_string(novatel("ins1.asc")).unwrap();
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    let pva: Vec<usize> = (0..lines.len())
+        .filter(|&i| lines[i].starts_with("%INSPVASA"))
+        .collect();
+    // Two consecutive INSPVASA lines: one to break, the next to make non-numeric.
+    let k = *pva.iter().find(|&&i| pva.contains(&(i + 1))).unwrap();
+    lines[k] = lines[k].replacen("51.150438", "51.150439", 1);
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("bad.asc");
+    std::fs::write(&p, lines.join("\n")).unwrap();
+    let good = read_trajectory(&novatel("ins1.asc"), &TrajectoryInput::default()).unwrap();
+    let bad = read_trajectory(&p, &TrajectoryInput::default()).unwrap();
+    assert_eq!(bad.len(), good.len() - 1);
+    let note = format!(
+        "1 NovAtel log lines with a wrong or missing CRC dropped (first: line {})",
+        k + 1
+    );
+    assert!(
+        bad.notes.iter().any(|n| n.contains(&note)),
+        "{:?}",
+        bad.notes
+    );
+    // A field that is not a number, CRC made right: refused at its line and field.
+    let body = lines[k + 1].replacen("51.15", "5x.15", 1);
+    let data = &body[1..body.rfind('*').unwrap()];
+    let crc = syncal::io::novatel_ascii::crc32(data.as_bytes());
+    lines[k + 1] = format!("%{data}*{crc:08x}");
+    std::fs::write(&p, lines.join("\n")).unwrap();
+    let e = read_trajectory(&p, &TrajectoryInput::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains(&format!("bad.asc, line {}", k + 2)) && e.contains("latitude"),
+        "{e}"
+    );
+}
+
+#[test]
+fn novatel_mark_logs_are_events_at_gps_time() {
+    use syncal::io::events::{read_events, EventFormat, EventTime};
+    let with_crc = |body: &str| {
+        format!(
+            "#{body}*{:08x}",
+            syncal::io::novatel_ascii::crc32(body.as_bytes())
+        )
+    };
+    // A real MARK1PVAA line (a public logger's receiver output; its CRC checks) and two
+    // MARKTIMEA lines written here after the OEM7 reference: GPS time = seconds − offset.
+    let pva = "#MARK1PVAA,USB1,0,92.0,EXACT,1753,238273.050,00000000,0000,470;1753,238273.050000025,37.856359728,-122.494864165,110.390118713,16.041177523,-24.789919285,-1.752024973,-3.954175540,4.393638450,32.292000751,INS_SOLUTION_GOOD*016857cc";
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("marks.asc");
+    let t1 = with_crc("MARKTIMEA,COM1,0,77.5,FINESTEERING,2100,1000.000,02000000,292e,32768;2100,1000.125000000,0.000000020,0.000000010,-18.00000000,VALID");
+    let t2 = with_crc("MARKTIMEA,COM1,0,77.5,FINESTEERING,2100,1001.000,02000000,292e,32768;2100,1001.375000000,-0.000000030,0.000000010,-18.00000000,VALID");
+    std::fs::write(&p, format!("{t1}\n{t2}\n")).unwrap();
+    let ev = read_events(&p, EventFormat::Auto, None).unwrap();
+    assert_eq!(ev.len(), 2);
+    assert_eq!(
+        ev[0].time,
+        EventTime::Gps(GpsTime::from_ns(
+            GpsTime::from_week_sow(2100, 1000.125).unwrap().ns() - 20
+        ))
+    );
+    assert_eq!(
+        ev[1].time,
+        EventTime::Gps(GpsTime::from_ns(
+            GpsTime::from_week_sow(2100, 1001.375).unwrap().ns() + 30
+        ))
+    );
+    // PVA marks are preferred to TIME marks of the same port.
+    std::fs::write(&p, format!("{t1}\n{pva}\n{t2}\n")).unwrap();
+    let ev = read_events(&p, EventFormat::Novatel, None).unwrap();
+    assert_eq!(ev.len(), 1);
+    assert_eq!(
+        ev[0].time,
+        EventTime::Gps(GpsTime::from_ns(
+            GpsTime::from_week_sow(1753, 238_273.05).unwrap().ns() + 25
+        ))
+    );
+    assert_eq!(ev[0].line, 2);
+}
