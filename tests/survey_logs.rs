@@ -513,3 +513,107 @@ fn novatel_mark_logs_are_events_at_gps_time() {
     );
     assert_eq!(ev[0].line, 2);
 }
+
+// ---------------------------------------------------------------- KITTI oxts
+
+/// KITTI raw 2011_09_26_drive_0001, oxts frame 0 (the devkit's 30 values, as published).
+const KITTI_FRAME0: &str = "49.015003823272 8.4342971002335 116.43032836914 0.035752 0.00903 -2.6087069803847 -6.811441479104 -11.275641809511 13.172716663769 -0.12475264293164 -0.032919903047354 -0.44519814607457 0.042957369847256 10.209865300506 -0.34030092211055 -0.31686915378551 10.209117821189 0.0090951755733632 -0.023140741253985 -0.017909034508194 0.0089018002187228 -0.022495299354602 -0.018809330937153 0.027658633371879 0.012727922061358 4 11 6 6 6";
+
+/// An oxts folder: the real frame 0, then frames moving on at its velocity (10 Hz).
+fn kitti_folder(dir: &Path, frames: usize) -> PathBuf {
+    let oxts = dir.join("2011_09_26_drive_0001_sync").join("oxts");
+    std::fs::create_dir_all(oxts.join("data")).unwrap();
+    let v0: Vec<f64> = KITTI_FRAME0
+        .split(' ')
+        .map(|t| t.parse().unwrap())
+        .collect();
+    let mut stamps = String::new();
+    for k in 0..frames {
+        let dt = 0.1 * k as f64;
+        let mut v = v0.clone();
+        v[0] = v0[0] + (v0[6] * dt / 6_366_000.0).to_degrees();
+        v[1] = v0[1] + (v0[7] * dt / (6_389_000.0 * v0[0].to_radians().cos())).to_degrees();
+        let line = if k == 0 {
+            KITTI_FRAME0.to_string()
+        } else {
+            v.iter()
+                .map(|x| format!("{x:.12}"))
+                .collect::<Vec<_>>()
+                .join(" ")
+        };
+        std::fs::write(oxts.join("data").join(format!("{k:010}.txt")), line + "\n").unwrap();
+        stamps += &format!("2011-09-26 13:02:{:012.9}\n", 25.964389445 + dt);
+    }
+    std::fs::write(oxts.join("timestamps.txt"), stamps).unwrap();
+    oxts.parent().unwrap().to_path_buf()
+}
+
+#[test]
+fn kitti_oxts_frames_give_gps_times_ellipsoidal_heights_and_our_angle_conventions() {
+    let dir = tempfile::tempdir().unwrap();
+    let drive = kitti_folder(dir.path(), 20);
+    let input = TrajectoryInput {
+        undulation_m: Some(47.6),
+        ..Default::default()
+    };
+    let t = read_trajectory(&drive, &input).unwrap();
+    assert_eq!(t.len(), 20);
+    // 2011-09-26 13:02:25.964389445 UTC + 15 leap seconds.
+    let utc0 = 1_317_042_145_i64 * 1_000_000_000 + 964_389_445;
+    assert_eq!(t.epoch(0), GpsTime::from_unix_ns(utc0).unwrap());
+    assert_eq!(t.epoch(0).to_unix_ns(), utc0);
+    assert!((t.position[0].h_m - (116.43032836914 + 47.6)).abs() < 1e-9);
+    // yaw −2.6087 rad (CCW from east) is a heading of 239.47°; the velocity's track is
+    // atan2(ve, vn) = 238.87°: the car drives where it points.
+    let a = t.attitude.as_ref().unwrap()[0];
+    let heading = a.heading_rad.to_degrees().rem_euclid(360.0);
+    assert!((heading - (90.0 + 2.6087069803847_f64.to_degrees())).abs() < 1e-9);
+    let track = (-11.275641809511_f64)
+        .atan2(-6.811441479104)
+        .to_degrees()
+        .rem_euclid(360.0);
+    assert!(
+        (heading - track).abs() < 1.0,
+        "heading {heading} track {track}"
+    );
+    assert!((a.pitch_rad + 0.00903).abs() < 1e-15 && (a.roll_rad - 0.035752).abs() < 1e-15);
+    let v = t.velocity_ned_mps.as_ref().unwrap()[0];
+    assert_eq!(
+        v,
+        nalgebra::Vector3::new(-6.811441479104, -11.275641809511, 0.032919903047354)
+    );
+    let w = t.gyro_radps.as_ref().unwrap()[0];
+    assert_eq!(
+        w,
+        nalgebra::Vector3::new(0.0090951755733632, 0.023140741253985, 0.017909034508194)
+    );
+    // The frames move at the logged velocity: the plausibility checks find nothing.
+    let f = syncal::trajectory::plausibility::check(&t, 1.0);
+    assert!(f.is_empty(), "{f:?}");
+}
+
+#[test]
+fn kitti_oxts_needs_an_undulation_and_names_a_bad_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let drive = kitti_folder(dir.path(), 5);
+    let e = read_trajectory(&drive, &TrajectoryInput::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("--undulation-m"), "{e}");
+    let bad = drive.join("oxts/data/0000000003.txt");
+    let text = std::fs::read_to_string(&bad)
+        .unwrap()
+        .replacen(' ', " x", 1);
+    std::fs::write(&bad, text).unwrap();
+    let input = TrajectoryInput {
+        undulation_m: Some(0.0),
+        ..Default::default()
+    };
+    let e = read_trajectory(&drive, &input).unwrap_err().to_string();
+    assert!(
+        e.contains("0000000003.txt, line 1") && e.contains("'lon'"),
+        "{e}"
+    );
+    let e = read_trajectory(dir.path(), &input).unwrap_err().to_string();
+    assert!(e.contains("a folder, not a log"), "{e}");
+}

@@ -36,6 +36,8 @@ pub enum FormatArg {
     Rtklib,
     /// NovAtel OEM ASCII logs (INSPVAA/INSPVASA, INSPVAXA; BESTPOSA without INS).
     Novatel,
+    /// A KITTI raw oxts folder (timestamps.txt + data/*.txt; needs --undulation-m).
+    Kitti,
 }
 
 impl From<FormatArg> for TrajectoryFormat {
@@ -49,6 +51,7 @@ impl From<FormatArg> for TrajectoryFormat {
             FormatArg::Nmea => TrajectoryFormat::Nmea,
             FormatArg::Rtklib => TrajectoryFormat::Rtklib,
             FormatArg::Novatel => TrajectoryFormat::Novatel,
+            FormatArg::Kitti => TrajectoryFormat::Kitti,
         }
     }
 }
@@ -239,11 +242,15 @@ pub struct LogArgs {
     /// when they are mixed).
     #[arg(long, value_name = "LIST")]
     pub keep_q: Option<String>,
+    /// Geoid undulation N (m) for heights above mean sea level in a log that does not carry
+    /// it (KITTI oxts): h = height + N.
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    pub undulation_m: Option<f64>,
 }
 
 #[derive(Args, Debug, Clone)]
 pub struct IngestArgs {
-    /// Trajectory log (CSV/text, SBET or MCAP).
+    /// Trajectory log: CSV/text, SBET, MCAP, NMEA, RTKLIB .pos, NovAtel ASCII, PHOTO lines, or a KITTI oxts folder.
     #[arg(long, value_name = "FILE", required_unless_present = "list_topics")]
     pub trajectory: Option<PathBuf>,
     #[command(flatten)]
@@ -350,6 +357,7 @@ impl LogArgs {
                     .map_err(|m| Error::Config(format!("--keep-q: {m}")))?,
                 None => Vec::new(),
             },
+            undulation_m: self.undulation_m,
         })
     }
 }

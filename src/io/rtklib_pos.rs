@@ -207,10 +207,7 @@ fn header(text: &str, path: &Path) -> Result<Header> {
         )
     })?;
     let coordinates = if let Some(rest) = legend.strip_prefix("(lat/lon/height=") {
-        let kind = rest
-            .split(',')
-            .next()
-            .unwrap_or("");
+        let kind = rest.split(',').next().unwrap_or("");
         match kind {
             "WGS84/ellipsoidal" => Coordinates::Llh,
             "WGS84/geodetic" => {

@@ -30,6 +30,8 @@ pub enum TrajectoryFormat {
     Rtklib,
     /// NovAtel OEM ASCII logs (INSPVA(S)A, INSPVAXA, BESTPOSA; [`super::novatel_ascii`]).
     Novatel,
+    /// A KITTI raw `oxts/` folder ([`super::kitti_oxts`]).
+    Kitti,
 }
 
 /// How much of a file format detection reads.
@@ -41,6 +43,15 @@ impl TrajectoryFormat {
     pub fn resolve(self, path: &Path) -> Result<TrajectoryFormat> {
         if self != TrajectoryFormat::Auto {
             return Ok(self);
+        }
+        if path.is_dir() {
+            return match super::kitti_oxts::oxts_folder(path) {
+                Some(_) => Ok(TrajectoryFormat::Kitti),
+                None => Err(Error::input_at(
+                    crate::error::Location::file(path),
+                    format!("a folder, not a log: the only folder read is a KITTI oxts folder (timestamps.txt and data/); supported: {SUPPORTED}"),
+                )),
+            };
         }
         let mut head = Vec::with_capacity(SNIFF_BYTES);
         let f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
@@ -96,12 +107,13 @@ impl TrajectoryFormat {
             TrajectoryFormat::Nmea => "nmea",
             TrajectoryFormat::Rtklib => "rtklib",
             TrajectoryFormat::Novatel => "novatel",
+            TrajectoryFormat::Kitti => "kitti",
         }
     }
 }
 
 /// The trajectory formats read, for "format not recognised".
-pub const SUPPORTED: &str = "CSV/text with a header or a column map (also TUM and EuRoC/ASL), Applanix SBET (.out/.sbet), MCAP (ROS 2 CDR, Foxglove JSON/protobuf, NovAtel), NMEA 0183 (GGA, RMC, ZDA, PASHR, PTNTHPR), RTKLIB/Emlid .pos solutions, NovAtel ASCII (INSPVA(S)A, INSPVAXA, BESTPOSA), logger PHOTO lines";
+pub const SUPPORTED: &str = "CSV/text with a header or a column map (also TUM and EuRoC/ASL), Applanix SBET (.out/.sbet), MCAP (ROS 2 CDR, Foxglove JSON/protobuf, NovAtel), NMEA 0183 (GGA, RMC, ZDA, PASHR, PTNTHPR), RTKLIB/Emlid .pos solutions, NovAtel ASCII (INSPVA(S)A, INSPVAXA, BESTPOSA), KITTI oxts folders, logger PHOTO lines";
 
 /// The offset of the first NUL byte or invalid UTF-8 (a cut last character allowed) in
 /// the first bytes, if any.
@@ -135,6 +147,9 @@ pub struct TrajectoryInput {
     pub min_time: Option<GpsTime>,
     /// GNSS solution qualities kept (RTKLIB `Q` codes: 1 fix, 2 float, …); all when empty.
     pub keep_q: Vec<u8>,
+    /// Geoid undulation N (m) for logs whose heights are above mean sea level and that do
+    /// not carry it (KITTI oxts): h = height + N.
+    pub undulation_m: Option<f64>,
 }
 
 /// Reads a trajectory log in any supported format.
@@ -179,6 +194,7 @@ fn read_format(path: &Path, input: &TrajectoryInput) -> Result<Trajectory> {
         TrajectoryFormat::Nmea => super::nmea::read_trajectory(path),
         TrajectoryFormat::Rtklib => super::rtklib_pos::read_trajectory(path, &input.keep_q),
         TrajectoryFormat::Novatel => super::novatel_ascii::read_trajectory(path),
+        TrajectoryFormat::Kitti => super::kitti_oxts::read_trajectory(path, input.undulation_m),
         TrajectoryFormat::Csv | TrajectoryFormat::Auto => {
             let mut opts = input.csv.clone();
             if opts.gps_week.is_none() {
