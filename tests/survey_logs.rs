@@ -617,3 +617,44 @@ fn kitti_oxts_needs_an_undulation_and_names_a_bad_frame() {
     let e = read_trajectory(dir.path(), &input).unwrap_err().to_string();
     assert!(e.contains("a folder, not a log"), "{e}");
 }
+
+// ---------------------------------------------------------------- u-blox NAV-PVT in MCAP
+
+#[test]
+fn ublox_nav_pvt_in_mcap_gives_gps_time_of_week_positions_and_ned_velocities() {
+    let t = read_trajectory(
+        &fixture("mcap/ublox/ublox_cdr_zstd.mcap"),
+        &TrajectoryInput::default(),
+    )
+    .unwrap();
+    assert!(
+        t.notes
+            .iter()
+            .any(|n| n.contains("position ← topic '/gps/navpvt'")),
+        "{:?}",
+        t.notes
+    );
+    // The oracle: raw NAV-PVT integers decoded by another tool (every 5th message).
+    let text = std::fs::read_to_string(fixture("mcap/ublox/gps_navpvt_every5.csv")).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| head.iter().position(|h| *h == n).unwrap();
+    let mut checked = 0;
+    for l in lines {
+        let f: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+        // Week 2150: 2021-03-22 is its Monday.
+        let epoch = GpsTime::from_week_sow(2150, f[col("iTOW")] / 1000.0).unwrap();
+        let Some(i) = (0..t.len()).find(|&i| t.epoch(i) == epoch) else {
+            continue;
+        };
+        let p = t.position[i];
+        assert!((p.lat_rad.to_degrees() - f[col("lat")] * 1e-7).abs() < 1e-12);
+        assert!((p.lon_rad.to_degrees() - f[col("lon")] * 1e-7).abs() < 1e-12);
+        assert!((p.h_m - f[col("height")] * 1e-3).abs() < 1e-9);
+        let v = t.velocity_ned_mps.as_ref().unwrap()[i];
+        let want = nalgebra::Vector3::new(f[col("velN")], f[col("velE")], f[col("velD")]) * 1e-3;
+        assert!((v - want).norm() < 1e-12, "{v} vs {want}");
+        checked += 1;
+    }
+    assert!(checked > 600, "{checked} oracle rows matched");
+}

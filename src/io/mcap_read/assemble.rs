@@ -306,6 +306,11 @@ impl Visitor for Collector<'_> {
         let sample = (s.kind.convert)(&self.buf);
         let (utc_ns, from) = match self.stamp {
             Stamp::Message => {
+                if sample.is_void() {
+                    // No time and nothing to give (a receiver's message before its first
+                    // valid time): nothing to place.
+                    return Ok(());
+                }
                 if let Some(g) = sample.gps {
                     s.time_from = "GNSS time in the message";
                     s.push(g, &sample, m.offset);
@@ -425,6 +430,7 @@ fn preference(kind: &MessageKind, f: Field) -> usize {
         Field::Position => &[
             "novatel_oem7_msgs/INSPVAX",
             "novatel_oem7_msgs/INSPVA",
+            "ublox_msgs/NavPVT",
             "sensor_msgs/NavSatFix",
             "foxglove.LocationFix",
         ],
@@ -443,6 +449,7 @@ fn preference(kind: &MessageKind, f: Field) -> usize {
         Field::Velocity => &[
             "novatel_oem7_msgs/INSPVAX",
             "novatel_oem7_msgs/INSPVA",
+            "ublox_msgs/NavPVT",
             "geometry_msgs/TwistWithCovarianceStamped",
             "geometry_msgs/TwistStamped",
             "foxglove.LocationFix",

@@ -90,6 +90,21 @@ pub struct Sample {
     pub velocity_body_mps: Option<Vector3<f64>>,
 }
 
+impl Sample {
+    /// No time stamp of any kind and no value: a message with nothing to give.
+    pub fn is_void(&self) -> bool {
+        self.header_unix_ns.is_none()
+            && self.own_unix_ns.is_none()
+            && self.gps.is_none()
+            && self.position.is_none()
+            && self.attitude.is_none()
+            && self.rates_radps.is_none()
+            && self.increments_rad.is_none()
+            && self.velocity_ned_mps.is_none()
+            && self.velocity_body_mps.is_none()
+    }
+}
+
 /// One entry of the table.
 pub struct MessageKind {
     /// Normalized schema name (`pkg/Type` for ROS, `foxglove.X` for Foxglove).
@@ -251,6 +266,44 @@ fn corrimu(v: &[f64]) -> Sample {
     }
 }
 
+/// u-blox NAV-PVT: GPS time of week iTOW (ms), its week from the message's own UTC date
+/// and time (valid date and time flags) via the leap-second table; position and NED
+/// velocity only with a 3D or GNSS+DR fix and gnssFixOK. Integers: lat/lon 1e-7 deg,
+/// ellipsoidal height mm, velocities mm/s.
+fn nav_pvt(v: &[f64]) -> Sample {
+    let [itow_ms, year, month, day, hour, min, sec, valid, nano, fix_type, flags, lat, lon, h_mm, vn, ve, vd] =
+        v[..17]
+    else {
+        return Sample::default();
+    };
+    let utc = (valid as u32 & 3 == 3)
+        .then(|| {
+            chrono::NaiveDate::from_ymd_opt(year as i32, month as u32, day as u32)?.and_hms_opt(
+                hour as u32,
+                min as u32,
+                (sec as u32).min(59),
+            )
+        })
+        .flatten()
+        .and_then(|t| {
+            let ns = t.and_utc().timestamp().checked_mul(1_000_000_000)?;
+            GpsTime::from_unix_ns(ns.checked_add(nano as i64)?).ok()
+        });
+    let gps =
+        utc.and_then(|u| crate::frames::time::resolve_seconds_of_week(itow_ms / 1000.0, u).ok());
+    let fixed = (fix_type == 3.0 || fix_type == 4.0) && flags as u32 & 1 == 1 && gps.is_some();
+    Sample {
+        gps,
+        position: fixed
+            .then(|| geodetic(lat * 1e-7, lon * 1e-7, h_mm * 1e-3))
+            .flatten(),
+        velocity_ned_mps: fixed
+            .then(|| vec3(&[vn * 1e-3, ve * 1e-3, vd * 1e-3]))
+            .flatten(),
+        ..Default::default()
+    }
+}
+
 fn time_reference(v: &[f64]) -> Sample {
     Sample {
         header_unix_ns: unix_ns(v[0], v[1]),
@@ -390,6 +443,18 @@ pub static KINDS: &[MessageKind] = &[
         frames: &["header.frame_id"],
         convert: corrimu,
         note: "CORRIMU: angle increments (RFU) per logging interval → FRD rates; Earth rotation added back",
+    },
+    MessageKind {
+        schema: "ublox_msgs/NavPVT",
+        family: Family::Ros2,
+        feeds: &[Field::Position, Field::Velocity],
+        paths: paths![
+            "iTOW", "year", "month", "day", "hour", "min", "sec", "valid", "nano", "fixType",
+            "flags", "lat", "lon", "height", "velN", "velE", "velD",
+        ],
+        frames: &[],
+        convert: nav_pvt,
+        note: "u-blox NAV-PVT: GPS time of week iTOW (week from the message's UTC date), ellipsoidal height, NED velocity; samples without a 3D fix dropped",
     },
     MessageKind {
         schema: "sensor_msgs/TimeReference",
