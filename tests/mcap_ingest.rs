@@ -830,3 +830,161 @@ fn bad_mcap_inputs_are_one_clear_error_each() {
         "{text}"
     );
 }
+
+fn tf_schema() -> String {
+    with_deps(
+        "geometry_msgs/TransformStamped[] transforms\n",
+        &[
+            "MSG: geometry_msgs/TransformStamped\nstd_msgs/Header header\nstring child_frame_id\nTransform transform\n",
+            HEADER,
+            TIME,
+            "MSG: geometry_msgs/Transform\nVector3 translation\nQuaternion rotation\n",
+            VEC3,
+            QUAT,
+        ],
+    )
+}
+
+/// The IMU's mounting on the vehicle: R_base_from_imu (FLU) = Rz(180°) Rx(90°), at (0.1, 0, 0.2).
+fn imu_mounting() -> nalgebra::UnitQuaternion<f64> {
+    use nalgebra::{UnitQuaternion, Vector3};
+    UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI)
+        * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2)
+}
+
+/// `/tf_static`: base_link → imu_link (the mounting) and base_link → gps (identity).
+fn tf_static() -> Topic {
+    ros(
+        "/tf_static",
+        "tf2_msgs/msg/TFMessage",
+        tf_schema(),
+        0.05,
+        Box::new(|_, _, _| {
+            let mut c = Cdr::new();
+            c.u32(2);
+            let q = imu_mounting();
+            for (child, t, q) in [
+                ("imu_link", [0.1, 0.0, 0.2], [q.i, q.j, q.k, q.w]),
+                ("/gps", [0.0, 0.0, 1.0], [0.0, 0.0, 0.0, 1.0]),
+            ] {
+                c.header(0, "base_link");
+                c.string(child);
+                for x in t.iter().chain(q.iter()) {
+                    c.f64(*x);
+                }
+            }
+            c.into_bytes()
+        }),
+    )
+}
+
+/// An IMU mounted as [`imu_mounting`]: the orientation and rates of imu_link.
+fn mounted_imu() -> Topic {
+    let (name, text) = schemas()[1].clone();
+    ros(
+        "/imu",
+        name,
+        text,
+        50.0,
+        Box::new(|_, t, s| {
+            let m = flu() * imu_mounting().to_rotation_matrix().into_inner() * flu();
+            let att = syncal::frames::HeadingPitchRoll::from_nav_from_body(
+                &(s.attitude.nav_from_body() * m),
+            );
+            imu_cdr(utc_ns(t), "imu_link", &att, &(m.transpose() * s.gyro_radps))
+        }),
+    )
+}
+
+#[test]
+fn ros_frames_from_tf_static_carry_a_mounted_imu_and_a_base_link_twist_into_the_body_frame() {
+    let d = tmp();
+    let with_tf = d.path().join("tf.mcap");
+    let without = d.path().join("notf.mcap");
+    write_mcap(
+        &with_tf,
+        20.0,
+        &[navsatfix(), mounted_imu(), odometry(10.0), tf_static()],
+    );
+    write_mcap(
+        &without,
+        20.0,
+        &[navsatfix(), mounted_imu(), odometry(10.0)],
+    );
+    let odom_velocity = McapOptions {
+        velocity_topic: Some("/odom".into()),
+        ..Default::default()
+    };
+    // Body frame = base_link: the IMU's attitude and rates carried through the mounting.
+    let base = McapOptions {
+        body_frame: Some("base_link".into()),
+        ..odom_velocity.clone()
+    };
+    let (t, _) = read_trajectory(&with_tf, &base).unwrap();
+    assert!(
+        note_has(&t, "frames: 2 static transforms (/tf_static)"),
+        "{:?}",
+        t.notes
+    );
+    assert!(
+        note_has(
+            &t,
+            "attitude of topic '/imu' turned from frame 'imu_link' into 'base_link'"
+        ),
+        "{:?}",
+        t.notes
+    );
+    let (_, ea, ev, ew) = errors(&t);
+    assert!(ea < 1e-9 && ev < 1e-9 && ew < 1e-12, "{ea} {ev} {ew}");
+    // Default body frame = the IMU's: the base_link twist is carried into imu_link and
+    // turned into NED with the IMU's attitude: the true velocity again.
+    let (t, _) = read_trajectory(&with_tf, &odom_velocity).unwrap();
+    assert!(note_has(&t, "body frame b' = 'imu_link'"), "{:?}", t.notes);
+    assert!(note_has(
+        &t,
+        "velocity of topic '/odom' turned from frame 'base_link' into 'imu_link'"
+    ));
+    let (_, _, ev, _) = errors(&t);
+    assert!(ev < 1e-9, "{ev}");
+    // Without /tf_static: a warning naming both frames, and the velocity goes wrong.
+    let (t, _) = read_trajectory(&without, &odom_velocity).unwrap();
+    assert!(
+        note_has(&t, "warning: no transform between 'base_link' (velocity of topic '/odom') and the body frame 'imu_link'"),
+        "{:?}",
+        t.notes
+    );
+    let (_, _, ev, _) = errors(&t);
+    assert!(ev > 1.0, "{ev}");
+}
+
+#[test]
+fn the_nav2_turtlebot4_tf_static_tree_composes_to_its_urdf() {
+    use syncal::io::mcap_read::read_frames;
+    let tree = read_frames(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/mcap/nav2/nav2_turtlebot.mcap"),
+        false,
+    )
+    .unwrap();
+    // The one /tf_static message holds 29 transforms; /tf moves the wheels, odom → base_link
+    // and map → odom (not used).
+    assert_eq!(tree.notes[0], "frames: 29 static transforms (/tf_static), 0 constant ones from /tf; moving, not used: base_link → left_wheel, base_link → right_wheel, map → odom, odom → base_link");
+    // The IMU sits at (0.0506, 0.0437, 0.0844) m in base_link (the data's README, decoded
+    // independently, to 0.1 mm).
+    let (_, t) = tree.isometry("base_link", "imu_link").unwrap();
+    assert!(
+        (t - Vector3::new(0.0506, 0.0437, 0.0844)).norm() < 1e-4,
+        "{t}"
+    );
+    // The OAK-D's optical frame (x right, y down, z forward, REP 103) through five
+    // transforms: the camera looks forward, its x points to the robot's right.
+    let (r, _) = tree
+        .isometry("base_link", "oakd_rgb_camera_optical_frame")
+        .unwrap();
+    assert!(
+        (r * Vector3::z() - Vector3::x()).norm() < 1e-6,
+        "{}",
+        r * Vector3::z()
+    );
+    assert!((r * Vector3::x() + Vector3::y()).norm() < 1e-6);
+    assert!((r * Vector3::y() + Vector3::z()).norm() < 1e-6);
+}

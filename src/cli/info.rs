@@ -14,11 +14,18 @@ use syncal::trajectory::Trajectory;
 
 #[derive(Args, Debug, Clone)]
 pub struct InfoArgs {
-    /// Trajectory log (CSV/text, TUM, EuRoC, SBET, PHOTO or MCAP).
+    /// Trajectory log (any format ingest reads: CSV/text, TUM, EuRoC, SBET, MCAP, NMEA,
+    /// RTKLIB .pos, NovAtel ASCII, PHOTO lines, a KITTI oxts folder).
     #[arg(value_name = "FILE")]
     pub file: PathBuf,
     #[command(flatten)]
     pub log: LogArgs,
+    /// MCAP: the ROS frame whose attitude, rates and velocity are given (see ingest).
+    #[arg(long, value_name = "FRAME")]
+    pub body_frame: Option<String>,
+    /// MCAP: which stamp is a message's epoch (see ingest).
+    #[arg(long, value_enum, default_value = "message")]
+    pub stamp: super::ingest::StampArg,
     /// Print the summary as JSON.
     #[arg(long)]
     pub json: bool,
@@ -133,6 +140,8 @@ fn json(i: &Info, args: &InfoArgs) -> serde_json::Value {
 pub fn run(args: InfoArgs) -> Result<()> {
     let mcap = McapOptions {
         max_gap_s: args.log.max_gap_s,
+        body_frame: args.body_frame.clone(),
+        stamp: args.stamp.into(),
         ..Default::default()
     };
     let mut input = args.log.trajectory_input(mcap)?;

@@ -191,6 +191,11 @@ pub struct McapArgs {
     /// Which stamp is a message's epoch.
     #[arg(long, value_enum, default_value = "message")]
     pub stamp: StampArg,
+    /// ROS frame whose attitude, rates and velocity the trajectory gives; the sensors'
+    /// values are carried into it with /tf_static (and constant /tf) transforms (default:
+    /// the attitude topic's frame, e.g. the IMU's header.frame_id).
+    #[arg(long, value_name = "FRAME")]
+    pub body_frame: Option<String>,
     /// Refuse instead of warn: an MCAP file that ends early, an implausible trajectory
     /// (velocities against positions, heading against track, roll).
     #[arg(long)]
@@ -380,6 +385,7 @@ impl IngestArgs {
             stamp: m.stamp.into(),
             strict: m.strict,
             max_gap_s: self.log.max_gap_s,
+            body_frame: m.body_frame.clone(),
         }
     }
 

@@ -21,7 +21,9 @@
 
 use super::container::{self, Channel, Message, ReadReport, Schema, Visitor};
 use super::decode::{family_of, table_name, Decoder};
+use super::frames::{frd_sensor_from_body, FrameTree, TfDecoder, Transform, TF_SCHEMA};
 use super::messages::{kind_for, Field, MessageKind, Sample, KINDS, STAMPED};
+use super::ros2msg::normalize_type_name;
 use crate::error::{Error, Location, Result};
 use crate::frames::geodesy::EARTH_RATE_RADPS;
 use crate::frames::time::gps_minus_utc_s;
@@ -59,6 +61,9 @@ pub struct McapOptions {
     pub strict: bool,
     /// A source whose neighbouring samples are further apart than this does not bracket an epoch.
     pub max_gap_s: f64,
+    /// The ROS frame whose attitude, rates and velocity the trajectory gives (default: the
+    /// attitude topic's frame — the IMU's `header.frame_id`, an Odometry's child frame).
+    pub body_frame: Option<String>,
 }
 
 impl Default for McapOptions {
@@ -72,6 +77,7 @@ impl Default for McapOptions {
             stamp: Stamp::Message,
             strict: false,
             max_gap_s: crate::trajectory::validate::DEFAULT_MAX_GAP_S,
+            body_frame: None,
         }
     }
 }
@@ -210,12 +216,33 @@ struct Collector<'a> {
     seen: Vec<(String, String)>,
     refused: Vec<String>,
     buf: Vec<f64>,
+    /// `tf2_msgs/TFMessage` channels: (static?, decoder).
+    tf_channels: HashMap<u16, (bool, TfDecoder)>,
+    tf_static: Vec<Transform>,
+    tf_dynamic: Vec<Transform>,
 }
 
 impl Visitor for Collector<'_> {
     fn channel(&mut self, ch: &Channel, schema: Option<&Schema>) -> Result<bool> {
         let sname = schema.map(|s| s.name.clone()).unwrap_or_default();
         self.seen.push((ch.topic.clone(), sname.clone()));
+        if let Some(s) = schema.filter(|s| {
+            normalize_type_name(&s.name) == TF_SCHEMA
+                && family_of(s, &ch.message_encoding) == Some(super::messages::Family::Ros2)
+        }) {
+            let text = String::from_utf8_lossy(&s.data);
+            match TfDecoder::compile(&s.name, &text) {
+                Ok(d) => {
+                    let is_static = ch.topic.trim_start_matches('/') == "tf_static";
+                    self.tf_channels.insert(ch.id, (is_static, d));
+                    return Ok(true);
+                }
+                Err(e) => {
+                    self.refused.push(format!("{}: {e}", ch.topic));
+                    return Ok(false);
+                }
+            }
+        }
         if self.only.as_ref().is_some_and(|o| !o.contains(&ch.topic)) {
             return Ok(false);
         }
@@ -279,6 +306,17 @@ impl Visitor for Collector<'_> {
     }
 
     fn message(&mut self, m: &Message) -> Result<()> {
+        if let Some((is_static, d)) = self.tf_channels.get(&m.channel_id) {
+            let t = d
+                .decode(m.data)
+                .map_err(|e| Error::input(Location::byte(self.path, m.offset), "/tf", e))?;
+            if *is_static {
+                self.tf_static.extend(t);
+            } else {
+                self.tf_dynamic.extend(t);
+            }
+            return Ok(());
+        }
         let Some(&i) = self.by_channel.get(&m.channel_id) else {
             return Ok(());
         };
@@ -336,7 +374,14 @@ impl Visitor for Collector<'_> {
             Error::input(
                 Location::byte(self.path, m.offset),
                 s.topic.clone(),
-                format!("stamp: {e}"),
+                format!(
+                    "stamp: {e}{}",
+                    if (0..1_000_000_000 * 1_000_000_000).contains(&ns) {
+                        " — simulation time (seconds since the simulator started)? --stamp log uses the recorder's clock"
+                    } else {
+                        ""
+                    }
+                ),
             )
         })?;
         if s.leap_s.is_none() {
@@ -366,6 +411,9 @@ fn collect<'a>(
         seen: Vec::new(),
         refused: Vec::new(),
         buf: Vec::new(),
+        tf_channels: HashMap::new(),
+        tf_static: Vec::new(),
+        tf_dynamic: Vec::new(),
     };
     let report = container::read_file(path, strict, &mut c)?;
     if let Some(only) = &c.only {
@@ -909,7 +957,7 @@ pub fn read_trajectory(path: &Path, opts: &McapOptions) -> Result<(Trajectory, R
     // Named topics restrict decoding only when every field is named.
     let only = (Field::ALL.iter().all(|f| opts.topic_for(*f).is_some()))
         .then(|| named.iter().map(|s| s.to_string()).collect());
-    let (c, mut report) = collect(
+    let (mut c, mut report) = collect(
         path,
         only,
         named.iter().map(|s| s.to_string()).collect(),
@@ -919,9 +967,10 @@ pub fn read_trajectory(path: &Path, opts: &McapOptions) -> Result<(Trajectory, R
     )?;
     check_named(path, &c, &named)?;
     let mut chosen = choose(&c, opts)?;
+    let frame_notes = apply_body_frame(&mut c, &chosen, opts);
     let Some(&pos_i) = chosen.get(&Field::Position) else {
         let mut why = format!(
-            "no topic gives positions (NavSatFix, INSPVA/INSPVAX, foxglove.LocationFix); topics: {}",
+            "no topic gives positions (NavSatFix, INSPVA/INSPVAX, u-blox NavPVT, foxglove.LocationFix; odometry in a local frame is not a geodetic position); topics: {}",
             c.seen.iter().map(|(t, s)| format!("{t} ({s})")).collect::<Vec<_>>().join(", ")
         );
         if !c.refused.is_empty() {
@@ -960,6 +1009,7 @@ pub fn read_trajectory(path: &Path, opts: &McapOptions) -> Result<(Trajectory, R
     }
     let t_ref = s.t_abs[0];
     notes.extend(source_notes(&c, &chosen, base_i));
+    notes.extend(frame_notes);
     if base_i != pos_i {
         notes.push(format!(
             "epochs of topic '{}'; positions linearly interpolated",
@@ -1002,6 +1052,117 @@ pub fn read_trajectory(path: &Path, opts: &McapOptions) -> Result<(Trajectory, R
         notes,
     };
     Ok((traj, report))
+}
+
+/// The static frame tree of a log: `/tf_static` and the constant parts of `/tf`.
+pub fn read_frames(path: &Path, strict: bool) -> Result<FrameTree> {
+    let (mut c, _) = collect(
+        path,
+        Some(Vec::new()),
+        Vec::new(),
+        false,
+        Stamp::Log,
+        strict,
+    )?;
+    Ok(FrameTree::new(
+        std::mem::take(&mut c.tf_static),
+        std::mem::take(&mut c.tf_dynamic),
+    ))
+}
+
+/// The frame of a series' values of field `f`: the IMU's header frame, an Odometry's
+/// child frame; None for sources in a world frame or with frames of their own (NovAtel).
+fn value_frame(s: &Series) -> Option<&str> {
+    let k = match s.kind.schema {
+        "sensor_msgs/Imu" => 0,
+        "nav_msgs/Odometry" => 1,
+        _ => return None,
+    };
+    s.frames
+        .get(k)
+        .map(|f| f.trim().trim_start_matches('/'))
+        .filter(|f| !f.is_empty())
+}
+
+/// Turns the attitude, rates and body velocities of the chosen sources into the body frame
+/// (docs/CONVENTIONS.md §7, [`super::frames`]); returns the notes, a warning for each needed
+/// transform that the log does not have.
+fn apply_body_frame(
+    c: &mut Collector,
+    chosen: &BTreeMap<Field, usize>,
+    opts: &McapOptions,
+) -> Vec<String> {
+    let tree = FrameTree::new(
+        std::mem::take(&mut c.tf_static),
+        std::mem::take(&mut c.tf_dynamic),
+    );
+    let mut notes = tree.notes.clone();
+    let attitude_frame = chosen
+        .get(&Field::Attitude)
+        .and_then(|&i| value_frame(&c.series[i]).map(str::to_string));
+    let Some(body) = opts
+        .body_frame
+        .clone()
+        .map(|b| b.trim_start_matches('/').to_string())
+        .or(attitude_frame.clone())
+    else {
+        return notes;
+    };
+    notes.push(format!(
+        "body frame b' = '{body}' ({})",
+        if opts.body_frame.is_some() {
+            "--body-frame"
+        } else {
+            "the attitude topic's frame; --body-frame to choose another"
+        }
+    ));
+    if opts.body_frame.is_some() && !tree.is_empty() && !tree.knows(&body) {
+        notes.push(format!(
+            "warning: --body-frame '{body}' is not in the log's transforms (frames: {})",
+            tree.frames().join(", ")
+        ));
+    }
+    for f in [Field::Attitude, Field::Rates, Field::Velocity] {
+        let Some(&i) = chosen.get(&f) else { continue };
+        let s = &mut c.series[i];
+        let Some(frame) = value_frame(s).map(str::to_string) else {
+            continue;
+        };
+        if frame == body {
+            continue;
+        }
+        let Some(r) = tree.rotation(&frame, &body) else {
+            notes.push(format!(
+                "warning: no transform between '{frame}' ({} of topic '{}') and the body frame '{body}' in the log (/tf_static or constant /tf{}): its values are used as if they were '{body}''s",
+                f.as_str(),
+                s.topic,
+                if tree.is_empty() { ": the log has none" } else { "" }
+            ));
+            continue;
+        };
+        let m = frd_sensor_from_body(&r);
+        let mt = m.transpose();
+        let t = &mut s.fields;
+        match f {
+            Field::Attitude => {
+                let mq = UnitQuaternion::from_rotation_matrix(
+                    &nalgebra::Rotation3::from_matrix_unchecked(m),
+                );
+                for q in &mut t.attitude.values {
+                    *q *= mq;
+                }
+            }
+            Field::Rates => t.rates.values.iter_mut().for_each(|w| *w = mt * *w),
+            _ => t.velocity_body.values.iter_mut().for_each(|v| *v = mt * *v),
+        }
+        notes.push(format!(
+            "{} of topic '{}' turned from frame '{frame}' into '{body}' ({:.3}° apart)",
+            f.as_str(),
+            s.topic,
+            r.angle().to_degrees()
+        ));
+    }
+    notes
 }
 
 /// Exposure events from an MCAP topic: TimeReference trigger messages (epoch `time_ref`

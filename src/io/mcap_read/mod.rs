@@ -13,8 +13,11 @@ pub mod assemble;
 pub mod bounds;
 pub mod container;
 pub mod decode;
+pub mod frames;
 pub mod messages;
 pub mod protobuf;
 pub mod ros2msg;
 
-pub use assemble::{list_topics, read_events, read_trajectory, McapOptions, Stamp, TopicInfo};
+pub use assemble::{
+    list_topics, read_events, read_frames, read_trajectory, McapOptions, Stamp, TopicInfo,
+};

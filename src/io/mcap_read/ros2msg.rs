@@ -573,27 +573,11 @@ impl Plan {
         out: &mut [f64],
         mut strings: Option<&mut Vec<String>>,
     ) -> Result<(), CdrError> {
-        if payload.len() < 4 {
-            return Err(CdrError::NoHeader(payload.len()));
-        }
-        let rep = u16::from_be_bytes([payload[0], payload[1]]);
-        let (le, max_align) = match rep {
-            0x0000 => (false, 8),
-            0x0001 => (true, 8),
-            0x0006 => (false, 4),
-            0x0007 => (true, 4),
-            other => return Err(CdrError::Encapsulation(other)),
-        };
+        let mut cur = Self::cursor(payload)?;
         if let Some(s) = strings.as_deref_mut() {
             s.clear();
             s.resize(self.string_slots, String::new());
         }
-        let mut cur = Cursor {
-            buf: &payload[4..],
-            pos: 0,
-            le,
-            max_align,
-        };
         self.run(&self.ops, &mut cur, out, &mut strings)
     }
 
@@ -682,6 +666,95 @@ impl Plan {
             }
         }
         Ok(())
+    }
+
+    /// Compiles a plan for the elements of a message whose first field is a sequence of
+    /// messages (`tf2_msgs/TFMessage`: `TransformStamped[] transforms`): the paths are those
+    /// of one element; [`Plan::decode_elements`] decodes every element.
+    pub fn compile_elements(
+        schema: &MsgSchema,
+        numeric: &[&str],
+        strings: &[&str],
+    ) -> Result<Plan, CdrError> {
+        let elem = match schema.defs[0].fields.first() {
+            Some(FieldDef {
+                elem: Elem::Msg(i),
+                arity: Arity::Seq,
+                ..
+            }) => *i,
+            _ => {
+                return Err(schema_err(
+                    schema.name(),
+                    "the first field is not a sequence of messages",
+                ))
+            }
+        };
+        let sub = MsgSchema {
+            defs: {
+                // The element type first, the others after it: indices stay valid by
+                // swapping the element's definition with the top level's.
+                let mut d = schema.defs.clone();
+                d.swap(0, elem);
+                for def in &mut d {
+                    for f in &mut def.fields {
+                        if let Elem::Msg(i) = &mut f.elem {
+                            *i = if *i == 0 {
+                                elem
+                            } else if *i == elem {
+                                0
+                            } else {
+                                *i
+                            };
+                        }
+                    }
+                }
+                d
+            },
+        };
+        Plan::compile(&sub, numeric, strings)
+    }
+
+    /// Decodes every element of the leading sequence of a payload (a plan from
+    /// [`Plan::compile_elements`]): `each(values, strings)` per element.
+    pub fn decode_elements(
+        &self,
+        payload: &[u8],
+        mut each: impl FnMut(&[f64], &[String]),
+    ) -> Result<(), CdrError> {
+        let mut cur = Self::cursor(payload)?;
+        let count = cur.prim(Prim::U32).map_err(|e| self.truncated(0, e))? as usize;
+        // Each element takes at least a byte: a count beyond the payload fails at once.
+        if count > cur.buf.len() {
+            return Err(self.truncated(0, (cur.pos, count, cur.buf.len())));
+        }
+        let mut out = vec![f64::NAN; self.slots];
+        let mut strings = vec![String::new(); self.string_slots];
+        for _ in 0..count {
+            self.run(&self.ops, &mut cur, &mut out, &mut Some(&mut strings))?;
+            each(&out, &strings);
+        }
+        Ok(())
+    }
+
+    /// A cursor after the encapsulation header.
+    fn cursor(payload: &[u8]) -> Result<Cursor<'_>, CdrError> {
+        if payload.len() < 4 {
+            return Err(CdrError::NoHeader(payload.len()));
+        }
+        let rep = u16::from_be_bytes([payload[0], payload[1]]);
+        let (le, max_align) = match rep {
+            0x0000 => (false, 8),
+            0x0001 => (true, 8),
+            0x0006 => (false, 4),
+            0x0007 => (true, 4),
+            other => return Err(CdrError::Encapsulation(other)),
+        };
+        Ok(Cursor {
+            buf: &payload[4..],
+            pos: 0,
+            le,
+            max_align,
+        })
     }
 
     fn truncated(&self, field: usize, (at, need, len): Short) -> CdrError {
