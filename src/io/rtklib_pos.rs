@@ -339,10 +339,18 @@ fn dms(d: &str, m: &str, s: &str) -> Option<f64> {
     })
 }
 
-/// Parses a solution file.
-pub fn parse(text: &str, path: &Path) -> Result<PosFile> {
-    let h = header(text, path)?;
-    // Number of whitespace fields of each column (the time takes two).
+/// Where each value is among a data line's whitespace fields (the time takes two).
+struct Layout {
+    total: usize,
+    coords: [usize; 3],
+    dms: bool,
+    q: usize,
+    sd: Option<[usize; 3]>,
+    vel: Option<[usize; 3]>,
+    vel_sd: Vec<usize>,
+}
+
+fn layout(h: &Header, path: &Path) -> Result<Layout> {
     let width = |n: &str| if n.contains("(d'") { 3 } else { 1 };
     let col = |name: &str| -> Option<usize> {
         let mut at = 2;
@@ -362,55 +370,164 @@ pub fn parse(text: &str, path: &Path) -> Result<PosFile> {
             )
         })
     };
-    let total: usize = 2 + h.names.iter().map(|n| width(n)).sum::<usize>();
-    let (c0, c1, c2, vel_names) = match h.coordinates {
+    let all3 = |a: &str, b: &str, c: &str| match (col(a), col(b), col(c)) {
+        (Some(a), Some(b), Some(c)) => Some([a, b, c]),
+        _ => None,
+    };
+    let dms = h.names.first().is_some_and(|n| n.contains("(d'"));
+    let (coords, vel) = match h.coordinates {
         Coordinates::Llh => {
-            let dms_form = h.names.first().is_some_and(|n| n.contains("(d'"));
-            let (la, lo) = if dms_form {
+            let (la, lo) = if dms {
                 ("latitude(d'\")", "longitude(d'\")")
             } else {
                 ("latitude(deg)", "longitude(deg)")
             };
             (
-                need(la)?,
-                need(lo)?,
-                need("height(m)")?,
-                ["vn(m/s)", "ve(m/s)", "vu(m/s)"],
+                [need(la)?, need(lo)?, need("height(m)")?],
+                all3("vn(m/s)", "ve(m/s)", "vu(m/s)"),
             )
         }
         Coordinates::Ecef => (
-            need("x-ecef(m)")?,
-            need("y-ecef(m)")?,
-            need("z-ecef(m)")?,
-            ["vx(m/s)", "vy(m/s)", "vz(m/s)"],
+            [need("x-ecef(m)")?, need("y-ecef(m)")?, need("z-ecef(m)")?],
+            all3("vx(m/s)", "vy(m/s)", "vz(m/s)"),
         ),
         Coordinates::Baseline => (
-            need("e-baseline(m)")?,
-            need("n-baseline(m)")?,
-            need("u-baseline(m)")?,
-            ["ve(m/s)", "vn(m/s)", "vu(m/s)"],
+            [
+                need("e-baseline(m)")?,
+                need("n-baseline(m)")?,
+                need("u-baseline(m)")?,
+            ],
+            all3("ve(m/s)", "vn(m/s)", "vu(m/s)"),
         ),
     };
-    let cq = need("Q")?;
-    let sd = match h.coordinates {
-        Coordinates::Llh | Coordinates::Baseline => {
-            match (col("sdn(m)"), col("sde(m)"), col("sdu(m)")) {
-                (Some(a), Some(b), Some(c)) => Some([a, b, c]),
-                _ => None,
-            }
+    Ok(Layout {
+        total: 2 + h.names.iter().map(|n| width(n)).sum::<usize>(),
+        coords,
+        dms,
+        q: need("Q")?,
+        sd: match h.coordinates {
+            Coordinates::Ecef => None,
+            _ => all3("sdn(m)", "sde(m)", "sdu(m)"),
+        },
+        vel,
+        vel_sd: ["sdvn", "sdve", "sdvu", "sdvx", "sdvy", "sdvz"]
+            .iter()
+            .filter_map(|n| col(n))
+            .collect(),
+    })
+}
+
+/// The base's ENU-from-ECEF rotation and ECEF position.
+type BaseFrame = (nalgebra::Matrix3<f64>, Vector3<f64>);
+
+/// One data line's epoch.
+fn parse_line(
+    h: &Header,
+    lay: &Layout,
+    base: Option<&BaseFrame>,
+    f: &[&str],
+    n: usize,
+    path: &Path,
+) -> Result<PosEpoch> {
+    let time = epoch(f[0], f[1], h.system).ok_or_else(|| {
+        err(
+            path,
+            n,
+            "time",
+            format!(
+                "'{} {}' is not a {} time (yyyy/mm/dd hh:mm:ss.sss or week seconds)",
+                f[0],
+                f[1],
+                h.system.name()
+            ),
+        )
+    })?;
+    let num = |k: usize, name: &str| -> Result<f64> {
+        f[k].parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| err(path, n, name, format!("'{}' is not a number", f[k])))
+    };
+    let [c0, c1, c2] = lay.coords;
+    let position = match h.coordinates {
+        Coordinates::Llh => {
+            let (lat, lon) = if lay.dms {
+                let g = |k: usize, name: &str| {
+                    dms(f[k], f[k + 1], f[k + 2]).ok_or_else(|| {
+                        let t = format!("'{} {} {}' is not ddd mm ss.s", f[k], f[k + 1], f[k + 2]);
+                        err(path, n, name, t)
+                    })
+                };
+                (g(c0, "latitude")?, g(c1, "longitude")?)
+            } else {
+                (num(c0, "latitude")?, num(c1, "longitude")?)
+            };
+            Geodetic::from_deg(lat, lon, num(c2, "height")?)
         }
-        Coordinates::Ecef => None,
+        Coordinates::Ecef => ecef_to_geodetic(&Vector3::new(
+            num(c0, "x-ecef")?,
+            num(c1, "y-ecef")?,
+            num(c2, "z-ecef")?,
+        )),
+        Coordinates::Baseline => {
+            let enu = Vector3::new(
+                num(c0, "e-baseline")?,
+                num(c1, "n-baseline")?,
+                num(c2, "u-baseline")?,
+            );
+            let (enu_from_ecef, base_ecef) =
+                base.ok_or_else(|| err(path, n, "ref pos", "no base position"))?;
+            ecef_to_geodetic(&(base_ecef + enu_from_ecef.transpose() * enu))
+        }
     };
-    let vel = match (col(vel_names[0]), col(vel_names[1]), col(vel_names[2])) {
-        (Some(a), Some(b), Some(c)) => Some([a, b, c]),
-        _ => None,
+    position.check().map_err(|m| err(path, n, "position", m))?;
+    let q = f[lay.q].parse::<u8>().map_err(|_| {
+        err(
+            path,
+            n,
+            "Q",
+            format!("'{}' is not a quality code", f[lay.q]),
+        )
+    })?;
+    let sd_neu_m = match lay.sd {
+        Some([a, b, c]) => Some([num(a, "sdn")?, num(b, "sde")?, num(c, "sdu")?]),
+        None => None,
     };
-    let vel_sd: Vec<usize> = ["sdvn", "sdve", "sdvu", "sdvx", "sdvy", "sdvz"]
-        .iter()
-        .filter_map(|n| col(n))
-        .collect();
-    // The base's ENU-from-ECEF rotation and ECEF position.
-    let base_frame = h
+    let velocity = match lay.vel {
+        Some([a, b, c]) => {
+            let v = Vector3::new(
+                num(a, "velocity")?,
+                num(b, "velocity")?,
+                num(c, "velocity")?,
+            );
+            let ned = match h.coordinates {
+                Coordinates::Llh => Vector3::new(v.x, v.y, -v.z),
+                Coordinates::Baseline => Vector3::new(v.y, v.x, -v.z),
+                Coordinates::Ecef => ned_from_ecef(position.lat_rad, position.lon_rad) * v,
+            };
+            let mut sd_max = 0.0_f64;
+            for &k in &lay.vel_sd {
+                sd_max = sd_max.max(num(k, "velocity sd")?);
+            }
+            Some((ned, sd_max))
+        }
+        None => None,
+    };
+    Ok(PosEpoch {
+        line: n,
+        time,
+        position,
+        q,
+        sd_neu_m,
+        velocity,
+    })
+}
+
+/// Parses a solution file.
+pub fn parse(text: &str, path: &Path) -> Result<PosFile> {
+    let h = header(text, path)?;
+    let lay = layout(&h, path)?;
+    let base: Option<BaseFrame> = h
         .base
         .as_ref()
         .map(|b| (enu_from_ecef(b.lat_rad, b.lon_rad), geodetic_to_ecef(b)));
@@ -418,106 +535,17 @@ pub fn parse(text: &str, path: &Path) -> Result<PosFile> {
     for (n, l) in data_lines(text, Some("%")) {
         let l = l.replace([',', ';'], " ");
         let f: Vec<&str> = l.split_whitespace().collect();
-        if f.len() < total {
+        if f.len() < lay.total {
             return Err(Error::input_at(
                 Location::line(path, n),
                 format!(
-                    "{} fields, the column header names {total} (time = 2 fields)",
-                    f.len()
+                    "{} fields, the column header names {} (time = 2 fields)",
+                    f.len(),
+                    lay.total
                 ),
             ));
         }
-        let time = epoch(f[0], f[1], h.system).ok_or_else(|| {
-            err(
-                path,
-                n,
-                "time",
-                format!(
-                    "'{} {}' is not a {} time (yyyy/mm/dd hh:mm:ss.sss or week seconds)",
-                    f[0],
-                    f[1],
-                    h.system.name()
-                ),
-            )
-        })?;
-        let num = |k: usize, name: &str| -> Result<f64> {
-            f[k].parse::<f64>()
-                .ok()
-                .filter(|v| v.is_finite())
-                .ok_or_else(|| err(path, n, name, format!("'{}' is not a number", f[k])))
-        };
-        let position = match h.coordinates {
-            Coordinates::Llh => {
-                let (lat, lon) = if h.names[0].contains("(d'") {
-                    let g = |k: usize, name: &str| {
-                        dms(f[k], f[k + 1], f[k + 2]).ok_or_else(|| {
-                            err(
-                                path,
-                                n,
-                                name,
-                                format!("'{} {} {}' is not ddd mm ss.s", f[k], f[k + 1], f[k + 2]),
-                            )
-                        })
-                    };
-                    (g(c0, "latitude")?, g(c1, "longitude")?)
-                } else {
-                    (num(c0, "latitude")?, num(c1, "longitude")?)
-                };
-                Geodetic::from_deg(lat, lon, num(c2, "height")?)
-            }
-            Coordinates::Ecef => ecef_to_geodetic(&Vector3::new(
-                num(c0, "x-ecef")?,
-                num(c1, "y-ecef")?,
-                num(c2, "z-ecef")?,
-            )),
-            Coordinates::Baseline => {
-                let enu = Vector3::new(
-                    num(c0, "e-baseline")?,
-                    num(c1, "n-baseline")?,
-                    num(c2, "u-baseline")?,
-                );
-                let (base, base_ecef) = base_frame
-                    .as_ref()
-                    .ok_or_else(|| err(path, n, "ref pos", "no base position"))?;
-                ecef_to_geodetic(&(base_ecef + base.transpose() * enu))
-            }
-        };
-        position.check().map_err(|m| err(path, n, "position", m))?;
-        let q = f[cq]
-            .parse::<u8>()
-            .map_err(|_| err(path, n, "Q", format!("'{}' is not a quality code", f[cq])))?;
-        let sd_neu_m = match sd {
-            Some([a, b, c]) => Some([num(a, "sdn")?, num(b, "sde")?, num(c, "sdu")?]),
-            None => None,
-        };
-        let velocity = match vel {
-            Some([a, b, c]) => {
-                let v = Vector3::new(
-                    num(a, "velocity")?,
-                    num(b, "velocity")?,
-                    num(c, "velocity")?,
-                );
-                let ned = match h.coordinates {
-                    Coordinates::Llh => Vector3::new(v.x, v.y, -v.z),
-                    Coordinates::Baseline => Vector3::new(v.y, v.x, -v.z),
-                    Coordinates::Ecef => ned_from_ecef(position.lat_rad, position.lon_rad) * v,
-                };
-                let mut sd_max = 0.0_f64;
-                for &k in &vel_sd {
-                    sd_max = sd_max.max(num(k, "velocity sd")?);
-                }
-                Some((ned, sd_max))
-            }
-            None => None,
-        };
-        epochs.push(PosEpoch {
-            line: n,
-            time,
-            position,
-            q,
-            sd_neu_m,
-            velocity,
-        });
+        epochs.push(parse_line(&h, &lay, base.as_ref(), &f, n, path)?);
     }
     Ok(PosFile {
         time_system: h.system,
