@@ -481,3 +481,40 @@ fn info_describes_a_log_without_events() {
         "{err}"
     );
 }
+
+#[test]
+fn init_writes_a_project_that_loads_and_tables_the_readers_accept_and_never_overwrites() {
+    use syncal::io::block_tables::{
+        read_eo_observations, read_image_points, read_images, read_points,
+    };
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path().join("project");
+    let out = syncal(&["init", "-o", dir.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let p = syncal::io::project::Project::load(&dir.join("project.toml")).unwrap();
+    assert_eq!(p.cameras[0].id, "cam1");
+    assert_eq!(p.adjustment.control.as_str(), "spatio-temporal-absolute");
+    // Every table template has the header its reader wants (and no rows yet).
+    assert!(read_images(&dir.join("images.csv")).unwrap().is_empty());
+    assert!(read_image_points(&dir.join("image_points.csv"))
+        .unwrap()
+        .is_empty());
+    assert!(read_points(&dir.join("points.csv")).unwrap().is_empty());
+    assert!(read_eo_observations(&dir.join("eo_observations.csv"))
+        .unwrap()
+        .is_empty());
+    // A second init into the filled folder is refused and changes nothing.
+    std::fs::write(
+        dir.join("images.csv"),
+        "image_id,camera_id,strip_id,t_recorded_gps_s\nA,cam1,1,100.0\n",
+    )
+    .unwrap();
+    let again = syncal(&["init", "-o", dir.to_str().unwrap()]);
+    assert_eq!(again.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&again.stderr).contains("holds other files"));
+    assert_eq!(read_images(&dir.join("images.csv")).unwrap().len(), 1);
+}

@@ -23,6 +23,7 @@ mod adjust;
 mod demo;
 mod info;
 mod ingest;
+mod init;
 mod qa;
 mod report;
 mod simulate;
@@ -43,6 +44,8 @@ pub enum Command {
     Ingest(Box<ingest::IngestArgs>),
     /// What a trajectory log holds: format, records, rate, span, fields, gaps (no events needed).
     Info(info::InfoArgs),
+    /// Writes a commented project template (project.toml and its tables) to fill in.
+    Init(init::InitArgs),
     /// Adjusts a block: exterior orientations, points, Δt, GPS shifts, boresight, lever arm.
     Adjust(adjust::AdjustArgs),
     /// Writes report.html (plots, tables, diagnostics) for an output folder of `adjust`.
@@ -73,6 +76,7 @@ pub fn run(cli: Cli) -> syncal::Result<std::process::ExitCode> {
     match cli.command {
         Command::Ingest(a) => ingest::run(*a).map(|_| ok),
         Command::Info(a) => info::run(a).map(|_| ok),
+        Command::Init(a) => init::run(a).map(|_| ok),
         Command::Adjust(a) => adjust::run(a).map(|_| ok),
         Command::Report(a) => report::run(a).map(|_| ok),
         Command::Qa(a) => qa::run(a),

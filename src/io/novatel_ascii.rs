@@ -33,33 +33,13 @@ use nalgebra::Vector3;
 use std::collections::BTreeMap;
 use std::path::Path;
 
-const fn crc_table() -> [u32; 256] {
-    let mut t = [0u32; 256];
-    let mut i = 0;
-    while i < 256 {
-        let mut c = i as u32;
-        let mut k = 0;
-        while k < 8 {
-            c = if c & 1 != 0 {
-                0xEDB8_8320 ^ (c >> 1)
-            } else {
-                c >> 1
-            };
-            k += 1;
-        }
-        t[i] = c;
-        i += 1;
-    }
-    t
-}
-
-static CRC_TABLE: [u32; 256] = crc_table();
-
-/// NovAtel's 32-bit CRC of `bytes`.
+/// NovAtel's 32-bit CRC of `bytes`: the reflected CRC-32 register run from 0 with no final
+/// XOR — the standard CRC-32 (crc32fast, initial and final inversion) started from !0 and
+/// inverted at the end.
 pub fn crc32(bytes: &[u8]) -> u32 {
-    bytes.iter().fold(0u32, |c, &b| {
-        CRC_TABLE[((c ^ b as u32) & 0xFF) as usize] ^ (c >> 8)
-    })
+    let mut h = crc32fast::Hasher::new_with_initial(!0);
+    h.update(bytes);
+    !h.finalize()
 }
 
 /// The log line inside a text line (after an optional `[COM1]` port prefix).

@@ -1,70 +1,99 @@
-//! The block project file (TOML): what `syncal adjust` reads.
-//!
-//! ```toml
-//! [block]
-//! name = "pavia"
-//! origin_lat_deg = 45.19        # mapping-frame origin (ENU), WGS84
-//! origin_lon_deg = 9.16
-//! origin_h_m = 120.0
-//!
-//! [files]                       # paths relative to the project file
-//! images = "images.csv"         # image_id, camera_id, strip_id, t_recorded_gps_s
-//! image_points = "image_points.csv"  # image_id, point_id, x_mm, y_mm
-//! points = "points.csv"         # point_id, kind, e_m, n_m, u_m, sigma_e_m, sigma_n_m, sigma_u_m
-//! exposures = "exposures.csv"   # written by `syncal ingest`
-//! # eo_observations = "eo_obs.csv"  # optional: EO of an external AT with σ's
-//! # trajectory = "trajectory.csv"   # optional: the full log (exact time offset, report)
-//! # trajectory_gps_week = 2150       # the week of an SBET log's seconds of week
-//! # trajectory_max_gap_s = 1.0       # longer sample intervals are gaps
-//!
-//! [[cameras]]
-//! id = "cam1"
-//! c_mm = 150.0
-//! x0_mm = 0.0
-//! y0_mm = 0.0
-//! format_x_mm = 230.0
-//! format_y_mm = 230.0
-//! pixel_mm = 0.012
-//! lever_arm_m = [0.1, -0.05, 1.2]   # A^c, camera frame: known value or starting value
-//! boresight_deg = [0.0, 0.0, 0.0]   # starting value of Υ
-//! nodal_m = 0.0
-//!
-//! [adjustment]
-//! control = "spatio-temporal-absolute"  # none | spatial-absolute | spatio-temporal-absolute | spatial-relative | spatio-temporal-relative
-//! shift = "block"                  # none | block | strip
-//! estimate_boresight = true
-//! estimate_lever_arm = false
-//! estimate_dt = true
-//! attitude_rate = false            # eq. 4 (Ṙ Δt) in the attitude control
-//! map_from_nav = "rigorous"        # rigorous | paper-constant
-//! time_offset = "first-order"      # first-order (eqs. 3–4) | exact (needs [files] trajectory)
-//! dt_per_strip = false             # one Δt per strip
-//! shift_drift = false              # a linear drift of each strip's shift (shift = "strip")
-//! estimate_interior = false        # self-calibrate c, x0, y0
-//! estimate_distortion = false      # self-calibrate k1, k2, p1, p2 (camera fields k1_per_mm2 …)
-//!
-//! [sigmas]                         # 1 σ of each observation group
-//! image_mm = [0.005, 0.005]
-//! position_m = [0.05, 0.05, 0.07]
-//! attitude_mdeg = [8.0, 5.0, 5.0]  # heading, pitch, roll
-//! velocity_mps = [0.005, 0.005, 0.005]
-//! relative_position_m = [0.04, 0.04, 0.08]     # optional, relative control (eqs. 5–8)
-//! relative_attitude_mdeg = [2.7, 2.7, 2.7]     # optional
-//!
-//! [snooping]
-//! enabled = false
-//! critical = 3.29
-//!
-//! [priors]                         # optional, on estimated calibration parameters
-//! dt_ms = { value = 0.0, sigma = 50.0 }
-//! boresight_mdeg = { value = [0.0, 0.0, 0.0], sigma = [100.0, 100.0, 100.0] }
-//! lever_arm_m = { value = [0.1, -0.05, 1.2], sigma = [0.01, 0.01, 0.01] }
-//! shift_m = { value = [0.0, 0.0, 0.0], sigma = [0.5, 0.5, 0.5] }
-//! ```
+//! The block project file (TOML): what `syncal adjust` reads. Every key and table is
+//! documented for users in docs/PROJECT.md; [`TEMPLATE`] is a complete commented project
+//! (what `syncal init` writes), [`TABLE_TEMPLATES`] its tables with their headers.
 
 use crate::error::{Error, Location, Result};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
+
+/// A commented project file: every section and key, with the values a new project starts
+/// from (`syncal init` writes it).
+pub const TEMPLATE: &str = r#"# syncal project (docs/PROJECT.md). Units are in the key names.
+
+[block]
+name = "my-block"
+origin_lat_deg = 45.19        # mapping-frame origin (ENU tangent here), WGS84
+origin_lon_deg = 9.16
+origin_h_m = 120.0            # ellipsoidal
+
+[files]                       # paths relative to this file
+images = "images.csv"         # image_id, camera_id, strip_id, t_recorded_gps_s
+image_points = "image_points.csv"  # image_id, point_id, x_mm, y_mm (or col_px, row_px)
+points = "points.csv"         # point_id, kind (gcp|check|tie), e_m, n_m, u_m, sigma_e_m, sigma_n_m, sigma_u_m
+exposures = "exposures.csv"   # written by `syncal ingest --origin 45.19,9.16,120.0`
+# eo_observations = "eo_observations.csv"  # EO of an external AT with σ's
+# trajectory = "trajectory.out"    # the full log (exact time offset, report profile)
+# trajectory_gps_week = 2150       # the week of an SBET log's seconds of week
+# trajectory_max_gap_s = 1.0       # longer sample intervals are gaps
+
+[[cameras]]
+id = "cam1"
+c_mm = 150.0                  # principal distance
+x0_mm = 0.0                   # principal point (x right, y up, from the format centre)
+y0_mm = 0.0
+format_x_mm = 230.0
+format_y_mm = 230.0
+pixel_mm = 0.012
+lever_arm_m = [0.0, 0.0, 0.0]     # A^c, camera frame: known value or starting value
+boresight_deg = [0.0, 0.0, 0.0]   # starting value of the boresight Υ
+nodal_m = 0.0
+
+[adjustment]
+control = "spatio-temporal-absolute"  # none | spatial-absolute | spatio-temporal-absolute | spatial-relative | spatio-temporal-relative
+shift = "block"                  # none | block | strip
+estimate_boresight = true
+estimate_lever_arm = false
+estimate_dt = true
+attitude_rate = false            # eq. 4 (Ṙ Δt) in the attitude control
+map_from_nav = "rigorous"        # rigorous | paper-constant
+time_offset = "first-order"      # first-order (eqs. 3–4) | exact (needs [files] trajectory)
+dt_per_strip = false             # one Δt per strip
+shift_drift = false              # a linear drift of each strip's shift (shift = "strip")
+estimate_interior = false        # self-calibrate c, x0, y0
+estimate_distortion = false      # self-calibrate k1, k2, p1, p2 (camera keys k1_per_mm2 …)
+
+[sigmas]                         # 1 σ of each observation group
+image_mm = [0.005, 0.005]
+position_m = [0.05, 0.05, 0.07]  # e, n, u
+attitude_mdeg = [8.0, 5.0, 5.0]  # heading, pitch, roll
+velocity_mps = [0.005, 0.005, 0.005]
+# relative_position_m = [0.04, 0.04, 0.08]   # relative control (eqs. 5–8)
+# relative_attitude_mdeg = [2.7, 2.7, 2.7]
+
+[snooping]                       # Baarda's data snooping
+enabled = false
+critical = 3.29
+
+[priors]                         # optional, on estimated calibration parameters
+# dt_ms = { value = 0.0, sigma = 50.0 }
+# boresight_mdeg = { value = [0.0, 0.0, 0.0], sigma = [100.0, 100.0, 100.0] }
+# lever_arm_m = { value = [0.0, 0.0, 0.0], sigma = [0.01, 0.01, 0.01] }
+# shift_m = { value = [0.0, 0.0, 0.0], sigma = [0.5, 0.5, 0.5] }
+"#;
+
+/// The tables of [`TEMPLATE`]: file name and content (comment lines and the header).
+pub const TABLE_TEMPLATES: [(&str, &str); 5] = [
+    (
+        "images.csv",
+        "# one row per image: its camera, its strip, its recorded time tag (GPS s)\nimage_id,camera_id,strip_id,t_recorded_gps_s\n",
+    ),
+    (
+        "image_points.csv",
+        "# image measurements, camera frame mm (x right, y up); or columns col_px,row_px\nimage_id,point_id,x_mm,y_mm\n",
+    ),
+    (
+        "points.csv",
+        "# mapping-frame ENU (m); kind gcp (σ's required), check, or tie (coordinates empty)\npoint_id,kind,e_m,n_m,u_m,sigma_e_m,sigma_n_m,sigma_u_m\n",
+    ),
+    (
+        "eo_observations.csv",
+        "# optional: EO of an external AT, mapping frame; omega/phi/kappa of R_c^l = R1 R2 R3\nimage_id,x_m,y_m,z_m,omega_deg,phi_deg,kappa_deg,sigma_x_m,sigma_y_m,sigma_z_m,sigma_omega_mdeg,sigma_phi_mdeg,sigma_kappa_mdeg\n",
+    ),
+    (
+        "exposures.csv",
+        "# replace with the table of `syncal ingest --trajectory LOG --events EVENTS --origin LAT,LON,H -o exposures.csv`\n",
+    ),
+];
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
