@@ -445,7 +445,7 @@ impl IngestArgs {
     }
 }
 
-fn parse_origin(text: &str) -> Result<Geodetic> {
+pub fn parse_origin(text: &str) -> Result<Geodetic> {
     let v: Vec<f64> = text
         .split(',')
         .map(|s| s.trim().parse::<f64>())

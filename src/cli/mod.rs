@@ -24,6 +24,7 @@ mod demo;
 mod info;
 mod ingest;
 mod init;
+mod points;
 mod qa;
 mod report;
 mod simulate;
@@ -46,6 +47,8 @@ pub enum Command {
     Info(info::InfoArgs),
     /// Writes a commented project template (project.toml and its tables) to fill in.
     Init(init::InitArgs),
+    /// Ground control and check points in a CRS (UTM, national grids; ellipsoidal or orthometric heights) → points.csv in the mapping frame.
+    Points(points::PointsArgs),
     /// Adjusts a block: exterior orientations, points, Δt, GPS shifts, boresight, lever arm.
     Adjust(adjust::AdjustArgs),
     /// Writes report.html (plots, tables, diagnostics) for an output folder of `adjust`.
@@ -77,6 +80,7 @@ pub fn run(cli: Cli) -> syncal::Result<std::process::ExitCode> {
         Command::Ingest(a) => ingest::run(*a).map(|_| ok),
         Command::Info(a) => info::run(a).map(|_| ok),
         Command::Init(a) => init::run(a).map(|_| ok),
+        Command::Points(a) => points::run(a).map(|_| ok),
         Command::Adjust(a) => adjust::run(a).map(|_| ok),
         Command::Report(a) => report::run(a).map(|_| ok),
         Command::Qa(a) => qa::run(a),

@@ -5,6 +5,7 @@
 //! Names follow the frames: `nav_from_body` is R_b'^l', `map_from_camera` is R_c^l,
 //! `body_from_camera` is the boresight R_c^b, `map_from_nav` is R_l'^l.
 
+pub mod crs;
 pub mod geodesy;
 pub mod navigation;
 pub mod rotation;

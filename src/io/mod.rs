@@ -6,6 +6,7 @@ pub mod columns;
 pub mod csv_trajectory;
 pub mod events;
 pub mod exposures;
+pub mod ground_points;
 pub mod kitti_oxts;
 pub mod mcap_read;
 pub mod mcap_write;
