@@ -21,6 +21,7 @@ macro_rules! sayln {
 
 mod adjust;
 mod demo;
+mod import;
 mod info;
 mod ingest;
 mod init;
@@ -45,6 +46,8 @@ pub enum Command {
     Ingest(Box<ingest::IngestArgs>),
     /// What a trajectory log holds: format, records, rate, span, fields, gaps (no events needed).
     Info(info::InfoArgs),
+    /// A project from an aerial triangulation / SfM result (COLMAP), matched to the exposures by image name.
+    Import(import::ImportArgs),
     /// Writes a commented project template (project.toml and its tables) to fill in.
     Init(init::InitArgs),
     /// Ground control and check points in a CRS (UTM, national grids; ellipsoidal or orthometric heights) → points.csv in the mapping frame.
@@ -80,6 +83,7 @@ pub fn run(cli: Cli) -> syncal::Result<std::process::ExitCode> {
         Command::Ingest(a) => ingest::run(*a).map(|_| ok),
         Command::Info(a) => info::run(a).map(|_| ok),
         Command::Init(a) => init::run(a).map(|_| ok),
+        Command::Import(a) => import::run(a).map(|_| ok),
         Command::Points(a) => points::run(a).map(|_| ok),
         Command::Adjust(a) => adjust::run(a).map(|_| ok),
         Command::Report(a) => report::run(a).map(|_| ok),

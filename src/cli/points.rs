@@ -55,8 +55,13 @@ pub struct PointsArgs {
     pub image_points: Option<PathBuf>,
 }
 
-fn heights(a: &PointsArgs) -> Result<Heights> {
-    match (a.heights, a.undulation_m, &a.geoid) {
+/// The kind of heights from the flags.
+pub fn heights_of(
+    kind: HeightArg,
+    undulation_m: Option<f64>,
+    geoid: Option<&std::path::Path>,
+) -> Result<Heights> {
+    match (kind, undulation_m, geoid) {
         (HeightArg::Ellipsoidal, None, None) => Ok(Heights::Ellipsoidal),
         (HeightArg::Ellipsoidal, _, _) => Err(Error::Config(
             "--undulation-m/--geoid are for --heights orthometric".into(),
@@ -68,6 +73,18 @@ fn heights(a: &PointsArgs) -> Result<Heights> {
         (HeightArg::Orthometric, _, _) => Err(Error::Config(
             "--heights orthometric needs one of --undulation-m N or --geoid FILE".into(),
         )),
+    }
+}
+
+/// `--sigma-m SX,SY,SZ`.
+pub fn sigmas(text: Option<&str>) -> Result<Option<[f64; 3]>> {
+    let Some(t) = text else { return Ok(None) };
+    let v: Vec<f64> = t.split(',').filter_map(|x| x.trim().parse().ok()).collect();
+    match v.as_slice() {
+        [x, y, z] if v.iter().all(|s| *s > 0.0) => Ok(Some([*x, *y, *z])),
+        _ => Err(Error::Config(format!(
+            "--sigma-m '{t}' is not SX,SY,SZ (m, positive)"
+        ))),
     }
 }
 
@@ -93,22 +110,9 @@ pub fn run(a: PointsArgs) -> Result<()> {
         .map(Crs::parse)
         .transpose()
         .map_err(Error::Config)?;
-    let heights = heights(&a)?;
+    let heights = heights_of(a.heights, a.undulation_m, a.geoid.as_deref())?;
     let map = MappingFrame::new(origin(&a)?);
-    let default_sigma_m = match &a.sigma_m {
-        Some(t) => {
-            let v: Vec<f64> = t.split(',').filter_map(|x| x.trim().parse().ok()).collect();
-            match v.as_slice() {
-                [x, y, z] if v.iter().all(|s| *s > 0.0) => Some([*x, *y, *z]),
-                _ => {
-                    return Err(Error::Config(format!(
-                        "--sigma-m '{t}' is not SX,SY,SZ (m, positive)"
-                    )))
-                }
-            }
-        }
-        None => None,
-    };
+    let default_sigma_m = sigmas(a.sigma_m.as_deref())?;
     let frame = GroundFrame {
         crs: crs.as_ref(),
         heights: &heights,

@@ -76,24 +76,15 @@ pub fn read(path: &Path, kind: PointKind, frame: &GroundFrame) -> Result<GroundP
     }
 }
 
-fn read_csv(text: &str, path: &Path, kind: PointKind, frame: &GroundFrame) -> Result<GroundPoints> {
-    let crs = frame.crs.ok_or_else(|| {
-        Error::Config(format!(
-            "{}: the file does not name its CRS: give --crs",
-            path.display()
-        ))
-    })?;
-    let mut lines = data_lines(text, Some("#"));
-    let Some((hn, header)) = lines.next() else {
-        return Err(Error::input_at(Location::file(path), "no header line"));
-    };
-    let delim = Delimiter::detect(header);
-    let head: Vec<String> = split_fields(header, delim)
-        .iter()
-        .map(|h| h.to_ascii_lowercase())
-        .collect();
+/// The id, x/y/z and σ columns of a ground-point CSV header.
+#[allow(clippy::type_complexity)]
+fn columns(
+    head: &[String],
+    path: &Path,
+    hn: usize,
+) -> Result<(usize, [usize; 3], [Option<usize>; 3])> {
     let need = |what: &str, names: &[&str]| {
-        find(&head, names).ok_or_else(|| {
+        find(head, names).ok_or_else(|| {
             Error::input(
                 Location::line(path, hn),
                 what,
@@ -136,7 +127,7 @@ fn read_csv(text: &str, path: &Path, kind: PointKind, frame: &GroundFrame) -> Re
     )?;
     let sig = [
         find(
-            &head,
+            head,
             &[
                 "sigma_x",
                 "sx",
@@ -148,7 +139,7 @@ fn read_csv(text: &str, path: &Path, kind: PointKind, frame: &GroundFrame) -> Re
             ],
         ),
         find(
-            &head,
+            head,
             &[
                 "sigma_y",
                 "sy",
@@ -160,7 +151,7 @@ fn read_csv(text: &str, path: &Path, kind: PointKind, frame: &GroundFrame) -> Re
             ],
         ),
         find(
-            &head,
+            head,
             &[
                 "sigma_z",
                 "sz",
@@ -172,6 +163,26 @@ fn read_csv(text: &str, path: &Path, kind: PointKind, frame: &GroundFrame) -> Re
             ],
         ),
     ];
+    Ok((ci, [cx, cy, cz], sig))
+}
+
+fn read_csv(text: &str, path: &Path, kind: PointKind, frame: &GroundFrame) -> Result<GroundPoints> {
+    let crs = frame.crs.ok_or_else(|| {
+        Error::Config(format!(
+            "{}: the file does not name its CRS: give --crs",
+            path.display()
+        ))
+    })?;
+    let mut lines = data_lines(text, Some("#"));
+    let Some((hn, header)) = lines.next() else {
+        return Err(Error::input_at(Location::file(path), "no header line"));
+    };
+    let delim = Delimiter::detect(header);
+    let head: Vec<String> = split_fields(header, delim)
+        .iter()
+        .map(|h| h.to_ascii_lowercase())
+        .collect();
+    let (ci, [cx, cy, cz], sig) = columns(&head, path, hn)?;
     let mut out = GroundPoints {
         crs: crs.name.clone(),
         ..Default::default()

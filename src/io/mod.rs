@@ -2,11 +2,13 @@
 
 pub mod atomic;
 pub mod block_tables;
+pub mod colmap;
 pub mod columns;
 pub mod csv_trajectory;
 pub mod events;
 pub mod exposures;
 pub mod ground_points;
+pub mod import;
 pub mod kitti_oxts;
 pub mod mcap_read;
 pub mod mcap_write;

@@ -1,0 +1,400 @@
+//! A project from an aerial triangulation / SfM result: `syncal import FORMAT PATH -o DIR`
+//! (docs/FORMATS.md §3.5). Today's format: COLMAP ([`super::colmap`]).
+//!
+//! What the importer does, and what it approximates:
+//! - **Cameras**: c = f·pixel, format = width·pixel × height·pixel, principal point
+//!   x0 = (cx − width/2)·pixel, y0 = (height/2 − cy)·pixel (COLMAP's y runs down, ours up);
+//!   the pixel size is the user's (`--pixel-mm`: COLMAP has none). PINHOLE and OPENCV with
+//!   fx ≠ fy: c = (fx + fy)/2 and a note with the difference (syncal has one principal
+//!   distance). Distortion in COLMAP's normalised coordinates (u = x/z) becomes the Brown
+//!   terms of docs/CONVENTIONS.md §4 in mm: k1 = k1ᶜ/c², k2 = k2ᶜ/c⁴ and, because COLMAP's v
+//!   runs down where our y runs up, p1 = p2ᶜ/c, p2 = −p1ᶜ/c.
+//! - **Images** are matched to the exposure table by name: an exposure's id equals the
+//!   image's file name or its stem. An image without an exposure, or with two, is an error
+//!   listing them; exposures without an image are said in a note. Strips are found from the
+//!   exposures in time order: a new strip where the track turns by more than 30° from the
+//!   strip's first track, or after a pause of more than 3 median intervals.
+//! - **Image measurements** of the model's 3D points (pixels, origin at the corner of the
+//!   top-left pixel: COLMAP's convention and ours) become tie points `t<id>`; a point seen in
+//!   one image only is dropped (counted). The model's poses and point coordinates are not
+//!   used: the model's frame is not the mapping frame, and the adjustment starts from the
+//!   INS/GPS exposures.
+//! - **Ground control / check points** come from their files ([`super::ground_points`]), in
+//!   their CRS; their image measurements (an OpenDroneMap gcp_list) name images by file name,
+//!   matched like the model's.
+
+use super::block_tables::{
+    write_image_points, write_images, write_points, ImageCoordinates, ImagePointRow, ImageRow,
+    PointKind, PointRow,
+};
+use super::colmap::{Camera, Model};
+use super::exposures::{ExposureRecord, ExposureTable};
+use super::ground_points::{read as read_ground, GroundFrame};
+use super::project::{CameraSection, Project, TEMPLATE};
+use crate::error::{Error, Location, Result};
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+
+/// The project tables of an import.
+#[derive(Debug)]
+pub struct Imported {
+    pub project: Project,
+    pub images: Vec<ImageRow>,
+    pub image_points: Vec<ImagePointRow>,
+    pub points: Vec<PointRow>,
+    /// What was converted or approximated, for the user and the project file's header.
+    pub notes: Vec<String>,
+}
+
+/// The camera of a COLMAP model in syncal's terms, and the notes of what was approximated.
+pub fn camera_section(cam: &Camera, pixel_mm: f64) -> (CameraSection, Vec<String>) {
+    let p = &cam.params;
+    let mut notes = Vec::new();
+    let (f, cx, cy) = match cam.model {
+        "PINHOLE" | "OPENCV" => {
+            let (fx, fy) = (p[0], p[1]);
+            if ((fx - fy) / fx).abs() > 1e-9 {
+                notes.push(format!(
+                    "camera {}: fx {fx} ≠ fy {fy} px ({:.2e} relative): c from their mean (syncal has one principal distance)",
+                    cam.id,
+                    (fx - fy) / fx
+                ));
+            }
+            ((fx + fy) / 2.0, p[2], p[3])
+        }
+        _ => (p[0], p[1], p[2]),
+    };
+    let c_mm = f * pixel_mm;
+    let (k1, k2, p1, p2) = match cam.model {
+        "SIMPLE_RADIAL" => (p[3], 0.0, 0.0, 0.0),
+        "RADIAL" => (p[3], p[4], 0.0, 0.0),
+        "OPENCV" => (p[4], p[5], p[6], p[7]),
+        _ => (0.0, 0.0, 0.0, 0.0),
+    };
+    let section = CameraSection {
+        id: format!("cam{}", cam.id),
+        c_mm,
+        x0_mm: (cx - cam.width as f64 / 2.0) * pixel_mm,
+        y0_mm: (cam.height as f64 / 2.0 - cy) * pixel_mm,
+        format_x_mm: cam.width as f64 * pixel_mm,
+        format_y_mm: cam.height as f64 * pixel_mm,
+        pixel_mm,
+        lever_arm_m: [0.0; 3],
+        boresight_deg: [0.0; 3],
+        nodal_m: 0.0,
+        k1_per_mm2: k1 / c_mm.powi(2),
+        k2_per_mm4: k2 / c_mm.powi(4),
+        p1_per_mm: p2 / c_mm,
+        p2_per_mm: -p1 / c_mm,
+    };
+    (section, notes)
+}
+
+/// The exposure of each image name: its id equals the name or the name's stem.
+struct Matcher<'a> {
+    by_id: BTreeMap<&'a str, &'a ExposureRecord>,
+}
+
+impl<'a> Matcher<'a> {
+    fn new(table: &'a ExposureTable) -> Self {
+        Matcher {
+            by_id: table
+                .rows
+                .iter()
+                .map(|r| (r.image_id.as_str(), r))
+                .collect(),
+        }
+    }
+
+    /// Ok(Some) matched, Ok(None) no exposure, Err(ids) ambiguous.
+    fn find(&self, name: &str) -> std::result::Result<Option<&'a ExposureRecord>, Vec<String>> {
+        let file = Path::new(name)
+            .file_name()
+            .and_then(|f| f.to_str())
+            .unwrap_or(name);
+        let stem = Path::new(file)
+            .file_stem()
+            .and_then(|f| f.to_str())
+            .unwrap_or(file);
+        let mut hits: Vec<&ExposureRecord> = [name, file, stem]
+            .iter()
+            .filter_map(|k| self.by_id.get(k).copied())
+            .collect();
+        hits.dedup_by_key(|r| r.image_id.clone());
+        match hits.len() {
+            0 => Ok(None),
+            1 => Ok(Some(hits[0])),
+            _ => Err(hits.iter().map(|r| r.image_id.clone()).collect()),
+        }
+    }
+}
+
+/// Strip ids of the exposures, in time order (see the module docs).
+fn strips(rows: &[&ExposureRecord]) -> BTreeMap<String, String> {
+    let mut sorted: Vec<&ExposureRecord> = rows.to_vec();
+    sorted.sort_by_key(|r| r.epoch);
+    let mut dts: Vec<f64> = sorted
+        .windows(2)
+        .map(|w| w[1].epoch.seconds_since(w[0].epoch))
+        .collect();
+    dts.sort_by(f64::total_cmp);
+    let median = dts.get(dts.len() / 2).copied().unwrap_or(f64::INFINITY);
+    let track = |r: &ExposureRecord| r.velocity_map_mps.x.atan2(r.velocity_map_mps.y);
+    let mut out = BTreeMap::new();
+    let (mut strip, mut first_track) = (1, None::<f64>);
+    for (k, r) in sorted.iter().enumerate() {
+        let turned = first_track.is_some_and(|t0| {
+            let d = (track(r) - t0 + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+                - std::f64::consts::PI;
+            d.abs() > 30f64.to_radians()
+        });
+        let paused = k > 0 && r.epoch.seconds_since(sorted[k - 1].epoch) > 3.0 * median;
+        if turned || paused {
+            strip += 1;
+            first_track = None;
+        }
+        first_track.get_or_insert(track(r));
+        out.insert(r.image_id.clone(), strip.to_string());
+    }
+    out
+}
+
+/// Options of an import.
+pub struct ImportOptions<'a> {
+    pub exposures: &'a Path,
+    pub pixel_mm: f64,
+    /// Ground control / check point files, their kind, and the frame to read them in.
+    pub ground: Vec<(PathBuf, PointKind)>,
+    pub frame: Option<GroundFrame<'a>>,
+}
+
+fn list(v: &[String]) -> String {
+    let mut s = v.iter().take(10).cloned().collect::<Vec<_>>().join(", ");
+    if v.len() > 10 {
+        s += &format!(" and {} more", v.len() - 10);
+    }
+    s
+}
+
+type Matched<'m, 'e> = Vec<(&'m super::colmap::Image, &'e ExposureRecord)>;
+
+/// Each model image's exposure, or the error listing those without one or with several.
+fn match_images<'m, 'e>(
+    model_dir: &Path,
+    model: &'m Model,
+    m: &Matcher<'e>,
+    exposures: &Path,
+) -> Result<Matched<'m, 'e>> {
+    let (mut unmatched, mut ambiguous) = (Vec::new(), Vec::new());
+    let mut matched = Vec::new();
+    for im in &model.images {
+        match m.find(&im.name) {
+            Ok(Some(r)) => matched.push((im, r)),
+            Ok(None) => unmatched.push(im.name.clone()),
+            Err(ids) => ambiguous.push(format!("{} ({})", im.name, ids.join(" / "))),
+        }
+    }
+    if !unmatched.is_empty() || !ambiguous.is_empty() {
+        return Err(Error::input_at(Location::file(model_dir), format!(
+            "images not matched to one exposure of {} by name: {} without an exposure ({}), {} ambiguous ({}); an exposure's id must be the image's file name or its stem",
+            exposures.display(), unmatched.len(), list(&unmatched), ambiguous.len(), list(&ambiguous)
+        )));
+    }
+    Ok(matched)
+}
+
+/// images.csv rows, the tie points' measurements and rows (points in one image dropped).
+fn tables(
+    model_dir: &Path,
+    model: &Model,
+    matched: &Matched,
+    notes: &mut Vec<String>,
+) -> Result<(Vec<ImageRow>, Vec<ImagePointRow>, Vec<PointRow>)> {
+    let strip_of = strips(&matched.iter().map(|(_, r)| *r).collect::<Vec<_>>());
+    let mut images = Vec::new();
+    let mut image_points = Vec::new();
+    let mut seen: BTreeMap<i64, usize> = BTreeMap::new();
+    for (im, r) in matched {
+        if !model.cameras.contains_key(&im.camera_id) {
+            return Err(Error::input_at(
+                Location::file(model_dir),
+                format!(
+                    "image {} uses camera {}, not in cameras",
+                    im.name, im.camera_id
+                ),
+            ));
+        }
+        images.push(ImageRow {
+            image_id: r.image_id.clone(),
+            camera_id: format!("cam{}", im.camera_id),
+            strip_id: strip_of
+                .get(&r.image_id)
+                .cloned()
+                .unwrap_or_else(|| "1".into()),
+            t_recorded_gps_s: r.epoch.to_gps_seconds_string(),
+            line: 0,
+        });
+        for &(x, y, pid) in &im.points {
+            *seen.entry(pid).or_insert(0) += 1;
+            image_points.push(ImagePointRow {
+                image_id: r.image_id.clone(),
+                point_id: format!("t{pid}"),
+                coordinates: ImageCoordinates::Px { col: x, row: y },
+                line: 0,
+            });
+        }
+    }
+    let single: BTreeSet<String> = seen
+        .iter()
+        .filter(|(_, n)| **n < 2)
+        .map(|(p, _)| format!("t{p}"))
+        .collect();
+    if !single.is_empty() {
+        image_points.retain(|o| !single.contains(&o.point_id));
+        notes.push(format!(
+            "{} points seen in one image only dropped",
+            single.len()
+        ));
+    }
+    let points = seen
+        .iter()
+        .filter(|(_, n)| **n >= 2)
+        .map(|(p, _)| PointRow {
+            point_id: format!("t{p}"),
+            kind: PointKind::Tie,
+            coords_m: None,
+            sigma_m: None,
+            line: 0,
+        })
+        .collect();
+    Ok((images, image_points, points))
+}
+
+/// Adds the ground control / check points of the option's files, their measurements named
+/// by exposure id.
+fn add_ground(
+    opts: &ImportOptions,
+    m: &Matcher,
+    image_points: &mut Vec<ImagePointRow>,
+    points: &mut Vec<PointRow>,
+    notes: &mut Vec<String>,
+) -> Result<()> {
+    for (file, kind) in &opts.ground {
+        let frame = opts
+            .frame
+            .as_ref()
+            .ok_or_else(|| Error::Config("ground points need a mapping frame".into()))?;
+        let g = read_ground(file, *kind, frame)?;
+        notes.push(format!(
+            "{} {} points from {} ({})",
+            g.points.len(),
+            kind.as_str(),
+            file.display(),
+            g.crs
+        ));
+        for ip in g.image_points {
+            let r = match m.find(&ip.image_id) {
+                Ok(Some(r)) => r,
+                _ => {
+                    return Err(Error::input(
+                        Location::line(file, ip.line),
+                        "image",
+                        format!("image '{}' matches no exposure (or several)", ip.image_id),
+                    ))
+                }
+            };
+            image_points.push(ImagePointRow {
+                image_id: r.image_id.clone(),
+                ..ip
+            });
+        }
+        for p in g.points {
+            if points.iter().any(|q| q.point_id == p.point_id) {
+                return Err(Error::input(
+                    Location::line(file, p.line),
+                    "id",
+                    format!("point '{}' is already in the project", p.point_id),
+                ));
+            }
+            points.push(p);
+        }
+    }
+    Ok(())
+}
+
+/// Builds the project tables from a COLMAP model.
+pub fn from_colmap(
+    model_dir: &Path,
+    model: &Model,
+    table: &ExposureTable,
+    opts: &ImportOptions,
+) -> Result<Imported> {
+    let m = Matcher::new(table);
+    let matched = match_images(model_dir, model, &m, opts.exposures)?;
+    let mut notes = vec![format!(
+        "COLMAP {} model {}: {} cameras, {} images, {} 3D points; images matched to {} by name; the model's poses and points are not used (its frame is not the mapping frame)",
+        model.form, model_dir.display(), model.cameras.len(), model.images.len(), model.points.len(), opts.exposures.display()
+    )];
+    let used: BTreeSet<&str> = matched.iter().map(|(_, r)| r.image_id.as_str()).collect();
+    let missing: Vec<String> = table
+        .rows
+        .iter()
+        .filter(|r| !used.contains(r.image_id.as_str()))
+        .map(|r| r.image_id.clone())
+        .collect();
+    if !missing.is_empty() {
+        notes.push(format!(
+            "{} exposures have no image in the model: {}",
+            missing.len(),
+            list(&missing)
+        ));
+    }
+    let mut cameras = Vec::new();
+    for cam in model.cameras.values() {
+        let (c, n) = camera_section(cam, opts.pixel_mm);
+        cameras.push(c);
+        notes.extend(n);
+    }
+    let (images, mut image_points, mut points) = tables(model_dir, model, &matched, &mut notes)?;
+    add_ground(opts, &m, &mut image_points, &mut points, &mut notes)?;
+    let mut project: Project = toml::from_str(TEMPLATE)
+        .map_err(|e| Error::Config(format!("the project template: {e}")))?;
+    let o = table.frame.origin;
+    project.block.name = model_dir
+        .file_name()
+        .map_or("imported".into(), |n| n.to_string_lossy().into_owned());
+    project.block.origin_lat_deg = o.lat_rad.to_degrees();
+    project.block.origin_lon_deg = o.lon_rad.to_degrees();
+    project.block.origin_h_m = o.h_m;
+    project.cameras = cameras;
+    project.files.eo_observations = None;
+    if !points.iter().any(|p| p.kind == PointKind::Gcp) {
+        project.adjustment.shift = super::project::ShiftModel::None;
+        notes.push("no ground control points: [adjustment] shift = \"none\" (a GPS shift is only separable from the block with GCPs)".into());
+    }
+    Ok(Imported {
+        project,
+        images,
+        image_points,
+        points,
+        notes,
+    })
+}
+
+/// Writes the project folder all at once: project.toml (its header the notes), the
+/// tables, and a copy of the exposure table.
+pub fn write(dir: &Path, imported: &Imported, exposures: &Path) -> Result<()> {
+    super::atomic::write_dir_atomic(dir, &[], |tmp| {
+        let mut text: String = imported.notes.iter().map(|n| format!("# {n}\n")).collect();
+        text += "# docs/PROJECT.md documents every key; the [adjustment] and [sigmas] are the template's: set them for the mission.\n";
+        text += &imported.project.to_toml()?;
+        let p = tmp.join("project.toml");
+        std::fs::write(&p, text).map_err(|e| Error::io(&p, e))?;
+        write_images(&tmp.join("images.csv"), &imported.images)?;
+        write_image_points(&tmp.join("image_points.csv"), &imported.image_points)?;
+        write_points(&tmp.join("points.csv"), &imported.points)?;
+        let e = tmp.join("exposures.csv");
+        std::fs::copy(exposures, &e).map_err(|x| Error::io(exposures, x))?;
+        Ok(())
+    })
+}
