@@ -182,8 +182,8 @@ fn jittered_time_tags_leave_velocities_from_the_logs_velocities_exact() {
         *t += ((x >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 4e-6;
     }
     let (ep, ev, _, _) = errors(&turn, &traj, AttitudeMethod::GyroHermite);
-    // The same log with its velocities taken as stencil values: the slope of the position cubic.
-    traj.velocity_source = Some(syncal::trajectory::Source::StencilLog);
+    // The same log with velocities of no stated source: the slope of the position cubic.
+    traj.velocity_source = None;
     let (_, ev_slope, _, _) = errors(&turn, &traj, AttitudeMethod::GyroHermite);
     println!("±2 µs jitter at 200 Hz: position {ep:.2e} m, velocity {ev:.2e} m/s from the log's velocities, {ev_slope:.2e} m/s as the position slope");
     assert!(ep < 5e-4, "position {ep}");
@@ -192,4 +192,61 @@ fn jittered_time_tags_leave_velocities_from_the_logs_velocities_exact() {
         ev_slope > 1e-2,
         "the position slope should show the jitter: {ev_slope}"
     );
+}
+
+/// The real 10 Hz u-blox NavSatFix log (no velocities): the exposure velocity between two
+/// fixes against the straight line between the fixes' own (stencil) velocities — the largest
+/// excursion over s = 0.25, 0.5, 0.75 of every interval, and the speeds' range.
+#[test]
+fn stencil_velocities_of_a_real_10_hz_log_do_not_ripple_between_fixes() {
+    use syncal::io::columns::ColumnMap;
+    use syncal::io::csv_trajectory::{read_trajectory, CsvOptions};
+    // The receiver's own epochs (header stamps, UTC), not the host's jittery log_time.
+    let src = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/ublox/gps_fix_head.csv"),
+    )
+    .unwrap();
+    let mut csv = String::from("t_unix_ns,lat_deg,lon_deg,h_m\n");
+    for l in src.lines().skip(1) {
+        let f: Vec<&str> = l.split(',').collect();
+        let ns = f[1].parse::<i64>().unwrap() * 1_000_000_000 + f[2].parse::<i64>().unwrap();
+        csv += &format!("{ns},{},{},{}\n", f[6], f[7], f[8]);
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("fix.csv");
+    std::fs::write(&path, csv).unwrap();
+    let opts = CsvOptions {
+        map: ColumnMap::parse_cli("time=t_unix_ns:unix_ns,lat=lat_deg,lon=lon_deg,h=h_m").unwrap(),
+        ..Default::default()
+    };
+    let mut t = read_trajectory(&path, &opts).unwrap();
+    t.derive_missing();
+    assert_eq!(
+        t.velocity_source,
+        Some(syncal::trajectory::Source::StencilLog)
+    );
+    let v = t.velocity_ned_mps.clone().unwrap();
+    // (largest excursion, slowest, fastest speed) of an interpolator of `traj`.
+    let ripple = |traj: &Trajectory| {
+        let it = Interpolator::new(traj, 1.0, AttitudeMethod::GyroHermite).unwrap();
+        let (mut worst, mut lo, mut hi) = (0.0f64, f64::INFINITY, 0.0f64);
+        // Rows 2–150: before the RTK jump of 1.2 m in 0.1 s at row 159 (a real position
+        // step that no interpolation can smooth).
+        for k in 1..150 {
+            for s in [0.25, 0.5, 0.75] {
+                let ts = traj.t_s[k] + s * (traj.t_s[k + 1] - traj.t_s[k]);
+                let got = it.at(ts).unwrap().velocity_ned_mps;
+                worst = worst.max((got - (v[k] * (1.0 - s) + v[k + 1] * s)).norm());
+                lo = lo.min(got.xy().norm());
+                hi = hi.max(got.xy().norm());
+            }
+        }
+        (worst, lo, hi)
+    };
+    let (worst, lo, hi) = ripple(&t);
+    let mut slope = t.clone();
+    slope.velocity_source = None;
+    let (worst_slope, lo_s, hi_s) = ripple(&slope);
+    println!("between fixes: largest excursion from the fixes' velocities {worst:.4} m/s (speeds {lo:.3}–{hi:.3} m/s); the position cubic's slope: {worst_slope:.4} m/s ({lo_s:.3}–{hi_s:.3} m/s)");
+    assert!(worst < 0.25 * worst_slope, "{worst} vs {worst_slope}");
 }

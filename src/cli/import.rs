@@ -5,10 +5,7 @@
 use clap::{Args, ValueEnum};
 use std::path::PathBuf;
 use syncal::error::{Error, Result};
-use syncal::frames::crs::Crs;
 use syncal::frames::MappingFrame;
-use syncal::io::block_tables::PointKind;
-use syncal::io::ground_points::GroundFrame;
 use syncal::io::import::{from_colmap, write, ImportOptions};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -31,24 +28,8 @@ pub struct ImportArgs {
     /// Physical pixel size (mm): COLMAP models have none.
     #[arg(long, value_name = "MM")]
     pub pixel_mm: f64,
-    /// Ground control points (CSV in --crs, or an OpenDroneMap gcp_list.txt with its CRS).
-    #[arg(long, value_name = "FILE")]
-    pub gcps: Option<PathBuf>,
-    /// Check points, in the same formats.
-    #[arg(long, value_name = "FILE")]
-    pub checkpoints: Option<PathBuf>,
-    /// CRS of ground points whose file does not name one.
-    #[arg(long, value_name = "CRS")]
-    pub crs: Option<String>,
-    #[arg(long, value_enum, default_value = "ellipsoidal")]
-    pub heights: super::points::HeightArg,
-    #[arg(long, value_name = "N", allow_hyphen_values = true)]
-    pub undulation_m: Option<f64>,
-    #[arg(long, value_name = "FILE")]
-    pub geoid: Option<PathBuf>,
-    /// σ of x, y, z (m) for ground points whose file has none.
-    #[arg(long, value_name = "SX,SY,SZ")]
-    pub sigma_m: Option<String>,
+    #[command(flatten)]
+    pub ground: super::points::GroundArgs,
     /// The project folder to write (refused if it holds other files).
     #[arg(short, long, value_name = "DIR")]
     pub output: PathBuf,
@@ -65,33 +46,13 @@ pub fn run(a: ImportArgs) -> Result<()> {
     let model = match a.format {
         ImportFormat::Colmap => syncal::io::colmap::read(&a.path)?,
     };
-    let crs = a
-        .crs
-        .as_deref()
-        .map(Crs::parse)
-        .transpose()
-        .map_err(Error::Config)?;
-    let heights = super::points::heights_of(a.heights, a.undulation_m, a.geoid.as_deref())?;
+    let ground = a.ground.parse()?;
     let map = MappingFrame::new(table.frame.origin);
-    let mut ground = Vec::new();
-    for (f, k) in [
-        (&a.gcps, PointKind::Gcp),
-        (&a.checkpoints, PointKind::Check),
-    ] {
-        if let Some(f) = f {
-            ground.push((f.clone(), k));
-        }
-    }
     let opts = ImportOptions {
         exposures: &a.exposures,
         pixel_mm: a.pixel_mm,
-        ground,
-        frame: Some(GroundFrame {
-            crs: crs.as_ref(),
-            heights: &heights,
-            map: &map,
-            default_sigma_m: super::points::sigmas(a.sigma_m.as_deref())?,
-        }),
+        ground: ground.files.clone(),
+        frame: Some(ground.frame(&map)),
     };
     let imported = from_colmap(&a.path, &model, &table, &opts)?;
     write(&a.output, &imported, &a.exposures)?;

@@ -16,8 +16,9 @@ pub enum HeightArg {
     Orthometric,
 }
 
+/// Ground control and check point files and how to read them (shared with `import`).
 #[derive(Args, Debug)]
-pub struct PointsArgs {
+pub struct GroundArgs {
     /// Ground control points: a CSV (point_id, x, y, z, sigma_x, sigma_y, sigma_z) or an
     /// OpenDroneMap gcp_list.txt.
     #[arg(long, value_name = "FILE")]
@@ -41,6 +42,57 @@ pub struct PointsArgs {
     /// σ of x, y, z (m) for files without σ columns.
     #[arg(long, value_name = "SX,SY,SZ")]
     pub sigma_m: Option<String>,
+}
+
+/// The parts of a [`GroundFrame`] the flags give.
+pub struct Ground {
+    pub crs: Option<Crs>,
+    pub heights: Heights,
+    pub default_sigma_m: Option<[f64; 3]>,
+    pub files: Vec<(PathBuf, PointKind)>,
+}
+
+impl GroundArgs {
+    pub fn parse(&self) -> Result<Ground> {
+        let mut files = Vec::new();
+        for (f, k) in [
+            (&self.gcps, PointKind::Gcp),
+            (&self.checkpoints, PointKind::Check),
+        ] {
+            if let Some(f) = f {
+                files.push((f.clone(), k));
+            }
+        }
+        Ok(Ground {
+            crs: self
+                .crs
+                .as_deref()
+                .map(Crs::parse)
+                .transpose()
+                .map_err(Error::Config)?,
+            heights: heights_of(self.heights, self.undulation_m, self.geoid.as_deref())?,
+            default_sigma_m: sigmas(self.sigma_m.as_deref())?,
+            files,
+        })
+    }
+}
+
+impl Ground {
+    /// The frame to read the files in.
+    pub fn frame<'a>(&'a self, map: &'a MappingFrame) -> GroundFrame<'a> {
+        GroundFrame {
+            crs: self.crs.as_ref(),
+            heights: &self.heights,
+            map,
+            default_sigma_m: self.default_sigma_m,
+        }
+    }
+}
+
+#[derive(Args, Debug)]
+pub struct PointsArgs {
+    #[command(flatten)]
+    pub ground: GroundArgs,
     /// The project whose mapping frame receives the points ([block] origin).
     #[arg(long, value_name = "FILE", conflicts_with = "origin")]
     pub project: Option<PathBuf>,
@@ -104,29 +156,14 @@ fn origin(a: &PointsArgs) -> Result<syncal::frames::Geodetic> {
 }
 
 pub fn run(a: PointsArgs) -> Result<()> {
-    let crs = a
-        .crs
-        .as_deref()
-        .map(Crs::parse)
-        .transpose()
-        .map_err(Error::Config)?;
-    let heights = heights_of(a.heights, a.undulation_m, a.geoid.as_deref())?;
+    let ground = a.ground.parse()?;
     let map = MappingFrame::new(origin(&a)?);
-    let default_sigma_m = sigmas(a.sigma_m.as_deref())?;
-    let frame = GroundFrame {
-        crs: crs.as_ref(),
-        heights: &heights,
-        map: &map,
-        default_sigma_m,
-    };
+    let frame = ground.frame(&map);
     let mut points = Vec::new();
     let mut image_points = Vec::new();
     let mut said = Vec::new();
-    for (file, kind) in [
-        (&a.gcps, PointKind::Gcp),
-        (&a.checkpoints, PointKind::Check),
-    ] {
-        let Some(file) = file else { continue };
+    for (file, kind) in &ground.files {
+        let kind = *kind;
         let g = read(file, kind, &frame)?;
         said.push(format!(
             "{} {} points from {} ({})",

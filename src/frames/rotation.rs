@@ -62,6 +62,15 @@ impl HeadingPitchRoll {
         }
     }
 
+    /// From heading, pitch, roll in degrees, the heading wrapped into (−π, π].
+    pub fn from_deg(hpr_deg: [f64; 3]) -> Self {
+        Self::new(
+            wrap_pi(hpr_deg[0].to_radians()),
+            hpr_deg[1].to_radians(),
+            hpr_deg[2].to_radians(),
+        )
+    }
+
     /// R_b'^l'(χ) = R3(ψ) R2(ϑ) R1(γ).
     pub fn nav_from_body(&self) -> Matrix3<f64> {
         r3(self.heading_rad) * r2(self.pitch_rad) * r1(self.roll_rad)

@@ -416,14 +416,7 @@ pub fn read_trajectory(path: &Path) -> Result<Trajectory> {
         attitude: all_attitude.then(|| {
             epochs
                 .iter()
-                .map(|e| {
-                    let a = e.hpr_deg.unwrap_or_default();
-                    HeadingPitchRoll::new(
-                        crate::frames::rotation::wrap_pi(a[0].to_radians()),
-                        a[1].to_radians(),
-                        a[2].to_radians(),
-                    )
-                })
+                .map(|e| HeadingPitchRoll::from_deg(e.hpr_deg.unwrap_or_default()))
                 .collect()
         }),
         gyro_radps: None,

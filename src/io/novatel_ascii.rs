@@ -391,14 +391,7 @@ pub fn read_trajectory(path: &Path) -> Result<Trajectory> {
         attitude: ins.then(|| {
             records
                 .iter()
-                .map(|r| {
-                    let a = r.hpr_deg.unwrap_or_default();
-                    HeadingPitchRoll::new(
-                        crate::frames::rotation::wrap_pi(a[0].to_radians()),
-                        a[1].to_radians(),
-                        a[2].to_radians(),
-                    )
-                })
+                .map(|r| HeadingPitchRoll::from_deg(r.hpr_deg.unwrap_or_default()))
                 .collect()
         }),
         gyro_radps: None,

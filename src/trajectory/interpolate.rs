@@ -11,8 +11,11 @@
 //!   neighbouring samples (t_{k−2} … t_{k+2}, shifted at the ends; none across a gap). It depends on the
 //!   velocities and on time differences only, so time-tag jitter δ moves it by a·δ, not by
 //!   v·δ/h as the slope of the position cubic would (80 m/s, ±2 µs at 200 Hz: 32 mm/s).
-//!   Where the velocities are stencil values they carry no information beyond the
-//!   positions, and the velocity is the derivative of the position cubic.
+//!   Where the log has none, the same cubic runs on the three-point stencil velocities
+//!   ([`Source::StencilLog`]): the position cubic's own slope between two samples is
+//!   1.5 × the chord minus a quarter of the end velocities at s = ½, so it amplifies the
+//!   position noise (the real 10 Hz u-blox fixes, quantised to 1e-7°: excursions of
+//!   0.188 m/s from the fixes' velocities, 0.017 m/s with the velocity cubic).
 //! - **Attitude** on SO(3), never on Euler angles (no ±180° heading wrap problem):
 //!   R(s) = R0 exp([r(s)×]) with r(s) = h10 m0 + h01 θ + h11 m1, θ = log(R0ᵀ R1),
 //!   m0 = h ω0 and m1 = h J_r⁻¹(θ) ω1, where ωk = ω_l'b'^b' is the body rate relative to
@@ -199,7 +202,7 @@ impl Interpolator {
             ),
             _ => None,
         };
-        let acc_ecef = (traj.velocity_source == Some(Source::Log))
+        let acc_ecef = matches!(traj.velocity_source, Some(Source::Log | Source::StencilLog))
             .then(|| accelerations(&traj.t_s, &vel_ecef, max_gap_s));
         Ok(Interpolator {
             acc_ecef,
