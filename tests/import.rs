@@ -21,8 +21,9 @@ fn syncal(args: &[&str]) -> Output {
 }
 
 /// The example project's GCP (or check point) measurements as an ODM gcp_list in EPSG:4326:
-/// lon lat h, pixel centres (col − 0.5, row − 0.5), the image file names of the model.
-fn gcp_list(kind: &str, path: &Path) {
+/// lon lat h, pixel centres (col − 0.5, row − 0.5) of an image whose principal point (the
+/// format centre of the example camera) is `centre_px` from its corner, the model's names.
+fn gcp_list(kind: &str, path: &Path, centre_px: f64) {
     let ex = root().join("fixtures/example-project");
     let frame = MappingFrame::new(Geodetic::from_deg(45.19, 9.16, 120.0));
     let points = read_points(&ex.join("points.csv")).unwrap();
@@ -44,8 +45,8 @@ fn gcp_list(kind: &str, path: &Path) {
             g.lon_rad.to_degrees(),
             g.lat_rad.to_degrees(),
             g.h_m,
-            (x + 115.0) / 0.012 - 0.5,
-            (115.0 - y) / 0.012 - 0.5,
+            centre_px + x / 0.012 - 0.5,
+            centre_px - y / 0.012 - 0.5,
             o.image_id,
             p.point_id
         );
@@ -93,12 +94,36 @@ fn dt(project: &Path, out: &Path) -> (f64, f64) {
     )
 }
 
+/// With the native project's lever arm (a known value there), adjustment settings and σ's,
+/// the imported project `p` (written into `dir`) adjusts to the native Δt and σΔt (1e-6).
+fn assert_native_dt(mut p: Project, dir: &Path, work: &Path) {
+    let ex = root().join("fixtures/example-project");
+    let nat = Project::load(&ex.join("project.toml")).unwrap();
+    for c in &mut p.cameras {
+        c.lever_arm_m = nat.cameras[0].lever_arm_m;
+    }
+    p.adjustment = nat.adjustment.clone();
+    p.sigmas = nat.sigmas.clone();
+    std::fs::write(dir.join("project.toml"), p.to_toml().unwrap()).unwrap();
+    let (dt_native, s_native) = dt(&ex.join("project.toml"), &work.join("out-native"));
+    let (dt_import, s_import) = dt(&dir.join("project.toml"), &work.join("out-import"));
+    assert!(
+        ((dt_import - dt_native) / dt_native).abs() < 1e-6,
+        "Δt {dt_import} vs {dt_native}"
+    );
+    assert!(
+        ((s_import - s_native) / s_native).abs() < 1e-6,
+        "σΔt {s_import} vs {s_native}"
+    );
+}
+
 #[test]
 fn colmap_text_and_binary_models_import_to_the_same_project_and_the_native_dt() {
     let d = tempfile::tempdir().unwrap();
     let (gcps, checks) = (d.path().join("gcp_list.txt"), d.path().join("checks.txt"));
-    gcp_list("gcp", &gcps);
-    gcp_list("check", &checks);
+    // The model's principal point: 9583.33 px (as make_fixture.py wrote it).
+    gcp_list("gcp", &gcps, 115.0 / 0.012);
+    gcp_list("check", &checks, 115.0 / 0.012);
     let ground = [
         "--gcps",
         gcps.to_str().unwrap(),
@@ -161,23 +186,7 @@ fn colmap_text_and_binary_models_import_to_the_same_project_and_the_native_dt() 
             .len(),
         279
     );
-    // With the native project's lever arm (a known value there), the same adjustment.
-    let mut p = pa.clone();
-    let nat = Project::load(&ex.join("project.toml")).unwrap();
-    p.cameras[0].lever_arm_m = nat.cameras[0].lever_arm_m;
-    p.adjustment = nat.adjustment.clone();
-    p.sigmas = nat.sigmas.clone();
-    std::fs::write(a.join("project.toml"), p.to_toml().unwrap()).unwrap();
-    let (dt_native, s_native) = dt(&ex.join("project.toml"), &d.path().join("out-native"));
-    let (dt_import, s_import) = dt(&a.join("project.toml"), &d.path().join("out-import"));
-    assert!(
-        ((dt_import - dt_native) / dt_native).abs() < 1e-6,
-        "Δt {dt_import} vs {dt_native}"
-    );
-    assert!(
-        ((s_import - s_native) / s_native).abs() < 1e-6,
-        "σΔt {s_import} vs {s_native}"
-    );
+    assert_native_dt(pa.clone(), &a, d.path());
 }
 
 #[test]
@@ -231,4 +240,143 @@ fn colmap_imports_refuse_unknown_models_and_unmatched_images_by_name() {
         "{e}"
     );
     assert!(!d.path().join("p1").exists() && !d.path().join("p2").exists());
+}
+
+#[test]
+fn the_real_balbianello_bundle_file_reads_with_bundlers_conventions() {
+    let d = tempfile::tempdir().unwrap();
+    let bundle = d.path().join("bundle.out");
+    std::fs::copy(root().join("fixtures/bundler/Balbianello.out"), &bundle).unwrap();
+    std::fs::write(
+        d.path().join("list.txt"),
+        (0..5)
+            .map(|k| format!("img{k}.jpg 0 500.0\n"))
+            .collect::<String>(),
+    )
+    .unwrap();
+    let m = syncal::io::bundler::read(&bundle, None, (1000, 750)).unwrap();
+    assert_eq!(
+        (m.cameras.len(), m.images.len(), m.points.len()),
+        (1, 5, 544)
+    );
+    // One camera: the median of the five cameras' f, k1, k2 (each camera's first line: file
+    // lines 3, 8, 13, 18, 23).
+    let text = std::fs::read_to_string(&bundle).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let median = |j: usize| {
+        let mut v: Vec<f64> = (0..5)
+            .map(|k| {
+                lines[2 + 5 * k]
+                    .split_whitespace()
+                    .nth(j)
+                    .unwrap()
+                    .parse()
+                    .unwrap()
+            })
+            .collect();
+        v.sort_by(f64::total_cmp);
+        v[2]
+    };
+    assert_eq!(
+        m.cameras[&1].params,
+        vec![median(0), 500.0, 375.0, median(1), median(2)]
+    );
+    // Point 0 in camera 0: (45.27, −38.37) from the centre, y up → (545.27, 413.37).
+    let im = &m.images[0];
+    assert_eq!(im.name, "img0.jpg");
+    let (x, y, p) = im.points[0];
+    assert!(
+        (x - 545.27).abs() < 1e-9 && (y - 413.37).abs() < 1e-9 && p == 0,
+        "{x} {y} {p}"
+    );
+    let total: usize = m.images.iter().map(|i| i.points.len()).sum();
+    assert!(total > 544 * 2, "{total} observations");
+}
+
+/// The example block as a Bundler file written here (centre-origin pixels, y up; one camera
+/// per image, f = 12500 px, no distortion) and its list.txt.
+fn bundler_example(dir: &Path) -> PathBuf {
+    let ex = root().join("fixtures/example-project");
+    let images = read_images(&ex.join("images.csv")).unwrap();
+    let points = read_points(&ex.join("points.csv")).unwrap();
+    let ties: Vec<&str> = points
+        .iter()
+        .filter(|p| p.kind.as_str() == "tie")
+        .map(|p| p.point_id.as_str())
+        .collect();
+    let obs = read_image_points(&ex.join("image_points.csv")).unwrap();
+    let mut out = format!("# Bundle file v0.3\n{} {}\n", images.len(), ties.len());
+    for _ in &images {
+        out += "1.25e4 0 0\n1 0 0\n0 1 0\n0 0 1\n0 0 0\n";
+    }
+    for t in &ties {
+        let views: Vec<String> = obs
+            .iter()
+            .filter(|o| o.point_id == *t)
+            .map(|o| {
+                let ImageCoordinates::Mm { x, y } = o.coordinates else {
+                    panic!("mm")
+                };
+                let cam = images
+                    .iter()
+                    .position(|i| i.image_id == o.image_id)
+                    .unwrap();
+                format!("{cam} 0 {:.9} {:.9}", x / 0.012, y / 0.012)
+            })
+            .collect();
+        out += &format!("0 0 0\n0 0 0\n{} {}\n", views.len(), views.join(" "));
+    }
+    let b = dir.join("bundle.out");
+    std::fs::write(&b, out).unwrap();
+    std::fs::write(
+        dir.join("list.txt"),
+        images
+            .iter()
+            .map(|i| format!("photos/{}.jpg\n", i.image_id))
+            .collect::<String>(),
+    )
+    .unwrap();
+    b
+}
+
+#[test]
+fn a_bundler_export_of_the_example_block_imports_to_the_native_dt() {
+    let d = tempfile::tempdir().unwrap();
+    let bundle = bundler_example(d.path());
+    let (gcps, checks) = (d.path().join("gcp_list.txt"), d.path().join("checks.txt"));
+    // Bundler's principal point is the image centre: 19167 / 2 px.
+    gcp_list("gcp", &gcps, 19167.0 / 2.0);
+    gcp_list("check", &checks, 19167.0 / 2.0);
+    let ex = root().join("fixtures/example-project");
+    let dir = d.path().join("project");
+    let o = syncal(&[
+        "import",
+        "bundler",
+        bundle.to_str().unwrap(),
+        "--image-size",
+        "19167,19167",
+        "--exposures",
+        ex.join("exposures.csv").to_str().unwrap(),
+        "--pixel-mm",
+        "0.012",
+        "--gcps",
+        gcps.to_str().unwrap(),
+        "--checkpoints",
+        checks.to_str().unwrap(),
+        "--sigma-m",
+        "0.05,0.05,0.07",
+        "-o",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let p = Project::load(&dir.join("project.toml")).unwrap();
+    assert_eq!(
+        p.cameras.len(),
+        1,
+        "one physical camera, the median of the per-image estimates"
+    );
+    for c in &p.cameras {
+        assert!((c.c_mm - 150.0).abs() < 1e-9 && c.x0_mm.abs() < 1e-12 && c.y0_mm.abs() < 1e-12);
+    }
+    assert_native_dt(p, &dir, d.path());
 }

@@ -12,6 +12,8 @@ use syncal::io::import::{from_colmap, write, ImportOptions};
 pub enum ImportFormat {
     /// A COLMAP sparse model folder (cameras, images, points3D; .bin or .txt).
     Colmap,
+    /// A Bundler bundle.out (v0.3) with its list.txt (needs --image-size).
+    Bundler,
 }
 
 #[derive(Args, Debug)]
@@ -25,9 +27,15 @@ pub struct ImportArgs {
     /// project's mapping frame).
     #[arg(long, value_name = "FILE")]
     pub exposures: PathBuf,
-    /// Physical pixel size (mm): COLMAP models have none.
+    /// Physical pixel size (mm): COLMAP and Bundler models have none.
     #[arg(long, value_name = "MM")]
     pub pixel_mm: f64,
+    /// Bundler: the images' size in pixels (bundle.out does not carry it).
+    #[arg(long, value_name = "W,H")]
+    pub image_size: Option<String>,
+    /// Bundler: the image list (default: list.txt beside bundle.out).
+    #[arg(long, value_name = "FILE")]
+    pub list: Option<PathBuf>,
     #[command(flatten)]
     pub ground: super::points::GroundArgs,
     /// The project folder to write (refused if it holds other files).
@@ -45,6 +53,20 @@ pub fn run(a: ImportArgs) -> Result<()> {
     let table = syncal::io::exposures::read(&a.exposures)?;
     let model = match a.format {
         ImportFormat::Colmap => syncal::io::colmap::read(&a.path)?,
+        ImportFormat::Bundler => {
+            let size = a
+                .image_size
+                .as_deref()
+                .and_then(|t| t.split_once(','))
+                .and_then(|(w, h)| Some((w.trim().parse().ok()?, h.trim().parse().ok()?)))
+                .filter(|&(w, h): &(u64, u64)| w > 0 && h > 0)
+                .ok_or_else(|| {
+                    Error::Config(
+                        "bundler: give the images' size with --image-size W,H (pixels)".into(),
+                    )
+                })?;
+            syncal::io::bundler::read(&a.path, a.list.as_deref(), size)?
+        }
     };
     let ground = a.ground.parse()?;
     let map = MappingFrame::new(table.frame.origin);

@@ -55,8 +55,10 @@ pub struct Model {
     pub images: Vec<Image>,
     /// Point id → world coordinates.
     pub points: BTreeMap<i64, [f64; 3]>,
-    /// "text" or "binary".
+    /// What it is: "COLMAP text", "COLMAP binary", "Bundler v0.3".
     pub form: &'static str,
+    /// What the reader converted or approximated.
+    pub notes: Vec<String>,
 }
 
 fn model_of_name(name: &str) -> Option<(&'static str, usize)> {
@@ -111,7 +113,7 @@ fn num<T: std::str::FromStr>(path: &Path, n: usize, field: &str, t: Option<&str>
 
 fn read_text(dir: &Path) -> Result<Model> {
     let mut m = Model {
-        form: "text",
+        form: "COLMAP text",
         ..Default::default()
     };
     let p = dir.join("cameras.txt");
@@ -251,7 +253,7 @@ impl Bin<'_> {
 
 fn read_binary(dir: &Path) -> Result<Model> {
     let mut m = Model {
-        form: "binary",
+        form: "COLMAP binary",
         ..Default::default()
     };
     let p = dir.join("cameras.bin");

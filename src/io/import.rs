@@ -1,5 +1,6 @@
 //! A project from an aerial triangulation / SfM result: `syncal import FORMAT PATH -o DIR`
-//! (docs/FORMATS.md §3.5). Today's format: COLMAP ([`super::colmap`]).
+//! (docs/FORMATS.md §3.5–3.6): COLMAP ([`super::colmap`]) and Bundler ([`super::bundler`]),
+//! both read into one sparse model.
 //!
 //! What the importer does, and what it approximates:
 //! - **Cameras**: c = f·pixel, format = width·pixel × height·pixel, principal point
@@ -332,9 +333,10 @@ pub fn from_colmap(
     let m = Matcher::new(table);
     let matched = match_images(model_dir, model, &m, opts.exposures)?;
     let mut notes = vec![format!(
-        "COLMAP {} model {}: {} cameras, {} images, {} 3D points; images matched to {} by name; the model's poses and points are not used (its frame is not the mapping frame)",
+        "{} model {}: {} cameras, {} images, {} 3D points; images matched to {} by name; the model's poses and points are not used (its frame is not the mapping frame)",
         model.form, model_dir.display(), model.cameras.len(), model.images.len(), model.points.len(), opts.exposures.display()
     )];
+    notes.extend(model.notes.iter().cloned());
     let used: BTreeSet<&str> = matched.iter().map(|(_, r)| r.image_id.as_str()).collect();
     let missing: Vec<String> = table
         .rows

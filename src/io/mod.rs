@@ -2,6 +2,7 @@
 
 pub mod atomic;
 pub mod block_tables;
+pub mod bundler;
 pub mod colmap;
 pub mod columns;
 pub mod csv_trajectory;
