@@ -54,17 +54,13 @@ fn gcp_list(kind: &str, path: &Path, centre_px: f64) {
     std::fs::write(path, text).unwrap();
 }
 
-fn import(model: &str, dir: &Path, extra: &[&str]) -> Output {
+/// `syncal import FORMAT PATH` of the example block's exposures (0.012 mm pixels) into `dir`.
+fn import(format: &str, path: &Path, dir: &Path, extra: &[&str]) -> Output {
     let ex = root().join("fixtures/example-project");
     let mut args = vec![
         "import".to_string(),
-        "colmap".into(),
-        root()
-            .join("fixtures/colmap")
-            .join(model)
-            .to_str()
-            .unwrap()
-            .into(),
+        format.into(),
+        path.to_str().unwrap().into(),
         "--exposures".into(),
         ex.join("exposures.csv").to_str().unwrap().into(),
         "--pixel-mm".into(),
@@ -134,7 +130,12 @@ fn colmap_text_and_binary_models_import_to_the_same_project_and_the_native_dt() 
     ];
     let (a, b) = (d.path().join("text"), d.path().join("binary"));
     for (model, dir) in [("example-text", &a), ("example-binary", &b)] {
-        let o = import(model, dir, &ground);
+        let o = import(
+            "colmap",
+            &root().join("fixtures/colmap").join(model),
+            dir,
+            &ground,
+        );
         assert!(
             o.status.success(),
             "{model}: {}",
@@ -347,27 +348,22 @@ fn a_bundler_export_of_the_example_block_imports_to_the_native_dt() {
     // Bundler's principal point is the image centre: 19167 / 2 px.
     gcp_list("gcp", &gcps, 19167.0 / 2.0);
     gcp_list("check", &checks, 19167.0 / 2.0);
-    let ex = root().join("fixtures/example-project");
     let dir = d.path().join("project");
-    let o = syncal(&[
-        "import",
+    let o = import(
         "bundler",
-        bundle.to_str().unwrap(),
-        "--image-size",
-        "19167,19167",
-        "--exposures",
-        ex.join("exposures.csv").to_str().unwrap(),
-        "--pixel-mm",
-        "0.012",
-        "--gcps",
-        gcps.to_str().unwrap(),
-        "--checkpoints",
-        checks.to_str().unwrap(),
-        "--sigma-m",
-        "0.05,0.05,0.07",
-        "-o",
-        dir.to_str().unwrap(),
-    ]);
+        &bundle,
+        &dir,
+        &[
+            "--image-size",
+            "19167,19167",
+            "--gcps",
+            gcps.to_str().unwrap(),
+            "--checkpoints",
+            checks.to_str().unwrap(),
+            "--sigma-m",
+            "0.05,0.05,0.07",
+        ],
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let p = Project::load(&dir.join("project.toml")).unwrap();
     assert_eq!(
@@ -378,5 +374,157 @@ fn a_bundler_export_of_the_example_block_imports_to_the_native_dt() {
     for c in &p.cameras {
         assert!((c.c_mm - 150.0).abs() < 1e-9 && c.x0_mm.abs() < 1e-12 && c.y0_mm.abs() < 1e-12);
     }
+    assert_native_dt(p, &dir, d.path());
+}
+
+#[test]
+fn the_real_opensfm_berlin_reconstruction_reads_with_its_conventions() {
+    let dir = root().join("fixtures/opensfm");
+    let m = syncal::io::opensfm::read(&dir.join("reconstruction.json")).unwrap();
+    assert_eq!((m.cameras.len(), m.images.len()), (1, 3));
+    // perspective, focal 0.8696658484855359 of max(3264, 2448): RADIAL at the image centre.
+    let c = &m.cameras[&1];
+    assert_eq!((c.model, c.width, c.height), ("RADIAL", 3264, 2448));
+    assert_eq!(
+        c.params,
+        vec![
+            0.8696658484855359 * 3264.0,
+            1632.0,
+            1224.0,
+            0.08851464962037196,
+            -0.2324428377906099
+        ]
+    );
+    // Tie observations: the tracks.csv rows of reconstructed tracks.
+    let rec: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("reconstruction.json")).unwrap())
+            .unwrap();
+    let points = rec[0]["points"].as_object().unwrap();
+    let tracks = std::fs::read_to_string(dir.join("tracks.csv")).unwrap();
+    let want = tracks
+        .lines()
+        .skip(1)
+        .filter(|l| points.contains_key(l.split('\t').nth(1).unwrap()))
+        .count();
+    assert_eq!(m.images.iter().map(|i| i.points.len()).sum::<usize>(), want);
+    // Ground control: "0" and "3" surveyed, "1" not; "0" in 02.jpg at (−0.015689, −0.0625362)
+    // of 3264 from the centre → corner-origin pixels.
+    assert_eq!(m.named_points.len(), 3);
+    let g0 = &m.named_points[0];
+    assert_eq!(
+        g0.lat_lon_h,
+        Some([52.51926834404209, 13.400703631118825, 14.946108041331172])
+    );
+    assert_eq!(g0.observations[0].0, "02.jpg");
+    assert!((g0.observations[0].1 - (1632.0 - 0.015689 * 3264.0)).abs() < 1e-9);
+    assert!((g0.observations[0].2 - (1224.0 - 0.0625362 * 3264.0)).abs() < 1e-9);
+    assert!(m.named_points[1].lat_lon_h.is_none());
+}
+
+/// The example block as an OpenSfM reconstruction written here: one perspective camera
+/// (focal 12500/19167, no distortion), shots `<id>.tif`, the tie points as tracks in
+/// normalised coordinates, the GCPs in ground_control_points.json (WGS84).
+fn opensfm_example(dir: &Path) -> PathBuf {
+    use serde_json::json;
+    let ex = root().join("fixtures/example-project");
+    let images = read_images(&ex.join("images.csv")).unwrap();
+    let points = read_points(&ex.join("points.csv")).unwrap();
+    let obs = read_image_points(&ex.join("image_points.csv")).unwrap();
+    let frame = MappingFrame::new(Geodetic::from_deg(45.19, 9.16, 120.0));
+    let size = 19167.0;
+    let norm = |o: &syncal::io::block_tables::ImagePointRow| {
+        let ImageCoordinates::Mm { x, y } = o.coordinates else {
+            panic!("mm")
+        };
+        (x / 0.012 / size, -y / 0.012 / size)
+    };
+    let kind = |id: &str| {
+        points
+            .iter()
+            .find(|p| p.point_id == id)
+            .unwrap()
+            .kind
+            .as_str()
+    };
+    let mut tracks = String::from("OPENSFM_TRACKS_VERSION_v2\n");
+    let mut pts = serde_json::Map::new();
+    for (k, o) in obs
+        .iter()
+        .enumerate()
+        .filter(|(_, o)| kind(&o.point_id) == "tie")
+    {
+        let (x, y) = norm(o);
+        tracks += &format!(
+            "{}.tif\t{}\t{k}\t{x:.12}\t{y:.12}\t0.001\t0\t0\t0\t-1\t-1\n",
+            o.image_id, o.point_id
+        );
+        pts.insert(
+            o.point_id.clone(),
+            json!({"coordinates": [0.0, 0.0, 0.0], "color": [0, 0, 0]}),
+        );
+    }
+    let shots: serde_json::Map<String, serde_json::Value> = images
+        .iter()
+        .map(|i| {
+            (
+                format!("{}.tif", i.image_id),
+                json!({"camera": "cam", "rotation": [0, 0, 0], "translation": [0, 0, 0]}),
+            )
+        })
+        .collect();
+    let rec = json!([{
+        "cameras": {"cam": {"projection_type": "perspective", "width": 19167, "height": 19167, "focal": 12500.0 / size, "k1": 0.0, "k2": 0.0}},
+        "shots": shots, "points": pts
+    }]);
+    let gcps: Vec<serde_json::Value> = points
+        .iter()
+        .filter(|p| p.kind.as_str() == "gcp")
+        .map(|p| {
+            let c = p.coords_m.unwrap();
+            let g = frame.map_to_geodetic(&nalgebra::Vector3::new(c[0], c[1], c[2]));
+            let o: Vec<serde_json::Value> = obs
+                .iter()
+                .filter(|o| o.point_id == p.point_id)
+                .map(|o| {
+                    let (x, y) = norm(o);
+                    json!({"shot_id": format!("{}.tif", o.image_id), "projection": [x, y]})
+                })
+                .collect();
+            json!({"id": p.point_id, "position": {"latitude": g.lat_rad.to_degrees(), "longitude": g.lon_rad.to_degrees(), "altitude": g.h_m}, "observations": o})
+        })
+        .collect();
+    std::fs::write(dir.join("reconstruction.json"), rec.to_string()).unwrap();
+    std::fs::write(dir.join("tracks.csv"), tracks).unwrap();
+    std::fs::write(
+        dir.join("ground_control_points.json"),
+        json!({"points": gcps}).to_string(),
+    )
+    .unwrap();
+    dir.join("reconstruction.json")
+}
+
+#[test]
+fn an_opensfm_export_of_the_example_block_imports_to_the_native_dt() {
+    let d = tempfile::tempdir().unwrap();
+    let rec = opensfm_example(d.path());
+    let checks = d.path().join("checks.txt");
+    gcp_list("check", &checks, 19167.0 / 2.0);
+    let dir = d.path().join("project");
+    let o = import(
+        "opensfm",
+        &rec,
+        &dir,
+        &[
+            "--checkpoints",
+            checks.to_str().unwrap(),
+            "--sigma-m",
+            "0.05,0.05,0.07",
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let pts = read_points(&dir.join("points.csv")).unwrap();
+    let count = |k: &str| pts.iter().filter(|p| p.kind.as_str() == k).count();
+    assert_eq!((count("tie"), count("gcp"), count("check")), (58, 6, 4));
+    let p = Project::load(&dir.join("project.toml")).unwrap();
     assert_native_dt(p, &dir, d.path());
 }

@@ -14,6 +14,8 @@ pub enum ImportFormat {
     Colmap,
     /// A Bundler bundle.out (v0.3) with its list.txt (needs --image-size).
     Bundler,
+    /// An OpenSfM reconstruction.json with tracks.csv (and ground_control_points.json) beside it.
+    Opensfm,
 }
 
 #[derive(Args, Debug)]
@@ -67,6 +69,7 @@ pub fn run(a: ImportArgs) -> Result<()> {
                 })?;
             syncal::io::bundler::read(&a.path, a.list.as_deref(), size)?
         }
+        ImportFormat::Opensfm => syncal::io::opensfm::read(&a.path)?,
     };
     let ground = a.ground.parse()?;
     let map = MappingFrame::new(table.frame.origin);

@@ -46,7 +46,7 @@ pub enum Command {
     Ingest(Box<ingest::IngestArgs>),
     /// What a trajectory log holds: format, records, rate, span, fields, gaps (no events needed).
     Info(info::InfoArgs),
-    /// A project from an aerial triangulation / SfM result (COLMAP, Bundler), matched to the exposures by image name.
+    /// A project from an aerial triangulation / SfM result (COLMAP, Bundler, OpenSfM), matched to the exposures by image name.
     Import(import::ImportArgs),
     /// Writes a commented project template (project.toml and its tables) to fill in.
     Init(init::InitArgs),

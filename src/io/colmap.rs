@@ -48,6 +48,16 @@ pub struct Image {
     pub points: Vec<(f64, f64, i64)>,
 }
 
+/// A named point of a model (OpenSfM's ground control): WGS84 latitude, longitude (deg) and
+/// height (m, of the file's height kind) when surveyed, and its measurements (image name,
+/// corner-origin pixels).
+#[derive(Clone, Debug, PartialEq)]
+pub struct NamedPoint {
+    pub id: String,
+    pub lat_lon_h: Option<[f64; 3]>,
+    pub observations: Vec<(String, f64, f64)>,
+}
+
 /// A sparse model.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Model {
@@ -59,6 +69,8 @@ pub struct Model {
     pub form: &'static str,
     /// What the reader converted or approximated.
     pub notes: Vec<String>,
+    /// Named points with their measurements (surveyed: ground control; else tie points).
+    pub named_points: Vec<NamedPoint>,
 }
 
 fn model_of_name(name: &str) -> Option<(&'static str, usize)> {

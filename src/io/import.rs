@@ -1,6 +1,6 @@
 //! A project from an aerial triangulation / SfM result: `syncal import FORMAT PATH -o DIR`
-//! (docs/FORMATS.md §3.5–3.6): COLMAP ([`super::colmap`]) and Bundler ([`super::bundler`]),
-//! both read into one sparse model.
+//! (docs/FORMATS.md §3.5–3.7): COLMAP ([`super::colmap`]), Bundler ([`super::bundler`]) and
+//! OpenSfM ([`super::opensfm`]), all read into one sparse model.
 //!
 //! What the importer does, and what it approximates:
 //! - **Cameras**: c = f·pixel, format = width·pixel × height·pixel, principal point
@@ -323,6 +323,71 @@ fn add_ground(
     Ok(())
 }
 
+/// Adds the model's named points: surveyed ones as GCPs (σ's from the flags), the others as
+/// tie points, their measurements named by exposure id.
+fn add_named(
+    model: &Model,
+    opts: &ImportOptions,
+    m: &Matcher,
+    image_points: &mut Vec<ImagePointRow>,
+    points: &mut Vec<PointRow>,
+    at: &Location,
+) -> Result<()> {
+    for np in &model.named_points {
+        let coords = match np.lat_lon_h {
+            Some([lat, lon, h]) => {
+                let frame = opts
+                    .frame
+                    .as_ref()
+                    .ok_or_else(|| Error::Config("ground points need a mapping frame".into()))?;
+                let sigma = frame.default_sigma_m.ok_or_else(|| {
+                    Error::input(at.clone(), "ground control", format!("point '{}' is surveyed but the model has no σ's: give --sigma-m SX,SY,SZ", np.id))
+                })?;
+                let g = frame
+                    .heights
+                    .to_ellipsoidal(crate::frames::Geodetic::from_deg(lat, lon, h))
+                    .map_err(|e| Error::input(at.clone(), "ground control", e))?;
+                let e = frame.map.geodetic_to_map(&g);
+                Some(([e.x, e.y, e.z], sigma))
+            }
+            None => None,
+        };
+        points.push(PointRow {
+            point_id: np.id.clone(),
+            kind: if coords.is_some() {
+                PointKind::Gcp
+            } else {
+                PointKind::Tie
+            },
+            coords_m: coords.map(|c| c.0),
+            sigma_m: coords.map(|c| c.1),
+            line: 0,
+        });
+        for (shot, col, row) in &np.observations {
+            let Ok(Some(r)) = m.find(shot) else {
+                return Err(Error::input(
+                    at.clone(),
+                    "ground control",
+                    format!(
+                        "point '{}': image '{shot}' matches no exposure (or several)",
+                        np.id
+                    ),
+                ));
+            };
+            image_points.push(ImagePointRow {
+                image_id: r.image_id.clone(),
+                point_id: np.id.clone(),
+                coordinates: ImageCoordinates::Px {
+                    col: *col,
+                    row: *row,
+                },
+                line: 0,
+            });
+        }
+    }
+    Ok(())
+}
+
 /// Builds the project tables from a COLMAP model.
 pub fn from_colmap(
     model_dir: &Path,
@@ -358,6 +423,14 @@ pub fn from_colmap(
         notes.extend(n);
     }
     let (images, mut image_points, mut points) = tables(model_dir, model, &matched, &mut notes)?;
+    add_named(
+        model,
+        opts,
+        &m,
+        &mut image_points,
+        &mut points,
+        &Location::file(model_dir),
+    )?;
     add_ground(opts, &m, &mut image_points, &mut points, &mut notes)?;
     let mut project: Project = toml::from_str(TEMPLATE)
         .map_err(|e| Error::Config(format!("the project template: {e}")))?;

@@ -15,6 +15,7 @@ pub mod mcap_read;
 pub mod mcap_write;
 pub mod nmea;
 pub mod novatel_ascii;
+pub mod opensfm;
 pub mod photo_log;
 pub mod project;
 pub mod project_check;
