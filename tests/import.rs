@@ -528,3 +528,52 @@ fn an_opensfm_export_of_the_example_block_imports_to_the_native_dt() {
     let p = Project::load(&dir.join("project.toml")).unwrap();
     assert_native_dt(p, &dir, d.path());
 }
+
+#[test]
+fn colmap_poses_in_the_mapping_frame_are_the_true_exterior_orientations() {
+    // make_fixture.py posed each image at its true EO (truth.json); COLMAP's own projection
+    // of the true tie points with those poses matches the measurements (0.49 px median, the
+    // measurement noise). Read back as EO observations they must be the truth again.
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path().join("p");
+    let o = import(
+        "colmap",
+        &root().join("fixtures/colmap/example-binary"),
+        &dir,
+        &[
+            "--model-frame",
+            "map",
+            "--eo-sigmas",
+            "0.05,0.05,0.05,5,5,5",
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let eo =
+        syncal::io::block_tables::read_eo_observations(&dir.join("eo_observations.csv")).unwrap();
+    let truth: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(root().join("fixtures/example-project/truth.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(eo.len(), 12);
+    for t in truth["images"].as_array().unwrap() {
+        let row = eo
+            .iter()
+            .find(|r| r.image_id == t["image_id"].as_str().unwrap())
+            .unwrap();
+        for k in 0..3 {
+            assert!(
+                (row.values[k] - t["x_m"][k].as_f64().unwrap()).abs() < 1e-6,
+                "{} x",
+                row.image_id
+            );
+            assert!(
+                (row.values[3 + k] - t["omega_phi_kappa_deg"][k].as_f64().unwrap()).abs() < 1e-9,
+                "{} angle {k}",
+                row.image_id
+            );
+        }
+        assert_eq!(row.sigmas, [0.05, 0.05, 0.05, 5.0, 5.0, 5.0]);
+    }
+    let p = Project::load(&dir.join("project.toml")).unwrap();
+    assert!(p.files.eo_observations.is_some());
+}

@@ -6,7 +6,7 @@ use clap::{Args, ValueEnum};
 use std::path::PathBuf;
 use syncal::error::{Error, Result};
 use syncal::frames::MappingFrame;
-use syncal::io::import::{from_colmap, write, ImportOptions};
+use syncal::io::import::{from_colmap, write, ImportOptions, ModelFrame};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum ImportFormat {
@@ -16,6 +16,12 @@ pub enum ImportFormat {
     Bundler,
     /// An OpenSfM reconstruction.json with tracks.csv (and ground_control_points.json) beside it.
     Opensfm,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ModelFrameArg {
+    Map,
+    Ecef,
 }
 
 #[derive(Args, Debug)]
@@ -40,6 +46,13 @@ pub struct ImportArgs {
     pub list: Option<PathBuf>,
     #[command(flatten)]
     pub ground: super::points::GroundArgs,
+    /// COLMAP: the frame of the model's world, to use its poses as EO observations: map (the
+    /// project's mapping frame) or ecef (after COLMAP's model_aligner to ECEF).
+    #[arg(long, value_enum, requires = "eo_sigmas")]
+    pub model_frame: Option<ModelFrameArg>,
+    /// σ of the EO observations: x, y, z (m), ω, φ, κ (mdeg).
+    #[arg(long, value_name = "SX,SY,SZ,SO,SP,SK", requires = "model_frame")]
+    pub eo_sigmas: Option<String>,
     /// The project folder to write (refused if it holds other files).
     #[arg(short, long, value_name = "DIR")]
     pub output: PathBuf,
@@ -73,7 +86,28 @@ pub fn run(a: ImportArgs) -> Result<()> {
     };
     let ground = a.ground.parse()?;
     let map = MappingFrame::new(table.frame.origin);
+    let poses = match (a.model_frame, a.eo_sigmas.as_deref()) {
+        (Some(f), Some(t)) => {
+            let v: Vec<f64> = t.split(',').filter_map(|x| x.trim().parse().ok()).collect();
+            let s: [f64; 6] = v
+                .try_into()
+                .ok()
+                .filter(|s: &[f64; 6]| s.iter().all(|x| *x > 0.0))
+                .ok_or_else(|| {
+                    Error::Config(format!(
+                        "--eo-sigmas '{t}': six positive σ's (m, m, m, mdeg, mdeg, mdeg)"
+                    ))
+                })?;
+            let frame = match f {
+                ModelFrameArg::Map => ModelFrame::Map,
+                ModelFrameArg::Ecef => ModelFrame::Ecef,
+            };
+            Some((frame, s))
+        }
+        _ => None,
+    };
     let opts = ImportOptions {
+        poses,
         exposures: &a.exposures,
         pixel_mm: a.pixel_mm,
         ground: ground.files.clone(),

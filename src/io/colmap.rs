@@ -71,6 +71,8 @@ pub struct Model {
     pub notes: Vec<String>,
     /// Named points with their measurements (surveyed: ground control; else tie points).
     pub named_points: Vec<NamedPoint>,
+    /// Whether the images' poses were read (COLMAP) or are placeholders (Bundler, OpenSfM).
+    pub has_poses: bool,
 }
 
 fn model_of_name(name: &str) -> Option<(&'static str, usize)> {
@@ -126,6 +128,7 @@ fn num<T: std::str::FromStr>(path: &Path, n: usize, field: &str, t: Option<&str>
 fn read_text(dir: &Path) -> Result<Model> {
     let mut m = Model {
         form: "COLMAP text",
+        has_poses: true,
         ..Default::default()
     };
     let p = dir.join("cameras.txt");
@@ -266,6 +269,7 @@ impl Bin<'_> {
 fn read_binary(dir: &Path) -> Result<Model> {
     let mut m = Model {
         form: "COLMAP binary",
+        has_poses: true,
         ..Default::default()
     };
     let p = dir.join("cameras.bin");

@@ -20,13 +20,18 @@
 //!   one image only is dropped (counted). The model's poses and point coordinates are not
 //!   used: the model's frame is not the mapping frame, and the adjustment starts from the
 //!   INS/GPS exposures.
+//! - **Poses as EO observations** (`--model-frame map|ecef --eo-sigmas …`, COLMAP only): when
+//!   the model's world is the mapping frame or ECEF (COLMAP's `model_aligner`), each pose
+//!   (R_cam_from_world, t) gives the projection centre C = −Rᵀ t and R_c^l = R_l_from_world Rᵀ F
+//!   with F = diag(1, −1, −1) (COLMAP's camera x right, y down, z forward; ours x right, y up,
+//!   z back), written to `eo_observations.csv` with the σ's given.
 //! - **Ground control / check points** come from their files ([`super::ground_points`]), in
 //!   their CRS; their image measurements (an OpenDroneMap gcp_list) name images by file name,
 //!   matched like the model's.
 
 use super::block_tables::{
-    write_image_points, write_images, write_points, ImageCoordinates, ImagePointRow, ImageRow,
-    PointKind, PointRow,
+    write_eo_observations, write_image_points, write_images, write_points, EoObservationRow,
+    ImageCoordinates, ImagePointRow, ImageRow, PointKind, PointRow,
 };
 use super::colmap::{Camera, Model};
 use super::exposures::{ExposureRecord, ExposureTable};
@@ -43,6 +48,8 @@ pub struct Imported {
     pub images: Vec<ImageRow>,
     pub image_points: Vec<ImagePointRow>,
     pub points: Vec<PointRow>,
+    /// EO observations from the model's poses (when asked for).
+    pub eo: Vec<EoObservationRow>,
     /// What was converted or approximated, for the user and the project file's header.
     pub notes: Vec<String>,
 }
@@ -160,8 +167,19 @@ fn strips(rows: &[&ExposureRecord]) -> BTreeMap<String, String> {
     out
 }
 
+/// The frame of a model's world, for its poses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ModelFrame {
+    /// The project's mapping frame (ENU at the exposures' origin).
+    Map,
+    /// WGS84 ECEF.
+    Ecef,
+}
+
 /// Options of an import.
 pub struct ImportOptions<'a> {
+    /// Use the poses as EO observations: their frame and σ's (x, y, z m; ω, φ, κ mdeg).
+    pub poses: Option<(ModelFrame, [f64; 6])>,
     pub exposures: &'a Path,
     pub pixel_mm: f64,
     /// Ground control / check point files, their kind, and the frame to read them in.
@@ -388,6 +406,49 @@ fn add_named(
     Ok(())
 }
 
+/// EO observations from the poses of the matched images.
+fn eo_rows(
+    matched: &Matched,
+    frame: ModelFrame,
+    sigmas: [f64; 6],
+    map: &crate::frames::MappingFrame,
+) -> Vec<EoObservationRow> {
+    use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
+    let flip = Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0));
+    matched
+        .iter()
+        .map(|(im, r)| {
+            let [w, x, y, z] = im.q_wxyz;
+            let r_cw = UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z))
+                .to_rotation_matrix()
+                .into_inner();
+            let centre = -r_cw.transpose() * Vector3::from(im.t);
+            let world_from_cam = r_cw.transpose() * flip;
+            let (x_m, r_cl) = match frame {
+                ModelFrame::Map => (centre, world_from_cam),
+                ModelFrame::Ecef => (
+                    map.ecef_to_map(&centre),
+                    map.map_from_ecef() * world_from_cam,
+                ),
+            };
+            let a = crate::frames::OmegaPhiKappa::from_matrix(&r_cl);
+            EoObservationRow {
+                image_id: r.image_id.clone(),
+                values: [
+                    x_m.x,
+                    x_m.y,
+                    x_m.z,
+                    a.omega_rad.to_degrees(),
+                    a.phi_rad.to_degrees(),
+                    a.kappa_rad.to_degrees(),
+                ],
+                sigmas,
+                line: 0,
+            }
+        })
+        .collect()
+}
+
 /// Builds the project tables from a COLMAP model.
 pub fn from_colmap(
     model_dir: &Path,
@@ -423,6 +484,24 @@ pub fn from_colmap(
         notes.extend(n);
     }
     let (images, mut image_points, mut points) = tables(model_dir, model, &matched, &mut notes)?;
+    let eo = match opts.poses {
+        Some(_) if !model.has_poses => {
+            return Err(Error::Config(format!(
+                "{}: poses are only read from COLMAP models",
+                model.form
+            )))
+        }
+        Some((frame, sigmas)) => {
+            notes.push(format!("the model's poses ({frame:?} frame) are EO observations with σ {sigmas:?} (m, mdeg)"));
+            eo_rows(
+                &matched,
+                frame,
+                sigmas,
+                &crate::frames::MappingFrame::new(table.frame.origin),
+            )
+        }
+        None => Vec::new(),
+    };
     add_named(
         model,
         opts,
@@ -442,7 +521,7 @@ pub fn from_colmap(
     project.block.origin_lon_deg = o.lon_rad.to_degrees();
     project.block.origin_h_m = o.h_m;
     project.cameras = cameras;
-    project.files.eo_observations = None;
+    project.files.eo_observations = (!eo.is_empty()).then(|| PathBuf::from("eo_observations.csv"));
     if !points.iter().any(|p| p.kind == PointKind::Gcp) {
         project.adjustment.shift = super::project::ShiftModel::None;
         notes.push("no ground control points: [adjustment] shift = \"none\" (a GPS shift is only separable from the block with GCPs)".into());
@@ -452,6 +531,7 @@ pub fn from_colmap(
         images,
         image_points,
         points,
+        eo,
         notes,
     })
 }
@@ -468,8 +548,85 @@ pub fn write(dir: &Path, imported: &Imported, exposures: &Path) -> Result<()> {
         write_images(&tmp.join("images.csv"), &imported.images)?;
         write_image_points(&tmp.join("image_points.csv"), &imported.image_points)?;
         write_points(&tmp.join("points.csv"), &imported.points)?;
+        if !imported.eo.is_empty() {
+            write_eo_observations(&tmp.join("eo_observations.csv"), &imported.eo)?;
+        }
         let e = tmp.join("exposures.csv");
         std::fs::copy(exposures, &e).map_err(|x| Error::io(exposures, x))?;
         Ok(())
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::frames::{Geodetic, GpsTime, MappingFrame, OmegaPhiKappa};
+    use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+
+    /// A COLMAP image posed at `x_map`, `r_cl` (our camera) with its world in `frame`.
+    fn posed(
+        x_map: Vector3<f64>,
+        r_cl: Matrix3<f64>,
+        map: &MappingFrame,
+        frame: ModelFrame,
+    ) -> super::super::colmap::Image {
+        let flip = Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0));
+        let (c, world_from_cam) = match frame {
+            ModelFrame::Map => (x_map, r_cl),
+            ModelFrame::Ecef => (
+                map.map_to_ecef(&x_map),
+                map.map_from_ecef().transpose() * r_cl,
+            ),
+        };
+        let r_cw = (world_from_cam * flip).transpose();
+        let q = UnitQuaternion::from_matrix(&r_cw);
+        let t = -r_cw * c;
+        super::super::colmap::Image {
+            id: 1,
+            camera_id: 1,
+            name: "a.tif".into(),
+            q_wxyz: [q.w, q.i, q.j, q.k],
+            t: [t.x, t.y, t.z],
+            points: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn poses_in_the_mapping_frame_and_in_ecef_give_the_same_eo() {
+        let map = MappingFrame::new(Geodetic::from_deg(45.19, 9.16, 120.0));
+        let x = Vector3::new(-1840.05, 368.06, 1200.11);
+        let a = OmegaPhiKappa::new(0.0082, -0.04, 0.0475);
+        let r = ExposureRecord {
+            image_id: "a".into(),
+            epoch: GpsTime::from_ns(0),
+            position: Geodetic::from_deg(45.19, 9.16, 120.0),
+            position_map_m: Vector3::zeros(),
+            velocity_map_mps: Vector3::zeros(),
+            attitude: None,
+            gyro_radps: None,
+            velocity_source: crate::trajectory::Source::Log,
+            rates_source: None,
+            nav_rate_radps: Vector3::zeros(),
+            nav_from_body_rate: None,
+            line: 0,
+        };
+        for frame in [ModelFrame::Map, ModelFrame::Ecef] {
+            let im = posed(x, a.matrix(), &map, frame);
+            let rows = eo_rows(&vec![(&im, &r)], frame, [1.0; 6], &map);
+            let v = rows[0].values;
+            assert!(
+                (Vector3::new(v[0], v[1], v[2]) - x).norm() < 1e-6,
+                "{frame:?}"
+            );
+            let want = [a.omega_rad, a.phi_rad, a.kappa_rad].map(f64::to_degrees);
+            for k in 0..3 {
+                assert!(
+                    (v[3 + k] - want[k]).abs() < 1e-9,
+                    "{frame:?} {k}: {} vs {}",
+                    v[3 + k],
+                    want[k]
+                );
+            }
+        }
+    }
 }
