@@ -12,7 +12,7 @@ use std::sync::OnceLock;
 pub type Target = fn(&[u8]);
 
 /// Every target by name.
-pub const TARGETS: [(&str, Target); 13] = [
+pub const TARGETS: [(&str, Target); 14] = [
     ("csv_trajectory", csv_trajectory),
     ("sbet", sbet),
     ("events", events),
@@ -26,6 +26,7 @@ pub const TARGETS: [(&str, Target); 13] = [
     ("block_tables", block_tables),
     ("qa_thresholds", qa_thresholds),
     ("outcome", outcome),
+    ("sfm_models", sfm_models),
 ];
 
 fn scratch() -> &'static Path {
@@ -272,4 +273,48 @@ pub fn outcome(data: &[u8]) {
     let _ = std::fs::create_dir_all(&dir);
     let _ = std::fs::write(dir.join("outcome.json"), data);
     let _ = crate::report::read_document(&dir);
+}
+
+/// The AT/SfM model and ground-point readers: COLMAP (text cameras/images, binary cameras/
+/// images), Bundler, OpenSfM, ground-point CSV / ODM lists, geoid grids, CRS names.
+pub fn sfm_models(data: &[u8]) {
+    let d = scratch().join("sfm");
+    let _ = std::fs::create_dir_all(&d);
+    for (a, b) in [("cameras.txt", "images.txt"), ("images.txt", "cameras.txt")] {
+        let _ = std::fs::remove_file(d.join("cameras.bin"));
+        let _ = std::fs::write(d.join(a), data);
+        let _ = std::fs::write(d.join(b), "1 PINHOLE 10 10 5 5 5 5\n");
+        let _ = crate::io::colmap::read(&d);
+    }
+    for (a, b) in [("cameras.bin", "images.bin"), ("images.bin", "cameras.bin")] {
+        let _ = std::fs::write(d.join(a), data);
+        let _ = std::fs::write(d.join(b), [0u8; 8]);
+        let _ = crate::io::colmap::read(&d);
+    }
+    let _ = std::fs::write(d.join("list.txt"), "a.jpg\nb.jpg\n");
+    let _ = crate::io::bundler::read(
+        &file("bundle.out", data),
+        Some(&d.join("list.txt")),
+        (100, 80),
+    );
+    let _ = std::fs::write(d.join("tracks.csv"), data);
+    let _ = std::fs::write(d.join("reconstruction.json"), data);
+    let _ = crate::io::opensfm::read(&d.join("reconstruction.json"));
+    let _ = crate::frames::crs::GeoidGrid::read(&file("g.gtx", data));
+    if let Ok(text) = std::str::from_utf8(data) {
+        let _ = crate::frames::crs::Crs::parse(text);
+    }
+    if let Ok(crs) = crate::frames::crs::Crs::parse("EPSG:32632") {
+        let map =
+            crate::frames::MappingFrame::new(crate::frames::Geodetic::from_deg(45.0, 9.0, 100.0));
+        let heights = crate::frames::crs::Heights::Ellipsoidal;
+        let frame = crate::io::ground_points::GroundFrame {
+            crs: Some(&crs),
+            heights: &heights,
+            map: &map,
+            default_sigma_m: Some([0.01; 3]),
+        };
+        let p = file("gcps.csv", data);
+        let _ = crate::io::ground_points::read(&p, crate::io::block_tables::PointKind::Gcp, &frame);
+    }
 }

@@ -31,6 +31,8 @@ fn every_saved_fuzz_input_is_read_or_refused_without_a_panic() {
         ("sbet", "sbet/leeward_sbet.out"),
         ("mcap_container", "mcap/rosbag2/talker.mcap"),
         ("exposures", "example-project/exposures.csv"),
+        ("sfm_models", "colmap/example-binary/images.bin"),
+        ("sfm_models", "bundler/Balbianello.out"),
     ] {
         let data = std::fs::read(f.join(file)).unwrap();
         let t = syncal::fuzzing::TARGETS

@@ -60,7 +60,10 @@ impl Crs {
             .nth(1)
             .map(|z| z.trim_start_matches("ZONE").to_string())
         {
-            let (n, hemi) = zone.split_at(zone.len().saturating_sub(1));
+            // The last character is the hemisphere (split on a character boundary: the
+            // text is the user's).
+            let cut = zone.char_indices().last().map_or(0, |(i, _)| i);
+            let (n, hemi) = zone.split_at(cut);
             let south = match hemi {
                 "N" => false,
                 "S" => true,
@@ -342,7 +345,15 @@ mod tests {
             let (x, _, _) = c.from_wgs84(&Geodetic::from_deg(10.0, 15.0, 0.0)).unwrap();
             assert!((x - 500_000.0).abs() < 1e-6, "{t}: {x}");
         }
-        for t in ["EPSG:99999999", "UTM 61N", "UTM 33X", "Gauss-Krüger"] {
+        for t in [
+            "EPSG:99999999",
+            "UTM 61N",
+            "UTM 33X",
+            "Gauss-Krüger",
+            "UTM 33é",
+            "UTM",
+            "UTM é",
+        ] {
             assert!(Crs::parse(t).is_err(), "{t}");
         }
     }

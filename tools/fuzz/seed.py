@@ -141,6 +141,14 @@ def main():
     )
     put("outcome", "example", open(os.path.join(out, "outcome.json"), "rb").read())
     shutil.rmtree(out)
+    # AT/SfM models and ground points.
+    for rel, n in [("colmap/example-text/cameras.txt", 400), ("colmap/example-text/images.txt", 4000),
+                   ("colmap/example-binary/cameras.bin", 4000), ("colmap/example-binary/images.bin", 4000),
+                   ("bundler/Balbianello.out", 3000), ("opensfm/tracks.csv", 3000),
+                   ("opensfm/ground_control_points.json", 4000)]:
+        put("sfm_models", rel.replace("/", "_"), open(os.path.join(FIX, rel), "rb").read()[:n])
+    put("sfm_models", "gcps.csv", b"Name;Easting;Northing;Elevation;sx;sy;sz\nG1;512568.7;5004069.8;100.0;0.02;0.02;0.03\n")
+    put("sfm_models", "odm.txt", b"WGS84 UTM 32N\n512568.7 5004069.8 147.0 1000 2000 IMG_1.JPG G1\n")
     for t in sorted(os.listdir(CORPUS)):
         print(t, len(os.listdir(os.path.join(CORPUS, t))))
 
