@@ -512,6 +512,19 @@ fn novatel_mark_logs_are_events_at_gps_time() {
         ))
     );
     assert_eq!(ev[0].line, 2);
+    // A mark with a wrong CRC is refused: dropping it would renumber the later events.
+    std::fs::write(
+        &p,
+        format!("{t1}\n{}\n", t2.replace("1001.375", "1001.376")),
+    )
+    .unwrap();
+    let e = read_events(&p, EventFormat::Novatel, None)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("marks.asc, line 2") && e.contains("renumber"),
+        "{e}"
+    );
 }
 
 // ---------------------------------------------------------------- KITTI oxts

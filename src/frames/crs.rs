@@ -147,7 +147,9 @@ impl GeoidGrid {
     /// Reads a `.gtx` or ISG (`.isg`, `.gri`) grid, by its first bytes.
     pub fn read(path: &Path) -> crate::error::Result<GeoidGrid> {
         use crate::error::{Error, Location};
-        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        // Mapped, not read: a global grid (EGM2008 at 1′) is close to a gigabyte.
+        let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+        let bytes = crate::io::text::map_file(&file, path)?;
         let head = String::from_utf8_lossy(&bytes[..bytes.len().min(4096)]).to_string();
         let grid = if head.contains("begin_of_head") {
             Self::isg(&String::from_utf8_lossy(&bytes))

@@ -104,14 +104,12 @@ pub fn read(dir: &Path) -> Result<Model> {
     }
 }
 
-fn lines(path: &Path) -> Result<Vec<(usize, String)>> {
-    let text = super::text::read_to_string(path)?;
-    Ok(text
-        .lines()
+/// The lines of a mapped text file with their 1-based numbers, `#` comments skipped.
+fn lines(text: &str) -> impl Iterator<Item = (usize, &str)> {
+    text.lines()
         .enumerate()
         .filter(|(_, l)| !l.trim_start().starts_with('#'))
-        .map(|(i, l)| (i + 1, l.trim().to_string()))
-        .collect())
+        .map(|(i, l)| (i + 1, l.trim()))
 }
 
 fn num<T: std::str::FromStr>(path: &Path, n: usize, field: &str, t: Option<&str>) -> Result<T> {
@@ -132,7 +130,8 @@ fn read_text(dir: &Path) -> Result<Model> {
         ..Default::default()
     };
     let p = dir.join("cameras.txt");
-    for (n, l) in lines(&p)?.into_iter().filter(|(_, l)| !l.is_empty()) {
+    let text = super::text::MappedText::open(&p)?;
+    for (n, l) in lines(text.as_str()).filter(|(_, l)| !l.is_empty()) {
         let f: Vec<&str> = l.split_whitespace().collect();
         let (model, count) = f
             .get(1)
@@ -160,30 +159,27 @@ fn read_text(dir: &Path) -> Result<Model> {
         );
     }
     let p = dir.join("images.txt");
-    let all = lines(&p)?;
-    let mut it = all.iter();
+    let text = super::text::MappedText::open(&p)?;
+    let mut it = lines(text.as_str());
     while let Some((n, l)) = it.next() {
         if l.is_empty() {
             continue;
         }
         let f: Vec<&str> = l.split_whitespace().collect();
-        let g = |k: usize, name: &str| num::<f64>(&p, *n, name, f.get(k).copied());
+        let g = |k: usize, name: &str| num::<f64>(&p, n, name, f.get(k).copied());
         let mut img = Image {
-            id: num(&p, *n, "IMAGE_ID", f.first().copied())?,
+            id: num(&p, n, "IMAGE_ID", f.first().copied())?,
             q_wxyz: [g(1, "QW")?, g(2, "QX")?, g(3, "QY")?, g(4, "QZ")?],
             t: [g(5, "TX")?, g(6, "TY")?, g(7, "TZ")?],
-            camera_id: num(&p, *n, "CAMERA_ID", f.get(8).copied())?,
+            camera_id: num(&p, n, "CAMERA_ID", f.get(8).copied())?,
             name: f
                 .get(9..)
                 .map(|s| s.join(" "))
                 .filter(|s| !s.is_empty())
-                .ok_or_else(|| Error::input(Location::line(&p, *n), "NAME", "no image name"))?,
+                .ok_or_else(|| Error::input(Location::line(&p, n), "NAME", "no image name"))?,
             points: Vec::new(),
         };
-        let (n2, l2) = it
-            .next()
-            .map(|(a, b)| (*a, b.as_str()))
-            .unwrap_or((n + 1, ""));
+        let (n2, l2) = it.next().unwrap_or((n + 1, ""));
         let f2: Vec<&str> = l2.split_whitespace().collect();
         if f2.len() % 3 != 0 {
             return Err(Error::input_at(
@@ -205,7 +201,8 @@ fn read_text(dir: &Path) -> Result<Model> {
     }
     let p = dir.join("points3D.txt");
     if p.is_file() {
-        for (n, l) in lines(&p)?.into_iter().filter(|(_, l)| !l.is_empty()) {
+        let text = super::text::MappedText::open(&p)?;
+        for (n, l) in lines(text.as_str()).filter(|(_, l)| !l.is_empty()) {
             let f: Vec<&str> = l.split_whitespace().collect();
             let g = |k: usize, name: &str| num::<f64>(&p, n, name, f.get(k).copied());
             m.points.insert(

@@ -485,7 +485,7 @@ pub fn read_events(
         EventFormat::Times => read_times(text, path, scale)?,
         EventFormat::Trigger => read_trigger(text, path, scale)?,
         EventFormat::Rtklib => super::rtklib_pos::read_events(text, path)?,
-        EventFormat::Novatel => super::novatel_ascii::read_events(text, path)?.0,
+        EventFormat::Novatel => super::novatel_ascii::read_events(text, path)?,
     };
     if events.is_empty() {
         return Err(Error::input_at(

@@ -15,7 +15,8 @@
 //! - events: `MARKTIMEA` / `MARKnTIMEA` (week, seconds, receiver clock offset: GPS time =
 //!   seconds − offset), `MARKnPVAA` (week, seconds of the mark, PVA), `MARKPOSA` /
 //!   `MARKnPOSA` (the header time is the mark's). One port and one of these kinds is used
-//!   (MARK1 first; PVA, then TIME, then POS); the others are said in a note.
+//!   (MARK1 first; PVA, then TIME, then POS); the others are not used. A mark line with a
+//!   wrong CRC is an error (dropping it would renumber the later events).
 //!
 //! Times are GPS week and seconds (GPS time, no leap seconds); a record whose header time
 //! status is `UNKNOWN` has no valid time and is skipped. INS records without a solution
@@ -126,7 +127,11 @@ struct Fields<'a> {
     log: &'a str,
 }
 
-impl Fields<'_> {
+impl<'a> Fields<'a> {
+    fn of(f: &'a [&'a str], path: &'a Path, line: usize, log: &'a str) -> Self {
+        Fields { f, path, line, log }
+    }
+
     fn text(&self, k: usize, name: &str) -> Result<&str> {
         self.f.get(k).map(|s| s.trim()).ok_or_else(|| {
             err(
@@ -219,22 +224,12 @@ fn parse(text: &str, path: &Path) -> Result<Parsed> {
         if !matches!(line.name, "INSPVA" | "INSPVAX" | "BESTPOS" | "BESTGNSSPOS") {
             continue;
         }
-        let h = Fields {
-            f: &line.header,
-            path,
-            line: n,
-            log: line.header[0],
-        };
+        let h = Fields::of(&line.header, path, n, line.header[0]);
         if !line.short && h.text(4, "time status")? == "UNKNOWN" {
             *out.skipped.entry("time status UNKNOWN".into()).or_insert(0) += 1;
             continue;
         }
-        let f = Fields {
-            f: &line.body,
-            path,
-            line: n,
-            log: line.header[0],
-        };
+        let f = Fields::of(&line.body, path, n, line.header[0]);
         let record = match line.name {
             "INSPVA" => {
                 let (v, a) = f.pva(5)?;
@@ -416,35 +411,29 @@ fn mark_kind(name: &str) -> Option<(u8, &'static str)> {
     Some((port, kind))
 }
 
-/// Reads the mark events of a NovAtel ASCII log: one per line of the chosen port and kind,
-/// id = ordinal. Returns the events and notes.
-pub fn read_events(
-    text: &str,
-    path: &Path,
-) -> Result<(Vec<super::events::ExposureEvent>, Vec<String>)> {
+/// Reads the mark events of a NovAtel ASCII log: one per line of the chosen port and kind
+/// (MARK1 first; PVA, then TIME, then POS), id = ordinal. A mark line with a wrong CRC is an
+/// error, not a dropped line: dropping it would renumber every later event.
+pub fn read_events(text: &str, path: &Path) -> Result<Vec<super::events::ExposureEvent>> {
     let mut found: BTreeMap<(u8, u8), Vec<(usize, GpsTime)>> = BTreeMap::new();
-    let mut bad = Vec::new();
     for (n, l) in data_lines(text, None) {
         let Some(l) = log_start(l) else { continue };
+        let name = l[1..].split(',').next().unwrap_or("");
         let Some(line) = split(l) else {
-            bad.push(n);
+            if mark_kind(name.strip_suffix('A').unwrap_or(name)).is_some() {
+                return Err(Error::input(
+                    Location::line(path, n),
+                    "crc",
+                    format!("{name}: wrong or missing CRC; a dropped mark would renumber the events after it"),
+                ));
+            }
             continue;
         };
         let Some((port, kind)) = mark_kind(line.name) else {
             continue;
         };
-        let h = Fields {
-            f: &line.header,
-            path,
-            line: n,
-            log: line.header[0],
-        };
-        let f = Fields {
-            f: &line.body,
-            path,
-            line: n,
-            log: line.header[0],
-        };
+        let h = Fields::of(&line.header, path, n, line.header[0]);
+        let f = Fields::of(&line.body, path, n, line.header[0]);
         let (rank, time) = match kind {
             "PVA" => (0, f.time(0, 1)?),
             "TIME" => {
@@ -455,26 +444,13 @@ pub fn read_events(
         };
         found.entry((port, rank)).or_default().push((n, time));
     }
-    let Some((&(port, rank), marks)) = found.iter().next() else {
+    let Some(marks) = found.values().next() else {
         return Err(Error::input_at(
             Location::file(path),
             "no MARKTIMEA, MARKnPVAA or MARKnPOSA log in the NovAtel file",
         ));
     };
-    let kind = ["PVA", "TIME", "POS"][rank as usize];
-    let mut notes = vec![format!(
-        "NovAtel mark events: MARK{port} {kind} logs ({})",
-        marks.len()
-    )];
-    for ((p, r), m) in found.iter().skip(1) {
-        notes.push(format!(
-            "{} MARK{p} {} logs not used (one port and kind: MARK{port} {kind})",
-            m.len(),
-            ["PVA", "TIME", "POS"][*r as usize]
-        ));
-    }
-    notes.extend(crc_note(&bad));
-    let events = marks
+    Ok(marks
         .iter()
         .enumerate()
         .map(|(k, (n, t))| super::events::ExposureEvent {
@@ -482,8 +458,7 @@ pub fn read_events(
             time: super::events::EventTime::Gps(*t),
             line: *n,
         })
-        .collect();
-    Ok((events, notes))
+        .collect())
 }
 
 #[cfg(test)]

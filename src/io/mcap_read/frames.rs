@@ -17,7 +17,7 @@
 
 use super::ros2msg::{parse_schema, Plan};
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
-use std::collections::{BTreeMap, HashMap, VecDeque};
+use std::collections::{BTreeMap, HashMap};
 
 /// The schema name of transform messages.
 pub const TF_SCHEMA: &str = "tf2_msgs/TFMessage";
@@ -221,24 +221,6 @@ impl FrameTree {
 pub fn frd_sensor_from_body(r_f_from_b: &UnitQuaternion<f64>) -> Matrix3<f64> {
     let d = Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0));
     d * r_f_from_b.to_rotation_matrix().into_inner() * d
-}
-
-/// A breadth-first list of frames reachable from `frame`, for messages.
-pub fn neighbours(tree: &FrameTree, frame: &str) -> Vec<String> {
-    let f = frame_name(frame);
-    let mut seen = vec![f.clone()];
-    let mut queue = VecDeque::from([f]);
-    while let Some(x) = queue.pop_front() {
-        for t in tree.edges.values() {
-            for (a, b) in [(&t.parent, &t.child), (&t.child, &t.parent)] {
-                if *a == x && !seen.contains(b) {
-                    seen.push(b.clone());
-                    queue.push_back(b.clone());
-                }
-            }
-        }
-    }
-    seen
 }
 
 #[cfg(test)]
