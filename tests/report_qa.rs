@@ -928,3 +928,128 @@ fn adjust_timings_go_to_stderr_and_report_json_only_when_asked() {
         serde_json::from_str(&std::fs::read_to_string(plain.join("report.json")).unwrap()).unwrap();
     assert!(j.get("timings").is_none());
 }
+
+/// Rows of a residuals.csv: (group, observation, component, w or None, rejected).
+fn residual_rows(path: &Path) -> Vec<(String, String, String, Option<f64>, bool)> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (
+                f[0].to_string(),
+                f[1].to_string(),
+                f[2].to_string(),
+                f[6].parse().ok(),
+                f[7] == "true",
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn flagged_residual_rows_keep_what_fails_and_the_report_still_sees_every_observation() {
+    // The example block with a low critical value (so that there is something to flag);
+    // snooping stays off.
+    let d = tempfile::tempdir().unwrap();
+    let src = root().join("fixtures/example-project");
+    let text = std::fs::read_to_string(src.join("project.toml"))
+        .unwrap()
+        .replace("critical = 3.29", "critical = 1.5");
+    for f in std::fs::read_dir(&src).unwrap() {
+        let f = f.unwrap().path();
+        std::fs::copy(&f, d.path().join(f.file_name().unwrap())).unwrap();
+    }
+    std::fs::write(d.path().join("project.toml"), text).unwrap();
+    let project = d.path().join("project.toml");
+    let (all, flagged) = (d.path().join("all"), d.path().join("flagged"));
+    for (out, how) in [(&all, "all"), (&flagged, "flagged")] {
+        let o = syncal(&[
+            "adjust",
+            s(&project),
+            "-o",
+            s(out),
+            "--residuals",
+            how,
+            "--quiet",
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let every = residual_rows(&all.join("residuals.csv"));
+    let kept = residual_rows(&flagged.join("residuals.csv"));
+    let expected: Vec<_> = every
+        .iter()
+        .filter(|r| r.4 || r.3.is_some_and(|w| w.abs() >= 1.5))
+        .cloned()
+        .collect();
+    println!("{} of {} rows flagged", kept.len(), every.len());
+    assert!(!expected.is_empty() && expected.len() < every.len() / 2);
+    assert_eq!(kept, expected);
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(flagged.join("report.json")).unwrap())
+            .unwrap();
+    let rr = &report["residual_rows"];
+    assert_eq!(rr["total"], every.len());
+    assert_eq!(rr["written"], kept.len());
+    assert_eq!(rr["complete"], false);
+    assert_eq!(rr["flag_w"], 1.5);
+    let report_all: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(all.join("report.json")).unwrap()).unwrap();
+    assert_eq!(report_all["residual_rows"]["complete"], true);
+    // The outcome's histograms and per-image |w| are those of every row.
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(flagged.join("outcome.json")).unwrap())
+            .unwrap();
+    let hists = doc["outcome"]["residual_detail"]["histograms"]
+        .as_array()
+        .unwrap();
+    for h in hists {
+        let group = h["group"].as_str().unwrap();
+        let ws: Vec<Option<f64>> = every.iter().filter(|r| r.0 == group).map(|r| r.3).collect();
+        let mut counts = vec![0u64; 20];
+        let (mut outside, mut undefined) = (0u64, 0u64);
+        for w in &ws {
+            match w {
+                None => undefined += 1,
+                Some(w) if w.abs() < 5.0 => counts[((w + 5.0) / 0.5).floor() as usize] += 1,
+                Some(_) => outside += 1,
+            }
+        }
+        // residuals.csv rounds w to 3 decimals: a value on a bin edge may move by one bin.
+        let got: Vec<u64> = h["counts"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|c| c.as_u64().unwrap())
+            .collect();
+        let moved: u64 = got.iter().zip(&counts).map(|(a, b)| a.abs_diff(*b)).sum();
+        assert!(moved <= 2, "{group}: {got:?} vs {counts:?}");
+        assert_eq!(h["outside"], outside, "{group}");
+        assert_eq!(h["undefined"], undefined, "{group}");
+    }
+    assert!(hists.iter().any(|h| h["group"] == "image coordinates"));
+    for im in doc["outcome"]["images"].as_array().unwrap() {
+        let id = im["image_id"].as_str().unwrap();
+        let max = every
+            .iter()
+            .filter(|r| r.0 == "image coordinates" && r.1.split(' ').next() == Some(id))
+            .filter_map(|r| r.3)
+            .fold(None, |m: Option<f64>, w| {
+                Some(m.map_or(w.abs(), |m| m.max(w.abs())))
+            });
+        match (im["max_abs_w"].as_f64(), max) {
+            (Some(a), Some(b)) => assert!((a - b).abs() <= 5e-4, "{id}: {a} vs {b}"),
+            (a, b) => assert_eq!(a, b, "{id}"),
+        }
+    }
+    // `syncal report` renders the page from the flagged folder, with the histograms.
+    let o = syncal(&["report", s(&flagged)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let html = std::fs::read_to_string(flagged.join("report.html")).unwrap();
+    assert!(html.contains("Standardized residuals — image coordinates"));
+    assert!(html.contains(&format!(
+        "residuals.csv holds the {} flagged rows",
+        kept.len()
+    )));
+}

@@ -13,7 +13,7 @@ use super::data::BlockData;
 use crate::adjust::{AdjustError, Adjusted, ParamId, Problem, ResidualId, Snooped};
 use crate::error::Result;
 use crate::io::block_tables::PointKind;
-use crate::io::project::{ControlModel, Project, ShiftModel};
+use crate::io::project::{ControlModel, Project, ResidualRows, ShiftModel};
 use serde::{Deserialize, Serialize};
 
 /// A value with its a-posteriori σ.
@@ -156,6 +156,9 @@ pub struct ImageResult {
     /// The angles are held, not solved (nothing observes them): no attitude output.
     #[serde(default)]
     pub attitude_held: bool,
+    /// The largest |w| of the image's image coordinates (None without any w).
+    #[serde(default)]
+    pub max_abs_w: Option<f64>,
 }
 
 /// Per-point results.
@@ -189,6 +192,71 @@ pub struct ResidualRow {
     /// Standardized residual w_i (None where r_i ≈ 0).
     pub standardized: Option<f64>,
     pub rejected: bool,
+}
+
+/// Up to this many scalar observations, `residuals` holds every row with
+/// [`ResidualRows::Auto`]; above it, only the flagged ones (a 10,000-image block has
+/// ≈ 5.4 million).
+pub const AUTO_ALL_ROWS: usize = 200_000;
+
+/// Bin width and half range of the w histograms (σ).
+pub const W_HISTOGRAM_BIN: f64 = 0.5;
+pub const W_HISTOGRAM_LIMIT: f64 = 5.0;
+
+/// The standardized residuals of one observation group, binned.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WHistogram {
+    pub group: String,
+    /// Observations with a w (r_i > 0).
+    pub values: usize,
+    /// Counts per bin of [`W_HISTOGRAM_BIN`] from −[`W_HISTOGRAM_LIMIT`].
+    pub counts: Vec<usize>,
+    /// |w| ≥ the limit.
+    pub outside: usize,
+    /// Observations without a w (r_i ≈ 0).
+    pub undefined: usize,
+}
+
+impl WHistogram {
+    fn new(group: &str) -> Self {
+        let bins = (2.0 * W_HISTOGRAM_LIMIT / W_HISTOGRAM_BIN).round() as usize;
+        WHistogram {
+            group: group.to_string(),
+            values: 0,
+            counts: vec![0; bins],
+            outside: 0,
+            undefined: 0,
+        }
+    }
+
+    fn add(&mut self, w: Option<f64>) {
+        let Some(w) = w else {
+            self.undefined += 1;
+            return;
+        };
+        self.values += 1;
+        let k = ((w + W_HISTOGRAM_LIMIT) / W_HISTOGRAM_BIN).floor();
+        if w.abs() < W_HISTOGRAM_LIMIT && k >= 0.0 && (k as usize) < self.counts.len() {
+            self.counts[k as usize] += 1;
+        } else {
+            self.outside += 1;
+        }
+    }
+}
+
+/// How complete the per-observation rows of an outcome are, and the summaries computed
+/// from all of them.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ResidualDetail {
+    /// Scalar observations of the block (the rows of a complete table).
+    pub rows_total: usize,
+    /// Rows kept in `residuals` (and written to residuals.csv).
+    pub rows_written: usize,
+    /// Every row is kept; otherwise only the flagged ones (|w| ≥ `flag_w`, or rejected).
+    pub complete: bool,
+    pub flag_w: f64,
+    /// Per observation group, in the order of the observations.
+    pub histograms: Vec<WHistogram>,
 }
 
 /// Correlations among the calibration parameters, component by component.
@@ -246,7 +314,10 @@ pub struct Outcome {
     pub notes: Vec<String>,
     pub images: Vec<ImageResult>,
     pub points: Vec<PointResult>,
+    /// The per-observation rows kept ([`ResidualDetail`] says whether all of them).
     pub residuals: Vec<ResidualRow>,
+    #[serde(default)]
+    pub residual_detail: ResidualDetail,
     /// The mapping frame's origin: latitude, longitude (deg), ellipsoidal height (m).
     #[serde(default)]
     pub origin_deg_m: Option<[f64; 3]>,
@@ -698,6 +769,7 @@ fn images_and_points(
             sigma_x_mm: [sg[0] * 1e3, sg[1] * 1e3, sg[2] * 1e3],
             sigma_opk_mdeg: sa,
             attitude_held: sg.len() < 6,
+            max_abs_w: None,
         });
     }
     let mut points = Vec::with_capacity(b.points.len());
@@ -778,14 +850,28 @@ fn finite(v: f64) -> Option<f64> {
     v.is_finite().then_some(v)
 }
 
-/// Per-group σ̂0, rejected observations and every observation's residual.
+/// What [`statistics`] makes of the engine's per-observation reliability.
+struct Statistics {
+    groups: Vec<Group>,
+    rejected: Vec<Rejected>,
+    residuals: Vec<ResidualRow>,
+    detail: ResidualDetail,
+    /// Per image: the largest |w| of its image coordinates.
+    max_abs_w: Vec<Option<f64>>,
+}
+
+/// Per-group σ̂0, rejected observations, the residual rows that are kept (all of them, or
+/// the flagged ones: see [`ResidualRows`]), and what a report needs of all of them: a
+/// histogram of w per group and the largest |w| per image.
 fn statistics(
     sn: &Snooped,
     b: &Built,
     data: &BlockData,
-) -> (Vec<Group>, Vec<Rejected>, Vec<ResidualRow>) {
+    rows: ResidualRows,
+    flag_w: f64,
+) -> Statistics {
     let prob = &b.problem;
-    let groups = sn
+    let groups: Vec<Group> = sn
         .groups
         .iter()
         .filter(|g| g.observations > 0)
@@ -813,24 +899,63 @@ fn statistics(
         .collect();
     let rejected_blocks: std::collections::HashSet<usize> =
         sn.rejected.iter().map(|r| r.residual_block).collect();
-    let residuals = sn
-        .observations
-        .iter()
-        .map(|o| ResidualRow {
-            group: prob
-                .group_name(prob.residual(ResidualId(o.residual_block)).group)
-                .to_string(),
+    let complete = match rows {
+        ResidualRows::All => true,
+        ResidualRows::Flagged => false,
+        ResidualRows::Auto => sn.observations.len() <= AUTO_ALL_ROWS,
+    };
+    let mut histograms: Vec<WHistogram> = Vec::new();
+    let mut max_abs_w: Vec<Option<f64>> = vec![None; data.images.len()];
+    let mut residuals = Vec::new();
+    let mut last_group = None;
+    for o in &sn.observations {
+        let g = prob.residual(ResidualId(o.residual_block)).group;
+        let name = prob.group_name(g);
+        if last_group != Some(g) {
+            last_group = Some(g);
+            if !histograms.iter().any(|h| h.group == name) {
+                histograms.push(WHistogram::new(name));
+            }
+        }
+        let w = finite(o.standardized);
+        if let Some(h) = histograms.iter_mut().rev().find(|h| h.group == name) {
+            h.add(w);
+        }
+        if let (Some(w), Some(ObsKind::Image { image, .. })) = (w, b.obs.get(o.residual_block)) {
+            let m = &mut max_abs_w[*image];
+            *m = Some(m.map_or(w.abs(), |m: f64| m.max(w.abs())));
+        }
+        let rejected = rejected_blocks.contains(&o.residual_block);
+        let flagged = rejected || w.is_some_and(|w| w.abs() >= flag_w);
+        if !(complete || flagged) {
+            continue;
+        }
+        let (component_name, unit) = component(&b.obs, o.residual_block, o.component);
+        residuals.push(ResidualRow {
+            group: name.to_string(),
             observation: describe(data, &b.obs, o.residual_block),
             component: o.component,
-            component_name: component(&b.obs, o.residual_block, o.component).0.into(),
+            component_name: component_name.into(),
             residual: finite(o.residual),
-            unit: component(&b.obs, o.residual_block, o.component).1.into(),
+            unit: unit.into(),
             redundancy: o.redundancy,
-            standardized: finite(o.standardized),
-            rejected: rejected_blocks.contains(&o.residual_block),
-        })
-        .collect();
-    (groups, rejected, residuals)
+            standardized: w,
+            rejected,
+        });
+    }
+    Statistics {
+        groups,
+        rejected,
+        detail: ResidualDetail {
+            rows_total: sn.observations.len(),
+            rows_written: residuals.len(),
+            complete,
+            flag_w,
+            histograms,
+        },
+        residuals,
+        max_abs_w,
+    }
 }
 
 /// Mean INS/GPS speed at the exposures (m/s).
@@ -850,7 +975,13 @@ pub(super) fn summarise(
     b: &Built,
     sn: &mut Snooped,
 ) -> Result<Outcome> {
-    let (groups, rejected, residuals) = statistics(sn, b, data);
+    let stats = statistics(
+        sn,
+        b,
+        data,
+        project.output.residuals,
+        project.snooping.critical,
+    );
     let diag_input_summary = sn.summary.clone();
     let mut s = Solved {
         prob: &b.problem,
@@ -858,7 +989,10 @@ pub(super) fn summarise(
     };
     let cal = calibration(&mut s, b)?;
     let (calibration_components, calibration_correlation) = calibration_components(&mut s, b)?;
-    let (images, points) = images_and_points(&mut s, b, data)?;
+    let (mut images, points) = images_and_points(&mut s, b, data)?;
+    for (im, w) in images.iter_mut().zip(&stats.max_abs_w) {
+        im.max_abs_w = *w;
+    }
     let cps = check_points(&s, b, data, &points);
     let adj = &*s.adj;
     let (observations, unknowns, redundancy, sigma0) = (
@@ -898,7 +1032,7 @@ pub(super) fn summarise(
         unknowns,
         redundancy,
         sigma0,
-        groups,
+        groups: stats.groups,
         dt_estimates: cal.dt_estimates,
         shifts: cal.shifts,
         camera_sections: adjusted_sections(project, &cal.cameras),
@@ -913,7 +1047,7 @@ pub(super) fn summarise(
         mean_eo_sigma_mm: sigma_mm(|i| i.sigma_x_mm),
         mean_eo_sigma_mdeg: sigma_mm(|i| i.sigma_opk_mdeg),
         mean_tie_sigma_mm: mean3(&ties),
-        rejected,
+        rejected: stats.rejected,
         snooping_critical: project
             .snooping
             .enabled
@@ -922,7 +1056,8 @@ pub(super) fn summarise(
         notes: data.notes.clone(),
         images,
         points,
-        residuals,
+        residuals: stats.residuals,
+        residual_detail: stats.detail,
         origin_deg_m: Some([
             project.block.origin_lat_deg,
             project.block.origin_lon_deg,

@@ -25,6 +25,20 @@ pub struct AdjustArgs {
     /// covariance, reliability, σ's and summary, write) on stderr and in report.json.
     #[arg(long)]
     pub timings: bool,
+    /// Which per-observation rows residuals.csv and outcome.json keep: every row up to
+    /// 200,000 scalar observations and the flagged ones above (auto), every row (all), or
+    /// only those with |w| ≥ the critical value and the rejected ones (flagged). Overrides
+    /// `[output] residuals` of the project.
+    #[arg(long, value_enum)]
+    pub residuals: Option<ResidualRowsArg>,
+}
+
+/// `--residuals`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum ResidualRowsArg {
+    Auto,
+    All,
+    Flagged,
 }
 
 pub fn run(args: AdjustArgs) -> Result<()> {
@@ -37,7 +51,15 @@ pub fn run(args: AdjustArgs) -> Result<()> {
         pb.enable_steady_tick(std::time::Duration::from_millis(120));
         pb
     });
-    let project = syncal::io::project::Project::load(&args.project)?;
+    let mut project = syncal::io::project::Project::load(&args.project)?;
+    if let Some(r) = args.residuals {
+        use syncal::io::project::ResidualRows;
+        project.output.residuals = match r {
+            ResidualRowsArg::Auto => ResidualRows::Auto,
+            ResidualRowsArg::All => ResidualRows::All,
+            ResidualRowsArg::Flagged => ResidualRows::Flagged,
+        };
+    }
     let mut inputs = project.input_files();
     inputs.push(("the project file".into(), args.project.clone()));
     syncal::io::atomic::refuse_output_over_inputs(&args.output, true, &inputs)?;
@@ -59,14 +81,20 @@ pub fn run(args: AdjustArgs) -> Result<()> {
     if let Some(pb) = pb {
         pb.finish_and_clear();
     }
-    let mut doc = syncal::report::Document::new(&adjustment);
+    let syncal::block::Adjustment {
+        outcome,
+        data,
+        timings,
+    } = adjustment;
+    let mut doc = syncal::report::Document::new(outcome, &data);
+    drop(data);
     if args.timings {
-        doc.timings = Some(adjustment.timings.clone());
+        doc.timings = Some(timings.clone());
     }
     let t = std::time::Instant::now();
     syncal::report::write_result_set(&doc, &args.output, args.html)?;
     if args.timings {
-        let mut tm = adjustment.timings.clone();
+        let mut tm = timings;
         tm.write_s = Some(t.elapsed().as_secs_f64());
         eprint!("{}", syncal::report::text::timings(&tm));
     }

@@ -279,7 +279,7 @@ fn pavia(dir: &Path) -> Result<()> {
         for (name, control, shift, what) in tests {
             let p = variant(&w.project, *control, *shift, &format!("test_{name}.toml"))?;
             let a = syncal::block::adjust(&Project::load(&p)?, &mut |_| {})?;
-            let doc = syncal::report::Document::new(&a);
+            let doc = syncal::report::Document::new(a.outcome.clone(), &a.data);
             let out = sim_dir.join(format!("test_{name}"));
             syncal::report::write_result_set(&doc, &out, true)?;
             rows.push((name, a.outcome, what));

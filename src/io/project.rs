@@ -350,6 +350,36 @@ pub struct Project {
     pub snooping: SnoopingSection,
     #[serde(default)]
     pub priors: PriorsSection,
+    #[serde(default, skip_serializing_if = "OutputSection::is_default")]
+    pub output: OutputSection,
+}
+
+/// Which per-observation rows `residuals.csv` and `outcome.json` keep.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ResidualRows {
+    /// Every row up to `block::outcome::AUTO_ALL_ROWS` scalar observations, else the
+    /// flagged ones.
+    #[default]
+    Auto,
+    /// Every row, whatever the block's size.
+    All,
+    /// Only rows with |w| at or above the critical value, and rejected ones.
+    Flagged,
+}
+
+/// `[output]`: what the result folder holds.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSection {
+    #[serde(default)]
+    pub residuals: ResidualRows,
+}
+
+impl OutputSection {
+    fn is_default(&self) -> bool {
+        *self == OutputSection::default()
+    }
 }
 
 impl Project {

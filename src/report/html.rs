@@ -12,6 +12,7 @@
 
 use super::svg::{colour, esc, heatmap, strip_colour, Plot, CHECK_COLOUR, GCP_COLOUR};
 use super::Document;
+use crate::block::outcome::{WHistogram, W_HISTOGRAM_BIN, W_HISTOGRAM_LIMIT};
 use crate::block::{Outcome, PointResult};
 use crate::io::block_tables::PointKind;
 use std::collections::BTreeMap;
@@ -56,25 +57,19 @@ fn normal_pdf(x: f64) -> f64 {
 }
 
 /// Histogram of standardized residuals with the N(0, 1) curve scaled to the count.
-fn residual_histogram(name: &str, w: &[f64]) -> String {
-    let bw = 0.5;
-    let lim = 5.0;
-    let nb = (2.0 * lim / bw) as usize;
-    let mut counts = vec![0usize; nb];
-    let mut outside = 0;
-    for &x in w {
-        if x.is_finite() && x.abs() < lim {
-            counts[((x + lim) / bw) as usize % nb] += 1;
-        } else {
-            outside += 1;
-        }
-    }
-    let bars: Vec<[f64; 3]> = counts
+fn residual_histogram(h: &WHistogram) -> String {
+    let bw = W_HISTOGRAM_BIN;
+    let lim = W_HISTOGRAM_LIMIT;
+    let outside = h.outside + h.undefined;
+    let bars: Vec<[f64; 3]> = h
+        .counts
         .iter()
         .enumerate()
         .map(|(k, &c)| [-lim + bw * k as f64, -lim + bw * (k + 1) as f64, c as f64])
         .collect();
-    let n = w.len() as f64;
+    let name = &h.group;
+    let total = h.values + h.undefined;
+    let n = total as f64;
     let curve: Vec<[f64; 2]> = (0..=200)
         .map(|k| {
             let x = -lim + 2.0 * lim * k as f64 / 200.0;
@@ -89,7 +84,7 @@ fn residual_histogram(name: &str, w: &[f64]) -> String {
     .size(440.0, 300.0)
     .bars(&bars, colour(0), Some("observed"))
     .line(&curve, colour(5), Some("N(0,1)"))
-    .note(&format!("{} values, {outside} beyond ±{lim}", w.len()))
+    .note(&format!("{total} values, {outside} beyond ±{lim}"))
     .render()
 }
 
@@ -383,50 +378,39 @@ fn check_point_section(page: &mut Page, o: &Outcome) {
     }
 }
 
-/// Residual histograms per group and the largest standardized residual per image.
+/// Residual histograms per group and the largest standardized residual per image (both
+/// computed from every observation, whether or not residuals.csv holds every row).
 fn residual_section(page: &mut Page, o: &Outcome) {
     page.body += "<h3>Residuals</h3>";
-    let mut by_group: BTreeMap<&str, Vec<f64>> = BTreeMap::new();
-    for r in &o.residuals {
-        by_group
-            .entry(r.group.as_str())
-            .or_default()
-            .push(r.standardized.unwrap_or(f64::NAN));
-    }
     // A group whose σ̂0 is not testable has r_i ≈ 0: its w's are noise, not a test.
     let testable = |name: &str| o.groups.iter().any(|g| g.name == name && g.testable);
-    let mut hists: Vec<(&str, Vec<f64>)> = by_group
-        .into_iter()
-        .filter(|(name, w)| w.len() >= 10 && testable(name))
+    let mut hists: Vec<&WHistogram> = o
+        .residual_detail
+        .histograms
+        .iter()
+        .filter(|h| h.values + h.undefined >= 10 && testable(&h.group))
         .collect();
-    hists.sort_by_key(|(_, w)| std::cmp::Reverse(w.len()));
-    for (name, w) in hists.iter().take(4) {
-        page.figure(residual_histogram(name, w));
+    hists.sort_by_key(|h| std::cmp::Reverse(h.values + h.undefined));
+    for h in hists.iter().take(4) {
+        page.figure(residual_histogram(h));
+    }
+    let d = &o.residual_detail;
+    if !d.complete && d.rows_total > 0 {
+        page.body += &format!(
+            "<p>residuals.csv holds the {} flagged rows (|w| ≥ {}, or rejected) of {} scalar observations; <code>syncal adjust --residuals all</code> writes every row.</p>",
+            d.rows_written, d.flag_w, d.rows_total
+        );
     }
     // The largest |w| per image (image-coordinate group).
-    let mut per_image: BTreeMap<&str, f64> = BTreeMap::new();
-    for r in o
-        .residuals
-        .iter()
-        .filter(|r| r.group == "image coordinates")
-    {
-        let img = r.observation.split(' ').next().unwrap_or("");
-        let e = per_image.entry(img).or_insert(0.0);
-        *e = e.max(r.standardized.map_or(f64::NAN, f64::abs));
-    }
-    if per_image.is_empty() {
-        return;
-    }
-    let order: BTreeMap<&str, usize> = o
+    let pts: Vec<[f64; 2]> = o
         .images
         .iter()
         .enumerate()
-        .map(|(k, i)| (i.image_id.as_str(), k))
+        .filter_map(|(k, i)| i.max_abs_w.map(|w| [k as f64, w]))
         .collect();
-    let pts: Vec<[f64; 2]> = per_image
-        .iter()
-        .map(|(id, w)| [order.get(id).copied().unwrap_or(0) as f64, *w])
-        .collect();
+    if pts.is_empty() {
+        return;
+    }
     let (crit, label) = match o.snooping_critical {
         Some(c) => (c, format!("snooping critical {c}")),
         None => (3.29, "3.29 (snooping was off)".to_string()),

@@ -14,7 +14,7 @@ pub mod svg;
 pub mod tables;
 pub mod text;
 
-use crate::block::{Adjustment, Outcome};
+use crate::block::{BlockData, Outcome};
 use crate::error::{Error, Location, Result};
 use crate::io::atomic::write_atomic;
 use profile::{ExposureSummary, TrajectoryProfile};
@@ -40,13 +40,14 @@ pub struct Document {
 }
 
 impl Document {
-    /// The document of an adjusted block.
-    pub fn new(a: &Adjustment) -> Document {
+    /// The document of an adjusted block (its outcome moved in, not copied: at 10,000
+    /// images it is the largest structure of a run).
+    pub fn new(outcome: Outcome, data: &BlockData) -> Document {
         Document {
             tool_version: env!("CARGO_PKG_VERSION").to_string(),
-            outcome: a.outcome.clone(),
-            exposures: profile::exposure_summaries(&a.data),
-            trajectory: profile::trajectory_profile(&a.data),
+            outcome,
+            exposures: profile::exposure_summaries(data),
+            trajectory: profile::trajectory_profile(data),
             timings: None,
         }
     }
@@ -130,8 +131,11 @@ pub fn write_outputs(doc: &Document, dir: &Path) -> Result<()> {
         ..ReportJson::new(o)
     })?;
     write_atomic(&dir.join("report.json"), |w| w.write_all(j.as_bytes()))?;
-    let all = serde_json::to_string(doc).map_err(|e| Error::Config(e.to_string()))?;
-    write_atomic(&dir.join("outcome.json"), |w| w.write_all(all.as_bytes()))?;
+    // Streamed: the text of a large outcome is never held in memory.
+    write_atomic(&dir.join("outcome.json"), |w| {
+        serde_json::to_writer(&mut *w, doc).map_err(std::io::Error::from)?;
+        w.write_all(b"\n")
+    })?;
     let t = text(o);
     write_atomic(&dir.join("report.txt"), |w| w.write_all(t.as_bytes()))?;
     tables::write_eo(&dir.join("eo.csv"), o)?;

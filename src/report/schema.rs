@@ -168,12 +168,22 @@ pub struct ReportJson {
     pub mean_tie_sigma_mm: [f64; 3],
     pub rejected: Vec<RejectedJson>,
     pub snooping_critical: Option<f64>,
+    pub residual_rows: ResidualRowsJson,
     pub trajectory_max_gap_s: Option<f64>,
     pub diagnostics: Vec<DiagnosticJson>,
     pub notes: Vec<String>,
     /// Wall times of the phases (s), with `syncal adjust --timings` only.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub timings: Option<crate::block::outcome::Timings>,
+}
+
+/// What residuals.csv holds.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ResidualRowsJson {
+    pub total: usize,
+    pub written: usize,
+    pub complete: bool,
+    pub flag_w: f64,
 }
 
 fn shifts(o: &Outcome) -> Vec<ShiftJson> {
@@ -304,6 +314,12 @@ impl ReportJson {
                 })
                 .collect(),
             snooping_critical: o.snooping_critical,
+            residual_rows: ResidualRowsJson {
+                total: o.residual_detail.rows_total,
+                written: o.residual_detail.rows_written,
+                complete: o.residual_detail.complete,
+                flag_w: o.residual_detail.flag_w,
+            },
             trajectory_max_gap_s: o.trajectory_max_gap_s,
             diagnostics: o
                 .diagnostics

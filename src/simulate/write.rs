@@ -362,6 +362,7 @@ pub fn project_of(m: &Mission, trajectory: &str) -> Project {
         },
         snooping: SnoopingSection::default(),
         priors: Default::default(),
+        output: Default::default(),
     }
 }
 
