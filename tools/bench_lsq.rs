@@ -9,7 +9,7 @@
 //! Run: `cargo run --release --example bench_lsq -- CAMERAS [ITERATIONS] [--no-stats] [--export FILE]`
 //! (e.g. 1000, 10000). Prints the time per iteration, the σ/reliability pass and the
 //! peak resident memory; asserts nothing about time. `--export` writes the same problem
-//! as text for `tools/ceres_compare/run.sh` (Ceres' sparse Schur solver on it).
+//! as text (cameras, points, observations) for an outside solver.
 
 use std::sync::Arc;
 use std::time::Instant;

@@ -50,6 +50,9 @@ pub struct Adjusted {
     pub(crate) ev: Evaluation,
     /// Reduced inverse entries computed so far: (a, b) → size_a × size_b row-major.
     cache: HashMap<(usize, usize), Vec<f64>>,
+    /// Q_pp of every eliminated block (laid out as V⁻¹), once the reliability pass has
+    /// computed them.
+    qpp: Option<Vec<f64>>,
     pub observations: usize,
     pub unknowns: usize,
     pub redundancy: usize,
@@ -62,6 +65,17 @@ impl Adjusted {
     pub fn new(problem: &Problem, opts: &SolverOptions) -> Result<Self, AdjustError> {
         let sys = System::new(problem, use_schur(problem, opts))?;
         let ev = sys.evaluate(problem, true)?;
+        Self::with_system(problem, sys, ev)
+    }
+
+    /// [`Self::new`] with the system the solver built for this problem (same active
+    /// observations) and its evaluation at the current values, sparing a second layout,
+    /// symbolic analysis and evaluation.
+    pub(crate) fn with_system(
+        problem: &Problem,
+        sys: System,
+        ev: Evaluation,
+    ) -> Result<Self, AdjustError> {
         let assembled = sys.assemble(problem, &ev, 0.0)?;
         let factor = if sys.layout.n > 0 {
             let f = sys.factor(problem, &assembled.s)?;
@@ -89,6 +103,7 @@ impl Adjusted {
             selinv: None,
             ev,
             cache: HashMap::new(),
+            qpp: None,
             observations,
             unknowns,
             redundancy,
@@ -231,6 +246,11 @@ impl Adjusted {
                 let q = self.q_roles(Role::Reduced(c), Role::Eliminated(p))?;
                 let (sc, t) = (self.layout.reduced[c].size, self.layout.eliminated[p].size);
                 Some(transpose(&q, sc, t))
+            }
+            (Role::Eliminated(p), Role::Eliminated(p2)) if p == p2 && self.qpp.is_some() => {
+                let t = self.layout.eliminated[p].size;
+                let o = self.offs.vinv[p];
+                self.qpp.as_ref().map(|q| q[o..o + t * t].to_vec())
             }
             (Role::Eliminated(p), Role::Eliminated(p2)) => {
                 let mut need = HashSet::new();
@@ -450,6 +470,14 @@ impl Adjusted {
             qpp.iter_mut().zip(prod).for_each(|(o, v)| *o -= v);
         }
         ElimContext { cams, qcp, qpp }
+    }
+
+    /// Keeps the Q_pp of every eliminated block (laid out as V⁻¹), computed by the
+    /// reliability pass, for the σ's of the points.
+    pub(crate) fn keep_point_cofactors(&mut self, qpp: Vec<f64>) {
+        if qpp.len() == self.offs.vinv_len {
+            self.qpp = Some(qpp);
+        }
     }
 
     /// Per-group counts and vᵀPv (redundancy filled by the reliability pass).

@@ -13,6 +13,7 @@ use super::AdjustError;
 use rayon::prelude::*;
 
 /// Whitened residuals and Jacobians of all active observations at one point.
+#[derive(Default)]
 pub(crate) struct Evaluation {
     pub e: Vec<f64>,
     pub j: Vec<f64>,
@@ -26,19 +27,39 @@ pub(crate) fn evaluate(
     layout: &Layout,
     with_jacobians: bool,
 ) -> Result<Evaluation, AdjustError> {
-    let mut e = vec![0.0; layout.n_residuals];
-    let mut j = if with_jacobians {
-        vec![0.0; layout.j_len]
-    } else {
-        Vec::new()
+    let mut ev = Evaluation {
+        e: Vec::new(),
+        j: Vec::new(),
+        cost: 0.0,
     };
+    evaluate_into(problem, layout, with_jacobians, &mut ev)?;
+    Ok(ev)
+}
+
+/// [`evaluate`] into the buffers of an earlier evaluation (every entry is overwritten;
+/// reusing them spares a 10,000-image block hundreds of MB of fresh pages per
+/// iteration). Without Jacobians, `out.j` is left as it was.
+pub(crate) fn evaluate_into(
+    problem: &Problem,
+    layout: &Layout,
+    with_jacobians: bool,
+    out: &mut Evaluation,
+) -> Result<(), AdjustError> {
+    let e = &mut out.e;
+    e.resize(layout.n_residuals, 0.0);
+    let j = &mut out.j;
+    if with_jacobians {
+        j.resize(layout.j_len, 0.0);
+    }
     // Split the buffers into disjoint chunks of whole observation blocks.
     let nres = layout.residuals.len();
     let chunk = nres
         .div_ceil(4 * rayon::current_num_threads().max(1))
         .max(256);
     let mut parts = Vec::new();
-    let (mut e_rest, mut j_rest): (&mut [f64], &mut [f64]) = (&mut e, &mut j);
+    let mut no_j: [f64; 0] = [];
+    let j_all: &mut [f64] = if with_jacobians { j } else { &mut no_j };
+    let (mut e_rest, mut j_rest): (&mut [f64], &mut [f64]) = (e, j_all);
     let mut start = 0;
     while start < nres {
         let end = (start + chunk).min(nres);
@@ -154,6 +175,6 @@ pub(crate) fn evaluate(
             Ok(cost)
         })
         .collect();
-    let cost = costs?.iter().sum();
-    Ok(Evaluation { e, j, cost })
+    out.cost = costs?.iter().sum();
+    Ok(())
 }

@@ -39,13 +39,87 @@ pub(crate) struct Factoriser {
     n: usize,
 }
 
+/// The scalar permutation (forward, inverse) from faer's AMD on the block graph of an
+/// upper CSC pattern; None without a block structure (fewer than two blocks, or bounds
+/// that do not cover 0..n).
+fn block_amd(
+    n: usize,
+    col_ptr: &[usize],
+    row_idx: &[usize],
+    bounds: &[usize],
+) -> Option<(Vec<usize>, Vec<usize>)> {
+    let nb = bounds.len().checked_sub(1)?;
+    if nb < 2 || bounds[0] != 0 || bounds[nb] != n || bounds.windows(2).any(|w| w[0] >= w[1]) {
+        return None;
+    }
+    let mut block_of = vec![0usize; n];
+    for b in 0..nb {
+        block_of[bounds[b]..bounds[b + 1]].fill(b);
+    }
+    // Block pattern, upper: rows a ≤ b of block column b.
+    let mut bcol_ptr = Vec::with_capacity(nb + 1);
+    let mut brow = Vec::new();
+    let mut seen = vec![usize::MAX; nb];
+    bcol_ptr.push(0);
+    for b in 0..nb {
+        for j in bounds[b]..bounds[b + 1] {
+            for &i in &row_idx[col_ptr[j]..col_ptr[j + 1]] {
+                let a = block_of[i];
+                if a <= b && seen[a] != b {
+                    seen[a] = b;
+                    brow.push(a);
+                }
+            }
+        }
+        brow[bcol_ptr[b]..].sort_unstable();
+        bcol_ptr.push(brow.len());
+    }
+    let bsym = SymbolicSparseColMat::<usize>::new_checked(nb, nb, bcol_ptr, None, brow);
+    let (mut bperm, mut binv) = (vec![0usize; nb], vec![0usize; nb]);
+    let nnz = bsym.compute_nnz();
+    let mut mem =
+        MemBuffer::try_new(faer::sparse::linalg::amd::order_scratch::<usize>(nb, nnz)).ok()?;
+    faer::sparse::linalg::amd::order(
+        &mut bperm,
+        &mut binv,
+        bsym.as_ref(),
+        Default::default(),
+        MemStack::new(&mut mem),
+    )
+    .ok()?;
+    let mut fwd = Vec::with_capacity(n);
+    for &b in &bperm {
+        fwd.extend(bounds[b]..bounds[b + 1]);
+    }
+    let mut inv = vec![0usize; n];
+    for (k, &i) in fwd.iter().enumerate() {
+        inv[i] = k;
+    }
+    Some((fwd, inv))
+}
+
 /// Numeric values of a factor L.
 pub(crate) struct Factor {
     values: Vec<f64>,
 }
 
 impl Factoriser {
+    /// The symbolic analysis with faer's AMD ordering of the scalar pattern.
+    #[cfg(test)]
     pub fn new(n: usize, col_ptr: &[usize], row_idx: &[usize]) -> Result<Self, String> {
+        Self::with_blocks(n, col_ptr, row_idx, &[])
+    }
+
+    /// The symbolic analysis with the AMD ordering of the *block* graph when `bounds`
+    /// (block starts, then n) groups the scalar columns into blocks: each block's columns
+    /// stay together, in their order, so that the ordering works on a graph as many times
+    /// smaller as the blocks are large and the supernodes follow the blocks.
+    pub fn with_blocks(
+        n: usize,
+        col_ptr: &[usize],
+        row_idx: &[usize],
+        bounds: &[usize],
+    ) -> Result<Self, String> {
         let sym = SymbolicSparseColMat::<usize>::new_checked(
             n,
             n,
@@ -58,14 +132,16 @@ impl Factoriser {
                 supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
                 ..Default::default()
             };
+            let perm = block_amd(n, col_ptr, row_idx, bounds);
+            let ordering = match &perm {
+                Some((fwd, inv)) => {
+                    SymmetricOrdering::Custom(faer::perm::PermRef::new_checked(fwd, inv, n))
+                }
+                None => SymmetricOrdering::Amd,
+            };
             Some(
-                factorize_symbolic_cholesky(
-                    sym.as_ref(),
-                    Side::Upper,
-                    SymmetricOrdering::Amd,
-                    params,
-                )
-                .map_err(|e| format!("symbolic Cholesky failed: {e:?}"))?,
+                factorize_symbolic_cholesky(sym.as_ref(), Side::Upper, ordering, params)
+                    .map_err(|e| format!("symbolic Cholesky failed: {e:?}"))?,
             )
         } else {
             None
@@ -326,6 +402,32 @@ mod tests {
             let want: f64 = (0..n).map(|k| inv[(i, k)] * rhs[k]).sum();
             assert!((x[i] - want).abs() < 1e-12);
         }
+    }
+
+    #[test]
+    fn a_block_ordering_factors_and_solves_like_the_dense_inverse() {
+        let (n, col_ptr, row_idx, vals, dense) = grid(9, 8);
+        // Blocks of 3 columns (and one of 3 at the end: 72 = 24 × 3).
+        let bounds: Vec<usize> = (0..=n / 3).map(|b| 3 * b).collect();
+        assert!(block_amd(n, &col_ptr, &row_idx, &bounds).is_some());
+        let fac = Factoriser::with_blocks(n, &col_ptr, &row_idx, &bounds).unwrap();
+        let f = fac.factor(&vals).unwrap();
+        let inv = dense.clone().try_inverse().unwrap();
+        let rhs: Vec<f64> = (0..n).map(|i| (0.3 * i as f64).cos()).collect();
+        let x = fac.solve(&f, &rhs, 1);
+        for i in 0..n {
+            let want: f64 = (0..n).map(|k| inv[(i, k)] * rhs[k]).sum();
+            assert!((x[i] - want).abs() < 1e-12);
+        }
+        let z = fac.selected_inverse(&f).unwrap();
+        for j in 0..n {
+            for &i in &row_idx[col_ptr[j]..col_ptr[j + 1]] {
+                assert!((z.get(i, j).unwrap() - inv[(i, j)]).abs() < 1e-13);
+            }
+        }
+        // Bounds that do not cover the matrix fall back to the scalar ordering.
+        assert!(block_amd(n, &col_ptr, &row_idx, &[0, 3, n - 1]).is_none());
+        assert!(block_amd(n, &col_ptr, &row_idx, &[0, n]).is_none());
     }
 
     #[test]

@@ -17,7 +17,7 @@
 
 use super::covariance::{Adjusted, ElimContext, GroupStats};
 use super::problem::{Problem, ResidualId};
-use super::solver::{solve, IterationInfo, SolverOptions, Summary};
+use super::solver::{solve_keeping_system, IterationInfo, SolverOptions, Summary};
 use super::structure::Role;
 use super::AdjustError;
 use rayon::prelude::*;
@@ -41,6 +41,9 @@ pub struct ObservationReliability {
     pub mdb: f64,
 }
 
+/// One point's part of the reliability pass: (scalar index, h) and its Q_pp.
+type PointPart = (Vec<(usize, f64)>, Vec<f64>);
+
 /// The reliability pass: per-observation values and per-group redundancy and σ̂0.
 pub fn reliability(
     problem: &Problem,
@@ -48,7 +51,8 @@ pub fn reliability(
     delta0: f64,
 ) -> (Vec<ObservationReliability>, Vec<GroupStats>) {
     adj.compute_pattern();
-    let adj = &*adj;
+    let adj_mut = adj;
+    let adj = &*adj_mut;
     let n = adj.layout.n_residuals;
     // h_i = (J̃ Q J̃ᵀ)_ii per scalar observation, filled block by block.
     let mut h = vec![0.0; n];
@@ -123,18 +127,32 @@ pub fn reliability(
         .par_iter()
         .map(|&k| one(k, None))
         .collect();
-    let per_point: Vec<Vec<(usize, Vec<f64>)>> = (0..adj.layout.eliminated.len())
+    // Point by point: (scalar index, h) of its observations, and its Q_pp, kept for its
+    // σ's — one allocation per point.
+    let per_point: Vec<PointPart> = (0..adj.layout.eliminated.len())
         .into_par_iter()
         .map(|p| {
             let ctx = adj.elim_context(p);
-            adj.layout
-                .elim_residuals(p)
-                .iter()
-                .map(|&k| one(k, Some(&ctx)))
-                .collect()
+            let mut hs = Vec::new();
+            let mut loc = Vec::new();
+            for &k in adj.layout.elim_residuals(p) {
+                let rl = &adj.layout.residuals[k];
+                loc.clear();
+                loc.resize(rl.m, 0.0);
+                fill(k, Some(&ctx), &mut loc);
+                hs.extend(loc.iter().enumerate().map(|(i, &v)| (rl.e_offset + i, v)));
+            }
+            (hs, ctx.qpp)
         })
         .collect();
-    for (off, v) in direct.into_iter().chain(per_point.into_iter().flatten()) {
+    let mut qpp = Vec::with_capacity(adj.offs.vinv_len);
+    for (hs, q) in per_point {
+        for (i, v) in hs {
+            h[i] = v;
+        }
+        qpp.extend_from_slice(&q);
+    }
+    for (off, v) in direct {
         h[off..off + v.len()].copy_from_slice(&v);
     }
     let mut out = Vec::with_capacity(n);
@@ -174,6 +192,7 @@ pub fn reliability(
             f64::NAN
         };
     }
+    adj_mut.keep_point_cofactors(qpp);
     (out, groups)
 }
 
@@ -226,8 +245,11 @@ pub struct Snooped {
 /// Wall times of the engine's phases, summed over the snooping rounds (s).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct EnginePhases {
-    /// The Gauss–Newton / LM iterations.
+    /// The Gauss–Newton / LM iterations (the set-up below included).
     pub solve_s: f64,
+    /// Of which: layout and symbolic analysis, the first evaluation, the first
+    /// iteration's conditioning check.
+    pub setup: super::solver::SetupTimes,
     /// The factorisation for the covariance (`Adjusted::new`).
     pub covariance_s: f64,
     /// Redundancy numbers, w-tests, group σ̂0's.
@@ -251,10 +273,13 @@ pub fn adjust_with_snooping(
     loop {
         round += 1;
         let t = std::time::Instant::now();
-        let summary = solve(problem, opts, progress)?;
+        let (summary, system, ev) = solve_keeping_system(problem, opts, progress)?;
         phases.solve_s += t.elapsed().as_secs_f64();
+        phases.setup.symbolic_s += summary.setup.symbolic_s;
+        phases.setup.first_evaluation_s += summary.setup.first_evaluation_s;
+        phases.setup.rank_check_s += summary.setup.rank_check_s;
         let t = std::time::Instant::now();
-        let mut adjusted = Adjusted::new(problem, opts)?;
+        let mut adjusted = Adjusted::with_system(problem, system, ev)?;
         phases.covariance_s += t.elapsed().as_secs_f64();
         let t = std::time::Instant::now();
         let (obs, groups) = reliability(problem, &mut adjusted, so.delta0);

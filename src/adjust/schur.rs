@@ -20,7 +20,7 @@
 //! to each V_p before elimination.
 
 use super::dense::{atb_add, spd_inverse};
-use super::evaluate::{evaluate, Evaluation};
+use super::evaluate::{evaluate, evaluate_into, Evaluation};
 use super::factor::{Factor, Factoriser};
 use super::problem::Problem;
 use super::rank::diagnose_defect;
@@ -43,7 +43,13 @@ impl System {
     pub fn new(problem: &Problem, schur: bool) -> Result<System, AdjustError> {
         let layout = Layout::build(problem, schur)?;
         let offs = ElimOffsets::new(&layout);
-        let fac = Factoriser::new(layout.n, &layout.col_ptr, &layout.row_idx)
+        let bounds: Vec<usize> = layout
+            .reduced
+            .iter()
+            .map(|b| b.offset)
+            .chain(std::iter::once(layout.n))
+            .collect();
+        let fac = Factoriser::with_blocks(layout.n, &layout.col_ptr, &layout.row_idx, &bounds)
             .map_err(AdjustError::Numerical)?;
         Ok(System { layout, offs, fac })
     }
@@ -57,6 +63,16 @@ impl System {
         evaluate(problem, &self.layout, with_jacobians)
     }
 
+    /// [`Self::evaluate`] into the buffers of an earlier evaluation.
+    pub fn evaluate_into(
+        &self,
+        problem: &Problem,
+        with_jacobians: bool,
+        out: &mut Evaluation,
+    ) -> Result<(), AdjustError> {
+        evaluate_into(problem, &self.layout, with_jacobians, out)
+    }
+
     /// S and its right-hand side at damping λ.
     pub fn assemble(
         &self,
@@ -64,7 +80,21 @@ impl System {
         ev: &Evaluation,
         lambda: f64,
     ) -> Result<Assembled, AdjustError> {
-        assemble(problem, &self.layout, &self.offs, ev, lambda)
+        let mut a = Assembled::default();
+        assemble(problem, &self.layout, &self.offs, ev, lambda, &mut a)?;
+        Ok(a)
+    }
+
+    /// [`Self::assemble`] into the buffers of an earlier assembly (zeroed, not
+    /// reallocated).
+    pub fn assemble_into(
+        &self,
+        problem: &Problem,
+        ev: &Evaluation,
+        lambda: f64,
+        a: &mut Assembled,
+    ) -> Result<(), AdjustError> {
+        assemble(problem, &self.layout, &self.offs, ev, lambda, a)
     }
 
     /// The numeric factorisation of S, or the rank defect that prevents it.
@@ -74,15 +104,20 @@ impl System {
             .ok_or_else(|| diagnose_defect(problem, &self.layout, &self.fac, s))
     }
 
-    /// δ for the reduced and the eliminated blocks (tangent space) of an assembled system.
+    /// δ for the reduced and the eliminated blocks (tangent space) of an assembled system
+    /// (with its factor when already computed).
     pub fn solve_step(
         &self,
         problem: &Problem,
         a: &Assembled,
+        factor: Option<Factor>,
     ) -> Result<(Vec<f64>, Vec<f64>), AdjustError> {
         let layout = &self.layout;
         let dc = if layout.n > 0 {
-            let f = self.factor(problem, &a.s)?;
+            let f = match factor {
+                Some(f) => f,
+                None => self.factor(problem, &a.s)?,
+            };
             self.fac.solve(&f, &a.rhs, 1)
         } else {
             Vec::new()
@@ -129,6 +164,7 @@ impl ElimOffsets {
 }
 
 /// The (damped) normal equations after elimination.
+#[derive(Default)]
 pub(crate) struct Assembled {
     /// Values of S, upper CSC in the layout's pattern.
     pub s: Vec<f64>,
@@ -143,6 +179,8 @@ pub(crate) struct Assembled {
     /// V_p⁻¹ (damped) and W_cp.
     pub vinv: Vec<f64>,
     pub w: Vec<f64>,
+    /// Per-thread partial sums, kept for the next assembly.
+    partials: Vec<Partial>,
 }
 
 /// Adds aᵀb of two Jacobian blocks into S at block pair (ca, cb) (a ≤ b after ordering).
@@ -179,27 +217,6 @@ fn add_pair(
     }
 }
 
-/// Adds a dense product block (pa × pb, row-major) into S at (ra ≤ rb).
-#[inline]
-fn add_dense(
-    layout: &Layout,
-    s: &mut [f64],
-    off: usize,
-    ra: usize,
-    rb: usize,
-    block: &[f64],
-    sign: f64,
-) {
-    let (pa, pb) = (layout.reduced[ra].size, layout.reduced[rb].size);
-    for q in 0..pb {
-        let base = layout.col_start(rb, q, off);
-        let rows = if ra == rb { q + 1 } else { pa };
-        for p in 0..rows {
-            s[base + p] += sign * block[p * pb + q];
-        }
-    }
-}
-
 fn reduced_jac<'a>(
     layout: &'a Layout,
     ev: &'a Evaluation,
@@ -228,6 +245,7 @@ fn split_at_boundaries<'a>(mut buf: &'a mut [f64], bounds: &[usize]) -> Vec<&'a 
 }
 
 /// Thread-local accumulators of one assembly chunk.
+#[derive(Default)]
 struct Partial {
     s: Vec<f64>,
     rhs: Vec<f64>,
@@ -238,6 +256,7 @@ struct Partial {
 
 /// Direct contributions J̃_cᵀ J̃_c' and b_c of observations `range` (all observations,
 /// including those that also touch an eliminated block).
+#[inline(never)]
 fn assemble_direct(
     layout: &Layout,
     ev: &Evaluation,
@@ -273,8 +292,25 @@ fn assemble_direct(
     }
 }
 
+/// Where one chunk's eliminated-block storage starts (V⁻¹, W, b_p offsets of its first block).
+#[derive(Clone, Copy)]
+struct ChunkBase {
+    vinv: usize,
+    w: usize,
+    b: usize,
+}
+
+/// The slices one chunk of eliminated blocks writes.
+struct ElimOut<'a> {
+    vinv: &'a mut [f64],
+    w: &'a mut [f64],
+    b: &'a mut [f64],
+    d: &'a mut [f64],
+}
+
 /// Elimination of the eliminated blocks `range`: V_p, W_cp, b_p into their slices;
-/// S −= W V⁻¹ Wᵀ and rhs −= W V⁻¹ b_p into the partial sums.
+/// S −= W V⁻¹ Wᵀ and rhs −= W V⁻¹ b_p into the partial sums. Points (t = 3) take a
+/// kernel compiled for that size; other sizes the same code with t at run time.
 #[allow(clippy::too_many_arguments)]
 fn assemble_eliminated(
     problem: &Problem,
@@ -284,107 +320,147 @@ fn assemble_eliminated(
     lambda: f64,
     range: std::ops::Range<usize>,
     part: &mut Partial,
-    vinv_out: &mut [f64],
-    w_out: &mut [f64],
-    b_out: &mut [f64],
-    d_out: &mut [f64],
+    out: ElimOut,
 ) -> Result<(), AdjustError> {
-    let (vinv0, w0, b0) = match layout.eliminated.get(range.start) {
-        Some(info) => (
-            offs.vinv[range.start],
-            offs.w[layout.elim_cam_ptr[range.start]],
-            info.offset,
-        ),
+    let base = match layout.eliminated.get(range.start) {
+        Some(info) => ChunkBase {
+            vinv: offs.vinv[range.start],
+            w: offs.w[layout.elim_cam_ptr[range.start]],
+            b: info.offset,
+        },
         None => return Ok(()),
     };
+    let mut out = out;
     let mut ys: Vec<f64> = Vec::new();
-    let mut y_off: Vec<usize> = Vec::new();
-    let mut prod: Vec<f64> = Vec::new();
     for p in range {
-        let info = layout.eliminated[p];
-        let t = info.size;
-        let cams = layout.elim_cams(p);
-        let mut v = [0.0f64; 81];
-        let v = &mut v[..t * t];
-        let bp = &mut b_out[info.offset - b0..info.offset - b0 + t];
-        for &k in layout.elim_residuals(p) {
-            let rl = &layout.residuals[k];
-            let m = rl.m;
-            let e = &ev.e[rl.e_offset..rl.e_offset + m];
-            let fp = rl
-                .free
-                .iter()
-                .find(|f| f.role == Role::Eliminated(p))
-                .ok_or_else(|| {
-                    AdjustError::Numerical("internal: eliminated block missing".into())
-                })?;
-            let jp = &ev.j[rl.j_offset + fp.jac_offset..rl.j_offset + fp.jac_offset + m * t];
-            atb_add(jp, jp, m, t, t, v);
-            for (r, &ev_) in e.iter().enumerate() {
-                for q in 0..t {
-                    bp[q] -= jp[r * t + q] * ev_;
+        let args = (problem, layout, offs, ev, lambda);
+        if layout.eliminated[p].size == 3 {
+            eliminate_one::<3>(args, p, base, part, &mut out, &mut ys)?;
+        } else {
+            eliminate_one::<0>(args, p, base, part, &mut out, &mut ys)?;
+        }
+    }
+    Ok(())
+}
+
+/// The elimination of block p, of size T (or, with T = 0, its size at run time).
+#[inline(never)]
+fn eliminate_one<const T: usize>(
+    (problem, layout, offs, ev, lambda): (&Problem, &Layout, &ElimOffsets, &Evaluation, f64),
+    p: usize,
+    base: ChunkBase,
+    part: &mut Partial,
+    out: &mut ElimOut,
+    ys: &mut Vec<f64>,
+) -> Result<(), AdjustError> {
+    let info = layout.eliminated[p];
+    let t = if T > 0 { T } else { info.size };
+    let cams = layout.elim_cams(p);
+    let w_of = |i: usize| offs.w[layout.elim_cam_ptr[p] + i] - base.w;
+    let mut v = [0.0f64; 81];
+    let v = &mut v[..t * t];
+    let bo = info.offset - base.b;
+    for &k in layout.elim_residuals(p) {
+        let rl = &layout.residuals[k];
+        let m = rl.m;
+        let e = &ev.e[rl.e_offset..rl.e_offset + m];
+        let fp = rl
+            .free
+            .iter()
+            .find(|f| f.role == Role::Eliminated(p))
+            .ok_or_else(|| AdjustError::Numerical("internal: eliminated block missing".into()))?;
+        let jp = &ev.j[rl.j_offset + fp.jac_offset..rl.j_offset + fp.jac_offset + m * t];
+        let bp = &mut out.b[bo..bo + t];
+        for i in 0..m {
+            let row = &jp[i * t..(i + 1) * t];
+            for a in 0..t {
+                bp[a] -= row[a] * e[i];
+                for c in 0..t {
+                    v[a * t + c] += row[a] * row[c];
                 }
             }
-            for (c, jc) in reduced_jac(layout, ev, k) {
-                let local = cams
-                    .binary_search(&c)
-                    .map_err(|_| AdjustError::Numerical("internal: camera missing".into()))?;
-                let wo = offs.w[layout.elim_cam_ptr[p] + local] - w0;
-                let sc = layout.reduced[c].size;
-                atb_add(jc, jp, m, sc, t, &mut w_out[wo..wo + sc * t]);
-            }
         }
-        for q in 0..t {
-            d_out[info.offset - b0 + q] = v[q * t + q];
-            v[q * t + q] *= 1.0 + lambda;
-        }
-        let vinv = spd_inverse(v, t).ok_or_else(|| AdjustError::RankDefect {
-            blocks: vec![problem.blocks[info.param].name.clone()],
-            detail: format!(
-                "its normal matrix is singular: the block is determined by too few or degenerate observations ({} observation block(s))",
-                layout.elim_residuals(p).len()
-            ),
-        })?;
-        let vo = offs.vinv[p] - vinv0;
-        vinv_out[vo..vo + t * t].copy_from_slice(&vinv);
-        // Y_c = W_c V⁻¹.
-        ys.clear();
-        y_off.clear();
-        for (i, &c) in cams.iter().enumerate() {
+        for (c, jc) in reduced_jac(layout, ev, k) {
+            let local = cams
+                .binary_search(&c)
+                .map_err(|_| AdjustError::Numerical("internal: camera missing".into()))?;
             let sc = layout.reduced[c].size;
-            let wo = offs.w[layout.elim_cam_ptr[p] + i] - w0;
-            y_off.push(ys.len());
-            let w = &w_out[wo..wo + sc * t];
-            for r in 0..sc {
-                for l in 0..t {
-                    ys.push((0..t).map(|k| w[r * t + k] * vinv[k * t + l]).sum());
-                }
-            }
-        }
-        let bp = &b_out[info.offset - b0..info.offset - b0 + t];
-        let mut pi = layout.elim_pairs[p].0;
-        for (i, &ca) in cams.iter().enumerate() {
-            let sa = layout.reduced[ca].size;
-            let y = &ys[y_off[i]..y_off[i] + sa * t];
-            for (jj, &cb) in cams.iter().enumerate().skip(i) {
-                let sb = layout.reduced[cb].size;
-                let wo = offs.w[layout.elim_cam_ptr[p] + jj] - w0;
-                let w = &w_out[wo..wo + sb * t];
-                // prod = Y_a W_bᵀ (sa × sb).
-                prod.clear();
-                prod.resize(sa * sb, 0.0);
-                for r in 0..sa {
-                    for c in 0..sb {
-                        prod[r * sb + c] = (0..t).map(|k| y[r * t + k] * w[c * t + k]).sum();
+            let wo = w_of(local);
+            let w = &mut out.w[wo..wo + sc * t];
+            // W_cp += J_cᵀ J_p.
+            for i in 0..m {
+                let (jr, pr) = (&jc[i * sc..(i + 1) * sc], &jp[i * t..(i + 1) * t]);
+                for (r, &a) in jr.iter().enumerate() {
+                    for l in 0..t {
+                        w[r * t + l] += a * pr[l];
                     }
                 }
-                let (_, _, off) = layout.pair_pos[pi];
-                pi += 1;
-                add_dense(layout, &mut part.s, off, ca, cb, &prod, -1.0);
             }
-            let oa = layout.reduced[ca].offset;
-            for q in 0..sa {
-                part.rhs[oa + q] -= (0..t).map(|k| y[q * t + k] * bp[k]).sum::<f64>();
+        }
+    }
+    for q in 0..t {
+        out.d[bo + q] = v[q * t + q];
+        v[q * t + q] *= 1.0 + lambda;
+    }
+    let vinv = spd_inverse(v, t).ok_or_else(|| AdjustError::RankDefect {
+        blocks: vec![problem.blocks[info.param].name.clone()],
+        detail: format!(
+            "its normal matrix is singular: the block is determined by too few or degenerate observations ({} observation block(s))",
+            layout.elim_residuals(p).len()
+        ),
+    })?;
+    let vo = offs.vinv[p] - base.vinv;
+    out.vinv[vo..vo + t * t].copy_from_slice(&vinv);
+    // Y_c = W_c V⁻¹, stored transposed (t × size_c) per camera at the W offsets
+    // (relative to the block's first): the updates of S below then run along contiguous
+    // rows of both Yᵀ and S's columns.
+    let w_first = w_of(0);
+    ys.clear();
+    for (i, &c) in cams.iter().enumerate() {
+        let sc = layout.reduced[c].size;
+        let wo = w_of(i);
+        let w = &out.w[wo..wo + sc * t];
+        for l in 0..t {
+            for r in 0..sc {
+                let mut acc = 0.0;
+                for k in 0..t {
+                    acc += w[r * t + k] * vinv[k * t + l];
+                }
+                ys.push(acc);
+            }
+        }
+    }
+    let bp = &out.b[bo..bo + t];
+    let mut pi = layout.elim_pairs[p].0;
+    for (i, &ca) in cams.iter().enumerate() {
+        let sa = layout.reduced[ca].size;
+        let yo = w_of(i) - w_first;
+        let yt = &ys[yo..yo + sa * t];
+        for (jj, &cb) in cams.iter().enumerate().skip(i) {
+            let sb = layout.reduced[cb].size;
+            let wo = w_of(jj);
+            let w = &out.w[wo..wo + sb * t];
+            let (_, _, off) = layout.pair_pos[pi];
+            pi += 1;
+            // S(ca, cb) −= Y_a W_bᵀ, straight into the column storage (ca ≤ cb).
+            for q in 0..sb {
+                let col = layout.col_start(cb, q, off);
+                let rows = if ca == cb { q + 1 } else { sa };
+                let wq = &w[q * t..(q + 1) * t];
+                let sc = &mut part.s[col..col + rows];
+                for k in 0..t {
+                    let (yk, wk) = (&yt[k * sa..k * sa + rows], wq[k]);
+                    for (sv, &yv) in sc.iter_mut().zip(yk) {
+                        *sv -= yv * wk;
+                    }
+                }
+            }
+        }
+        let oa = layout.reduced[ca].offset;
+        let rhs = &mut part.rhs[oa..oa + sa];
+        for k in 0..t {
+            for (rv, &yv) in rhs.iter_mut().zip(&yt[k * sa..(k + 1) * sa]) {
+                *rv -= yv * bp[k];
             }
         }
     }
@@ -400,24 +476,35 @@ fn assemble(
     offs: &ElimOffsets,
     ev: &Evaluation,
     lambda: f64,
-) -> Result<Assembled, AdjustError> {
+    a: &mut Assembled,
+) -> Result<(), AdjustError> {
     let nnz = layout.row_idx.len();
     let n = layout.n;
     let ne = layout.n_eliminated;
     let nel = layout.eliminated.len();
     let nres = layout.residuals.len();
     let threads = rayon::current_num_threads().max(1);
-    let mut a = Assembled {
-        s: vec![0.0; nnz],
-        rhs: vec![0.0; n],
-        b_red: vec![0.0; n],
-        b_elim: vec![0.0; ne],
-        d_red: vec![0.0; n],
-        d_elim: vec![0.0; ne],
-        vinv: vec![0.0; offs.vinv_len],
-        w: vec![0.0; offs.w_len],
+    let zeroed = |v: &mut Vec<f64>, len: usize| {
+        v.clear();
+        v.resize(len, 0.0);
     };
+    zeroed(&mut a.s, nnz);
+    zeroed(&mut a.rhs, n);
+    zeroed(&mut a.b_red, n);
+    zeroed(&mut a.b_elim, ne);
+    zeroed(&mut a.d_red, n);
+    zeroed(&mut a.d_elim, ne);
+    zeroed(&mut a.vinv, offs.vinv_len);
+    zeroed(&mut a.w, offs.w_len);
     let chunks = threads;
+    let mut partials = std::mem::take(&mut a.partials);
+    partials.resize_with(chunks, Partial::default);
+    for part in partials.iter_mut() {
+        zeroed(&mut part.s, nnz);
+        zeroed(&mut part.rhs, n);
+        zeroed(&mut part.b_red, n);
+        zeroed(&mut part.d_red, n);
+    }
     let res_bounds: Vec<usize> = (0..=chunks).map(|i| i * nres / chunks).collect();
     let el_bounds: Vec<usize> = (0..=chunks).map(|i| i * nel / chunks).collect();
     let at =
@@ -434,28 +521,23 @@ fn assemble(
         .iter()
         .map(|&p| at(p, &|p| layout.eliminated[p].offset, ne))
         .collect();
-    let mut d_elim = vec![0.0; ne];
+    let mut d_elim = std::mem::take(&mut a.d_elim);
     let vinv_parts = split_at_boundaries(&mut a.vinv, &vb);
     let w_parts = split_at_boundaries(&mut a.w, &wb);
     let b_parts = split_at_boundaries(&mut a.b_elim, &bb);
     let d_parts = split_at_boundaries(&mut d_elim, &bb);
     let jobs: Vec<_> = (0..chunks)
+        .zip(partials.iter_mut())
         .zip(vinv_parts)
         .zip(w_parts)
         .zip(b_parts)
         .zip(d_parts)
-        .map(|((((i, v), w), b), d)| (i, v, w, b, d))
+        .map(|(((((i, part), v), w), b), d)| (i, part, v, w, b, d))
         .collect();
-    let partials: Result<Vec<Partial>, AdjustError> = jobs
+    let done: Result<Vec<()>, AdjustError> = jobs
         .into_par_iter()
-        .map(|(i, vinv_out, w_out, b_out, d_out)| {
-            let mut part = Partial {
-                s: vec![0.0; nnz],
-                rhs: vec![0.0; n],
-                b_red: vec![0.0; n],
-                d_red: vec![0.0; n],
-            };
-            assemble_direct(layout, ev, res_bounds[i]..res_bounds[i + 1], &mut part);
+        .map(|(i, part, vinv_out, w_out, b_out, d_out)| {
+            assemble_direct(layout, ev, res_bounds[i]..res_bounds[i + 1], part);
             assemble_eliminated(
                 problem,
                 layout,
@@ -463,16 +545,17 @@ fn assemble(
                 ev,
                 lambda,
                 el_bounds[i]..el_bounds[i + 1],
-                &mut part,
-                vinv_out,
-                w_out,
-                b_out,
-                d_out,
-            )?;
-            Ok(part)
+                part,
+                ElimOut {
+                    vinv: vinv_out,
+                    w: w_out,
+                    b: b_out,
+                    d: d_out,
+                },
+            )
         })
         .collect();
-    let partials = partials?;
+    done?;
     for part in &partials {
         for (x, y) in a.d_red.iter_mut().zip(&part.d_red) {
             *x += y;
@@ -488,19 +571,30 @@ fn assemble(
         }
     }
     a.d_elim = d_elim;
+    a.partials = partials;
     for c in 0..n {
         a.rhs[c] += a.b_red[c];
         a.s[layout.col_ptr[c + 1] - 1] += lambda * a.d_red[c];
     }
-    Ok(a)
+    Ok(())
 }
 
-/// δp = V⁻¹ (bp − Σ_c W_cᵀ δc).
+/// δp = V⁻¹ (bp − Σ_c W_cᵀ δc), block by block in parallel.
 fn back_substitute(layout: &Layout, offs: &ElimOffsets, a: &Assembled, dc: &[f64]) -> Vec<f64> {
     let mut dp = vec![0.0; layout.n_eliminated];
+    let mut pieces: Vec<(usize, &mut [f64])> = Vec::with_capacity(layout.eliminated.len());
+    let mut rest: &mut [f64] = &mut dp;
     for (p, info) in layout.eliminated.iter().enumerate() {
+        let (head, tail) = std::mem::take(&mut rest).split_at_mut(info.size);
+        pieces.push((p, head));
+        rest = tail;
+    }
+    pieces.into_par_iter().for_each(|(p, out)| {
+        let info = layout.eliminated[p];
         let t = info.size;
-        let mut r: Vec<f64> = a.b_elim[info.offset..info.offset + t].to_vec();
+        let mut r = [0.0f64; 9];
+        let r = &mut r[..t];
+        r.copy_from_slice(&a.b_elim[info.offset..info.offset + t]);
         for (i, &c) in layout.elim_cams(p).iter().enumerate() {
             let ci = layout.reduced[c];
             let wo = offs.w[layout.elim_cam_ptr[p] + i];
@@ -513,24 +607,9 @@ fn back_substitute(layout: &Layout, offs: &ElimOffsets, a: &Assembled, dc: &[f64
             }
         }
         let vinv = &a.vinv[offs.vinv[p]..offs.vinv[p] + t * t];
-        for k in 0..t {
-            dp[info.offset + k] = (0..t).map(|l| vinv[k * t + l] * r[l]).sum();
+        for (k, o) in out.iter_mut().enumerate() {
+            *o = (0..t).map(|l| vinv[k * t + l] * r[l]).sum();
         }
-    }
+    });
     dp
-}
-
-impl Assembled {
-    pub fn clone_values(&self) -> Assembled {
-        Assembled {
-            s: self.s.clone(),
-            rhs: self.rhs.clone(),
-            b_red: self.b_red.clone(),
-            b_elim: self.b_elim.clone(),
-            d_red: self.d_red.clone(),
-            d_elim: self.d_elim.clone(),
-            vinv: self.vinv.clone(),
-            w: self.w.clone(),
-        }
-    }
 }

@@ -16,6 +16,7 @@
 //! Once, in the first iteration, the undamped reduced system is checked for a rank defect
 //! hidden by rounding (`rank`).
 
+use super::evaluate::Evaluation;
 use super::problem::{Problem, Whitening};
 use super::rank::check_conditioning;
 use super::schur::{Assembled, System};
@@ -132,6 +133,19 @@ pub struct Summary {
     pub history: Vec<IterationInfo>,
     /// Whether the Schur path was used.
     pub schur: bool,
+    /// Wall times of the solve outside its iterations (s).
+    pub setup: SetupTimes,
+}
+
+/// Wall times of a solve outside its iterations (s).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SetupTimes {
+    /// Layout of the normal equations and the symbolic analysis of S.
+    pub symbolic_s: f64,
+    /// The evaluation at the starting values.
+    pub first_evaluation_s: f64,
+    /// The one-off conditioning check of the first iteration (undamped S).
+    pub rank_check_s: f64,
 }
 
 impl Summary {
@@ -210,21 +224,24 @@ fn free_norm(problem: &Problem) -> f64 {
 }
 
 /// Once: a rank defect hidden by rounding shows as a tiny scaled eigenvalue of the
-/// undamped S.
+/// undamped S. At λ = 0 the factor of `a` itself, for the step.
 fn check_rank(
     problem: &Problem,
     sys: &System,
     ev: &super::evaluate::Evaluation,
     a: &Assembled,
     lambda: f64,
-) -> Result<(), AdjustError> {
-    let undamped = if lambda > 0.0 {
-        sys.assemble(problem, ev, 0.0)?
+) -> Result<Option<super::factor::Factor>, AdjustError> {
+    if lambda > 0.0 {
+        let undamped = sys.assemble(problem, ev, 0.0)?;
+        let f = sys.factor(problem, &undamped.s)?;
+        check_conditioning(problem, &sys.layout, &sys.fac, &f, &undamped.s)?;
+        Ok(None)
     } else {
-        a.clone_values()
-    };
-    let f = sys.factor(problem, &undamped.s)?;
-    check_conditioning(problem, &sys.layout, &sys.fac, &f, &undamped.s)
+        let f = sys.factor(problem, &a.s)?;
+        check_conditioning(problem, &sys.layout, &sys.fac, &f, &a.s)?;
+        Ok(Some(f))
+    }
 }
 
 /// Levenberg–Marquardt's state between iterations.
@@ -258,10 +275,28 @@ pub fn solve(
     opts: &SolverOptions,
     progress: &mut dyn FnMut(&IterationInfo),
 ) -> Result<Summary, AdjustError> {
+    solve_keeping_system(problem, opts, progress).map(|(summary, _, _)| summary)
+}
+
+/// [`solve`], also returning the system it built (layout and symbolic analysis), which
+/// stays valid for the covariance pass as long as no observation is switched off, and the
+/// evaluation (residuals and Jacobians) at the values the problem is left with.
+pub(crate) fn solve_keeping_system(
+    problem: &mut Problem,
+    opts: &SolverOptions,
+    progress: &mut dyn FnMut(&IterationInfo),
+) -> Result<(Summary, System, Evaluation), AdjustError> {
     let schur = use_schur(problem, opts);
+    let clock = std::time::Instant::now();
     let sys = System::new(problem, schur)?;
+    let mut setup = SetupTimes {
+        symbolic_s: clock.elapsed().as_secs_f64(),
+        ..Default::default()
+    };
     let layout: &Layout = &sys.layout;
+    let clock = std::time::Instant::now();
     let mut ev = sys.evaluate(problem, true)?;
+    setup.first_evaluation_s = clock.elapsed().as_secs_f64();
     let initial_cost = ev.cost;
     let mut damping = Damping {
         lambda: opts.initial_lambda,
@@ -272,11 +307,14 @@ pub fn solve(
         iterations: opts.max_iterations,
     };
     let mut iterations = 0;
+    // Buffers kept across iterations: the assembled system and the trial residuals.
+    let mut a = Assembled::default();
+    let mut trial = Evaluation::default();
     for it in 1..=opts.max_iterations {
         iterations = it;
         let lambda = damping.lambda;
         let t_asm = std::time::Instant::now();
-        let a = sys.assemble(problem, &ev, lambda)?;
+        sys.assemble_into(problem, &ev, lambda, &mut a)?;
         let assemble_s = t_asm.elapsed().as_secs_f64();
         let grad_inf = a
             .b_red
@@ -288,11 +326,16 @@ pub fn solve(
             iterations = it - 1;
             break;
         }
+        // The first iteration checks the undamped S's conditioning; at λ = 0 that is the
+        // step's own matrix, factorised once for both.
+        let mut first_factor = None;
         if it == 1 && layout.n > 0 {
-            check_rank(problem, &sys, &ev, &a, lambda)?;
+            let clock = std::time::Instant::now();
+            first_factor = check_rank(problem, &sys, &ev, &a, lambda)?;
+            setup.rank_check_s = clock.elapsed().as_secs_f64();
         }
         let t_solve = std::time::Instant::now();
-        let (dc, dp) = sys.solve_step(problem, &a)?;
+        let (dc, dp) = sys.solve_step(problem, &a, first_factor)?;
         let solve_s = t_solve.elapsed().as_secs_f64();
         let t_eval = std::time::Instant::now();
         let step_norm = dc.iter().chain(&dp).map(|v| v * v).sum::<f64>().sqrt();
@@ -300,8 +343,8 @@ pub fn solve(
         let x_norm = free_norm(problem);
         let saved = apply_step(problem, layout, &dc, &dp);
         let new_cost = sys
-            .evaluate(problem, false)
-            .map_or(f64::INFINITY, |t| t.cost);
+            .evaluate_into(problem, false, &mut trial)
+            .map_or(f64::INFINITY, |()| trial.cost);
         // A cost within rounding of the current one is accepted for a Gauss–Newton step
         // and for a step already below the tolerance (which then ends the solve).
         let small_step = step_norm <= opts.tol_step * (x_norm + opts.tol_step);
@@ -321,7 +364,7 @@ pub fn solve(
         };
         if accepted {
             let old_cost = ev.cost;
-            ev = sys.evaluate(problem, true)?;
+            sys.evaluate_into(problem, true, &mut ev)?;
             info.evaluate_s = t_eval.elapsed().as_secs_f64();
             progress(&info);
             history.push(info);
@@ -363,14 +406,16 @@ pub fn solve(
             }
         }
     }
-    Ok(Summary {
+    let summary = Summary {
         iterations,
         initial_cost,
         final_cost: ev.cost,
         termination,
         history,
         schur,
-    })
+        setup,
+    };
+    Ok((summary, sys, ev))
 }
 
 /// Whitening is used by the statistics modules.

@@ -29,6 +29,9 @@ pub struct FreeParam {
     pub jac_offset: usize,
 }
 
+/// The largest tangent size of a block the Schur complement eliminates.
+pub const MAX_ELIMINATED_SIZE: usize = 9;
+
 /// One active observation block.
 #[derive(Clone, Debug)]
 pub struct ResLayout {
@@ -186,7 +189,9 @@ fn assign_roles(problem: &Problem, schur: bool) -> Result<Roles, AdjustError> {
         if t == 0 {
             continue;
         }
-        let (list, role): (&mut Vec<BlockInfo>, fn(usize) -> Role) = if schur && b.eliminable {
+        // The elimination kernels hold V_p on the stack: larger blocks stay reduced.
+        let eliminate = schur && b.eliminable && t <= MAX_ELIMINATED_SIZE;
+        let (list, role): (&mut Vec<BlockInfo>, fn(usize) -> Role) = if eliminate {
             (&mut eliminated, Role::Eliminated)
         } else {
             (&mut reduced, Role::Reduced)

@@ -41,8 +41,11 @@ pub fn adjust(project: &Project, progress: &mut dyn FnMut(&IterationInfo)) -> Re
     let mut built = build::build(project, &data)?;
     let build_s = t.elapsed().as_secs_f64();
     let mut iterations = Vec::new();
+    // Gauss–Newton first (λ = 0): the first iteration's conditioning check then shares
+    // the step's factorisation; a step that raises the cost switches to Levenberg–Marquardt.
     let opts = SolverOptions {
         max_iterations: 30,
+        initial_lambda: 0.0,
         ..Default::default()
     };
     let snoop = SnoopingOptions {
@@ -72,6 +75,9 @@ pub fn adjust(project: &Project, progress: &mut dyn FnMut(&IterationInfo)) -> Re
         read_s,
         build_s,
         iterations,
+        symbolic_s: p.setup.symbolic_s,
+        first_evaluation_s: p.setup.first_evaluation_s,
+        rank_check_s: p.setup.rank_check_s,
         solve_s: p.solve_s,
         covariance_s: p.covariance_s,
         reliability_s: p.reliability_s,

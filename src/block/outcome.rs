@@ -378,6 +378,14 @@ pub struct Timings {
     pub read_s: f64,
     pub build_s: f64,
     pub iterations: Vec<IterationTiming>,
+    /// Solver set-up: layout and symbolic analysis of S, the evaluation at the start, the
+    /// first iteration's conditioning check (within `solve_s`).
+    #[serde(default)]
+    pub symbolic_s: f64,
+    #[serde(default)]
+    pub first_evaluation_s: f64,
+    #[serde(default)]
+    pub rank_check_s: f64,
     pub solve_s: f64,
     pub covariance_s: f64,
     pub reliability_s: f64,

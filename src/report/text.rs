@@ -211,8 +211,8 @@ fn calibration(s: &mut String, o: &Outcome) {
 /// The phase wall times of `syncal adjust --timings`, one line each.
 pub fn timings(t: &crate::block::outcome::Timings) -> String {
     let mut s = format!(
-        "timings (s): read {:.3}, build {:.3}\n",
-        t.read_s, t.build_s
+        "timings (s): read {:.3}, build {:.3}; solver set-up: symbolic analysis {:.3}, first evaluation {:.3}, conditioning check {:.3}\n",
+        t.read_s, t.build_s, t.symbolic_s, t.first_evaluation_s, t.rank_check_s
     );
     for i in &t.iterations {
         s += &format!(

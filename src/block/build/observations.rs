@@ -72,6 +72,9 @@ impl Observer {
         let vid = self
             .problem
             .add_block(format!("velocity {}", data.images[i].image_id), &v)?;
+        // Coupled only to its image's control: eliminated with the points, it leaves the
+        // reduced system 6 instead of 9 unknowns per image.
+        self.problem.set_eliminable(vid, true)?;
         self.observe(
             "INS/GPS velocity",
             Arc::new(VelocityObservation { observed_mps: v }),
