@@ -20,13 +20,13 @@
 use super::dense::{matmul, matmul_at};
 use super::evaluate::Evaluation;
 use super::factor::{Factor, Factoriser, SelectedInverse};
+use super::pairs::{PairMap, PairSet};
 use super::problem::{ParamId, Problem};
 use super::rank::check_conditioning;
 use super::schur::{Assembled, ElimOffsets, System};
 use super::solver::{use_schur, SolverOptions};
 use super::structure::{Layout, Role};
 use super::AdjustError;
-use std::collections::{HashMap, HashSet};
 
 /// Per observation group: number of observations, vᵀPv, redundancy and σ̂0.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -49,10 +49,12 @@ pub struct Adjusted {
     selinv: Option<SelectedInverse>,
     pub(crate) ev: Evaluation,
     /// Reduced inverse entries computed so far: (a, b) → size_a × size_b row-major.
-    cache: HashMap<(usize, usize), Vec<f64>>,
+    cache: PairMap<(usize, usize), Vec<f64>>,
     /// Q_pp of every eliminated block (laid out as V⁻¹), once the reliability pass has
     /// computed them.
     qpp: Option<Vec<f64>>,
+    /// Wall time of the selected inversion (s), once computed.
+    pub selected_inverse_s: f64,
     pub observations: usize,
     pub unknowns: usize,
     pub redundancy: usize,
@@ -102,8 +104,9 @@ impl Adjusted {
             factor,
             selinv: None,
             ev,
-            cache: HashMap::new(),
+            cache: PairMap::default(),
             qpp: None,
+            selected_inverse_s: 0.0,
             observations,
             unknowns,
             redundancy,
@@ -115,13 +118,15 @@ impl Adjusted {
     /// Computes the reduced-inverse blocks for the given pairs: from the selected inverse
     /// where the pair lies on the factor's pattern (always so for S's own pattern), by
     /// solves with batches of unit columns otherwise.
-    fn compute_reduced(&mut self, pairs: &HashSet<(usize, usize)>) {
+    fn compute_reduced(&mut self, pairs: &PairSet<(usize, usize)>) {
         let Some(factor) = &self.factor else { return };
         if self.selinv.is_none() {
+            let clock = std::time::Instant::now();
             self.selinv = self.fac.selected_inverse(factor);
+            self.selected_inverse_s = clock.elapsed().as_secs_f64();
         }
         let n = self.layout.n;
-        let mut by_col: HashMap<usize, Vec<usize>> = HashMap::new();
+        let mut by_col: PairMap<usize, Vec<usize>> = PairMap::default();
         for &(a, b) in pairs {
             if self.cache.contains_key(&(a, b)) {
                 continue;
@@ -219,7 +224,7 @@ impl Adjusted {
     }
 
     /// The reduced pairs needed for blocks involving eliminated block p.
-    fn pairs_for_elim(&self, p: usize, other: &[usize], out: &mut HashSet<(usize, usize)>) {
+    fn pairs_for_elim(&self, p: usize, other: &[usize], out: &mut PairSet<(usize, usize)>) {
         for &c in self.layout.elim_cams(p) {
             for &d in other {
                 out.insert((c.min(d), c.max(d)));
@@ -231,13 +236,13 @@ impl Adjusted {
     fn q_roles(&mut self, ra: Role, rb: Role) -> Option<Vec<f64>> {
         match (ra, rb) {
             (Role::Reduced(a), Role::Reduced(b)) => {
-                let mut need = HashSet::new();
+                let mut need = PairSet::default();
                 need.insert((a.min(b), a.max(b)));
                 self.compute_reduced(&need);
                 self.q_reduced(a, b)
             }
             (Role::Reduced(c), Role::Eliminated(p)) => {
-                let mut need = HashSet::new();
+                let mut need = PairSet::default();
                 self.pairs_for_elim(p, &[c], &mut need);
                 self.compute_reduced(&need);
                 Some(self.q_cp(c, p))
@@ -253,7 +258,7 @@ impl Adjusted {
                 self.qpp.as_ref().map(|q| q[o..o + t * t].to_vec())
             }
             (Role::Eliminated(p), Role::Eliminated(p2)) => {
-                let mut need = HashSet::new();
+                let mut need = PairSet::default();
                 let cams2 = self.layout.elim_cams(p2).to_vec();
                 self.pairs_for_elim(p, &cams2, &mut need);
                 self.compute_reduced(&need);
@@ -416,7 +421,7 @@ impl Adjusted {
 
     /// Makes every reduced-inverse block on S's pattern available (for reliability).
     pub(crate) fn compute_pattern(&mut self) {
-        let pairs: HashSet<(usize, usize)> = self
+        let pairs: PairSet<(usize, usize)> = self
             .layout
             .pair_offset
             .keys()
@@ -433,21 +438,39 @@ impl Adjusted {
         self.cache.get(&(b, a)).map(|v| (v.as_slice(), true))
     }
 
-    /// Q_cp for every camera of eliminated block p and Q_pp, computed once.
-    pub(crate) fn elim_context(&self, p: usize) -> ElimContext {
+    /// Q_cp for every camera of eliminated block p and Q_pp, computed once (flat
+    /// buffers: one point's context costs three allocations).
+    pub(crate) fn elim_context(&self, p: usize) -> ElimContext<'_> {
         let t = self.layout.eliminated[p].size;
-        let cams = self.layout.elim_cams(p).to_vec();
-        let ys = self.ys(p);
-        let mut qcp = Vec::with_capacity(cams.len());
-        for &c in &cams {
+        let cams = self.layout.elim_cams(p);
+        let vinv = &self.assembled.vinv[self.offs.vinv[p]..self.offs.vinv[p] + t * t];
+        // Y_c = W_cp V_p⁻¹, row-major size_c × t, one after the other (as W is stored).
+        let w0 = self.offs.w[self.layout.elim_cam_ptr[p]];
+        let total: usize = cams.iter().map(|&c| self.layout.reduced[c].size * t).sum();
+        let w = &self.assembled.w[w0..w0 + total];
+        let mut ys = vec![0.0; total];
+        let mut off = Vec::with_capacity(cams.len() + 1);
+        off.push(0);
+        for &c in cams {
+            let (o, sc) = (off[off.len() - 1], self.layout.reduced[c].size);
+            for r in 0..sc {
+                for l in 0..t {
+                    ys[o + r * t + l] = (0..t).map(|k| w[o + r * t + k] * vinv[k * t + l]).sum();
+                }
+            }
+            off.push(o + sc * t);
+        }
+        // Q_cp = −Σ_c2 Q_{c c2} Y_c2, same layout as Y.
+        let mut qcp = vec![0.0; total];
+        for (i, &c) in cams.iter().enumerate() {
             let sc = self.layout.reduced[c].size;
-            let mut out = vec![0.0; sc * t];
+            let out = &mut qcp[off[i]..off[i + 1]];
             for (j, &c2) in cams.iter().enumerate() {
                 let s2 = self.layout.reduced[c2].size;
                 let Some((q, tr)) = self.q_reduced_ref(c, c2) else {
                     continue;
                 };
-                // out −= Q_{c c2} Y_{c2}
+                let y = &ys[off[j]..off[j + 1]];
                 for r in 0..sc {
                     for k in 0..s2 {
                         let qv = if tr { q[k * sc + r] } else { q[r * s2 + k] };
@@ -455,21 +478,31 @@ impl Adjusted {
                             continue;
                         }
                         for l in 0..t {
-                            out[r * t + l] -= qv * ys[j][k * t + l];
+                            out[r * t + l] -= qv * y[k * t + l];
                         }
                     }
                 }
             }
-            qcp.push(out);
         }
         // Q_pp = V⁻¹ − Σ_c Y_cᵀ Q_cp.
-        let mut qpp = self.assembled.vinv[self.offs.vinv[p]..self.offs.vinv[p] + t * t].to_vec();
+        let mut qpp = vinv.to_vec();
         for (i, &c) in cams.iter().enumerate() {
             let sc = self.layout.reduced[c].size;
-            let prod = matmul_at(&ys[i], &qcp[i], sc, t, t);
-            qpp.iter_mut().zip(prod).for_each(|(o, v)| *o -= v);
+            let (y, q) = (&ys[off[i]..off[i + 1]], &qcp[off[i]..off[i + 1]]);
+            for r in 0..sc {
+                for a in 0..t {
+                    for b in 0..t {
+                        qpp[a * t + b] -= y[r * t + a] * q[r * t + b];
+                    }
+                }
+            }
         }
-        ElimContext { cams, qcp, qpp }
+        ElimContext {
+            cams,
+            qcp,
+            off,
+            qpp,
+        }
     }
 
     /// Keeps the Q_pp of every eliminated block (laid out as V⁻¹), computed by the
@@ -505,11 +538,20 @@ impl Adjusted {
     }
 }
 
-/// Cofactors around one eliminated block: Q_cp per coupled camera (size_c × t) and Q_pp.
-pub(crate) struct ElimContext {
-    pub cams: Vec<usize>,
-    pub qcp: Vec<Vec<f64>>,
+/// Cofactors around one eliminated block: Q_cp per coupled camera (size_c × t, at
+/// `off[i]..off[i + 1]` of `qcp` for camera `cams[i]`) and Q_pp.
+pub(crate) struct ElimContext<'a> {
+    pub cams: &'a [usize],
+    pub qcp: Vec<f64>,
+    pub off: Vec<usize>,
     pub qpp: Vec<f64>,
+}
+
+impl ElimContext<'_> {
+    /// Q_cp of camera `cams[i]`.
+    pub fn qcp_of(&self, i: usize) -> &[f64] {
+        &self.qcp[self.off[i]..self.off[i + 1]]
+    }
 }
 
 fn transpose(q: &[f64], rows: usize, cols: usize) -> Vec<f64> {

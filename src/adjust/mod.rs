@@ -22,6 +22,7 @@ mod evaluate;
 mod factor;
 pub mod jacobian_check;
 pub mod loss;
+pub mod pairs;
 pub mod problem;
 mod rank;
 pub mod reliability;

@@ -207,10 +207,10 @@ impl Whitening {
         }
     }
 
-    /// The σ of each observation when the noise is diagonal.
-    pub(crate) fn sigmas(&self) -> Option<Vec<f64>> {
+    /// The σ of component `i` when the noise is diagonal.
+    pub(crate) fn sigma(&self, i: usize) -> Option<f64> {
         match self {
-            Whitening::Diagonal(d) => Some(d.iter().map(|v| 1.0 / v).collect()),
+            Whitening::Diagonal(d) => d.get(i).map(|v| 1.0 / v),
             Whitening::Full { .. } => None,
         }
     }

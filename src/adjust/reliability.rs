@@ -80,7 +80,7 @@ pub fn reliability(
                     },
                     (Role::Reduced(c), Role::Eliminated(_), Some(ctx)) => {
                         match ctx.cams.binary_search(&c) {
-                            Ok(i) => (ctx.qcp[i].as_slice(), false),
+                            Ok(i) => (ctx.qcp_of(i), false),
                             Err(_) => continue,
                         }
                     }
@@ -159,12 +159,11 @@ pub fn reliability(
     let mut groups = adj.group_stats(problem);
     for rl in &adj.layout.residuals {
         let r = &problem.residuals[rl.index];
-        let sig = super::solver::sigmas_of(&r.whitening);
         for i in 0..rl.m {
             let ri = (1.0 - h[rl.e_offset + i]).clamp(0.0, 1.0);
             let wv = adj.ev.e[rl.e_offset + i];
             let controlled = ri > 1e-9;
-            let s = sig.as_ref().map(|s| s[i]);
+            let s = r.whitening.sigma(i);
             out.push(ObservationReliability {
                 residual_block: rl.index,
                 component: i,
@@ -254,6 +253,8 @@ pub struct EnginePhases {
     pub covariance_s: f64,
     /// Redundancy numbers, w-tests, group σ̂0's.
     pub reliability_s: f64,
+    /// Of which: the selected inversion of S (the cofactors on S's pattern).
+    pub selected_inverse_s: f64,
     pub rounds: usize,
 }
 
@@ -284,6 +285,7 @@ pub fn adjust_with_snooping(
         let t = std::time::Instant::now();
         let (obs, groups) = reliability(problem, &mut adjusted, so.delta0);
         phases.reliability_s += t.elapsed().as_secs_f64();
+        phases.selected_inverse_s += adjusted.selected_inverse_s;
         phases.rounds = round;
         let worst = obs
             .iter()

@@ -17,7 +17,7 @@
 //! hidden by rounding (`rank`).
 
 use super::evaluate::Evaluation;
-use super::problem::{Problem, Whitening};
+use super::problem::Problem;
 use super::rank::check_conditioning;
 use super::schur::{Assembled, System};
 use super::structure::Layout;
@@ -416,9 +416,4 @@ pub(crate) fn solve_keeping_system(
         setup,
     };
     Ok((summary, sys, ev))
-}
-
-/// Whitening is used by the statistics modules.
-pub(crate) fn sigmas_of(w: &Whitening) -> Option<Vec<f64>> {
-    w.sigmas()
 }

@@ -6,7 +6,6 @@
 
 use super::problem::Problem;
 use super::AdjustError;
-use std::collections::HashMap;
 
 /// Role of a parameter block in a solve.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -89,7 +88,7 @@ pub struct Layout {
     pub col_ptr: Vec<usize>,
     pub row_idx: Vec<usize>,
     /// Offset of block row a inside the scalar columns of block column b (a ≤ b).
-    pub pair_offset: HashMap<(u32, u32), usize>,
+    pub pair_offset: PairOffsets,
     /// Flattened pair entries: (a, b, offset in column).
     pub pair_pos: Vec<(u32, u32, usize)>,
     /// Per eliminated block: observation indices (into `residuals`) touching it.
@@ -332,7 +331,7 @@ impl Incidence {
     }
 }
 
-type PairOffsets = HashMap<(u32, u32), usize>;
+pub type PairOffsets = super::pairs::PairMap<(u32, u32), usize>;
 
 /// The upper CSC pattern of S and the offset of each block pair (a ≤ b) in its columns.
 fn pattern(
@@ -359,7 +358,7 @@ fn pattern(
     }
     let mut col_ptr = vec![0usize; n + 1];
     let mut row_idx = Vec::new();
-    let mut pair_offset = HashMap::new();
+    let mut pair_offset = PairOffsets::default();
     for (b, rows) in cols.iter_mut().enumerate() {
         rows.sort_unstable();
         rows.dedup();

@@ -81,6 +81,7 @@ pub fn adjust(project: &Project, progress: &mut dyn FnMut(&IterationInfo)) -> Re
         solve_s: p.solve_s,
         covariance_s: p.covariance_s,
         reliability_s: p.reliability_s,
+        selected_inverse_s: p.selected_inverse_s,
         snooping_rounds: p.rounds,
         sigmas_and_summary_s: t.elapsed().as_secs_f64(),
         total_s: clock.elapsed().as_secs_f64(),

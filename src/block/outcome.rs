@@ -389,6 +389,9 @@ pub struct Timings {
     pub solve_s: f64,
     pub covariance_s: f64,
     pub reliability_s: f64,
+    /// Of `reliability_s`: the selected inversion of S.
+    #[serde(default)]
+    pub selected_inverse_s: f64,
     pub snooping_rounds: usize,
     pub sigmas_and_summary_s: f64,
     pub total_s: f64,

@@ -221,8 +221,8 @@ pub fn timings(t: &crate::block::outcome::Timings) -> String {
         );
     }
     s += &format!(
-        "  iterations {:.3} ({} snooping rounds), covariance {:.3}, reliability {:.3}, σ's + summary {:.3}; adjustment {:.3}",
-        t.solve_s, t.snooping_rounds, t.covariance_s, t.reliability_s, t.sigmas_and_summary_s, t.total_s
+        "  iterations {:.3} ({} snooping rounds), covariance {:.3}, reliability {:.3} (selected inverse {:.3}), σ's + summary {:.3}; adjustment {:.3}",
+        t.solve_s, t.snooping_rounds, t.covariance_s, t.reliability_s, t.selected_inverse_s, t.sigmas_and_summary_s, t.total_s
     );
     if let Some(w) = t.write_s {
         s += &format!(", write {w:.3}");
