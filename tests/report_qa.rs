@@ -994,6 +994,18 @@ fn flagged_residual_rows_keep_what_fails_and_the_report_still_sees_every_observa
     assert_eq!(rr["written"], kept.len());
     assert_eq!(rr["complete"], false);
     assert_eq!(rr["flag_w"], 1.5);
+    let text = std::fs::read_to_string(flagged.join("report.txt")).unwrap();
+    assert!(
+        text.contains(&format!(
+            "residuals.csv: the {} flagged rows (|w| ≥ 1.5, or rejected) of {} scalar observations",
+            kept.len(),
+            every.len()
+        )),
+        "{text}"
+    );
+    assert!(!std::fs::read_to_string(all.join("report.txt"))
+        .unwrap()
+        .contains("flagged rows"));
     let report_all: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(all.join("report.json")).unwrap()).unwrap();
     assert_eq!(report_all["residual_rows"]["complete"], true);

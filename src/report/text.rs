@@ -75,6 +75,14 @@ pub fn text(o: &Outcome) -> String {
             );
         }
     }
+    let d = &o.residual_detail;
+    if !d.complete && d.rows_total > 0 {
+        let _ = writeln!(
+            s,
+            "\nresiduals.csv: the {} flagged rows (|w| ≥ {}, or rejected) of {} scalar observations (syncal adjust --residuals all writes every row)",
+            d.rows_written, d.flag_w, d.rows_total
+        );
+    }
     if !o.notes.is_empty() {
         let _ = writeln!(s, "\nnotes:");
         for n in &o.notes {
