@@ -439,9 +439,20 @@ impl Adjusted {
     }
 
     /// Q_cp for every camera of eliminated block p and Q_pp, computed once (flat
-    /// buffers: one point's context costs three allocations).
+    /// buffers: one point's context costs a few allocations). Points (t = 3) take a
+    /// kernel compiled for that size.
     pub(crate) fn elim_context(&self, p: usize) -> ElimContext<'_> {
-        let t = self.layout.eliminated[p].size;
+        if self.layout.eliminated[p].size == 3 {
+            self.elim_context_t::<3>(p)
+        } else {
+            self.elim_context_t::<0>(p)
+        }
+    }
+
+    /// [`Self::elim_context`] for a block of size T (or, with T = 0, its size at run time).
+    fn elim_context_t<const T: usize>(&self, p: usize) -> ElimContext<'_> {
+        let size = self.layout.eliminated[p].size;
+        let t = if T > 0 { T } else { size };
         let cams = self.layout.elim_cams(p);
         let vinv = &self.assembled.vinv[self.offs.vinv[p]..self.offs.vinv[p] + t * t];
         // Y_c = W_cp V_p⁻¹, row-major size_c × t, one after the other (as W is stored).
@@ -454,14 +465,20 @@ impl Adjusted {
         for &c in cams {
             let (o, sc) = (off[off.len() - 1], self.layout.reduced[c].size);
             for r in 0..sc {
+                let wr = &w[o + r * t..o + (r + 1) * t];
                 for l in 0..t {
-                    ys[o + r * t + l] = (0..t).map(|k| w[o + r * t + k] * vinv[k * t + l]).sum();
+                    let mut acc = 0.0;
+                    for k in 0..t {
+                        acc += wr[k] * vinv[k * t + l];
+                    }
+                    ys[o + r * t + l] = acc;
                 }
             }
             off.push(o + sc * t);
         }
-        // Q_cp = −Σ_c2 Q_{c c2} Y_c2, same layout as Y.
+        // Q_cp = −Σ_c2 Q_{c c2} Y_c2, same layout as Y; Q_{c c2} copied row-major first.
         let mut qcp = vec![0.0; total];
+        let mut qbuf: Vec<f64> = Vec::new();
         for (i, &c) in cams.iter().enumerate() {
             let sc = self.layout.reduced[c].size;
             let out = &mut qcp[off[i]..off[i + 1]];
@@ -470,15 +487,21 @@ impl Adjusted {
                 let Some((q, tr)) = self.q_reduced_ref(c, c2) else {
                     continue;
                 };
+                let q = if tr {
+                    qbuf.clear();
+                    qbuf.extend((0..sc * s2).map(|x| q[(x % s2) * sc + x / s2]));
+                    qbuf.as_slice()
+                } else {
+                    q
+                };
                 let y = &ys[off[j]..off[j + 1]];
                 for r in 0..sc {
-                    for k in 0..s2 {
-                        let qv = if tr { q[k * sc + r] } else { q[r * s2 + k] };
-                        if qv == 0.0 {
-                            continue;
-                        }
+                    let qr = &q[r * s2..(r + 1) * s2];
+                    let o = &mut out[r * t..(r + 1) * t];
+                    for (k, &qv) in qr.iter().enumerate() {
+                        let yk = &y[k * t..(k + 1) * t];
                         for l in 0..t {
-                            out[r * t + l] -= qv * y[k * t + l];
+                            o[l] -= qv * yk[l];
                         }
                     }
                 }
