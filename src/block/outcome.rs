@@ -259,6 +259,19 @@ pub struct ResidualDetail {
     pub histograms: Vec<WHistogram>,
 }
 
+impl ResidualDetail {
+    /// "the N flagged rows (|w| ≥ X, or rejected) of M scalar observations" when
+    /// residuals.csv holds only those; None when it holds every row.
+    pub fn flagged_only(&self) -> Option<String> {
+        (!self.complete && self.rows_total > 0).then(|| {
+            format!(
+                "the {} flagged rows (|w| ≥ {}, or rejected) of {} scalar observations",
+                self.rows_written, self.flag_w, self.rows_total
+            )
+        })
+    }
+}
+
 /// Correlations among the calibration parameters, component by component.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CorrelationMatrix {
@@ -915,23 +928,20 @@ fn statistics(
         ResidualRows::Flagged => false,
         ResidualRows::Auto => sn.observations.len() <= AUTO_ALL_ROWS,
     };
+    // Histograms in the order their groups first appear; `slot` maps a group to its own.
     let mut histograms: Vec<WHistogram> = Vec::new();
+    let mut slot: Vec<Option<usize>> = vec![None; prob.group_names().len()];
     let mut max_abs_w: Vec<Option<f64>> = vec![None; data.images.len()];
     let mut residuals = Vec::new();
-    let mut last_group = None;
     for o in &sn.observations {
         let g = prob.residual(ResidualId(o.residual_block)).group;
         let name = prob.group_name(g);
-        if last_group != Some(g) {
-            last_group = Some(g);
-            if !histograms.iter().any(|h| h.group == name) {
-                histograms.push(WHistogram::new(name));
-            }
-        }
+        let h = *slot[g.0].get_or_insert_with(|| {
+            histograms.push(WHistogram::new(name));
+            histograms.len() - 1
+        });
         let w = finite(o.standardized);
-        if let Some(h) = histograms.iter_mut().rev().find(|h| h.group == name) {
-            h.add(w);
-        }
+        histograms[h].add(w);
         if let (Some(w), Some(ObsKind::Image { image, .. })) = (w, b.obs.get(o.residual_block)) {
             let m = &mut max_abs_w[*image];
             *m = Some(m.map_or(w.abs(), |m: f64| m.max(w.abs())));

@@ -394,11 +394,10 @@ fn residual_section(page: &mut Page, o: &Outcome) {
     for h in hists.iter().take(4) {
         page.figure(residual_histogram(h));
     }
-    let d = &o.residual_detail;
-    if !d.complete && d.rows_total > 0 {
+    if let Some(f) = o.residual_detail.flagged_only() {
         page.body += &format!(
-            "<p>residuals.csv holds the {} flagged rows (|w| ≥ {}, or rejected) of {} scalar observations; <code>syncal adjust --residuals all</code> writes every row.</p>",
-            d.rows_written, d.flag_w, d.rows_total
+            "<p>residuals.csv holds {}; <code>syncal adjust --residuals all</code> writes every row.</p>",
+            esc(&f)
         );
     }
     // The largest |w| per image (image-coordinate group).

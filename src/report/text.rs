@@ -75,12 +75,10 @@ pub fn text(o: &Outcome) -> String {
             );
         }
     }
-    let d = &o.residual_detail;
-    if !d.complete && d.rows_total > 0 {
+    if let Some(f) = o.residual_detail.flagged_only() {
         let _ = writeln!(
             s,
-            "\nresiduals.csv: the {} flagged rows (|w| ≥ {}, or rejected) of {} scalar observations (syncal adjust --residuals all writes every row)",
-            d.rows_written, d.flag_w, d.rows_total
+            "\nresiduals.csv: {f} (syncal adjust --residuals all writes every row)"
         );
     }
     if !o.notes.is_empty() {
