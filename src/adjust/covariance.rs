@@ -27,6 +27,7 @@ use super::schur::{Assembled, ElimOffsets, System};
 use super::solver::{use_schur, SolverOptions};
 use super::structure::{Layout, Role};
 use super::AdjustError;
+use rayon::prelude::*;
 
 /// Per observation group: number of observations, vᵀPv, redundancy and σ̂0.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -47,6 +48,10 @@ pub struct Adjusted {
     fac: Factoriser,
     factor: Option<Factor>,
     selinv: Option<SelectedInverse>,
+    /// S⁻¹ on S's own pattern, stored as S is (upper CSC, `Layout::col_start`
+    /// addressing): every block pair an observation or a point couples, read without a
+    /// look-up (after `compute_pattern`).
+    z_s: Option<Vec<f64>>,
     pub(crate) ev: Evaluation,
     /// Reduced inverse entries computed so far: (a, b) → size_a × size_b row-major.
     cache: PairMap<(usize, usize), Vec<f64>>,
@@ -103,6 +108,7 @@ impl Adjusted {
             fac,
             factor,
             selinv: None,
+            z_s: None,
             ev,
             cache: PairMap::default(),
             qpp: None,
@@ -115,16 +121,22 @@ impl Adjusted {
         })
     }
 
-    /// Computes the reduced-inverse blocks for the given pairs: from the selected inverse
-    /// where the pair lies on the factor's pattern (always so for S's own pattern), by
-    /// solves with batches of unit columns otherwise.
-    fn compute_reduced(&mut self, pairs: &PairSet<(usize, usize)>) {
+    /// The selected inverse of S, computed once (timed).
+    fn ensure_selected_inverse(&mut self) {
         let Some(factor) = &self.factor else { return };
         if self.selinv.is_none() {
             let clock = std::time::Instant::now();
             self.selinv = self.fac.selected_inverse(factor);
             self.selected_inverse_s = clock.elapsed().as_secs_f64();
         }
+    }
+
+    /// Computes the reduced-inverse blocks for the given pairs: from the selected inverse
+    /// where the pair lies on the factor's pattern (always so for S's own pattern), by
+    /// solves with batches of unit columns otherwise.
+    fn compute_reduced(&mut self, pairs: &PairSet<(usize, usize)>) {
+        self.ensure_selected_inverse();
+        let Some(factor) = &self.factor else { return };
         let n = self.layout.n;
         let mut by_col: PairMap<usize, Vec<usize>> = PairMap::default();
         for &(a, b) in pairs {
@@ -419,8 +431,44 @@ impl Adjusted {
         )
     }
 
-    /// Makes every reduced-inverse block on S's pattern available (for reliability).
+    /// Makes S⁻¹ on S's pattern available (for reliability): read column by column, in
+    /// parallel, from the selected inverse; from solves with unit columns should an entry
+    /// lie off the factor's pattern (it cannot, S's pattern being part of it).
     pub(crate) fn compute_pattern(&mut self) {
+        if self.z_s.is_some() || self.factor.is_none() {
+            return;
+        }
+        self.ensure_selected_inverse();
+        let z = match self.pattern_from_selected_inverse() {
+            Some(z) => z,
+            None => self.pattern_from_solves(),
+        };
+        self.z_s = Some(z);
+    }
+
+    /// S⁻¹ on S's pattern from the selected inverse, if it covers every entry.
+    fn pattern_from_selected_inverse(&self) -> Option<Vec<f64>> {
+        let (layout, zi) = (&self.layout, self.selinv.as_ref()?);
+        let mut z = vec![0.0; layout.row_idx.len()];
+        let mut cols: Vec<(usize, &mut [f64])> = Vec::with_capacity(layout.n);
+        let mut rest: &mut [f64] = &mut z;
+        for j in 0..layout.n {
+            let len = layout.col_ptr[j + 1] - layout.col_ptr[j];
+            let (head, tail) = std::mem::take(&mut rest).split_at_mut(len);
+            cols.push((j, head));
+            rest = tail;
+        }
+        let covered = cols.into_par_iter().all(|(j, out)| {
+            let rows = &layout.row_idx[layout.col_ptr[j]..layout.col_ptr[j + 1]];
+            rows.iter()
+                .zip(out)
+                .all(|(&i, o)| zi.get(i, j).map(|v| *o = v).is_some())
+        });
+        covered.then_some(z)
+    }
+
+    /// S⁻¹ on S's pattern block pair by block pair, through `compute_reduced`.
+    fn pattern_from_solves(&mut self) -> Vec<f64> {
         let pairs: PairSet<(usize, usize)> = self
             .layout
             .pair_offset
@@ -428,14 +476,29 @@ impl Adjusted {
             .map(|&(a, b)| (a as usize, b as usize))
             .collect();
         self.compute_reduced(&pairs);
+        let layout = &self.layout;
+        let mut z = vec![0.0; layout.row_idx.len()];
+        for (&(a, b), &off) in &layout.pair_offset {
+            let (a, b) = (a as usize, b as usize);
+            let Some(blk) = self.cache.get(&(a, b)) else {
+                continue;
+            };
+            let (sa, sb) = (layout.reduced[a].size, layout.reduced[b].size);
+            for q in 0..sb {
+                let col = layout.col_start(b, q, off);
+                let rows = if a == b { q + 1 } else { sa };
+                for p in 0..rows {
+                    z[col + p] = blk[p * sb + q];
+                }
+            }
+        }
+        z
     }
 
-    /// Q between two reduced blocks as stored: (values, transposed?) without copying.
-    pub(crate) fn q_reduced_ref(&self, a: usize, b: usize) -> Option<(&[f64], bool)> {
-        if let Some(v) = self.cache.get(&(a, b)) {
-            return Some((v.as_slice(), false));
-        }
-        self.cache.get(&(b, a)).map(|v| (v.as_slice(), true))
+    /// S⁻¹ on S's pattern, stored as S is (after `compute_pattern`; empty without a
+    /// reduced system).
+    pub(crate) fn z_pattern(&self) -> &[f64] {
+        self.z_s.as_deref().unwrap_or(&[])
     }
 
     /// Q_cp for every camera of eliminated block p and Q_pp, computed once (flat
@@ -476,32 +539,33 @@ impl Adjusted {
             }
             off.push(o + sc * t);
         }
-        // Q_cp = −Σ_c2 Q_{c c2} Y_c2, same layout as Y; Q_{c c2} copied row-major first.
+        // Q_cp = −Σ_c2 Q_{c c2} Y_c2, same layout as Y, with Q_{c c2} read from S⁻¹ on S's
+        // pattern pair by pair (c ≤ c2, as the elimination visits them): column q of block
+        // c2 holds Q_{c c2}(·, q), which updates Q_cp of c from row q of Y_c2, and row q of
+        // Q_c2p from Y_c (a diagonal block stores its upper triangle only).
+        let z = self.z_pattern();
+        let layout = &self.layout;
         let mut qcp = vec![0.0; total];
-        let mut qbuf: Vec<f64> = Vec::new();
-        for (i, &c) in cams.iter().enumerate() {
-            let sc = self.layout.reduced[c].size;
-            let out = &mut qcp[off[i]..off[i + 1]];
-            for (j, &c2) in cams.iter().enumerate() {
-                let s2 = self.layout.reduced[c2].size;
-                let Some((q, tr)) = self.q_reduced_ref(c, c2) else {
-                    continue;
-                };
-                let q = if tr {
-                    qbuf.clear();
-                    qbuf.extend((0..sc * s2).map(|x| q[(x % s2) * sc + x / s2]));
-                    qbuf.as_slice()
-                } else {
-                    q
-                };
-                let y = &ys[off[j]..off[j + 1]];
-                for r in 0..sc {
-                    let qr = &q[r * s2..(r + 1) * s2];
-                    let o = &mut out[r * t..(r + 1) * t];
-                    for (k, &qv) in qr.iter().enumerate() {
-                        let yk = &y[k * t..(k + 1) * t];
+        let mut pi = layout.elim_pairs[p].0;
+        for (i, &ca) in cams.iter().enumerate() {
+            let sa = layout.reduced[ca].size;
+            for (j, &cb) in cams.iter().enumerate().skip(i) {
+                let sb = layout.reduced[cb].size;
+                let (_, _, poff) = layout.pair_pos[pi];
+                pi += 1;
+                for q in 0..sb {
+                    let col = layout.col_start(cb, q, poff);
+                    let rows = if i == j { q + 1 } else { sa };
+                    let oq = off[j] + q * t;
+                    for (r, &zv) in z[col..col + rows].iter().enumerate() {
+                        let or = off[i] + r * t;
                         for l in 0..t {
-                            o[l] -= qv * yk[l];
+                            qcp[or + l] -= zv * ys[oq + l];
+                        }
+                        if i != j || r != q {
+                            for l in 0..t {
+                                qcp[oq + l] -= zv * ys[or + l];
+                            }
                         }
                     }
                 }
@@ -585,4 +649,80 @@ fn transpose(q: &[f64], rows: usize, cols: usize) -> Vec<f64> {
         }
     }
     t
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::adjust::problem::{Model, Noise};
+    use std::sync::Arc;
+
+    /// e = a·x + b·p − l: a 2-vector block x (reduced) and a 3-vector block p (eliminable).
+    struct Linear {
+        a: [f64; 2],
+        b: [f64; 3],
+        l: f64,
+    }
+    impl Model for Linear {
+        fn residual_count(&self) -> usize {
+            1
+        }
+        fn parameter_sizes(&self) -> Vec<usize> {
+            vec![2, 3]
+        }
+        fn evaluate(&self, p: &[&[f64]], r: &mut [f64], j: Option<&mut [f64]>) {
+            r[0] = self.a[0] * p[0][0] + self.a[1] * p[0][1] - self.l
+                + (0..3).map(|k| self.b[k] * p[1][k]).sum::<f64>();
+            if let Some(j) = j {
+                j[..2].copy_from_slice(&self.a);
+                j[2..].copy_from_slice(&self.b);
+            }
+        }
+    }
+
+    #[test]
+    fn s_inverse_on_s_pattern_is_the_same_from_the_selected_inverse_and_from_solves() {
+        let mut prob = Problem::new();
+        let xs: Vec<_> = (0..6)
+            .map(|i| {
+                prob.add_block(format!("x{i}"), &[0.1 * i as f64, 0.0])
+                    .unwrap()
+            })
+            .collect();
+        let f = |k: usize| ((k as f64 * 0.7548).sin() * 1000.0).fract();
+        let mut k = 0;
+        for pi in 0..8 {
+            let p = prob.add_block(format!("p{pi}"), &[0.0; 3]).unwrap();
+            prob.set_eliminable(p, true).unwrap();
+            // Each point seen from three consecutive x's, four observations each.
+            for c in 0..3 {
+                for _ in 0..4 {
+                    let model = Linear {
+                        a: [1.0 + f(k), f(k + 1)],
+                        b: [f(k + 2), 1.0 + f(k + 3), f(k + 4)],
+                        l: f(k + 5),
+                    };
+                    let x = xs[(pi + c) % xs.len()];
+                    prob.add_residual(
+                        "obs",
+                        k as u64,
+                        Arc::new(model),
+                        &Noise::Sigmas(vec![0.5]),
+                        &[x, p],
+                    )
+                    .unwrap();
+                    k += 6;
+                }
+            }
+        }
+        let mut adj = Adjusted::new(&prob, &SolverOptions::default()).unwrap();
+        adj.ensure_selected_inverse();
+        let from_selinv = adj.pattern_from_selected_inverse().unwrap();
+        let from_solves = adj.pattern_from_solves();
+        assert_eq!(from_selinv.len(), from_solves.len());
+        assert!(from_selinv.iter().any(|v| v.abs() > 1e-3));
+        for (a, b) in from_selinv.iter().zip(&from_solves) {
+            assert!((a - b).abs() <= 1e-10 * (1.0 + b.abs()), "{a} vs {b}");
+        }
+    }
 }

@@ -57,60 +57,92 @@ pub fn reliability(
     // h_i = (J̃ Q J̃ᵀ)_ii per scalar observation, filled block by block.
     let mut h = vec![0.0; n];
     // h (length m) of observation k, with the point's cofactor context when it has one.
+    let z = adj.z_pattern();
+    let layout = &adj.layout;
     let fill = |k: usize, ctx: Option<&ElimContext>, h: &mut [f64]| {
-        let rl = &adj.layout.residuals[k];
+        let rl = &layout.residuals[k];
         let m = rl.m;
         let jac = |f: &super::structure::FreeParam| {
             &adj.ev.j[rl.j_offset + f.jac_offset..rl.j_offset + f.jac_offset + m * f.tangent]
         };
+        // Pairs of reduced blocks, in the order of their pair positions: Q(a, b) read from
+        // S⁻¹ on S's pattern, column q of block b at a time (a ≤ b).
+        let mut pi = rl.pairs.0;
         for (ia, fa) in rl.free.iter().enumerate() {
+            let Role::Reduced(ca) = fa.role else { continue };
             for fb in &rl.free[ia..] {
-                // Order so that a reduced block comes first.
-                let (fa, fb) = match (fa.role, fb.role) {
-                    (Role::Eliminated(_), Role::Reduced(_)) => (fb, fa),
-                    _ => (fa, fb),
+                let Role::Reduced(cb) = fb.role else { continue };
+                let (_, _, off) = layout.pair_pos[pi];
+                pi += 1;
+                let (ra, rb, ja, jb) = if ca <= cb {
+                    (ca, cb, jac(fa), jac(fb))
+                } else {
+                    (cb, ca, jac(fb), jac(fa))
                 };
-                let factor = if std::ptr::eq(fa, fb) { 1.0 } else { 2.0 };
-                let (ja, jb) = (jac(fa), jac(fb));
-                let (ta, tb) = (fa.tangent, fb.tangent);
-                let (q, tr): (&[f64], bool) = match (fa.role, fb.role, ctx) {
-                    (Role::Reduced(a), Role::Reduced(b), _) => match adj.q_reduced_ref(a, b) {
-                        Some(v) => v,
-                        None => continue,
-                    },
-                    (Role::Reduced(c), Role::Eliminated(_), Some(ctx)) => {
-                        match ctx.cams.binary_search(&c) {
-                            Ok(i) => (ctx.qcp_of(i), false),
-                            Err(_) => continue,
+                let (sa, sb) = (layout.reduced[ra].size, layout.reduced[rb].size);
+                for q in 0..sb {
+                    let col = layout.col_start(rb, q, off);
+                    if ra == rb {
+                        // Upper triangle of a diagonal block: off-diagonal terms twice.
+                        let zc = &z[col..col + q + 1];
+                        for (i, hv) in h.iter_mut().enumerate() {
+                            let row = &ja[i * sa..(i + 1) * sa];
+                            let off_diag: f64 = zc[..q].iter().zip(row).map(|(z, a)| z * a).sum();
+                            *hv += row[q] * (2.0 * off_diag + zc[q] * row[q]);
+                        }
+                    } else {
+                        let zc = &z[col..col + sa];
+                        for (i, hv) in h.iter_mut().enumerate() {
+                            let row = &ja[i * sa..(i + 1) * sa];
+                            let s: f64 = zc.iter().zip(row).map(|(z, a)| z * a).sum();
+                            *hv += 2.0 * jb[i * sb + q] * s;
                         }
                     }
-                    (Role::Eliminated(_), Role::Eliminated(_), Some(ctx)) => {
-                        (ctx.qpp.as_slice(), false)
-                    }
-                    _ => continue,
-                };
-                for i in 0..m {
-                    let mut acc = 0.0;
-                    for p in 0..ta {
-                        let a = ja[i * ta + p];
-                        if a == 0.0 {
-                            continue;
-                        }
-                        let jrow = &jb[i * tb..(i + 1) * tb];
-                        let s: f64 = if tr {
-                            (0..tb).map(|c| q[c * ta + p] * jrow[c]).sum()
-                        } else {
-                            q[p * tb..(p + 1) * tb]
-                                .iter()
-                                .zip(jrow)
-                                .map(|(x, y)| x * y)
-                                .sum()
-                        };
-                        acc += a * s;
-                    }
-                    h[i] += factor * acc;
                 }
             }
+        }
+        // The point's terms: 2 J_c Q_cp J_pᵀ for each reduced block, J_p Q_pp J_pᵀ.
+        let (Some(ctx), Some(fp)) = (
+            ctx,
+            rl.free
+                .iter()
+                .find(|f| matches!(f.role, Role::Eliminated(_))),
+        ) else {
+            return;
+        };
+        let (jp, t) = (jac(fp), fp.tangent);
+        for fa in &rl.free {
+            let Role::Reduced(c) = fa.role else { continue };
+            let Ok(ci) = ctx.cams.binary_search(&c) else {
+                continue;
+            };
+            let (ja, sa, q) = (jac(fa), fa.tangent, ctx.qcp_of(ci));
+            for (i, hv) in h.iter_mut().enumerate() {
+                let prow = &jp[i * t..(i + 1) * t];
+                let mut acc = 0.0;
+                for (r, &a) in ja[i * sa..(i + 1) * sa].iter().enumerate() {
+                    let s: f64 = q[r * t..(r + 1) * t]
+                        .iter()
+                        .zip(prow)
+                        .map(|(x, y)| x * y)
+                        .sum();
+                    acc += a * s;
+                }
+                *hv += 2.0 * acc;
+            }
+        }
+        for (i, hv) in h.iter_mut().enumerate() {
+            let prow = &jp[i * t..(i + 1) * t];
+            let mut acc = 0.0;
+            for (a, &pa) in prow.iter().enumerate() {
+                let s: f64 = ctx.qpp[a * t..(a + 1) * t]
+                    .iter()
+                    .zip(prow)
+                    .map(|(x, y)| x * y)
+                    .sum();
+                acc += pa * s;
+            }
+            *hv += acc;
         }
     };
     // In parallel: observations without an eliminated block, then point by point (each
