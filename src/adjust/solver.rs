@@ -67,7 +67,7 @@ pub struct IterationInfo {
     pub lambda: f64,
     pub accepted: bool,
     /// Wall time of the phases of this iteration (s): assembly with elimination,
-    /// factorisation + solve + back-substitution, evaluation (trial and Jacobians).
+    /// factorisation + solve + back-substitution, evaluation (the trial, with its Jacobians).
     pub assemble_s: f64,
     pub solve_s: f64,
     pub evaluate_s: f64,
@@ -307,7 +307,7 @@ pub(crate) fn solve_keeping_system(
         iterations: opts.max_iterations,
     };
     let mut iterations = 0;
-    // Buffers kept across iterations: the assembled system and the trial residuals.
+    // Buffers kept across iterations: the assembled system and the trial evaluation.
     let mut a = Assembled::default();
     let mut trial = Evaluation::default();
     for it in 1..=opts.max_iterations {
@@ -342,8 +342,10 @@ pub(crate) fn solve_keeping_system(
         let pred = predicted_reduction(&a, &dc, &dp, lambda);
         let x_norm = free_norm(problem);
         let saved = apply_step(problem, layout, &dc, &dp);
+        // The trial is evaluated with its Jacobians: a step is nearly always accepted, and
+        // then the trial is the next iteration's evaluation.
         let new_cost = sys
-            .evaluate_into(problem, false, &mut trial)
+            .evaluate_into(problem, true, &mut trial)
             .map_or(f64::INFINITY, |()| trial.cost);
         // A cost within rounding of the current one is accepted for a Gauss–Newton step
         // and for a step already below the tolerance (which then ends the solve).
@@ -364,7 +366,7 @@ pub(crate) fn solve_keeping_system(
         };
         if accepted {
             let old_cost = ev.cost;
-            sys.evaluate_into(problem, true, &mut ev)?;
+            std::mem::swap(&mut ev, &mut trial);
             info.evaluate_s = t_eval.elapsed().as_secs_f64();
             progress(&info);
             history.push(info);
