@@ -461,3 +461,66 @@ fn bad_values_are_named_by_their_place() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!err.contains("unexpected argument"), "{err}");
 }
+
+#[test]
+fn image_measurements_with_unknown_ids_repeats_or_bad_numbers_are_named_by_their_line() {
+    let d = tempfile::tempdir().unwrap();
+    let project = copy_example(d.path());
+    let path = d.path().join("image_points.csv");
+    let original = std::fs::read_to_string(&path).unwrap();
+    let lines: Vec<&str> = original.lines().collect();
+    let header: Vec<&str> = lines[0].split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (ci, cp) = (col("image_id"), col("point_id"));
+    let run = |edit: &dyn Fn(&mut Vec<String>)| {
+        let mut rows: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
+        edit(&mut rows);
+        std::fs::write(&path, rows.join("\n") + "\n").unwrap();
+        syncal(&[
+            "adjust",
+            s(&project),
+            "-o",
+            s(&d.path().join("out")),
+            "--quiet",
+        ])
+    };
+    let set = |row: &str, c: usize, v: &str| {
+        let mut f: Vec<String> = row.split(',').map(String::from).collect();
+        f[c] = v.into();
+        f.join(",")
+    };
+    // An unknown point on line 7 and an unknown image on line 40: the first is the error.
+    let o = run(&|r| {
+        r[6] = set(&r[6], cp, "no-such-point");
+        r[39] = set(&r[39], ci, "no-such-image");
+    });
+    refused(
+        &o,
+        &["image_points.csv, line 7", "point_id", "no-such-point"],
+    );
+    let o = run(&|r| r[12] = set(&r[12], ci, "no-such-image"));
+    refused(
+        &o,
+        &["image_points.csv, line 13", "image_id", "no-such-image"],
+    );
+    // Line 30 repeats line 3 (the same point in the same image): line 30 is named.
+    let o = run(&|r| r[29] = r[2].clone());
+    let (img, pt) = {
+        let f: Vec<&str> = lines[2].split(',').collect();
+        (f[ci].to_string(), f[cp].to_string())
+    };
+    refused(
+        &o,
+        &["image_points.csv, line 30", "measured twice", &img, &pt],
+    );
+    // A coordinate that is not a number.
+    let xc = header
+        .iter()
+        .position(|h| *h == "x_mm" || *h == "col_px")
+        .unwrap();
+    let o = run(&|r| r[20] = set(&r[20], xc, "1.2.3"));
+    refused(
+        &o,
+        &["image_points.csv, line 21", header[xc], "not a number"],
+    );
+}

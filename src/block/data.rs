@@ -8,13 +8,14 @@
 use crate::error::{Error, Location, Result};
 use crate::frames::{Geodetic, MappingFrame};
 use crate::io::block_tables::{
-    self, EoObservationRow, ImageCoordinates, ImagePointRow, ImageRow, PointKind, PointRow,
+    self, EoObservationRow, ImageCoordinates, ImageRow, PointKind, PointRow,
 };
 use crate::io::exposures::{self, ExposureRecord};
 use crate::io::project::{CameraSection, ControlModel, Project};
 use crate::io::trajectory::{read_trajectory, TrajectoryInput};
 use crate::trajectory::validate::{validate, Limits, Report};
 use crate::trajectory::Trajectory;
+use rayon::prelude::*;
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 
@@ -73,16 +74,7 @@ pub fn load(project: &Project) -> Result<BlockData> {
         Some(p) => block_tables::read_points(p)?,
         None => Vec::new(),
     };
-    let ip_path = f
-        .image_points
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("image_points.csv (none)"));
-    let ips = match &f.image_points {
-        Some(p) => block_tables::read_image_points(p)?,
-        None => Vec::new(),
-    };
-    let (points, measurements) =
-        match_measurements(project, &images, points, &points_path, ips, &ip_path)?;
+    let (points, measurements) = match_measurements(project, &images, points, &points_path)?;
     let eo_observations = match &f.eo_observations {
         Some(p) => match_eo(p, &images, block_tables::read_eo_observations(p)?)?,
         None => vec![None; images.len()],
@@ -228,8 +220,6 @@ fn match_measurements(
     images: &[ImageRow],
     points: Vec<PointRow>,
     points_path: &Path,
-    ips: Vec<ImagePointRow>,
-    ip_path: &Path,
 ) -> Result<(Vec<PointRow>, Vec<Measurement>)> {
     let img_by_id: HashMap<&str, usize> = images
         .iter()
@@ -246,40 +236,62 @@ fn match_measurements(
             ));
         }
     }
-    let mut measurements = Vec::with_capacity(ips.len());
-    let mut seen = HashSet::new();
-    for m in &ips {
-        let at = || Location::line(ip_path, m.line);
-        let image = *img_by_id.get(m.image_id.as_str()).ok_or_else(|| {
-            Error::input(at(), "image_id", format!("unknown image '{}'", m.image_id))
-        })?;
-        let point = *pt_by_id.get(m.point_id.as_str()).ok_or_else(|| {
-            Error::input(at(), "point_id", format!("unknown point '{}'", m.point_id))
-        })?;
-        if !seen.insert((image, point)) {
-            return Err(Error::input(
-                at(),
-                "point_id",
-                format!(
-                    "point '{}' measured twice in image '{}'",
-                    m.point_id, m.image_id
-                ),
-            ));
-        }
-        let cam = project
-            .cameras
-            .iter()
-            .find(|c| c.id == images[image].camera_id)
-            .ok_or_else(|| Error::Config("internal: camera missing".into()))?;
-        let (x_mm, y_mm) = to_mm(m.coordinates, cam);
-        measurements.push(Measurement {
-            image,
-            point,
-            x_mm,
-            y_mm,
-            line: m.line,
-        });
+    let Some(ip_path) = &project.files.image_points else {
+        return Ok((Vec::new(), Vec::new()));
+    };
+    let ips = block_tables::read_image_points_resolved(
+        ip_path,
+        &|id| img_by_id.get(id).copied(),
+        &|id| pt_by_id.get(id).copied(),
+    )?;
+    // Each image's camera, found once.
+    let cams: Vec<&CameraSection> = images
+        .iter()
+        .map(|im| {
+            project
+                .cameras
+                .iter()
+                .find(|c| c.id == im.camera_id)
+                .ok_or_else(|| Error::Config("internal: camera missing".into()))
+        })
+        .collect::<Result<_>>()?;
+    // A point measured twice in one image: sorted by (image, point, row), the second of
+    // two equal neighbours is a repeat; the first repeat in file order is the error.
+    let mut order: Vec<(usize, usize, usize)> = ips
+        .iter()
+        .enumerate()
+        .map(|(k, m)| (m.image, m.point, k))
+        .collect();
+    order.par_sort_unstable();
+    let repeat = order
+        .windows(2)
+        .filter(|w| (w[0].0, w[0].1) == (w[1].0, w[1].1))
+        .map(|w| w[1].2)
+        .min();
+    if let Some(k) = repeat {
+        let m = &ips[k];
+        return Err(Error::input(
+            Location::line(ip_path, m.line),
+            "point_id",
+            format!(
+                "point '{}' measured twice in image '{}'",
+                points[m.point].point_id, images[m.image].image_id
+            ),
+        ));
     }
+    let mut measurements: Vec<Measurement> = ips
+        .iter()
+        .map(|m| {
+            let (x_mm, y_mm) = to_mm(m.coordinates, cams[m.image]);
+            Measurement {
+                image: m.image,
+                point: m.point,
+                x_mm,
+                y_mm,
+                line: m.line,
+            }
+        })
+        .collect();
     // Every point measured at least twice (check points too); a single ray adds nothing.
     let mut rays = vec![0usize; points.len()];
     for m in &measurements {

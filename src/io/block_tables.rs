@@ -11,6 +11,7 @@
 use super::atomic::write_atomic;
 use super::text::{data_lines, split_fields, Delimiter};
 use crate::error::{Error, Location, Result};
+use rayon::prelude::*;
 use std::io::Write;
 use std::path::Path;
 
@@ -135,7 +136,13 @@ impl<'a> Table<'a> {
             .ok_or_else(|| Error::input_at(Location::file(path), "empty file: no header"))?;
         let d = Delimiter::detect(h);
         let header: Vec<String> = split_fields(h, d).iter().map(|s| s.to_string()).collect();
-        let rows = lines.map(|(n, l)| (n, split_fields(l, d))).collect();
+        // Lines found in one pass, their fields split in parallel (tables of millions of
+        // image measurements).
+        let lines: Vec<(usize, &str)> = lines.collect();
+        let rows = lines
+            .into_par_iter()
+            .map(|(n, l)| (n, split_fields(l, d)))
+            .collect();
         Ok(Table {
             path,
             header,
@@ -323,6 +330,62 @@ pub fn read_image_points(path: &Path) -> Result<Vec<ImagePointRow>> {
 
 /// Parses the text of `image_points.csv` (named `path` in messages).
 pub fn parse_image_points(path: &Path, text: &str) -> Result<Vec<ImagePointRow>> {
+    image_point_rows(path, text, |image_id, point_id, coordinates, line| {
+        Ok(ImagePointRow {
+            image_id: image_id.to_string(),
+            point_id: point_id.to_string(),
+            coordinates,
+            line,
+        })
+    })
+}
+
+/// A row of `image_points.csv` with its image and point ids resolved to indices.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ResolvedImagePoint {
+    pub image: usize,
+    pub point: usize,
+    pub coordinates: ImageCoordinates,
+    pub line: usize,
+}
+
+/// Reads `image_points.csv`, resolving each row's ids by `image_of` and `point_of` as it
+/// goes (no id strings kept for millions of rows); an id they do not know is an error
+/// naming the line, the column and the id.
+pub fn read_image_points_resolved(
+    path: &Path,
+    image_of: &(dyn Fn(&str) -> Option<usize> + Sync),
+    point_of: &(dyn Fn(&str) -> Option<usize> + Sync),
+) -> Result<Vec<ResolvedImagePoint>> {
+    let text = read_text(path)?;
+    image_point_rows(
+        path,
+        text.as_str(),
+        |image_id, point_id, coordinates, line| {
+            let unknown = |field: &str, what: &str, id: &str| {
+                Error::input(
+                    Location::line(path, line),
+                    field,
+                    format!("unknown {what} '{id}'"),
+                )
+            };
+            Ok(ResolvedImagePoint {
+                image: image_of(image_id).ok_or_else(|| unknown("image_id", "image", image_id))?,
+                point: point_of(point_id).ok_or_else(|| unknown("point_id", "point", point_id))?,
+                coordinates,
+                line,
+            })
+        },
+    )
+}
+
+/// The rows of `image_points.csv`, each made by `make(image_id, point_id, coordinates,
+/// line)` — in parallel; the first bad line (in file order) is the error.
+fn image_point_rows<T: Send>(
+    path: &Path,
+    text: &str,
+    make: impl Fn(&str, &str, ImageCoordinates, usize) -> Result<T> + Sync,
+) -> Result<Vec<T>> {
     let t = Table::parse(path, text)?;
     let (ci, cp) = (t.col("image_id")?, t.col("point_id")?);
     let mm = t.opt_col("x_mm").zip(t.opt_col("y_mm"));
@@ -334,8 +397,9 @@ pub fn parse_image_points(path: &Path, text: &str) -> Result<Vec<ImagePointRow>>
             "columns x_mm, y_mm (or col_px, row_px) missing",
         ));
     }
-    t.rows
-        .iter()
+    let rows: Vec<Result<T>> = t
+        .rows
+        .par_iter()
         .map(|(line, row)| {
             let line = *line;
             let coordinates = match (mm, px) {
@@ -349,14 +413,15 @@ pub fn parse_image_points(path: &Path, text: &str) -> Result<Vec<ImagePointRow>>
                 },
                 (None, None) => unreachable_columns(path)?,
             };
-            Ok(ImagePointRow {
-                image_id: t.get(row, line, ci)?.to_string(),
-                point_id: t.get(row, line, cp)?.to_string(),
+            make(
+                t.get(row, line, ci)?,
+                t.get(row, line, cp)?,
                 coordinates,
                 line,
-            })
+            )
         })
-        .collect()
+        .collect();
+    rows.into_iter().collect()
 }
 
 /// The (already refused) case of neither mm nor pixel columns, as an error, not a panic.
