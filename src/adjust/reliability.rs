@@ -187,34 +187,42 @@ pub fn reliability(
     for (off, v) in direct {
         h[off..off + v.len()].copy_from_slice(&v);
     }
-    let mut out = Vec::with_capacity(n);
+    // The records, in parallel (millions of them), in the order of the observations.
+    let out: Vec<ObservationReliability> = adj
+        .layout
+        .residuals
+        .par_iter()
+        .flat_map_iter(|rl| {
+            let r = &problem.residuals[rl.index];
+            let (h, e) = (&h, &adj.ev.e);
+            (0..rl.m).map(move |i| {
+                let ri = (1.0 - h[rl.e_offset + i]).clamp(0.0, 1.0);
+                let wv = e[rl.e_offset + i];
+                let controlled = ri > 1e-9;
+                let s = r.whitening.sigma(i);
+                ObservationReliability {
+                    residual_block: rl.index,
+                    component: i,
+                    residual: s.map_or(f64::NAN, |s| wv * s),
+                    whitened: wv,
+                    redundancy: ri,
+                    standardized: if controlled { wv / ri.sqrt() } else { f64::NAN },
+                    mdb_sigma: if controlled {
+                        delta0 / ri.sqrt()
+                    } else {
+                        f64::INFINITY
+                    },
+                    mdb: match (controlled, s) {
+                        (true, Some(s)) => delta0 / ri.sqrt() * s,
+                        _ => f64::NAN,
+                    },
+                }
+            })
+        })
+        .collect();
     let mut groups = adj.group_stats(problem);
-    for rl in &adj.layout.residuals {
-        let r = &problem.residuals[rl.index];
-        for i in 0..rl.m {
-            let ri = (1.0 - h[rl.e_offset + i]).clamp(0.0, 1.0);
-            let wv = adj.ev.e[rl.e_offset + i];
-            let controlled = ri > 1e-9;
-            let s = r.whitening.sigma(i);
-            out.push(ObservationReliability {
-                residual_block: rl.index,
-                component: i,
-                residual: s.map_or(f64::NAN, |s| wv * s),
-                whitened: wv,
-                redundancy: ri,
-                standardized: if controlled { wv / ri.sqrt() } else { f64::NAN },
-                mdb_sigma: if controlled {
-                    delta0 / ri.sqrt()
-                } else {
-                    f64::INFINITY
-                },
-                mdb: match (controlled, s) {
-                    (true, Some(s)) => delta0 / ri.sqrt() * s,
-                    _ => f64::NAN,
-                },
-            });
-            groups[r.group.0].redundancy += ri;
-        }
+    for o in &out {
+        groups[problem.residuals[o.residual_block].group.0].redundancy += o.redundancy;
     }
     for g in groups.iter_mut() {
         g.sigma0 = if g.redundancy > 1e-9 {
