@@ -31,6 +31,7 @@ use faer::sparse::linalg::cholesky::{
 use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, Mat, Side};
+use rayon::prelude::*;
 
 /// Symbolic analysis of S (pattern fixed for a solve).
 pub(crate) struct Factoriser {
@@ -214,67 +215,30 @@ impl Factoriser {
             sup_of[node.start()..node.start() + k].fill(s);
         }
         let val_ptr = sn.col_ptr_for_val().to_vec();
-        let mut z = vec![0.0; f.values.len()];
+        // Supernodes by depth in the supernodal elimination tree (parent: the supernode of
+        // the first row below the diagonal block). A supernode needs Z only on its
+        // ancestors' columns, so each depth is done in parallel once the shallower are.
+        let mut depth = vec![0usize; nsup];
         for s in (0..nsup).rev() {
-            let node = l.supernode(s);
-            let lv = node.val();
-            let k = lv.ncols();
-            let pattern = node.pattern();
-            let r = pattern.len();
-            let ljj = lv.get(..k, ..k);
-            // M = L_JJ⁻¹ (lower) and the diagonal term (L_JJ L_JJᵀ)⁻¹ = Mᵀ M.
-            let mut minv = Mat::<f64>::identity(k, k);
-            solve_lower_triangular_in_place(ljj, minv.as_mut(), faer::Par::Seq);
-            let mut zjj = minv.transpose() * &minv;
-            if r > 0 {
-                // L̂ = L_RJ L_JJ⁻¹, i.e. L̂ᵀ = L_JJ⁻ᵀ L_RJᵀ.
-                let mut lhat_t = lv.get(k.., ..).transpose().to_owned();
-                solve_upper_triangular_in_place(ljj.transpose(), lhat_t.as_mut(), faer::Par::Seq);
-                // Z_RR from later supernodes.
-                let mut zrr = Mat::<f64>::zeros(r, r);
-                for b in 0..r {
-                    let col = pattern[b];
-                    let s2 = sup_of[col];
-                    let node2 = l.supernode(s2);
-                    let (st2, k2, pat2) = (node2.start(), node2.val().ncols(), node2.pattern());
-                    let nrows2 = k2 + pat2.len();
-                    let base = val_ptr[s2] + (col - st2) * nrows2;
-                    let mut p2 = 0;
-                    for a in b..r {
-                        let row = pattern[a];
-                        let idx = if row < st2 + k2 {
-                            row - st2
-                        } else {
-                            while p2 < pat2.len() && pat2[p2] < row {
-                                p2 += 1;
-                            }
-                            if p2 >= pat2.len() || pat2[p2] != row {
-                                return None;
-                            }
-                            k2 + p2
-                        };
-                        let v = z[base + idx];
-                        zrr[(a, b)] = v;
-                        zrr[(b, a)] = v;
-                    }
-                }
-                let lhat = lhat_t.transpose().to_owned();
-                let zrj = -(&zrr * &lhat);
-                zjj -= &lhat_t * &zrj;
-                let nrows = k + r;
-                let base = val_ptr[s];
-                for j in 0..k {
-                    for i in 0..r {
-                        z[base + j * nrows + k + i] = zrj[(i, j)];
-                    }
-                }
+            if let Some(&row) = l.supernode(s).pattern().first() {
+                depth[s] = depth[sup_of[row]] + 1;
             }
-            let nrows = k + r;
-            let base = val_ptr[s];
-            for j in 0..k {
-                for i in 0..k {
-                    z[base + j * nrows + i] = zjj[(i, j)];
-                }
+        }
+        let mut by_depth: Vec<Vec<usize>> = Vec::new();
+        for (s, &d) in depth.iter().enumerate() {
+            if by_depth.len() <= d {
+                by_depth.resize_with(d + 1, Vec::new);
+            }
+            by_depth[d].push(s);
+        }
+        let mut z = vec![0.0; f.values.len()];
+        for level in &by_depth {
+            let done: Option<Vec<(usize, Vec<f64>)>> = level
+                .par_iter()
+                .map(|&s| invert_supernode(&l, s, &sup_of, &val_ptr, &z).map(|v| (s, v)))
+                .collect();
+            for (s, v) in done? {
+                z[val_ptr[s]..val_ptr[s] + v.len()].copy_from_slice(&v);
             }
         }
         let inv = match chol.perm() {
@@ -293,6 +257,80 @@ impl Factoriser {
             inv,
         })
     }
+}
+
+/// Z of supernode s's columns (column-major, its rows J then R, as the factor stores
+/// them), from its block of L and Z on the later supernodes' columns.
+fn invert_supernode(
+    l: &SupernodalLltRef<'_, usize, f64>,
+    s: usize,
+    sup_of: &[usize],
+    val_ptr: &[usize],
+    z: &[f64],
+) -> Option<Vec<f64>> {
+    let node = l.supernode(s);
+    let lv = node.val();
+    let k = lv.ncols();
+    let pattern = node.pattern();
+    let r = pattern.len();
+    let nrows = k + r;
+    let mut out = vec![0.0; nrows * k];
+    let ljj = lv.get(..k, ..k);
+    // M = L_JJ⁻¹ (lower) and the diagonal term (L_JJ L_JJᵀ)⁻¹ = Mᵀ M.
+    let mut minv = Mat::<f64>::identity(k, k);
+    solve_lower_triangular_in_place(ljj, minv.as_mut(), faer::Par::Seq);
+    let mut zjj = minv.transpose() * &minv;
+    if r > 0 {
+        // L̂ = L_RJ L_JJ⁻¹, i.e. L̂ᵀ = L_JJ⁻ᵀ L_RJᵀ.
+        let mut lhat_t = lv.get(k.., ..).transpose().to_owned();
+        solve_upper_triangular_in_place(ljj.transpose(), lhat_t.as_mut(), faer::Par::Seq);
+        // Z_RR from later supernodes: its lower triangle column by column, then mirrored.
+        let mut zrr = Mat::<f64>::zeros(r, r);
+        for b in 0..r {
+            let col = pattern[b];
+            let s2 = sup_of[col];
+            let node2 = l.supernode(s2);
+            let (st2, k2, pat2) = (node2.start(), node2.val().ncols(), node2.pattern());
+            let nrows2 = k2 + pat2.len();
+            let base = val_ptr[s2] + (col - st2) * nrows2;
+            let mut p2 = 0;
+            let zcol = zrr.col_mut(b).try_as_col_major_mut()?.as_slice_mut();
+            for a in b..r {
+                let row = pattern[a];
+                let idx = if row < st2 + k2 {
+                    row - st2
+                } else {
+                    while p2 < pat2.len() && pat2[p2] < row {
+                        p2 += 1;
+                    }
+                    if p2 >= pat2.len() || pat2[p2] != row {
+                        return None;
+                    }
+                    k2 + p2
+                };
+                zcol[a] = z[base + idx];
+            }
+        }
+        for b in 0..r {
+            for a in b + 1..r {
+                zrr[(b, a)] = zrr[(a, b)];
+            }
+        }
+        let lhat = lhat_t.transpose().to_owned();
+        let zrj = -(&zrr * &lhat);
+        zjj -= &lhat_t * &zrj;
+        for j in 0..k {
+            for i in 0..r {
+                out[j * nrows + k + i] = zrj[(i, j)];
+            }
+        }
+    }
+    for j in 0..k {
+        for i in 0..k {
+            out[j * nrows + i] = zjj[(i, j)];
+        }
+    }
+    Some(out)
 }
 
 /// Entries of S⁻¹ on the pattern of the factor.

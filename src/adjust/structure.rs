@@ -6,6 +6,7 @@
 
 use super::problem::Problem;
 use super::AdjustError;
+use rayon::prelude::*;
 
 /// Role of a parameter block in a solve.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -120,12 +121,18 @@ impl Layout {
         let (col_ptr, row_idx, pair_offset) = pattern(&reduced, n, &residuals, &inc);
         // Pair positions per observation and per eliminated block.
         let mut pair_pos = Vec::new();
-        for r in residuals.iter_mut() {
-            r.pairs = push_pairs(&r.reduced_blocks(), &pair_offset, &mut pair_pos);
+        let reduced_of = |k: usize, out: &mut Vec<usize>| {
+            out.extend(residuals[k].free.iter().filter_map(|f| match f.role {
+                Role::Reduced(c) => Some(c),
+                _ => None,
+            }))
+        };
+        let res_pairs = push_pairs(residuals.len(), reduced_of, &pair_offset, &mut pair_pos);
+        for (r, range) in residuals.iter_mut().zip(res_pairs) {
+            r.pairs = range;
         }
-        let elim_pairs = (0..eliminated.len())
-            .map(|e| push_pairs(inc.cams(e), &pair_offset, &mut pair_pos))
-            .collect();
+        let cams_of = |e: usize, out: &mut Vec<usize>| out.extend_from_slice(inc.cams(e));
+        let elim_pairs = push_pairs(eliminated.len(), cams_of, &pair_offset, &mut pair_pos);
         Ok(Layout {
             roles,
             reduced,
@@ -212,59 +219,74 @@ fn assign_roles(problem: &Problem, schur: bool) -> Result<Roles, AdjustError> {
 }
 
 /// The layout of every active observation block in the residual and Jacobian buffers;
-/// the total residual count and Jacobian length.
+/// the total residual count and Jacobian length. Each block's free parameters are found
+/// in parallel (millions of observation blocks), the offsets by a running sum after.
 fn residual_layout(
     problem: &Problem,
     roles: &[Role],
 ) -> Result<(Vec<ResLayout>, usize, usize), AdjustError> {
-    let mut residuals = Vec::new();
+    let active: Vec<usize> = (0..problem.residuals.len())
+        .filter(|&i| problem.residuals[i].active)
+        .collect();
+    let mut residuals: Vec<ResLayout> = active
+        .par_iter()
+        .map(|&idx| one_residual_layout(problem, roles, idx))
+        .collect::<Vec<_>>()
+        .into_iter()
+        .collect::<Result<_, _>>()?;
     let (mut e_off, mut j_off) = (0, 0);
-    for (idx, r) in problem
-        .residuals
-        .iter()
-        .enumerate()
-        .filter(|(_, r)| r.active)
-    {
-        let m = r.model.residual_count();
-        let mut free = Vec::new();
-        let mut jo = 0;
-        let mut elim = None;
-        for (pos, p) in r.params.iter().enumerate() {
-            let role = roles[p.0];
-            if role == Role::Fixed {
-                continue;
-            }
-            let t = problem.blocks[p.0].tangent_size();
-            if let Role::Eliminated(e) = role {
-                if elim.is_some() {
-                    return Err(AdjustError::Problem(format!(
-                        "observation block (group '{}', tag {}) involves two eliminable blocks; the Schur path allows one",
-                        problem.groups[r.group.0], r.tag
-                    )));
-                }
-                elim = Some(e);
-            }
-            free.push(FreeParam {
-                position: pos,
-                role,
-                tangent: t,
-                jac_offset: jo,
-            });
-            jo += m * t;
-        }
-        residuals.push(ResLayout {
-            index: idx,
-            m,
-            e_offset: e_off,
-            j_offset: j_off,
-            free,
-            eliminated: elim,
-            pairs: (0, 0),
-        });
-        e_off += m;
-        j_off += jo;
+    for r in residuals.iter_mut() {
+        r.e_offset = e_off;
+        r.j_offset = j_off;
+        e_off += r.m;
+        j_off += r.free.iter().map(|f| r.m * f.tangent).sum::<usize>();
     }
     Ok((residuals, e_off, j_off))
+}
+
+/// The free parameters of observation block `idx` (offsets filled by the caller).
+fn one_residual_layout(
+    problem: &Problem,
+    roles: &[Role],
+    idx: usize,
+) -> Result<ResLayout, AdjustError> {
+    let r = &problem.residuals[idx];
+    let m = r.model.residual_count();
+    let mut free = Vec::with_capacity(r.params.len());
+    let mut jo = 0;
+    let mut elim = None;
+    for (pos, p) in r.params.iter().enumerate() {
+        let role = roles[p.0];
+        if role == Role::Fixed {
+            continue;
+        }
+        let t = problem.blocks[p.0].tangent_size();
+        if let Role::Eliminated(e) = role {
+            if elim.is_some() {
+                return Err(AdjustError::Problem(format!(
+                    "observation block (group '{}', tag {}) involves two eliminable blocks; the Schur path allows one",
+                    problem.groups[r.group.0], r.tag
+                )));
+            }
+            elim = Some(e);
+        }
+        free.push(FreeParam {
+            position: pos,
+            role,
+            tangent: t,
+            jac_offset: jo,
+        });
+        jo += m * t;
+    }
+    Ok(ResLayout {
+        index: idx,
+        m,
+        e_offset: 0,
+        j_offset: 0,
+        free,
+        eliminated: elim,
+        pairs: (0, 0),
+    })
 }
 
 /// Which observations and which reduced blocks touch each eliminated block.
@@ -384,19 +406,61 @@ fn pattern(
     (col_ptr, row_idx, pair_offset)
 }
 
-/// Appends the pair entries (a ≤ b) of a block list; their range in `pair_pos`.
+/// Appends the pair entries (a ≤ b) of `count` block lists (`list(i, out)` appends the
+/// i-th to `out`), in list order; each list's range in `pair_pos`. In parallel: sizes
+/// first, then chunks of lists fill their own consecutive part.
 fn push_pairs(
-    list: &[usize],
+    count: usize,
+    list: impl Fn(usize, &mut Vec<usize>) + Sync,
     pair_offset: &PairOffsets,
     pair_pos: &mut Vec<(u32, u32, usize)>,
-) -> (usize, usize) {
+) -> Vec<(usize, usize)> {
+    let sizes: Vec<usize> = (0..count)
+        .into_par_iter()
+        .map_init(Vec::new, |buf, i| {
+            buf.clear();
+            list(i, buf);
+            buf.len() * (buf.len() + 1) / 2
+        })
+        .collect();
     let start = pair_pos.len();
-    for (i, &a) in list.iter().enumerate() {
-        for &b in &list[i..] {
-            let (a, b) = if a <= b { (a, b) } else { (b, a) };
-            let off = pair_offset[&(a as u32, b as u32)];
-            pair_pos.push((a as u32, b as u32, off));
-        }
+    let mut ranges = Vec::with_capacity(count);
+    let mut at = start;
+    for &n in &sizes {
+        ranges.push((at, at + n));
+        at += n;
     }
-    (start, pair_pos.len())
+    pair_pos.resize(at, (0, 0, 0));
+    // Chunks of lists, each with the slice of pair_pos its lists fill.
+    let per_chunk = count.div_ceil(256).max(1);
+    let mut jobs = Vec::new();
+    let mut rest: &mut [(u32, u32, usize)] = &mut pair_pos[start..];
+    for first in (0..count).step_by(per_chunk) {
+        let last = (first + per_chunk).min(count);
+        let len = ranges[last - 1].1 - ranges[first].0;
+        let (head, tail) = std::mem::take(&mut rest).split_at_mut(len);
+        jobs.push((first..last, head));
+        rest = tail;
+    }
+    jobs.into_par_iter().for_each(|(lists, out)| {
+        let mut buf = Vec::new();
+        let mut w = 0;
+        for i in lists {
+            buf.clear();
+            list(i, &mut buf);
+            for (j, &a) in buf.iter().enumerate() {
+                for &b in &buf[j..] {
+                    let (a, b) = if a <= b { (a, b) } else { (b, a) };
+                    let key = (a as u32, b as u32);
+                    out[w] = (
+                        key.0,
+                        key.1,
+                        pair_offset.get(&key).copied().unwrap_or(usize::MAX),
+                    );
+                    w += 1;
+                }
+            }
+        }
+    });
+    ranges
 }
