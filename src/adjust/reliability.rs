@@ -44,6 +44,96 @@ pub struct ObservationReliability {
 /// One point's part of the reliability pass: (scalar index, h) and its Q_pp.
 type PointPart = (Vec<(usize, f64)>, Vec<f64>);
 
+/// h (length m) of observation k: (J̃ Q J̃ᵀ)_ii over its free blocks, with the point's
+/// cofactor context when it has one, S⁻¹ read on S's pattern.
+fn fill_h(adj: &Adjusted, k: usize, ctx: Option<&ElimContext>, h: &mut [f64]) {
+    let (z, layout) = (adj.z_pattern(), &adj.layout);
+    let rl = &layout.residuals[k];
+    let m = rl.m;
+    let jac = |f: &super::structure::FreeParam| {
+        &adj.ev.j[rl.j_offset + f.jac_offset..rl.j_offset + f.jac_offset + m * f.tangent]
+    };
+    // Pairs of reduced blocks, in the order of their pair positions: Q(a, b) read from
+    // S⁻¹ on S's pattern, column q of block b at a time (a ≤ b).
+    let mut pi = rl.pairs.0;
+    for (ia, fa) in rl.free.iter().enumerate() {
+        let Role::Reduced(ca) = fa.role else { continue };
+        for fb in &rl.free[ia..] {
+            let Role::Reduced(cb) = fb.role else { continue };
+            let (_, _, off) = layout.pair_pos[pi];
+            pi += 1;
+            let (ra, rb, ja, jb) = if ca <= cb {
+                (ca, cb, jac(fa), jac(fb))
+            } else {
+                (cb, ca, jac(fb), jac(fa))
+            };
+            let (sa, sb) = (layout.reduced[ra].size, layout.reduced[rb].size);
+            for q in 0..sb {
+                let col = layout.col_start(rb, q, off);
+                if ra == rb {
+                    // Upper triangle of a diagonal block: off-diagonal terms twice.
+                    let zc = &z[col..col + q + 1];
+                    for (i, hv) in h.iter_mut().enumerate() {
+                        let row = &ja[i * sa..(i + 1) * sa];
+                        let off_diag: f64 = zc[..q].iter().zip(row).map(|(z, a)| z * a).sum();
+                        *hv += row[q] * (2.0 * off_diag + zc[q] * row[q]);
+                    }
+                } else {
+                    let zc = &z[col..col + sa];
+                    for (i, hv) in h.iter_mut().enumerate() {
+                        let row = &ja[i * sa..(i + 1) * sa];
+                        let s: f64 = zc.iter().zip(row).map(|(z, a)| z * a).sum();
+                        *hv += 2.0 * jb[i * sb + q] * s;
+                    }
+                }
+            }
+        }
+    }
+    // The point's terms: 2 J_c Q_cp J_pᵀ for each reduced block, J_p Q_pp J_pᵀ.
+    let (Some(ctx), Some(fp)) = (
+        ctx,
+        rl.free
+            .iter()
+            .find(|f| matches!(f.role, Role::Eliminated(_))),
+    ) else {
+        return;
+    };
+    let (jp, t) = (jac(fp), fp.tangent);
+    for fa in &rl.free {
+        let Role::Reduced(c) = fa.role else { continue };
+        let Ok(ci) = ctx.cams.binary_search(&c) else {
+            continue;
+        };
+        let (ja, sa, q) = (jac(fa), fa.tangent, ctx.qcp_of(ci));
+        for (i, hv) in h.iter_mut().enumerate() {
+            let prow = &jp[i * t..(i + 1) * t];
+            let mut acc = 0.0;
+            for (r, &a) in ja[i * sa..(i + 1) * sa].iter().enumerate() {
+                let s: f64 = q[r * t..(r + 1) * t]
+                    .iter()
+                    .zip(prow)
+                    .map(|(x, y)| x * y)
+                    .sum();
+                acc += a * s;
+            }
+            *hv += 2.0 * acc;
+        }
+    }
+    for (i, hv) in h.iter_mut().enumerate() {
+        let prow = &jp[i * t..(i + 1) * t];
+        let mut acc = 0.0;
+        for (a, &pa) in prow.iter().enumerate() {
+            let s: f64 = ctx.qpp[a * t..(a + 1) * t]
+                .iter()
+                .zip(prow)
+                .map(|(x, y)| x * y)
+                .sum();
+            acc += pa * s;
+        }
+        *hv += acc;
+    }
+}
+
 /// The reliability pass: per-observation values and per-group redundancy and σ̂0.
 pub fn reliability(
     problem: &Problem,
@@ -56,95 +146,7 @@ pub fn reliability(
     let n = adj.layout.n_residuals;
     // h_i = (J̃ Q J̃ᵀ)_ii per scalar observation, filled block by block.
     let mut h = vec![0.0; n];
-    // h (length m) of observation k, with the point's cofactor context when it has one.
-    let z = adj.z_pattern();
-    let layout = &adj.layout;
-    let fill = |k: usize, ctx: Option<&ElimContext>, h: &mut [f64]| {
-        let rl = &layout.residuals[k];
-        let m = rl.m;
-        let jac = |f: &super::structure::FreeParam| {
-            &adj.ev.j[rl.j_offset + f.jac_offset..rl.j_offset + f.jac_offset + m * f.tangent]
-        };
-        // Pairs of reduced blocks, in the order of their pair positions: Q(a, b) read from
-        // S⁻¹ on S's pattern, column q of block b at a time (a ≤ b).
-        let mut pi = rl.pairs.0;
-        for (ia, fa) in rl.free.iter().enumerate() {
-            let Role::Reduced(ca) = fa.role else { continue };
-            for fb in &rl.free[ia..] {
-                let Role::Reduced(cb) = fb.role else { continue };
-                let (_, _, off) = layout.pair_pos[pi];
-                pi += 1;
-                let (ra, rb, ja, jb) = if ca <= cb {
-                    (ca, cb, jac(fa), jac(fb))
-                } else {
-                    (cb, ca, jac(fb), jac(fa))
-                };
-                let (sa, sb) = (layout.reduced[ra].size, layout.reduced[rb].size);
-                for q in 0..sb {
-                    let col = layout.col_start(rb, q, off);
-                    if ra == rb {
-                        // Upper triangle of a diagonal block: off-diagonal terms twice.
-                        let zc = &z[col..col + q + 1];
-                        for (i, hv) in h.iter_mut().enumerate() {
-                            let row = &ja[i * sa..(i + 1) * sa];
-                            let off_diag: f64 = zc[..q].iter().zip(row).map(|(z, a)| z * a).sum();
-                            *hv += row[q] * (2.0 * off_diag + zc[q] * row[q]);
-                        }
-                    } else {
-                        let zc = &z[col..col + sa];
-                        for (i, hv) in h.iter_mut().enumerate() {
-                            let row = &ja[i * sa..(i + 1) * sa];
-                            let s: f64 = zc.iter().zip(row).map(|(z, a)| z * a).sum();
-                            *hv += 2.0 * jb[i * sb + q] * s;
-                        }
-                    }
-                }
-            }
-        }
-        // The point's terms: 2 J_c Q_cp J_pᵀ for each reduced block, J_p Q_pp J_pᵀ.
-        let (Some(ctx), Some(fp)) = (
-            ctx,
-            rl.free
-                .iter()
-                .find(|f| matches!(f.role, Role::Eliminated(_))),
-        ) else {
-            return;
-        };
-        let (jp, t) = (jac(fp), fp.tangent);
-        for fa in &rl.free {
-            let Role::Reduced(c) = fa.role else { continue };
-            let Ok(ci) = ctx.cams.binary_search(&c) else {
-                continue;
-            };
-            let (ja, sa, q) = (jac(fa), fa.tangent, ctx.qcp_of(ci));
-            for (i, hv) in h.iter_mut().enumerate() {
-                let prow = &jp[i * t..(i + 1) * t];
-                let mut acc = 0.0;
-                for (r, &a) in ja[i * sa..(i + 1) * sa].iter().enumerate() {
-                    let s: f64 = q[r * t..(r + 1) * t]
-                        .iter()
-                        .zip(prow)
-                        .map(|(x, y)| x * y)
-                        .sum();
-                    acc += a * s;
-                }
-                *hv += 2.0 * acc;
-            }
-        }
-        for (i, hv) in h.iter_mut().enumerate() {
-            let prow = &jp[i * t..(i + 1) * t];
-            let mut acc = 0.0;
-            for (a, &pa) in prow.iter().enumerate() {
-                let s: f64 = ctx.qpp[a * t..(a + 1) * t]
-                    .iter()
-                    .zip(prow)
-                    .map(|(x, y)| x * y)
-                    .sum();
-                acc += pa * s;
-            }
-            *hv += acc;
-        }
-    };
+    let fill = |k: usize, ctx: Option<&ElimContext>, h: &mut [f64]| fill_h(adj, k, ctx, h);
     // In parallel: observations without an eliminated block, then point by point (each
     // point's cofactor context computed once).
     let one = |k: usize, ctx: Option<&ElimContext>| {
