@@ -72,18 +72,21 @@ impl Adjusted {
     pub fn new(problem: &Problem, opts: &SolverOptions) -> Result<Self, AdjustError> {
         let sys = System::new(problem, use_schur(problem, opts))?;
         let ev = sys.evaluate(problem, true)?;
-        Self::with_system(problem, sys, ev)
+        Self::with_system(problem, sys, ev, Assembled::default())
     }
 
     /// [`Self::new`] with the system the solver built for this problem (same active
     /// observations) and its evaluation at the current values, sparing a second layout,
-    /// symbolic analysis and evaluation.
+    /// symbolic analysis and evaluation; assembled into the buffers of an earlier
+    /// assembly (`Assembled::default()` for none).
     pub(crate) fn with_system(
         problem: &Problem,
         sys: System,
         ev: Evaluation,
+        buffers: Assembled,
     ) -> Result<Self, AdjustError> {
-        let assembled = sys.assemble(problem, &ev, 0.0)?;
+        let mut assembled = buffers;
+        sys.assemble_into(problem, &ev, 0.0, &mut assembled)?;
         let factor = if sys.layout.n > 0 {
             let f = sys.factor(problem, &assembled.s)?;
             check_conditioning(problem, &sys.layout, &sys.fac, &f, &assembled.s)?;

@@ -38,6 +38,9 @@ pub(crate) struct Factoriser {
     sym: SymbolicSparseColMat<usize>,
     chol: Option<SymbolicCholesky<usize>>,
     n: usize,
+    /// The values of a factor no longer needed, reused by the next factorisation (a
+    /// fresh buffer of hundreds of MB costs its page faults every iteration).
+    spare: std::sync::Mutex<Vec<f64>>,
 }
 
 /// The scalar permutation (forward, inverse) from faer's AMD on the block graph of an
@@ -147,7 +150,12 @@ impl Factoriser {
         } else {
             None
         };
-        Ok(Factoriser { sym, chol, n })
+        Ok(Factoriser {
+            sym,
+            chol,
+            n,
+            spare: Default::default(),
+        })
     }
 
     /// Numeric factorisation of S (upper-triangular values in the pattern); None if S is
@@ -155,7 +163,12 @@ impl Factoriser {
     pub fn factor(&self, s: &[f64]) -> Option<Factor> {
         let chol = self.chol.as_ref()?;
         let par = faer::get_global_parallelism();
-        let mut values = vec![0.0; chol.len_val()];
+        let mut values = match self.spare.lock() {
+            Ok(mut spare) => std::mem::take(&mut *spare),
+            Err(_) => Vec::new(),
+        };
+        values.clear();
+        values.resize(chol.len_val(), 0.0);
         let mut mem =
             MemBuffer::try_new(chol.factorize_numeric_llt_scratch::<f64>(par, Default::default()))
                 .ok()?;
@@ -173,6 +186,13 @@ impl Factoriser {
             return None;
         }
         Some(Factor { values })
+    }
+
+    /// Gives back a factor no longer needed: its buffer serves the next factorisation.
+    pub fn recycle(&self, f: Factor) {
+        if let Ok(mut spare) = self.spare.lock() {
+            *spare = f.values;
+        }
     }
 
     /// Solves S X = B for k right-hand sides (column-major n × k).

@@ -316,13 +316,13 @@ pub fn adjust_with_snooping(
     loop {
         round += 1;
         let t = std::time::Instant::now();
-        let (summary, system, ev) = solve_keeping_system(problem, opts, progress)?;
+        let (summary, system, ev, buffers) = solve_keeping_system(problem, opts, progress)?;
         phases.solve_s += t.elapsed().as_secs_f64();
         phases.setup.symbolic_s += summary.setup.symbolic_s;
         phases.setup.first_evaluation_s += summary.setup.first_evaluation_s;
         phases.setup.rank_check_s += summary.setup.rank_check_s;
         let t = std::time::Instant::now();
-        let mut adjusted = Adjusted::with_system(problem, system, ev)?;
+        let mut adjusted = Adjusted::with_system(problem, system, ev, buffers)?;
         phases.covariance_s += t.elapsed().as_secs_f64();
         let t = std::time::Instant::now();
         let (obs, groups) = reliability(problem, &mut adjusted, so.delta0);

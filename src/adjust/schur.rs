@@ -118,7 +118,9 @@ impl System {
                 Some(f) => f,
                 None => self.factor(problem, &a.s)?,
             };
-            self.fac.solve(&f, &a.rhs, 1)
+            let dc = self.fac.solve(&f, &a.rhs, 1);
+            self.fac.recycle(f);
+            dc
         } else {
             Vec::new()
         };

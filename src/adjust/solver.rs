@@ -236,6 +236,7 @@ fn check_rank(
         let undamped = sys.assemble(problem, ev, 0.0)?;
         let f = sys.factor(problem, &undamped.s)?;
         check_conditioning(problem, &sys.layout, &sys.fac, &f, &undamped.s)?;
+        sys.fac.recycle(f);
         Ok(None)
     } else {
         let f = sys.factor(problem, &a.s)?;
@@ -275,17 +276,18 @@ pub fn solve(
     opts: &SolverOptions,
     progress: &mut dyn FnMut(&IterationInfo),
 ) -> Result<Summary, AdjustError> {
-    solve_keeping_system(problem, opts, progress).map(|(summary, _, _)| summary)
+    solve_keeping_system(problem, opts, progress).map(|(summary, ..)| summary)
 }
 
 /// [`solve`], also returning the system it built (layout and symbolic analysis), which
 /// stays valid for the covariance pass as long as no observation is switched off, and the
-/// evaluation (residuals and Jacobians) at the values the problem is left with.
+/// evaluation (residuals and Jacobians) at the values the problem is left with, and the
+/// buffers of its last assembly (to be assembled into again).
 pub(crate) fn solve_keeping_system(
     problem: &mut Problem,
     opts: &SolverOptions,
     progress: &mut dyn FnMut(&IterationInfo),
-) -> Result<(Summary, System, Evaluation), AdjustError> {
+) -> Result<(Summary, System, Evaluation, Assembled), AdjustError> {
     let schur = use_schur(problem, opts);
     let clock = std::time::Instant::now();
     let sys = System::new(problem, schur)?;
@@ -417,5 +419,5 @@ pub(crate) fn solve_keeping_system(
         schur,
         setup,
     };
-    Ok((summary, sys, ev))
+    Ok((summary, sys, ev, a))
 }
