@@ -25,7 +25,7 @@ use super::problem::{ParamId, Problem};
 use super::rank::check_conditioning;
 use super::schur::{Assembled, ElimOffsets, System};
 use super::solver::{use_schur, SolverOptions};
-use super::structure::{Layout, Role};
+use super::structure::{split_at_boundaries, Layout, Role};
 use super::AdjustError;
 use rayon::prelude::*;
 
@@ -453,15 +453,8 @@ impl Adjusted {
     fn pattern_from_selected_inverse(&self) -> Option<Vec<f64>> {
         let (layout, zi) = (&self.layout, self.selinv.as_ref()?);
         let mut z = vec![0.0; layout.row_idx.len()];
-        let mut cols: Vec<(usize, &mut [f64])> = Vec::with_capacity(layout.n);
-        let mut rest: &mut [f64] = &mut z;
-        for j in 0..layout.n {
-            let len = layout.col_ptr[j + 1] - layout.col_ptr[j];
-            let (head, tail) = std::mem::take(&mut rest).split_at_mut(len);
-            cols.push((j, head));
-            rest = tail;
-        }
-        let covered = cols.into_par_iter().all(|(j, out)| {
+        let cols = split_at_boundaries(&mut z, &layout.col_ptr);
+        let covered = cols.into_par_iter().enumerate().all(|(j, out)| {
             let rows = &layout.row_idx[layout.col_ptr[j]..layout.col_ptr[j + 1]];
             rows.iter()
                 .zip(out)

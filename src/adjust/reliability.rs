@@ -146,13 +146,12 @@ pub fn reliability(
     let n = adj.layout.n_residuals;
     // h_i = (J̃ Q J̃ᵀ)_ii per scalar observation, filled block by block.
     let mut h = vec![0.0; n];
-    let fill = |k: usize, ctx: Option<&ElimContext>, h: &mut [f64]| fill_h(adj, k, ctx, h);
     // In parallel: observations without an eliminated block, then point by point (each
     // point's cofactor context computed once).
     let one = |k: usize, ctx: Option<&ElimContext>| {
         let rl = &adj.layout.residuals[k];
         let mut loc = vec![0.0; rl.m];
-        fill(k, ctx, &mut loc);
+        fill_h(adj, k, ctx, &mut loc);
         (rl.e_offset, loc)
     };
     let direct: Vec<(usize, Vec<f64>)> = adj
@@ -173,7 +172,7 @@ pub fn reliability(
                 let rl = &adj.layout.residuals[k];
                 loc.clear();
                 loc.resize(rl.m, 0.0);
-                fill(k, Some(&ctx), &mut loc);
+                fill_h(adj, k, Some(&ctx), &mut loc);
                 hs.extend(loc.iter().enumerate().map(|(i, &v)| (rl.e_offset + i, v)));
             }
             (hs, ctx.qpp)

@@ -24,7 +24,7 @@ use super::evaluate::{evaluate, evaluate_into, Evaluation};
 use super::factor::{Factor, Factoriser};
 use super::problem::Problem;
 use super::rank::diagnose_defect;
-use super::structure::{Layout, Role};
+use super::structure::{split_at_boundaries, Layout, Role};
 use super::AdjustError;
 use rayon::prelude::*;
 
@@ -233,17 +233,6 @@ fn reduced_jac<'a>(
         )),
         _ => None,
     })
-}
-
-/// Splits `buf` into consecutive mutable pieces at the given (increasing) boundaries.
-fn split_at_boundaries<'a>(mut buf: &'a mut [f64], bounds: &[usize]) -> Vec<&'a mut [f64]> {
-    let mut out = Vec::with_capacity(bounds.len().saturating_sub(1));
-    for w in bounds.windows(2) {
-        let (a, b) = std::mem::take(&mut buf).split_at_mut(w[1] - w[0]);
-        out.push(a);
-        buf = b;
-    }
-    out
 }
 
 /// Thread-local accumulators of one assembly chunk.
@@ -584,14 +573,14 @@ fn assemble(
 /// δp = V⁻¹ (bp − Σ_c W_cᵀ δc), block by block in parallel.
 fn back_substitute(layout: &Layout, offs: &ElimOffsets, a: &Assembled, dc: &[f64]) -> Vec<f64> {
     let mut dp = vec![0.0; layout.n_eliminated];
-    let mut pieces: Vec<(usize, &mut [f64])> = Vec::with_capacity(layout.eliminated.len());
-    let mut rest: &mut [f64] = &mut dp;
-    for (p, info) in layout.eliminated.iter().enumerate() {
-        let (head, tail) = std::mem::take(&mut rest).split_at_mut(info.size);
-        pieces.push((p, head));
-        rest = tail;
-    }
-    pieces.into_par_iter().for_each(|(p, out)| {
+    let bounds: Vec<usize> = layout
+        .eliminated
+        .iter()
+        .map(|b| b.offset)
+        .chain(std::iter::once(layout.n_eliminated))
+        .collect();
+    let pieces = split_at_boundaries(&mut dp, &bounds);
+    pieces.into_par_iter().enumerate().for_each(|(p, out)| {
         let info = layout.eliminated[p];
         let t = info.size;
         let mut r = [0.0f64; 9];

@@ -406,6 +406,22 @@ fn pattern(
     (col_ptr, row_idx, pair_offset)
 }
 
+/// Splits `buf` into consecutive mutable pieces at the given increasing boundaries
+/// (offsets from its start: piece i is `bounds[i]..bounds[i + 1]`), for parallel work on
+/// disjoint parts.
+pub(crate) fn split_at_boundaries<'a, T>(
+    mut buf: &'a mut [T],
+    bounds: &[usize],
+) -> Vec<&'a mut [T]> {
+    let mut out = Vec::with_capacity(bounds.len().saturating_sub(1));
+    for w in bounds.windows(2) {
+        let (a, b) = std::mem::take(&mut buf).split_at_mut(w[1] - w[0]);
+        out.push(a);
+        buf = b;
+    }
+    out
+}
+
 /// Appends the pair entries (a ≤ b) of `count` block lists (`list(i, out)` appends the
 /// i-th to `out`), in list order; each list's range in `pair_pos`. In parallel: sizes
 /// first, then chunks of lists fill their own consecutive part.
@@ -433,19 +449,17 @@ fn push_pairs(
     pair_pos.resize(at, (0, 0, 0));
     // Chunks of lists, each with the slice of pair_pos its lists fill.
     let per_chunk = count.div_ceil(256).max(1);
-    let mut jobs = Vec::new();
-    let mut rest: &mut [(u32, u32, usize)] = &mut pair_pos[start..];
-    for first in (0..count).step_by(per_chunk) {
-        let last = (first + per_chunk).min(count);
-        let len = ranges[last - 1].1 - ranges[first].0;
-        let (head, tail) = std::mem::take(&mut rest).split_at_mut(len);
-        jobs.push((first..last, head));
-        rest = tail;
-    }
-    jobs.into_par_iter().for_each(|(lists, out)| {
+    let firsts: Vec<usize> = (0..count).step_by(per_chunk).collect();
+    let bounds: Vec<usize> = firsts
+        .iter()
+        .map(|&f| ranges[f].0 - start)
+        .chain(std::iter::once(at - start))
+        .collect();
+    let parts = split_at_boundaries(&mut pair_pos[start..], &bounds);
+    firsts.into_par_iter().zip(parts).for_each(|(first, out)| {
         let mut buf = Vec::new();
         let mut w = 0;
-        for i in lists {
+        for i in first..(first + per_chunk).min(count) {
             buf.clear();
             list(i, &mut buf);
             for (j, &a) in buf.iter().enumerate() {

@@ -43,6 +43,8 @@ pub struct FullTrajectory {
 pub struct BlockData {
     pub frame: MappingFrame,
     pub images: Vec<ImageRow>,
+    /// Each image's camera: an index into the project's `[[cameras]]` (checked on reading).
+    pub camera_of: Vec<usize>,
     /// Exposure record of each image (same order as `images`).
     pub exposures: Vec<ExposureRecord>,
     /// The points measured at least twice.
@@ -64,7 +66,7 @@ pub fn load(project: &Project) -> Result<BlockData> {
     let mut notes = Vec::new();
     let (frame, exposures) = load_exposures(project, &mut notes)?;
     let image_rows = block_tables::read_images(&f.images)?;
-    let (images, exposures) = match_images(project, image_rows, &exposures)?;
+    let (images, camera_of, exposures) = match_images(project, image_rows, &exposures)?;
     // Absent tables read as empty ones (an EO-only block has no image measurements).
     let points_path = f
         .points
@@ -74,7 +76,8 @@ pub fn load(project: &Project) -> Result<BlockData> {
         Some(p) => block_tables::read_points(p)?,
         None => Vec::new(),
     };
-    let (points, measurements) = match_measurements(project, &images, points, &points_path)?;
+    let (points, measurements) =
+        match_measurements(project, &images, &camera_of, points, &points_path)?;
     let eo_observations = match &f.eo_observations {
         Some(p) => match_eo(p, &images, block_tables::read_eo_observations(p)?)?,
         None => vec![None; images.len()],
@@ -99,6 +102,7 @@ pub fn load(project: &Project) -> Result<BlockData> {
     Ok(BlockData {
         frame,
         images,
+        camera_of,
         exposures,
         points,
         measurements,
@@ -151,12 +155,15 @@ fn load_exposures(
     Ok((table.frame, table.rows))
 }
 
-/// Each image with its camera checked and its exposure row.
+/// The images, each one's camera (index into `[[cameras]]`) and its exposure row.
+type MatchedImages = (Vec<ImageRow>, Vec<usize>, Vec<ExposureRecord>);
+
+/// Each image with its camera found and its exposure row.
 fn match_images(
     project: &Project,
     rows: Vec<ImageRow>,
     exposures: &[ExposureRecord],
-) -> Result<(Vec<ImageRow>, Vec<ExposureRecord>)> {
+) -> Result<MatchedImages> {
     let f = &project.files;
     let by_id: HashMap<&str, usize> = exposures
         .iter()
@@ -165,18 +172,24 @@ fn match_images(
         .collect();
     let mut seen = HashSet::new();
     let mut out = Vec::with_capacity(rows.len());
+    let mut camera_of = Vec::with_capacity(rows.len());
     for im in &rows {
         let at = || Location::line(&f.images, im.line);
-        if !project.cameras.iter().any(|c| c.id == im.camera_id) {
-            return Err(Error::input(
-                at(),
-                "camera_id",
-                format!(
-                    "camera '{}' is not in the project's [[cameras]]",
-                    im.camera_id
-                ),
-            ));
-        }
+        let camera = project
+            .cameras
+            .iter()
+            .position(|c| c.id == im.camera_id)
+            .ok_or_else(|| {
+                Error::input(
+                    at(),
+                    "camera_id",
+                    format!(
+                        "camera '{}' is not in the project's [[cameras]]",
+                        im.camera_id
+                    ),
+                )
+            })?;
+        camera_of.push(camera);
         if !seen.insert(im.image_id.as_str()) {
             return Err(Error::input(
                 at(),
@@ -197,7 +210,7 @@ fn match_images(
         })?;
         out.push(exposures[*e].clone());
     }
-    Ok((rows, out))
+    Ok((rows, camera_of, out))
 }
 
 /// Image coordinates in mm: pixels converted with the camera's pixel size and format
@@ -218,6 +231,7 @@ fn to_mm(c: ImageCoordinates, cam: &CameraSection) -> (f64, f64) {
 fn match_measurements(
     project: &Project,
     images: &[ImageRow],
+    camera_of: &[usize],
     points: Vec<PointRow>,
     points_path: &Path,
 ) -> Result<(Vec<PointRow>, Vec<Measurement>)> {
@@ -244,17 +258,6 @@ fn match_measurements(
         &|id| img_by_id.get(id).copied(),
         &|id| pt_by_id.get(id).copied(),
     )?;
-    // Each image's camera, found once.
-    let cams: Vec<&CameraSection> = images
-        .iter()
-        .map(|im| {
-            project
-                .cameras
-                .iter()
-                .find(|c| c.id == im.camera_id)
-                .ok_or_else(|| Error::Config("internal: camera missing".into()))
-        })
-        .collect::<Result<_>>()?;
     // A point measured twice in one image: sorted by (image, point, row), the second of
     // two equal neighbours is a repeat; the first repeat in file order is the error.
     let mut order: Vec<(usize, usize, usize)> = ips
@@ -282,7 +285,7 @@ fn match_measurements(
     let mut measurements: Vec<Measurement> = ips
         .iter()
         .map(|m| {
-            let (x_mm, y_mm) = to_mm(m.coordinates, cams[m.image]);
+            let (x_mm, y_mm) = to_mm(m.coordinates, &project.cameras[camera_of[m.image]]);
             Measurement {
                 image: m.image,
                 point: m.point,

@@ -155,12 +155,8 @@ impl<'a> Setup<'a> {
         if cams.is_empty() {
             return Err(Error::Config("no camera in the project".into()));
         }
-        // The camera of each image (ids checked when the tables were read).
-        let cam_of = data
-            .images
-            .iter()
-            .map(|im| cams.iter().position(|c| c.id == im.camera_id).unwrap_or(0))
-            .collect();
+        // The camera of each image (found when the tables were read).
+        let cam_of = data.camera_of.clone();
         let control = project.adjustment.control;
         let relative = matches!(
             control,
