@@ -23,7 +23,7 @@ use super::factor::{Factor, Factoriser, SelectedInverse};
 use super::pairs::{PairMap, PairSet};
 use super::problem::{ParamId, Problem};
 use super::rank::check_conditioning;
-use super::schur::{Assembled, ElimOffsets, System};
+use super::schur::{Assembled, ElimOffsets, PointW, System};
 use super::solver::{use_schur, SolverOptions};
 use super::structure::{split_at_boundaries, Layout, Role};
 use super::AdjustError;
@@ -222,18 +222,30 @@ impl Adjusted {
         Some(t)
     }
 
+    /// W_cp of eliminated block p for each of its cameras, from the Jacobians at the
+    /// solution. The assembly at the solution computed the same sums from the same layout
+    /// and Jacobians without error, so this cannot fail; if it did, W is NaN and so is
+    /// every cofactor drawn from it (never a silent zero).
+    fn point_w(&self, p: usize) -> PointW {
+        let mut pw = PointW::default();
+        if pw.compute(&self.layout, &self.ev, p).is_err() {
+            pw.w.fill(f64::NAN);
+        }
+        pw
+    }
+
     /// Y_c = W_cp V_p⁻¹ for every camera of eliminated block p.
     fn ys(&self, p: usize) -> Vec<Vec<f64>> {
         let t = self.layout.eliminated[p].size;
         let vinv = &self.assembled.vinv[self.offs.vinv[p]..self.offs.vinv[p] + t * t];
+        let pw = self.point_w(p);
         self.layout
             .elim_cams(p)
             .iter()
             .enumerate()
             .map(|(i, &c)| {
                 let sc = self.layout.reduced[c].size;
-                let wo = self.offs.w[self.layout.elim_cam_ptr[p] + i];
-                matmul(&self.assembled.w[wo..wo + sc * t], vinv, sc, t, t)
+                matmul(&pw.w[pw.off[i]..pw.off[i] + sc * t], vinv, sc, t, t)
             })
             .collect()
     }
@@ -380,10 +392,8 @@ impl Adjusted {
                         }
                     }
                     // u −= Y_c g_p for every camera c of p.
-                    for (i, &c) in self.layout.elim_cams(p).iter().enumerate() {
+                    for (&c, y) in self.layout.elim_cams(p).iter().zip(self.ys(p)) {
                         let sc = self.layout.reduced[c].size;
-                        let wo = self.offs.w[self.layout.elim_cam_ptr[p] + i];
-                        let y = matmul(&self.assembled.w[wo..wo + sc * t], vinv, sc, t, t);
                         let off = self.layout.reduced[c].offset;
                         for r in 0..sc {
                             u[off + r] -= (0..t).map(|k| y[r * t + k] * g[k]).sum::<f64>();
@@ -514,15 +524,12 @@ impl Adjusted {
         let t = if T > 0 { T } else { size };
         let cams = self.layout.elim_cams(p);
         let vinv = &self.assembled.vinv[self.offs.vinv[p]..self.offs.vinv[p] + t * t];
-        // Y_c = W_cp V_p⁻¹, row-major size_c × t, one after the other (as W is stored).
-        let w0 = self.offs.w[self.layout.elim_cam_ptr[p]];
-        let total: usize = cams.iter().map(|&c| self.layout.reduced[c].size * t).sum();
-        let w = &self.assembled.w[w0..w0 + total];
+        // Y_c = W_cp V_p⁻¹, row-major size_c × t, one after the other (as W is laid out).
+        let PointW { w, off } = self.point_w(p);
+        let total = w.len();
         let mut ys = vec![0.0; total];
-        let mut off = Vec::with_capacity(cams.len() + 1);
-        off.push(0);
-        for &c in cams {
-            let (o, sc) = (off[off.len() - 1], self.layout.reduced[c].size);
+        for (i, &c) in cams.iter().enumerate() {
+            let (o, sc) = (off[i], self.layout.reduced[c].size);
             for r in 0..sc {
                 let wr = &w[o + r * t..o + (r + 1) * t];
                 for l in 0..t {
@@ -533,7 +540,6 @@ impl Adjusted {
                     ys[o + r * t + l] = acc;
                 }
             }
-            off.push(o + sc * t);
         }
         // Q_cp = −Σ_c2 Q_{c c2} Y_c2, same layout as Y, with Q_{c c2} read from S⁻¹ on S's
         // pattern pair by pair (c ≤ c2, as the elimination visits them): column q of block

@@ -109,6 +109,7 @@ impl System {
     pub fn solve_step(
         &self,
         problem: &Problem,
+        ev: &Evaluation,
         a: &Assembled,
         factor: Option<Factor>,
     ) -> Result<(Vec<f64>, Vec<f64>), AdjustError> {
@@ -127,42 +128,126 @@ impl System {
         if dc.iter().any(|v| !v.is_finite()) {
             return Err(diagnose_defect(problem, layout, &self.fac, &a.s));
         }
-        let dp = back_substitute(layout, &self.offs, a, &dc);
+        let dp = back_substitute(layout, &self.offs, ev, a, &dc)?;
         Ok((dc, dp))
     }
 }
 
-/// Offsets of the per-eliminated-block storage (V⁻¹, W blocks).
+/// Offsets of the per-eliminated-block storage (V⁻¹). W is not stored: it is as large as
+/// the Jacobians it is computed from ([`point_w`]).
 #[derive(Clone, Debug)]
 pub(crate) struct ElimOffsets {
     /// Start of V_p⁻¹ (t × t) per eliminated block.
     pub vinv: Vec<usize>,
-    /// Start of W_cp (size_c × t) per entry of `layout.elim_cam`.
-    pub w: Vec<usize>,
     pub vinv_len: usize,
-    pub w_len: usize,
 }
 
 impl ElimOffsets {
     pub fn new(layout: &Layout) -> Self {
         let mut vinv = Vec::with_capacity(layout.eliminated.len());
-        let mut w = Vec::with_capacity(layout.elim_cam.len());
-        let (mut vo, mut wo) = (0, 0);
-        for (e, info) in layout.eliminated.iter().enumerate() {
+        let mut vo = 0;
+        for info in &layout.eliminated {
             vinv.push(vo);
             vo += info.size * info.size;
-            for &c in layout.elim_cams(e) {
-                w.push(wo);
-                wo += layout.reduced[c].size * info.size;
+        }
+        ElimOffsets { vinv, vinv_len: vo }
+    }
+}
+
+/// One eliminated block's W_cp = Σ_k J̃_kcᵀ J̃_kp, for each of its cameras c (in
+/// `Layout::elim_cams` order) row-major size_c × t, one after the other; `off[i]` is where
+/// camera i's block starts (and `off[cams]` the total).
+#[derive(Default)]
+pub(crate) struct PointW {
+    pub w: Vec<f64>,
+    pub off: Vec<usize>,
+}
+
+impl PointW {
+    /// Zeroed storage for eliminated block p (of size t).
+    fn reset(&mut self, layout: &Layout, p: usize, t: usize) {
+        self.off.clear();
+        self.off.push(0);
+        let mut o = 0;
+        for &c in layout.elim_cams(p) {
+            o += layout.reduced[c].size * t;
+            self.off.push(o);
+        }
+        self.w.clear();
+        self.w.resize(o, 0.0);
+    }
+
+    /// W_cp += J̃_cᵀ J̃_p of observation k (`jp` its m × t Jacobian of block p) for each of
+    /// its reduced blocks c. False if one of them is not among p's cameras (a layout that
+    /// contradicts itself).
+    #[inline]
+    fn add<const T: usize>(
+        &mut self,
+        layout: &Layout,
+        ev: &Evaluation,
+        (k, p, t): (usize, usize, usize),
+        jp: &[f64],
+    ) -> bool {
+        let cams = layout.elim_cams(p);
+        let m = layout.residuals[k].m;
+        for (c, jc) in reduced_jac(layout, ev, k) {
+            let Ok(local) = cams.binary_search(&c) else {
+                return false;
+            };
+            let sc = layout.reduced[c].size;
+            let w = &mut self.w[self.off[local]..self.off[local] + sc * t];
+            for i in 0..m {
+                let (jr, pr) = (&jc[i * sc..(i + 1) * sc], &jp[i * t..(i + 1) * t]);
+                for (r, &a) in jr.iter().enumerate() {
+                    for l in 0..t {
+                        w[r * t + l] += a * pr[l];
+                    }
+                }
             }
         }
-        ElimOffsets {
-            vinv,
-            w,
-            vinv_len: vo,
-            w_len: wo,
-        }
+        true
     }
+
+    /// W of eliminated block p, recomputed from the Jacobians of its observations (the
+    /// same sums in the same order as the assembly's).
+    pub fn compute(
+        &mut self,
+        layout: &Layout,
+        ev: &Evaluation,
+        p: usize,
+    ) -> Result<(), AdjustError> {
+        let t = layout.eliminated[p].size;
+        self.reset(layout, p, t);
+        for &k in layout.elim_residuals(p) {
+            let jp = eliminated_jac(layout, ev, k, p, t)?;
+            if !self.add::<0>(layout, ev, (k, p, t), jp) {
+                return Err(camera_missing());
+            }
+        }
+        Ok(())
+    }
+}
+
+fn camera_missing() -> AdjustError {
+    AdjustError::Numerical("internal: camera missing".into())
+}
+
+/// The m × t Jacobian of observation k with respect to eliminated block p.
+fn eliminated_jac<'a>(
+    layout: &Layout,
+    ev: &'a Evaluation,
+    k: usize,
+    p: usize,
+    t: usize,
+) -> Result<&'a [f64], AdjustError> {
+    let rl = &layout.residuals[k];
+    let fp = rl
+        .free
+        .iter()
+        .find(|f| f.role == Role::Eliminated(p))
+        .ok_or_else(|| AdjustError::Numerical("internal: eliminated block missing".into()))?;
+    let start = rl.j_offset + fp.jac_offset;
+    Ok(&ev.j[start..start + rl.m * t])
 }
 
 /// The (damped) normal equations after elimination.
@@ -178,9 +263,8 @@ pub(crate) struct Assembled {
     /// Undamped diagonals of U and V.
     pub d_red: Vec<f64>,
     pub d_elim: Vec<f64>,
-    /// V_p⁻¹ (damped) and W_cp.
+    /// V_p⁻¹ (damped).
     pub vinv: Vec<f64>,
-    pub w: Vec<f64>,
     /// Per-thread partial sums, kept for the next assembly.
     partials: Vec<Partial>,
 }
@@ -287,19 +371,17 @@ fn assemble_direct(
 #[derive(Clone, Copy)]
 struct ChunkBase {
     vinv: usize,
-    w: usize,
     b: usize,
 }
 
 /// The slices one chunk of eliminated blocks writes.
 struct ElimOut<'a> {
     vinv: &'a mut [f64],
-    w: &'a mut [f64],
     b: &'a mut [f64],
     d: &'a mut [f64],
 }
 
-/// Elimination of the eliminated blocks `range`: V_p, W_cp, b_p into their slices;
+/// Elimination of the eliminated blocks `range`: V_p⁻¹, b_p into their slices;
 /// S −= W V⁻¹ Wᵀ and rhs −= W V⁻¹ b_p into the partial sums. Points (t = 3) take a
 /// kernel compiled for that size; other sizes the same code with t at run time.
 #[allow(clippy::too_many_arguments)]
@@ -316,19 +398,20 @@ fn assemble_eliminated(
     let base = match layout.eliminated.get(range.start) {
         Some(info) => ChunkBase {
             vinv: offs.vinv[range.start],
-            w: offs.w[layout.elim_cam_ptr[range.start]],
             b: info.offset,
         },
         None => return Ok(()),
     };
     let mut out = out;
     let mut ys: Vec<f64> = Vec::new();
+    let mut w = PointW::default();
     for p in range {
         let args = (problem, layout, offs, ev, lambda);
+        let scratch = (&mut w, &mut ys);
         if layout.eliminated[p].size == 3 {
-            eliminate_one::<3>(args, p, base, part, &mut out, &mut ys)?;
+            eliminate_one::<3>(args, p, base, part, &mut out, scratch)?;
         } else {
-            eliminate_one::<0>(args, p, base, part, &mut out, &mut ys)?;
+            eliminate_one::<0>(args, p, base, part, &mut out, scratch)?;
         }
     }
     Ok(())
@@ -342,12 +425,12 @@ fn eliminate_one<const T: usize>(
     base: ChunkBase,
     part: &mut Partial,
     out: &mut ElimOut,
-    ys: &mut Vec<f64>,
+    (pw, ys): (&mut PointW, &mut Vec<f64>),
 ) -> Result<(), AdjustError> {
     let info = layout.eliminated[p];
     let t = if T > 0 { T } else { info.size };
     let cams = layout.elim_cams(p);
-    let w_of = |i: usize| offs.w[layout.elim_cam_ptr[p] + i] - base.w;
+    pw.reset(layout, p, t);
     let mut v = [0.0f64; 81];
     let v = &mut v[..t * t];
     let bo = info.offset - base.b;
@@ -355,12 +438,7 @@ fn eliminate_one<const T: usize>(
         let rl = &layout.residuals[k];
         let m = rl.m;
         let e = &ev.e[rl.e_offset..rl.e_offset + m];
-        let fp = rl
-            .free
-            .iter()
-            .find(|f| f.role == Role::Eliminated(p))
-            .ok_or_else(|| AdjustError::Numerical("internal: eliminated block missing".into()))?;
-        let jp = &ev.j[rl.j_offset + fp.jac_offset..rl.j_offset + fp.jac_offset + m * t];
+        let jp = eliminated_jac(layout, ev, k, p, t)?;
         let bp = &mut out.b[bo..bo + t];
         for i in 0..m {
             let row = &jp[i * t..(i + 1) * t];
@@ -371,22 +449,8 @@ fn eliminate_one<const T: usize>(
                 }
             }
         }
-        for (c, jc) in reduced_jac(layout, ev, k) {
-            let local = cams
-                .binary_search(&c)
-                .map_err(|_| AdjustError::Numerical("internal: camera missing".into()))?;
-            let sc = layout.reduced[c].size;
-            let wo = w_of(local);
-            let w = &mut out.w[wo..wo + sc * t];
-            // W_cp += J_cᵀ J_p.
-            for i in 0..m {
-                let (jr, pr) = (&jc[i * sc..(i + 1) * sc], &jp[i * t..(i + 1) * t]);
-                for (r, &a) in jr.iter().enumerate() {
-                    for l in 0..t {
-                        w[r * t + l] += a * pr[l];
-                    }
-                }
-            }
+        if !pw.add::<T>(layout, ev, (k, p, t), jp) {
+            return Err(camera_missing());
         }
     }
     for q in 0..t {
@@ -402,15 +466,13 @@ fn eliminate_one<const T: usize>(
     })?;
     let vo = offs.vinv[p] - base.vinv;
     out.vinv[vo..vo + t * t].copy_from_slice(&vinv);
-    // Y_c = W_c V⁻¹, stored transposed (t × size_c) per camera at the W offsets
-    // (relative to the block's first): the updates of S below then run along contiguous
-    // rows of both Yᵀ and S's columns.
-    let w_first = w_of(0);
+    // Y_c = W_c V⁻¹, stored transposed (t × size_c) per camera at the W offsets: the
+    // updates of S below then run along contiguous rows of both Yᵀ and S's columns.
     ys.clear();
     for (i, &c) in cams.iter().enumerate() {
         let sc = layout.reduced[c].size;
-        let wo = w_of(i);
-        let w = &out.w[wo..wo + sc * t];
+        let wo = pw.off[i];
+        let w = &pw.w[wo..wo + sc * t];
         for l in 0..t {
             for r in 0..sc {
                 let mut acc = 0.0;
@@ -425,12 +487,12 @@ fn eliminate_one<const T: usize>(
     let mut pi = layout.elim_pairs[p].0;
     for (i, &ca) in cams.iter().enumerate() {
         let sa = layout.reduced[ca].size;
-        let yo = w_of(i) - w_first;
+        let yo = pw.off[i];
         let yt = &ys[yo..yo + sa * t];
         for (jj, &cb) in cams.iter().enumerate().skip(i) {
             let sb = layout.reduced[cb].size;
-            let wo = w_of(jj);
-            let w = &out.w[wo..wo + sb * t];
+            let wo = pw.off[jj];
+            let w = &pw.w[wo..wo + sb * t];
             let (_, _, off) = layout.pair_pos[pi];
             pi += 1;
             // S(ca, cb) −= Y_a W_bᵀ, straight into the column storage (ca ≤ cb).
@@ -486,7 +548,6 @@ fn assemble(
     zeroed(&mut a.d_red, n);
     zeroed(&mut a.d_elim, ne);
     zeroed(&mut a.vinv, offs.vinv_len);
-    zeroed(&mut a.w, offs.w_len);
     let chunks = threads;
     let mut partials = std::mem::take(&mut a.partials);
     partials.resize_with(chunks, Partial::default);
@@ -504,30 +565,24 @@ fn assemble(
         .iter()
         .map(|&p| at(p, &|p| offs.vinv[p], offs.vinv_len))
         .collect();
-    let wb: Vec<usize> = el_bounds
-        .iter()
-        .map(|&p| at(p, &|p| offs.w[layout.elim_cam_ptr[p]], offs.w_len))
-        .collect();
     let bb: Vec<usize> = el_bounds
         .iter()
         .map(|&p| at(p, &|p| layout.eliminated[p].offset, ne))
         .collect();
     let mut d_elim = std::mem::take(&mut a.d_elim);
     let vinv_parts = split_at_boundaries(&mut a.vinv, &vb);
-    let w_parts = split_at_boundaries(&mut a.w, &wb);
     let b_parts = split_at_boundaries(&mut a.b_elim, &bb);
     let d_parts = split_at_boundaries(&mut d_elim, &bb);
     let jobs: Vec<_> = (0..chunks)
         .zip(partials.iter_mut())
         .zip(vinv_parts)
-        .zip(w_parts)
         .zip(b_parts)
         .zip(d_parts)
-        .map(|(((((i, part), v), w), b), d)| (i, part, v, w, b, d))
+        .map(|((((i, part), v), b), d)| (i, part, v, b, d))
         .collect();
     let done: Result<Vec<()>, AdjustError> = jobs
         .into_par_iter()
-        .map(|(i, part, vinv_out, w_out, b_out, d_out)| {
+        .map(|(i, part, vinv_out, b_out, d_out)| {
             assemble_direct(layout, ev, res_bounds[i]..res_bounds[i + 1], part);
             assemble_eliminated(
                 problem,
@@ -539,7 +594,6 @@ fn assemble(
                 part,
                 ElimOut {
                     vinv: vinv_out,
-                    w: w_out,
                     b: b_out,
                     d: d_out,
                 },
@@ -570,8 +624,15 @@ fn assemble(
     Ok(())
 }
 
-/// δp = V⁻¹ (bp − Σ_c W_cᵀ δc), block by block in parallel.
-fn back_substitute(layout: &Layout, offs: &ElimOffsets, a: &Assembled, dc: &[f64]) -> Vec<f64> {
+/// δp = V⁻¹ (bp − Σ_c W_cᵀ δc), block by block in parallel (W recomputed from the
+/// Jacobians, point by point).
+fn back_substitute(
+    layout: &Layout,
+    offs: &ElimOffsets,
+    ev: &Evaluation,
+    a: &Assembled,
+    dc: &[f64],
+) -> Result<Vec<f64>, AdjustError> {
     let mut dp = vec![0.0; layout.n_eliminated];
     let bounds: Vec<usize> = layout
         .eliminated
@@ -580,27 +641,40 @@ fn back_substitute(layout: &Layout, offs: &ElimOffsets, a: &Assembled, dc: &[f64
         .chain(std::iter::once(layout.n_eliminated))
         .collect();
     let pieces = split_at_boundaries(&mut dp, &bounds);
-    pieces.into_par_iter().enumerate().for_each(|(p, out)| {
-        let info = layout.eliminated[p];
-        let t = info.size;
-        let mut r = [0.0f64; 9];
-        let r = &mut r[..t];
-        r.copy_from_slice(&a.b_elim[info.offset..info.offset + t]);
-        for (i, &c) in layout.elim_cams(p).iter().enumerate() {
-            let ci = layout.reduced[c];
-            let wo = offs.w[layout.elim_cam_ptr[p] + i];
-            let w = &a.w[wo..wo + ci.size * t];
-            for q in 0..ci.size {
-                let d = dc[ci.offset + q];
-                for (k, rv) in r.iter_mut().enumerate() {
-                    *rv -= w[q * t + k] * d;
+    let pieces: Vec<(usize, &mut [f64])> = pieces.into_iter().enumerate().collect();
+    let per_chunk = pieces
+        .len()
+        .div_ceil(4 * rayon::current_num_threads().max(1))
+        .max(1);
+    pieces
+        .into_par_iter()
+        .chunks(per_chunk)
+        .try_for_each(|chunk| {
+            let mut pw = PointW::default();
+            for (p, out) in chunk {
+                let info = layout.eliminated[p];
+                let t = info.size;
+                let mut r = [0.0f64; 9];
+                let r = &mut r[..t];
+                r.copy_from_slice(&a.b_elim[info.offset..info.offset + t]);
+                pw.compute(layout, ev, p)?;
+                for (i, &c) in layout.elim_cams(p).iter().enumerate() {
+                    let ci = layout.reduced[c];
+                    let wo = pw.off[i];
+                    let w = &pw.w[wo..wo + ci.size * t];
+                    for q in 0..ci.size {
+                        let d = dc[ci.offset + q];
+                        for (k, rv) in r.iter_mut().enumerate() {
+                            *rv -= w[q * t + k] * d;
+                        }
+                    }
+                }
+                let vinv = &a.vinv[offs.vinv[p]..offs.vinv[p] + t * t];
+                for (k, o) in out.iter_mut().enumerate() {
+                    *o = (0..t).map(|l| vinv[k * t + l] * r[l]).sum();
                 }
             }
-        }
-        let vinv = &a.vinv[offs.vinv[p]..offs.vinv[p] + t * t];
-        for (k, o) in out.iter_mut().enumerate() {
-            *o = (0..t).map(|l| vinv[k * t + l] * r[l]).sum();
-        }
-    });
-    dp
+            Ok(())
+        })?;
+    Ok(dp)
 }

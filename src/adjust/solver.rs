@@ -337,7 +337,7 @@ pub(crate) fn solve_keeping_system(
             setup.rank_check_s = clock.elapsed().as_secs_f64();
         }
         let t_solve = std::time::Instant::now();
-        let (dc, dp) = sys.solve_step(problem, &a, first_factor)?;
+        let (dc, dp) = sys.solve_step(problem, &ev, &a, first_factor)?;
         let solve_s = t_solve.elapsed().as_secs_f64();
         let t_eval = std::time::Instant::now();
         let step_norm = dc.iter().chain(&dp).map(|v| v * v).sum::<f64>().sqrt();
