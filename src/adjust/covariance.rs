@@ -44,7 +44,9 @@ pub struct GroupStats {
 pub struct Adjusted {
     pub(crate) layout: Layout,
     pub(crate) offs: ElimOffsets,
-    pub(crate) assembled: Assembled,
+    /// V_p⁻¹ of every eliminated block at the solution (undamped); the rest of the
+    /// assembly (S, its partial sums) is freed once S is factorised.
+    pub(crate) vinv: Vec<f64>,
     fac: Factoriser,
     factor: Option<Factor>,
     selinv: Option<SelectedInverse>,
@@ -104,10 +106,11 @@ impl Adjusted {
         } else {
             f64::NAN
         };
+        let Assembled { vinv, .. } = assembled;
         Ok(Adjusted {
             layout,
             offs,
-            assembled,
+            vinv,
             fac,
             factor,
             selinv: None,
@@ -134,11 +137,37 @@ impl Adjusted {
         }
     }
 
-    /// Computes the reduced-inverse blocks for the given pairs: from the selected inverse
-    /// where the pair lies on the factor's pattern (always so for S's own pattern), by
-    /// solves with batches of unit columns otherwise.
+    /// Block (a, b) of S⁻¹ (row-major size_a × size_b) from S⁻¹ on S's pattern, if it has
+    /// been computed and the pair is on the pattern (a diagonal block is stored as its
+    /// upper triangle).
+    fn pattern_block(&self, a: usize, b: usize) -> Option<Vec<f64>> {
+        let z = self.z_s.as_ref()?;
+        let layout = &self.layout;
+        let (lo, hi) = (a.min(b), a.max(b));
+        let &off = layout.pair_offset.get(&(lo as u32, hi as u32))?;
+        let (sa, sb) = (layout.reduced[a].size, layout.reduced[b].size);
+        let mut blk = vec![0.0; sa * sb];
+        for p in 0..sa {
+            for q in 0..sb {
+                // Entry (row r of block lo, column c of block hi), upper triangle.
+                let (mut r, mut c) = if a <= b { (p, q) } else { (q, p) };
+                if lo == hi && r > c {
+                    std::mem::swap(&mut r, &mut c);
+                }
+                blk[p * sb + q] = z[layout.col_start(hi, c, off) + r];
+            }
+        }
+        Some(blk)
+    }
+
+    /// Computes the reduced-inverse blocks for the given pairs: from S⁻¹ on S's pattern
+    /// once the reliability pass has computed it, else from the selected inverse where the
+    /// pair lies on the factor's pattern (always so for S's own pattern), by solves with
+    /// batches of unit columns otherwise.
     fn compute_reduced(&mut self, pairs: &PairSet<(usize, usize)>) {
-        self.ensure_selected_inverse();
+        if self.z_s.is_none() {
+            self.ensure_selected_inverse();
+        }
         let Some(factor) = &self.factor else { return };
         let n = self.layout.n;
         let mut by_col: PairMap<usize, Vec<usize>> = PairMap::default();
@@ -147,7 +176,8 @@ impl Adjusted {
                 continue;
             }
             let (ia, ib) = (self.layout.reduced[a], self.layout.reduced[b]);
-            let from_selinv = self.selinv.as_ref().and_then(|z| {
+            let known = self.pattern_block(a, b).or_else(|| {
+                let z = self.selinv.as_ref()?;
                 let mut blk = vec![0.0; ia.size * ib.size];
                 for p in 0..ia.size {
                     for q in 0..ib.size {
@@ -156,7 +186,7 @@ impl Adjusted {
                 }
                 Some(blk)
             });
-            match from_selinv {
+            match known {
                 Some(blk) => {
                     self.cache.insert((a, b), blk);
                 }
@@ -237,7 +267,7 @@ impl Adjusted {
     /// Y_c = W_cp V_p⁻¹ for every camera of eliminated block p.
     fn ys(&self, p: usize) -> Vec<Vec<f64>> {
         let t = self.layout.eliminated[p].size;
-        let vinv = &self.assembled.vinv[self.offs.vinv[p]..self.offs.vinv[p] + t * t];
+        let vinv = &self.vinv[self.offs.vinv[p]..self.offs.vinv[p] + t * t];
         let pw = self.point_w(p);
         self.layout
             .elim_cams(p)
@@ -318,7 +348,7 @@ impl Adjusted {
             self.layout.eliminated[p2].size,
         );
         let mut out = if p == p2 {
-            self.assembled.vinv[self.offs.vinv[p]..self.offs.vinv[p] + t * t].to_vec()
+            self.vinv[self.offs.vinv[p]..self.offs.vinv[p] + t * t].to_vec()
         } else {
             vec![0.0; t * t2]
         };
@@ -385,7 +415,7 @@ impl Adjusted {
                     if g.len() != t {
                         return None;
                     }
-                    let vinv = &self.assembled.vinv[self.offs.vinv[p]..self.offs.vinv[p] + t * t];
+                    let vinv = &self.vinv[self.offs.vinv[p]..self.offs.vinv[p] + t * t];
                     for a in 0..t {
                         for b in 0..t {
                             q += g[a] * vinv[a * t + b] * g[b];
@@ -457,6 +487,10 @@ impl Adjusted {
             None => self.pattern_from_solves(),
         };
         self.z_s = Some(z);
+        // Everything later reads S⁻¹ on S's pattern, or solves off it: the selected
+        // inverse (as large as the factor) is freed before the reliability records are
+        // built.
+        self.selinv = None;
     }
 
     /// S⁻¹ on S's pattern from the selected inverse, if it covers every entry.
@@ -523,7 +557,7 @@ impl Adjusted {
         let size = self.layout.eliminated[p].size;
         let t = if T > 0 { T } else { size };
         let cams = self.layout.elim_cams(p);
-        let vinv = &self.assembled.vinv[self.offs.vinv[p]..self.offs.vinv[p] + t * t];
+        let vinv = &self.vinv[self.offs.vinv[p]..self.offs.vinv[p] + t * t];
         // Y_c = W_cp V_p⁻¹, row-major size_c × t, one after the other (as W is laid out).
         let PointW { w, off } = self.point_w(p);
         let total = w.len();
@@ -682,8 +716,9 @@ mod tests {
         }
     }
 
-    #[test]
-    fn s_inverse_on_s_pattern_is_the_same_from_the_selected_inverse_and_from_solves() {
+    /// Six 2-component blocks x and eight eliminated 3-component points, each point seen
+    /// from three consecutive x's (cyclically), four linear observations each.
+    fn linear_block() -> (Problem, Vec<ParamId>) {
         let mut prob = Problem::new();
         let xs: Vec<_> = (0..6)
             .map(|i| {
@@ -717,6 +752,12 @@ mod tests {
                 }
             }
         }
+        (prob, xs)
+    }
+
+    #[test]
+    fn s_inverse_on_s_pattern_is_the_same_from_the_selected_inverse_and_from_solves() {
+        let (prob, _) = linear_block();
         let mut adj = Adjusted::new(&prob, &SolverOptions::default()).unwrap();
         adj.ensure_selected_inverse();
         let from_selinv = adj.pattern_from_selected_inverse().unwrap();
@@ -726,5 +767,33 @@ mod tests {
         for (a, b) in from_selinv.iter().zip(&from_solves) {
             assert!((a - b).abs() <= 1e-10 * (1.0 + b.abs()), "{a} vs {b}");
         }
+    }
+
+    #[test]
+    fn cofactors_read_from_s_inverse_on_its_pattern_equal_the_selected_inverse_and_solves() {
+        let (prob, xs) = linear_block();
+        // Cofactors before S⁻¹ on S's pattern exists: selected inverse (and solves).
+        let mut before = Adjusted::new(&prob, &SolverOptions::default()).unwrap();
+        let mut after = Adjusted::new(&prob, &SolverOptions::default()).unwrap();
+        after.compute_pattern();
+        assert!(after.selinv.is_none(), "the selected inverse is freed");
+        // x0–x1, x0–x2 lie on S's pattern (a point sees three consecutive x's), x0–x3
+        // does not; the diagonal blocks are stored as upper triangles.
+        for (a, b) in [(0, 0), (0, 1), (2, 0), (0, 3), (4, 1), (5, 5)] {
+            let q0 = before.cofactor(&prob, xs[a], xs[b]).unwrap();
+            let q1 = after.cofactor(&prob, xs[a], xs[b]).unwrap();
+            assert_eq!(q0.len(), 4);
+            for (u, v) in q0.iter().zip(&q1) {
+                assert!(
+                    (u - v).abs() <= 1e-12 * (1.0 + u.abs()),
+                    "({a},{b}): {u} vs {v}"
+                );
+            }
+        }
+        assert!(after.pattern_block(0, 3).is_none());
+        assert!(after.pattern_block(3, 0).is_none());
+        let q01 = after.pattern_block(0, 1).unwrap();
+        let q10 = after.pattern_block(1, 0).unwrap();
+        assert_eq!((q01[1], q01[2]), (q10[2], q10[1]), "transposed blocks");
     }
 }

@@ -514,7 +514,7 @@ pub(crate) fn describe(data: &BlockData, obs: &[ObsKind], k: usize) -> String {
             format!("{} {}", image(*i), data.points[*point].point_id)
         }
         ObsKind::Gcp { point } => data.points[*point].point_id.clone(),
-        ObsKind::Prior { what, .. } => what.clone(),
+        ObsKind::Prior(p) => p.what.clone(),
         ObsKind::Eo { image: i }
         | ObsKind::Position { image: i }
         | ObsKind::Attitude { image: i }

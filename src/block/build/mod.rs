@@ -30,6 +30,14 @@ use crate::frames::{MapFromNavForm, OmegaPhiKappa};
 use crate::io::project::{CameraSection, ControlModel, Project};
 use nalgebra::{Matrix3, Vector3};
 
+/// A prior on a calibration parameter: its label, component names and unit.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PriorKind {
+    pub what: String,
+    pub components: &'static [&'static str],
+    pub unit: &'static str,
+}
+
 /// What an observation block is, for reports.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ObsKind {
@@ -43,12 +51,9 @@ pub enum ObsKind {
     Eo {
         image: usize,
     },
-    /// A prior on a calibration parameter: its label, component names and unit.
-    Prior {
-        what: String,
-        components: &'static [&'static str],
-        unit: &'static str,
-    },
+    /// A prior on a calibration parameter (boxed: an observation kind is kept for each of
+    /// millions of observations, and this is the only large one).
+    Prior(Box<PriorKind>),
     Position {
         image: usize,
     },
@@ -90,9 +95,7 @@ impl ObsKind {
                 ["omega", "phi", "kappa"].get(k - 3).copied().unwrap_or("?"),
                 "rad",
             ),
-            ObsKind::Prior {
-                components, unit, ..
-            } => pick(components, unit),
+            ObsKind::Prior(p) => pick(p.components, p.unit),
         }
     }
 }

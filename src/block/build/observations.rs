@@ -4,7 +4,7 @@
 
 use super::calibration::Calibration;
 use super::start::Starts;
-use super::{ObsKind, Setup};
+use super::{ObsKind, PriorKind, Setup};
 use crate::adjust::{Model, Noise, ParamId, Problem};
 use crate::error::{Error, Result};
 use crate::io::block_tables::PointKind;
@@ -51,11 +51,11 @@ impl Observer {
     fn prior(&mut self, id: ParamId, p: Prior<'_>, what: String) -> Result<()> {
         self.problem
             .add_prior(id, p.value, &Noise::Sigmas(p.sigma.to_vec()))?;
-        self.obs.push(ObsKind::Prior {
+        self.obs.push(ObsKind::Prior(Box::new(PriorKind {
             what,
             components: p.components,
             unit: p.unit,
-        });
+        })));
         Ok(())
     }
 
