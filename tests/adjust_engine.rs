@@ -775,3 +775,70 @@ fn the_cofactor_of_a_linear_combination_matches_the_dense_reference() {
         );
     }
 }
+
+/// e = atan(x), σ 1: from x = 10 the Gauss–Newton step overshoots to x ≈ −138, where the
+/// cost is higher, and the solver has to back off.
+struct Atan;
+impl Model for Atan {
+    fn residual_count(&self) -> usize {
+        1
+    }
+    fn parameter_sizes(&self) -> Vec<usize> {
+        vec![1]
+    }
+    fn evaluate(&self, p: &[&[f64]], r: &mut [f64], j: Option<&mut [f64]>) {
+        let x = p[0][0];
+        r[0] = x.atan();
+        if let Some(j) = j {
+            j[0] = 1.0 / (1.0 + x * x);
+        }
+    }
+}
+
+#[test]
+fn a_rejected_step_is_retried_from_the_restored_point_with_more_damping() {
+    let mut prob = Problem::new();
+    let x = prob.add_block("x", &[10.0]).unwrap();
+    prob.add_residual("obs", 0, Arc::new(Atan), &Noise::Sigmas(vec![1.0]), &[x])
+        .unwrap();
+    let opts = SolverOptions {
+        max_iterations: 200,
+        initial_lambda: 0.0,
+        ..Default::default()
+    };
+    let summary = solve(&mut prob, &opts, &mut quiet()).unwrap();
+    assert!(summary.converged(), "{summary:?}");
+    assert!(prob.values(x)[0].abs() < 1e-6, "x = {}", prob.values(x)[0]);
+    let h = &summary.history;
+    assert!(
+        !h[0].accepted,
+        "the Gauss–Newton step from x = 10 raises the cost"
+    );
+    let mut cost = 0.5 * 10f64.atan().powi(2);
+    for k in 0..h.len() {
+        if h[k].accepted {
+            assert!(
+                h[k].cost <= cost,
+                "iteration {}: {} > {cost}",
+                k + 1,
+                h[k].cost
+            );
+            cost = h[k].cost;
+            continue;
+        }
+        // A rejected step leaves the cost where it was; the next step is the damped step
+        // from the same point, δ = −J e / (J² (1 + λ)): the same J and e, only λ grows. A
+        // solver still holding the rejected trial's residuals would step elsewhere.
+        assert_eq!(h[k].cost, cost, "iteration {}", k + 1);
+        if let Some(next) = h.get(k + 1) {
+            assert!(next.lambda > h[k].lambda);
+            let expected = h[k].step_norm * (1.0 + h[k].lambda) / (1.0 + next.lambda);
+            assert!(
+                (next.step_norm - expected).abs() <= 1e-10 * expected,
+                "iteration {}: step {} instead of {expected}",
+                k + 2,
+                next.step_norm
+            );
+        }
+    }
+}

@@ -309,9 +309,8 @@ pub(crate) fn solve_keeping_system(
         iterations: opts.max_iterations,
     };
     let mut iterations = 0;
-    // Buffers kept across iterations: the assembled system and the trial evaluation.
+    // Buffers kept across iterations: the assembled system.
     let mut a = Assembled::default();
-    let mut trial = Evaluation::default();
     for it in 1..=opts.max_iterations {
         iterations = it;
         let lambda = damping.lambda;
@@ -344,21 +343,24 @@ pub(crate) fn solve_keeping_system(
         let pred = predicted_reduction(&a, &dc, &dp, lambda);
         let x_norm = free_norm(problem);
         let saved = apply_step(problem, layout, &dc, &dp);
-        // The trial is evaluated with its Jacobians: a step is nearly always accepted, and
-        // then the trial is the next iteration's evaluation.
+        // The trial is evaluated with its Jacobians, into the buffers of the current
+        // evaluation: a step is nearly always accepted, and then the trial is the next
+        // iteration's evaluation; a rejected step is evaluated again at the restored
+        // values. One set of Jacobians in memory instead of two (390 MB at 10,000 images).
+        let old_cost = ev.cost;
         let new_cost = sys
-            .evaluate_into(problem, true, &mut trial)
-            .map_or(f64::INFINITY, |()| trial.cost);
+            .evaluate_into(problem, true, &mut ev)
+            .map_or(f64::INFINITY, |()| ev.cost);
         // A cost within rounding of the current one is accepted for a Gauss–Newton step
         // and for a step already below the tolerance (which then ends the solve).
         let small_step = step_norm <= opts.tol_step * (x_norm + opts.tol_step);
-        let accepted = new_cost <= ev.cost
+        let accepted = new_cost <= old_cost
             || ((lambda == 0.0 || small_step)
                 && new_cost.is_finite()
-                && new_cost <= ev.cost * (1.0 + 1e-12));
+                && new_cost <= old_cost * (1.0 + 1e-12));
         let mut info = IterationInfo {
             iteration: it,
-            cost: if accepted { new_cost } else { ev.cost },
+            cost: if accepted { new_cost } else { old_cost },
             step_norm,
             lambda,
             accepted,
@@ -367,8 +369,6 @@ pub(crate) fn solve_keeping_system(
             evaluate_s: 0.0,
         };
         if accepted {
-            let old_cost = ev.cost;
-            std::mem::swap(&mut ev, &mut trial);
             info.evaluate_s = t_eval.elapsed().as_secs_f64();
             progress(&info);
             history.push(info);
@@ -390,10 +390,11 @@ pub(crate) fn solve_keeping_system(
                 break;
             }
         } else {
+            rollback(problem, saved);
+            sys.evaluate_into(problem, true, &mut ev)?;
             info.evaluate_s = t_eval.elapsed().as_secs_f64();
             progress(&info);
             history.push(info);
-            rollback(problem, saved);
             // At the minimum rounding makes every further step "raise" the cost: a step
             // already below the step tolerance, or one that predicts less than the cost
             // tolerance, means convergence, not more damping.
