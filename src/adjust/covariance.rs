@@ -587,7 +587,7 @@ impl Adjusted {
             let sa = layout.reduced[ca].size;
             for (j, &cb) in cams.iter().enumerate().skip(i) {
                 let sb = layout.reduced[cb].size;
-                let (_, _, poff) = layout.pair_pos[pi];
+                let poff = layout.pair_pos[pi];
                 pi += 1;
                 for q in 0..sb {
                     let col = layout.col_start(cb, q, poff);

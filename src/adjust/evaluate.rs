@@ -139,27 +139,28 @@ pub(crate) fn evaluate_into(
                     amb_off.push(o);
                     o += m * problem.blocks[p.0].size();
                 }
-                for f in &rl.free {
-                    let blk = &problem.blocks[r.params[f.position].0];
+                for f in layout.free_of(rl) {
+                    let (pos, tangent) = (f.position(), f.tangent());
+                    let blk = &problem.blocks[r.params[pos].0];
                     let size = blk.size();
-                    let src = &amb[amb_off[f.position]..amb_off[f.position] + m * size];
-                    let dst_start = rl.j_offset - j0 + f.jac_offset;
-                    let dst = &mut jbuf[dst_start..dst_start + m * f.tangent];
+                    let src = &amb[amb_off[pos]..amb_off[pos] + m * size];
+                    let dst_start = rl.j_offset - j0 + f.jac_offset();
+                    let dst = &mut jbuf[dst_start..dst_start + m * tangent];
                     match &blk.manifold {
                         None => dst.copy_from_slice(src),
                         Some(man) => {
-                            pj.resize(size * f.tangent, 0.0);
+                            pj.resize(size * tangent, 0.0);
                             man.plus_jacobian(&blk.values, &mut pj);
                             for i in 0..m {
-                                for c in 0..f.tangent {
-                                    dst[i * f.tangent + c] = (0..size)
-                                        .map(|a| src[i * size + a] * pj[a * f.tangent + c])
+                                for c in 0..tangent {
+                                    dst[i * tangent + c] = (0..size)
+                                        .map(|a| src[i * size + a] * pj[a * tangent + c])
                                         .sum();
                                 }
                             }
                         }
                     }
-                    r.whitening.apply_jacobian(dst, f.tangent);
+                    r.whitening.apply_jacobian(dst, tangent);
                     if scale != 1.0 {
                         dst.iter_mut().for_each(|v| *v *= scale);
                     }

@@ -50,17 +50,19 @@ fn fill_h(adj: &Adjusted, k: usize, ctx: Option<&ElimContext>, h: &mut [f64]) {
     let (z, layout) = (adj.z_pattern(), &adj.layout);
     let rl = &layout.residuals[k];
     let m = rl.m;
+    let free = layout.free_of(rl);
     let jac = |f: &super::structure::FreeParam| {
-        &adj.ev.j[rl.j_offset + f.jac_offset..rl.j_offset + f.jac_offset + m * f.tangent]
+        let start = rl.j_offset + f.jac_offset();
+        &adj.ev.j[start..start + m * f.tangent()]
     };
     // Pairs of reduced blocks, in the order of their pair positions: Q(a, b) read from
     // S⁻¹ on S's pattern, column q of block b at a time (a ≤ b).
-    let mut pi = rl.pairs.0;
-    for (ia, fa) in rl.free.iter().enumerate() {
+    let mut pi = rl.pair_start();
+    for (ia, fa) in free.iter().enumerate() {
         let Role::Reduced(ca) = fa.role else { continue };
-        for fb in &rl.free[ia..] {
+        for fb in &free[ia..] {
             let Role::Reduced(cb) = fb.role else { continue };
-            let (_, _, off) = layout.pair_pos[pi];
+            let off = layout.pair_pos[pi];
             pi += 1;
             let (ra, rb, ja, jb) = if ca <= cb {
                 (ca, cb, jac(fa), jac(fb))
@@ -92,19 +94,17 @@ fn fill_h(adj: &Adjusted, k: usize, ctx: Option<&ElimContext>, h: &mut [f64]) {
     // The point's terms: 2 J_c Q_cp J_pᵀ for each reduced block, J_p Q_pp J_pᵀ.
     let (Some(ctx), Some(fp)) = (
         ctx,
-        rl.free
-            .iter()
-            .find(|f| matches!(f.role, Role::Eliminated(_))),
+        free.iter().find(|f| matches!(f.role, Role::Eliminated(_))),
     ) else {
         return;
     };
-    let (jp, t) = (jac(fp), fp.tangent);
-    for fa in &rl.free {
+    let (jp, t) = (jac(fp), fp.tangent());
+    for fa in free {
         let Role::Reduced(c) = fa.role else { continue };
         let Ok(ci) = ctx.cams.binary_search(&c) else {
             continue;
         };
-        let (ja, sa, q) = (jac(fa), fa.tangent, ctx.qcp_of(ci));
+        let (ja, sa, q) = (jac(fa), fa.tangent(), ctx.qcp_of(ci));
         for (i, hv) in h.iter_mut().enumerate() {
             let prow = &jp[i * t..(i + 1) * t];
             let mut acc = 0.0;

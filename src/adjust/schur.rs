@@ -241,12 +241,12 @@ fn eliminated_jac<'a>(
     t: usize,
 ) -> Result<&'a [f64], AdjustError> {
     let rl = &layout.residuals[k];
-    let fp = rl
-        .free
+    let fp = layout
+        .free_of(rl)
         .iter()
         .find(|f| f.role == Role::Eliminated(p))
         .ok_or_else(|| AdjustError::Numerical("internal: eliminated block missing".into()))?;
-    let start = rl.j_offset + fp.jac_offset;
+    let start = rl.j_offset + fp.jac_offset();
     Ok(&ev.j[start..start + rl.m * t])
 }
 
@@ -275,7 +275,7 @@ pub(crate) struct Assembled {
 fn add_pair(
     layout: &Layout,
     s: &mut [f64],
-    off: usize,
+    off: u32,
     ca: usize,
     cb: usize,
     ja: &[f64],
@@ -310,11 +310,11 @@ fn reduced_jac<'a>(
 ) -> impl Iterator<Item = (usize, &'a [f64])> + 'a {
     let rl = &layout.residuals[k];
     let m = rl.m;
-    rl.free.iter().filter_map(move |f| match f.role {
-        Role::Reduced(c) => Some((
-            c,
-            &ev.j[rl.j_offset + f.jac_offset..rl.j_offset + f.jac_offset + m * f.tangent],
-        )),
+    layout.free_of(rl).iter().filter_map(move |f| match f.role {
+        Role::Reduced(c) => {
+            let start = rl.j_offset + f.jac_offset();
+            Some((c, &ev.j[start..start + m * f.tangent()]))
+        }
         _ => None,
     })
 }
@@ -346,10 +346,10 @@ fn assemble_direct(
         let e = &ev.e[rl.e_offset..rl.e_offset + m];
         blocks.clear();
         blocks.extend(reduced_jac(layout, ev, k));
-        let mut pi = rl.pairs.0;
+        let mut pi = rl.pair_start();
         for (i, &(ca, ja)) in blocks.iter().enumerate() {
             for &(cb, jb) in &blocks[i..] {
-                let (_, _, off) = layout.pair_pos[pi];
+                let off = layout.pair_pos[pi];
                 pi += 1;
                 add_pair(layout, &mut part.s, off, ca, cb, ja, jb, m, 1.0, &mut tmp);
             }
@@ -493,7 +493,7 @@ fn eliminate_one<const T: usize>(
             let sb = layout.reduced[cb].size;
             let wo = pw.off[jj];
             let w = &pw.w[wo..wo + sb * t];
-            let (_, _, off) = layout.pair_pos[pi];
+            let off = layout.pair_pos[pi];
             pi += 1;
             // S(ca, cb) −= Y_a W_bᵀ, straight into the column storage (ca ≤ cb).
             for q in 0..sb {

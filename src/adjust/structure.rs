@@ -18,45 +18,83 @@ pub enum Role {
     Eliminated(usize),
 }
 
-/// A free block of an observation block, as the solver sees it.
+/// A free block of an observation block, as the solver sees it (24 bytes: there are
+/// millions of them).
 #[derive(Clone, Copy, Debug)]
 pub struct FreeParam {
-    /// Position among the observation block's parameters.
-    pub position: usize,
     pub role: Role,
-    pub tangent: usize,
-    /// Offset of this block's m × tangent Jacobian inside the observation's Jacobian storage.
-    pub jac_offset: usize,
+    position: u16,
+    tangent: u16,
+    jac_offset: u32,
+}
+
+impl FreeParam {
+    /// Position among the observation block's parameters.
+    #[inline]
+    pub fn position(&self) -> usize {
+        self.position as usize
+    }
+    /// Tangent size of the block.
+    #[inline]
+    pub fn tangent(&self) -> usize {
+        self.tangent as usize
+    }
+    /// Offset of this block's m × tangent Jacobian inside the observation's Jacobian
+    /// storage.
+    #[inline]
+    pub fn jac_offset(&self) -> usize {
+        self.jac_offset as usize
+    }
+}
+
+/// `v` as a u32 index of the layout, or the problem that makes it too large.
+fn index_u32(v: usize, what: &str) -> Result<u32, AdjustError> {
+    u32::try_from(v)
+        .ok()
+        .filter(|&x| x != u32::MAX)
+        .ok_or_else(|| {
+            AdjustError::Problem(format!("{what} ({v}) exceeds the layout's 32-bit indices"))
+        })
 }
 
 /// The largest tangent size of a block the Schur complement eliminates.
 pub const MAX_ELIMINATED_SIZE: usize = 9;
 
-/// One active observation block.
+/// One active observation block (48 bytes; its free blocks in `Layout::free`).
 #[derive(Clone, Debug)]
 pub struct ResLayout {
     pub index: usize,
     pub m: usize,
     pub e_offset: usize,
     pub j_offset: usize,
-    pub free: Vec<FreeParam>,
-    /// The eliminated block it touches, if any (at most one).
-    pub eliminated: Option<usize>,
-    /// Ranges into `Layout::pair_pos` for the pairs (a ≤ b) of its reduced blocks.
-    pub pairs: (usize, usize),
+    /// Its free blocks: `Layout::free[free.0..free.1]`.
+    free: (u32, u32),
+    /// The eliminated block it touches (at most one; `u32::MAX`: none).
+    eliminated: u32,
+    /// Where the entries of the pairs (a ≤ b) of its reduced blocks start in
+    /// `Layout::pair_pos`.
+    pair_start: u32,
 }
 
 impl ResLayout {
-    /// The reduced blocks this observation involves, in parameter order.
-    pub fn reduced_blocks(&self) -> Vec<usize> {
-        self.free
-            .iter()
-            .filter_map(|f| match f.role {
-                Role::Reduced(c) => Some(c),
-                _ => None,
-            })
-            .collect()
+    /// The eliminated block it touches, if any.
+    #[inline]
+    pub fn eliminated(&self) -> Option<usize> {
+        (self.eliminated != u32::MAX).then_some(self.eliminated as usize)
     }
+    /// Index of its first pair entry in `Layout::pair_pos`.
+    #[inline]
+    pub fn pair_start(&self) -> usize {
+        self.pair_start as usize
+    }
+}
+
+/// The reduced blocks among a list of free blocks, in parameter order.
+fn reduced_of(free: &[FreeParam]) -> impl Iterator<Item = usize> + '_ {
+    free.iter().filter_map(|f| match f.role {
+        Role::Reduced(c) => Some(c),
+        _ => None,
+    })
 }
 
 /// A reduced or eliminated block.
@@ -83,6 +121,8 @@ pub struct Layout {
     /// Total dimension of eliminated blocks.
     pub n_eliminated: usize,
     pub residuals: Vec<ResLayout>,
+    /// The free blocks of every observation block, one after the other.
+    pub free: Vec<FreeParam>,
     pub n_residuals: usize,
     pub j_len: usize,
     /// CSC upper-triangular pattern of S.
@@ -90,8 +130,10 @@ pub struct Layout {
     pub row_idx: Vec<usize>,
     /// Offset of block row a inside the scalar columns of block column b (a ≤ b).
     pub pair_offset: PairOffsets,
-    /// Flattened pair entries: (a, b, offset in column).
-    pub pair_pos: Vec<(u32, u32, usize)>,
+    /// Flattened pair entries: the offset of block row a in the columns of block b, for
+    /// each pair (a ≤ b) an observation block or an eliminated block couples (the
+    /// entries of S it updates, in the order it visits its pairs).
+    pub pair_pos: Vec<u32>,
     /// Per eliminated block: observation indices (into `residuals`) touching it.
     pub elim_res_ptr: Vec<usize>,
     pub elim_res: Vec<usize>,
@@ -108,31 +150,34 @@ impl Layout {
     /// Index into S's values of column `c_local` of reduced block `b`, at the start of the
     /// rows of the block whose offset in that column is `offset_in_col`.
     #[inline]
-    pub fn col_start(&self, b: usize, c_local: usize, offset_in_col: usize) -> usize {
-        self.col_ptr[self.reduced[b].offset + c_local] + offset_in_col
+    pub fn col_start(&self, b: usize, c_local: usize, offset_in_col: u32) -> usize {
+        self.col_ptr[self.reduced[b].offset + c_local] + offset_in_col as usize
+    }
+
+    /// The free blocks of an observation block.
+    #[inline]
+    pub fn free_of(&self, rl: &ResLayout) -> &[FreeParam] {
+        &self.free[rl.free.0 as usize..rl.free.1 as usize]
     }
 
     /// Builds the layout. `schur` chooses elimination of eliminable blocks.
     pub fn build(problem: &Problem, schur: bool) -> Result<Layout, AdjustError> {
         let (roles, reduced, eliminated) = assign_roles(problem, schur)?;
         let (n, ne) = (end_of(&reduced), end_of(&eliminated));
-        let (mut residuals, n_residuals, j_len) = residual_layout(problem, &roles)?;
-        let inc = Incidence::new(&residuals, eliminated.len());
-        let (col_ptr, row_idx, pair_offset) = pattern(&reduced, n, &residuals, &inc);
+        let (mut residuals, free, n_residuals, j_len) = residual_layout(problem, &roles)?;
+        let free_of = |r: &ResLayout| &free[r.free.0 as usize..r.free.1 as usize];
+        let inc = Incidence::new(&residuals, &free_of, eliminated.len());
+        let (col_ptr, row_idx, pair_offset) = pattern(&reduced, n, &residuals, &free_of, &inc);
         // Pair positions per observation and per eliminated block.
         let mut pair_pos = Vec::new();
-        let reduced_of = |k: usize, out: &mut Vec<usize>| {
-            out.extend(residuals[k].free.iter().filter_map(|f| match f.role {
-                Role::Reduced(c) => Some(c),
-                _ => None,
-            }))
-        };
-        let res_pairs = push_pairs(residuals.len(), reduced_of, &pair_offset, &mut pair_pos);
+        let list = |k: usize, out: &mut Vec<usize>| out.extend(reduced_of(free_of(&residuals[k])));
+        let res_pairs = push_pairs(residuals.len(), list, &pair_offset, &mut pair_pos);
         for (r, range) in residuals.iter_mut().zip(res_pairs) {
-            r.pairs = range;
+            r.pair_start = index_u32(range.0, "pair entries")?;
         }
         let cams_of = |e: usize, out: &mut Vec<usize>| out.extend_from_slice(inc.cams(e));
         let elim_pairs = push_pairs(eliminated.len(), cams_of, &pair_offset, &mut pair_pos);
+        index_u32(pair_pos.len(), "pair entries")?;
         Ok(Layout {
             roles,
             reduced,
@@ -142,6 +187,7 @@ impl Layout {
             n_residuals,
             j_len,
             residuals,
+            free,
             col_ptr,
             row_idx,
             pair_offset,
@@ -218,43 +264,76 @@ fn assign_roles(problem: &Problem, schur: bool) -> Result<Roles, AdjustError> {
     Ok((roles, reduced, eliminated))
 }
 
-/// The layout of every active observation block in the residual and Jacobian buffers;
-/// the total residual count and Jacobian length. Each block's free parameters are found
-/// in parallel (millions of observation blocks), the offsets by a running sum after.
+/// The layout of every active observation block in the residual and Jacobian buffers,
+/// their free blocks one after the other; the total residual count and Jacobian length.
+/// Each block's free parameters are found in parallel (millions of observation blocks),
+/// the offsets by a running sum after.
 fn residual_layout(
     problem: &Problem,
     roles: &[Role],
-) -> Result<(Vec<ResLayout>, usize, usize), AdjustError> {
+) -> Result<(Vec<ResLayout>, Vec<FreeParam>, usize, usize), AdjustError> {
     let active: Vec<usize> = (0..problem.residuals.len())
         .filter(|&i| problem.residuals[i].active)
         .collect();
+    // Counts first, so that each block's free list is written in place into the flat
+    // array (millions of small allocations would stay resident as fragments).
+    let counts: Vec<usize> = active
+        .par_iter()
+        .map(|&i| {
+            let r = &problem.residuals[i];
+            r.params
+                .iter()
+                .filter(|p| roles[p.0] != Role::Fixed)
+                .count()
+        })
+        .collect();
+    let mut bounds = Vec::with_capacity(counts.len() + 1);
+    bounds.push(0);
+    for c in &counts {
+        bounds.push(bounds[bounds.len() - 1] + c);
+    }
+    let total = bounds[counts.len()];
+    index_u32(total, "free blocks of the observation blocks")?;
+    let unset = FreeParam {
+        role: Role::Fixed,
+        position: 0,
+        tangent: 0,
+        jac_offset: 0,
+    };
+    let mut free = vec![unset; total];
+    let pieces = split_at_boundaries(&mut free, &bounds);
     let mut residuals: Vec<ResLayout> = active
         .par_iter()
-        .map(|&idx| one_residual_layout(problem, roles, idx))
-        .collect::<Vec<_>>()
-        .into_iter()
+        .zip(pieces)
+        .map(|(&idx, out)| one_residual_layout(problem, roles, idx, out))
         .collect::<Result<_, _>>()?;
     let (mut e_off, mut j_off) = (0, 0);
-    for r in residuals.iter_mut() {
+    for (k, r) in residuals.iter_mut().enumerate() {
         r.e_offset = e_off;
         r.j_offset = j_off;
+        r.free = (bounds[k] as u32, bounds[k + 1] as u32);
         e_off += r.m;
-        j_off += r.free.iter().map(|f| r.m * f.tangent).sum::<usize>();
+        j_off += free[bounds[k]..bounds[k + 1]]
+            .iter()
+            .map(|f| r.m * f.tangent())
+            .sum::<usize>();
     }
-    Ok((residuals, e_off, j_off))
+    Ok((residuals, free, e_off, j_off))
 }
 
-/// The free parameters of observation block `idx` (offsets filled by the caller).
+/// The free parameters of observation block `idx`, into `free` (as many as it has;
+/// offsets filled by the caller).
 fn one_residual_layout(
     problem: &Problem,
     roles: &[Role],
     idx: usize,
+    free: &mut [FreeParam],
 ) -> Result<ResLayout, AdjustError> {
     let r = &problem.residuals[idx];
     let m = r.model.residual_count();
-    let mut free = Vec::with_capacity(r.params.len());
+    let mut slots = free.iter_mut();
     let mut jo = 0;
-    let mut elim = None;
+    let mut elim = u32::MAX;
     for (pos, p) in r.params.iter().enumerate() {
         let role = roles[p.0];
         if role == Role::Fixed {
@@ -262,20 +341,31 @@ fn one_residual_layout(
         }
         let t = problem.blocks[p.0].tangent_size();
         if let Role::Eliminated(e) = role {
-            if elim.is_some() {
+            if elim != u32::MAX {
                 return Err(AdjustError::Problem(format!(
                     "observation block (group '{}', tag {}) involves two eliminable blocks; the Schur path allows one",
                     problem.groups[r.group.0], r.tag
                 )));
             }
-            elim = Some(e);
+            elim = index_u32(e, "eliminated blocks")?;
         }
-        free.push(FreeParam {
-            position: pos,
+        let too_many = || {
+            AdjustError::Problem(format!(
+                "observation block (group '{}', tag {}) is too large for the layout ({} parameter blocks, {m} observations)",
+                problem.groups[r.group.0],
+                r.tag,
+                r.params.len()
+            ))
+        };
+        let slot = slots
+            .next()
+            .ok_or_else(|| AdjustError::Numerical("internal: free blocks miscounted".into()))?;
+        *slot = FreeParam {
             role,
-            tangent: t,
-            jac_offset: jo,
-        });
+            position: u16::try_from(pos).map_err(|_| too_many())?,
+            tangent: u16::try_from(t).map_err(|_| too_many())?,
+            jac_offset: u32::try_from(jo).map_err(|_| too_many())?,
+        };
         jo += m * t;
     }
     Ok(ResLayout {
@@ -283,9 +373,9 @@ fn one_residual_layout(
         m,
         e_offset: 0,
         j_offset: 0,
-        free,
+        free: (0, 0),
         eliminated: elim,
-        pairs: (0, 0),
+        pair_start: 0,
     })
 }
 
@@ -299,10 +389,14 @@ struct Incidence {
 }
 
 impl Incidence {
-    fn new(residuals: &[ResLayout], nel: usize) -> Incidence {
+    fn new<'a>(
+        residuals: &[ResLayout],
+        free_of: &dyn Fn(&ResLayout) -> &'a [FreeParam],
+        nel: usize,
+    ) -> Incidence {
         let mut count = vec![0usize; nel + 1];
         for r in residuals {
-            if let Some(e) = r.eliminated {
+            if let Some(e) = r.eliminated() {
                 count[e + 1] += 1;
             }
         }
@@ -314,7 +408,7 @@ impl Incidence {
         let mut res = vec![0; residuals.len()];
         let mut direct = Vec::new();
         for (k, r) in residuals.iter().enumerate() {
-            match r.eliminated {
+            match r.eliminated() {
                 Some(e) => {
                     res[fill[e]] = k;
                     fill[e] += 1;
@@ -328,11 +422,7 @@ impl Incidence {
         for e in 0..nel {
             let mut cams: Vec<usize> = res[res_ptr[e]..res_ptr[e + 1]]
                 .iter()
-                .flat_map(|&k| residuals[k].free.iter())
-                .filter_map(|f| match f.role {
-                    Role::Reduced(c) => Some(c),
-                    _ => None,
-                })
+                .flat_map(|&k| reduced_of(free_of(&residuals[k])))
                 .collect();
             cams.sort_unstable();
             cams.dedup();
@@ -353,13 +443,14 @@ impl Incidence {
     }
 }
 
-pub type PairOffsets = super::pairs::PairMap<(u32, u32), usize>;
+pub type PairOffsets = super::pairs::PairMap<(u32, u32), u32>;
 
 /// The upper CSC pattern of S and the offset of each block pair (a ≤ b) in its columns.
-fn pattern(
+fn pattern<'a>(
     reduced: &[BlockInfo],
     n: usize,
     residuals: &[ResLayout],
+    free_of: &dyn Fn(&ResLayout) -> &'a [FreeParam],
     inc: &Incidence,
 ) -> (Vec<usize>, Vec<usize>, PairOffsets) {
     let nr = reduced.len();
@@ -372,8 +463,11 @@ fn pattern(
             }
         }
     };
+    let mut list = Vec::new();
     for r in residuals {
-        add_pairs(&r.reduced_blocks(), &mut cols);
+        list.clear();
+        list.extend(reduced_of(free_of(r)));
+        add_pairs(&list, &mut cols);
     }
     for e in 0..inc.cam_ptr.len().saturating_sub(1) {
         add_pairs(inc.cams(e), &mut cols);
@@ -386,7 +480,9 @@ fn pattern(
         rows.dedup();
         let mut off = 0;
         for &a in rows.iter() {
-            pair_offset.insert((a, b as u32), off);
+            // An offset within one column of S: below n, which the layout's u32 indices
+            // already bound.
+            pair_offset.insert((a, b as u32), off as u32);
             off += reduced[a as usize].size;
         }
         let bi = reduced[b];
@@ -429,7 +525,7 @@ fn push_pairs(
     count: usize,
     list: impl Fn(usize, &mut Vec<usize>) + Sync,
     pair_offset: &PairOffsets,
-    pair_pos: &mut Vec<(u32, u32, usize)>,
+    pair_pos: &mut Vec<u32>,
 ) -> Vec<(usize, usize)> {
     let sizes: Vec<usize> = (0..count)
         .into_par_iter()
@@ -446,7 +542,7 @@ fn push_pairs(
         ranges.push((at, at + n));
         at += n;
     }
-    pair_pos.resize(at, (0, 0, 0));
+    pair_pos.resize(at, 0);
     // Chunks of lists, each with the slice of pair_pos its lists fill.
     let per_chunk = count.div_ceil(256).max(1);
     let firsts: Vec<usize> = (0..count).step_by(per_chunk).collect();
@@ -465,12 +561,10 @@ fn push_pairs(
             for (j, &a) in buf.iter().enumerate() {
                 for &b in &buf[j..] {
                     let (a, b) = if a <= b { (a, b) } else { (b, a) };
-                    let key = (a as u32, b as u32);
-                    out[w] = (
-                        key.0,
-                        key.1,
-                        pair_offset.get(&key).copied().unwrap_or(usize::MAX),
-                    );
+                    out[w] = pair_offset
+                        .get(&(a as u32, b as u32))
+                        .copied()
+                        .unwrap_or(u32::MAX);
                     w += 1;
                 }
             }
