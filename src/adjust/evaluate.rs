@@ -97,17 +97,21 @@ pub(crate) fn evaluate_into(
             } else {
                 0
             };
+            // Scratch kept across the chunk's blocks (no allocation per block).
             let mut amb = Vec::new();
             let mut pj = Vec::new();
+            let mut params: Vec<&[f64]> = Vec::new();
+            let mut amb_off: Vec<usize> = Vec::new();
             let mut cost = 0.0;
             for rl in &layout.residuals[s..t] {
                 let r = &problem.residuals[rl.index];
                 let m = rl.m;
-                let params: Vec<&[f64]> = r
-                    .params
-                    .iter()
-                    .map(|p| problem.blocks[p.0].values.as_slice())
-                    .collect();
+                params.clear();
+                params.extend(
+                    r.params
+                        .iter()
+                        .map(|p| problem.blocks[p.0].values.as_slice()),
+                );
                 let er = &mut ebuf[rl.e_offset - e0..rl.e_offset - e0 + m];
                 if with_jacobians {
                     let total: usize = r.params.iter().map(|p| problem.blocks[p.0].size()).sum();
@@ -133,7 +137,7 @@ pub(crate) fn evaluate_into(
                     continue;
                 }
                 // Ambient Jacobian offsets per parameter position.
-                let mut amb_off = Vec::with_capacity(r.params.len());
+                amb_off.clear();
                 let mut o = 0;
                 for p in &r.params {
                     amb_off.push(o);
