@@ -14,6 +14,7 @@
 use super::loss::Loss;
 use super::AdjustError;
 use nalgebra::DMatrix;
+use smallvec::SmallVec;
 use std::sync::Arc;
 
 /// Index of a parameter block.
@@ -116,10 +117,11 @@ pub enum Noise {
     Covariance(DMatrix<f64>),
 }
 
-/// The whitening operator of a noise model: diagonal 1/σ or the inverse Cholesky factor.
+/// The whitening operator of a noise model: diagonal 1/σ (held inline up to two
+/// observations, an image point's) or the inverse Cholesky factor.
 #[derive(Clone, Debug, PartialEq)]
 pub(crate) enum Whitening {
-    Diagonal(Vec<f64>),
+    Diagonal(SmallVec<[f64; 2]>),
     /// Lower-triangular W = L⁻¹, row-major m × m.
     Full {
         m: usize,
@@ -237,10 +239,14 @@ impl ParamBlock {
     }
 }
 
+/// The parameter blocks of an observation block, held inline up to three (an image
+/// observation's exterior orientation, point and camera calibration).
+pub type ParamList = SmallVec<[ParamId; 3]>;
+
 /// An observation block.
 pub struct ResidualBlock {
     pub model: Arc<dyn Model>,
-    pub params: Vec<ParamId>,
+    pub params: ParamList,
     pub group: GroupId,
     /// The caller's tag for reporting (e.g. an index into its own table).
     pub tag: u64,
@@ -426,7 +432,7 @@ impl Problem {
         let g = self.group(group);
         self.residuals.push(ResidualBlock {
             model,
-            params: params.to_vec(),
+            params: ParamList::from_slice(params),
             group: g,
             tag,
             whitening,
