@@ -12,7 +12,9 @@
 //!
 //! V is block diagonal (one small block per point, inverted by Cholesky), so S is
 //! assembled point by point: S(c, c') −= (W_cp V_p⁻¹) W_c'pᵀ for every pair of cameras
-//! seeing p. S is stored upper-triangular CSC with a pattern fixed for the solve; faer's
+//! seeing p. W is not kept: each point's W_cp = J̃_cᵀ J̃_p is as large as the Jacobians
+//! it comes from, and is recomputed from them where needed (back-substitution,
+//! cofactors). S is stored upper-triangular CSC with a pattern fixed for the solve; faer's
 //! sparse Cholesky does the symbolic analysis once ([`System::new`]) and a numeric
 //! factorisation per iteration. The plain path puts every block in the reduced system.
 //!
@@ -134,7 +136,7 @@ impl System {
 }
 
 /// Offsets of the per-eliminated-block storage (V⁻¹). W is not stored: it is as large as
-/// the Jacobians it is computed from ([`point_w`]).
+/// the Jacobians it is computed from ([`PointW`]).
 #[derive(Clone, Debug)]
 pub(crate) struct ElimOffsets {
     /// Start of V_p⁻¹ (t × t) per eliminated block.
