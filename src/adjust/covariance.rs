@@ -253,22 +253,36 @@ impl Adjusted {
     }
 
     /// W_cp of eliminated block p for each of its cameras, from the Jacobians at the
-    /// solution. The assembly at the solution computed the same sums from the same layout
-    /// and Jacobians without error, so this cannot fail; if it did, W is NaN and so is
-    /// every cofactor drawn from it (never a silent zero).
-    fn point_w(&self, p: usize) -> PointW {
+    /// solution: the evaluation's, or, once the reliability pass has freed them, those of
+    /// p's own observations evaluated again at the problem's values (the solution: the
+    /// same values). The assembly at the solution computed the same sums from the same
+    /// layout and Jacobians without error, so this cannot fail; if it did, W is NaN and so
+    /// is every cofactor drawn from it (never a silent zero).
+    fn point_w(&self, problem: &Problem, p: usize) -> PointW {
         let mut pw = PointW::default();
-        if pw.compute(&self.layout, &self.ev, p).is_err() {
+        let done = if self.ev.j.len() == self.layout.j_len {
+            pw.compute(&self.layout, &self.ev, p)
+        } else {
+            pw.compute_evaluating(problem, &self.layout, p)
+        };
+        if done.is_err() {
             pw.w.fill(f64::NAN);
         }
         pw
     }
 
+    /// Frees the Jacobians of the evaluation at the solution (as large as the observations
+    /// times their unknowns: 390 MB at 10,000 images) once the reliability pass no longer
+    /// needs them; the W of a point is then evaluated afresh from its own observations.
+    pub(crate) fn free_jacobians(&mut self) {
+        self.ev.j = Vec::new();
+    }
+
     /// Y_c = W_cp V_p⁻¹ for every camera of eliminated block p.
-    fn ys(&self, p: usize) -> Vec<Vec<f64>> {
+    fn ys(&self, problem: &Problem, p: usize) -> Vec<Vec<f64>> {
         let t = self.layout.eliminated[p].size;
         let vinv = &self.vinv[self.offs.vinv[p]..self.offs.vinv[p] + t * t];
-        let pw = self.point_w(p);
+        let pw = self.point_w(problem, p);
         self.layout
             .elim_cams(p)
             .iter()
@@ -290,7 +304,7 @@ impl Adjusted {
     }
 
     /// Q between blocks identified by their roles.
-    fn q_roles(&mut self, ra: Role, rb: Role) -> Option<Vec<f64>> {
+    fn q_roles(&mut self, problem: &Problem, ra: Role, rb: Role) -> Option<Vec<f64>> {
         match (ra, rb) {
             (Role::Reduced(a), Role::Reduced(b)) => {
                 let mut need = PairSet::default();
@@ -302,10 +316,10 @@ impl Adjusted {
                 let mut need = PairSet::default();
                 self.pairs_for_elim(p, &[c], &mut need);
                 self.compute_reduced(&need);
-                Some(self.q_cp(c, p))
+                Some(self.q_cp(problem, c, p))
             }
             (Role::Eliminated(p), Role::Reduced(c)) => {
-                let q = self.q_roles(Role::Reduced(c), Role::Eliminated(p))?;
+                let q = self.q_roles(problem, Role::Reduced(c), Role::Eliminated(p))?;
                 let (sc, t) = (self.layout.reduced[c].size, self.layout.eliminated[p].size);
                 Some(transpose(&q, sc, t))
             }
@@ -319,18 +333,18 @@ impl Adjusted {
                 let cams2 = self.layout.elim_cams(p2).to_vec();
                 self.pairs_for_elim(p, &cams2, &mut need);
                 self.compute_reduced(&need);
-                Some(self.q_pp(p, p2))
+                Some(self.q_pp(problem, p, p2))
             }
             _ => None,
         }
     }
 
     /// Q_cp = −Σ_{c'} Q_cc' Y_c' (size_c × t).
-    fn q_cp(&self, c: usize, p: usize) -> Vec<f64> {
+    fn q_cp(&self, problem: &Problem, c: usize, p: usize) -> Vec<f64> {
         let t = self.layout.eliminated[p].size;
         let sc = self.layout.reduced[c].size;
         let mut out = vec![0.0; sc * t];
-        let ys = self.ys(p);
+        let ys = self.ys(problem, p);
         for (i, &c2) in self.layout.elim_cams(p).iter().enumerate() {
             let s2 = self.layout.reduced[c2].size;
             let q = self.q_reduced(c, c2).unwrap_or_else(|| vec![0.0; sc * s2]);
@@ -342,7 +356,7 @@ impl Adjusted {
     }
 
     /// Q_pp' = δ_pp' V_p⁻¹ + Σ_{c∈C(p), c'∈C(p')} Y_cᵀ Q_cc' Y_c'.
-    fn q_pp(&self, p: usize, p2: usize) -> Vec<f64> {
+    fn q_pp(&self, problem: &Problem, p: usize, p2: usize) -> Vec<f64> {
         let (t, t2) = (
             self.layout.eliminated[p].size,
             self.layout.eliminated[p2].size,
@@ -352,7 +366,7 @@ impl Adjusted {
         } else {
             vec![0.0; t * t2]
         };
-        let (y1, y2) = (self.ys(p), self.ys(p2));
+        let (y1, y2) = (self.ys(problem, p), self.ys(problem, p2));
         for (i, &c) in self.layout.elim_cams(p).iter().enumerate() {
             let sc = self.layout.reduced[c].size;
             for (j, &c2) in self.layout.elim_cams(p2).iter().enumerate() {
@@ -374,7 +388,7 @@ impl Adjusted {
             return None;
         }
         let (ra, rb) = (self.layout.roles[a.0], self.layout.roles[b.0]);
-        self.q_roles(ra, rb)
+        self.q_roles(problem, ra, rb)
     }
 
     /// The a-posteriori covariance block Σ = σ̂0² Q.
@@ -422,7 +436,7 @@ impl Adjusted {
                         }
                     }
                     // u −= Y_c g_p for every camera c of p.
-                    for (&c, y) in self.layout.elim_cams(p).iter().zip(self.ys(p)) {
+                    for (&c, y) in self.layout.elim_cams(p).iter().zip(self.ys(problem, p)) {
                         let sc = self.layout.reduced[c].size;
                         let off = self.layout.reduced[c].offset;
                         for r in 0..sc {
@@ -433,7 +447,6 @@ impl Adjusted {
                 Role::Fixed => return None,
             }
         }
-        let _ = problem;
         if n > 0 && u.iter().any(|v| *v != 0.0) {
             let f = self.factor.as_ref()?;
             let x = self.fac.solve(f, &u, 1);
@@ -544,22 +557,22 @@ impl Adjusted {
     /// Q_cp for every camera of eliminated block p and Q_pp, computed once (flat
     /// buffers: one point's context costs a few allocations). Points (t = 3) take a
     /// kernel compiled for that size.
-    pub(crate) fn elim_context(&self, p: usize) -> ElimContext<'_> {
+    pub(crate) fn elim_context(&self, problem: &Problem, p: usize) -> ElimContext<'_> {
         if self.layout.eliminated[p].size == 3 {
-            self.elim_context_t::<3>(p)
+            self.elim_context_t::<3>(problem, p)
         } else {
-            self.elim_context_t::<0>(p)
+            self.elim_context_t::<0>(problem, p)
         }
     }
 
     /// [`Self::elim_context`] for a block of size T (or, with T = 0, its size at run time).
-    fn elim_context_t<const T: usize>(&self, p: usize) -> ElimContext<'_> {
+    fn elim_context_t<const T: usize>(&self, problem: &Problem, p: usize) -> ElimContext<'_> {
         let size = self.layout.eliminated[p].size;
         let t = if T > 0 { T } else { size };
         let cams = self.layout.elim_cams(p);
         let vinv = &self.vinv[self.offs.vinv[p]..self.offs.vinv[p] + t * t];
         // Y_c = W_cp V_p⁻¹, row-major size_c × t, one after the other (as W is laid out).
-        let PointW { w, off } = self.point_w(p);
+        let PointW { w, off } = self.point_w(problem, p);
         let total = w.len();
         let mut ys = vec![0.0; total];
         for (i, &c) in cams.iter().enumerate() {
@@ -795,5 +808,32 @@ mod tests {
         let q01 = after.pattern_block(0, 1).unwrap();
         let q10 = after.pattern_block(1, 0).unwrap();
         assert_eq!((q01[1], q01[2]), (q10[2], q10[1]), "transposed blocks");
+    }
+
+    #[test]
+    fn cofactors_of_points_are_the_same_once_the_jacobians_are_freed() {
+        let (prob, xs) = linear_block();
+        let mut adj = Adjusted::new(&prob, &SolverOptions::default()).unwrap();
+        adj.compute_pattern();
+        // Points are the blocks after the six x's.
+        let (p0, p5) = (ParamId(xs.len()), ParamId(xs.len() + 5));
+        let pairs = [(xs[0], p0), (p0, p0), (p0, p5), (xs[3], p5)];
+        let before: Vec<Vec<f64>> = pairs
+            .iter()
+            .map(|&(a, b)| adj.cofactor(&prob, a, b).unwrap())
+            .collect();
+        let lin_before = adj.linear_cofactor(&prob, &[(p0, vec![1.0, -2.0, 0.5])]);
+        adj.free_jacobians();
+        assert!(adj.ev.j.is_empty());
+        adj.cache.clear();
+        for (&(a, b), q0) in pairs.iter().zip(&before) {
+            let q1 = adj.cofactor(&prob, a, b).unwrap();
+            assert!(q0.iter().any(|v| v.abs() > 1e-6));
+            assert_eq!(q0, &q1, "the Jacobians evaluated again are the same");
+        }
+        assert_eq!(
+            lin_before,
+            adj.linear_cofactor(&prob, &[(p0, vec![1.0, -2.0, 0.5])])
+        );
     }
 }

@@ -8,7 +8,7 @@
 
 use super::loss::weigh;
 use super::problem::Problem;
-use super::structure::Layout;
+use super::structure::{Layout, ResLayout};
 use super::AdjustError;
 use rayon::prelude::*;
 
@@ -97,89 +97,112 @@ pub(crate) fn evaluate_into(
             } else {
                 0
             };
-            // Scratch kept across the chunk's blocks (no allocation per block).
-            let mut amb = Vec::new();
-            let mut pj = Vec::new();
-            let mut params: Vec<&[f64]> = Vec::new();
-            let mut amb_off: Vec<usize> = Vec::new();
+            let mut scratch = BlockScratch::default();
             let mut cost = 0.0;
             for rl in &layout.residuals[s..t] {
-                let r = &problem.residuals[rl.index];
-                let m = rl.m;
-                params.clear();
-                params.extend(
-                    r.params
-                        .iter()
-                        .map(|p| problem.blocks[p.0].values.as_slice()),
-                );
-                let er = &mut ebuf[rl.e_offset - e0..rl.e_offset - e0 + m];
-                if with_jacobians {
-                    let total: usize = r.params.iter().map(|p| problem.blocks[p.0].size()).sum();
-                    amb.resize(m * total, 0.0);
-                    r.model.evaluate(&params, er, Some(&mut amb));
+                let er = &mut ebuf[rl.e_offset - e0..rl.e_offset - e0 + rl.m];
+                let jr = if with_jacobians {
+                    Some(&mut jbuf[rl.j_offset - j0..])
                 } else {
-                    r.model.evaluate(&params, er, None);
-                }
-                if er.iter().any(|v| !v.is_finite()) {
-                    return Err(AdjustError::NonFinite {
-                        group: problem.groups[r.group.0].clone(),
-                        tag: r.tag,
-                        what: "residual",
-                    });
-                }
-                r.whitening.apply(er);
-                let (scale, c) = weigh(problem.loss_of(r.group), er);
-                cost += 0.5 * c;
-                if scale != 1.0 {
-                    er.iter_mut().for_each(|v| *v *= scale);
-                }
-                if !with_jacobians {
-                    continue;
-                }
-                // Ambient Jacobian offsets per parameter position.
-                amb_off.clear();
-                let mut o = 0;
-                for p in &r.params {
-                    amb_off.push(o);
-                    o += m * problem.blocks[p.0].size();
-                }
-                for f in layout.free_of(rl) {
-                    let (pos, tangent) = (f.position(), f.tangent());
-                    let blk = &problem.blocks[r.params[pos].0];
-                    let size = blk.size();
-                    let src = &amb[amb_off[pos]..amb_off[pos] + m * size];
-                    let dst_start = rl.j_offset - j0 + f.jac_offset();
-                    let dst = &mut jbuf[dst_start..dst_start + m * tangent];
-                    match &blk.manifold {
-                        None => dst.copy_from_slice(src),
-                        Some(man) => {
-                            pj.resize(size * tangent, 0.0);
-                            man.plus_jacobian(&blk.values, &mut pj);
-                            for i in 0..m {
-                                for c in 0..tangent {
-                                    dst[i * tangent + c] = (0..size)
-                                        .map(|a| src[i * size + a] * pj[a * tangent + c])
-                                        .sum();
-                                }
-                            }
-                        }
-                    }
-                    r.whitening.apply_jacobian(dst, tangent);
-                    if scale != 1.0 {
-                        dst.iter_mut().for_each(|v| *v *= scale);
-                    }
-                    if dst.iter().any(|v| !v.is_finite()) {
-                        return Err(AdjustError::NonFinite {
-                            group: problem.groups[r.group.0].clone(),
-                            tag: r.tag,
-                            what: "Jacobian",
-                        });
-                    }
-                }
+                    None
+                };
+                cost += evaluate_block(problem, layout, rl, er, jr, &mut scratch)?;
             }
             Ok(cost)
         })
         .collect();
     out.cost = costs?.iter().sum();
     Ok(())
+}
+
+/// Scratch of [`evaluate_block`], kept across blocks (no allocation per block).
+#[derive(Default)]
+pub(crate) struct BlockScratch<'p> {
+    amb: Vec<f64>,
+    pj: Vec<f64>,
+    params: Vec<&'p [f64]>,
+    amb_off: Vec<usize>,
+}
+
+/// Evaluates one observation block: its whitened residuals into `er` (length m) and, if
+/// `jr` is given, its whitened tangent-space Jacobians into `jr`, the block's own
+/// Jacobian storage (each free block at its `jac_offset`); returns its cost ½ ρ(ẽᵀẽ).
+pub(crate) fn evaluate_block<'p>(
+    problem: &'p Problem,
+    layout: &Layout,
+    rl: &ResLayout,
+    er: &mut [f64],
+    jr: Option<&mut [f64]>,
+    sc: &mut BlockScratch<'p>,
+) -> Result<f64, AdjustError> {
+    let r = &problem.residuals[rl.index];
+    let m = rl.m;
+    sc.params.clear();
+    sc.params.extend(
+        r.params
+            .iter()
+            .map(|p| problem.blocks[p.0].values.as_slice()),
+    );
+    if jr.is_some() {
+        let total: usize = r.params.iter().map(|p| problem.blocks[p.0].size()).sum();
+        sc.amb.resize(m * total, 0.0);
+        r.model.evaluate(&sc.params, er, Some(&mut sc.amb));
+    } else {
+        r.model.evaluate(&sc.params, er, None);
+    }
+    if er.iter().any(|v| !v.is_finite()) {
+        return Err(AdjustError::NonFinite {
+            group: problem.groups[r.group.0].clone(),
+            tag: r.tag,
+            what: "residual",
+        });
+    }
+    r.whitening.apply(er);
+    let (scale, c) = weigh(problem.loss_of(r.group), er);
+    if scale != 1.0 {
+        er.iter_mut().for_each(|v| *v *= scale);
+    }
+    let Some(jbuf) = jr else {
+        return Ok(0.5 * c);
+    };
+    // Ambient Jacobian offsets per parameter position.
+    sc.amb_off.clear();
+    let mut o = 0;
+    for p in &r.params {
+        sc.amb_off.push(o);
+        o += m * problem.blocks[p.0].size();
+    }
+    for f in layout.free_of(rl) {
+        let (pos, tangent) = (f.position(), f.tangent());
+        let blk = &problem.blocks[r.params[pos].0];
+        let size = blk.size();
+        let src = &sc.amb[sc.amb_off[pos]..sc.amb_off[pos] + m * size];
+        let dst = &mut jbuf[f.jac_offset()..f.jac_offset() + m * tangent];
+        match &blk.manifold {
+            None => dst.copy_from_slice(src),
+            Some(man) => {
+                sc.pj.resize(size * tangent, 0.0);
+                man.plus_jacobian(&blk.values, &mut sc.pj);
+                for i in 0..m {
+                    for c in 0..tangent {
+                        dst[i * tangent + c] = (0..size)
+                            .map(|a| src[i * size + a] * sc.pj[a * tangent + c])
+                            .sum();
+                    }
+                }
+            }
+        }
+        r.whitening.apply_jacobian(dst, tangent);
+        if scale != 1.0 {
+            dst.iter_mut().for_each(|v| *v *= scale);
+        }
+        if dst.iter().any(|v| !v.is_finite()) {
+            return Err(AdjustError::NonFinite {
+                group: problem.groups[r.group.0].clone(),
+                tag: r.tag,
+                what: "Jacobian",
+            });
+        }
+    }
+    Ok(0.5 * c)
 }

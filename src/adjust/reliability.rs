@@ -165,7 +165,7 @@ pub fn reliability(
     let per_point: Vec<PointPart> = (0..adj.layout.eliminated.len())
         .into_par_iter()
         .map(|p| {
-            let ctx = adj.elim_context(p);
+            let ctx = adj.elim_context(problem, p);
             let mut hs = Vec::new();
             let mut loc = Vec::new();
             for &k in adj.layout.elim_residuals(p) {
@@ -188,6 +188,11 @@ pub fn reliability(
     for (off, v) in direct {
         h[off..off + v.len()].copy_from_slice(&v);
     }
+    // The records need no Jacobian: those of the solution are freed before the records
+    // are built (where a large block's memory peaks); later cofactors of a point evaluate
+    // its own observations' again.
+    adj_mut.free_jacobians();
+    let adj = &*adj_mut;
     // The records, in parallel (millions of them), in the order of the observations.
     let out: Vec<ObservationReliability> = adj
         .layout

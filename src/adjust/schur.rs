@@ -22,11 +22,11 @@
 //! to each V_p before elimination.
 
 use super::dense::{atb_add, spd_inverse};
-use super::evaluate::{evaluate, evaluate_into, Evaluation};
+use super::evaluate::{evaluate, evaluate_block, evaluate_into, BlockScratch, Evaluation};
 use super::factor::{Factor, Factoriser};
 use super::problem::Problem;
 use super::rank::diagnose_defect;
-use super::structure::{split_at_boundaries, Layout, Role};
+use super::structure::{split_at_boundaries, Layout, ResLayout, Role};
 use super::AdjustError;
 use rayon::prelude::*;
 
@@ -179,20 +179,21 @@ impl PointW {
         self.w.resize(o, 0.0);
     }
 
-    /// W_cp += J̃_cᵀ J̃_p of observation k (`jp` its m × t Jacobian of block p) for each of
-    /// its reduced blocks c. False if one of them is not among p's cameras (a layout that
-    /// contradicts itself).
+    /// W_cp += J̃_cᵀ J̃_p of observation k for each of its reduced blocks c (`jk` its
+    /// Jacobian storage, `jp` in it the m × t Jacobian of block p). False if one of them is
+    /// not among p's cameras (a layout that contradicts itself).
     #[inline]
     fn add<const T: usize>(
         &mut self,
         layout: &Layout,
-        ev: &Evaluation,
         (k, p, t): (usize, usize, usize),
+        jk: &[f64],
         jp: &[f64],
     ) -> bool {
         let cams = layout.elim_cams(p);
-        let m = layout.residuals[k].m;
-        for (c, jc) in reduced_jac(layout, ev, k) {
+        let rl = &layout.residuals[k];
+        let m = rl.m;
+        for (c, jc) in reduced_jac_of(layout, rl, jk) {
             let Ok(local) = cams.binary_search(&c) else {
                 return false;
             };
@@ -221,8 +222,37 @@ impl PointW {
         let t = layout.eliminated[p].size;
         self.reset(layout, p, t);
         for &k in layout.elim_residuals(p) {
-            let jp = eliminated_jac(layout, ev, k, p, t)?;
-            if !self.add::<0>(layout, ev, (k, p, t), jp) {
+            let jk = &ev.j[layout.residuals[k].j_offset..];
+            let jp = eliminated_jac_of(layout, &layout.residuals[k], jk, p, t)?;
+            if !self.add::<0>(layout, (k, p, t), jk, jp) {
+                return Err(camera_missing());
+            }
+        }
+        Ok(())
+    }
+
+    /// [`Self::compute`] with the Jacobians of p's observations evaluated afresh, at the
+    /// problem's current values (once the evaluation's Jacobians have been freed; the
+    /// same code as the evaluation's, so the same values at the same point).
+    pub fn compute_evaluating(
+        &mut self,
+        problem: &Problem,
+        layout: &Layout,
+        p: usize,
+    ) -> Result<(), AdjustError> {
+        let t = layout.eliminated[p].size;
+        self.reset(layout, p, t);
+        let mut scratch = BlockScratch::default();
+        let (mut e, mut jk) = (Vec::new(), Vec::new());
+        for &k in layout.elim_residuals(p) {
+            let rl = &layout.residuals[k];
+            e.clear();
+            e.resize(rl.m, 0.0);
+            jk.clear();
+            jk.resize(layout.jac_len_of(rl), 0.0);
+            evaluate_block(problem, layout, rl, &mut e, Some(&mut jk), &mut scratch)?;
+            let jp = eliminated_jac_of(layout, rl, &jk, p, t)?;
+            if !self.add::<0>(layout, (k, p, t), &jk, jp) {
                 return Err(camera_missing());
             }
         }
@@ -234,22 +264,22 @@ fn camera_missing() -> AdjustError {
     AdjustError::Numerical("internal: camera missing".into())
 }
 
-/// The m × t Jacobian of observation k with respect to eliminated block p.
-fn eliminated_jac<'a>(
+/// The m × t Jacobian with respect to eliminated block p of observation `rl`, in its
+/// Jacobian storage `jk`.
+fn eliminated_jac_of<'a>(
     layout: &Layout,
-    ev: &'a Evaluation,
-    k: usize,
+    rl: &ResLayout,
+    jk: &'a [f64],
     p: usize,
     t: usize,
 ) -> Result<&'a [f64], AdjustError> {
-    let rl = &layout.residuals[k];
     let fp = layout
         .free_of(rl)
         .iter()
         .find(|f| f.role == Role::Eliminated(p))
         .ok_or_else(|| AdjustError::Numerical("internal: eliminated block missing".into()))?;
-    let start = rl.j_offset + fp.jac_offset();
-    Ok(&ev.j[start..start + rl.m * t])
+    let start = fp.jac_offset();
+    Ok(&jk[start..start + rl.m * t])
 }
 
 /// The (damped) normal equations after elimination.
@@ -311,11 +341,21 @@ fn reduced_jac<'a>(
     k: usize,
 ) -> impl Iterator<Item = (usize, &'a [f64])> + 'a {
     let rl = &layout.residuals[k];
+    reduced_jac_of(layout, rl, &ev.j[rl.j_offset..])
+}
+
+/// The reduced blocks of observation `rl` and their Jacobians, in its Jacobian storage
+/// `jk`.
+fn reduced_jac_of<'a>(
+    layout: &'a Layout,
+    rl: &'a ResLayout,
+    jk: &'a [f64],
+) -> impl Iterator<Item = (usize, &'a [f64])> + 'a {
     let m = rl.m;
     layout.free_of(rl).iter().filter_map(move |f| match f.role {
         Role::Reduced(c) => {
-            let start = rl.j_offset + f.jac_offset();
-            Some((c, &ev.j[start..start + m * f.tangent()]))
+            let start = f.jac_offset();
+            Some((c, &jk[start..start + m * f.tangent()]))
         }
         _ => None,
     })
@@ -440,7 +480,8 @@ fn eliminate_one<const T: usize>(
         let rl = &layout.residuals[k];
         let m = rl.m;
         let e = &ev.e[rl.e_offset..rl.e_offset + m];
-        let jp = eliminated_jac(layout, ev, k, p, t)?;
+        let jk = &ev.j[rl.j_offset..];
+        let jp = eliminated_jac_of(layout, rl, jk, p, t)?;
         let bp = &mut out.b[bo..bo + t];
         for i in 0..m {
             let row = &jp[i * t..(i + 1) * t];
@@ -451,7 +492,7 @@ fn eliminate_one<const T: usize>(
                 }
             }
         }
-        if !pw.add::<T>(layout, ev, (k, p, t), jp) {
+        if !pw.add::<T>(layout, (k, p, t), jk, jp) {
             return Err(camera_missing());
         }
     }

@@ -160,6 +160,11 @@ impl Layout {
         &self.free[rl.free.0 as usize..rl.free.1 as usize]
     }
 
+    /// The length of an observation block's Jacobian storage (m × its free tangent sizes).
+    pub fn jac_len_of(&self, rl: &ResLayout) -> usize {
+        self.free_of(rl).iter().map(|f| rl.m * f.tangent()).sum()
+    }
+
     /// Builds the layout. `schur` chooses elimination of eliminable blocks.
     pub fn build(problem: &Problem, schur: bool) -> Result<Layout, AdjustError> {
         let (roles, reduced, eliminated) = assign_roles(problem, schur)?;
