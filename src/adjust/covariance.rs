@@ -23,7 +23,7 @@ use super::factor::{Factor, Factoriser, SelectedInverse};
 use super::pairs::{PairMap, PairSet};
 use super::problem::{ParamId, Problem};
 use super::rank::check_conditioning;
-use super::schur::{Assembled, ElimOffsets, PointW, System};
+use super::schur::{Assembled, ElimOffsets, JacobianSource, PointW, System};
 use super::solver::{use_schur, SolverOptions};
 use super::structure::{split_at_boundaries, Layout, Role};
 use super::AdjustError;
@@ -260,12 +260,12 @@ impl Adjusted {
     /// is every cofactor drawn from it (never a silent zero).
     fn point_w(&self, problem: &Problem, p: usize) -> PointW {
         let mut pw = PointW::default();
-        let done = if self.ev.j.len() == self.layout.j_len {
-            pw.compute(&self.layout, &self.ev, p)
+        let source = if self.ev.j.len() == self.layout.j_len {
+            JacobianSource::Stored(&self.ev)
         } else {
-            pw.compute_evaluating(problem, &self.layout, p)
+            JacobianSource::Evaluate(problem)
         };
-        if done.is_err() {
+        if pw.compute(&self.layout, source, p).is_err() {
             pw.w.fill(f64::NAN);
         }
         pw

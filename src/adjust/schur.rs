@@ -212,52 +212,48 @@ impl PointW {
     }
 
     /// W of eliminated block p, recomputed from the Jacobians of its observations (the
-    /// same sums in the same order as the assembly's).
+    /// same sums in the same order as the assembly's): the evaluation's, or, once those
+    /// are freed, evaluated afresh for p's observations at the problem's current values
+    /// (the evaluation's own code, so the same values at the same point).
     pub fn compute(
         &mut self,
         layout: &Layout,
-        ev: &Evaluation,
+        source: JacobianSource,
         p: usize,
     ) -> Result<(), AdjustError> {
         let t = layout.eliminated[p].size;
         self.reset(layout, p, t);
+        let mut scratch = BlockScratch::default();
+        let (mut e, mut fresh) = (Vec::new(), Vec::new());
         for &k in layout.elim_residuals(p) {
-            let jk = &ev.j[layout.residuals[k].j_offset..];
-            let jp = eliminated_jac_of(layout, &layout.residuals[k], jk, p, t)?;
+            let rl = &layout.residuals[k];
+            let jk: &[f64] = match source {
+                JacobianSource::Stored(ev) => &ev.j[rl.j_offset..],
+                JacobianSource::Evaluate(problem) => {
+                    e.clear();
+                    e.resize(rl.m, 0.0);
+                    fresh.clear();
+                    fresh.resize(layout.jac_len_of(rl), 0.0);
+                    evaluate_block(problem, layout, rl, &mut e, Some(&mut fresh), &mut scratch)?;
+                    &fresh
+                }
+            };
+            let jp = eliminated_jac_of(layout, rl, jk, p, t)?;
             if !self.add::<0>(layout, (k, p, t), jk, jp) {
                 return Err(camera_missing());
             }
         }
         Ok(())
     }
+}
 
-    /// [`Self::compute`] with the Jacobians of p's observations evaluated afresh, at the
-    /// problem's current values (once the evaluation's Jacobians have been freed; the
-    /// same code as the evaluation's, so the same values at the same point).
-    pub fn compute_evaluating(
-        &mut self,
-        problem: &Problem,
-        layout: &Layout,
-        p: usize,
-    ) -> Result<(), AdjustError> {
-        let t = layout.eliminated[p].size;
-        self.reset(layout, p, t);
-        let mut scratch = BlockScratch::default();
-        let (mut e, mut jk) = (Vec::new(), Vec::new());
-        for &k in layout.elim_residuals(p) {
-            let rl = &layout.residuals[k];
-            e.clear();
-            e.resize(rl.m, 0.0);
-            jk.clear();
-            jk.resize(layout.jac_len_of(rl), 0.0);
-            evaluate_block(problem, layout, rl, &mut e, Some(&mut jk), &mut scratch)?;
-            let jp = eliminated_jac_of(layout, rl, &jk, p, t)?;
-            if !self.add::<0>(layout, (k, p, t), &jk, jp) {
-                return Err(camera_missing());
-            }
-        }
-        Ok(())
-    }
+/// Where [`PointW::compute`] takes the Jacobians from.
+#[derive(Clone, Copy)]
+pub(crate) enum JacobianSource<'a> {
+    /// An evaluation that kept them.
+    Stored(&'a Evaluation),
+    /// Evaluated again from the problem, observation by observation.
+    Evaluate(&'a Problem),
 }
 
 fn camera_missing() -> AdjustError {
@@ -700,7 +696,7 @@ fn back_substitute(
                 let mut r = [0.0f64; 9];
                 let r = &mut r[..t];
                 r.copy_from_slice(&a.b_elim[info.offset..info.offset + t]);
-                pw.compute(layout, ev, p)?;
+                pw.compute(layout, JacobianSource::Stored(ev), p)?;
                 for (i, &c) in layout.elim_cams(p).iter().enumerate() {
                     let ci = layout.reduced[c];
                     let wo = pw.off[i];

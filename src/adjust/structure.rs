@@ -87,6 +87,17 @@ impl ResLayout {
     pub fn pair_start(&self) -> usize {
         self.pair_start as usize
     }
+    /// Its free blocks, in the flat array of all of them (`Layout::free`).
+    #[inline]
+    pub fn free_in<'a>(&self, free: &'a [FreeParam]) -> &'a [FreeParam] {
+        &free[self.free.0 as usize..self.free.1 as usize]
+    }
+}
+
+/// The length of an observation block's Jacobian storage: m × the tangent sizes of its
+/// free blocks.
+fn jac_len(m: usize, free: &[FreeParam]) -> usize {
+    free.iter().map(|f| m * f.tangent()).sum()
 }
 
 /// The reduced blocks among a list of free blocks, in parameter order.
@@ -157,12 +168,12 @@ impl Layout {
     /// The free blocks of an observation block.
     #[inline]
     pub fn free_of(&self, rl: &ResLayout) -> &[FreeParam] {
-        &self.free[rl.free.0 as usize..rl.free.1 as usize]
+        rl.free_in(&self.free)
     }
 
     /// The length of an observation block's Jacobian storage (m × its free tangent sizes).
     pub fn jac_len_of(&self, rl: &ResLayout) -> usize {
-        self.free_of(rl).iter().map(|f| rl.m * f.tangent()).sum()
+        jac_len(rl.m, self.free_of(rl))
     }
 
     /// Builds the layout. `schur` chooses elimination of eliminable blocks.
@@ -170,12 +181,12 @@ impl Layout {
         let (roles, reduced, eliminated) = assign_roles(problem, schur)?;
         let (n, ne) = (end_of(&reduced), end_of(&eliminated));
         let (mut residuals, free, n_residuals, j_len) = residual_layout(problem, &roles)?;
-        let free_of = |r: &ResLayout| &free[r.free.0 as usize..r.free.1 as usize];
-        let inc = Incidence::new(&residuals, &free_of, eliminated.len());
-        let (col_ptr, row_idx, pair_offset) = pattern(&reduced, n, &residuals, &free_of, &inc);
+        let inc = Incidence::new(&residuals, &free, eliminated.len());
+        let (col_ptr, row_idx, pair_offset) = pattern(&reduced, n, &residuals, &free, &inc);
         // Pair positions per observation and per eliminated block.
         let mut pair_pos = Vec::new();
-        let list = |k: usize, out: &mut Vec<usize>| out.extend(reduced_of(free_of(&residuals[k])));
+        let list =
+            |k: usize, out: &mut Vec<usize>| out.extend(reduced_of(residuals[k].free_in(&free)));
         let res_pairs = push_pairs(residuals.len(), list, &pair_offset, &mut pair_pos);
         for (r, range) in residuals.iter_mut().zip(res_pairs) {
             r.pair_start = index_u32(range.0, "pair entries")?;
@@ -318,10 +329,7 @@ fn residual_layout(
         r.j_offset = j_off;
         r.free = (bounds[k] as u32, bounds[k + 1] as u32);
         e_off += r.m;
-        j_off += free[bounds[k]..bounds[k + 1]]
-            .iter()
-            .map(|f| r.m * f.tangent())
-            .sum::<usize>();
+        j_off += jac_len(r.m, r.free_in(&free));
     }
     Ok((residuals, free, e_off, j_off))
 }
@@ -394,11 +402,7 @@ struct Incidence {
 }
 
 impl Incidence {
-    fn new<'a>(
-        residuals: &[ResLayout],
-        free_of: &dyn Fn(&ResLayout) -> &'a [FreeParam],
-        nel: usize,
-    ) -> Incidence {
+    fn new(residuals: &[ResLayout], free: &[FreeParam], nel: usize) -> Incidence {
         let mut count = vec![0usize; nel + 1];
         for r in residuals {
             if let Some(e) = r.eliminated() {
@@ -427,7 +431,7 @@ impl Incidence {
         for e in 0..nel {
             let mut cams: Vec<usize> = res[res_ptr[e]..res_ptr[e + 1]]
                 .iter()
-                .flat_map(|&k| reduced_of(free_of(&residuals[k])))
+                .flat_map(|&k| reduced_of(residuals[k].free_in(free)))
                 .collect();
             cams.sort_unstable();
             cams.dedup();
@@ -451,11 +455,11 @@ impl Incidence {
 pub type PairOffsets = super::pairs::PairMap<(u32, u32), u32>;
 
 /// The upper CSC pattern of S and the offset of each block pair (a ≤ b) in its columns.
-fn pattern<'a>(
+fn pattern(
     reduced: &[BlockInfo],
     n: usize,
     residuals: &[ResLayout],
-    free_of: &dyn Fn(&ResLayout) -> &'a [FreeParam],
+    free: &[FreeParam],
     inc: &Incidence,
 ) -> (Vec<usize>, Vec<usize>, PairOffsets) {
     let nr = reduced.len();
@@ -471,7 +475,7 @@ fn pattern<'a>(
     let mut list = Vec::new();
     for r in residuals {
         list.clear();
-        list.extend(reduced_of(free_of(r)));
+        list.extend(reduced_of(r.free_in(free)));
         add_pairs(&list, &mut cols);
     }
     for e in 0..inc.cam_ptr.len().saturating_sub(1) {
