@@ -8,7 +8,7 @@
 use crate::error::{Error, Location, Result};
 use crate::frames::{Geodetic, MappingFrame};
 use crate::io::block_tables::{
-    self, EoObservationRow, ImageCoordinates, ImageRow, PointKind, PointRow,
+    self, EoObservationRow, ImageCoordinates, ImageRow, PointKind, PointRow, ResolvedImagePoint,
 };
 use crate::io::exposures::{self, ExposureRecord};
 use crate::io::project::{CameraSection, ControlModel, Project};
@@ -16,7 +16,7 @@ use crate::io::trajectory::{read_trajectory, TrajectoryInput};
 use crate::trajectory::validate::{validate, Limits, Report};
 use crate::trajectory::Trajectory;
 use rayon::prelude::*;
-use std::collections::{HashMap, HashSet};
+use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 use std::path::{Path, PathBuf};
 
 /// An image measurement, in mm in the camera frame, by index into the block's images and
@@ -142,7 +142,7 @@ fn load_exposures(
         ));
         table.reframe(frame);
     }
-    let mut seen: HashMap<&str, usize> = HashMap::new();
+    let mut seen: HashMap<&str, usize> = HashMap::default();
     for e in &table.rows {
         if seen.insert(e.image_id.as_str(), e.line).is_some() {
             return Err(Error::input(
@@ -170,7 +170,7 @@ fn match_images(
         .enumerate()
         .map(|(i, e)| (e.image_id.as_str(), i))
         .collect();
-    let mut seen = HashSet::new();
+    let mut seen = HashSet::default();
     let mut out = Vec::with_capacity(rows.len());
     let mut camera_of = Vec::with_capacity(rows.len());
     for im in &rows {
@@ -240,7 +240,8 @@ fn match_measurements(
         .enumerate()
         .map(|(i, im)| (im.image_id.as_str(), i))
         .collect();
-    let mut pt_by_id: HashMap<&str, usize> = HashMap::new();
+    let mut pt_by_id: HashMap<&str, usize> =
+        HashMap::with_capacity_and_hasher(points.len(), Default::default());
     for (k, p) in points.iter().enumerate() {
         if pt_by_id.insert(p.point_id.as_str(), k).is_some() {
             return Err(Error::input(
@@ -258,20 +259,7 @@ fn match_measurements(
         &|id| img_by_id.get(id).copied(),
         &|id| pt_by_id.get(id).copied(),
     )?;
-    // A point measured twice in one image: sorted by (image, point, row), the second of
-    // two equal neighbours is a repeat; the first repeat in file order is the error.
-    let mut order: Vec<(usize, usize, usize)> = ips
-        .iter()
-        .enumerate()
-        .map(|(k, m)| (m.image, m.point, k))
-        .collect();
-    order.par_sort_unstable();
-    let repeat = order
-        .windows(2)
-        .filter(|w| (w[0].0, w[0].1) == (w[1].0, w[1].1))
-        .map(|w| w[1].2)
-        .min();
-    if let Some(k) = repeat {
+    if let Some(k) = first_repeat(ip_path, &ips, images.len(), points.len())? {
         let m = &ips[k];
         return Err(Error::input(
             Location::line(ip_path, m.line),
@@ -283,7 +271,7 @@ fn match_measurements(
         ));
     }
     let mut measurements: Vec<Measurement> = ips
-        .iter()
+        .par_iter()
         .map(|m| {
             let (x_mm, y_mm) = to_mm(m.coordinates, &project.cameras[camera_of[m.image]]);
             Measurement {
@@ -323,6 +311,54 @@ fn match_measurements(
         m.point = new_index[m.point];
     }
     Ok((kept, measurements))
+}
+
+/// The first row (in file order) that repeats a point already measured in its image:
+/// the rows bucketed by image, in file order within each, and each point stamped with the
+/// last image it was seen in — linear in the rows.
+/// More than 2³² − 1 rows, images or points is refused (a block of that size could not be
+/// held in memory anyway).
+fn first_repeat(
+    path: &Path,
+    ips: &[ResolvedImagePoint],
+    images: usize,
+    points: usize,
+) -> Result<Option<usize>> {
+    let too_many = || {
+        Error::input_at(
+            Location::file(path),
+            "more than 4,294,967,295 rows, images or points: too many for one block",
+        )
+    };
+    let n = u32::try_from(ips.len()).map_err(|_| too_many())?;
+    u32::try_from(points.max(images)).map_err(|_| too_many())?;
+    let mut start = vec![0u32; images + 1];
+    for m in ips {
+        start[m.image + 1] += 1;
+    }
+    for i in 0..images {
+        start[i + 1] += start[i];
+    }
+    // (row, point) of each row, bucketed by image: 8 bytes a row, so that the buckets
+    // of a large block stay in cache while they are filled.
+    let mut next = start.clone();
+    let mut by_image = vec![(0u32, 0u32); n as usize];
+    for (k, m) in ips.iter().enumerate() {
+        let slot = &mut next[m.image];
+        by_image[*slot as usize] = (k as u32, m.point as u32);
+        *slot += 1;
+    }
+    let mut seen_in = vec![u32::MAX; points];
+    let mut first = None;
+    for i in 0..images {
+        for &(k, p) in &by_image[start[i] as usize..start[i + 1] as usize] {
+            if seen_in[p as usize] == i as u32 {
+                first = Some(first.map_or(k as usize, |f: usize| f.min(k as usize)));
+            }
+            seen_in[p as usize] = i as u32;
+        }
+    }
+    Ok(first)
 }
 
 /// An EO observation: X, Y, Z (m), ω, φ, κ (rad) and their σ's; centre only when
@@ -400,4 +436,56 @@ fn load_trajectory(project: &Project) -> Result<Option<FullTrajectory>> {
 /// The kinds of the block's points, counted.
 pub fn count_kind(points: &[PointRow], kind: PointKind) -> usize {
     points.iter().filter(|p| p.kind == kind).count()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_first_repeat_is_the_first_row_in_file_order_that_repeats_a_pair() {
+        let row = |image, point, line| ResolvedImagePoint {
+            image,
+            point,
+            coordinates: ImageCoordinates::Mm { x: 0.0, y: 0.0 },
+            line,
+        };
+        // Brute force: the smallest k with an earlier row of the same (image, point).
+        let brute = |ips: &[ResolvedImagePoint]| {
+            (0..ips.len()).find(|&k| {
+                ips[..k]
+                    .iter()
+                    .any(|m| (m.image, m.point) == (ips[k].image, ips[k].point))
+            })
+        };
+        let path = Path::new("image_points.csv");
+        let mut state = 12345u64;
+        let mut draw = |n: u64| {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 33) % n) as usize
+        };
+        for trial in 0..200 {
+            let (images, points) = (1 + draw(6), 1 + draw(9));
+            let rows = draw(12);
+            let ips: Vec<_> = (0..rows)
+                .map(|k| row(draw(images as u64), draw(points as u64), k + 2))
+                .collect();
+            assert_eq!(
+                first_repeat(path, &ips, images, points).unwrap(),
+                brute(&ips),
+                "trial {trial}: {ips:?}"
+            );
+        }
+        // Point by point, images revisited: (0, 1) again at row 4.
+        let ips = [
+            row(0, 1, 2),
+            row(1, 1, 3),
+            row(1, 0, 4),
+            row(0, 0, 5),
+            row(0, 1, 6),
+        ];
+        assert_eq!(first_repeat(path, &ips, 2, 2).unwrap(), Some(4));
+    }
 }

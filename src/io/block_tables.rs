@@ -9,7 +9,7 @@
 //! detected from the header; `#` lines are comments.
 
 use super::atomic::write_atomic;
-use super::text::{data_lines, split_fields, Delimiter};
+use super::text::{chunk_lines, is_skipped, line_chunks, split_fields, split_into, Delimiter};
 use crate::error::{Error, Location, Result};
 use rayon::prelude::*;
 use std::io::Write;
@@ -120,35 +120,80 @@ pub const EO_COLUMNS: [&str; 12] = [
     "sigma_kappa_mdeg",
 ];
 
-/// A delimited table: header and rows of fields with their line numbers.
+/// A delimited table: the header, and the data lines in chunks (with the number of each
+/// chunk's first line) to be parsed in parallel.
 pub(crate) struct Table<'a> {
     path: &'a Path,
     header: Vec<String>,
     pub header_line: usize,
-    pub rows: Vec<(usize, Vec<&'a str>)>,
+    delimiter: Delimiter,
+    chunks: Vec<(usize, &'a str)>,
 }
 
 impl<'a> Table<'a> {
     pub fn parse(path: &'a Path, text: &'a str) -> Result<Table<'a>> {
-        let mut lines = data_lines(text, Some("#"));
-        let (hl, h) = lines
-            .next()
-            .ok_or_else(|| Error::input_at(Location::file(path), "empty file: no header"))?;
+        // The header: the first line that is neither blank nor a comment.
+        let mut offset = 0;
+        let mut header = None;
+        for (i, piece) in text.split_inclusive('\n').enumerate() {
+            offset += piece.len();
+            let line = piece.strip_suffix('\n').unwrap_or(piece);
+            let line = line.strip_suffix('\r').unwrap_or(line);
+            if !is_skipped(line, Some("#")) {
+                header = Some((i + 1, line));
+                break;
+            }
+        }
+        let (hl, h) =
+            header.ok_or_else(|| Error::input_at(Location::file(path), "empty file: no header"))?;
         let d = Delimiter::detect(h);
         let header: Vec<String> = split_fields(h, d).iter().map(|s| s.to_string()).collect();
-        // Lines found in one pass, their fields split in parallel (tables of millions of
-        // image measurements).
-        let lines: Vec<(usize, &str)> = lines.collect();
-        let rows = lines
-            .into_par_iter()
-            .map(|(n, l)| (n, split_fields(l, d)))
-            .collect();
         Ok(Table {
             path,
             header,
             header_line: hl,
-            rows,
+            delimiter: d,
+            chunks: line_chunks(&text[offset..], hl + 1),
         })
+    }
+
+    /// Each data row made by `make(line, fields)` — in parallel by chunks, in file order;
+    /// the first bad row in file order is the error.
+    pub fn map_rows<T: Send>(
+        &self,
+        make: impl Fn(usize, &[&'a str]) -> Result<T> + Sync,
+    ) -> Result<Vec<T>> {
+        self.map_rows_with(|| (), |_, line, row| make(line, row))
+    }
+
+    /// [`Table::map_rows`] with a state made by `init` for each chunk and passed to every
+    /// row of it (a cache of the last ids looked up, say).
+    pub fn map_rows_with<S, T: Send>(
+        &self,
+        init: impl Fn() -> S + Sync,
+        make: impl Fn(&mut S, usize, &[&'a str]) -> Result<T> + Sync,
+    ) -> Result<Vec<T>> {
+        let parts: Vec<Result<Vec<T>>> = self
+            .chunks
+            .par_iter()
+            .map(|&(first, chunk)| {
+                let mut state = init();
+                let mut fields = Vec::new();
+                let mut out = Vec::new();
+                for (n, l) in chunk_lines(first, chunk, Some("#")) {
+                    fields.clear();
+                    split_into(l, self.delimiter, &mut fields);
+                    out.push(make(&mut state, n, &fields)?);
+                }
+                Ok(out)
+            })
+            .collect();
+        let total = parts.iter().map(|p| p.as_ref().map_or(0, Vec::len)).sum();
+        let mut rows = Vec::with_capacity(total);
+        for part in parts {
+            rows.extend(part?);
+        }
+        Ok(rows)
     }
 
     pub fn col(&self, name: &str) -> Result<usize> {
@@ -240,18 +285,15 @@ pub fn parse_images(path: &Path, text: &str) -> Result<Vec<ImageRow>> {
     let t = Table::parse(path, text)?;
     let (ci, cc, cs) = (t.col("image_id")?, t.col("camera_id")?, t.col("strip_id")?);
     let ct = t.col("t_recorded_gps_s")?;
-    t.rows
-        .iter()
-        .map(|(line, row)| {
-            Ok(ImageRow {
-                image_id: t.get(row, *line, ci)?.to_string(),
-                camera_id: t.get(row, *line, cc)?.to_string(),
-                strip_id: t.get(row, *line, cs)?.to_string(),
-                t_recorded_gps_s: row.get(ct).copied().unwrap_or("").to_string(),
-                line: *line,
-            })
+    t.map_rows(|line, row| {
+        Ok(ImageRow {
+            image_id: t.get(row, line, ci)?.to_string(),
+            camera_id: t.get(row, line, cc)?.to_string(),
+            strip_id: t.get(row, line, cs)?.to_string(),
+            t_recorded_gps_s: row.get(ct).copied().unwrap_or("").to_string(),
+            line,
         })
-        .collect()
+    })
 }
 
 /// Reads `points.csv`: kinds known, GCPs and check points with coordinates, GCPs with
@@ -267,9 +309,7 @@ pub fn parse_points(path: &Path, text: &str) -> Result<Vec<PointRow>> {
     let (cp, ck) = (t.col("point_id")?, t.col("kind")?);
     let coords = [t.col("e_m")?, t.col("n_m")?, t.col("u_m")?];
     let sig = ["sigma_e_m", "sigma_n_m", "sigma_u_m"].map(|c| t.opt_col(c));
-    let mut out = Vec::with_capacity(t.rows.len());
-    for (line, row) in &t.rows {
-        let line = *line;
+    t.map_rows(|line, row| {
         let id = t.get(row, line, cp)?.to_string();
         let kind_text = t.get(row, line, ck)?;
         let kind = PointKind::parse(kind_text).ok_or_else(|| {
@@ -311,15 +351,14 @@ pub fn parse_points(path: &Path, text: &str) -> Result<Vec<PointRow>> {
                 format!("control point '{id}' needs sigma_e_m, sigma_n_m, sigma_u_m"),
             ));
         }
-        out.push(PointRow {
+        Ok(PointRow {
             point_id: id,
             kind,
             coords_m,
             sigma_m,
             line,
-        });
-    }
-    Ok(out)
+        })
+    })
 }
 
 /// Reads `image_points.csv`: mm (`x_mm`, `y_mm`) or pixel (`col_px`, `row_px`) columns.
@@ -330,14 +369,19 @@ pub fn read_image_points(path: &Path) -> Result<Vec<ImagePointRow>> {
 
 /// Parses the text of `image_points.csv` (named `path` in messages).
 pub fn parse_image_points(path: &Path, text: &str) -> Result<Vec<ImagePointRow>> {
-    image_point_rows(path, text, |image_id, point_id, coordinates, line| {
-        Ok(ImagePointRow {
-            image_id: image_id.to_string(),
-            point_id: point_id.to_string(),
-            coordinates,
-            line,
-        })
-    })
+    image_point_rows(
+        path,
+        text,
+        || (),
+        |_, image_id, point_id, coordinates, line| {
+            Ok(ImagePointRow {
+                image_id: image_id.to_string(),
+                point_id: point_id.to_string(),
+                coordinates,
+                line,
+            })
+        },
+    )
 }
 
 /// A row of `image_points.csv` with its image and point ids resolved to indices.
@@ -347,6 +391,23 @@ pub struct ResolvedImagePoint {
     pub point: usize,
     pub coordinates: ImageCoordinates,
     pub line: usize,
+}
+
+/// The last id looked up and what it gave: consecutive rows of a table mostly repeat an
+/// image id or a point id (files are written image by image or point by point).
+struct LastId<'a>(Option<(&'a str, usize)>);
+
+impl<'a> LastId<'a> {
+    fn get(&mut self, id: &'a str, find: impl Fn(&str) -> Option<usize>) -> Option<usize> {
+        match self.0 {
+            Some((last, k)) if last == id => Some(k),
+            _ => {
+                let k = find(id)?;
+                self.0 = Some((id, k));
+                Some(k)
+            }
+        }
+    }
 }
 
 /// Reads `image_points.csv`, resolving each row's ids by `image_of` and `point_of` as it
@@ -361,7 +422,8 @@ pub fn read_image_points_resolved(
     image_point_rows(
         path,
         text.as_str(),
-        |image_id, point_id, coordinates, line| {
+        || (LastId(None), LastId(None)),
+        |(last_image, last_point), image_id, point_id, coordinates, line| {
             let unknown = |field: &str, what: &str, id: &str| {
                 Error::input(
                     Location::line(path, line),
@@ -370,8 +432,12 @@ pub fn read_image_points_resolved(
                 )
             };
             Ok(ResolvedImagePoint {
-                image: image_of(image_id).ok_or_else(|| unknown("image_id", "image", image_id))?,
-                point: point_of(point_id).ok_or_else(|| unknown("point_id", "point", point_id))?,
+                image: last_image
+                    .get(image_id, image_of)
+                    .ok_or_else(|| unknown("image_id", "image", image_id))?,
+                point: last_point
+                    .get(point_id, point_of)
+                    .ok_or_else(|| unknown("point_id", "point", point_id))?,
                 coordinates,
                 line,
             })
@@ -379,12 +445,14 @@ pub fn read_image_points_resolved(
     )
 }
 
-/// The rows of `image_points.csv`, each made by `make(image_id, point_id, coordinates,
-/// line)` — in parallel; the first bad line (in file order) is the error.
-fn image_point_rows<T: Send>(
-    path: &Path,
-    text: &str,
-    make: impl Fn(&str, &str, ImageCoordinates, usize) -> Result<T> + Sync,
+/// The rows of `image_points.csv`, each made by `make(state, image_id, point_id,
+/// coordinates, line)` — in parallel, with a state made by `init` for each chunk of rows;
+/// the first bad line (in file order) is the error.
+fn image_point_rows<'a, S, T: Send>(
+    path: &'a Path,
+    text: &'a str,
+    init: impl Fn() -> S + Sync,
+    make: impl Fn(&mut S, &'a str, &'a str, ImageCoordinates, usize) -> Result<T> + Sync,
 ) -> Result<Vec<T>> {
     let t = Table::parse(path, text)?;
     let (ci, cp) = (t.col("image_id")?, t.col("point_id")?);
@@ -397,31 +465,26 @@ fn image_point_rows<T: Send>(
             "columns x_mm, y_mm (or col_px, row_px) missing",
         ));
     }
-    let rows: Vec<Result<T>> = t
-        .rows
-        .par_iter()
-        .map(|(line, row)| {
-            let line = *line;
-            let coordinates = match (mm, px) {
-                (Some((a, b)), _) => ImageCoordinates::Mm {
-                    x: t.num(row, line, a)?,
-                    y: t.num(row, line, b)?,
-                },
-                (None, Some((a, b))) => ImageCoordinates::Px {
-                    col: t.num(row, line, a)?,
-                    row: t.num(row, line, b)?,
-                },
-                (None, None) => unreachable_columns(path)?,
-            };
-            make(
-                t.get(row, line, ci)?,
-                t.get(row, line, cp)?,
-                coordinates,
-                line,
-            )
-        })
-        .collect();
-    rows.into_iter().collect()
+    t.map_rows_with(init, |state, line, row| {
+        let coordinates = match (mm, px) {
+            (Some((a, b)), _) => ImageCoordinates::Mm {
+                x: t.num(row, line, a)?,
+                y: t.num(row, line, b)?,
+            },
+            (None, Some((a, b))) => ImageCoordinates::Px {
+                col: t.num(row, line, a)?,
+                row: t.num(row, line, b)?,
+            },
+            (None, None) => unreachable_columns(path)?,
+        };
+        make(
+            state,
+            t.get(row, line, ci)?,
+            t.get(row, line, cp)?,
+            coordinates,
+            line,
+        )
+    })
 }
 
 /// The (already refused) case of neither mm nor pixel columns, as an error, not a panic.
@@ -438,29 +501,25 @@ pub fn read_eo_observations(path: &Path) -> Result<Vec<EoObservationRow>> {
     let t = Table::parse(path, text.as_str())?;
     let ci = t.col("image_id")?;
     let cols: Vec<usize> = EO_COLUMNS.iter().map(|n| t.col(n)).collect::<Result<_>>()?;
-    t.rows
-        .iter()
-        .map(|(line, row)| {
-            let line = *line;
-            let mut values = [0.0; 6];
-            let mut sigmas = [0.0; 6];
-            // Angles and their σ's all given, or all empty (a centre-only observation).
-            let given = [3, 4, 5, 9, 10, 11].map(|k| Table::has(row, cols[k]));
-            let attitude = given.iter().any(|g| *g);
-            let n = if attitude { 6 } else { 3 };
-            for i in 0..n {
-                values[i] = t.num(row, line, cols[i])?;
-                sigmas[i] = t.sigma(row, line, cols[6 + i])?;
-            }
-            Ok(EoObservationRow {
-                image_id: t.get(row, line, ci)?.to_string(),
-                values,
-                sigmas,
-                attitude,
-                line,
-            })
+    t.map_rows(|line, row| {
+        let mut values = [0.0; 6];
+        let mut sigmas = [0.0; 6];
+        // Angles and their σ's all given, or all empty (a centre-only observation).
+        let given = [3, 4, 5, 9, 10, 11].map(|k| Table::has(row, cols[k]));
+        let attitude = given.iter().any(|g| *g);
+        let n = if attitude { 6 } else { 3 };
+        for i in 0..n {
+            values[i] = t.num(row, line, cols[i])?;
+            sigmas[i] = t.sigma(row, line, cols[6 + i])?;
+        }
+        Ok(EoObservationRow {
+            image_id: t.get(row, line, ci)?.to_string(),
+            values,
+            sigmas,
+            attitude,
+            line,
         })
-        .collect()
+    })
 }
 
 fn write_table<T>(
@@ -555,6 +614,7 @@ pub fn write_eo_observations(path: &Path, rows: &[EoObservationRow]) -> Result<(
 
 #[cfg(test)]
 mod tests {
+    use super::super::text::data_lines;
     use super::*;
 
     #[test]
@@ -655,5 +715,100 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("strip_id") && e.contains("line 1"), "{e}");
+    }
+
+    /// `image_points.csv` text of `n` rows (point by point, as a simulator writes), with a
+    /// comment line every 1000 rows.
+    fn many_image_points(n: usize) -> String {
+        let mut t = String::from("# measured\nimage_id,point_id,x_mm,y_mm\n");
+        for k in 0..n {
+            if k % 1000 == 999 {
+                t.push_str("# strip end\n");
+            }
+            t.push_str(&format!(
+                "IMG_{:04},P{},{}.5,-{}.25\n",
+                k % 7,
+                k / 7,
+                k % 100,
+                k % 31
+            ));
+        }
+        t
+    }
+
+    #[test]
+    fn a_table_of_many_chunks_reads_in_file_order_with_true_lines() {
+        let p = Path::new("image_points.csv");
+        let text = many_image_points(150_000);
+        assert!(text.len() > 3 * super::super::text::CHUNK_BYTES);
+        let rows = parse_image_points(p, &text).unwrap();
+        assert_eq!(rows.len(), 150_000);
+        // Every row as a serial reading of the lines gives it.
+        let serial: Vec<(usize, &str)> = data_lines(&text, Some("#")).skip(1).collect();
+        for (r, (line, l)) in rows.iter().zip(&serial) {
+            let f: Vec<&str> = l.split(',').collect();
+            assert_eq!(r.line, *line);
+            assert_eq!((r.image_id.as_str(), r.point_id.as_str()), (f[0], f[1]));
+            assert_eq!(
+                r.coordinates,
+                ImageCoordinates::Mm {
+                    x: f[2].parse().unwrap(),
+                    y: f[3].parse().unwrap()
+                }
+            );
+        }
+        // Resolved ids (with the cache of the last id) agree with the strings.
+        let image_of = |id: &str| id.strip_prefix("IMG_").and_then(|k| k.parse().ok());
+        let point_of = |id: &str| id.strip_prefix('P').and_then(|k| k.parse().ok());
+        let path = std::env::temp_dir().join(format!("syncal-ip-{}.csv", std::process::id()));
+        std::fs::write(&path, &text).unwrap();
+        let resolved = read_image_points_resolved(&path, &image_of, &point_of).unwrap();
+        for (r, s) in resolved.iter().zip(&rows) {
+            assert_eq!(Some(r.image), image_of(&s.image_id));
+            assert_eq!(Some(r.point), point_of(&s.point_id));
+            assert_eq!((r.line, r.coordinates), (s.line, s.coordinates));
+        }
+        // Two bad rows in different chunks, the later one first in the chunk order of
+        // work: the first in the file is named.
+        let lines: Vec<&str> = text.lines().collect();
+        let mut bad = lines.clone();
+        let (first, second) = (120_000, 40_000 + 1_000_000 / 40);
+        let (l1, l2) = (first.min(second), first.max(second));
+        let broken = |l: &str, v: &str| {
+            let mut f: Vec<&str> = l.split(',').collect();
+            f[2] = v;
+            f.join(",")
+        };
+        let b2 = broken(lines[l2 - 1], "2.x");
+        let b1 = broken(lines[l1 - 1], "1.x");
+        bad[l2 - 1] = &b2;
+        bad[l1 - 1] = &b1;
+        let e = parse_image_points(p, &bad.join("\n"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains(&format!("image_points.csv, line {l1}")) && e.contains("'1.x'"),
+            "{e}"
+        );
+        // An unknown id deep in the file is named at its line.
+        std::fs::write(
+            &path,
+            bad.join("\n").replace("1.x", "1.5").replace("2.x", "2.5"),
+        )
+        .unwrap();
+        let no_p9000 = |id: &str| point_of(id).filter(|&k: &usize| k != 9_000);
+        let e = read_image_points_resolved(&path, &image_of, &no_p9000)
+            .unwrap_err()
+            .to_string();
+        let line_9000 = serial
+            .iter()
+            .find(|(_, l)| l.contains(",P9000,"))
+            .unwrap()
+            .0;
+        assert!(
+            e.contains(&format!("line {line_9000}")) && e.contains("P9000"),
+            "{e}"
+        );
+        std::fs::remove_file(&path).unwrap();
     }
 }

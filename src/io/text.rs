@@ -3,6 +3,7 @@
 //! and blank lines skipped, CRLF accepted).
 
 use crate::error::{Error, Location, Result};
+use rayon::prelude::*;
 use std::path::Path;
 
 /// A file's bytes, mapped read-only (an empty file maps to no bytes).
@@ -52,23 +53,33 @@ impl MappedText {
                 "binary data (a NUL byte): not a text file",
             ));
         }
-        let mut start = 0;
-        for (n, line) in map.split(|&b| b == b'\n').enumerate() {
-            if line.len() > MAX_LINE_BYTES {
-                return Err(Error::input_at(
-                    Location::line(path, n + 1),
+        // Checked in pieces cut at line ends, in parallel (tables of millions of lines); a
+        // '\n' byte is never inside a UTF-8 sequence, so each piece is checked on its own,
+        // and the first bad piece in file order holds the first fault.
+        let pieces = line_pieces(&map, CHUNK_BYTES);
+        let fault = pieces
+            .par_iter()
+            .map(|r| check_piece(&map[r.clone()]).map(|f| (r.start, f)))
+            .find_first(|f| f.is_some())
+            .flatten();
+        if let Some((start, fault)) = fault {
+            let line_of = |at: usize| 1 + count_lines(&map[..at]);
+            return Err(match fault {
+                TextFault::LongLine { at } => Error::input_at(
+                    Location::line(path, line_of(start + at)),
                     format!(
-                        "the line is longer than {MAX_LINE_BYTES} bytes: not a text table (starts at byte {start})"
+                        "the line is longer than {MAX_LINE_BYTES} bytes: not a text table (starts at byte {})",
+                        start + at
                     ),
-                ));
-            }
-            if let Err(e) = std::str::from_utf8(line) {
-                return Err(Error::input_at(
-                    Location::byte(path, (start + e.valid_up_to()) as u64),
-                    format!("line {}: the file is not valid UTF-8 text", n + 1),
-                ));
-            }
-            start += line.len() + 1;
+                ),
+                TextFault::NotUtf8 { at } => Error::input_at(
+                    Location::byte(path, (start + at) as u64),
+                    format!(
+                        "line {}: the file is not valid UTF-8 text",
+                        line_of(start + at)
+                    ),
+                ),
+            });
         }
         Ok(MappedText(map))
     }
@@ -77,6 +88,94 @@ impl MappedText {
         // Checked in `open`.
         std::str::from_utf8(&self.0).unwrap_or_default()
     }
+}
+
+/// What is wrong in a piece of a text file, at a byte offset in the piece.
+enum TextFault {
+    /// A line (starting at `at`) longer than [`MAX_LINE_BYTES`].
+    LongLine { at: usize },
+    /// Bytes that are not UTF-8, from `at`.
+    NotUtf8 { at: usize },
+}
+
+/// The first fault of a piece of text: a line too long (checked first, as a line's fault
+/// comes before the bytes after it), else bytes that are not UTF-8.
+fn check_piece(piece: &[u8]) -> Option<TextFault> {
+    let mut start = 0;
+    for line in piece.split(|&b| b == b'\n') {
+        if line.len() > MAX_LINE_BYTES {
+            return Some(TextFault::LongLine { at: start });
+        }
+        if let Err(e) = std::str::from_utf8(line) {
+            return Some(TextFault::NotUtf8 {
+                at: start + e.valid_up_to(),
+            });
+        }
+        start += line.len() + 1;
+    }
+    None
+}
+
+/// The size of the pieces a large text is cut into for parallel work (1 MiB).
+pub const CHUNK_BYTES: usize = 1 << 20;
+
+/// Newlines in some bytes.
+fn count_lines(bytes: &[u8]) -> usize {
+    bytes.iter().filter(|&&b| b == b'\n').count()
+}
+
+/// Byte ranges covering `bytes`, each about `target` bytes and ending just after a
+/// newline (the last one at the end).
+fn line_pieces(bytes: &[u8], target: usize) -> Vec<std::ops::Range<usize>> {
+    let mut pieces = Vec::with_capacity(bytes.len() / target.max(1) + 1);
+    let mut start = 0;
+    while start < bytes.len() {
+        let probe = start.saturating_add(target.max(1)).min(bytes.len());
+        let end = match bytes[probe..].iter().position(|&b| b == b'\n') {
+            Some(k) => probe + k + 1,
+            None => bytes.len(),
+        };
+        pieces.push(start..end);
+        start = end;
+    }
+    pieces
+}
+
+/// A text cut at line ends into pieces of about [`CHUNK_BYTES`], each with the number of
+/// its first line (the text's first is `first_line`): for parsing a large table in
+/// parallel, every line still known by its true number.
+pub fn line_chunks(text: &str, first_line: usize) -> Vec<(usize, &str)> {
+    let pieces = line_pieces(text.as_bytes(), CHUNK_BYTES);
+    let counts: Vec<usize> = pieces
+        .par_iter()
+        .map(|r| count_lines(&text.as_bytes()[r.clone()]))
+        .collect();
+    let mut first = first_line;
+    pieces
+        .into_iter()
+        .zip(counts)
+        .map(|(r, n)| {
+            let chunk = (first, &text[r]);
+            first += n;
+            chunk
+        })
+        .collect()
+}
+
+/// The lines of a chunk of [`line_chunks`] with their numbers, as [`data_lines`] gives
+/// them (CR of CRLF removed, blank and comment lines skipped).
+pub fn chunk_lines<'a>(
+    first_line: usize,
+    chunk: &'a str,
+    comment: Option<&'a str>,
+) -> impl Iterator<Item = (usize, &'a str)> + 'a {
+    chunk
+        .strip_suffix('\n')
+        .unwrap_or(chunk)
+        .split('\n')
+        .enumerate()
+        .map(move |(i, l)| (first_line + i, l.strip_suffix('\r').unwrap_or(l)))
+        .filter(move |(_, l)| !is_skipped(l, comment))
 }
 
 /// The largest settings file (project, thresholds, column map) read: 16 MiB.
@@ -143,9 +242,16 @@ impl Delimiter {
 
 /// Splits a line into trimmed fields.
 pub fn split_fields(line: &str, delimiter: Delimiter) -> Vec<&str> {
+    let mut fields = Vec::new();
+    split_into(line, delimiter, &mut fields);
+    fields
+}
+
+/// Splits a line into trimmed fields, appended to `fields` (a buffer kept across lines).
+pub fn split_into<'a>(line: &'a str, delimiter: Delimiter, fields: &mut Vec<&'a str>) {
     match delimiter {
-        Delimiter::Byte(b) => line.split(b as char).map(str::trim).collect(),
-        Delimiter::Whitespace => line.split_whitespace().collect(),
+        Delimiter::Byte(b) => fields.extend(line.split(b as char).map(str::trim)),
+        Delimiter::Whitespace => fields.extend(line.split_whitespace()),
     }
 }
 
@@ -191,5 +297,80 @@ mod tests {
         let text = "# head\r\nx,y\r\n\r\n1,2\r\n  # note\r\n3,4\r\n";
         let lines: Vec<_> = data_lines(text, Some("#")).collect();
         assert_eq!(lines, vec![(2, "x,y"), (4, "1,2"), (6, "3,4")]);
+    }
+
+    /// A text of several chunks: lines of varying length, comments, blank lines, CRLF.
+    fn big_text(lines: usize) -> String {
+        let mut t = String::new();
+        for i in 0..lines {
+            match i % 97 {
+                5 => t.push_str("# a comment\n"),
+                11 => t.push_str("   \r\n"),
+                _ => t.push_str(&format!("row{i},{}\r\n", "x".repeat(i % 53))),
+            }
+        }
+        t
+    }
+
+    #[test]
+    fn chunks_of_a_large_text_give_the_lines_and_numbers_of_data_lines() {
+        let text = big_text(120_000);
+        assert!(text.len() > 4 * CHUNK_BYTES);
+        let chunks = line_chunks(&text, 1);
+        assert!(chunks.len() >= 4);
+        // Chunks tile the text and end at line ends.
+        assert_eq!(chunks.iter().map(|c| c.1.len()).sum::<usize>(), text.len());
+        assert!(chunks[..chunks.len() - 1]
+            .iter()
+            .all(|c| c.1.ends_with('\n')));
+        let by_chunks: Vec<(usize, &str)> = chunks
+            .iter()
+            .flat_map(|&(first, c)| chunk_lines(first, c, Some("#")))
+            .collect();
+        let whole: Vec<(usize, &str)> = data_lines(&text, Some("#")).collect();
+        assert_eq!(by_chunks, whole);
+        // A text without a final newline, and one starting at another line number.
+        let t = "a\nb\n\nc";
+        let lines: Vec<_> = line_chunks(t, 10)
+            .into_iter()
+            .flat_map(|(f, c)| chunk_lines(f, c, None))
+            .collect();
+        assert_eq!(lines, vec![(10, "a"), (11, "b"), (13, "c")]);
+        // Small pieces: each at least the target long, cut just after a newline.
+        let pieces = line_pieces(t.as_bytes(), 1);
+        assert_eq!(pieces, vec![0..2, 2..4, 4..6]);
+    }
+
+    #[test]
+    fn faults_deep_in_a_large_file_are_named_at_their_line_and_byte() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("t.csv");
+        let text = big_text(120_000);
+        let line_start =
+            |n: usize| -> usize { text.split_inclusive('\n').take(n - 1).map(str::len).sum() };
+        let message = |bytes: &[u8]| {
+            std::fs::write(&path, bytes).unwrap();
+            match MappedText::open(&path) {
+                Ok(_) => String::from("accepted"),
+                Err(e) => e.to_string(),
+            }
+        };
+        assert_eq!(message(text.as_bytes()), "accepted");
+        // Bad bytes on line 90,001 (in a late chunk) and on line 100,001: the first named.
+        let mut bytes = text.clone().into_bytes();
+        let (a, b) = (line_start(90_001) + 2, line_start(100_001) + 1);
+        bytes[a] = 0xff;
+        bytes[b] = 0xfe;
+        let m = message(&bytes);
+        assert!(m.contains(&format!("byte {a}")), "{m}");
+        assert!(m.contains("line 90001"), "{m}");
+        // A line over the limit on line 70,001, before the bad bytes: that line is named.
+        let long = line_start(70_001);
+        let mut with_long = text[..long].as_bytes().to_vec();
+        with_long.extend(std::iter::repeat_n(b'y', MAX_LINE_BYTES + 1));
+        with_long.extend(&bytes[long..]);
+        let m = message(&with_long);
+        assert!(m.contains("line 70001"), "{m}");
+        assert!(m.contains(&format!("starts at byte {long}")), "{m}");
     }
 }
