@@ -16,8 +16,8 @@ impl Model for Line {
     fn residual_count(&self) -> usize {
         1
     }
-    fn parameter_sizes(&self) -> Vec<usize> {
-        vec![2]
+    fn parameter_sizes(&self) -> &[usize] {
+        &[2]
     }
     fn evaluate(&self, p: &[&[f64]], r: &mut [f64], j: Option<&mut [f64]>) {
         r[0] = p[0][0] + p[0][1] * self.x - self.y;
@@ -107,8 +107,8 @@ impl Model for RangeBearing {
     fn residual_count(&self) -> usize {
         2
     }
-    fn parameter_sizes(&self) -> Vec<usize> {
-        vec![3, 2, 1]
+    fn parameter_sizes(&self) -> &[usize] {
+        &[3, 2, 1]
     }
     fn evaluate(&self, p: &[&[f64]], r: &mut [f64], j: Option<&mut [f64]>) {
         let (s, l, b) = (p[0], p[1], p[2]);
@@ -452,8 +452,8 @@ fn rank_defects_are_errors_naming_the_blocks() {
         fn residual_count(&self) -> usize {
             1
         }
-        fn parameter_sizes(&self) -> Vec<usize> {
-            vec![1, 1]
+        fn parameter_sizes(&self) -> &[usize] {
+            &[1, 1]
         }
         fn evaluate(&self, p: &[&[f64]], r: &mut [f64], j: Option<&mut [f64]>) {
             r[0] = p[0][0] + p[1][0] - 1.0;
@@ -504,8 +504,8 @@ fn a_point_seen_once_is_a_named_defect_on_the_schur_path() {
         fn residual_count(&self) -> usize {
             1
         }
-        fn parameter_sizes(&self) -> Vec<usize> {
-            vec![3, 2]
+        fn parameter_sizes(&self) -> &[usize] {
+            &[3, 2]
         }
         fn evaluate(&self, p: &[&[f64]], r: &mut [f64], j: Option<&mut [f64]>) {
             let (dx, dy) = (p[1][0] - p[0][0], p[1][1] - p[0][1]);
@@ -673,8 +673,8 @@ impl Model for LinePair {
     fn residual_count(&self) -> usize {
         2
     }
-    fn parameter_sizes(&self) -> Vec<usize> {
-        vec![2]
+    fn parameter_sizes(&self) -> &[usize] {
+        &[2]
     }
     fn evaluate(&self, p: &[&[f64]], r: &mut [f64], j: Option<&mut [f64]>) {
         for (i, ri) in r.iter_mut().enumerate() {
@@ -783,8 +783,8 @@ impl Model for Atan {
     fn residual_count(&self) -> usize {
         1
     }
-    fn parameter_sizes(&self) -> Vec<usize> {
-        vec![1]
+    fn parameter_sizes(&self) -> &[usize] {
+        &[1]
     }
     fn evaluate(&self, p: &[&[f64]], r: &mut [f64], j: Option<&mut [f64]>) {
         let x = p[0][0];

@@ -716,8 +716,8 @@ mod tests {
         fn residual_count(&self) -> usize {
             1
         }
-        fn parameter_sizes(&self) -> Vec<usize> {
-            vec![2, 3]
+        fn parameter_sizes(&self) -> &[usize] {
+            &[2, 3]
         }
         fn evaluate(&self, p: &[&[f64]], r: &mut [f64], j: Option<&mut [f64]>) {
             r[0] = self.a[0] * p[0][0] + self.a[1] * p[0][1] - self.l

@@ -74,8 +74,8 @@ mod tests {
         fn residual_count(&self) -> usize {
             2
         }
-        fn parameter_sizes(&self) -> Vec<usize> {
-            vec![2, 1]
+        fn parameter_sizes(&self) -> &[usize] {
+            &[2, 1]
         }
         fn evaluate(&self, p: &[&[f64]], r: &mut [f64], jac: Option<&mut [f64]>) {
             let (x, y) = (p[0], p[1]);

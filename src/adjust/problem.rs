@@ -35,16 +35,21 @@ pub trait Model: Send + Sync {
     fn residual_count(&self) -> usize;
     /// The size of each parameter block the model takes, in order; [`Problem::add_residual`]
     /// refuses blocks that do not match.
-    fn parameter_sizes(&self) -> Vec<usize>;
+    fn parameter_sizes(&self) -> &[usize];
     /// Fills `residuals` (length m) with e = f(x) − l, and, when `jacobians` is given, the
     /// Jacobians ∂e/∂x_k of every parameter block k, concatenated in block order, each
     /// row-major m × size_k (see [`split_jacobians`]).
     fn evaluate(&self, params: &[&[f64]], residuals: &mut [f64], jacobians: Option<&mut [f64]>);
 }
 
-/// Splits a concatenated Jacobian buffer into per-block row-major m × size_k slices.
-pub fn split_jacobians<'a>(buf: &'a mut [f64], m: usize, sizes: &[usize]) -> Vec<&'a mut [f64]> {
-    let mut out = Vec::with_capacity(sizes.len());
+/// Splits a concatenated Jacobian buffer into per-block row-major m × size_k slices (held
+/// inline: a model evaluation allocates nothing).
+pub fn split_jacobians<'a>(
+    buf: &'a mut [f64],
+    m: usize,
+    sizes: &[usize],
+) -> SmallVec<[&'a mut [f64]; 6]> {
+    let mut out = SmallVec::new();
     let mut rest = buf;
     for &s in sizes {
         let (a, b) = rest.split_at_mut(m * s);
@@ -130,17 +135,20 @@ pub(crate) enum Whitening {
 }
 
 impl Whitening {
+    /// Diagonal whitening 1/σ of `m` independent observations.
+    pub(crate) fn from_sigmas(s: &[f64], m: usize) -> Result<Self, String> {
+        if s.len() != m {
+            return Err(format!("{} sigmas for {m} observations", s.len()));
+        }
+        if let Some(bad) = s.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
+            return Err(format!("sigma {bad} is not a positive number"));
+        }
+        Ok(Whitening::Diagonal(s.iter().map(|v| 1.0 / v).collect()))
+    }
+
     pub(crate) fn from_noise(noise: &Noise, m: usize) -> Result<Self, String> {
         match noise {
-            Noise::Sigmas(s) => {
-                if s.len() != m {
-                    return Err(format!("{} sigmas for {m} observations", s.len()));
-                }
-                if let Some(bad) = s.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
-                    return Err(format!("sigma {bad} is not a positive number"));
-                }
-                Ok(Whitening::Diagonal(s.iter().map(|v| 1.0 / v).collect()))
-            }
+            Noise::Sigmas(s) => Self::from_sigmas(s, m),
             Noise::Covariance(c) => {
                 if c.nrows() != m || c.ncols() != m {
                     return Err(format!(
@@ -258,14 +266,16 @@ pub struct ResidualBlock {
 /// The prior of a parameter block: x − x_prior, observed with its own noise.
 struct PriorModel {
     prior: Vec<f64>,
+    /// `[prior.len()]`.
+    sizes: [usize; 1],
 }
 
 impl Model for PriorModel {
     fn residual_count(&self) -> usize {
         self.prior.len()
     }
-    fn parameter_sizes(&self) -> Vec<usize> {
-        vec![self.prior.len()]
+    fn parameter_sizes(&self) -> &[usize] {
+        &self.sizes
     }
     fn evaluate(&self, params: &[&[f64]], residuals: &mut [f64], jacobians: Option<&mut [f64]>) {
         let n = self.prior.len();
@@ -361,6 +371,10 @@ impl Problem {
 
     /// The group id of a group name (created on first use).
     pub fn group(&mut self, name: &str) -> GroupId {
+        // Observations come group by group: the last group first.
+        if self.groups.last().is_some_and(|g| g == name) {
+            return GroupId(self.groups.len() - 1);
+        }
         if let Some(i) = self.groups.iter().position(|g| g == name) {
             return GroupId(i);
         }
@@ -388,6 +402,12 @@ impl Problem {
         self.losses.get(g.0).and_then(|l| l.as_ref())
     }
 
+    /// Room for `additional` more observation blocks (no regrowth of the table while
+    /// millions are added).
+    pub fn reserve_residuals(&mut self, additional: usize) {
+        self.residuals.reserve(additional);
+    }
+
     /// Adds an observation block.
     pub fn add_residual(
         &mut self,
@@ -397,8 +417,33 @@ impl Problem {
         noise: &Noise,
         params: &[ParamId],
     ) -> Result<ResidualId, AdjustError> {
-        let m = model.residual_count();
-        let whitening = Whitening::from_noise(noise, m).map_err(|e| {
+        let whitening = Whitening::from_noise(noise, model.residual_count());
+        self.add_whitened(group, tag, model, whitening, params)
+    }
+
+    /// [`Problem::add_residual`] with independent observations of standard deviations
+    /// `sigmas` (no noise model to build: millions of image observations are added so).
+    pub fn add_residual_sigmas(
+        &mut self,
+        group: &str,
+        tag: u64,
+        model: Arc<dyn Model>,
+        sigmas: &[f64],
+        params: &[ParamId],
+    ) -> Result<ResidualId, AdjustError> {
+        let whitening = Whitening::from_sigmas(sigmas, model.residual_count());
+        self.add_whitened(group, tag, model, whitening, params)
+    }
+
+    fn add_whitened(
+        &mut self,
+        group: &str,
+        tag: u64,
+        model: Arc<dyn Model>,
+        whitening: Result<Whitening, String>,
+        params: &[ParamId],
+    ) -> Result<ResidualId, AdjustError> {
+        let whitening = whitening.map_err(|e| {
             AdjustError::Problem(format!(
                 "observation block (group '{group}', tag {tag}): {e}"
             ))
@@ -410,8 +455,12 @@ impl Problem {
             )));
         }
         let sizes = model.parameter_sizes();
-        let given: Vec<usize> = params.iter().map(|p| self.blocks[p.0].size()).collect();
-        if sizes != given {
+        let matches = sizes.len() == params.len()
+            && sizes
+                .iter()
+                .zip(params)
+                .all(|(&s, p)| s == self.blocks[p.0].size());
+        if !matches {
             let names: Vec<String> = params
                 .iter()
                 .map(|p| format!("'{}' ({})", self.blocks[p.0].name, self.blocks[p.0].size()))
@@ -464,6 +513,7 @@ impl Problem {
             id.0 as u64,
             Arc::new(PriorModel {
                 prior: prior.to_vec(),
+                sizes: [prior.len()],
             }),
             noise,
             &[id],

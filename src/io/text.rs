@@ -366,7 +366,7 @@ mod tests {
         assert!(m.contains("line 90001"), "{m}");
         // A line over the limit on line 70,001, before the bad bytes: that line is named.
         let long = line_start(70_001);
-        let mut with_long = text[..long].as_bytes().to_vec();
+        let mut with_long = text.as_bytes()[..long].to_vec();
         with_long.extend(std::iter::repeat_n(b'y', MAX_LINE_BYTES + 1));
         with_long.extend(&bytes[long..]);
         let m = message(&with_long);

@@ -66,15 +66,13 @@ impl Model for PositionControl {
     fn residual_count(&self) -> usize {
         3
     }
-    fn parameter_sizes(&self) -> Vec<usize> {
-        let mut sizes = vec![6, 3, 3];
-        if self.has_drift() {
-            sizes.push(3);
+    fn parameter_sizes(&self) -> &[usize] {
+        match (self.has_drift(), self.temporal) {
+            (false, false) => &[6, 3, 3],
+            (true, false) => &[6, 3, 3, 3],
+            (false, true) => &[6, 3, 3, 3, 1],
+            (true, true) => &[6, 3, 3, 3, 3, 1],
         }
-        if self.temporal {
-            sizes.extend([3, 1]);
-        }
-        sizes
     }
     fn evaluate(&self, p: &[&[f64]], r: &mut [f64], jac: Option<&mut [f64]>) {
         let (eo, s, a) = (p[0], p[1], p[2]);
@@ -94,7 +92,7 @@ impl Model for PositionControl {
         }
         let Some(j) = jac else { return };
         j.fill(0.0);
-        let mut blocks = split_jacobians(j, 3, &self.parameter_sizes()).into_iter();
+        let mut blocks = split_jacobians(j, 3, self.parameter_sizes()).into_iter();
         let (Some(je), Some(js), Some(ja)) = (blocks.next(), blocks.next(), blocks.next()) else {
             return;
         };
@@ -150,8 +148,8 @@ impl Model for VelocityObservation {
     fn residual_count(&self) -> usize {
         3
     }
-    fn parameter_sizes(&self) -> Vec<usize> {
-        vec![3]
+    fn parameter_sizes(&self) -> &[usize] {
+        &[3]
     }
     fn evaluate(&self, p: &[&[f64]], r: &mut [f64], jac: Option<&mut [f64]>) {
         observed_directly(p[0], &self.observed_mps, r, jac);
@@ -174,11 +172,11 @@ impl Model for AttitudeControl {
     fn residual_count(&self) -> usize {
         3
     }
-    fn parameter_sizes(&self) -> Vec<usize> {
+    fn parameter_sizes(&self) -> &[usize] {
         if self.attitude_rate.is_some() {
-            vec![6, 3, 1]
+            &[6, 3, 1]
         } else {
-            vec![6, 3]
+            &[6, 3]
         }
     }
     fn evaluate(&self, p: &[&[f64]], r: &mut [f64], jac: Option<&mut [f64]>) {
@@ -202,7 +200,7 @@ impl Model for AttitudeControl {
         }
         let Some(j) = jac else { return };
         j.fill(0.0);
-        let mut blocks = split_jacobians(j, 3, &self.parameter_sizes()).into_iter();
+        let mut blocks = split_jacobians(j, 3, self.parameter_sizes()).into_iter();
         let (Some(je), Some(jb)) = (blocks.next(), blocks.next()) else {
             return;
         };
@@ -243,11 +241,11 @@ impl Model for RelativePositionControl {
     fn residual_count(&self) -> usize {
         3
     }
-    fn parameter_sizes(&self) -> Vec<usize> {
+    fn parameter_sizes(&self) -> &[usize] {
         if self.temporal {
-            vec![6, 6, 3, 3, 1]
+            &[6, 6, 3, 3, 1]
         } else {
-            vec![6, 6, 3]
+            &[6, 6, 3]
         }
     }
     fn evaluate(&self, p: &[&[f64]], r: &mut [f64], jac: Option<&mut [f64]>) {
@@ -267,7 +265,7 @@ impl Model for RelativePositionControl {
         }
         let Some(j) = jac else { return };
         j.fill(0.0);
-        let mut blocks = split_jacobians(j, 3, &self.parameter_sizes()).into_iter();
+        let mut blocks = split_jacobians(j, 3, self.parameter_sizes()).into_iter();
         let (Some(j1), Some(j2), Some(ja)) = (blocks.next(), blocks.next(), blocks.next()) else {
             return;
         };
@@ -308,11 +306,11 @@ impl Model for RelativeAttitudeControl {
     fn residual_count(&self) -> usize {
         3
     }
-    fn parameter_sizes(&self) -> Vec<usize> {
+    fn parameter_sizes(&self) -> &[usize] {
         if self.rates.is_some() {
-            vec![6, 6, 1]
+            &[6, 6, 1]
         } else {
-            vec![6, 6]
+            &[6, 6]
         }
     }
     fn evaluate(&self, p: &[&[f64]], r: &mut [f64], jac: Option<&mut [f64]>) {
@@ -336,7 +334,7 @@ impl Model for RelativeAttitudeControl {
         }
         let Some(j) = jac else { return };
         j.fill(0.0);
-        let mut blocks = split_jacobians(j, 3, &self.parameter_sizes()).into_iter();
+        let mut blocks = split_jacobians(j, 3, self.parameter_sizes()).into_iter();
         let (Some(j1), Some(j2)) = (blocks.next(), blocks.next()) else {
             return;
         };
@@ -383,8 +381,8 @@ impl Model for PositionControlExact {
     fn residual_count(&self) -> usize {
         3
     }
-    fn parameter_sizes(&self) -> Vec<usize> {
-        vec![6, 3, 3, 1]
+    fn parameter_sizes(&self) -> &[usize] {
+        &[6, 3, 3, 1]
     }
     fn evaluate(&self, p: &[&[f64]], r: &mut [f64], jac: Option<&mut [f64]>) {
         let (eo, s, a, dt) = (p[0], p[1], p[2], p[3][0]);
@@ -402,7 +400,7 @@ impl Model for PositionControlExact {
         }
         let Some(j) = jac else { return };
         j.fill(0.0);
-        let [je, js, ja, jt] = &mut split_jacobians(j, 3, &self.parameter_sizes())[..] else {
+        let [je, js, ja, jt] = &mut split_jacobians(j, 3, self.parameter_sizes())[..] else {
             return;
         };
         for i in 0..3 {
@@ -430,8 +428,8 @@ impl Model for AttitudeControlExact {
     fn residual_count(&self) -> usize {
         3
     }
-    fn parameter_sizes(&self) -> Vec<usize> {
-        vec![6, 3, 1]
+    fn parameter_sizes(&self) -> &[usize] {
+        &[6, 3, 1]
     }
     fn evaluate(&self, p: &[&[f64]], r: &mut [f64], jac: Option<&mut [f64]>) {
         let (eo, b, dt) = (p[0], p[1], p[2][0]);
@@ -459,7 +457,7 @@ impl Model for AttitudeControlExact {
         }
         let Some(j) = jac else { return };
         j.fill(0.0);
-        let [je, jb, jt] = &mut split_jacobians(j, 3, &self.parameter_sizes())[..] else {
+        let [je, jb, jt] = &mut split_jacobians(j, 3, self.parameter_sizes())[..] else {
             return;
         };
         for k in 0..3 {
@@ -499,8 +497,8 @@ impl Model for EoObservation {
             3
         }
     }
-    fn parameter_sizes(&self) -> Vec<usize> {
-        vec![6]
+    fn parameter_sizes(&self) -> &[usize] {
+        &[6]
     }
     fn evaluate(&self, p: &[&[f64]], r: &mut [f64], jac: Option<&mut [f64]>) {
         let n = self.residual_count();
@@ -527,8 +525,8 @@ impl Model for PointObservation {
     fn residual_count(&self) -> usize {
         3
     }
-    fn parameter_sizes(&self) -> Vec<usize> {
-        vec![3]
+    fn parameter_sizes(&self) -> &[usize] {
+        &[3]
     }
     fn evaluate(&self, p: &[&[f64]], r: &mut [f64], jac: Option<&mut [f64]>) {
         observed_directly(p[0], &self.observed_m, r, jac);

@@ -44,8 +44,8 @@ impl Model for Collinearity {
     fn residual_count(&self) -> usize {
         2
     }
-    fn parameter_sizes(&self) -> Vec<usize> {
-        vec![6, 3]
+    fn parameter_sizes(&self) -> &[usize] {
+        &[6, 3]
     }
 
     fn evaluate(&self, params: &[&[f64]], residuals: &mut [f64], jacobians: Option<&mut [f64]>) {
@@ -64,7 +64,7 @@ impl Model for Collinearity {
         // ∂/∂P = (u, w)ᵀ Rᵀ: rows are R u, R w.
         let ru = r * u;
         let rw = r * w;
-        let [je, jp] = &mut split_jacobians(j, 2, &self.parameter_sizes())[..] else {
+        let [je, jp] = &mut split_jacobians(j, 2, self.parameter_sizes())[..] else {
             return;
         };
         for k in 0..3 {
@@ -99,8 +99,8 @@ impl Model for CollinearitySelfCal {
     fn residual_count(&self) -> usize {
         2
     }
-    fn parameter_sizes(&self) -> Vec<usize> {
-        vec![6, 3, 3, 4]
+    fn parameter_sizes(&self) -> &[usize] {
+        &[6, 3, 3, 4]
     }
 
     fn evaluate(&self, params: &[&[f64]], residuals: &mut [f64], jacobians: Option<&mut [f64]>) {
@@ -129,7 +129,7 @@ impl Model for CollinearitySelfCal {
         let gx = u * dxdxb + w * dxdyb;
         let gy = u * dydxb + w * dydyb;
         let (rgx, rgy) = (r * gx, r * gy);
-        let [je, jp, ji, jd] = &mut split_jacobians(j, 2, &self.parameter_sizes())[..] else {
+        let [je, jp, ji, jd] = &mut split_jacobians(j, 2, self.parameter_sizes())[..] else {
             return;
         };
         for k in 0..3 {

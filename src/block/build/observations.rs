@@ -10,6 +10,7 @@ use crate::error::{Error, Result};
 use crate::io::block_tables::PointKind;
 use crate::model::aerial::{EoObservation, PointObservation, VelocityObservation};
 use crate::model::collinearity::{Collinearity, CollinearitySelfCal};
+use smallvec::SmallVec;
 use std::sync::Arc;
 
 /// The problem being built and the kind of each of its observation blocks, kept in step.
@@ -36,13 +37,8 @@ impl Observer {
         params: &[ParamId],
         kind: ObsKind,
     ) -> Result<()> {
-        self.problem.add_residual(
-            group,
-            self.obs.len() as u64,
-            model,
-            &Noise::Sigmas(sigmas.to_vec()),
-            params,
-        )?;
+        self.problem
+            .add_residual_sigmas(group, self.obs.len() as u64, model, sigmas, params)?;
         self.obs.push(kind);
         Ok(())
     }
@@ -94,16 +90,20 @@ impl Observer {
     ) -> Result<()> {
         let data = setup.data;
         let si = setup.project.sigmas.image_mm;
+        // The image observations, with the aerial control's (a few per image) to come.
+        let expected = data.measurements.len() + data.points.len() + 4 * data.images.len();
+        self.problem.reserve_residuals(expected);
+        self.obs.reserve(expected);
         for m in &data.measurements {
             let cam = setup.camera(m.image);
-            let (model, params): (Arc<dyn Model>, Vec<ParamId>) =
+            let (model, params): (Arc<dyn Model>, SmallVec<[ParamId; 4]>) =
                 match cal.self_cal.get(setup.cam_of[m.image]) {
                     Some(&(io, di)) => (
                         Arc::new(CollinearitySelfCal {
                             x_mm: m.x_mm,
                             y_mm: m.y_mm,
                         }),
-                        vec![starts.eo[m.image], starts.points[m.point], io, di],
+                        SmallVec::from_slice(&[starts.eo[m.image], starts.points[m.point], io, di]),
                     ),
                     None => (
                         Arc::new(Collinearity {
@@ -113,7 +113,7 @@ impl Observer {
                             x0_mm: cam.x0_mm,
                             y0_mm: cam.y0_mm,
                         }),
-                        vec![starts.eo[m.image], starts.points[m.point]],
+                        SmallVec::from_slice(&[starts.eo[m.image], starts.points[m.point]]),
                     ),
                 };
             let kind = ObsKind::Image {

@@ -16,16 +16,32 @@ pub(super) struct Starts {
     pub points: Vec<ParamId>,
 }
 
-/// Least-squares intersection of rays (origin, unit direction).
-fn intersect(rays: &[(Vector3<f64>, Vector3<f64>)]) -> Option<Vector3<f64>> {
-    let mut a = Matrix3::zeros();
-    let mut b = Vector3::zeros();
-    for (x, d) in rays {
-        let p = Matrix3::identity() - d * d.transpose();
-        a += p;
-        b += p * x;
+/// The normal equations of a least-squares intersection of rays, Σ (I − d dᵀ) P =
+/// Σ (I − d dᵀ) X, summed ray by ray (origin X, unit direction d).
+#[derive(Clone, Copy)]
+struct Intersection {
+    a: Matrix3<f64>,
+    b: Vector3<f64>,
+}
+
+impl Intersection {
+    fn new() -> Self {
+        Intersection {
+            a: Matrix3::zeros(),
+            b: Vector3::zeros(),
+        }
     }
-    a.try_inverse().map(|ai| ai * b)
+
+    fn add_ray(&mut self, x: &Vector3<f64>, d: &Vector3<f64>) {
+        let p = Matrix3::identity() - d * d.transpose();
+        self.a += p;
+        self.b += p * x;
+    }
+
+    /// The point nearest to the rays, when they determine one.
+    fn point(&self) -> Option<Vector3<f64>> {
+        self.a.try_inverse().map(|ai| ai * self.b)
+    }
 }
 
 /// Image `i` has no attitude (neither in its control nor in an EO observation): allowed
@@ -61,8 +77,10 @@ pub(super) fn add_blocks(setup: &Setup, prob: &mut Problem) -> Result<Starts> {
     let data = setup.data;
     let mut eo = Vec::with_capacity(data.images.len());
     let mut centre_and_rotation = Vec::with_capacity(data.images.len());
-    let measured: std::collections::HashSet<usize> =
-        data.measurements.iter().map(|m| m.image).collect();
+    let mut measured = vec![false; data.images.len()];
+    for m in &data.measurements {
+        measured[m.image] = true;
+    }
     for (i, im) in data.images.iter().enumerate() {
         let e = &data.exposures[i];
         let c = setup.cam_of[i];
@@ -78,7 +96,7 @@ pub(super) fn add_blocks(setup: &Setup, prob: &mut Problem) -> Result<Starts> {
             }
             (None, Some(r)) => r,
             (None, None) => {
-                no_attitude(setup, i, measured.contains(&i))?;
+                no_attitude(setup, i, measured[i])?;
                 Matrix3::identity()
             }
         };
@@ -96,18 +114,18 @@ pub(super) fn add_blocks(setup: &Setup, prob: &mut Problem) -> Result<Starts> {
         centre_and_rotation.push((x, map_from_camera));
     }
     // Points: surveyed values for GCPs, intersection for the others.
-    let mut rays: Vec<Vec<(Vector3<f64>, Vector3<f64>)>> = vec![Vec::new(); data.points.len()];
+    let mut rays = vec![Intersection::new(); data.points.len()];
     for m in &data.measurements {
         let (x, r) = centre_and_rotation[m.image];
         let cam = setup.camera(m.image);
         let d = r * Vector3::new(m.x_mm - cam.x0_mm, m.y_mm - cam.y0_mm, -cam.c_mm);
-        rays[m.point].push((x, d.normalize()));
+        rays[m.point].add_ray(&x, &d.normalize());
     }
     let mut points = Vec::with_capacity(data.points.len());
     for (k, p) in data.points.iter().enumerate() {
         let start = match (p.kind, p.coords_m) {
             (PointKind::Gcp, Some(c)) => Vector3::from(c),
-            _ => intersect(&rays[k]).ok_or_else(|| {
+            _ => rays[k].point().ok_or_else(|| {
                 Error::input(
                     Location::line(&data.points_path, p.line),
                     "point_id",
