@@ -168,7 +168,7 @@ impl Factoriser {
             Err(_) => Vec::new(),
         };
         values.clear();
-        values.resize(chol.len_val(), 0.0);
+        super::evaluate::zeroed_to(&mut values, chol.len_val());
         let mut mem =
             MemBuffer::try_new(chol.factorize_numeric_llt_scratch::<f64>(par, Default::default()))
                 .ok()?;

@@ -535,6 +535,20 @@ fn eliminate_one<const T: usize>(
             let off = layout.pair_pos[pi];
             pi += 1;
             // S(ca, cb) −= Y_a W_bᵀ, straight into the column storage (ca ≤ cb).
+            if T == 3 && sa == 6 && sb == 6 {
+                // Exterior orientations of a point: fixed-size kernels, with the same
+                // products subtracted in the same order.
+                for q in 0..6 {
+                    let col = layout.col_start(cb, q, off);
+                    let wq = &w[q * 3..q * 3 + 3];
+                    if ca == cb {
+                        sub_column_upper_6x3(&mut part.s[col..col + q + 1], q, yt, wq);
+                    } else {
+                        sub_column_6x3(&mut part.s[col..col + 6], yt, wq);
+                    }
+                }
+                continue;
+            }
             for q in 0..sb {
                 let col = layout.col_start(cb, q, off);
                 let rows = if ca == cb { q + 1 } else { sa };
@@ -559,6 +573,44 @@ fn eliminate_one<const T: usize>(
     Ok(())
 }
 
+/// s −= Σ_k Y[k] w[k] for a column of 6 rows of an off-diagonal 6 × 6 block of S, with
+/// Yᵀ 3 × 6 row-major (k by k, as the general loop subtracts them).
+#[inline(always)]
+fn sub_column_6x3(s: &mut [f64], yt: &[f64], w: &[f64]) {
+    let (Ok(s), Ok(yt), Ok(w)) = (
+        <&mut [f64; 6]>::try_from(s),
+        <&[f64; 18]>::try_from(&yt[..18.min(yt.len())]),
+        <&[f64; 3]>::try_from(w),
+    ) else {
+        return;
+    };
+    for k in 0..3 {
+        let wk = w[k];
+        for r in 0..6 {
+            s[r] -= yt[k * 6 + r] * wk;
+        }
+    }
+}
+
+/// [`sub_column_6x3`] for column q of a diagonal block: its rows 0..=q (the upper
+/// triangle).
+#[inline(always)]
+fn sub_column_upper_6x3(s: &mut [f64], q: usize, yt: &[f64], w: &[f64]) {
+    let (Ok(yt), Ok(w)) = (
+        <&[f64; 18]>::try_from(&yt[..18.min(yt.len())]),
+        <&[f64; 3]>::try_from(w),
+    ) else {
+        return;
+    };
+    let rows = (q + 1).min(6).min(s.len());
+    for k in 0..3 {
+        let wk = w[k];
+        for (r, sv) in s[..rows].iter_mut().enumerate() {
+            *sv -= yt[k * 6 + r] * wk;
+        }
+    }
+}
+
 /// Assembles S and its right-hand side at damping λ, eliminating the eliminable blocks.
 /// Observations and eliminated blocks are processed in parallel chunks with
 /// thread-local sums of S.
@@ -578,7 +630,7 @@ fn assemble(
     let threads = rayon::current_num_threads().max(1);
     let zeroed = |v: &mut Vec<f64>, len: usize| {
         v.clear();
-        v.resize(len, 0.0);
+        super::evaluate::zeroed_to(v, len);
     };
     zeroed(&mut a.s, nnz);
     zeroed(&mut a.rhs, n);
@@ -590,12 +642,7 @@ fn assemble(
     let chunks = threads;
     let mut partials = std::mem::take(&mut a.partials);
     partials.resize_with(chunks, Partial::default);
-    for part in partials.iter_mut() {
-        zeroed(&mut part.s, nnz);
-        zeroed(&mut part.rhs, n);
-        zeroed(&mut part.b_red, n);
-        zeroed(&mut part.d_red, n);
-    }
+
     let res_bounds: Vec<usize> = (0..=chunks).map(|i| i * nres / chunks).collect();
     let el_bounds: Vec<usize> = (0..=chunks).map(|i| i * nel / chunks).collect();
     let at =
@@ -622,6 +669,11 @@ fn assemble(
     let done: Result<Vec<()>, AdjustError> = jobs
         .into_par_iter()
         .map(|(i, part, vinv_out, b_out, d_out)| {
+            // Each thread zeroes its own partial sums (in parallel, and its own pages).
+            zeroed(&mut part.s, nnz);
+            zeroed(&mut part.rhs, n);
+            zeroed(&mut part.b_red, n);
+            zeroed(&mut part.d_red, n);
             assemble_direct(layout, ev, res_bounds[i]..res_bounds[i + 1], part);
             assemble_eliminated(
                 problem,
