@@ -181,7 +181,8 @@ impl PointW {
 
     /// W_cp += J̃_cᵀ J̃_p of observation k for each of its reduced blocks c (`jk` its
     /// Jacobian storage, `jp` in it the m × t Jacobian of block p). False if one of them is
-    /// not among p's cameras (a layout that contradicts itself).
+    /// not among p's cameras, or its slices do not have the sizes they claim (a layout that
+    /// contradicts itself).
     #[inline]
     fn add<const T: usize>(
         &mut self,
@@ -199,6 +200,13 @@ impl PointW {
             };
             let sc = layout.reduced[c].size;
             let w = &mut self.w[self.off[local]..self.off[local] + sc * t];
+            if T == 3 && sc == 6 && m == 2 {
+                // An image observation of a point: the fixed-size product, same order.
+                if !add_atb_2x6x3(w, jc, jp) {
+                    return false;
+                }
+                continue;
+            }
             for i in 0..m {
                 let (jr, pr) = (&jc[i * sc..(i + 1) * sc], &jp[i * t..(i + 1) * t]);
                 for (r, &a) in jr.iter().enumerate() {
@@ -254,6 +262,11 @@ pub(crate) enum JacobianSource<'a> {
     Stored(&'a Evaluation),
     /// Evaluated again from the problem, observation by observation.
     Evaluate(&'a Problem),
+}
+
+/// A fixed-size kernel given slices of other sizes (a layout that contradicts itself).
+fn kernel_sizes() -> AdjustError {
+    AdjustError::Numerical("internal: block sizes of a fixed-size kernel".into())
 }
 
 fn camera_missing() -> AdjustError {
@@ -512,6 +525,12 @@ fn eliminate_one<const T: usize>(
         let sc = layout.reduced[c].size;
         let wo = pw.off[i];
         let w = &pw.w[wo..wo + sc * t];
+        if T == 3 && sc == 6 {
+            if !push_y_6x3(ys, w, &vinv) {
+                return Err(kernel_sizes());
+            }
+            continue;
+        }
         for l in 0..t {
             for r in 0..sc {
                 let mut acc = 0.0;
@@ -541,10 +560,13 @@ fn eliminate_one<const T: usize>(
                 for q in 0..6 {
                     let col = layout.col_start(cb, q, off);
                     let wq = &w[q * 3..q * 3 + 3];
-                    if ca == cb {
-                        sub_column_upper_6x3(&mut part.s[col..col + q + 1], q, yt, wq);
+                    let done = if ca == cb {
+                        sub_column_upper_6x3(&mut part.s[col..col + q + 1], q, yt, wq)
                     } else {
-                        sub_column_6x3(&mut part.s[col..col + 6], yt, wq);
+                        sub_column_6x3(&mut part.s[col..col + 6], yt, wq)
+                    };
+                    if !done {
+                        return Err(kernel_sizes());
                     }
                 }
                 continue;
@@ -573,16 +595,62 @@ fn eliminate_one<const T: usize>(
     Ok(())
 }
 
+/// W (6 × 3, row-major) += J_cᵀ J_p of one image observation (J_c 2 × 6, J_p 2 × 3,
+/// row-major), row by row of the observation as the general loop adds them.
+#[inline(always)]
+fn add_atb_2x6x3(w: &mut [f64], jc: &[f64], jp: &[f64]) -> bool {
+    let (Ok(w), Some(jc), Some(jp)) = (
+        <&mut [f64; 18]>::try_from(w),
+        jc.get(..12).and_then(|j| <&[f64; 12]>::try_from(j).ok()),
+        jp.get(..6).and_then(|j| <&[f64; 6]>::try_from(j).ok()),
+    ) else {
+        return false;
+    };
+    for i in 0..2 {
+        for r in 0..6 {
+            let a = jc[i * 6 + r];
+            for l in 0..3 {
+                w[r * 3 + l] += a * jp[i * 3 + l];
+            }
+        }
+    }
+    true
+}
+
+/// Appends Yᵀ = (W V⁻¹)ᵀ (3 × 6, row-major) of a 6 × 3 W and a 3 × 3 V⁻¹, each entry
+/// summed over k in order as the general loop sums it.
+#[inline(always)]
+fn push_y_6x3(ys: &mut Vec<f64>, w: &[f64], vinv: &[f64]) -> bool {
+    let (Ok(w), Some(vi)) = (
+        <&[f64; 18]>::try_from(w),
+        vinv.get(..9).and_then(|v| <&[f64; 9]>::try_from(v).ok()),
+    ) else {
+        return false;
+    };
+    let mut y = [0.0f64; 18];
+    for l in 0..3 {
+        for r in 0..6 {
+            let mut acc = 0.0;
+            for k in 0..3 {
+                acc += w[r * 3 + k] * vi[k * 3 + l];
+            }
+            y[l * 6 + r] = acc;
+        }
+    }
+    ys.extend_from_slice(&y);
+    true
+}
+
 /// s −= Σ_k Y[k] w[k] for a column of 6 rows of an off-diagonal 6 × 6 block of S, with
 /// Yᵀ 3 × 6 row-major (k by k, as the general loop subtracts them).
 #[inline(always)]
-fn sub_column_6x3(s: &mut [f64], yt: &[f64], w: &[f64]) {
+fn sub_column_6x3(s: &mut [f64], yt: &[f64], w: &[f64]) -> bool {
     let (Ok(s), Ok(yt), Ok(w)) = (
         <&mut [f64; 6]>::try_from(s),
         <&[f64; 18]>::try_from(&yt[..18.min(yt.len())]),
         <&[f64; 3]>::try_from(w),
     ) else {
-        return;
+        return false;
     };
     for k in 0..3 {
         let wk = w[k];
@@ -590,17 +658,18 @@ fn sub_column_6x3(s: &mut [f64], yt: &[f64], w: &[f64]) {
             s[r] -= yt[k * 6 + r] * wk;
         }
     }
+    true
 }
 
 /// [`sub_column_6x3`] for column q of a diagonal block: its rows 0..=q (the upper
 /// triangle).
 #[inline(always)]
-fn sub_column_upper_6x3(s: &mut [f64], q: usize, yt: &[f64], w: &[f64]) {
+fn sub_column_upper_6x3(s: &mut [f64], q: usize, yt: &[f64], w: &[f64]) -> bool {
     let (Ok(yt), Ok(w)) = (
         <&[f64; 18]>::try_from(&yt[..18.min(yt.len())]),
         <&[f64; 3]>::try_from(w),
     ) else {
-        return;
+        return false;
     };
     let rows = (q + 1).min(6).min(s.len());
     for k in 0..3 {
@@ -609,6 +678,7 @@ fn sub_column_upper_6x3(s: &mut [f64], q: usize, yt: &[f64], w: &[f64]) {
             *sv -= yt[k * 6 + r] * wk;
         }
     }
+    true
 }
 
 /// Assembles S and its right-hand side at damping λ, eliminating the eliminable blocks.
