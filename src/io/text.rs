@@ -1,6 +1,9 @@
 //! Plain-text table helpers shared by the readers: delimiter detection, field
 //! splitting, and iteration over data lines with their 1-based line numbers (comment
-//! and blank lines skipped, CRLF accepted).
+//! and blank lines skipped, CRLF accepted). A large text is checked and parsed in pieces
+//! of about 1 MiB cut at line ends ([`line_chunks`], [`chunk_lines`]), in parallel, each
+//! piece knowing the number of its first line; the first fault in file order is the one
+//! reported.
 
 use crate::error::{Error, Location, Result};
 use rayon::prelude::*;
