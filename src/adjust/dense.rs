@@ -91,6 +91,24 @@ pub fn spd_inverse(a: &[f64], n: usize) -> Option<Vec<f64>> {
     Some(inv)
 }
 
+/// `v` at length `len`: a buffer too small is replaced by fresh zeroed memory (calloc:
+/// pages the parallel writers then fault in themselves, instead of one thread writing
+/// hundreds of MB of zeros first); otherwise resized in place, its entries kept (for
+/// buffers whose every entry is overwritten).
+pub fn resize_fresh(v: &mut Vec<f64>, len: usize) {
+    if v.capacity() < len {
+        *v = vec![0.0; len];
+    } else {
+        v.resize(len, 0.0);
+    }
+}
+
+/// `v` as `len` zeros ([`resize_fresh`] of an emptied buffer).
+pub fn zeroed(v: &mut Vec<f64>, len: usize) {
+    v.clear();
+    resize_fresh(v, len);
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -6,6 +6,7 @@
 //! Blocks are evaluated in parallel chunks of whole observation blocks writing into
 //! disjoint slices of one residual and one Jacobian buffer laid out by [`Layout`].
 
+use super::dense::resize_fresh;
 use super::loss::weigh;
 use super::problem::Problem;
 use super::structure::{Layout, ResLayout};
@@ -36,17 +37,6 @@ pub(crate) fn evaluate(
     Ok(ev)
 }
 
-/// `v` at length `len`: a buffer too small is replaced by fresh zeroed memory (pages the
-/// parallel writers then fault in themselves, instead of one thread writing hundreds of
-/// MB of zeros first); otherwise resized in place (the entries are all overwritten).
-pub(crate) fn zeroed_to(v: &mut Vec<f64>, len: usize) {
-    if v.capacity() < len {
-        *v = vec![0.0; len];
-    } else {
-        v.resize(len, 0.0);
-    }
-}
-
 /// [`evaluate`] into the buffers of an earlier evaluation (every entry is overwritten;
 /// reusing them spares a 10,000-image block hundreds of MB of fresh pages per
 /// iteration). Without Jacobians, `out.j` is left as it was.
@@ -57,10 +47,10 @@ pub(crate) fn evaluate_into(
     out: &mut Evaluation,
 ) -> Result<(), AdjustError> {
     let e = &mut out.e;
-    zeroed_to(e, layout.n_residuals);
+    resize_fresh(e, layout.n_residuals);
     let j = &mut out.j;
     if with_jacobians {
-        zeroed_to(j, layout.j_len);
+        resize_fresh(j, layout.j_len);
     }
     // Split the buffers into disjoint chunks of whole observation blocks.
     let nres = layout.residuals.len();

@@ -167,8 +167,7 @@ impl Factoriser {
             Ok(mut spare) => std::mem::take(&mut *spare),
             Err(_) => Vec::new(),
         };
-        values.clear();
-        super::evaluate::zeroed_to(&mut values, chol.len_val());
+        super::dense::zeroed(&mut values, chol.len_val());
         let mut mem =
             MemBuffer::try_new(chol.factorize_numeric_llt_scratch::<f64>(par, Default::default()))
                 .ok()?;

@@ -371,10 +371,6 @@ impl Problem {
 
     /// The group id of a group name (created on first use).
     pub fn group(&mut self, name: &str) -> GroupId {
-        // Observations come group by group: the last group first.
-        if self.groups.last().is_some_and(|g| g == name) {
-            return GroupId(self.groups.len() - 1);
-        }
         if let Some(i) = self.groups.iter().position(|g| g == name) {
             return GroupId(i);
         }

@@ -21,7 +21,7 @@
 //! Levenberg–Marquardt damping with Marquardt's scaling, N + λ diag(N), is applied to U and
 //! to each V_p before elimination.
 
-use super::dense::{atb_add, spd_inverse};
+use super::dense::{atb_add, spd_inverse, zeroed};
 use super::evaluate::{evaluate, evaluate_block, evaluate_into, BlockScratch, Evaluation};
 use super::factor::{Factor, Factoriser};
 use super::problem::Problem;
@@ -645,9 +645,9 @@ fn push_y_6x3(ys: &mut Vec<f64>, w: &[f64], vinv: &[f64]) -> bool {
 /// Yᵀ 3 × 6 row-major (k by k, as the general loop subtracts them).
 #[inline(always)]
 fn sub_column_6x3(s: &mut [f64], yt: &[f64], w: &[f64]) -> bool {
-    let (Ok(s), Ok(yt), Ok(w)) = (
+    let (Ok(s), Some(yt), Ok(w)) = (
         <&mut [f64; 6]>::try_from(s),
-        <&[f64; 18]>::try_from(&yt[..18.min(yt.len())]),
+        yt.get(..18).and_then(|y| <&[f64; 18]>::try_from(y).ok()),
         <&[f64; 3]>::try_from(w),
     ) else {
         return false;
@@ -665,8 +665,8 @@ fn sub_column_6x3(s: &mut [f64], yt: &[f64], w: &[f64]) -> bool {
 /// triangle).
 #[inline(always)]
 fn sub_column_upper_6x3(s: &mut [f64], q: usize, yt: &[f64], w: &[f64]) -> bool {
-    let (Ok(yt), Ok(w)) = (
-        <&[f64; 18]>::try_from(&yt[..18.min(yt.len())]),
+    let (Some(yt), Ok(w)) = (
+        yt.get(..18).and_then(|y| <&[f64; 18]>::try_from(y).ok()),
         <&[f64; 3]>::try_from(w),
     ) else {
         return false;
@@ -698,10 +698,6 @@ fn assemble(
     let nel = layout.eliminated.len();
     let nres = layout.residuals.len();
     let threads = rayon::current_num_threads().max(1);
-    let zeroed = |v: &mut Vec<f64>, len: usize| {
-        v.clear();
-        super::evaluate::zeroed_to(v, len);
-    };
     zeroed(&mut a.s, nnz);
     zeroed(&mut a.rhs, n);
     zeroed(&mut a.b_red, n);
@@ -712,7 +708,6 @@ fn assemble(
     let chunks = threads;
     let mut partials = std::mem::take(&mut a.partials);
     partials.resize_with(chunks, Partial::default);
-
     let res_bounds: Vec<usize> = (0..=chunks).map(|i| i * nres / chunks).collect();
     let el_bounds: Vec<usize> = (0..=chunks).map(|i| i * nel / chunks).collect();
     let at =

@@ -9,7 +9,7 @@
 //! detected from the header; `#` lines are comments.
 
 use super::atomic::write_atomic;
-use super::text::{chunk_lines, is_skipped, line_chunks, split_fields, split_into, Delimiter};
+use super::text::{chunk_lines, data_lines, line_chunks, split_fields, split_into, Delimiter};
 use crate::error::{Error, Location, Result};
 use rayon::prelude::*;
 use std::io::Write;
@@ -132,20 +132,15 @@ pub(crate) struct Table<'a> {
 
 impl<'a> Table<'a> {
     pub fn parse(path: &'a Path, text: &'a str) -> Result<Table<'a>> {
-        // The header: the first line that is neither blank nor a comment.
-        let mut offset = 0;
-        let mut header = None;
-        for (i, piece) in text.split_inclusive('\n').enumerate() {
-            offset += piece.len();
-            let line = piece.strip_suffix('\n').unwrap_or(piece);
-            let line = line.strip_suffix('\r').unwrap_or(line);
-            if !is_skipped(line, Some("#")) {
-                header = Some((i + 1, line));
-                break;
-            }
-        }
-        let (hl, h) =
-            header.ok_or_else(|| Error::input_at(Location::file(path), "empty file: no header"))?;
+        // The header: the first line that is neither blank nor a comment; the data lines
+        // start after its line end.
+        let (hl, h) = data_lines(text, Some("#"))
+            .next()
+            .ok_or_else(|| Error::input_at(Location::file(path), "empty file: no header"))?;
+        let h_end = h.as_ptr() as usize - text.as_ptr() as usize + h.len();
+        let offset = text[h_end..]
+            .find('\n')
+            .map_or(text.len(), |k| h_end + k + 1);
         let d = Delimiter::detect(h);
         let header: Vec<String> = split_fields(h, d).iter().map(|s| s.to_string()).collect();
         Ok(Table {
@@ -614,7 +609,6 @@ pub fn write_eo_observations(path: &Path, rows: &[EoObservationRow]) -> Result<(
 
 #[cfg(test)]
 mod tests {
-    use super::super::text::data_lines;
     use super::*;
 
     #[test]

@@ -165,17 +165,16 @@ pub fn line_chunks(text: &str, first_line: usize) -> Vec<(usize, &str)> {
         .collect()
 }
 
-/// The lines of a chunk of [`line_chunks`] with their numbers, as [`data_lines`] gives
-/// them (CR of CRLF removed, blank and comment lines skipped).
+/// The lines of a chunk of [`line_chunks`] with their numbers, `first_line` being the
+/// chunk's first (CR of CRLF removed, blank and comment lines skipped). A chunk ends at a
+/// line end, so its lines are those the whole text has there.
 pub fn chunk_lines<'a>(
     first_line: usize,
     chunk: &'a str,
     comment: Option<&'a str>,
 ) -> impl Iterator<Item = (usize, &'a str)> + 'a {
     chunk
-        .strip_suffix('\n')
-        .unwrap_or(chunk)
-        .split('\n')
+        .lines()
         .enumerate()
         .map(move |(i, l)| (first_line + i, l.strip_suffix('\r').unwrap_or(l)))
         .filter(move |(_, l)| !is_skipped(l, comment))
@@ -269,10 +268,7 @@ pub fn data_lines<'a>(
     text: &'a str,
     comment: Option<&'a str>,
 ) -> impl Iterator<Item = (usize, &'a str)> + 'a {
-    text.lines()
-        .enumerate()
-        .map(|(i, l)| (i + 1, l.strip_suffix('\r').unwrap_or(l)))
-        .filter(move |(_, l)| !is_skipped(l, comment))
+    chunk_lines(1, text, comment)
 }
 
 #[cfg(test)]
