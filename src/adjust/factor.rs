@@ -1,7 +1,8 @@
 //! The sparse Cholesky factorisation of the reduced normal matrix S and its *selected
 //! inverse*.
 //!
-//! faer computes a fill-reducing ordering P (AMD) and a supernodal factor
+//! A fill-reducing ordering P (of S's block graph: AMD or nested dissection, whichever
+//! needs fewer flops — see [`super::ordering`]) and faer's supernodal factor
 //! P S Pᵀ = L Lᵀ; the symbolic analysis is done once per solve, the numeric
 //! factorisation every iteration.
 //!
@@ -43,65 +44,6 @@ pub(crate) struct Factoriser {
     spare: std::sync::Mutex<Vec<f64>>,
 }
 
-/// The scalar permutation (forward, inverse) from faer's AMD on the block graph of an
-/// upper CSC pattern; None without a block structure (fewer than two blocks, or bounds
-/// that do not cover 0..n).
-fn block_amd(
-    n: usize,
-    col_ptr: &[usize],
-    row_idx: &[usize],
-    bounds: &[usize],
-) -> Option<(Vec<usize>, Vec<usize>)> {
-    let nb = bounds.len().checked_sub(1)?;
-    if nb < 2 || bounds[0] != 0 || bounds[nb] != n || bounds.windows(2).any(|w| w[0] >= w[1]) {
-        return None;
-    }
-    let mut block_of = vec![0usize; n];
-    for b in 0..nb {
-        block_of[bounds[b]..bounds[b + 1]].fill(b);
-    }
-    // Block pattern, upper: rows a ≤ b of block column b.
-    let mut bcol_ptr = Vec::with_capacity(nb + 1);
-    let mut brow = Vec::new();
-    let mut seen = vec![usize::MAX; nb];
-    bcol_ptr.push(0);
-    for b in 0..nb {
-        for j in bounds[b]..bounds[b + 1] {
-            for &i in &row_idx[col_ptr[j]..col_ptr[j + 1]] {
-                let a = block_of[i];
-                if a <= b && seen[a] != b {
-                    seen[a] = b;
-                    brow.push(a);
-                }
-            }
-        }
-        brow[bcol_ptr[b]..].sort_unstable();
-        bcol_ptr.push(brow.len());
-    }
-    let bsym = SymbolicSparseColMat::<usize>::new_checked(nb, nb, bcol_ptr, None, brow);
-    let (mut bperm, mut binv) = (vec![0usize; nb], vec![0usize; nb]);
-    let nnz = bsym.compute_nnz();
-    let mut mem =
-        MemBuffer::try_new(faer::sparse::linalg::amd::order_scratch::<usize>(nb, nnz)).ok()?;
-    faer::sparse::linalg::amd::order(
-        &mut bperm,
-        &mut binv,
-        bsym.as_ref(),
-        Default::default(),
-        MemStack::new(&mut mem),
-    )
-    .ok()?;
-    let mut fwd = Vec::with_capacity(n);
-    for &b in &bperm {
-        fwd.extend(bounds[b]..bounds[b + 1]);
-    }
-    let mut inv = vec![0usize; n];
-    for (k, &i) in fwd.iter().enumerate() {
-        inv[i] = k;
-    }
-    Some((fwd, inv))
-}
-
 /// Numeric values of a factor L.
 pub(crate) struct Factor {
     values: Vec<f64>,
@@ -114,7 +56,7 @@ impl Factoriser {
         Self::with_blocks(n, col_ptr, row_idx, &[])
     }
 
-    /// The symbolic analysis with the AMD ordering of the *block* graph when `bounds`
+    /// The symbolic analysis with the ordering of the *block* graph when `bounds`
     /// (block starts, then n) groups the scalar columns into blocks: each block's columns
     /// stay together, in their order, so that the ordering works on a graph as many times
     /// smaller as the blocks are large and the supernodes follow the blocks.
@@ -136,7 +78,7 @@ impl Factoriser {
                 supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
                 ..Default::default()
             };
-            let perm = block_amd(n, col_ptr, row_idx, bounds);
+            let perm = super::ordering::block_ordering(n, col_ptr, row_idx, bounds);
             let ordering = match &perm {
                 Some((fwd, inv)) => {
                     SymmetricOrdering::Custom(faer::perm::PermRef::new_checked(fwd, inv, n))
@@ -304,30 +246,37 @@ fn invert_supernode(
         let mut lhat_t = lv.get(k.., ..).transpose().to_owned();
         solve_upper_triangular_in_place(ljj.transpose(), lhat_t.as_mut(), faer::Par::Seq);
         // Z_RR from later supernodes: its lower triangle column by column, then mirrored.
+        // Rows pattern[b..] of column pattern[b] lie in the columns' supernode s2 (R is a
+        // clique of the filled graph); where their storage is in s2 is found once for a
+        // run of columns in the same supernode, by one merge with its pattern.
         let mut zrr = Mat::<f64>::zeros(r, r);
+        let (mut run_sup, mut run_start) = (usize::MAX, 0);
+        let mut at = Vec::with_capacity(r);
         for b in 0..r {
             let col = pattern[b];
             let s2 = sup_of[col];
             let node2 = l.supernode(s2);
             let (st2, k2, pat2) = (node2.start(), node2.val().ncols(), node2.pattern());
-            let nrows2 = k2 + pat2.len();
-            let base = val_ptr[s2] + (col - st2) * nrows2;
-            let mut p2 = 0;
-            let zcol = zrr.col_mut(b).try_as_col_major_mut()?.as_slice_mut();
-            for a in b..r {
-                let row = pattern[a];
-                let idx = if row < st2 + k2 {
-                    row - st2
-                } else {
-                    while p2 < pat2.len() && pat2[p2] < row {
-                        p2 += 1;
+            if s2 != run_sup {
+                (run_sup, run_start) = (s2, b);
+                at.clear();
+                let mut p2 = 0;
+                for &row in &pattern[b..] {
+                    if row < st2 + k2 {
+                        at.push(row - st2);
+                        continue;
                     }
-                    if p2 >= pat2.len() || pat2[p2] != row {
+                    p2 += pat2[p2..].partition_point(|&x| x < row);
+                    if pat2.get(p2) != Some(&row) {
                         return None;
                     }
-                    k2 + p2
-                };
-                zcol[a] = z[base + idx];
+                    at.push(k2 + p2);
+                }
+            }
+            let base = val_ptr[s2] + (col - st2) * (k2 + pat2.len());
+            let zcol = zrr.col_mut(b).try_as_col_major_mut()?.as_slice_mut();
+            for (zv, &i) in zcol[b..].iter_mut().zip(&at[b - run_start..]) {
+                *zv = z[base + i];
             }
         }
         for b in 0..r {
@@ -466,7 +415,7 @@ mod tests {
         let (n, col_ptr, row_idx, vals, dense) = grid(9, 8);
         // Blocks of 3 columns (and one of 3 at the end: 72 = 24 × 3).
         let bounds: Vec<usize> = (0..=n / 3).map(|b| 3 * b).collect();
-        assert!(block_amd(n, &col_ptr, &row_idx, &bounds).is_some());
+        assert!(super::super::ordering::block_ordering(n, &col_ptr, &row_idx, &bounds).is_some());
         let fac = Factoriser::with_blocks(n, &col_ptr, &row_idx, &bounds).unwrap();
         let f = fac.factor(&vals).unwrap();
         let inv = dense.clone().try_inverse().unwrap();
@@ -483,8 +432,10 @@ mod tests {
             }
         }
         // Bounds that do not cover the matrix fall back to the scalar ordering.
-        assert!(block_amd(n, &col_ptr, &row_idx, &[0, 3, n - 1]).is_none());
-        assert!(block_amd(n, &col_ptr, &row_idx, &[0, n]).is_none());
+        assert!(
+            super::super::ordering::block_ordering(n, &col_ptr, &row_idx, &[0, 3, n - 1]).is_none()
+        );
+        assert!(super::super::ordering::block_ordering(n, &col_ptr, &row_idx, &[0, n]).is_none());
     }
 
     #[test]

@@ -9,7 +9,8 @@
 //! - [`structure`]: the block-sparse layout and pattern of the reduced normal matrix.
 //! - `evaluate`: whitened residuals and Jacobians of every observation block, in parallel.
 //! - `schur`: the normal equations, their Schur reduction and back-substitution (the
-//!   algebra is in its module docs); faer's sparse Cholesky in `factor`.
+//!   algebra is in its module docs); faer's sparse Cholesky in `factor`, after the
+//!   fill-reducing ordering of `ordering` (AMD or METIS' nested dissection).
 //! - `rank`: rank defects named by the parameter blocks that carry them.
 //! - [`solver`]: the Gauss–Newton / Levenberg–Marquardt loop and how it ends
 //!   ([`Termination`]).
@@ -22,6 +23,7 @@ mod evaluate;
 mod factor;
 pub mod jacobian_check;
 pub mod loss;
+mod ordering;
 pub mod pairs;
 pub mod problem;
 mod rank;
