@@ -602,6 +602,15 @@ impl Adjusted {
                 let sb = layout.reduced[cb].size;
                 let poff = layout.pair_pos[pi];
                 pi += 1;
+                let cols = |q: usize| layout.col_start(cb, q, poff);
+                if T == 3
+                    && i != j
+                    && sa == 6
+                    && sb == 6
+                    && sub_pair_6x3(z, cols, &ys, &mut qcp, (off[i], off[j]))
+                {
+                    continue;
+                }
                 for q in 0..sb {
                     let col = layout.col_start(cb, q, poff);
                     let rows = if i == j { q + 1 } else { sa };
@@ -674,6 +683,61 @@ impl Adjusted {
     }
 }
 
+/// The 18 values of `v` from `o`, if there are as many.
+fn block_18(v: &[f64], o: usize) -> Option<&[f64; 18]> {
+    v.get(o..o + 18)
+        .and_then(|b| <&[f64; 18]>::try_from(b).ok())
+}
+
+/// The update of Q_cp of two cameras a < b of a point (t = 3; 6 × 3 row-major blocks at
+/// `at.0` and `at.1` of `qcp`, likewise Y_a and Y_b in `ys`) by the 6 × 6 block Z_ab of
+/// S⁻¹ (its column q starting at `z[col(q)]`): Q_ap −= Z_ab Y_b, Q_bp −= Z_abᵀ Y_a, each
+/// entry's products subtracted in the order of the general loop (column q, row r). False,
+/// and nothing changed, if a slice does not have these sizes.
+#[inline(always)]
+fn sub_pair_6x3(
+    z: &[f64],
+    col: impl Fn(usize) -> usize,
+    ys: &[f64],
+    qcp: &mut [f64],
+    at: (usize, usize),
+) -> bool {
+    let mut zb = [[0.0f64; 6]; 6];
+    for (q, zq) in zb.iter_mut().enumerate() {
+        let c = col(q);
+        match z.get(c..c + 6) {
+            Some(v) => zq.copy_from_slice(v),
+            None => return false,
+        }
+    }
+    let (Some(ya), Some(yb)) = (block_18(ys, at.0), block_18(ys, at.1)) else {
+        return false;
+    };
+    if at.0 + 18 > at.1 {
+        return false;
+    }
+    let (lo, hi) = qcp.split_at_mut(at.1);
+    let (Some(qa), Some(qb)) = (
+        lo.get_mut(at.0..at.0 + 18)
+            .and_then(|b| <&mut [f64; 18]>::try_from(b).ok()),
+        hi.get_mut(..18)
+            .and_then(|b| <&mut [f64; 18]>::try_from(b).ok()),
+    ) else {
+        return false;
+    };
+    for (q, zq) in zb.iter().enumerate() {
+        for (r, &zv) in zq.iter().enumerate() {
+            for l in 0..3 {
+                qa[r * 3 + l] -= zv * yb[q * 3 + l];
+            }
+            for l in 0..3 {
+                qb[q * 3 + l] -= zv * ya[r * 3 + l];
+            }
+        }
+    }
+    true
+}
+
 /// Cofactors around one eliminated block: Q_cp per coupled camera (size_c × t, at
 /// `off[i]..off[i + 1]` of `qcp` for camera `cams[i]`) and Q_pp.
 pub(crate) struct ElimContext<'a> {
@@ -706,25 +770,28 @@ mod tests {
     use crate::adjust::problem::{Model, Noise};
     use std::sync::Arc;
 
-    /// e = a·x + b·p − l: a 2-vector block x (reduced) and a 3-vector block p (eliminable).
+    /// e = a·x + b·p − l: a block x (reduced, 2 or 6 components) and a 3-vector block p
+    /// (eliminable).
     struct Linear {
-        a: [f64; 2],
+        a: Vec<f64>,
         b: [f64; 3],
         l: f64,
+        sizes: [usize; 2],
     }
     impl Model for Linear {
         fn residual_count(&self) -> usize {
             1
         }
         fn parameter_sizes(&self) -> &[usize] {
-            &[2, 3]
+            &self.sizes
         }
         fn evaluate(&self, p: &[&[f64]], r: &mut [f64], j: Option<&mut [f64]>) {
-            r[0] = self.a[0] * p[0][0] + self.a[1] * p[0][1] - self.l
+            r[0] = self.a.iter().zip(p[0]).map(|(a, x)| a * x).sum::<f64>() - self.l
                 + (0..3).map(|k| self.b[k] * p[1][k]).sum::<f64>();
             if let Some(j) = j {
-                j[..2].copy_from_slice(&self.a);
-                j[2..].copy_from_slice(&self.b);
+                let sx = self.a.len();
+                j[..sx].copy_from_slice(&self.a);
+                j[sx..].copy_from_slice(&self.b);
             }
         }
     }
@@ -732,11 +799,18 @@ mod tests {
     /// Six 2-component blocks x and eight eliminated 3-component points, each point seen
     /// from three consecutive x's (cyclically), four linear observations each.
     fn linear_block() -> (Problem, Vec<ParamId>) {
+        linear_block_of(2, 4)
+    }
+
+    /// [`linear_block`] with x's of `sx` components and `per` observations of each point
+    /// from each of its x's.
+    fn linear_block_of(sx: usize, per: usize) -> (Problem, Vec<ParamId>) {
         let mut prob = Problem::new();
         let xs: Vec<_> = (0..6)
             .map(|i| {
-                prob.add_block(format!("x{i}"), &[0.1 * i as f64, 0.0])
-                    .unwrap()
+                let mut v = vec![0.0; sx];
+                v[0] = 0.1 * i as f64;
+                prob.add_block(format!("x{i}"), &v).unwrap()
             })
             .collect();
         let f = |k: usize| ((k as f64 * 0.7548).sin() * 1000.0).fract();
@@ -744,13 +818,17 @@ mod tests {
         for pi in 0..8 {
             let p = prob.add_block(format!("p{pi}"), &[0.0; 3]).unwrap();
             prob.set_eliminable(p, true).unwrap();
-            // Each point seen from three consecutive x's, four observations each.
+            // Each point seen from three consecutive x's, `per` observations each.
             for c in 0..3 {
-                for _ in 0..4 {
+                for _ in 0..per {
+                    let mut a: Vec<f64> = (0..sx).map(|i| f(k + 6 + i)).collect();
+                    a[0] = 1.0 + f(k);
+                    a[1] = f(k + 1);
                     let model = Linear {
-                        a: [1.0 + f(k), f(k + 1)],
+                        a,
                         b: [f(k + 2), 1.0 + f(k + 3), f(k + 4)],
                         l: f(k + 5),
+                        sizes: [sx, 3],
                     };
                     let x = xs[(pi + c) % xs.len()];
                     prob.add_residual(
@@ -761,7 +839,7 @@ mod tests {
                         &[x, p],
                     )
                     .unwrap();
-                    k += 6;
+                    k += 6 + sx;
                 }
             }
         }
@@ -835,5 +913,41 @@ mod tests {
             lin_before,
             adj.linear_cofactor(&prob, &[(p0, vec![1.0, -2.0, 0.5])])
         );
+    }
+
+    #[test]
+    fn the_cofactor_context_of_a_point_equals_its_cofactors_block_by_block() {
+        // 6-component x's and 3-component points: the fixed-size kernel of the context;
+        // 2-component x's: the general loop. Both against the cofactors computed pair by
+        // pair (Q_cp from the Y's and S⁻¹ blocks, Q_pp likewise).
+        for (sx, per) in [(6, 8), (2, 4)] {
+            let (prob, xs) = linear_block_of(sx, per);
+            let mut adj = Adjusted::new(&prob, &SolverOptions::default()).unwrap();
+            adj.compute_pattern();
+            let mut compared = 0;
+            for p in 0..adj.layout.eliminated.len() {
+                let pid = ParamId(adj.layout.eliminated[p].param);
+                let ctx = adj.elim_context(&prob, p);
+                let (cams, qcp, off, qpp) = (ctx.cams.to_vec(), ctx.qcp, ctx.off, ctx.qpp);
+                assert_eq!(cams.len(), 3);
+                for (i, &c) in cams.iter().enumerate() {
+                    let cid = ParamId(adj.layout.reduced[c].param);
+                    assert!(xs.contains(&cid));
+                    let want = adj.cofactor(&prob, cid, pid).unwrap();
+                    let got = &qcp[off[i]..off[i + 1]];
+                    assert_eq!(want.len(), sx * 3);
+                    for (u, v) in got.iter().zip(&want) {
+                        assert!((u - v).abs() <= 1e-12 * (1.0 + v.abs()), "{u} vs {v}");
+                    }
+                    compared += 1;
+                }
+                let want = adj.cofactor(&prob, pid, pid).unwrap();
+                assert!(want.iter().any(|v| v.abs() > 1e-6));
+                for (u, v) in qpp.iter().zip(&want) {
+                    assert!((u - v).abs() <= 1e-12 * (1.0 + v.abs()), "{u} vs {v}");
+                }
+            }
+            assert_eq!(compared, 24);
+        }
     }
 }
