@@ -143,6 +143,12 @@ struct Net {
 /// 4 stations, 12 landmarks, a range bias; station 0 held by a tight prior, station 1's
 /// heading by a prior (datum); starting values perturbed from the truth.
 fn network(with_datum: bool, blunder: Option<usize>) -> Net {
+    network_in_order(with_datum, blunder, false)
+}
+
+/// [`network`] with its observations added landmark by landmark instead of station by
+/// station, and its landmarks created in reverse (the same observations and tags).
+fn network_in_order(with_datum: bool, blunder: Option<usize>, landmark_major: bool) -> Net {
     let mut prob = Problem::new();
     let st_true = [
         [0.0, 0.0, 0.1],
@@ -174,27 +180,40 @@ fn network(with_datum: bool, blunder: Option<usize>) -> Net {
             .unwrap()
         })
         .collect();
-    let landmarks: Vec<ParamId> = lm_true
-        .iter()
-        .enumerate()
-        .map(|(i, l)| {
-            let id = prob
-                .add_block(
-                    format!("landmark {i}"),
-                    &[l[0] + 0.7 * noise(i + 200), l[1] + 0.6 * noise(i + 300)],
-                )
-                .unwrap();
-            prob.set_eliminable(id, true).unwrap();
-            id
-        })
-        .collect();
+    let mut landmarks: Vec<Option<ParamId>> = vec![None; lm_true.len()];
+    let mut creation: Vec<usize> = (0..lm_true.len()).collect();
+    if landmark_major {
+        creation.reverse();
+    }
+    for i in creation {
+        let l = lm_true[i];
+        let id = prob
+            .add_block(
+                format!("landmark {i}"),
+                &[l[0] + 0.7 * noise(i + 200), l[1] + 0.6 * noise(i + 300)],
+            )
+            .unwrap();
+        prob.set_eliminable(id, true).unwrap();
+        landmarks[i] = Some(id);
+    }
+    let landmarks: Vec<ParamId> = landmarks.into_iter().map(Option::unwrap).collect();
     let bias = prob.add_block("range bias", &[0.0]).unwrap();
-    let mut k = 0;
-    for (si, s) in st_true.iter().enumerate() {
-        for (li, l) in lm_true.iter().enumerate() {
-            if (si + li) % 4 == 3 {
-                continue; // not every station sees every landmark
+    // Observation k of station si and landmark li, numbered station by station.
+    let mut seen = vec![];
+    for si in 0..st_true.len() {
+        for li in 0..lm_true.len() {
+            if (si + li) % 4 != 3 {
+                // not every station sees every landmark
+                seen.push((si, li, seen.len()));
             }
+        }
+    }
+    if landmark_major {
+        seen.sort_by_key(|&(si, li, _)| (li, si));
+    }
+    for (si, li, k) in seen {
+        let (s, l) = (&st_true[si], &lm_true[li]);
+        {
             let dx = l[0] - s[0];
             let dy = l[1] - s[1];
             let mut range = (dx * dx + dy * dy).sqrt() + bias_true + 0.01 * noise(k);
@@ -210,7 +229,6 @@ fn network(with_datum: bool, blunder: Option<usize>) -> Net {
                 &[stations[si], landmarks[li], bias],
             )
             .unwrap();
-            k += 1;
         }
     }
     if with_datum {
@@ -840,5 +858,78 @@ fn a_rejected_step_is_retried_from_the_restored_point_with_more_damping() {
                 next.step_norm
             );
         }
+    }
+}
+
+#[test]
+fn the_order_of_observations_and_points_changes_nothing_but_rounding() {
+    // Station by station (landmarks not grouped, first seen out of order: the engine
+    // regroups them) and landmark by landmark with the landmarks created in reverse.
+    let run = |landmark_major: bool| {
+        let mut net = network_in_order(true, Some(17), landmark_major);
+        let snooped = adjust_with_snooping(
+            &mut net.prob,
+            &SolverOptions::default(),
+            Some(&SnoopingOptions::default()),
+            &mut quiet(),
+        )
+        .unwrap();
+        let mut adj = snooped.adjusted;
+        let sigmas: Vec<Vec<f64>> = net
+            .landmarks
+            .iter()
+            .chain(&net.stations)
+            .map(|&id| adj.sigmas(&net.prob, id).unwrap())
+            .collect();
+        let values: Vec<f64> = net
+            .landmarks
+            .iter()
+            .chain(&net.stations)
+            .flat_map(|&id| net.prob.values(id).to_vec())
+            .collect();
+        // The records in the problem's order of observations: keyed by tag here.
+        let mut records: Vec<(u64, usize, f64, f64)> = snooped
+            .observations
+            .iter()
+            .map(|o| {
+                let tag = net
+                    .prob
+                    .residual(syncal::adjust::ResidualId(o.residual_block))
+                    .tag;
+                (tag, o.component, o.redundancy, o.standardized)
+            })
+            .collect();
+        let in_problem_order = snooped
+            .observations
+            .windows(2)
+            .all(|w| (w[0].residual_block, w[0].component) < (w[1].residual_block, w[1].component));
+        records.sort_by_key(|r| (r.0, r.1));
+        let rejected: Vec<u64> = snooped.rejected.iter().map(|r| r.tag).collect();
+        (values, sigmas, records, in_problem_order, rejected)
+    };
+    let (xa, sa, ra, oa, ja) = run(false);
+    let (xb, sb, rb, ob, jb) = run(true);
+    assert!(oa && ob, "records in the order of the observations");
+    assert_eq!(ja, vec![17]);
+    assert_eq!(ja, jb);
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1e-6);
+    assert!(
+        xa.iter().zip(&xb).all(|(a, b)| close(*a, *b)),
+        "{xa:?} vs {xb:?}"
+    );
+    for (a, b) in sa.iter().zip(&sb) {
+        assert!(
+            a.iter().zip(b).all(|(a, b)| close(*a, *b)),
+            "{a:?} vs {b:?}"
+        );
+    }
+    assert_eq!(ra.len(), rb.len());
+    for (a, b) in ra.iter().zip(&rb) {
+        assert_eq!((a.0, a.1), (b.0, b.1));
+        assert!(close(a.2, b.2), "redundancy {a:?} vs {b:?}");
+        assert!(
+            a.3.is_nan() && b.3.is_nan() || close(a.3, b.3),
+            "w {a:?} vs {b:?}"
+        );
     }
 }

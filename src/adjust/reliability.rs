@@ -193,12 +193,15 @@ pub fn reliability(
     // its own observations' again.
     adj_mut.free_jacobians();
     let adj = &*adj_mut;
-    // The records, in parallel (millions of them), in the order of the observations.
-    let out: Vec<ObservationReliability> = adj
-        .layout
-        .residuals
+    // The records, in parallel (millions of them), in the order of the observations (the
+    // problem's: the layout groups them by eliminated block).
+    let mut in_order: Vec<&super::structure::ResLayout> = adj.layout.residuals.iter().collect();
+    if in_order.windows(2).any(|w| w[0].index > w[1].index) {
+        in_order.par_sort_unstable_by_key(|rl| rl.index);
+    }
+    let out: Vec<ObservationReliability> = in_order
         .par_iter()
-        .flat_map_iter(|rl| {
+        .flat_map_iter(|&rl| {
             let r = &problem.residuals[rl.index];
             let (h, e) = (&h, &adj.ev.e);
             (0..rl.m).map(move |i| {

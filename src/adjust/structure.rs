@@ -178,7 +178,8 @@ impl Layout {
 
     /// Builds the layout. `schur` chooses elimination of eliminable blocks.
     pub fn build(problem: &Problem, schur: bool) -> Result<Layout, AdjustError> {
-        let (roles, reduced, eliminated) = assign_roles(problem, schur)?;
+        let (mut roles, reduced, mut eliminated) = assign_roles(problem, schur)?;
+        order_eliminated(problem, &mut roles, &mut eliminated);
         let (n, ne) = (end_of(&reduced), end_of(&eliminated));
         let (mut residuals, free, n_residuals, j_len) = residual_layout(problem, &roles)?;
         let inc = Incidence::new(&residuals, &free, eliminated.len());
@@ -288,9 +289,10 @@ fn residual_layout(
     problem: &Problem,
     roles: &[Role],
 ) -> Result<(Vec<ResLayout>, Vec<FreeParam>, usize, usize), AdjustError> {
-    let active: Vec<usize> = (0..problem.residuals.len())
+    let mut active: Vec<usize> = (0..problem.residuals.len())
         .filter(|&i| problem.residuals[i].active)
         .collect();
+    group_by_eliminated(problem, roles, &mut active);
     // Counts first, so that each block's free list is written in place into the flat
     // array (millions of small allocations would stay resident as fragments).
     let counts: Vec<usize> = active
@@ -332,6 +334,77 @@ fn residual_layout(
         j_off += jac_len(r.m, r.free_in(&free));
     }
     Ok((residuals, free, e_off, j_off))
+}
+
+/// Renumbers the eliminated blocks by the first reduced block (in layout order) that an
+/// active observation couples them with (stable: ties, and blocks coupled to none, keep the
+/// problem's order). Consecutive points then update neighbouring blocks of S and read
+/// neighbouring parameters, whatever order the points came in (an SfM export numbers
+/// them in the order it triangulated them). Points already in that order keep it.
+fn order_eliminated(problem: &Problem, roles: &mut [Role], eliminated: &mut [BlockInfo]) {
+    let mut first = vec![usize::MAX; eliminated.len()];
+    for r in problem.residuals.iter().filter(|r| r.active) {
+        let mut e = None;
+        let mut c = usize::MAX;
+        for p in &r.params {
+            match roles[p.0] {
+                Role::Eliminated(i) => e = Some(i),
+                Role::Reduced(i) => c = c.min(i),
+                Role::Fixed => {}
+            }
+        }
+        if let Some(e) = e {
+            first[e] = first[e].min(c);
+        }
+    }
+    if first.windows(2).all(|w| w[0] <= w[1]) {
+        return;
+    }
+    let mut order: Vec<usize> = (0..eliminated.len()).collect();
+    order.sort_by_key(|&e| first[e]);
+    let old: Vec<BlockInfo> = eliminated.to_vec();
+    let mut offset = 0;
+    for (new, &e) in order.iter().enumerate() {
+        let b = old[e];
+        roles[b.param] = Role::Eliminated(new);
+        eliminated[new] = BlockInfo {
+            param: b.param,
+            offset,
+            size: b.size,
+        };
+        offset += b.size;
+    }
+}
+
+/// Orders the observation blocks so that those of each eliminated block are consecutive,
+/// eliminated block by eliminated block (stable: in the problem's order within each; an
+/// observation block without one stays after the block before it). The Schur elimination
+/// then reads each point's Jacobians from one stretch of memory, whatever order the
+/// observations came in (an SfM export lists them image by image: 2–3× slower assembly
+/// at 10,000 images). Observations already grouped keep their order.
+fn group_by_eliminated(problem: &Problem, roles: &[Role], active: &mut [usize]) {
+    let mut last = 0usize;
+    let mut keyed: Vec<(usize, usize)> = active
+        .iter()
+        .map(|&i| {
+            let own = problem.residuals[i]
+                .params
+                .iter()
+                .find_map(|p| match roles[p.0] {
+                    Role::Eliminated(e) => Some(e),
+                    _ => None,
+                });
+            last = own.unwrap_or(last);
+            (last, i)
+        })
+        .collect();
+    if keyed.windows(2).all(|w| w[0].0 <= w[1].0) {
+        return;
+    }
+    keyed.par_sort_by_key(|&(key, _)| key);
+    for (a, (_, i)) in active.iter_mut().zip(keyed) {
+        *a = i;
+    }
 }
 
 /// The free parameters of observation block `idx`, into `free` (as many as it has;
@@ -580,4 +653,120 @@ fn push_pairs(
         }
     });
     ranges
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::adjust::problem::{Model, Noise};
+    use std::sync::Arc;
+
+    /// e = x + p − 1 of a camera-like block x and a point-like block p (one component each).
+    struct Sum;
+    impl Model for Sum {
+        fn residual_count(&self) -> usize {
+            1
+        }
+        fn parameter_sizes(&self) -> &[usize] {
+            &[1, 1]
+        }
+        fn evaluate(&self, p: &[&[f64]], r: &mut [f64], j: Option<&mut [f64]>) {
+            r[0] = p[0][0] + p[1][0] - 1.0;
+            if let Some(j) = j {
+                j.copy_from_slice(&[1.0, 1.0]);
+            }
+        }
+    }
+
+    /// Four cameras, six points; (camera, point) observations in the given order.
+    fn problem(obs: &[(usize, usize)], points_reversed: bool) -> Problem {
+        let mut prob = Problem::new();
+        let cams: Vec<_> = (0..4)
+            .map(|i| prob.add_block(format!("c{i}"), &[0.0]).unwrap())
+            .collect();
+        let mut pts = [None; 6];
+        let order: Vec<usize> = if points_reversed {
+            (0..6).rev().collect()
+        } else {
+            (0..6).collect()
+        };
+        for i in order {
+            let p = prob.add_block(format!("p{i}"), &[0.0]).unwrap();
+            prob.set_eliminable(p, true).unwrap();
+            pts[i] = Some(p);
+        }
+        for (k, &(c, p)) in obs.iter().enumerate() {
+            let pid = pts[p].unwrap();
+            prob.add_residual(
+                "obs",
+                k as u64,
+                Arc::new(Sum),
+                &Noise::Sigmas(vec![1.0]),
+                &[cams[c], pid],
+            )
+            .unwrap();
+        }
+        prob
+    }
+
+    /// Each eliminated block's observations consecutive, in the problem's order, and the
+    /// eliminated blocks by their first camera.
+    fn grouped(layout: &Layout) -> bool {
+        let elim: Vec<usize> = layout
+            .residuals
+            .iter()
+            .filter_map(|r| r.eliminated())
+            .collect();
+        let runs = elim.windows(2).all(|w| w[0] <= w[1]);
+        let within = layout
+            .residuals
+            .windows(2)
+            .all(|w| w[0].eliminated() != w[1].eliminated() || w[0].index < w[1].index);
+        let first: Vec<usize> = (0..layout.eliminated.len())
+            .map(|e| layout.elim_cams(e)[0])
+            .collect();
+        runs && within && first.windows(2).all(|w| w[0] <= w[1])
+    }
+
+    #[test]
+    fn observations_are_grouped_by_point_and_points_by_their_first_camera() {
+        // Image by image (as SfM exports list them), points created in reverse; point p
+        // seen from cameras p/2 and p/2 + 1.
+        let image_major: Vec<(usize, usize)> = (0..4)
+            .flat_map(|c| {
+                (0..6)
+                    .filter(move |p| c >= p / 2 && c < p / 2 + 2)
+                    .map(move |p| (c, p))
+            })
+            .collect();
+        let prob = problem(&image_major, true);
+        let layout = Layout::build(&prob, true).unwrap();
+        assert!(grouped(&layout));
+        assert_eq!(layout.residuals.len(), image_major.len());
+        assert!(
+            layout.residuals.windows(2).any(|w| w[0].index > w[1].index),
+            "reordered"
+        );
+        // Offsets follow the new order.
+        assert!(layout
+            .residuals
+            .windows(2)
+            .all(|w| w[1].e_offset == w[0].e_offset + w[0].m && w[1].j_offset > w[0].j_offset));
+        // Already grouped, points in order of their first camera: nothing moves.
+        let mut point_major = image_major.clone();
+        point_major.sort_by_key(|&(c, p)| (p, c));
+        let prob = problem(&point_major, false);
+        let layout = Layout::build(&prob, true).unwrap();
+        assert!(grouped(&layout));
+        let idx: Vec<usize> = layout.residuals.iter().map(|r| r.index).collect();
+        assert!(
+            idx.iter().enumerate().all(|(k, &i)| i == k),
+            "{idx:?} {point_major:?}"
+        );
+        assert!(layout
+            .eliminated
+            .iter()
+            .enumerate()
+            .all(|(e, b)| b.param == 4 + e));
+    }
 }
