@@ -918,3 +918,75 @@ fn centres_only_eo_and_exposures_without_attitude_recover_dt() {
         "{err}"
     );
 }
+
+#[test]
+fn residual_rows_follow_the_measurement_file_in_any_order_with_the_same_results() {
+    // The example project, and the same with its image measurements listed in another
+    // order: the solver works point by point either way; the rows keep each file's order.
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/example-project");
+    let text = std::fs::read_to_string(src.join("image_points.csv")).unwrap();
+    let (header, lines) = text.split_once('\n').unwrap();
+    let lines: Vec<&str> = lines.lines().filter(|l| !l.trim().is_empty()).collect();
+    let n = lines.len();
+    let mut shuffled: Vec<&str> = (0..n).map(|i| lines[(i * 7919 + 13) % n]).collect();
+    shuffled.dedup();
+    assert_eq!(
+        shuffled.len(),
+        n,
+        "a permutation (7919 is prime to the row count)"
+    );
+    let mut outcomes = vec![];
+    for order in [&lines, &shuffled] {
+        let dir = tempfile::tempdir().unwrap();
+        for f in [
+            "images.csv",
+            "points.csv",
+            "exposures.csv",
+            "trajectory.csv",
+        ] {
+            std::fs::copy(src.join(f), dir.path().join(f)).unwrap();
+        }
+        let table = format!("{header}\n{}\n", order.join("\n"));
+        std::fs::write(dir.path().join("image_points.csv"), table).unwrap();
+        std::fs::copy(src.join("project.toml"), dir.path().join("project.toml")).unwrap();
+        let o = run_edited(&dir.path().join("project.toml"), "all.toml", |p| {
+            p.output.residuals = syncal::io::project::ResidualRows::All;
+        });
+        // The image-coordinate rows, x then y of each measurement, in the file's order.
+        let rows: Vec<_> = o
+            .residuals
+            .iter()
+            .filter(|r| r.group == "image coordinates")
+            .collect();
+        assert_eq!(rows.len(), 2 * n);
+        for (pair, line) in rows.chunks(2).zip(order.iter()) {
+            let f: Vec<&str> = line.split(',').collect();
+            let want = format!("{} {}", f[0].trim(), f[1].trim());
+            assert_eq!(pair[0].observation, want);
+            assert_eq!(pair[1].observation, want);
+            assert_eq!((pair[0].component, pair[1].component), (0, 1));
+        }
+        outcomes.push(o);
+    }
+    let (a, b) = (&outcomes[0], &outcomes[1]);
+    assert!((a.dt_ms().unwrap() - b.dt_ms().unwrap()).abs() < 1e-9);
+    for (p, q) in a.images.iter().zip(&b.images) {
+        for k in 0..3 {
+            assert!((p.x_m[k] - q.x_m[k]).abs() < 1e-9);
+        }
+    }
+    // The same redundancy number for the same measurement.
+    let by_label = |o: &Outcome| {
+        let mut v: Vec<(String, usize, f64)> = o
+            .residuals
+            .iter()
+            .map(|r| (r.observation.clone(), r.component, r.redundancy))
+            .collect();
+        v.sort_by(|x, y| (&x.0, x.1).cmp(&(&y.0, y.1)));
+        v
+    };
+    for (x, y) in by_label(a).iter().zip(&by_label(b)) {
+        assert_eq!((&x.0, x.1), (&y.0, y.1));
+        assert!((x.2 - y.2).abs() < 1e-9, "{x:?} vs {y:?}");
+    }
+}
