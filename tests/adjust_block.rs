@@ -763,15 +763,7 @@ fn the_example_project_adjusts_and_pixel_coordinates_give_the_same_result() {
     // 12 µm pixels, 230 mm format).
     let dir = tempfile::tempdir().unwrap();
     let src = fixture.parent().unwrap();
-    for f in [
-        "project.toml",
-        "images.csv",
-        "points.csv",
-        "exposures.csv",
-        "trajectory.csv",
-    ] {
-        std::fs::copy(src.join(f), dir.path().join(f)).unwrap();
-    }
+    copy_example_but_measurements(dir.path());
     let text = std::fs::read_to_string(src.join("image_points.csv")).unwrap();
     let mut px = String::from("image_id,point_id,col_px,row_px\n");
     for l in text.lines().skip(1) {
@@ -792,6 +784,20 @@ fn the_example_project_adjusts_and_pixel_coordinates_give_the_same_result() {
         for k in 0..3 {
             assert!((a.x_m[k] - b.x_m[k]).abs() < 1e-6);
         }
+    }
+}
+
+/// Copies the example project into `dir`, all but its image measurements.
+fn copy_example_but_measurements(dir: &Path) {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/example-project");
+    for f in [
+        "project.toml",
+        "images.csv",
+        "points.csv",
+        "exposures.csv",
+        "trajectory.csv",
+    ] {
+        std::fs::copy(src.join(f), dir.join(f)).unwrap();
     }
 }
 
@@ -938,17 +944,9 @@ fn residual_rows_follow_the_measurement_file_in_any_order_with_the_same_results(
     let mut outcomes = vec![];
     for order in [&lines, &shuffled] {
         let dir = tempfile::tempdir().unwrap();
-        for f in [
-            "images.csv",
-            "points.csv",
-            "exposures.csv",
-            "trajectory.csv",
-        ] {
-            std::fs::copy(src.join(f), dir.path().join(f)).unwrap();
-        }
+        copy_example_but_measurements(dir.path());
         let table = format!("{header}\n{}\n", order.join("\n"));
         std::fs::write(dir.path().join("image_points.csv"), table).unwrap();
-        std::fs::copy(src.join("project.toml"), dir.path().join("project.toml")).unwrap();
         let o = run_edited(&dir.path().join("project.toml"), "all.toml", |p| {
             p.output.residuals = syncal::io::project::ResidualRows::All;
         });

@@ -32,6 +32,17 @@ fn quiet() -> impl FnMut(&syncal::adjust::IterationInfo) {
     |_| {}
 }
 
+/// Adjusts with data snooping at the default options.
+fn snoop(prob: &mut Problem) -> syncal::adjust::Snooped {
+    adjust_with_snooping(
+        prob,
+        &SolverOptions::default(),
+        Some(&SnoopingOptions::default()),
+        &mut quiet(),
+    )
+    .unwrap()
+}
+
 /// Deterministic pseudo-noise in [−1, 1].
 fn noise(i: usize) -> f64 {
     let v = ((i as f64 + 1.0) * 12.9898).sin() * 43758.5453;
@@ -213,23 +224,21 @@ fn network_in_order(with_datum: bool, blunder: Option<usize>, landmark_major: bo
     }
     for (si, li, k) in seen {
         let (s, l) = (&st_true[si], &lm_true[li]);
-        {
-            let dx = l[0] - s[0];
-            let dy = l[1] - s[1];
-            let mut range = (dx * dx + dy * dy).sqrt() + bias_true + 0.01 * noise(k);
-            if blunder == Some(k) {
-                range += 0.15;
-            }
-            let bearing = dy.atan2(dx) - s[2] + 0.001 * noise(k + 7);
-            prob.add_residual(
-                "range-bearing",
-                k as u64,
-                Arc::new(RangeBearing { range, bearing }),
-                &Noise::Sigmas(vec![0.01, 0.001]),
-                &[stations[si], landmarks[li], bias],
-            )
-            .unwrap();
+        let dx = l[0] - s[0];
+        let dy = l[1] - s[1];
+        let mut range = (dx * dx + dy * dy).sqrt() + bias_true + 0.01 * noise(k);
+        if blunder == Some(k) {
+            range += 0.15;
         }
+        let bearing = dy.atan2(dx) - s[2] + 0.001 * noise(k + 7);
+        prob.add_residual(
+            "range-bearing",
+            k as u64,
+            Arc::new(RangeBearing { range, bearing }),
+            &Noise::Sigmas(vec![0.01, 0.001]),
+            &[stations[si], landmarks[li], bias],
+        )
+        .unwrap();
     }
     if with_datum {
         prob.add_prior(
@@ -415,13 +424,7 @@ fn nonlinear_network_matches_a_dense_reference_and_schur_equals_plain() {
 #[test]
 fn data_snooping_finds_the_planted_blunder_and_only_it() {
     let mut net = network(true, Some(17));
-    let snooped = adjust_with_snooping(
-        &mut net.prob,
-        &SolverOptions::default(),
-        Some(&SnoopingOptions::default()),
-        &mut quiet(),
-    )
-    .unwrap();
+    let snooped = snoop(&mut net.prob);
     assert_eq!(snooped.rejected.len(), 1, "{:?}", snooped.rejected);
     assert_eq!(snooped.rejected[0].tag, 17);
     assert_eq!(
@@ -867,13 +870,7 @@ fn the_order_of_observations_and_points_changes_nothing_but_rounding() {
     // regroups them) and landmark by landmark with the landmarks created in reverse.
     let run = |landmark_major: bool| {
         let mut net = network_in_order(true, Some(17), landmark_major);
-        let snooped = adjust_with_snooping(
-            &mut net.prob,
-            &SolverOptions::default(),
-            Some(&SnoopingOptions::default()),
-            &mut quiet(),
-        )
-        .unwrap();
+        let snooped = snoop(&mut net.prob);
         let mut adj = snooped.adjusted;
         let sigmas: Vec<Vec<f64>> = net
             .landmarks
