@@ -4,7 +4,8 @@
 //! A fill-reducing ordering P (of S's block graph: AMD or nested dissection, whichever
 //! needs fewer flops — see [`super::ordering`]) and faer's supernodal factor
 //! P S Pᵀ = L Lᵀ; the symbolic analysis is done once per solve, the numeric
-//! factorisation every iteration.
+//! factorisation every iteration — with independent subtrees of the elimination tree on
+//! separate threads ([`super::supernodal`]), faer's own where that plan does not apply.
 //!
 //! **Selected inversion** (Takahashi's equations, in supernodal form): the entries of
 //! Z = S⁻¹ on the pattern of L — which contains the pattern of S — follow from Z L = L⁻ᵀ.
@@ -38,6 +39,8 @@ use rayon::prelude::*;
 pub(crate) struct Factoriser {
     sym: SymbolicSparseColMat<usize>,
     chol: Option<SymbolicCholesky<usize>>,
+    /// The tree-parallel numeric factorisation's plan (supernodal structure in postorder).
+    plan: Option<super::supernodal::Plan>,
     n: usize,
     /// The values of a factor no longer needed, reused by the next factorisation (a
     /// fresh buffer of hundreds of MB costs its page faults every iteration).
@@ -92,9 +95,24 @@ impl Factoriser {
         } else {
             None
         };
+        let plan = chol.as_ref().and_then(|c| {
+            let SymbolicCholeskyRaw::Supernodal(sn) = c.raw() else {
+                return None;
+            };
+            let identity: Vec<usize>;
+            let inv = match c.perm() {
+                Some(p) => p.arrays().1,
+                None => {
+                    identity = (0..n).collect();
+                    &identity
+                }
+            };
+            super::supernodal::Plan::new(sn, col_ptr, row_idx, inv, rayon::current_num_threads())
+        });
         Ok(Factoriser {
             sym,
             chol,
+            plan,
             n,
             spare: Default::default(),
         })
@@ -109,6 +127,13 @@ impl Factoriser {
             Ok(mut spare) => std::mem::take(&mut *spare),
             Err(_) => Vec::new(),
         };
+        if let (Some(plan), SymbolicCholeskyRaw::Supernodal(sn)) = (&self.plan, chol.raw()) {
+            values.resize(chol.len_val(), 0.0);
+            if !plan.factor(sn, s, &mut values, par) || values.par_iter().any(|v| !v.is_finite()) {
+                return None;
+            }
+            return Some(Factor { values });
+        }
         super::dense::zeroed(&mut values, chol.len_val());
         let mut mem =
             MemBuffer::try_new(chol.factorize_numeric_llt_scratch::<f64>(par, Default::default()))

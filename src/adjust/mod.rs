@@ -31,6 +31,7 @@ pub mod reliability;
 mod schur;
 pub mod solver;
 pub mod structure;
+mod supernodal;
 
 pub use covariance::{Adjusted, GroupStats};
 pub use jacobian_check::{check_jacobians, JacobianReport};

@@ -32,7 +32,11 @@
 //!   hide the grid's structure from the partitioner.
 //!
 //! Ties keep AMD. The ordering keeps each block's scalar columns together and in order, so
-//! the factor's supernodes follow the blocks.
+//! the factor's supernodes follow the blocks. The chosen order is then put in a postorder
+//! of its elimination tree (children before parents, every subtree contiguous; the same
+//! fill and flops): each subtree of the factor is then one range of columns and of
+//! storage, which the tree-parallel factorisation ([`super::supernodal`]) hands to a
+//! thread, and chains of the tree are adjacent, which makes the supernodes larger.
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::sparse::SymbolicSparseColMat;
@@ -178,9 +182,15 @@ impl BlockGraph {
         Some(out)
     }
 
-    /// The factorisation's flop count for an elimination order (module docs), from the
-    /// block structure of each column of the factor.
+    /// The factorisation's flop count for an elimination order (module docs).
+    #[cfg(test)]
     fn flops(&self, order: &[usize]) -> f64 {
+        self.elimination(order).0
+    }
+
+    /// The flop count (module docs) and the elimination tree (parent of each position)
+    /// of an elimination order, from the block structure of each column of the factor.
+    fn elimination(&self, order: &[usize]) -> (f64, Vec<Option<usize>>) {
         let nb = self.len();
         let mut pos = vec![0usize; nb];
         for (k, &b) in order.iter().enumerate() {
@@ -190,6 +200,7 @@ impl BlockGraph {
         let mut structs: Vec<Vec<usize>> = vec![Vec::new(); nb];
         let mut children: Vec<Vec<usize>> = vec![Vec::new(); nb];
         let mut total = 0.0;
+        let mut parents = vec![None; nb];
         let mut merged = Vec::new();
         for k in 0..nb {
             merged.clear();
@@ -214,9 +225,10 @@ impl BlockGraph {
             if let Some(&parent) = merged.first() {
                 children[parent].push(k);
                 structs[k] = merged.clone();
+                parents[k] = Some(parent);
             }
         }
-        total
+        (total, parents)
     }
 }
 
@@ -230,11 +242,15 @@ pub(crate) fn block_ordering(
     bounds: &[usize],
 ) -> Option<(Vec<usize>, Vec<usize>)> {
     let g = BlockGraph::new(n, col_ptr, row_idx, bounds)?;
-    let amd = g.amd();
-    let nd = g.nested_dissection();
-    let order = match (amd, nd) {
+    let scored = |order: Vec<usize>| {
+        let (flops, parent) = g.elimination(&order);
+        (flops, order, parent)
+    };
+    let amd = g.amd().map(scored);
+    let nd = g.nested_dissection().map(scored);
+    let (_, order, parent) = match (amd, nd) {
         (Some(a), Some(d)) => {
-            if g.flops(&d) < g.flops(&a) {
+            if d.0 < a.0 {
                 d
             } else {
                 a
@@ -244,6 +260,7 @@ pub(crate) fn block_ordering(
         (None, Some(d)) => d,
         (None, None) => return None,
     };
+    let order = postordered(&order, &parent);
     let mut fwd = Vec::with_capacity(n);
     for &b in &order {
         fwd.extend(bounds[b]..bounds[b + 1]);
@@ -253,6 +270,33 @@ pub(crate) fn block_ordering(
         inv[i] = k;
     }
     Some((fwd, inv))
+}
+
+/// The same elimination order in a postorder of its elimination tree (children before
+/// their parent, each subtree contiguous, children in their order): the same fill and
+/// flops, and each subtree of the factor a contiguous range that a thread can take.
+fn postordered(order: &[usize], parent: &[Option<usize>]) -> Vec<usize> {
+    let nb = order.len();
+    let mut children: Vec<Vec<usize>> = vec![Vec::new(); nb];
+    for (k, p) in parent.iter().enumerate() {
+        if let Some(p) = *p {
+            children[p].push(k);
+        }
+    }
+    let mut out = Vec::with_capacity(nb);
+    let mut stack: Vec<(usize, usize)> = Vec::new();
+    for root in (0..nb).filter(|&k| parent[k].is_none()) {
+        stack.push((root, 0));
+        while let Some((k, next)) = stack.pop() {
+            if let Some(&c) = children[k].get(next) {
+                stack.push((k, next + 1));
+                stack.push((c, 0));
+            } else {
+                out.push(order[k]);
+            }
+        }
+    }
+    out
 }
 
 /// METIS behind a safe interface.
@@ -398,7 +442,11 @@ mod tests {
         let (fwd, inv) = block_ordering(n, &col_ptr, &row_idx, &bounds).unwrap();
         assert!(is_block_permutation(&fwd, &inv, &bounds));
         let chosen: Vec<usize> = fwd.iter().step_by(2).map(|&i| i / 2).collect();
-        assert_eq!(chosen, nd);
+        assert_eq!(chosen, postordered(&nd, &g.elimination(&nd).1));
+        // In postorder, with the same work.
+        let (f_chosen, parent) = g.elimination(&chosen);
+        assert!(super::super::supernodal::postorder_firsts(&parent).is_some());
+        assert!((f_chosen - f_nd).abs() <= 1e-12 * f_nd);
         // Deterministic: the same order again.
         assert_eq!(g.nested_dissection().unwrap(), nd);
     }
@@ -461,7 +509,8 @@ mod tests {
         let g = BlockGraph::new(n, &col_ptr, &row_idx, &bounds).unwrap();
         let (fwd, _) = block_ordering(n, &col_ptr, &row_idx, &bounds).unwrap();
         let chosen: Vec<usize> = fwd.iter().step_by(2).map(|&i| i / 2).collect();
-        assert_eq!(chosen, g.nested_dissection().unwrap());
+        let nd = g.nested_dissection().unwrap();
+        assert_eq!(chosen, postordered(&nd, &g.elimination(&nd).1));
         // Values: −1 off the diagonal (a little less between the two scalars of a block),
         // a dominant diagonal.
         let vals: Vec<f64> = (0..n)
