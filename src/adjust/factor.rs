@@ -22,9 +22,10 @@
 //! instead of n solves for the columns of S⁻¹.
 
 use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::linalg::triangular_solve::{
-    solve_lower_triangular_in_place, solve_upper_triangular_in_place,
-};
+use faer::linalg::matmul::matmul;
+use faer::linalg::matmul::triangular::{self, BlockStructure};
+use faer::linalg::triangular_inverse::invert_lower_triangular;
+use faer::linalg::triangular_solve::solve_upper_triangular_in_place;
 use faer::sparse::linalg::cholesky::supernodal::SupernodalLltRef;
 use faer::sparse::linalg::cholesky::{
     factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky,
@@ -32,8 +33,10 @@ use faer::sparse::linalg::cholesky::{
 };
 use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
-use faer::{Conj, Mat, Side};
+use faer::{Accum, Conj, Mat, Side};
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::OnceLock;
 
 /// Symbolic analysis of S (pattern fixed for a solve).
 pub(crate) struct Factoriser {
@@ -200,33 +203,38 @@ impl Factoriser {
             let k = node.val().ncols();
             sup_of[node.start()..node.start() + k].fill(s);
         }
-        let val_ptr = sn.col_ptr_for_val().to_vec();
-        // Supernodes by depth in the supernodal elimination tree (parent: the supernode of
-        // the first row below the diagonal block). A supernode needs Z only on its
-        // ancestors' columns, so each depth is done in parallel once the shallower are.
-        let mut depth = vec![0usize; nsup];
-        for s in (0..nsup).rev() {
-            if let Some(&row) = l.supernode(s).pattern().first() {
-                depth[s] = depth[sup_of[row]] + 1;
+        // The supernodal elimination tree (parent: the supernode of the first row below
+        // the diagonal block). A supernode needs Z only on its ancestors' columns: each
+        // is a task started when its parent is done.
+        let mut children: Vec<Vec<usize>> = vec![Vec::new(); nsup];
+        let mut roots = Vec::new();
+        for s in 0..nsup {
+            match l.supernode(s).pattern().first() {
+                Some(&row) => children[sup_of[row]].push(s),
+                None => roots.push(s),
             }
         }
-        let mut by_depth: Vec<Vec<usize>> = Vec::new();
-        for (s, &d) in depth.iter().enumerate() {
-            if by_depth.len() <= d {
-                by_depth.resize_with(d + 1, Vec::new);
+        let tree = Tree {
+            l: &l,
+            sup_of: &sup_of,
+            children: &children,
+            z: (0..nsup).map(|_| OnceLock::new()).collect(),
+            failed: AtomicBool::new(false),
+            par: faer::get_global_parallelism(),
+        };
+        rayon::scope(|sc| {
+            for &r in &roots {
+                tree.spawn(sc, r);
             }
-            by_depth[d].push(s);
+        });
+        if tree.failed.load(Ordering::Relaxed) {
+            return None;
         }
-        let mut z = vec![0.0; f.values.len()];
-        for level in &by_depth {
-            let done: Option<Vec<(usize, Vec<f64>)>> = level
-                .par_iter()
-                .map(|&s| invert_supernode(&l, s, &sup_of, &val_ptr, &z).map(|v| (s, v)))
-                .collect();
-            for (s, v) in done? {
-                z[val_ptr[s]..val_ptr[s] + v.len()].copy_from_slice(&v);
-            }
-        }
+        let z: Vec<Vec<f64>> = tree
+            .z
+            .into_iter()
+            .map(|c| c.into_inner())
+            .collect::<Option<_>>()?;
         let inv = match chol.perm() {
             Some(p) => p.arrays().1.to_vec(),
             None => (0..n).collect(),
@@ -234,7 +242,6 @@ impl Factoriser {
         Some(SelectedInverse {
             z,
             sup_of,
-            val_ptr,
             starts: (0..nsup).map(|s| l.supernode(s).start()).collect(),
             ncols: (0..nsup).map(|s| l.supernode(s).val().ncols()).collect(),
             patterns: (0..nsup)
@@ -245,14 +252,56 @@ impl Factoriser {
     }
 }
 
+/// The selected inversion's shared state: Z of each supernode once it is done.
+struct Tree<'a> {
+    l: &'a SupernodalLltRef<'a, usize, f64>,
+    sup_of: &'a [usize],
+    children: &'a [Vec<usize>],
+    z: Vec<OnceLock<Vec<f64>>>,
+    failed: AtomicBool,
+    /// The dense kernels' parallelism for the large supernodes.
+    par: faer::Par,
+}
+
+impl<'a> Tree<'a> {
+    /// Inverts supernode s, then starts its children.
+    fn spawn<'s>(&'s self, sc: &rayon::Scope<'s>, s: usize) {
+        sc.spawn(move |sc| {
+            if self.failed.load(Ordering::Relaxed) {
+                return;
+            }
+            let node = self.l.supernode(s);
+            let (k, r) = (node.val().ncols(), node.pattern().len());
+            let par = if (k + r) * k >= BIG_SUPERNODE {
+                self.par
+            } else {
+                faer::Par::Seq
+            };
+            let done = invert_supernode(self.l, s, self.sup_of, &self.z, par)
+                .is_some_and(|v| self.z[s].set(v).is_ok());
+            if !done {
+                self.failed.store(true, Ordering::Relaxed);
+                return;
+            }
+            for &c in &self.children[s] {
+                self.spawn(sc, c);
+            }
+        });
+    }
+}
+
+/// Entries of a supernode's storage above which its dense kernels are split.
+const BIG_SUPERNODE: usize = 40_000;
+
 /// Z of supernode s's columns (column-major, its rows J then R, as the factor stores
-/// them), from its block of L and Z on the later supernodes' columns.
+/// them), from its block of L and Z of the later supernodes (`z`, set for all of its
+/// ancestors); the dense kernels with `par`.
 fn invert_supernode(
     l: &SupernodalLltRef<'_, usize, f64>,
     s: usize,
     sup_of: &[usize],
-    val_ptr: &[usize],
-    z: &[f64],
+    z: &[OnceLock<Vec<f64>>],
+    par: faer::Par,
 ) -> Option<Vec<f64>> {
     let node = l.supernode(s);
     let lv = node.val();
@@ -262,56 +311,47 @@ fn invert_supernode(
     let nrows = k + r;
     let mut out = vec![0.0; nrows * k];
     let ljj = lv.get(..k, ..k);
-    // M = L_JJ⁻¹ (lower) and the diagonal term (L_JJ L_JJᵀ)⁻¹ = Mᵀ M.
-    let mut minv = Mat::<f64>::identity(k, k);
-    solve_lower_triangular_in_place(ljj, minv.as_mut(), faer::Par::Seq);
-    let mut zjj = minv.transpose() * &minv;
+    // M = L_JJ⁻¹ (lower) and the diagonal term (L_JJ L_JJᵀ)⁻¹ = Mᵀ M, its lower triangle.
+    let mut minv = Mat::<f64>::zeros(k, k);
+    invert_lower_triangular(minv.as_mut(), ljj, par);
+    let mut zjj = Mat::<f64>::zeros(k, k);
+    triangular::matmul(
+        zjj.as_mut(),
+        BlockStructure::TriangularLower,
+        Accum::Replace,
+        minv.transpose(),
+        BlockStructure::TriangularUpper,
+        minv.as_ref(),
+        BlockStructure::TriangularLower,
+        1.0,
+        par,
+    );
     if r > 0 {
         // L̂ = L_RJ L_JJ⁻¹, i.e. L̂ᵀ = L_JJ⁻ᵀ L_RJᵀ.
         let mut lhat_t = lv.get(k.., ..).transpose().to_owned();
-        solve_upper_triangular_in_place(ljj.transpose(), lhat_t.as_mut(), faer::Par::Seq);
-        // Z_RR from later supernodes: its lower triangle column by column, then mirrored.
-        // Rows pattern[b..] of column pattern[b] lie in the columns' supernode s2 (R is a
-        // clique of the filled graph); where their storage is in s2 is found once for a
-        // run of columns in the same supernode, by one merge with its pattern.
-        let mut zrr = Mat::<f64>::zeros(r, r);
-        let (mut run_sup, mut run_start) = (usize::MAX, 0);
-        let mut at = Vec::with_capacity(r);
-        for b in 0..r {
-            let col = pattern[b];
-            let s2 = sup_of[col];
-            let node2 = l.supernode(s2);
-            let (st2, k2, pat2) = (node2.start(), node2.val().ncols(), node2.pattern());
-            if s2 != run_sup {
-                (run_sup, run_start) = (s2, b);
-                at.clear();
-                let mut p2 = 0;
-                for &row in &pattern[b..] {
-                    if row < st2 + k2 {
-                        at.push(row - st2);
-                        continue;
-                    }
-                    p2 += pat2[p2..].partition_point(|&x| x < row);
-                    if pat2.get(p2) != Some(&row) {
-                        return None;
-                    }
-                    at.push(k2 + p2);
-                }
-            }
-            let base = val_ptr[s2] + (col - st2) * (k2 + pat2.len());
-            let zcol = zrr.col_mut(b).try_as_col_major_mut()?.as_slice_mut();
-            for (zv, &i) in zcol[b..].iter_mut().zip(&at[b - run_start..]) {
-                *zv = z[base + i];
-            }
-        }
-        for b in 0..r {
-            for a in b + 1..r {
-                zrr[(b, a)] = zrr[(a, b)];
-            }
-        }
-        let lhat = lhat_t.transpose().to_owned();
-        let zrj = -(&zrr * &lhat);
-        zjj -= &lhat_t * &zrj;
+        solve_upper_triangular_in_place(ljj.transpose(), lhat_t.as_mut(), par);
+        let zrr = gather_zrr(l, pattern, sup_of, z)?;
+        // Z_RJ = −Z_RR L̂ and Z_JJ −= L̂ᵀ Z_RJ (its lower triangle).
+        let mut zrj = Mat::<f64>::zeros(r, k);
+        matmul(
+            zrj.as_mut(),
+            Accum::Replace,
+            zrr.as_ref(),
+            lhat_t.transpose(),
+            -1.0,
+            par,
+        );
+        triangular::matmul(
+            zjj.as_mut(),
+            BlockStructure::TriangularLower,
+            Accum::Add,
+            lhat_t.as_ref(),
+            BlockStructure::Rectangular,
+            zrj.as_ref(),
+            BlockStructure::Rectangular,
+            -1.0,
+            par,
+        );
         for j in 0..k {
             for i in 0..r {
                 out[j * nrows + k + i] = zrj[(i, j)];
@@ -319,18 +359,69 @@ fn invert_supernode(
         }
     }
     for j in 0..k {
-        for i in 0..k {
+        for i in j..k {
             out[j * nrows + i] = zjj[(i, j)];
+            out[i * nrows + j] = zjj[(i, j)];
         }
     }
     Some(out)
 }
 
+/// Z_RR for the rows R (`pattern`) of a supernode, from the later supernodes' columns
+/// of Z: its lower triangle column by column, then mirrored. Rows pattern[b..] of column
+/// pattern[b] lie in the columns' supernode s2 (R is a clique of the filled graph); where
+/// their storage is in s2 is found once for a run of columns in the same supernode, by
+/// one merge with its pattern.
+fn gather_zrr(
+    l: &SupernodalLltRef<'_, usize, f64>,
+    pattern: &[usize],
+    sup_of: &[usize],
+    z: &[OnceLock<Vec<f64>>],
+) -> Option<Mat<f64>> {
+    let r = pattern.len();
+    let mut zrr = Mat::<f64>::zeros(r, r);
+    let (mut run_sup, mut run_start) = (usize::MAX, 0);
+    let mut at = Vec::with_capacity(r);
+    for b in 0..r {
+        let col = pattern[b];
+        let s2 = sup_of[col];
+        let node2 = l.supernode(s2);
+        let (st2, k2, pat2) = (node2.start(), node2.val().ncols(), node2.pattern());
+        if s2 != run_sup {
+            (run_sup, run_start) = (s2, b);
+            at.clear();
+            let mut p2 = 0;
+            for &row in &pattern[b..] {
+                if row < st2 + k2 {
+                    at.push(row - st2);
+                    continue;
+                }
+                p2 += pat2[p2..].partition_point(|&x| x < row);
+                if pat2.get(p2) != Some(&row) {
+                    return None;
+                }
+                at.push(k2 + p2);
+            }
+        }
+        let z2 = &z[s2].get()?[(col - st2) * (k2 + pat2.len())..];
+        let zcol = zrr.col_mut(b).try_as_col_major_mut()?.as_slice_mut();
+        for (zv, &i) in zcol[b..].iter_mut().zip(&at[b - run_start..]) {
+            *zv = *z2.get(i)?;
+        }
+    }
+    for b in 0..r {
+        for a in b + 1..r {
+            zrr[(b, a)] = zrr[(a, b)];
+        }
+    }
+    Some(zrr)
+}
+
 /// Entries of S⁻¹ on the pattern of the factor.
 pub(crate) struct SelectedInverse {
-    z: Vec<f64>,
+    /// Z of each supernode's columns, stored as the factor stores them.
+    z: Vec<Vec<f64>>,
     sup_of: Vec<usize>,
-    val_ptr: Vec<usize>,
     starts: Vec<usize>,
     ncols: Vec<usize>,
     patterns: Vec<Vec<usize>>,
@@ -347,11 +438,11 @@ impl SelectedInverse {
         let (st, k) = (self.starts[s], self.ncols[s]);
         let pat = &self.patterns[s];
         let nrows = k + pat.len();
-        let base = self.val_ptr[s] + (col - st) * nrows;
+        let z = &self.z[s][(col - st) * nrows..];
         if row < st + k {
-            return Some(self.z[base + row - st]);
+            return Some(z[row - st]);
         }
-        pat.binary_search(&row).ok().map(|p| self.z[base + k + p])
+        pat.binary_search(&row).ok().map(|p| z[k + p])
     }
 }
 
