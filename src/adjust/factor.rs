@@ -170,6 +170,18 @@ impl Factoriser {
         let Some(chol) = &self.chol else {
             return Vec::new();
         };
+        if let (1, Some(plan), SymbolicCholeskyRaw::Supernodal(sn)) = (k, &self.plan, chol.raw()) {
+            // One right-hand side: the tree-parallel substitutions, in the factor's order.
+            let fwd = chol.perm().map(|p| p.arrays().0);
+            let at = |i: usize| fwd.map_or(i, |f| f[i]);
+            let mut y: Vec<f64> = (0..n).map(|i| rhs[at(i)]).collect();
+            plan.solve_in_place(sn, &f.values, &mut y);
+            let mut out = vec![0.0; n];
+            for (i, v) in y.into_iter().enumerate() {
+                out[at(i)] = v;
+            }
+            return out;
+        }
         let par = faer::get_global_parallelism();
         let mut m = Mat::<f64>::from_fn(n, k, |i, j| rhs[j * n + i]);
         let llt = LltRef::<usize, f64>::new(chol, &f.values);

@@ -31,12 +31,19 @@
 //!
 //! The work of a supernode of width k and r rows below is estimated by its flops
 //! k r² + k² r + k³ / 3 (the update it sends, its triangular solve, its own Cholesky).
+//!
+//! **Solves** L Lᵀ x = b use the same cut: the forward substitution (y_J = L_JJ⁻¹ y_J,
+//! y_R −= L_RJ y_J) subtree by subtree at once, each subtree's updates of the top's rows
+//! collected apart and summed before the top; the backward substitution
+//! (x_J = L_JJ⁻ᵀ (x_J − L_RJᵀ x_R)) the top first, then the subtrees at once.
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::{cholesky_in_place, cholesky_in_place_scratch};
 use faer::linalg::matmul::matmul;
 use faer::linalg::matmul::triangular::{self, BlockStructure};
-use faer::linalg::triangular_solve::solve_lower_triangular_in_place;
+use faer::linalg::triangular_solve::{
+    solve_lower_triangular_in_place, solve_upper_triangular_in_place,
+};
 use faer::sparse::linalg::cholesky::supernodal::SymbolicSupernodalCholesky;
 use faer::{Accum, MatMut, MatRef, Par};
 use rayon::prelude::*;
@@ -184,6 +191,119 @@ impl Plan {
             let own = &mut own[..self.val_ptr[s + 1] - self.val_ptr[s]];
             self.factor_node(sn, s, own, prior, 0, a, &mut scratch, par)
         })
+    }
+
+    /// Solves L Lᵀ x = b in place (`x`: b in the factor's order on entry, x on return)
+    /// with the factor's values: the forward substitution subtree by subtree on separate
+    /// threads (each collecting its updates of the top's rows apart, summed before the
+    /// top), then the top; the backward substitution the other way round.
+    pub fn solve_in_place(
+        &self,
+        sn: &SymbolicSupernodalCholesky<usize>,
+        values: &[f64],
+        x: &mut [f64],
+    ) {
+        let n = x.len();
+        let node = |s: usize| {
+            let k = self.start[s + 1] - self.start[s];
+            let pat = sn.supernode(s).pattern();
+            let l = MatRef::from_column_major_slice(
+                &values[self.val_ptr[s]..self.val_ptr[s + 1]],
+                k + pat.len(),
+                k,
+            );
+            (k, pat, l)
+        };
+        // y_J = L_JJ⁻¹ y_J, then y_R −= L_RJ y_J (t = L_RJ y_J dense, then scattered:
+        // rows from `lo` on the chunk, the rest in `far`).
+        let forward =
+            |s: usize, chunk: &mut [f64], lo: usize, far: &mut [f64], t: &mut Vec<f64>| {
+                let (k, pat, l) = node(s);
+                let st = self.start[s] - lo;
+                let mut yj = MatMut::from_column_major_slice_mut(&mut chunk[st..st + k], k, 1);
+                solve_lower_triangular_in_place(l.subrows(0, k), yj.as_mut(), Par::Seq);
+                t.clear();
+                t.resize(pat.len(), 0.0);
+                for j in 0..k {
+                    let v = chunk[st + j];
+                    if let Some(col) = l.col(j).try_as_col_major() {
+                        for (tv, &lv) in t.iter_mut().zip(&col.as_slice()[k..]) {
+                            *tv += lv * v;
+                        }
+                    }
+                }
+                let near = pat.partition_point(|&r| r < lo + chunk.len());
+                for (&r, &tv) in pat[..near].iter().zip(t.iter()) {
+                    chunk[r - lo] -= tv;
+                }
+                for (&r, &tv) in pat[near..].iter().zip(&t[near..]) {
+                    far[r] -= tv;
+                }
+            };
+        // x_J = L_JJ⁻ᵀ (x_J − L_RJᵀ x_R), x_R gathered from the chunk (rows from `lo`) or
+        // `far`.
+        let backward = |s: usize, chunk: &mut [f64], lo: usize, far: &[f64], t: &mut Vec<f64>| {
+            let (k, pat, l) = node(s);
+            let st = self.start[s] - lo;
+            let near = pat.partition_point(|&r| r < lo + chunk.len());
+            t.clear();
+            t.extend(pat[..near].iter().map(|&r| chunk[r - lo]));
+            t.extend(pat[near..].iter().map(|&r| far[r]));
+            for j in 0..k {
+                if let Some(col) = l.col(j).try_as_col_major() {
+                    let dot: f64 = col.as_slice()[k..]
+                        .iter()
+                        .zip(t.iter())
+                        .map(|(a, b)| a * b)
+                        .sum();
+                    chunk[st + j] -= dot;
+                }
+            }
+            let mut xj = MatMut::from_column_major_slice_mut(&mut chunk[st..st + k], k, 1);
+            solve_upper_triangular_in_place(l.subrows(0, k).transpose(), xj.as_mut(), Par::Seq);
+        };
+        let ranges: Vec<(usize, usize)> = self
+            .subtrees
+            .iter()
+            .map(|&(f, l)| (self.start[f], self.start[l + 1]))
+            .collect();
+        // Forward: the subtrees, their updates of the top's rows summed, then the top.
+        let far: Vec<Vec<f64>> = split_ranges(x, &ranges)
+            .into_par_iter()
+            .map(|(t, chunk)| {
+                let (f, l) = self.subtrees[t];
+                let (mut far, mut tmp) = (vec![0.0; n], Vec::new());
+                for s in f..=l {
+                    forward(s, chunk, ranges[t].0, &mut far, &mut tmp);
+                }
+                far
+            })
+            .collect();
+        for f in &far {
+            for &s in &self.top {
+                for i in self.start[s]..self.start[s + 1] {
+                    x[i] += f[i];
+                }
+            }
+        }
+        let (mut none, mut tmp) = (Vec::new(), Vec::new());
+        for &s in &self.top {
+            forward(s, x, 0, &mut none, &mut tmp);
+        }
+        // Backward: the top, then the subtrees reading the top's x from a copy.
+        for &s in self.top.iter().rev() {
+            backward(s, x, 0, &[], &mut tmp);
+        }
+        let top_x = x.to_vec();
+        split_ranges(x, &ranges)
+            .into_par_iter()
+            .for_each(|(t, chunk)| {
+                let (f, l) = self.subtrees[t];
+                let mut tmp = Vec::new();
+                for s in (f..=l).rev() {
+                    backward(s, chunk, ranges[t].0, &top_x, &mut tmp);
+                }
+            });
     }
 
     /// Supernode `s`: S's entries into its values `own`, the updates of its descendants
@@ -353,6 +473,26 @@ impl Plan {
         }
         true
     }
+}
+
+/// Disjoint mutable pieces of `x` for sorted disjoint ranges given in any order: (index of
+/// the range, its piece).
+fn split_ranges<'a>(x: &'a mut [f64], ranges: &[(usize, usize)]) -> Vec<(usize, &'a mut [f64])> {
+    let mut order: Vec<usize> = (0..ranges.len()).collect();
+    order.sort_by_key(|&t| ranges[t].0);
+    let mut out = Vec::with_capacity(ranges.len());
+    let mut rest = x;
+    let mut at = 0;
+    for t in order {
+        let (lo, hi) = ranges[t];
+        let (_, tail) = std::mem::take(&mut rest).split_at_mut(lo - at);
+        let (piece, tail) = tail.split_at_mut(hi - lo);
+        out.push((t, piece));
+        rest = tail;
+        at = hi;
+    }
+    out.sort_by_key(|p| p.0);
+    out
 }
 
 /// Scratch of one task: the dense update and the row map.
@@ -712,6 +852,36 @@ mod tests {
                     "{threads} threads, {par:?}: {worst:e}"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn the_tree_parallel_substitutions_solve_like_faer() {
+        use faer::sparse::linalg::cholesky::LltRef;
+        let (n, col_ptr, row_idx, vals, bounds) = camera_grid(13, 11);
+        let chol = symbolic(n, &col_ptr, &row_idx, &bounds);
+        let SymbolicCholeskyRaw::Supernodal(sn) = chol.raw() else {
+            panic!("forced supernodal");
+        };
+        let (fwd, inv) = chol.perm().unwrap().arrays();
+        let values = faer_factor(&chol, n, &col_ptr, &row_idx, &vals);
+        let b: Vec<f64> = (0..n).map(|i| (0.7 * i as f64).sin() + 0.1).collect();
+        let mut want = faer::Mat::<f64>::from_fn(n, 1, |i, _| b[i]);
+        let mut mem = MemBuffer::new(chol.solve_in_place_scratch::<f64>(1, Par::Seq));
+        LltRef::<usize, f64>::new(&chol, &values).solve_in_place_with_conj(
+            faer::Conj::No,
+            want.as_mut(),
+            Par::Seq,
+            MemStack::new(&mut mem),
+        );
+        let scale = (0..n).fold(0.0f64, |m, i| m.max(want[(i, 0)].abs()));
+        for threads in [1, 2, 4] {
+            let plan = Plan::new(sn, &col_ptr, &row_idx, inv, threads).unwrap();
+            // In the factor's order.
+            let mut x: Vec<f64> = (0..n).map(|i| b[fwd[i]]).collect();
+            plan.solve_in_place(sn, &values, &mut x);
+            let worst = (0..n).fold(0.0f64, |m, i| m.max((x[inv[i]] - want[(i, 0)]).abs()));
+            assert!(worst <= 1e-13 * scale, "{threads} threads: {worst:e}");
         }
     }
 
