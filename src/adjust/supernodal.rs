@@ -153,26 +153,17 @@ impl Plan {
         if values.len() != self.val_ptr[self.val_ptr.len() - 1] || a.len() != self.a_src.len() {
             return false;
         }
-        // Disjoint slices of the subtrees (sorted by position), then one task each.
-        let mut order: Vec<usize> = (0..self.subtrees.len()).collect();
-        order.sort_by_key(|&t| self.subtrees[t].0);
-        let mut chunks: Vec<(usize, usize, usize, &mut [f64])> = Vec::with_capacity(order.len());
-        let mut rest: &mut [f64] = values;
-        let mut at = 0;
-        for &t in &order {
-            let (f, l) = self.subtrees[t];
-            let (lo, hi) = (self.val_ptr[f], self.val_ptr[l + 1]);
-            let (_, tail) = std::mem::take(&mut rest).split_at_mut(lo - at);
-            let (chunk, tail) = tail.split_at_mut(hi - lo);
-            chunks.push((t, f, l, chunk));
-            rest = tail;
-            at = hi;
-        }
-        chunks.sort_by_key(|c| c.0);
-        let ok = chunks
+        // Disjoint slices of the subtrees' storage, one task each.
+        let ranges: Vec<(usize, usize)> = self
+            .subtrees
+            .iter()
+            .map(|&(f, l)| (self.val_ptr[f], self.val_ptr[l + 1]))
+            .collect();
+        let ok = split_ranges(values, &ranges)
             .into_par_iter()
             .with_max_len(1)
-            .map(|(_, f, l, chunk)| {
+            .map(|(t, chunk)| {
+                let (f, l) = self.subtrees[t];
                 let base = self.val_ptr[f];
                 let mut scratch = Scratch::default();
                 (f..=l).all(|s| {
@@ -475,8 +466,8 @@ impl Plan {
     }
 }
 
-/// Disjoint mutable pieces of `x` for sorted disjoint ranges given in any order: (index of
-/// the range, its piece).
+/// Disjoint mutable pieces of `x` for disjoint ranges given in any order: (index of the
+/// range, its piece), in the ranges' order.
 fn split_ranges<'a>(x: &'a mut [f64], ranges: &[(usize, usize)]) -> Vec<(usize, &'a mut [f64])> {
     let mut order: Vec<usize> = (0..ranges.len()).collect();
     order.sort_by_key(|&t| ranges[t].0);
