@@ -74,24 +74,40 @@ impl Adjusted {
     pub fn new(problem: &Problem, opts: &SolverOptions) -> Result<Self, AdjustError> {
         let sys = System::new(problem, use_schur(problem, opts))?;
         let ev = sys.evaluate(problem, true)?;
-        Self::with_system(problem, sys, ev, Assembled::default())
+        Self::from_system(problem, sys, ev, Assembled::default(), true)
     }
 
     /// [`Self::new`] with the system the solver built for this problem (same active
     /// observations) and its evaluation at the current values, sparing a second layout,
     /// symbolic analysis and evaluation; assembled into the buffers of an earlier
-    /// assembly (`Assembled::default()` for none).
+    /// assembly (`Assembled::default()` for none). The solver checked this system's
+    /// conditioning at its first iteration (same observations, same blocks), so it is not
+    /// checked again; a system that lost positive definiteness on the way still fails to
+    /// factorise.
     pub(crate) fn with_system(
         problem: &Problem,
         sys: System,
         ev: Evaluation,
         buffers: Assembled,
     ) -> Result<Self, AdjustError> {
+        Self::from_system(problem, sys, ev, buffers, false)
+    }
+
+    /// [`Self::with_system`], with the conditioning check if `check`.
+    fn from_system(
+        problem: &Problem,
+        sys: System,
+        ev: Evaluation,
+        buffers: Assembled,
+        check: bool,
+    ) -> Result<Self, AdjustError> {
         let mut assembled = buffers;
         sys.assemble_into(problem, &ev, 0.0, &mut assembled)?;
         let factor = if sys.layout.n > 0 {
             let f = sys.factor(problem, &assembled.s)?;
-            check_conditioning(problem, &sys.layout, &sys.fac, &f, &assembled.s)?;
+            if check {
+                check_conditioning(problem, &sys.layout, &sys.fac, &f, &assembled.s)?;
+            }
             Some(f)
         } else {
             None
@@ -567,6 +583,11 @@ impl Adjusted {
 
     /// [`Self::elim_context`] for a block of size T (or, with T = 0, its size at run time).
     fn elim_context_t<const T: usize>(&self, problem: &Problem, p: usize) -> ElimContext<'_> {
+        if T == 3 {
+            if let Some(ctx) = self.elim_context_poses(problem, p) {
+                return ctx;
+            }
+        }
         let size = self.layout.eliminated[p].size;
         let t = if T > 0 { T } else { size };
         let cams = self.layout.elim_cams(p);
@@ -602,15 +623,6 @@ impl Adjusted {
                 let sb = layout.reduced[cb].size;
                 let poff = layout.pair_pos[pi];
                 pi += 1;
-                let cols = |q: usize| layout.col_start(cb, q, poff);
-                if T == 3
-                    && i != j
-                    && sa == 6
-                    && sb == 6
-                    && sub_pair_6x3(z, cols, &ys, &mut qcp, (off[i], off[j]))
-                {
-                    continue;
-                }
                 for q in 0..sb {
                     let col = layout.col_start(cb, q, poff);
                     let rows = if i == j { q + 1 } else { sa };
@@ -650,6 +662,102 @@ impl Adjusted {
         }
     }
 
+    /// [`Self::elim_context`] for a point (t = 3) whose cameras are all 6-component
+    /// blocks (exterior orientations), with Y_cᵀ and Q_cpᵀ held as fixed 3 × 6 blocks so
+    /// that every update runs along six contiguous entries; the products of each entry
+    /// are subtracted in the order of the general loop. None (nothing computed) for any
+    /// other shape.
+    fn elim_context_poses(&self, problem: &Problem, p: usize) -> Option<ElimContext<'_>> {
+        let layout = &self.layout;
+        let cams = layout.elim_cams(p);
+        if layout.eliminated[p].size != 3 || cams.iter().any(|&c| layout.reduced[c].size != 6) {
+            return None;
+        }
+        let v0 = self.offs.vinv[p];
+        let vinv: &[f64; 9] = self.vinv.get(v0..v0 + 9)?.try_into().ok()?;
+        let PointW { w, off } = self.point_w(problem, p);
+        if w.len() != 18 * cams.len() {
+            return None;
+        }
+        // Y_cᵀ(l, r) = Σ_k W_c(r, k) V⁻¹(k, l).
+        let yt: Vec<Rows3x6> = w
+            .chunks_exact(18)
+            .map(|wc| {
+                let mut y = [[0.0; 6]; 3];
+                for (l, yl) in y.iter_mut().enumerate() {
+                    for (r, v) in yl.iter_mut().enumerate() {
+                        let wr = &wc[r * 3..r * 3 + 3];
+                        *v = wr[0] * vinv[l] + wr[1] * vinv[3 + l] + wr[2] * vinv[6 + l];
+                    }
+                }
+                y
+            })
+            .collect();
+        // Q_cp = −Σ_c2 Q_{c c2} Y_c2 pair by pair (c ≤ c2, in the elimination's order):
+        // Q_ap −= Z_ab Y_b and Q_bp −= Z_abᵀ Y_a; a diagonal block, stored as its upper
+        // triangle, is completed first.
+        let z = self.z_pattern();
+        let mut qt: Vec<Rows3x6> = vec![[[0.0; 6]; 3]; cams.len()];
+        let mut pi = layout.elim_pairs[p].0;
+        for i in 0..cams.len() {
+            for j in i..cams.len() {
+                let poff = layout.pair_pos[pi];
+                pi += 1;
+                // zc[q] = column q of Z_ab.
+                let mut zc = [[0.0f64; 6]; 6];
+                for (q, zq) in zc.iter_mut().enumerate() {
+                    let c = layout.col_start(cams[j], q, poff);
+                    let rows = if i == j { q + 1 } else { 6 };
+                    zq[..rows].copy_from_slice(z.get(c..c + rows)?);
+                }
+                if i == j {
+                    // Z(r, q) for r > q is Z(q, r): row q of the later column r.
+                    for q in 0..6 {
+                        let (head, tail) = zc.split_at_mut(q + 1);
+                        for (k, later) in tail.iter().enumerate() {
+                            head[q][q + 1 + k] = later[q];
+                        }
+                    }
+                    sub_m_y(&mut qt[i], &zc, &yt[i]);
+                } else {
+                    let mut zt = [[0.0f64; 6]; 6];
+                    for (q, zq) in zc.iter().enumerate() {
+                        for (r, &v) in zq.iter().enumerate() {
+                            zt[r][q] = v;
+                        }
+                    }
+                    let (lo, hi) = qt.split_at_mut(j);
+                    sub_m_y(&mut lo[i], &zc, &yt[j]);
+                    sub_m_y(&mut hi[0], &zt, &yt[i]);
+                }
+            }
+        }
+        // Q_pp = V⁻¹ − Σ_c Y_cᵀ Q_cp.
+        let mut qpp = vinv.to_vec();
+        for (y, q) in yt.iter().zip(&qt) {
+            for r in 0..6 {
+                for a in 0..3 {
+                    for b in 0..3 {
+                        qpp[a * 3 + b] -= y[a][r] * q[b][r];
+                    }
+                }
+            }
+        }
+        // Q_cp row-major (6 × 3 per camera), as the general loop lays it out.
+        let mut qcp = Vec::with_capacity(18 * cams.len());
+        for q in &qt {
+            for ((a, b), c) in q[0].iter().zip(&q[1]).zip(&q[2]) {
+                qcp.extend([*a, *b, *c]);
+            }
+        }
+        Some(ElimContext {
+            cams,
+            qcp,
+            off,
+            qpp,
+        })
+    }
+
     /// Keeps the Q_pp of every eliminated block (laid out as V⁻¹), computed by the
     /// reliability pass, for the σ's of the points.
     pub(crate) fn keep_point_cofactors(&mut self, qpp: Vec<f64>) {
@@ -683,59 +791,21 @@ impl Adjusted {
     }
 }
 
-/// The 18 values of `v` from `o`, if there are as many.
-fn block_18(v: &[f64], o: usize) -> Option<&[f64; 18]> {
-    v.get(o..o + 18)
-        .and_then(|b| <&[f64; 18]>::try_from(b).ok())
-}
+/// One 3 × 6 block (three rows of six): Y_cᵀ or Q_cpᵀ of a point and a 6-component block.
+type Rows3x6 = [[f64; 6]; 3];
 
-/// The update of Q_cp of two cameras a < b of a point (t = 3; 6 × 3 row-major blocks at
-/// `at.0` and `at.1` of `qcp`, likewise Y_a and Y_b in `ys`) by the 6 × 6 block Z_ab of
-/// S⁻¹ (its column q starting at `z[col(q)]`): Q_ap −= Z_ab Y_b, Q_bp −= Z_abᵀ Y_a, each
-/// entry's products subtracted in the order of the general loop (column q, row r). False,
-/// and nothing changed, if a slice does not have these sizes.
+/// acc −= (M Yᵀ)ᵀ row by row, i.e. acc(l, r) −= Σ_c M(r, c) y(l, c) with `m[c]` the column c
+/// of M: every update runs along six contiguous entries, each entry's products
+/// subtracted in ascending c.
 #[inline(always)]
-fn sub_pair_6x3(
-    z: &[f64],
-    col: impl Fn(usize) -> usize,
-    ys: &[f64],
-    qcp: &mut [f64],
-    at: (usize, usize),
-) -> bool {
-    let mut zb = [[0.0f64; 6]; 6];
-    for (q, zq) in zb.iter_mut().enumerate() {
-        let c = col(q);
-        match z.get(c..c + 6) {
-            Some(v) => zq.copy_from_slice(v),
-            None => return false,
-        }
-    }
-    let (Some(ya), Some(yb)) = (block_18(ys, at.0), block_18(ys, at.1)) else {
-        return false;
-    };
-    if at.0 + 18 > at.1 {
-        return false;
-    }
-    let (lo, hi) = qcp.split_at_mut(at.1);
-    let (Some(qa), Some(qb)) = (
-        lo.get_mut(at.0..at.0 + 18)
-            .and_then(|b| <&mut [f64; 18]>::try_from(b).ok()),
-        hi.get_mut(..18)
-            .and_then(|b| <&mut [f64; 18]>::try_from(b).ok()),
-    ) else {
-        return false;
-    };
-    for (q, zq) in zb.iter().enumerate() {
-        for (r, &zv) in zq.iter().enumerate() {
-            for l in 0..3 {
-                qa[r * 3 + l] -= zv * yb[q * 3 + l];
-            }
-            for l in 0..3 {
-                qb[q * 3 + l] -= zv * ya[r * 3 + l];
+fn sub_m_y(acc: &mut Rows3x6, m: &[[f64; 6]; 6], y: &Rows3x6) {
+    for (al, yl) in acc.iter_mut().zip(y) {
+        for (mc, &s) in m.iter().zip(yl) {
+            for (a, &v) in al.iter_mut().zip(mc) {
+                *a -= v * s;
             }
         }
     }
-    true
 }
 
 /// Cofactors around one eliminated block: Q_cp per coupled camera (size_c × t, at
