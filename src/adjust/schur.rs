@@ -780,8 +780,9 @@ fn assemble(
     Ok(())
 }
 
-/// δp = V⁻¹ (bp − Σ_c W_cᵀ δc), block by block in parallel (W recomputed from the
-/// Jacobians, point by point).
+/// δp = V⁻¹ (bp − Σ_c W_cᵀ δc), block by block in parallel, with Σ_c W_cᵀ δc =
+/// Σ_k J̃_kpᵀ (Σ_c J̃_kc δc) formed observation by observation from the stored Jacobians
+/// (W itself is not needed: half the products of forming it).
 fn back_substitute(
     layout: &Layout,
     offs: &ElimOffsets,
@@ -806,22 +807,30 @@ fn back_substitute(
         .into_par_iter()
         .chunks(per_chunk)
         .try_for_each(|chunk| {
-            let mut pw = PointW::default();
+            let mut u = Vec::new();
             for (p, out) in chunk {
                 let info = layout.eliminated[p];
                 let t = info.size;
                 let mut r = [0.0f64; 9];
                 let r = &mut r[..t];
                 r.copy_from_slice(&a.b_elim[info.offset..info.offset + t]);
-                pw.compute(layout, JacobianSource::Stored(ev), p)?;
-                for (i, &c) in layout.elim_cams(p).iter().enumerate() {
-                    let ci = layout.reduced[c];
-                    let wo = pw.off[i];
-                    let w = &pw.w[wo..wo + ci.size * t];
-                    for q in 0..ci.size {
-                        let d = dc[ci.offset + q];
-                        for (k, rv) in r.iter_mut().enumerate() {
-                            *rv -= w[q * t + k] * d;
+                // r −= Σ_c W_cpᵀ Δc_c = Σ_k J̃_kpᵀ (Σ_c J̃_kc Δc_c), observation by observation.
+                for &k in layout.elim_residuals(p) {
+                    let rl = &layout.residuals[k];
+                    let jk = &ev.j[rl.j_offset..];
+                    let jp = eliminated_jac_of(layout, rl, jk, p, t)?;
+                    u.clear();
+                    u.resize(rl.m, 0.0);
+                    for (c, jc) in reduced_jac_of(layout, rl, jk) {
+                        let ci = layout.reduced[c];
+                        let d = &dc[ci.offset..ci.offset + ci.size];
+                        for (uv, row) in u.iter_mut().zip(jc.chunks_exact(ci.size)) {
+                            *uv += row.iter().zip(d).map(|(j, d)| j * d).sum::<f64>();
+                        }
+                    }
+                    for (row, &uv) in jp.chunks_exact(t).zip(&u) {
+                        for (rv, &j) in r.iter_mut().zip(row) {
+                            *rv -= j * uv;
                         }
                     }
                 }
