@@ -240,7 +240,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let t = Instant::now();
         let mut adj = Adjusted::new(&prob, &opts)?;
         let t_fac = t.elapsed().as_secs_f64();
-        let (obs, groups) = reliability(&prob, &mut adj, 4.13);
+        let (obs, groups) = reliability(&prob, &mut adj, 4.13)?;
         let t_all = t.elapsed().as_secs_f64();
         println!(
             "σ/reliability pass: {t_all:.2} s ({:.1}× one iteration; factorisation {t_fac:.2} s), σ̂0 = {:.3}, r = {}, {} observations tested",

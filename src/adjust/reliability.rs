@@ -18,7 +18,7 @@
 use super::covariance::{Adjusted, ElimContext, GroupStats};
 use super::problem::{Problem, ResidualId};
 use super::solver::{solve_keeping_system, IterationInfo, SolverOptions, Summary};
-use super::structure::Role;
+use super::structure::{split_at_boundaries, Role};
 use super::AdjustError;
 use rayon::prelude::*;
 
@@ -40,9 +40,6 @@ pub struct ObservationReliability {
     /// MDB in the observation's unit (independent observations), else NaN.
     pub mdb: f64,
 }
-
-/// One point's part of the reliability pass: (scalar index, h) and its Q_pp.
-type PointPart = (Vec<(usize, f64)>, Vec<f64>);
 
 /// h (length m) of observation k: (J̃ Q J̃ᵀ)_ii over its free blocks, with the point's
 /// cofactor context when it has one, S⁻¹ read on S's pattern.
@@ -139,7 +136,7 @@ pub fn reliability(
     problem: &Problem,
     adj: &mut Adjusted,
     delta0: f64,
-) -> (Vec<ObservationReliability>, Vec<GroupStats>) {
+) -> Result<(Vec<ObservationReliability>, Vec<GroupStats>), AdjustError> {
     adj.compute_pattern();
     let adj_mut = adj;
     let adj = &*adj_mut;
@@ -160,31 +157,40 @@ pub fn reliability(
         .par_iter()
         .map(|&k| one(k, None))
         .collect();
-    // Point by point: (scalar index, h) of its observations, and its Q_pp, kept for its
-    // σ's — one allocation per point.
-    let per_point: Vec<PointPart> = (0..adj.layout.eliminated.len())
+    // Point by point, each writing the h of its own observations in place, and its Q_pp,
+    // kept for its σ's: the layout keeps a point's observations together and the points in
+    // order (direct ones may sit between them, written after), so h splits into one
+    // stretch per point, from its first observation to the next point's.
+    let np = adj.layout.eliminated.len();
+    let mut bounds = Vec::with_capacity(np + 1);
+    bounds.push(0);
+    for p in 1..np {
+        let first = adj.layout.elim_residuals(p).first();
+        let start = first.map_or(0, |&k| adj.layout.residuals[k].e_offset);
+        bounds.push(start.max(bounds[p - 1]));
+    }
+    bounds.push(n);
+    let stretches = split_at_boundaries(&mut h, &bounds);
+    let per_point: Option<Vec<Vec<f64>>> = stretches
         .into_par_iter()
-        .map(|p| {
+        .zip(0..np)
+        .map(|(stretch, p)| {
             let ctx = adj.elim_context(problem, p);
-            let mut hs = Vec::new();
-            let mut loc = Vec::new();
             for &k in adj.layout.elim_residuals(p) {
                 let rl = &adj.layout.residuals[k];
-                loc.clear();
-                loc.resize(rl.m, 0.0);
-                fill_h(adj, k, Some(&ctx), &mut loc);
-                hs.extend(loc.iter().enumerate().map(|(i, &v)| (rl.e_offset + i, v)));
+                let at = rl.e_offset.checked_sub(bounds[p])?;
+                fill_h(adj, k, Some(&ctx), stretch.get_mut(at..at + rl.m)?);
             }
-            (hs, ctx.qpp)
+            Some(ctx.qpp)
         })
         .collect();
-    let mut qpp = Vec::with_capacity(adj.offs.vinv_len);
-    for (hs, q) in per_point {
-        for (i, v) in hs {
-            h[i] = v;
-        }
-        qpp.extend_from_slice(&q);
-    }
+    let qpp = per_point
+        .ok_or_else(|| {
+            AdjustError::Numerical(
+                "internal: a point's observations are not consecutive in the layout".into(),
+            )
+        })?
+        .concat();
     for (off, v) in direct {
         h[off..off + v.len()].copy_from_slice(&v);
     }
@@ -230,8 +236,22 @@ pub fn reliability(
         })
         .collect();
     let mut groups = adj.group_stats(problem);
-    for o in &out {
-        groups[problem.residuals[o.residual_block].group.0].redundancy += o.redundancy;
+    // Σ r per group over fixed chunks of the records, the chunks' sums added in order (the
+    // same sum whatever the threads do).
+    let per_chunk: Vec<Vec<f64>> = out
+        .par_chunks(1 << 16)
+        .map(|chunk| {
+            let mut sums = vec![0.0; groups.len()];
+            for o in chunk {
+                sums[problem.residuals[o.residual_block].group.0] += o.redundancy;
+            }
+            sums
+        })
+        .collect();
+    for sums in per_chunk {
+        for (g, v) in groups.iter_mut().zip(sums) {
+            g.redundancy += v;
+        }
     }
     for g in groups.iter_mut() {
         g.sigma0 = if g.redundancy > 1e-9 {
@@ -241,7 +261,7 @@ pub fn reliability(
         };
     }
     adj_mut.keep_point_cofactors(qpp);
-    (out, groups)
+    Ok((out, groups))
 }
 
 /// Options of data snooping.
@@ -332,7 +352,7 @@ pub fn adjust_with_snooping(
         let mut adjusted = Adjusted::with_system(problem, system, ev, buffers)?;
         phases.covariance_s += t.elapsed().as_secs_f64();
         let t = std::time::Instant::now();
-        let (obs, groups) = reliability(problem, &mut adjusted, so.delta0);
+        let (obs, groups) = reliability(problem, &mut adjusted, so.delta0)?;
         phases.reliability_s += t.elapsed().as_secs_f64();
         phases.selected_inverse_s += adjusted.selected_inverse_s;
         phases.rounds = round;
