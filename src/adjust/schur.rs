@@ -402,6 +402,14 @@ fn assemble_direct(
             for &(cb, jb) in &blocks[i..] {
                 let off = layout.pair_pos[pi];
                 pi += 1;
+                // An image observation's exterior orientation: the fixed-size kernel.
+                if ca == cb
+                    && m == 2
+                    && layout.reduced[ca].size == 6
+                    && add_gram_upper_2x6(&mut part.s, |q| layout.col_start(ca, q, off), ja)
+                {
+                    continue;
+                }
                 add_pair(layout, &mut part.s, off, ca, cb, ja, jb, m, 1.0, &mut tmp);
             }
             let info = layout.reduced[ca];
@@ -416,6 +424,28 @@ fn assemble_direct(
             }
         }
     }
+}
+
+/// S(c, c) += J̃_cᵀ J̃_c of a two-row observation of a 6-component block c, its upper
+/// triangle straight into the column storage (column q from `col(q)`), each entry's two
+/// products added as [`add_pair`] adds them. False, and nothing changed, if a slice is
+/// shorter than that.
+#[inline(always)]
+fn add_gram_upper_2x6(s: &mut [f64], col: impl Fn(usize) -> usize, j: &[f64]) -> bool {
+    let Some(j) = j.get(..12).and_then(|j| <&[f64; 12]>::try_from(j).ok()) else {
+        return false;
+    };
+    if (0..6).any(|q| col(q) + q + 1 > s.len()) {
+        return false;
+    }
+    for q in 0..6 {
+        let c = col(q);
+        let (a, b) = (j[q], j[6 + q]);
+        for (p, sv) in s[c..c + q + 1].iter_mut().enumerate() {
+            *sv += j[p] * a + j[6 + p] * b;
+        }
+    }
+    true
 }
 
 /// Where one chunk's eliminated-block storage starts (V⁻¹, W, b_p offsets of its first block).
