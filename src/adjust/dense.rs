@@ -42,21 +42,33 @@ pub fn matmul_at(a: &[f64], b: &[f64], k: usize, n: usize, m: usize) -> Vec<f64>
     c
 }
 
-/// Inverse of a small symmetric positive-definite matrix by Cholesky; None if a pivot
-/// is not positive (relative to the matrix's scale).
-pub fn spd_inverse(a: &[f64], n: usize) -> Option<Vec<f64>> {
+/// Inverse of a small symmetric positive-definite matrix by Cholesky into `inv` (n × n,
+/// every entry written on success), its scratch on the stack up to n = 9; false if a pivot
+/// is not positive (relative to the matrix's scale) or `inv` is not n × n.
+pub fn spd_inverse_into(a: &[f64], n: usize, inv: &mut [f64]) -> bool {
+    if a.len() < n * n || inv.len() != n * n {
+        return false;
+    }
     let scale = (0..n).map(|i| a[i * n + i].abs()).fold(0.0, f64::max);
     if scale <= 0.0 || !scale.is_finite() {
-        return None;
+        return false;
     }
-    let mut l = vec![0.0; n * n];
+    let (mut l_stack, mut li_stack) = ([0.0f64; 81], [0.0f64; 81]);
+    let (mut l_heap, mut li_heap) = (Vec::new(), Vec::new());
+    let (l, li): (&mut [f64], &mut [f64]) = if n * n <= 81 {
+        (&mut l_stack[..n * n], &mut li_stack[..n * n])
+    } else {
+        l_heap.resize(n * n, 0.0);
+        li_heap.resize(n * n, 0.0);
+        (&mut l_heap, &mut li_heap)
+    };
     for j in 0..n {
         let mut d = a[j * n + j];
         for k in 0..j {
             d -= l[j * n + k] * l[j * n + k];
         }
         if d <= 1e-13 * scale {
-            return None;
+            return false;
         }
         let d = d.sqrt();
         l[j * n + j] = d;
@@ -69,7 +81,6 @@ pub fn spd_inverse(a: &[f64], n: usize) -> Option<Vec<f64>> {
         }
     }
     // inv(L) then inv(A) = inv(L)ᵀ inv(L).
-    let mut li = vec![0.0; n * n];
     for j in 0..n {
         li[j * n + j] = 1.0 / l[j * n + j];
         for i in j + 1..n {
@@ -80,7 +91,6 @@ pub fn spd_inverse(a: &[f64], n: usize) -> Option<Vec<f64>> {
             li[i * n + j] = v / l[i * n + i];
         }
     }
-    let mut inv = vec![0.0; n * n];
     for i in 0..n {
         for j in 0..=i {
             let v: f64 = (i..n).map(|k| li[k * n + i] * li[k * n + j]).sum();
@@ -88,7 +98,7 @@ pub fn spd_inverse(a: &[f64], n: usize) -> Option<Vec<f64>> {
             inv[j * n + i] = v;
         }
     }
-    Some(inv)
+    true
 }
 
 /// `v` at length `len`: a buffer too small is replaced by fresh zeroed memory (calloc:
@@ -115,15 +125,30 @@ mod tests {
 
     #[test]
     fn spd_inverse_inverts_and_refuses_singular() {
-        let a = [4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 2.0];
-        let inv = spd_inverse(&a, 3).unwrap();
-        let p = matmul(&a, &inv, 3, 3, 3);
-        for i in 0..3 {
-            for j in 0..3 {
-                assert!((p[i * 3 + j] - if i == j { 1.0 } else { 0.0 }).abs() < 1e-14);
+        // 3 × 3 (scratch on the stack) and 10 × 10 (on the heap).
+        let a3 = vec![4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 2.0];
+        let a10: Vec<f64> = (0..100usize)
+            .map(|e| {
+                let (i, j) = (e / 10, e % 10);
+                if i == j {
+                    12.0 + i as f64
+                } else {
+                    1.0 / (1.0 + i.abs_diff(j) as f64)
+                }
+            })
+            .collect();
+        for (a, n) in [(a3, 3), (a10, 10)] {
+            let mut inv = vec![f64::NAN; n * n];
+            assert!(spd_inverse_into(&a, n, &mut inv));
+            let p = matmul(&a, &inv, n, n, n);
+            for i in 0..n {
+                for j in 0..n {
+                    assert!((p[i * n + j] - if i == j { 1.0 } else { 0.0 }).abs() < 1e-14);
+                }
             }
+            assert!(!spd_inverse_into(&a, n, &mut inv[1..]), "wrong output size");
         }
         let sing = [1.0, 2.0, 2.0, 4.0];
-        assert!(spd_inverse(&sing, 2).is_none());
+        assert!(!spd_inverse_into(&sing, 2, &mut [0.0; 4]));
     }
 }

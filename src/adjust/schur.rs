@@ -21,7 +21,7 @@
 //! Levenberg–Marquardt damping with Marquardt's scaling, N + λ diag(N), is applied to U and
 //! to each V_p before elimination.
 
-use super::dense::{atb_add, spd_inverse, zeroed};
+use super::dense::{atb_add, spd_inverse_into, zeroed};
 use super::evaluate::{evaluate, evaluate_block, evaluate_into, BlockScratch, Evaluation};
 use super::factor::{Factor, Factoriser};
 use super::problem::Problem;
@@ -539,15 +539,18 @@ fn eliminate_one<const T: usize>(
         out.d[bo + q] = v[q * t + q];
         v[q * t + q] *= 1.0 + lambda;
     }
-    let vinv = spd_inverse(v, t).ok_or_else(|| AdjustError::RankDefect {
-        blocks: vec![problem.blocks[info.param].name.clone()],
-        detail: format!(
-            "its normal matrix is singular: the block is determined by too few or degenerate observations ({} observation block(s))",
-            layout.elim_residuals(p).len()
-        ),
-    })?;
     let vo = offs.vinv[p] - base.vinv;
-    out.vinv[vo..vo + t * t].copy_from_slice(&vinv);
+    let vinv = &mut out.vinv[vo..vo + t * t];
+    if !spd_inverse_into(v, t, vinv) {
+        return Err(AdjustError::RankDefect {
+            blocks: vec![problem.blocks[info.param].name.clone()],
+            detail: format!(
+                "its normal matrix is singular: the block is determined by too few or degenerate observations ({} observation block(s))",
+                layout.elim_residuals(p).len()
+            ),
+        });
+    }
+    let vinv: &[f64] = vinv;
     // Y_c = W_c V⁻¹, stored transposed (t × size_c) per camera at the W offsets: the
     // updates of S below then run along contiguous rows of both Yᵀ and S's columns.
     ys.clear();
@@ -556,7 +559,7 @@ fn eliminate_one<const T: usize>(
         let wo = pw.off[i];
         let w = &pw.w[wo..wo + sc * t];
         if T == 3 && sc == 6 {
-            if !push_y_6x3(ys, w, &vinv) {
+            if !push_y_6x3(ys, w, vinv) {
                 return Err(kernel_sizes());
             }
             continue;
