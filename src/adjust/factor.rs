@@ -130,31 +130,28 @@ impl Factoriser {
             Ok(mut spare) => std::mem::take(&mut *spare),
             Err(_) => Vec::new(),
         };
-        if let (Some(plan), SymbolicCholeskyRaw::Supernodal(sn)) = (&self.plan, chol.raw()) {
-            values.resize(chol.len_val(), 0.0);
-            if !plan.factor(sn, s, &mut values, par) || values.par_iter().any(|v| !v.is_finite()) {
-                return None;
-            }
-            return Some(Factor { values });
-        }
-        super::dense::zeroed(&mut values, chol.len_val());
-        let mut mem =
-            MemBuffer::try_new(chol.factorize_numeric_llt_scratch::<f64>(par, Default::default()))
+        let done =
+            if let (Some(plan), SymbolicCholeskyRaw::Supernodal(sn)) = (&self.plan, chol.raw()) {
+                values.resize(chol.len_val(), 0.0);
+                plan.factor(sn, s, &mut values, par)
+            } else {
+                super::dense::zeroed(&mut values, chol.len_val());
+                let mut mem = MemBuffer::try_new(
+                    chol.factorize_numeric_llt_scratch::<f64>(par, Default::default()),
+                )
                 .ok()?;
-        chol.factorize_numeric_llt(
-            &mut values,
-            SparseColMatRef::new(self.sym.as_ref(), s),
-            Side::Upper,
-            Default::default(),
-            par,
-            MemStack::new(&mut mem),
-            Default::default(),
-        )
-        .ok()?;
-        if values.iter().any(|v| !v.is_finite()) {
-            return None;
-        }
-        Some(Factor { values })
+                chol.factorize_numeric_llt(
+                    &mut values,
+                    SparseColMatRef::new(self.sym.as_ref(), s),
+                    Side::Upper,
+                    Default::default(),
+                    par,
+                    MemStack::new(&mut mem),
+                    Default::default(),
+                )
+                .is_ok()
+            };
+        (done && !values.par_iter().any(|v| !v.is_finite())).then_some(Factor { values })
     }
 
     /// Gives back a factor no longer needed: its buffer serves the next factorisation.

@@ -748,19 +748,26 @@ mod tests {
         (n, col_ptr, row_idx, vals, bounds)
     }
 
+    /// S's pattern (upper CSC) as faer's symbolic matrix.
+    fn pattern(n: usize, col_ptr: &[usize], row_idx: &[usize]) -> SymbolicSparseColMat<usize> {
+        SymbolicSparseColMat::<usize>::new_checked(n, n, col_ptr.to_vec(), None, row_idx.to_vec())
+    }
+
+    /// The supernodal structure of a factor analysed with `FORCE_SUPERNODAL`.
+    fn supernodes(chol: &SymbolicCholesky<usize>) -> &SymbolicSupernodalCholesky<usize> {
+        match chol.raw() {
+            SymbolicCholeskyRaw::Supernodal(sn) => sn,
+            SymbolicCholeskyRaw::Simplicial(_) => panic!("forced supernodal"),
+        }
+    }
+
     fn symbolic(
         n: usize,
         col_ptr: &[usize],
         row_idx: &[usize],
         bounds: &[usize],
     ) -> SymbolicCholesky<usize> {
-        let sym = SymbolicSparseColMat::<usize>::new_checked(
-            n,
-            n,
-            col_ptr.to_vec(),
-            None,
-            row_idx.to_vec(),
-        );
+        let sym = pattern(n, col_ptr, row_idx);
         let (fwd, inv) =
             super::super::ordering::block_ordering(n, col_ptr, row_idx, bounds).unwrap();
         let params = CholeskySymbolicParams {
@@ -784,13 +791,7 @@ mod tests {
         row_idx: &[usize],
         vals: &[f64],
     ) -> Vec<f64> {
-        let sym = SymbolicSparseColMat::<usize>::new_checked(
-            n,
-            n,
-            col_ptr.to_vec(),
-            None,
-            row_idx.to_vec(),
-        );
+        let sym = pattern(n, col_ptr, row_idx);
         let mut values = vec![0.0; chol.len_val()];
         let mut mem =
             MemBuffer::new(chol.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()));
@@ -811,9 +812,7 @@ mod tests {
     fn the_tree_parallel_factor_equals_faers_for_any_number_of_threads() {
         let (n, col_ptr, row_idx, vals, bounds) = camera_grid(14, 12);
         let chol = symbolic(n, &col_ptr, &row_idx, &bounds);
-        let SymbolicCholeskyRaw::Supernodal(sn) = chol.raw() else {
-            panic!("forced supernodal");
-        };
+        let sn = supernodes(&chol);
         let inv = chol.perm().unwrap().arrays().1;
         let want = faer_factor(&chol, n, &col_ptr, &row_idx, &vals);
         let scale = want.iter().fold(0.0f64, |m, v| m.max(v.abs()));
@@ -851,9 +850,7 @@ mod tests {
         use faer::sparse::linalg::cholesky::LltRef;
         let (n, col_ptr, row_idx, vals, bounds) = camera_grid(13, 11);
         let chol = symbolic(n, &col_ptr, &row_idx, &bounds);
-        let SymbolicCholeskyRaw::Supernodal(sn) = chol.raw() else {
-            panic!("forced supernodal");
-        };
+        let sn = supernodes(&chol);
         let (fwd, inv) = chol.perm().unwrap().arrays();
         let values = faer_factor(&chol, n, &col_ptr, &row_idx, &vals);
         let b: Vec<f64> = (0..n).map(|i| (0.7 * i as f64).sin() + 0.1).collect();
@@ -880,9 +877,7 @@ mod tests {
     fn a_matrix_that_is_not_positive_definite_does_not_factor() {
         let (n, col_ptr, row_idx, mut vals, bounds) = camera_grid(8, 6);
         let chol = symbolic(n, &col_ptr, &row_idx, &bounds);
-        let SymbolicCholeskyRaw::Supernodal(sn) = chol.raw() else {
-            panic!("forced supernodal");
-        };
+        let sn = supernodes(&chol);
         let plan = Plan::new(sn, &col_ptr, &row_idx, chol.perm().unwrap().arrays().1, 2).unwrap();
         let mut values = vec![0.0; chol.len_val()];
         assert!(plan.factor(sn, &vals, &mut values, Par::rayon(2)));
@@ -903,9 +898,7 @@ mod tests {
     fn an_entry_outside_the_factors_pattern_refuses_the_plan() {
         let (n, col_ptr, row_idx, _, bounds) = camera_grid(8, 6);
         let chol = symbolic(n, &col_ptr, &row_idx, &bounds);
-        let SymbolicCholeskyRaw::Supernodal(sn) = chol.raw() else {
-            panic!("forced supernodal");
-        };
+        let sn = supernodes(&chol);
         let inv = chol.perm().unwrap().arrays().1;
         assert!(Plan::new(sn, &col_ptr, &row_idx, inv, 2).is_some());
         // S with every entry: far more than the factor of the sparse S holds.
