@@ -1,44 +1,87 @@
 //! Derivatives of the Euler-angle rotations used by the models.
 //!
 //! For R(a, b, c) = R1(a) R2(b) R3(c) (camera attitude ω φ κ and boresight υ):
-//! ∂R/∂a = R1'(a) R2 R3, ∂R/∂b = R1 R2'(b) R3, ∂R/∂c = R1 R2 R3'(c), with
-//! R1'(a) = ∂R1/∂a = [[0,0,0],[0,−sin a,−cos a],[0,cos a,−sin a]] (and likewise for R2, R3).
-//! For R3(ψ) R2(ϑ) R1(γ) (INS attitude) the product order is reversed.
+//! ∂R/∂a = R1'(a) R2 R3, ∂R/∂b = R1 R2'(b) R3, ∂R/∂c = R1 R2 R3'(c). An elementary
+//! rotation's derivative is its generator times itself, R_k'(a) = G_k R_k(a) = R_k(a) G_k,
+//! with G1 = [[0,0,0],[0,0,−1],[0,1,0]], G2 = [[0,0,1],[0,0,0],[−1,0,0]],
+//! G3 = [[0,−1,0],[1,0,0],[0,0,0]] (so R1'(a) = [[0,0,0],[0,−sin a,−cos a],[0,cos a,−sin a]]).
+//! Hence, with M = R2 R3 and R = R1 M:
+//! ∂R/∂a = G1 R, ∂R/∂b = R1 (G2 M), ∂R/∂c = R G3 —
+//! a product by a generator only moves and negates rows or columns, so R and its three
+//! derivatives cost three sines and cosines and three 3 × 3 products (the models evaluate
+//! this once per image observation).
+//! For R3(ψ) R2(ϑ) R1(γ) (INS attitude) the order is reversed: with M = R2 R1, R = R3 M,
+//! ∂R/∂ψ = G3 R, ∂R/∂ϑ = R3 (G2 M), ∂R/∂γ = R G1.
 
 use crate::frames::rotation::{r1, r2, r3};
 use nalgebra::Matrix3;
 
-pub fn dr1(a: f64) -> Matrix3<f64> {
-    let (s, c) = a.sin_cos();
-    Matrix3::new(0.0, 0.0, 0.0, 0.0, -s, -c, 0.0, c, -s)
+/// G1 X: rows (0, −x₂, x₁).
+fn g1_left(x: &Matrix3<f64>) -> Matrix3<f64> {
+    let mut out = Matrix3::zeros();
+    for j in 0..3 {
+        out[(1, j)] = -x[(2, j)];
+        out[(2, j)] = x[(1, j)];
+    }
+    out
 }
 
-pub fn dr2(a: f64) -> Matrix3<f64> {
-    let (s, c) = a.sin_cos();
-    Matrix3::new(-s, 0.0, c, 0.0, 0.0, 0.0, -c, 0.0, -s)
+/// G2 X: rows (x₂, 0, −x₀).
+fn g2_left(x: &Matrix3<f64>) -> Matrix3<f64> {
+    let mut out = Matrix3::zeros();
+    for j in 0..3 {
+        out[(0, j)] = x[(2, j)];
+        out[(2, j)] = -x[(0, j)];
+    }
+    out
 }
 
-pub fn dr3(a: f64) -> Matrix3<f64> {
-    let (s, c) = a.sin_cos();
-    Matrix3::new(-s, -c, 0.0, c, -s, 0.0, 0.0, 0.0, 0.0)
+/// G3 X: rows (−x₁, x₀, 0).
+fn g3_left(x: &Matrix3<f64>) -> Matrix3<f64> {
+    let mut out = Matrix3::zeros();
+    for j in 0..3 {
+        out[(0, j)] = -x[(1, j)];
+        out[(1, j)] = x[(0, j)];
+    }
+    out
+}
+
+/// X G1: columns (0, x₂, −x₁).
+fn g1_right(x: &Matrix3<f64>) -> Matrix3<f64> {
+    let mut out = Matrix3::zeros();
+    for i in 0..3 {
+        out[(i, 1)] = x[(i, 2)];
+        out[(i, 2)] = -x[(i, 1)];
+    }
+    out
+}
+
+/// X G3: columns (x₁, −x₀, 0).
+fn g3_right(x: &Matrix3<f64>) -> Matrix3<f64> {
+    let mut out = Matrix3::zeros();
+    for i in 0..3 {
+        out[(i, 0)] = x[(i, 1)];
+        out[(i, 1)] = -x[(i, 0)];
+    }
+    out
 }
 
 /// R1(a) R2(b) R3(c) and its three partial derivatives.
 pub fn opk_with_derivatives(a: f64, b: f64, c: f64) -> (Matrix3<f64>, [Matrix3<f64>; 3]) {
-    let (ra, rb, rc) = (r1(a), r2(b), r3(c));
-    (
-        ra * rb * rc,
-        [dr1(a) * rb * rc, ra * dr2(b) * rc, ra * rb * dr3(c)],
-    )
+    let ra = r1(a);
+    let m = r2(b) * r3(c);
+    let r = ra * m;
+    let (da, db, dc) = (g1_left(&r), ra * g2_left(&m), g3_right(&r));
+    (r, [da, db, dc])
 }
 
 /// R3(ψ) R2(ϑ) R1(γ) and its partial derivatives with respect to (ψ, ϑ, γ).
 pub fn hpr_with_derivatives(h: f64, p: f64, r: f64) -> (Matrix3<f64>, [Matrix3<f64>; 3]) {
-    let (rh, rp, rr) = (r3(h), r2(p), r1(r));
-    (
-        rh * rp * rr,
-        [dr3(h) * rp * rr, rh * dr2(p) * rr, rh * rp * dr1(r)],
-    )
+    let rh = r3(h);
+    let m = r2(p) * r1(r);
+    let rot = rh * m;
+    let (dh, dp, dr) = (g3_left(&rot), rh * g2_left(&m), g1_right(&rot));
+    (rot, [dh, dp, dr])
 }
 
 #[cfg(test)]
@@ -46,15 +89,27 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_rotations_are_the_products_of_the_elementary_rotations() {
+        for (a, b, c) in [(0.3, -0.7, 1.9), (-2.8, 1.4, -0.2), (0.0, 0.0, 0.0)] {
+            let (opk, _) = opk_with_derivatives(a, b, c);
+            assert!((opk - r1(a) * r2(b) * r3(c)).norm() < 1e-15);
+            let (hpr, _) = hpr_with_derivatives(a, b, c);
+            assert!((hpr - r3(a) * r2(b) * r1(c)).norm() < 1e-15);
+        }
+    }
+
+    #[test]
     fn derivatives_match_central_differences() {
         type WithDerivatives = fn(f64, f64, f64) -> (Matrix3<f64>, [Matrix3<f64>; 3]);
-        let (a, b, c) = (0.3, -0.7, 1.9);
         let h = 1e-6;
         let forms: [(&str, WithDerivatives); 2] = [
             ("ω-φ-κ", opk_with_derivatives),
             ("heading-pitch-roll", hpr_with_derivatives),
         ];
-        for (name, with_derivatives) in forms {
+        for ((name, with_derivatives), (a, b, c)) in forms
+            .iter()
+            .flat_map(|f| [(f, (0.3, -0.7, 1.9)), (f, (-2.8, 1.4, -0.2))])
+        {
             let (_, d) = with_derivatives(a, b, c);
             let f = |x: f64, y: f64, z: f64| with_derivatives(x, y, z).0;
             let num = [
