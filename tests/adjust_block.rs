@@ -928,7 +928,8 @@ fn centres_only_eo_and_exposures_without_attitude_recover_dt() {
 #[test]
 fn residual_rows_follow_the_measurement_file_in_any_order_with_the_same_results() {
     // The example project, and the same with its image measurements listed in another
-    // order: the solver works point by point either way; the rows keep each file's order.
+    // order: the block is held and solved point by point either way (the same sequence of
+    // measurements); the rows keep each file's order.
     let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/example-project");
     let text = std::fs::read_to_string(src.join("image_points.csv")).unwrap();
     let (header, lines) = text.split_once('\n').unwrap();
@@ -941,12 +942,34 @@ fn residual_rows_follow_the_measurement_file_in_any_order_with_the_same_results(
         n,
         "a permutation (7919 is prime to the row count)"
     );
-    let mut outcomes = vec![];
+    let (mut outcomes, mut measured) = (vec![], vec![]);
     for order in [&lines, &shuffled] {
         let dir = tempfile::tempdir().unwrap();
         copy_example_but_measurements(dir.path());
         let table = format!("{header}\n{}\n", order.join("\n"));
         std::fs::write(dir.path().join("image_points.csv"), table).unwrap();
+        // Whatever the file's order, the block holds the measurements point by point, the
+        // points by the first image that sees them (the order the adjustment visits them).
+        let data =
+            syncal::block::data::load(&Project::load(&dir.path().join("project.toml")).unwrap())
+                .unwrap();
+        let ms = &data.measurements;
+        assert_eq!(ms.len(), n);
+        let mut first = vec![usize::MAX; data.points.len()];
+        ms.iter()
+            .for_each(|m| first[m.point] = first[m.point].min(m.image));
+        assert!(ms
+            .windows(2)
+            .all(|w| (first[w[0].point], w[0].point) <= (first[w[1].point], w[1].point)));
+        // The same points in the same order; within a point, the file's order.
+        let mut points: Vec<usize> = ms.iter().map(|m| m.point).collect();
+        points.dedup();
+        let mut rays: Vec<_> = ms
+            .iter()
+            .map(|m| (m.point, m.image, m.x_mm.to_bits()))
+            .collect();
+        rays.sort_unstable();
+        measured.push((points, rays));
         let o = run_edited(&dir.path().join("project.toml"), "all.toml", |p| {
             p.output.residuals = syncal::io::project::ResidualRows::All;
         });
@@ -966,6 +989,7 @@ fn residual_rows_follow_the_measurement_file_in_any_order_with_the_same_results(
         }
         outcomes.push(o);
     }
+    assert_eq!(measured[0], measured[1]);
     let (a, b) = (&outcomes[0], &outcomes[1]);
     assert!((a.dt_ms().unwrap() - b.dt_ms().unwrap()).abs() < 1e-9);
     for (p, q) in a.images.iter().zip(&b.images) {

@@ -49,6 +49,8 @@ pub struct BlockData {
     pub exposures: Vec<ExposureRecord>,
     /// The points measured at least twice.
     pub points: Vec<PointRow>,
+    /// The image measurements, point by point (each point's in the file's order), the points
+    /// by the first image that measures them.
     pub measurements: Vec<Measurement>,
     /// External EO observations per image: (X, Y, Z m, ω, φ, κ rad) and their σ's.
     pub eo_observations: Vec<Option<EoObserved>>,
@@ -310,7 +312,51 @@ fn match_measurements(
     for m in measurements.iter_mut() {
         m.point = new_index[m.point];
     }
+    // Point by point, the points by the first image that sees them (stable: ties and a
+    // point's rays keep the file's order). That is the order in which the adjustment visits
+    // them (the Schur complement takes a point's observations together, the points by
+    // their first camera), so the observations' data lies in memory in the order it is
+    // read, whatever order the file had: read image by image (COLMAP's images.txt, a
+    // photogrammetry export) or shuffled, every observation was fetched from a scattered
+    // place (evaluations 3.5 × slower at 10,000 images).
+    let mut first_image = vec![usize::MAX; kept.len()];
+    for m in &measurements {
+        first_image[m.point] = first_image[m.point].min(m.image);
+    }
+    // Two stable counting sorts (linear; a comparison sort of millions of measurements on
+    // looked-up keys took longer than reading them): the points by first image, then the
+    // measurements by their point's rank.
+    let point_order = counting_order(&first_image, images.len());
+    let mut rank = vec![0usize; kept.len()];
+    for (r, &k) in point_order.iter().enumerate() {
+        rank[k] = r;
+    }
+    let ranks: Vec<usize> = measurements.iter().map(|m| rank[m.point]).collect();
+    if ranks.windows(2).any(|w| w[0] > w[1]) {
+        let order = counting_order(&ranks, kept.len());
+        measurements = order.iter().map(|&i| measurements[i].clone()).collect();
+    }
     Ok((kept, measurements))
+}
+
+/// The indices of `keys` in the order of their keys, stable: equal keys keep their order
+/// (keys ≥ `n_keys` come last). A counting sort, linear in `keys.len() + n_keys`.
+fn counting_order(keys: &[usize], n_keys: usize) -> Vec<usize> {
+    let bucket = |k: usize| k.min(n_keys);
+    let mut start = vec![0usize; n_keys + 2];
+    for &k in keys {
+        start[bucket(k) + 1] += 1;
+    }
+    for i in 0..=n_keys {
+        start[i + 1] += start[i];
+    }
+    let mut order = vec![0usize; keys.len()];
+    for (i, &k) in keys.iter().enumerate() {
+        let slot = &mut start[bucket(k)];
+        order[*slot] = i;
+        *slot += 1;
+    }
+    order
 }
 
 /// The first row (in file order) that repeats a point already measured in its image:
@@ -441,6 +487,18 @@ pub fn count_kind(points: &[PointRow], kind: PointKind) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_counting_order_is_a_stable_sort_by_key() {
+        let keys = [3, 1, 3, 0, 1, 9, 2, 0, 7];
+        let mut want: Vec<usize> = (0..keys.len()).collect();
+        // Keys beyond the range come last, in their order.
+        want.sort_by_key(|&i| keys[i].min(4));
+        assert_eq!(counting_order(&keys, 4), want);
+        assert_eq!(want[..2], [3, 7]);
+        assert_eq!(want[want.len() - 3..], [2, 5, 8]);
+        assert!(counting_order(&[], 3).is_empty());
+    }
 
     #[test]
     fn the_first_repeat_is_the_first_row_in_file_order_that_repeats_a_pair() {

@@ -510,7 +510,9 @@ pub(crate) fn describe(data: &BlockData, obs: &[ObsKind], k: usize) -> String {
     };
     let image = |i: usize| data.images[i].image_id.clone();
     match kind {
-        ObsKind::Image { image: i, point } => {
+        ObsKind::Image {
+            image: i, point, ..
+        } => {
             format!("{} {}", image(*i), data.points[*point].point_id)
         }
         ObsKind::Gcp { point } => data.points[*point].point_id.clone(),
@@ -933,7 +935,11 @@ fn statistics(
     let mut slot: Vec<Option<usize>> = vec![None; prob.group_names().len()];
     let mut max_abs_w: Vec<Option<f64>> = vec![None; data.images.len()];
     let mut residuals = Vec::new();
-    for o in &sn.observations {
+    // Each row's place: the image-coordinate rows (one run of observation blocks) in the
+    // measurement file's order, every other row in the problem's.
+    let mut place: Vec<(usize, usize, usize)> = Vec::new();
+    let mut image_run = None;
+    for o in sn.observations.iter() {
         let g = prob.residual(ResidualId(o.residual_block)).group;
         let name = prob.group_name(g);
         let h = *slot[g.0].get_or_insert_with(|| {
@@ -952,6 +958,14 @@ fn statistics(
             continue;
         }
         let (component_name, unit) = component(&b.obs, o.residual_block, o.component);
+        place.push(match b.obs.get(o.residual_block) {
+            Some(ObsKind::Image { line, .. }) => (
+                *image_run.get_or_insert(o.residual_block),
+                *line,
+                o.component,
+            ),
+            _ => (o.residual_block, 0, o.component),
+        });
         residuals.push(ResidualRow {
             group: name.to_string(),
             observation: describe(data, &b.obs, o.residual_block),
@@ -963,6 +977,12 @@ fn statistics(
             standardized: w,
             rejected,
         });
+    }
+    if place.windows(2).any(|w| w[0] > w[1]) {
+        let mut order: Vec<usize> = (0..residuals.len()).collect();
+        order.sort_by_key(|&k| place[k]);
+        let mut rows: Vec<Option<ResidualRow>> = residuals.into_iter().map(Some).collect();
+        residuals = order.iter().filter_map(|&k| rows[k].take()).collect();
     }
     Statistics {
         groups,

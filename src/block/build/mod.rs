@@ -44,6 +44,9 @@ pub enum ObsKind {
     Image {
         image: usize,
         point: usize,
+        /// The measurement's line in the image-points table: the residual rows keep the
+        /// file's order, while the adjustment takes the measurements point by point.
+        line: usize,
     },
     Gcp {
         point: usize,

@@ -119,6 +119,7 @@ impl Observer {
             let kind = ObsKind::Image {
                 image: m.image,
                 point: m.point,
+                line: m.line,
             };
             self.observe("image coordinates", model, &si, &params, kind)?;
         }

@@ -121,9 +121,9 @@ pub(super) fn add_blocks(setup: &Setup, prob: &mut Problem) -> Result<Starts> {
         let d = r * Vector3::new(m.x_mm - cam.x0_mm, m.y_mm - cam.y0_mm, -cam.c_mm);
         rays[m.point].add_ray(&x, &d.normalize());
     }
-    let mut points = Vec::with_capacity(data.points.len());
+    let mut starts = Vec::with_capacity(data.points.len());
     for (k, p) in data.points.iter().enumerate() {
-        let start = match (p.kind, p.coords_m) {
+        starts.push(match (p.kind, p.coords_m) {
             (PointKind::Gcp, Some(c)) => Vector3::from(c),
             _ => rays[k].point().ok_or_else(|| {
                 Error::input(
@@ -132,13 +132,24 @@ pub(super) fn add_blocks(setup: &Setup, prob: &mut Problem) -> Result<Starts> {
                     format!("the rays of point '{}' do not intersect", p.point_id),
                 )
             })?,
-        };
+        });
+    }
+    // The blocks in the order the measurements take the points (by first image: see
+    // `BlockData::measurements`), so that the adjustment, which visits the points in that
+    // order, finds them one after the other in memory.
+    let mut points = vec![ParamId(usize::MAX); data.points.len()];
+    let in_order = data.measurements.iter().map(|m| m.point);
+    for k in in_order.chain(0..data.points.len()) {
+        if points[k] != ParamId(usize::MAX) {
+            continue;
+        }
+        let (p, start) = (&data.points[k], starts[k]);
         let id = prob.add_block(
             format!("point {}", p.point_id),
             &[start[0], start[1], start[2]],
         )?;
         prob.set_eliminable(id, true)?;
-        points.push(id);
+        points[k] = id;
     }
     Ok(Starts { eo, points })
 }
