@@ -896,8 +896,9 @@ fn the_order_of_observations_and_points_changes_nothing_but_rounding() {
                 (tag, o.component, o.redundancy, o.standardized)
             })
             .collect();
-        let in_problem_order = snooped
-            .observations
+        let all: Vec<_> = snooped.observations.iter().collect();
+        assert_eq!(all.len(), snooped.observations.len());
+        let in_problem_order = all
             .windows(2)
             .all(|w| (w[0].residual_block, w[0].component) < (w[1].residual_block, w[1].component));
         records.sort_by_key(|r| (r.0, r.1));

@@ -40,8 +40,8 @@ pub use problem::{
     split_jacobians, Manifold, Model, Noise, ParamId, Problem, ResidualId, SubsetManifold,
 };
 pub use reliability::{
-    adjust_with_snooping, reliability, EnginePhases, ObservationReliability, Rejection, Snooped,
-    SnoopingOptions,
+    adjust_with_snooping, reliability, EnginePhases, ObservationReliability, Rejection,
+    Reliabilities, Snooped, SnoopingOptions,
 };
 pub use solver::{solve, IterationInfo, LinearSolver, SolverOptions, Summary, Termination};
 

@@ -41,6 +41,69 @@ pub struct ObservationReliability {
     pub mdb: f64,
 }
 
+/// The reliability of every scalar observation, held compactly: per scalar its redundancy
+/// number, whitened residual and σ (24 bytes, where a record takes 64: 5.4 M scalars at
+/// 10,000 images), per observation block its index, in the problem's order. The records
+/// ([`ObservationReliability`]) are formed as they are read ([`Reliabilities::iter`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Reliabilities {
+    /// (observation block, its first scalar), in the problem's order.
+    blocks: Vec<(usize, usize)>,
+    redundancy: Vec<f64>,
+    whitened: Vec<f64>,
+    /// The σ of an independent observation, NaN for correlated ones.
+    sigma: Vec<f64>,
+    delta0: f64,
+}
+
+impl Reliabilities {
+    /// Number of scalar observations.
+    pub fn len(&self) -> usize {
+        self.redundancy.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.redundancy.is_empty()
+    }
+
+    /// Every scalar observation's record, in the problem's order of observation blocks and
+    /// by component within each.
+    pub fn iter(&self) -> impl Iterator<Item = ObservationReliability> + '_ {
+        let ends = self.blocks.iter().skip(1).map(|b| b.1).chain([self.len()]);
+        self.blocks
+            .iter()
+            .zip(ends)
+            .flat_map(move |(&(block, start), end)| {
+                (start..end).map(move |k| self.record(block, k - start, k))
+            })
+    }
+
+    /// The record of scalar `k`, component `component` of observation block `block`.
+    fn record(&self, block: usize, component: usize, k: usize) -> ObservationReliability {
+        let (r, wv, s) = (self.redundancy[k], self.whitened[k], self.sigma[k]);
+        let controlled = r > 1e-9;
+        let sqrt_r = r.sqrt();
+        ObservationReliability {
+            residual_block: block,
+            component,
+            residual: wv * s,
+            whitened: wv,
+            redundancy: r,
+            standardized: if controlled { wv / sqrt_r } else { f64::NAN },
+            mdb_sigma: if controlled {
+                self.delta0 / sqrt_r
+            } else {
+                f64::INFINITY
+            },
+            mdb: if controlled {
+                self.delta0 / sqrt_r * s
+            } else {
+                f64::NAN
+            },
+        }
+    }
+}
+
 /// h (length m) of observation k: (J̃ Q J̃ᵀ)_ii over its free blocks, with the point's
 /// cofactor context when it has one, S⁻¹ read on S's pattern.
 fn fill_h(adj: &Adjusted, k: usize, ctx: Option<&ElimContext>, h: &mut [f64]) {
@@ -136,7 +199,7 @@ pub fn reliability(
     problem: &Problem,
     adj: &mut Adjusted,
     delta0: f64,
-) -> Result<(Vec<ObservationReliability>, Vec<GroupStats>), AdjustError> {
+) -> Result<(Reliabilities, Vec<GroupStats>), AdjustError> {
     adj.compute_pattern();
     let adj_mut = adj;
     let adj = &*adj_mut;
@@ -194,56 +257,72 @@ pub fn reliability(
     for (off, v) in direct {
         h[off..off + v.len()].copy_from_slice(&v);
     }
-    // The records need no Jacobian: those of the solution are freed before the records
-    // are built (where a large block's memory peaks); later cofactors of a point evaluate
+    // The records need no Jacobian: those of the solution are freed before they are
+    // gathered (where a large block's memory peaks); later cofactors of a point evaluate
     // its own observations' again.
     adj_mut.free_jacobians();
     let adj = &*adj_mut;
-    // The records, in parallel (millions of them), in the order of the observations (the
-    // problem's: the layout groups them by eliminated block).
+    // In the order of the observations (the problem's: the layout groups them by eliminated
+    // block, and keeps the problem's order where it already does).
     let mut in_order: Vec<&super::structure::ResLayout> = adj.layout.residuals.iter().collect();
     if in_order.windows(2).any(|w| w[0].index > w[1].index) {
-        in_order.par_sort_unstable_by_key(|rl| rl.index);
+        // Placed by index (linear; the active observations are a subset of the problem's).
+        let mut slot: Vec<Option<&super::structure::ResLayout>> =
+            vec![None; problem.residuals.len()];
+        for rl in &adj.layout.residuals {
+            if let Some(s) = slot.get_mut(rl.index) {
+                *s = Some(rl);
+            }
+        }
+        in_order = slot.into_iter().flatten().collect();
+        if in_order.len() != adj.layout.residuals.len() {
+            return Err(AdjustError::Numerical(
+                "internal: the layout lists an observation twice or one the problem lacks".into(),
+            ));
+        }
     }
-    let out: Vec<ObservationReliability> = in_order
-        .par_iter()
-        .flat_map_iter(|&rl| {
-            let r = &problem.residuals[rl.index];
-            let (h, e) = (&h, &adj.ev.e);
-            (0..rl.m).map(move |i| {
-                let ri = (1.0 - h[rl.e_offset + i]).clamp(0.0, 1.0);
-                let wv = e[rl.e_offset + i];
-                let controlled = ri > 1e-9;
-                let s = r.whitening.sigma(i);
-                ObservationReliability {
-                    residual_block: rl.index,
-                    component: i,
-                    residual: s.map_or(f64::NAN, |s| wv * s),
-                    whitened: wv,
-                    redundancy: ri,
-                    standardized: if controlled { wv / ri.sqrt() } else { f64::NAN },
-                    mdb_sigma: if controlled {
-                        delta0 / ri.sqrt()
-                    } else {
-                        f64::INFINITY
-                    },
-                    mdb: match (controlled, s) {
-                        (true, Some(s)) => delta0 / ri.sqrt() * s,
-                        _ => f64::NAN,
-                    },
-                }
-            })
-        })
+    let mut blocks = Vec::with_capacity(in_order.len());
+    let mut at = 0;
+    for rl in &in_order {
+        blocks.push((rl.index, at));
+        at += rl.m;
+    }
+    let mut rel = Reliabilities {
+        blocks,
+        redundancy: vec![0.0; at],
+        whitened: vec![0.0; at],
+        sigma: vec![0.0; at],
+        delta0,
+    };
+    // Filled and summed per group in fixed chunks of blocks, in parallel; the chunks' sums
+    // added in chunk order (the same sums whatever the threads do).
+    const CHUNK: usize = 1 << 14;
+    let bounds: Vec<usize> = (0..in_order.len())
+        .step_by(CHUNK)
+        .map(|b| rel.blocks[b].1)
+        .chain([at])
         .collect();
     let mut groups = adj.group_stats(problem);
-    // Σ r per group over fixed chunks of the records, the chunks' sums added in order (the
-    // same sum whatever the threads do).
-    let per_chunk: Vec<Vec<f64>> = out
-        .par_chunks(1 << 16)
-        .map(|chunk| {
-            let mut sums = vec![0.0; groups.len()];
-            for o in chunk {
-                sums[problem.residuals[o.residual_block].group.0] += o.redundancy;
+    let ng = groups.len();
+    let e = &adj.ev.e;
+    let per_chunk: Vec<Vec<f64>> = split_at_boundaries(&mut rel.redundancy, &bounds)
+        .into_par_iter()
+        .zip(split_at_boundaries(&mut rel.whitened, &bounds))
+        .zip(split_at_boundaries(&mut rel.sigma, &bounds))
+        .zip(in_order.par_chunks(CHUNK))
+        .map(|(((r_out, w_out), s_out), chunk)| {
+            let mut sums = vec![0.0; ng];
+            let mut o = 0;
+            for rl in chunk {
+                let res = &problem.residuals[rl.index];
+                for i in 0..rl.m {
+                    let r = (1.0 - h[rl.e_offset + i]).clamp(0.0, 1.0);
+                    r_out[o] = r;
+                    w_out[o] = e[rl.e_offset + i];
+                    s_out[o] = res.whitening.sigma(i).unwrap_or(f64::NAN);
+                    sums[res.group.0] += r;
+                    o += 1;
+                }
             }
             sums
         })
@@ -261,7 +340,7 @@ pub fn reliability(
         };
     }
     adj_mut.keep_point_cofactors(qpp);
-    Ok((out, groups))
+    Ok((rel, groups))
 }
 
 /// Options of data snooping.
@@ -303,7 +382,7 @@ pub struct Rejection {
 pub struct Snooped {
     pub summary: Summary,
     pub adjusted: Adjusted,
-    pub observations: Vec<ObservationReliability>,
+    pub observations: Reliabilities,
     pub groups: Vec<GroupStats>,
     pub rejected: Vec<Rejection>,
     /// Wall times over every round (s).
