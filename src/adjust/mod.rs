@@ -37,7 +37,7 @@ pub use covariance::{Adjusted, GroupStats};
 pub use jacobian_check::{check_jacobians, JacobianReport};
 pub use loss::Loss;
 pub use problem::{
-    split_jacobians, Manifold, Model, Noise, ParamId, Problem, ResidualId, SubsetManifold,
+    split_jacobians, Derive, Manifold, Model, Noise, ParamId, Problem, ResidualId, SubsetManifold,
 };
 pub use reliability::{
     adjust_with_snooping, reliability, EnginePhases, ObservationReliability, Rejection,

@@ -40,6 +40,31 @@ pub trait Model: Send + Sync {
     /// Jacobians ∂e/∂x_k of every parameter block k, concatenated in block order, each
     /// row-major m × size_k (see [`split_jacobians`]).
     fn evaluate(&self, params: &[&[f64]], residuals: &mut [f64], jacobians: Option<&mut [f64]>);
+    /// [`Self::evaluate`] given also the derived quantities of each parameter block, in
+    /// block order (an empty slice for a block without a [`Derive`]). A model that uses
+    /// them must give the same values as `evaluate` (bit for bit: the engine evaluates
+    /// either way); the default ignores them.
+    fn evaluate_derived(
+        &self,
+        params: &[&[f64]],
+        derived: &[&[f64]],
+        residuals: &mut [f64],
+        jacobians: Option<&mut [f64]>,
+    ) {
+        let _ = derived;
+        self.evaluate(params, residuals, jacobians);
+    }
+}
+
+/// Quantities derived from one parameter block's values that the models of many
+/// observations reuse (an attitude's rotation matrix and its derivatives, for the hundreds
+/// of image observations of one exterior orientation): computed once per block and
+/// evaluation, and handed to [`Model::evaluate_derived`].
+pub trait Derive: Send + Sync {
+    /// Number of derived values.
+    fn size(&self) -> usize;
+    /// Fills `out` (length [`Self::size`]) from the block's values.
+    fn derive(&self, values: &[f64], out: &mut [f64]);
 }
 
 /// Splits a concatenated Jacobian buffer into per-block row-major m × size_k slices (held
@@ -233,6 +258,8 @@ pub struct ParamBlock {
     pub fixed: bool,
     pub eliminable: bool,
     pub manifold: Option<Arc<dyn Manifold>>,
+    /// Quantities its observations' models reuse (see [`Derive`]).
+    pub derive: Option<Arc<dyn Derive>>,
 }
 
 impl ParamBlock {
@@ -330,6 +357,7 @@ impl Problem {
             fixed: false,
             eliminable: false,
             manifold: None,
+            derive: None,
         });
         Ok(ParamId(self.blocks.len() - 1))
     }
@@ -348,6 +376,12 @@ impl Problem {
     /// Marks a block for elimination by the Schur complement (e.g. a 3-D point).
     pub fn set_eliminable(&mut self, id: ParamId, eliminable: bool) -> Result<(), AdjustError> {
         self.block_mut(id)?.eliminable = eliminable;
+        Ok(())
+    }
+
+    /// Derived quantities for the models of the block's observations (see [`Derive`]).
+    pub fn set_derive(&mut self, id: ParamId, derive: Arc<dyn Derive>) -> Result<(), AdjustError> {
+        self.block_mut(id)?.derive = Some(derive);
         Ok(())
     }
 

@@ -22,7 +22,7 @@
 //! to each V_p before elimination.
 
 use super::dense::{atb_add, spd_inverse_into, zeroed};
-use super::evaluate::{evaluate, evaluate_block, evaluate_into, BlockScratch, Evaluation};
+use super::evaluate::{evaluate, evaluate_block, evaluate_into, BlockScratch, Derived, Evaluation};
 use super::factor::{Factor, Factoriser};
 use super::problem::Problem;
 use super::rank::diagnose_defect;
@@ -232,6 +232,8 @@ impl PointW {
         let t = layout.eliminated[p].size;
         self.reset(layout, p, t);
         let mut scratch = BlockScratch::default();
+        // Without derived quantities: the models compute them, to the same values.
+        let derived = Derived::default();
         let (mut e, mut fresh) = (Vec::new(), Vec::new());
         for &k in layout.elim_residuals(p) {
             let rl = &layout.residuals[k];
@@ -242,7 +244,15 @@ impl PointW {
                     e.resize(rl.m, 0.0);
                     fresh.clear();
                     fresh.resize(layout.jac_len_of(rl), 0.0);
-                    evaluate_block(problem, layout, rl, &mut e, Some(&mut fresh), &mut scratch)?;
+                    evaluate_block(
+                        problem,
+                        layout,
+                        &derived,
+                        rl,
+                        &mut e,
+                        Some(&mut fresh),
+                        &mut scratch,
+                    )?;
                     &fresh
                 }
             };

@@ -9,8 +9,12 @@
 //!
 //! Jacobians: with u = (−c/p_z)(1, 0, −p_x/p_z) and w = (−c/p_z)(0, 1, −p_y/p_z),
 //! ∂x/∂P = uᵀ Rᵀ, ∂x/∂X = −uᵀ Rᵀ, ∂x/∂Γ_k = uᵀ (∂R/∂Γ_k)ᵀ (P − X), and likewise for y.
+//!
+//! R and ∂R/∂Γ_k depend on the exterior orientation only: the engine hands them over once
+//! per image ([`EoRotation`], a derivation of the EO block) instead of every observation
+//! recomputing them; without them the model computes the same values itself.
 
-use super::rotation_derivatives::opk_with_derivatives;
+use super::rotation_derivatives::{opk_with_derivatives, EoRotation};
 use crate::adjust::{split_jacobians, Model};
 use nalgebra::Vector3;
 
@@ -49,8 +53,20 @@ impl Model for Collinearity {
     }
 
     fn evaluate(&self, params: &[&[f64]], residuals: &mut [f64], jacobians: Option<&mut [f64]>) {
+        self.evaluate_derived(params, &[], residuals, jacobians);
+    }
+
+    /// With the exterior orientation's R and derivatives ([`EoRotation`]) when given.
+    fn evaluate_derived(
+        &self,
+        params: &[&[f64]],
+        derived: &[&[f64]],
+        residuals: &mut [f64],
+        jacobians: Option<&mut [f64]>,
+    ) {
         let (eo, pt) = (params[0], params[1]);
-        let (r, dr) = opk_with_derivatives(eo[3], eo[4], eo[5]);
+        let mut store = None;
+        let (r, dr) = EoRotation::of(eo, derived.first().copied().unwrap_or(&[]), &mut store);
         let d = Vector3::new(pt[0] - eo[0], pt[1] - eo[1], pt[2] - eo[2]);
         let p = r.transpose() * d;
         let c = self.c_mm;
@@ -104,10 +120,22 @@ impl Model for CollinearitySelfCal {
     }
 
     fn evaluate(&self, params: &[&[f64]], residuals: &mut [f64], jacobians: Option<&mut [f64]>) {
+        self.evaluate_derived(params, &[], residuals, jacobians);
+    }
+
+    /// With the exterior orientation's R and derivatives ([`EoRotation`]) when given.
+    fn evaluate_derived(
+        &self,
+        params: &[&[f64]],
+        derived: &[&[f64]],
+        residuals: &mut [f64],
+        jacobians: Option<&mut [f64]>,
+    ) {
         let (eo, pt, io, dist) = (params[0], params[1], params[2], params[3]);
         let (c, x0, y0) = (io[0], io[1], io[2]);
         let (k1, k2, p1, p2) = (dist[0], dist[1], dist[2], dist[3]);
-        let (r, dr) = opk_with_derivatives(eo[3], eo[4], eo[5]);
+        let mut store = None;
+        let (r, dr) = EoRotation::of(eo, derived.first().copied().unwrap_or(&[]), &mut store);
         let d = Vector3::new(pt[0] - eo[0], pt[1] - eo[1], pt[2] - eo[2]);
         let p = r.transpose() * d;
         let iz = 1.0 / p[2];
@@ -170,6 +198,52 @@ impl Model for CollinearitySelfCal {
 mod tests {
     use super::*;
     use crate::adjust::check_jacobians;
+
+    #[test]
+    fn with_the_eo_rotation_handed_over_both_models_give_the_same_bits() {
+        use crate::adjust::Derive;
+        let eo = [100.0, -50.0, 1250.0, 0.05, -0.08, 2.3];
+        let (pt, io, dist) = (
+            [180.0, 30.0, 40.0],
+            [150.2, 0.01, -0.02],
+            [2e-8, -1e-13, 3e-7, -2e-7],
+        );
+        let mut rot = vec![0.0; EoRotation.size()];
+        EoRotation.derive(&eo, &mut rot);
+        let plain = Collinearity {
+            x_mm: 12.0,
+            y_mm: -40.0,
+            c_mm: 150.0,
+            x0_mm: 0.01,
+            y0_mm: -0.02,
+        };
+        let selfcal = CollinearitySelfCal {
+            x_mm: 12.0,
+            y_mm: -40.0,
+        };
+        let cases: [(&dyn Model, Vec<&[f64]>); 2] = [
+            (&plain, vec![&eo, &pt]),
+            (&selfcal, vec![&eo, &pt, &io, &dist]),
+        ];
+        for (model, params) in cases {
+            let n: usize = model.parameter_sizes().iter().sum::<usize>() * 2;
+            let (mut e0, mut j0) = ([0.0; 2], vec![0.0; n]);
+            model.evaluate(&params, &mut e0, Some(&mut j0));
+            let mut derived: Vec<&[f64]> = vec![&[]; params.len()];
+            // Given (in place), of the wrong size (ignored: computed), or none.
+            for given in [&rot[..], &rot[..35], &[]] {
+                derived[0] = given;
+                let (mut e, mut j) = ([0.0; 2], vec![0.0; n]);
+                model.evaluate_derived(&params, &derived, &mut e, Some(&mut j));
+                assert_eq!(e.map(f64::to_bits), e0.map(f64::to_bits));
+                assert!(j.iter().zip(&j0).all(|(a, b)| a.to_bits() == b.to_bits()));
+            }
+        }
+        // The derived values are R and its derivatives, column by column.
+        let (r, d) = opk_with_derivatives(eo[3], eo[4], eo[5]);
+        assert_eq!(&rot[..9], r.as_slice());
+        assert_eq!(&rot[27..], d[2].as_slice());
+    }
 
     #[test]
     fn every_jacobian_matches_central_differences_at_a_tilted_camera() {

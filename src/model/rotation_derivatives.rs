@@ -13,8 +13,60 @@
 //! For R3(ψ) R2(ϑ) R1(γ) (INS attitude) the order is reversed: with M = R2 R1, R = R3 M,
 //! ∂R/∂ψ = G3 R, ∂R/∂ϑ = R3 (G2 M), ∂R/∂γ = R G1.
 
+use crate::adjust::Derive;
 use crate::frames::rotation::{r1, r2, r3};
-use nalgebra::Matrix3;
+use nalgebra::{Matrix3, MatrixView3};
+
+/// The derived quantities of an exterior-orientation block [X, Y, Z, ω, φ, κ]: R(ω, φ, κ)
+/// and its three derivatives ([`opk_with_derivatives`]), each 3 × 3 column-major, for the
+/// hundreds of image observations of one image to share.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct EoRotation;
+
+/// R and its three derivatives, as views into derived values or into a computed copy.
+pub type RotationViews<'a> = (MatrixView3<'a, f64>, [MatrixView3<'a, f64>; 3]);
+
+impl EoRotation {
+    /// R and its derivatives read in place from the derived values (None unless there
+    /// are 36).
+    pub fn views(derived: &[f64]) -> Option<RotationViews<'_>> {
+        if derived.len() != 36 {
+            return None;
+        }
+        let m = |k: usize| MatrixView3::from_slice(&derived[9 * k..9 * k + 9]);
+        Some((m(0), [m(1), m(2), m(3)]))
+    }
+
+    /// R and its derivatives of the exterior orientation `eo`: read in place from its
+    /// derived values when they are given, else computed into `store` (the same values).
+    pub fn of<'a>(
+        eo: &[f64],
+        derived: &'a [f64],
+        store: &'a mut Option<(Matrix3<f64>, [Matrix3<f64>; 3])>,
+    ) -> RotationViews<'a> {
+        if let Some(views) = Self::views(derived) {
+            return views;
+        }
+        let (r, [d0, d1, d2]) = store.insert(opk_with_derivatives(eo[3], eo[4], eo[5]));
+        (r.as_view(), [d0.as_view(), d1.as_view(), d2.as_view()])
+    }
+}
+
+impl Derive for EoRotation {
+    fn size(&self) -> usize {
+        36
+    }
+    fn derive(&self, values: &[f64], out: &mut [f64]) {
+        if values.len() < 6 || out.len() != 36 {
+            out.fill(f64::NAN);
+            return;
+        }
+        let (r, d) = opk_with_derivatives(values[3], values[4], values[5]);
+        for (k, m) in [r, d[0], d[1], d[2]].iter().enumerate() {
+            out[9 * k..9 * k + 9].copy_from_slice(m.as_slice());
+        }
+    }
+}
 
 /// G1 X: rows (0, −x₂, x₁).
 fn g1_left(x: &Matrix3<f64>) -> Matrix3<f64> {

@@ -2,11 +2,12 @@
 //! [`super`]).
 
 use super::Setup;
-use crate::adjust::{ParamId, Problem, SubsetManifold};
+use crate::adjust::{Derive, ParamId, Problem, SubsetManifold};
 use crate::error::{Error, Location, Result};
 use crate::frames::rotation::body_frd_from_body_flu;
 use crate::frames::OmegaPhiKappa;
 use crate::io::block_tables::PointKind;
+use crate::model::rotation_derivatives::EoRotation;
 use nalgebra::{Matrix3, Vector3};
 use std::sync::Arc;
 
@@ -77,6 +78,7 @@ pub(super) fn add_blocks(setup: &Setup, prob: &mut Problem) -> Result<Starts> {
     let data = setup.data;
     let mut eo = Vec::with_capacity(data.images.len());
     let mut centre_and_rotation = Vec::with_capacity(data.images.len());
+    let rotation: Arc<dyn Derive> = Arc::new(EoRotation);
     let mut measured = vec![false; data.images.len()];
     for m in &data.measurements {
         measured[m.image] = true;
@@ -106,6 +108,8 @@ pub(super) fn add_blocks(setup: &Setup, prob: &mut Problem) -> Result<Starts> {
             format!("EO {}", im.image_id),
             &[x[0], x[1], x[2], g.omega_rad, g.phi_rad, g.kappa_rad],
         )?;
+        // R(ω, φ, κ) and its derivatives computed once per image for its observations.
+        prob.set_derive(id, rotation.clone())?;
         if e.attitude.is_none() && eo_attitude.is_none() {
             // Nothing observes the attitude: it is held, not solved.
             prob.set_manifold(id, Arc::new(SubsetManifold::new(6, &[3, 4, 5])?))?;
