@@ -4,7 +4,9 @@
 //! - A **parameter block** has a name, a fixed small size (1–9), values, and is free or
 //!   fixed, optionally eliminable (3-D points: removed by the Schur complement), optionally
 //!   on a [`Manifold`] (the solver then works on its tangent space), optionally with a
-//!   prior (added as an observation block of group `prior`).
+//!   prior (added as an observation block of group `prior`), optionally with a [`Derive`]:
+//!   quantities derived from its values that the models of its observations share
+//!   (computed once per evaluation, see [`Model::evaluate_derived`]).
 //! - An **observation block** couples a [`Model`] to its parameter blocks. The model
 //!   returns the *unwhitened* misclosure e(x) = f(x) − l and its Jacobians; the block's
 //!   [`Noise`] whitens them: with Σ = L Lᵀ, ẽ = L⁻¹ e and J̃ = L⁻¹ J, so that

@@ -8,8 +8,9 @@
 //! Hence, with M = R2 R3 and R = R1 M:
 //! ∂R/∂a = G1 R, ∂R/∂b = R1 (G2 M), ∂R/∂c = R G3 —
 //! a product by a generator only moves and negates rows or columns, so R and its three
-//! derivatives cost three sines and cosines and three 3 × 3 products (the models evaluate
-//! this once per image observation).
+//! derivatives cost three sines and cosines and three 3 × 3 products. For an exterior
+//! orientation they are computed once per image and evaluation ([`EoRotation`], a
+//! derivation of the EO block that its image observations read in place).
 //! For R3(ψ) R2(ϑ) R1(γ) (INS attitude) the order is reversed: with M = R2 R1, R = R3 M,
 //! ∂R/∂ψ = G3 R, ∂R/∂ϑ = R3 (G2 M), ∂R/∂γ = R G1.
 
