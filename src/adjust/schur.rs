@@ -14,7 +14,8 @@
 //! assembled point by point: S(c, c') −= (W_cp V_p⁻¹) W_c'pᵀ for every pair of cameras
 //! seeing p. W is not kept: each point's W_cp = J̃_cᵀ J̃_p is as large as the Jacobians
 //! it comes from, and is recomputed from them where the cofactors need it; the
-//! back-substitution forms Wᵀ δc = Σ_k J̃_kpᵀ (J̃_kc δc) observation by observation. S is stored upper-triangular CSC with a pattern fixed for the solve; faer's
+//! back-substitution forms Wᵀ δc = Σ_k J̃_kpᵀ (J̃_kc δc) observation by observation.
+//! S is stored upper-triangular CSC with a pattern fixed for the solve; faer's
 //! sparse Cholesky does the symbolic analysis once ([`System::new`]) and a numeric
 //! factorisation per iteration. The plain path puts every block in the reduced system.
 //!

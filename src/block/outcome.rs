@@ -934,10 +934,9 @@ fn statistics(
     let mut histograms: Vec<WHistogram> = Vec::new();
     let mut slot: Vec<Option<usize>> = vec![None; prob.group_names().len()];
     let mut max_abs_w: Vec<Option<f64>> = vec![None; data.images.len()];
-    let mut residuals = Vec::new();
-    // Each row's place: the image-coordinate rows (one run of observation blocks) in the
-    // measurement file's order, every other row in the problem's.
-    let mut place: Vec<(usize, usize, usize)> = Vec::new();
+    // Each row with its place: the image-coordinate rows (one run of observation blocks)
+    // in the measurement file's order, every other row in the problem's.
+    let mut residuals: Vec<((usize, usize, usize), ResidualRow)> = Vec::new();
     let mut image_run = None;
     for o in sn.observations.iter() {
         let g = prob.residual(ResidualId(o.residual_block)).group;
@@ -958,15 +957,15 @@ fn statistics(
             continue;
         }
         let (component_name, unit) = component(&b.obs, o.residual_block, o.component);
-        place.push(match b.obs.get(o.residual_block) {
+        let place = match b.obs.get(o.residual_block) {
             Some(ObsKind::Image { line, .. }) => (
                 *image_run.get_or_insert(o.residual_block),
                 *line,
                 o.component,
             ),
             _ => (o.residual_block, 0, o.component),
-        });
-        residuals.push(ResidualRow {
+        };
+        let row = ResidualRow {
             group: name.to_string(),
             observation: describe(data, &b.obs, o.residual_block),
             component: o.component,
@@ -976,14 +975,13 @@ fn statistics(
             redundancy: o.redundancy,
             standardized: w,
             rejected,
-        });
+        };
+        residuals.push((place, row));
     }
-    if place.windows(2).any(|w| w[0] > w[1]) {
-        let mut order: Vec<usize> = (0..residuals.len()).collect();
-        order.sort_by_key(|&k| place[k]);
-        let mut rows: Vec<Option<ResidualRow>> = residuals.into_iter().map(Some).collect();
-        residuals = order.iter().filter_map(|&k| rows[k].take()).collect();
+    if residuals.windows(2).any(|w| w[0].0 > w[1].0) {
+        residuals.sort_by_key(|(place, _)| *place);
     }
+    let residuals: Vec<ResidualRow> = residuals.into_iter().map(|(_, row)| row).collect();
     Statistics {
         groups,
         rejected,

@@ -69,52 +69,26 @@ impl Derive for EoRotation {
     }
 }
 
-/// G1 X: rows (0, −x₂, x₁).
-fn g1_left(x: &Matrix3<f64>) -> Matrix3<f64> {
+/// G_k X for the generator of axis k (0, 1, 2 for x, y, z): with (i, j) the two other
+/// axes in cyclic order, row i is −row j of X, row j is row i of X, row k is zero.
+fn generator_left(k: usize, x: &Matrix3<f64>) -> Matrix3<f64> {
+    let (i, j) = ((k + 1) % 3, (k + 2) % 3);
     let mut out = Matrix3::zeros();
-    for j in 0..3 {
-        out[(1, j)] = -x[(2, j)];
-        out[(2, j)] = x[(1, j)];
+    for c in 0..3 {
+        out[(i, c)] = -x[(j, c)];
+        out[(j, c)] = x[(i, c)];
     }
     out
 }
 
-/// G2 X: rows (x₂, 0, −x₀).
-fn g2_left(x: &Matrix3<f64>) -> Matrix3<f64> {
+/// X G_k: column i is column j of X, column j is −column i of X, column k is zero
+/// (G_k is skew, X G_k = −(G_k Xᵀ)ᵀ).
+fn generator_right(k: usize, x: &Matrix3<f64>) -> Matrix3<f64> {
+    let (i, j) = ((k + 1) % 3, (k + 2) % 3);
     let mut out = Matrix3::zeros();
-    for j in 0..3 {
-        out[(0, j)] = x[(2, j)];
-        out[(2, j)] = -x[(0, j)];
-    }
-    out
-}
-
-/// G3 X: rows (−x₁, x₀, 0).
-fn g3_left(x: &Matrix3<f64>) -> Matrix3<f64> {
-    let mut out = Matrix3::zeros();
-    for j in 0..3 {
-        out[(0, j)] = -x[(1, j)];
-        out[(1, j)] = x[(0, j)];
-    }
-    out
-}
-
-/// X G1: columns (0, x₂, −x₁).
-fn g1_right(x: &Matrix3<f64>) -> Matrix3<f64> {
-    let mut out = Matrix3::zeros();
-    for i in 0..3 {
-        out[(i, 1)] = x[(i, 2)];
-        out[(i, 2)] = -x[(i, 1)];
-    }
-    out
-}
-
-/// X G3: columns (x₁, −x₀, 0).
-fn g3_right(x: &Matrix3<f64>) -> Matrix3<f64> {
-    let mut out = Matrix3::zeros();
-    for i in 0..3 {
-        out[(i, 0)] = x[(i, 1)];
-        out[(i, 1)] = -x[(i, 0)];
+    for r in 0..3 {
+        out[(r, i)] = x[(r, j)];
+        out[(r, j)] = -x[(r, i)];
     }
     out
 }
@@ -124,7 +98,11 @@ pub fn opk_with_derivatives(a: f64, b: f64, c: f64) -> (Matrix3<f64>, [Matrix3<f
     let ra = r1(a);
     let m = r2(b) * r3(c);
     let r = ra * m;
-    let (da, db, dc) = (g1_left(&r), ra * g2_left(&m), g3_right(&r));
+    let (da, db, dc) = (
+        generator_left(0, &r),
+        ra * generator_left(1, &m),
+        generator_right(2, &r),
+    );
     (r, [da, db, dc])
 }
 
@@ -133,7 +111,11 @@ pub fn hpr_with_derivatives(h: f64, p: f64, r: f64) -> (Matrix3<f64>, [Matrix3<f
     let rh = r3(h);
     let m = r2(p) * r1(r);
     let rot = rh * m;
-    let (dh, dp, dr) = (g3_left(&rot), rh * g2_left(&m), g1_right(&rot));
+    let (dh, dp, dr) = (
+        generator_left(2, &rot),
+        rh * generator_left(1, &m),
+        generator_right(0, &rot),
+    );
     (rot, [dh, dp, dr])
 }
 
