@@ -276,14 +276,7 @@ impl Adjusted {
     /// is every cofactor drawn from it (never a silent zero).
     fn point_w(&self, problem: &Problem, p: usize) -> PointW {
         let mut pw = PointW::default();
-        let source = if self.ev.j.len() == self.layout.j_len {
-            JacobianSource::Stored(&self.ev)
-        } else {
-            JacobianSource::Evaluate(problem)
-        };
-        if pw.compute(&self.layout, source, p).is_err() {
-            pw.w.fill(f64::NAN);
-        }
+        self.point_w_into(problem, p, &mut pw);
         pw
     }
 
@@ -529,9 +522,7 @@ impl Adjusted {
         let cols = split_at_boundaries(&mut z, &layout.col_ptr);
         let covered = cols.into_par_iter().enumerate().all(|(j, out)| {
             let rows = &layout.row_idx[layout.col_ptr[j]..layout.col_ptr[j + 1]];
-            rows.iter()
-                .zip(out)
-                .all(|(&i, o)| zi.get(i, j).map(|v| *o = v).is_some())
+            zi.get_rows(rows, j, out)
         });
         covered.then_some(z)
     }
@@ -570,32 +561,70 @@ impl Adjusted {
         self.z_s.as_deref().unwrap_or(&[])
     }
 
-    /// Q_cp for every camera of eliminated block p and Q_pp, computed once (flat
-    /// buffers: one point's context costs a few allocations). Points (t = 3) take a
-    /// kernel compiled for that size.
-    pub(crate) fn elim_context(&self, problem: &Problem, p: usize) -> ElimContext<'_> {
-        if self.layout.eliminated[p].size == 3 {
-            self.elim_context_t::<3>(problem, p)
+    /// [`Self::point_w`] into `pw`, its buffers reused.
+    fn point_w_into(&self, problem: &Problem, p: usize, pw: &mut PointW) {
+        let source = if self.ev.j.len() == self.layout.j_len {
+            JacobianSource::Stored(&self.ev)
         } else {
-            self.elim_context_t::<0>(problem, p)
+            JacobianSource::Evaluate(problem)
+        };
+        if pw.compute(&self.layout, source, p).is_err() {
+            pw.w.fill(f64::NAN);
         }
     }
 
-    /// [`Self::elim_context`] for a block of size T (or, with T = 0, its size at run time).
-    fn elim_context_t<const T: usize>(&self, problem: &Problem, p: usize) -> ElimContext<'_> {
-        if T == 3 {
-            if let Some(ctx) = self.elim_context_poses(problem, p) {
-                return ctx;
+    /// Q_cp for every camera of eliminated block p and Q_pp, computed once into the
+    /// buffers of `scratch` (reused from point to point: no allocation once they have
+    /// grown). Points (t = 3) seen by 6-component blocks only take a kernel compiled for
+    /// those sizes, which also keeps each camera's full Q_cc.
+    pub(crate) fn elim_context<'s>(
+        &'s self,
+        problem: &Problem,
+        p: usize,
+        scratch: &'s mut ContextScratch,
+    ) -> ElimContext<'s> {
+        let poses = self.layout.eliminated[p].size == 3
+            && self.elim_context_poses(problem, p, scratch).is_some();
+        if !poses {
+            if self.layout.eliminated[p].size == 3 {
+                self.elim_context_t::<3>(problem, p, scratch);
+            } else {
+                self.elim_context_t::<0>(problem, p, scratch);
             }
         }
+        ElimContext {
+            cams: self.layout.elim_cams(p),
+            qcp: &scratch.qcp,
+            off: &scratch.pw.off,
+            qpp: &scratch.qpp,
+            qcc: if poses { &scratch.qcc } else { &[] },
+        }
+    }
+
+    /// [`Self::elim_context`]'s general loop for a block of size T (or, with T = 0, its
+    /// size at run time).
+    fn elim_context_t<const T: usize>(
+        &self,
+        problem: &Problem,
+        p: usize,
+        scratch: &mut ContextScratch,
+    ) {
         let size = self.layout.eliminated[p].size;
         let t = if T > 0 { T } else { size };
         let cams = self.layout.elim_cams(p);
         let vinv = &self.vinv[self.offs.vinv[p]..self.offs.vinv[p] + t * t];
         // Y_c = W_cp V_p⁻¹, row-major size_c × t, one after the other (as W is laid out).
-        let PointW { w, off } = self.point_w(problem, p);
+        self.point_w_into(problem, p, &mut scratch.pw);
+        let ContextScratch {
+            pw: PointW { w, off },
+            ys,
+            qcp,
+            qpp,
+            ..
+        } = scratch;
         let total = w.len();
-        let mut ys = vec![0.0; total];
+        ys.clear();
+        ys.resize(total, 0.0);
         for (i, &c) in cams.iter().enumerate() {
             let (o, sc) = (off[i], self.layout.reduced[c].size);
             for r in 0..sc {
@@ -615,7 +644,8 @@ impl Adjusted {
         // Q_c2p from Y_c (a diagonal block stores its upper triangle only).
         let z = self.z_pattern();
         let layout = &self.layout;
-        let mut qcp = vec![0.0; total];
+        qcp.clear();
+        qcp.resize(total, 0.0);
         let mut pi = layout.elim_pairs[p].0;
         for (i, &ca) in cams.iter().enumerate() {
             let sa = layout.reduced[ca].size;
@@ -642,7 +672,8 @@ impl Adjusted {
             }
         }
         // Q_pp = V⁻¹ − Σ_c Y_cᵀ Q_cp.
-        let mut qpp = vinv.to_vec();
+        qpp.clear();
+        qpp.extend_from_slice(vinv);
         for (i, &c) in cams.iter().enumerate() {
             let sc = self.layout.reduced[c].size;
             let (y, q) = (&ys[off[i]..off[i + 1]], &qcp[off[i]..off[i + 1]]);
@@ -654,20 +685,20 @@ impl Adjusted {
                 }
             }
         }
-        ElimContext {
-            cams,
-            qcp,
-            off,
-            qpp,
-        }
     }
 
     /// [`Self::elim_context`] for a point (t = 3) whose cameras are all 6-component
     /// blocks (exterior orientations), with Y_cᵀ and Q_cpᵀ held as fixed 3 × 6 blocks so
     /// that every update runs along six contiguous entries; the products of each entry
-    /// are subtracted in the order of the general loop. None (nothing computed) for any
-    /// other shape.
-    fn elim_context_poses(&self, problem: &Problem, p: usize) -> Option<ElimContext<'_>> {
+    /// are subtracted in the order of the general loop. Each camera's Q_cc, completed
+    /// from its upper triangle on the way, is kept (`ContextScratch::qcc`). None (nothing
+    /// computed) for any other shape.
+    fn elim_context_poses(
+        &self,
+        problem: &Problem,
+        p: usize,
+        scratch: &mut ContextScratch,
+    ) -> Option<()> {
         let layout = &self.layout;
         let cams = layout.elim_cams(p);
         if layout.eliminated[p].size != 3 || cams.iter().any(|&c| layout.reduced[c].size != 6) {
@@ -675,51 +706,66 @@ impl Adjusted {
         }
         let v0 = self.offs.vinv[p];
         let vinv: &[f64; 9] = self.vinv.get(v0..v0 + 9)?.try_into().ok()?;
-        let PointW { w, off } = self.point_w(problem, p);
+        self.point_w_into(problem, p, &mut scratch.pw);
+        let ContextScratch {
+            pw: PointW { w, .. },
+            yt,
+            qt,
+            qcc,
+            qcp,
+            qpp,
+            ..
+        } = scratch;
         if w.len() != 18 * cams.len() {
             return None;
         }
         // Y_cᵀ(l, r) = Σ_k W_c(r, k) V⁻¹(k, l).
-        let yt: Vec<Rows3x6> = w
-            .chunks_exact(18)
-            .map(|wc| {
-                let mut y = [[0.0; 6]; 3];
-                for (l, yl) in y.iter_mut().enumerate() {
-                    for (r, v) in yl.iter_mut().enumerate() {
-                        let wr = &wc[r * 3..r * 3 + 3];
-                        *v = wr[0] * vinv[l] + wr[1] * vinv[3 + l] + wr[2] * vinv[6 + l];
-                    }
+        yt.clear();
+        yt.extend(w.chunks_exact(18).map(|wc| {
+            let mut y = [[0.0; 6]; 3];
+            for (l, yl) in y.iter_mut().enumerate() {
+                for (r, v) in yl.iter_mut().enumerate() {
+                    let wr = &wc[r * 3..r * 3 + 3];
+                    *v = wr[0] * vinv[l] + wr[1] * vinv[3 + l] + wr[2] * vinv[6 + l];
                 }
-                y
-            })
-            .collect();
+            }
+            y
+        }));
         // Q_cp = −Σ_c2 Q_{c c2} Y_c2 pair by pair (c ≤ c2, in the elimination's order):
         // Q_ap −= Z_ab Y_b and Q_bp −= Z_abᵀ Y_a; a diagonal block, stored as its upper
         // triangle, is completed first.
         let z = self.z_pattern();
-        let mut qt: Vec<Rows3x6> = vec![[[0.0; 6]; 3]; cams.len()];
+        qt.clear();
+        qt.resize(cams.len(), [[0.0; 6]; 3]);
+        qcc.clear();
+        qcc.resize(cams.len(), [[0.0; 6]; 6]);
         let mut pi = layout.elim_pairs[p].0;
         for i in 0..cams.len() {
             for j in i..cams.len() {
                 let poff = layout.pair_pos[pi];
                 pi += 1;
-                // zc[q] = column q of Z_ab.
-                let mut zc = [[0.0f64; 6]; 6];
-                for (q, zq) in zc.iter_mut().enumerate() {
-                    let c = layout.col_start(cams[j], q, poff);
-                    let rows = if i == j { q + 1 } else { 6 };
-                    zq[..rows].copy_from_slice(z.get(c..c + rows)?);
-                }
                 if i == j {
-                    // Z(r, q) for r > q is Z(q, r): row q of the later column r.
+                    // Column q of Q_cc holds its upper rows 0..=q; Z(r, q) for r > q is
+                    // Z(q, r), row q of the later column r.
+                    let zc = &mut qcc[i];
+                    for (q, zq) in zc.iter_mut().enumerate() {
+                        let c = layout.col_start(cams[j], q, poff);
+                        copy_upper(zq, z.get(c..c + q + 1)?);
+                    }
                     for q in 0..6 {
                         let (head, tail) = zc.split_at_mut(q + 1);
                         for (k, later) in tail.iter().enumerate() {
                             head[q][q + 1 + k] = later[q];
                         }
                     }
-                    sub_m_y(&mut qt[i], &zc, &yt[i]);
+                    sub_m_y(&mut qt[i], zc, &yt[i]);
                 } else {
+                    // zc[q] = column q of Z_ab, zt its transpose.
+                    let mut zc = [[0.0f64; 6]; 6];
+                    for (q, zq) in zc.iter_mut().enumerate() {
+                        let c = layout.col_start(cams[j], q, poff);
+                        *zq = *<&[f64; 6]>::try_from(z.get(c..c + 6)?).ok()?;
+                    }
                     let mut zt = [[0.0f64; 6]; 6];
                     for (q, zq) in zc.iter().enumerate() {
                         for (r, &v) in zq.iter().enumerate() {
@@ -732,30 +778,31 @@ impl Adjusted {
                 }
             }
         }
-        // Q_pp = V⁻¹ − Σ_c Y_cᵀ Q_cp.
-        let mut qpp = vinv.to_vec();
-        for (y, q) in yt.iter().zip(&qt) {
+        // Q_pp = V⁻¹ − Σ_c Y_cᵀ Q_cp (summed in a local array: no reloads through the
+        // buffer).
+        let mut qp = *vinv;
+        for (y, q) in yt.iter().zip(qt.iter()) {
             for r in 0..6 {
                 for a in 0..3 {
                     for b in 0..3 {
-                        qpp[a * 3 + b] -= y[a][r] * q[b][r];
+                        qp[a * 3 + b] -= y[a][r] * q[b][r];
                     }
                 }
             }
         }
+        qpp.clear();
+        qpp.extend_from_slice(&qp);
         // Q_cp row-major (6 × 3 per camera), as the general loop lays it out.
-        let mut qcp = Vec::with_capacity(18 * cams.len());
-        for q in &qt {
-            for ((a, b), c) in q[0].iter().zip(&q[1]).zip(&q[2]) {
-                qcp.extend([*a, *b, *c]);
+        qcp.clear();
+        qcp.resize(18 * qt.len(), 0.0);
+        for (out, q) in qcp.chunks_exact_mut(18).zip(qt.iter()) {
+            for (r, o) in out.chunks_exact_mut(3).enumerate() {
+                *o.first_mut()? = q[0][r];
+                *o.get_mut(1)? = q[1][r];
+                *o.get_mut(2)? = q[2][r];
             }
         }
-        Some(ElimContext {
-            cams,
-            qcp,
-            off,
-            qpp,
-        })
+        Some(())
     }
 
     /// Keeps the Q_pp of every eliminated block (laid out as V⁻¹), computed by the
@@ -794,6 +841,27 @@ impl Adjusted {
 /// One 3 × 6 block (three rows of six): Y_cᵀ or Q_cpᵀ of a point and a 6-component block.
 type Rows3x6 = [[f64; 6]; 3];
 
+/// The first `src.len()` (1 to 6) entries of `dst` from `src`, as fixed-size moves (a
+/// variable-length copy of a few entries costs a call).
+#[inline(always)]
+fn copy_upper(dst: &mut [f64; 6], src: &[f64]) {
+    fn fixed<const N: usize>(dst: &mut [f64; 6], src: &[f64]) {
+        if let (Some(d), Some(s)) = (dst.get_mut(..N), src.get(..N)) {
+            for (d, s) in d.iter_mut().zip(s) {
+                *d = *s;
+            }
+        }
+    }
+    match src.len() {
+        1 => fixed::<1>(dst, src),
+        2 => fixed::<2>(dst, src),
+        3 => fixed::<3>(dst, src),
+        4 => fixed::<4>(dst, src),
+        5 => fixed::<5>(dst, src),
+        _ => fixed::<6>(dst, src),
+    }
+}
+
 /// acc −= (M Yᵀ)ᵀ row by row, i.e. acc(l, r) −= Σ_c M(r, c) y(l, c) with `m[c]` the column c
 /// of M: every update runs along six contiguous entries, each entry's products
 /// subtracted in ascending c.
@@ -809,12 +877,14 @@ fn sub_m_y(acc: &mut Rows3x6, m: &[[f64; 6]; 6], y: &Rows3x6) {
 }
 
 /// Cofactors around one eliminated block: Q_cp per coupled camera (size_c × t, at
-/// `off[i]..off[i + 1]` of `qcp` for camera `cams[i]`) and Q_pp.
+/// `off[i]..off[i + 1]` of `qcp` for camera `cams[i]`) and Q_pp; where the points' kernel
+/// computed them, also each camera's full Q_cc (`qcc[i]`, column by column; else empty).
 pub(crate) struct ElimContext<'a> {
     pub cams: &'a [usize],
-    pub qcp: Vec<f64>,
-    pub off: Vec<usize>,
-    pub qpp: Vec<f64>,
+    pub qcp: &'a [f64],
+    pub off: &'a [usize],
+    pub qpp: &'a [f64],
+    pub qcc: &'a [[[f64; 6]; 6]],
 }
 
 impl ElimContext<'_> {
@@ -822,6 +892,18 @@ impl ElimContext<'_> {
     pub fn qcp_of(&self, i: usize) -> &[f64] {
         &self.qcp[self.off[i]..self.off[i + 1]]
     }
+}
+
+/// The buffers of a point's cofactor context, reused from one point to the next.
+#[derive(Default)]
+pub(crate) struct ContextScratch {
+    pw: PointW,
+    ys: Vec<f64>,
+    yt: Vec<Rows3x6>,
+    qt: Vec<Rows3x6>,
+    qcc: Vec<[[f64; 6]; 6]>,
+    qcp: Vec<f64>,
+    qpp: Vec<f64>,
 }
 
 fn transpose(q: &[f64], rows: usize, cols: usize) -> Vec<f64> {
@@ -997,8 +1079,14 @@ mod tests {
             let mut compared = 0;
             for p in 0..adj.layout.eliminated.len() {
                 let pid = ParamId(adj.layout.eliminated[p].param);
-                let ctx = adj.elim_context(&prob, p);
-                let (cams, qcp, off, qpp) = (ctx.cams.to_vec(), ctx.qcp, ctx.off, ctx.qpp);
+                let mut scratch = ContextScratch::default();
+                let ctx = adj.elim_context(&prob, p, &mut scratch);
+                let (cams, qcp, off, qpp) = (
+                    ctx.cams.to_vec(),
+                    ctx.qcp.to_vec(),
+                    ctx.off.to_vec(),
+                    ctx.qpp.to_vec(),
+                );
                 assert_eq!(cams.len(), 3);
                 for (i, &c) in cams.iter().enumerate() {
                     let cid = ParamId(adj.layout.reduced[c].param);

@@ -453,6 +453,110 @@ impl SelectedInverse {
         }
         pat.binary_search(&row).ok().map(|p| z[k + p])
     }
+
+    /// [`Self::get`] for every (original) row of `rows`, increasing, in column j, into
+    /// `out`; false if one is off the factor's pattern. Rows that follow each other in
+    /// both orders (a block's components) and lie on one side of the diagonal are read as
+    /// a run, with one search where each entry would take one.
+    pub fn get_rows(&self, rows: &[usize], j: usize, out: &mut [f64]) -> bool {
+        if rows.len() != out.len() {
+            return false;
+        }
+        let Some(&pj) = self.inv.get(j) else {
+            return false;
+        };
+        let mut t = 0;
+        while t < rows.len() {
+            let Some(&pi) = self.inv.get(rows[t]) else {
+                return false;
+            };
+            let below = pi >= pj;
+            let mut len = 1;
+            while t + len < rows.len()
+                && rows[t + len] == rows[t] + len
+                && self.inv.get(rows[t + len]) == Some(&(pi + len))
+                && (pi + len >= pj) == below
+            {
+                len += 1;
+            }
+            let run = &mut out[t..t + len];
+            let ok = if below {
+                self.column_run(pj, pi, run)
+            } else {
+                self.row_run(pj, pi, run)
+            };
+            if !ok {
+                return false;
+            }
+            t += len;
+        }
+        true
+    }
+
+    /// Z(row0 + r, col) for r < out.len() (permuted indices, rows ≥ col): entries of one
+    /// column, the pattern searched once and then followed.
+    fn column_run(&self, col: usize, row0: usize, out: &mut [f64]) -> bool {
+        let s = self.sup_of[col];
+        let (st, k, pat) = (self.starts[s], self.ncols[s], &self.patterns[s]);
+        let nrows = k + pat.len();
+        let Some(z) = self.z[s].get((col - st) * nrows..(col - st + 1) * nrows) else {
+            return false;
+        };
+        let mut next = 0;
+        for (r, o) in out.iter_mut().enumerate() {
+            let row = row0 + r;
+            let at = if row < st + k {
+                row - st
+            } else {
+                let pos = if pat.get(next) == Some(&row) {
+                    next
+                } else {
+                    match pat.binary_search(&row) {
+                        Ok(pos) => pos,
+                        Err(_) => return false,
+                    }
+                };
+                next = pos + 1;
+                k + pos
+            };
+            match z.get(at) {
+                Some(&v) => *o = v,
+                None => return false,
+            }
+        }
+        true
+    }
+
+    /// Z(row, col0 + r) for r < out.len() (permuted indices, columns < row): one entry in
+    /// each column, the row's place searched once per supernode.
+    fn row_run(&self, row: usize, col0: usize, out: &mut [f64]) -> bool {
+        let mut place: Option<(usize, usize)> = None;
+        for (r, o) in out.iter_mut().enumerate() {
+            let col = col0 + r;
+            let s = self.sup_of[col];
+            let (st, k, pat) = (self.starts[s], self.ncols[s], &self.patterns[s]);
+            let at = match place {
+                Some((ps, at)) if ps == s => at,
+                _ => {
+                    let at = if row < st + k {
+                        row - st
+                    } else {
+                        match pat.binary_search(&row) {
+                            Ok(pos) => k + pos,
+                            Err(_) => return false,
+                        }
+                    };
+                    place = Some((s, at));
+                    at
+                }
+            };
+            match self.z[s].get((col - st) * (k + pat.len()) + at) {
+                Some(&v) => *o = v,
+                None => return false,
+            }
+        }
+        true
+    }
 }
 
 #[cfg(test)]
@@ -524,6 +628,12 @@ mod tests {
                 assert_eq!(z.get(j, i), Some(got));
                 checked += 1;
             }
+            // A column's rows read as runs give the same entries.
+            let rows = &row_idx[col_ptr[j]..col_ptr[j + 1]];
+            let mut col = vec![0.0; rows.len()];
+            assert!(z.get_rows(rows, j, &mut col));
+            let one_by_one: Vec<f64> = rows.iter().map(|&i| z.get(i, j).unwrap()).collect();
+            assert_eq!(col, one_by_one);
         }
         assert!(checked > 100);
         // And the solve agrees with the inverse.
@@ -552,8 +662,15 @@ mod tests {
         }
         let z = fac.selected_inverse(&f).unwrap();
         for j in 0..n {
-            for &i in &row_idx[col_ptr[j]..col_ptr[j + 1]] {
+            let rows = &row_idx[col_ptr[j]..col_ptr[j + 1]];
+            for &i in rows {
                 assert!((z.get(i, j).unwrap() - inv[(i, j)]).abs() < 1e-13);
+            }
+            // The rows read as runs (a block's rows follow each other in both orders).
+            let mut col = vec![0.0; rows.len()];
+            assert!(z.get_rows(rows, j, &mut col));
+            for (&i, v) in rows.iter().zip(&col) {
+                assert_eq!(Some(*v), z.get(i, j));
             }
         }
         // Bounds that do not cover the matrix fall back to the scalar ordering.

@@ -15,7 +15,7 @@
 //!   the critical value (3.29 by default, α0 = 0.1 % two-sided), re-adjust; until no |w|
 //!   exceeds it or the rejection limit is reached.
 
-use super::covariance::{Adjusted, ElimContext, GroupStats};
+use super::covariance::{Adjusted, ContextScratch, ElimContext, GroupStats};
 use super::problem::{Problem, ResidualId};
 use super::solver::{solve_keeping_system, IterationInfo, SolverOptions, Summary};
 use super::structure::{split_at_boundaries, Role};
@@ -194,31 +194,100 @@ fn fill_h(adj: &Adjusted, k: usize, ctx: Option<&ElimContext>, h: &mut [f64]) {
     }
 }
 
-/// The reliability pass: per-observation values and per-group redundancy and σ̂0.
-pub fn reliability(
-    problem: &Problem,
-    adj: &mut Adjusted,
-    delta0: f64,
-) -> Result<(Reliabilities, Vec<GroupStats>), AdjustError> {
-    adj.compute_pattern();
-    let adj_mut = adj;
-    let adj = &*adj_mut;
-    let n = adj.layout.n_residuals;
-    // h_i = (J̃ Q J̃ᵀ)_ii per scalar observation, filled block by block.
-    let mut h = vec![0.0; n];
-    // In parallel: observations without an eliminated block, then point by point (each
-    // point's cofactor context computed once).
-    let one = |k: usize, ctx: Option<&ElimContext>| {
-        let rl = &adj.layout.residuals[k];
-        let mut loc = vec![0.0; rl.m];
-        fill_h(adj, k, ctx, &mut loc);
-        (rl.e_offset, loc)
+/// [`fill_h`] for an image observation of a point (m = 2; free: one 6-component reduced
+/// block and the 3-component point, nothing else) whose context kept its camera's Q_cc:
+/// the same products summed in the same order, on fixed sizes, and Q_cc read from the
+/// context instead of from S⁻¹ again. False (h untouched) for any other shape.
+fn fill_h_image(adj: &Adjusted, k: usize, ctx: &ElimContext, h: &mut [f64]) -> bool {
+    let layout = &adj.layout;
+    let rl = &layout.residuals[k];
+    let free = layout.free_of(rl);
+    if rl.m != 2 || free.len() != 2 || ctx.qcc.is_empty() {
+        return false;
+    }
+    let (fc, fp, c) = match (free[0].role, free[1].role) {
+        (Role::Reduced(c), Role::Eliminated(_)) => (&free[0], &free[1], c),
+        (Role::Eliminated(_), Role::Reduced(c)) => (&free[1], &free[0], c),
+        _ => return false,
     };
+    let Ok(ci) = ctx.cams.binary_search(&c) else {
+        return false;
+    };
+    let fixed = |f: &super::structure::FreeParam, len: usize| {
+        let start = rl.j_offset + f.jac_offset();
+        (f.tangent() * 2 == len)
+            .then(|| adj.ev.j.get(start..start + len))
+            .flatten()
+    };
+    let (Some(ja), Some(jp), Some(qcc), Ok(h)) = (
+        fixed(fc, 12).and_then(|j| <&[f64; 12]>::try_from(j).ok()),
+        fixed(fp, 6).and_then(|j| <&[f64; 6]>::try_from(j).ok()),
+        ctx.qcc.get(ci),
+        <&mut [f64; 2]>::try_from(h),
+    ) else {
+        return false;
+    };
+    let (Ok(q), Ok(qpp)) = (
+        <&[f64; 18]>::try_from(ctx.qcp_of(ci)),
+        <&[f64; 9]>::try_from(ctx.qpp),
+    ) else {
+        return false;
+    };
+    // The camera's own pair, column q of its upper triangle at a time.
+    for (qi, zc) in qcc.iter().enumerate() {
+        for (i, hv) in h.iter_mut().enumerate() {
+            let row = &ja[i * 6..(i + 1) * 6];
+            let off_diag: f64 = zc[..qi].iter().zip(row).map(|(z, a)| z * a).sum();
+            *hv += row[qi] * (2.0 * off_diag + zc[qi] * row[qi]);
+        }
+    }
+    // 2 J_c Q_cp J_pᵀ, then J_p Q_pp J_pᵀ.
+    for (i, hv) in h.iter_mut().enumerate() {
+        let prow = &jp[i * 3..(i + 1) * 3];
+        let mut acc = 0.0;
+        for (r, &a) in ja[i * 6..(i + 1) * 6].iter().enumerate() {
+            let s: f64 = q[r * 3..(r + 1) * 3]
+                .iter()
+                .zip(prow)
+                .map(|(x, y)| x * y)
+                .sum();
+            acc += a * s;
+        }
+        *hv += 2.0 * acc;
+    }
+    for (i, hv) in h.iter_mut().enumerate() {
+        let prow = &jp[i * 3..(i + 1) * 3];
+        let mut acc = 0.0;
+        for (a, &pa) in prow.iter().enumerate() {
+            let s: f64 = qpp[a * 3..(a + 1) * 3]
+                .iter()
+                .zip(prow)
+                .map(|(x, y)| x * y)
+                .sum();
+            acc += pa * s;
+        }
+        *hv += acc;
+    }
+    true
+}
+
+/// h_i = (J̃ Q J̃ᵀ)_ii of every scalar observation (in the layout's order), and the Q_pp
+/// of every eliminated block (laid out as V⁻¹), on S⁻¹'s pattern (after
+/// `compute_pattern`). In parallel: observations without an eliminated block, then point
+/// by point, each point's cofactor context computed once.
+fn leverages(problem: &Problem, adj: &Adjusted) -> Result<(Vec<f64>, Vec<f64>), AdjustError> {
+    let n = adj.layout.n_residuals;
+    let mut h = vec![0.0; n];
     let direct: Vec<(usize, Vec<f64>)> = adj
         .layout
         .direct
         .par_iter()
-        .map(|&k| one(k, None))
+        .map(|&k| {
+            let rl = &adj.layout.residuals[k];
+            let mut loc = vec![0.0; rl.m];
+            fill_h(adj, k, None, &mut loc);
+            (rl.e_offset, loc)
+        })
         .collect();
     // Point by point, each writing the h of its own observations in place, and its Q_pp,
     // kept for its σ's: the layout keeps a point's observations together and the points in
@@ -234,29 +303,54 @@ pub fn reliability(
     }
     bounds.push(n);
     let stretches = split_at_boundaries(&mut h, &bounds);
-    let per_point: Option<Vec<Vec<f64>>> = stretches
+    // Each point's Q_pp written to its place, laid out as V⁻¹.
+    let offs = &adj.offs;
+    let mut qpp = vec![0.0; offs.vinv_len];
+    let vinv_bounds: Vec<usize> = offs.vinv.iter().copied().chain([offs.vinv_len]).collect();
+    let qpp_parts = split_at_boundaries(&mut qpp, &vinv_bounds);
+    stretches
         .into_par_iter()
-        .zip(0..np)
-        .map(|(stretch, p)| {
-            let ctx = adj.elim_context(problem, p);
-            for &k in adj.layout.elim_residuals(p) {
-                let rl = &adj.layout.residuals[k];
-                let at = rl.e_offset.checked_sub(bounds[p])?;
-                fill_h(adj, k, Some(&ctx), stretch.get_mut(at..at + rl.m)?);
-            }
-            Some(ctx.qpp)
-        })
-        .collect();
-    let qpp = per_point
-        .ok_or_else(|| {
+        .zip(qpp_parts)
+        .enumerate()
+        .try_for_each_init(
+            ContextScratch::default,
+            |scratch, (p, (stretch, qpp_out))| {
+                let ctx = adj.elim_context(problem, p, scratch);
+                for &k in adj.layout.elim_residuals(p) {
+                    let rl = &adj.layout.residuals[k];
+                    let at = rl.e_offset.checked_sub(bounds[p]).ok_or(())?;
+                    let out = stretch.get_mut(at..at + rl.m).ok_or(())?;
+                    if !fill_h_image(adj, k, &ctx, out) {
+                        fill_h(adj, k, Some(&ctx), out);
+                    }
+                }
+                (qpp_out.len() == ctx.qpp.len())
+                    .then(|| qpp_out.copy_from_slice(ctx.qpp))
+                    .ok_or(())
+            },
+        )
+        .map_err(|()| {
             AdjustError::Numerical(
-                "internal: a point's observations are not consecutive in the layout".into(),
+                "internal: a point's observations are not consecutive in the layout, or its \
+                 Q_pp is not laid out as V⁻¹"
+                    .into(),
             )
-        })?
-        .concat();
+        })?;
     for (off, v) in direct {
         h[off..off + v.len()].copy_from_slice(&v);
     }
+    Ok((h, qpp))
+}
+
+/// The reliability pass: per-observation values and per-group redundancy and σ̂0.
+pub fn reliability(
+    problem: &Problem,
+    adj: &mut Adjusted,
+    delta0: f64,
+) -> Result<(Reliabilities, Vec<GroupStats>), AdjustError> {
+    adj.compute_pattern();
+    let (h, qpp) = leverages(problem, adj)?;
+    let adj_mut = adj;
     // The records need no Jacobian: those of the solution are freed before they are
     // gathered (where a large block's memory peaks); later cofactors of a point evaluate
     // its own observations' again.
@@ -469,5 +563,170 @@ pub fn adjust_with_snooping(
                 })
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::adjust::problem::{Model, Noise, ParamId};
+    use nalgebra::DMatrix;
+    use std::sync::Arc;
+
+    /// e = A x + B p − l: a 6-component block x and a 3-component point p, two rows (the
+    /// shape of an image observation); or, with no A, e = p − l (a ground control point).
+    struct Linear {
+        a: Option<[f64; 12]>,
+        b: Vec<f64>,
+        l: Vec<f64>,
+    }
+    impl Model for Linear {
+        fn residual_count(&self) -> usize {
+            self.l.len()
+        }
+        fn parameter_sizes(&self) -> &[usize] {
+            if self.a.is_some() {
+                &[6, 3]
+            } else {
+                &[3]
+            }
+        }
+        fn evaluate(&self, p: &[&[f64]], r: &mut [f64], j: Option<&mut [f64]>) {
+            let m = self.l.len();
+            let pt = p[p.len() - 1];
+            for (i, ri) in r.iter_mut().enumerate() {
+                let ax: f64 = self
+                    .a
+                    .map_or(0.0, |a| (0..6).map(|k| a[i * 6 + k] * p[0][k]).sum());
+                let bp: f64 = (0..3).map(|k| self.b[i * 3 + k] * pt[k]).sum();
+                *ri = ax + bp - self.l[i];
+            }
+            if let Some(j) = j {
+                match self.a {
+                    Some(a) => {
+                        j[..12].copy_from_slice(&a);
+                        j[12..12 + 3 * m].copy_from_slice(&self.b);
+                    }
+                    None => j[..3 * m].copy_from_slice(&self.b),
+                }
+            }
+        }
+    }
+
+    /// Six 6-component blocks, twelve points each seen from four of them (two rows each),
+    /// two points also with a 3-row control observation; every row's σ 0.5. Returns the
+    /// problem and the whitened dense Jacobian (rows in the problem's order, columns the
+    /// blocks in the order added).
+    fn block() -> (Problem, DMatrix<f64>) {
+        let f = |k: usize| ((k as f64 * 0.7548).sin() * 1000.0).fract();
+        let mut prob = Problem::new();
+        let xs: Vec<ParamId> = (0..6)
+            .map(|i| {
+                prob.add_block(format!("x{i}"), &[0.1 * i as f64; 6])
+                    .unwrap()
+            })
+            .collect();
+        let (n_x, n_u) = (36, 36 + 36);
+        let mut rows: Vec<Vec<(usize, f64)>> = Vec::new();
+        let mut k = 0;
+        for pi in 0..12 {
+            let p = prob.add_block(format!("p{pi}"), &[0.0; 3]).unwrap();
+            prob.set_eliminable(p, true).unwrap();
+            let pcol = n_x + 3 * pi;
+            for c in 0..4 {
+                let xi = (pi + 2 * c) % 6;
+                let a: [f64; 12] =
+                    std::array::from_fn(|i| f(k + i) + if i % 7 == 0 { 1.0 } else { 0.0 });
+                let b: Vec<f64> = (0..6)
+                    .map(|i| f(k + 12 + i) + if i % 4 == 0 { 1.0 } else { 0.0 })
+                    .collect();
+                let model = Linear {
+                    a: Some(a),
+                    b: b.clone(),
+                    l: vec![f(k + 18), f(k + 19)],
+                };
+                prob.add_residual(
+                    "image",
+                    k as u64,
+                    Arc::new(model),
+                    &Noise::Sigmas(vec![0.5; 2]),
+                    &[xs[xi], p],
+                )
+                .unwrap();
+                for i in 0..2 {
+                    let mut row: Vec<(usize, f64)> =
+                        (0..6).map(|q| (6 * xi + q, a[i * 6 + q] / 0.5)).collect();
+                    row.extend((0..3).map(|q| (pcol + q, b[i * 3 + q] / 0.5)));
+                    rows.push(row);
+                }
+                k += 20;
+            }
+            if pi % 5 == 0 {
+                let b = vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0];
+                let model = Linear {
+                    a: None,
+                    b,
+                    l: vec![0.1, -0.2, 0.3],
+                };
+                prob.add_residual(
+                    "gcp",
+                    k as u64,
+                    Arc::new(model),
+                    &Noise::Sigmas(vec![0.5; 3]),
+                    &[p],
+                )
+                .unwrap();
+                rows.extend((0..3).map(|q| vec![(pcol + q, 2.0)]));
+                k += 1;
+            }
+        }
+        let mut j = DMatrix::zeros(rows.len(), n_u);
+        for (r, row) in rows.iter().enumerate() {
+            for &(c, v) in row {
+                j[(r, c)] = v;
+            }
+        }
+        (prob, j)
+    }
+
+    #[test]
+    fn image_observations_of_points_take_the_fixed_kernel_with_the_same_bits_and_true_redundancy() {
+        let (prob, j) = block();
+        let mut adj = Adjusted::new(&prob, &SolverOptions::default()).unwrap();
+        adj.compute_pattern();
+        // The fixed kernel is taken for every image observation and gives fill_h's bits.
+        let mut fixed = 0;
+        for p in 0..adj.layout.eliminated.len() {
+            let mut scratch = ContextScratch::default();
+            let ctx = adj.elim_context(&prob, p, &mut scratch);
+            for &k in adj.layout.elim_residuals(p) {
+                let m = adj.layout.residuals[k].m;
+                let (mut a, mut b) = (vec![0.0; m], vec![0.0; m]);
+                fill_h(&adj, k, Some(&ctx), &mut a);
+                if fill_h_image(&adj, k, &ctx, &mut b) {
+                    assert_eq!(m, 2);
+                    assert_eq!(a, b);
+                    fixed += 1;
+                } else {
+                    assert_eq!(m, 3, "only the control observations take the general loop");
+                }
+            }
+        }
+        assert_eq!(fixed, 48);
+        // Redundancy numbers against the dense r = 1 − diag(J (JᵀJ)⁻¹ Jᵀ).
+        let (rel, groups) = reliability(&prob, &mut adj, 4.13).unwrap();
+        let q = (j.transpose() * &j).try_inverse().unwrap();
+        let h = &j * q * j.transpose();
+        let got: Vec<f64> = rel.iter().map(|o| o.redundancy).collect();
+        assert_eq!(got.len(), j.nrows());
+        for (i, r) in got.iter().enumerate() {
+            assert!(
+                (r - (1.0 - h[(i, i)])).abs() < 1e-10,
+                "r[{i}] {r} vs {}",
+                1.0 - h[(i, i)]
+            );
+        }
+        let total: f64 = groups.iter().map(|g| g.redundancy).sum();
+        assert!((total - (j.nrows() - j.ncols()) as f64).abs() < 1e-9);
     }
 }

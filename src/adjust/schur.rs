@@ -258,7 +258,13 @@ impl PointW {
                 }
             };
             let jp = eliminated_jac_of(layout, rl, jk, p, t)?;
-            if !self.add::<0>(layout, (k, p, t), jk, jp) {
+            // A point (t = 3) takes the fixed-size product where its shapes allow.
+            let added = if t == 3 {
+                self.add::<3>(layout, (k, p, t), jk, jp)
+            } else {
+                self.add::<0>(layout, (k, p, t), jk, jp)
+            };
+            if !added {
                 return Err(camera_missing());
             }
         }
