@@ -18,11 +18,11 @@
 //! ```
 //!
 //! Z_RR lies on the pattern of later supernodes (R is a clique of the filled graph), so
-//! every entry needed is already known. The cost is of the order of the factorisation,
-//! instead of n solves for the columns of S⁻¹.
+//! every entry needed is already known. Only its lower triangle is gathered: Z_RR L̂ is
+//! taken as (tril Z_RR) L̂ + (stril Z_RR)ᵀ L̂. The cost is of the order of the
+//! factorisation, instead of n solves for the columns of S⁻¹.
 
 use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::linalg::matmul::matmul;
 use faer::linalg::matmul::triangular::{self, BlockStructure};
 use faer::linalg::triangular_inverse::invert_lower_triangular;
 use faer::linalg::triangular_solve::solve_upper_triangular_in_place;
@@ -33,8 +33,9 @@ use faer::sparse::linalg::cholesky::{
 };
 use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
-use faer::{Accum, Conj, Mat, Side};
+use faer::{Accum, Conj, Mat, MatMut, MatRef, Side};
 use rayon::prelude::*;
+use std::cell::RefCell;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::OnceLock;
 
@@ -236,6 +237,14 @@ impl Factoriser {
                 tree.spawn(sc, r);
             }
         });
+        // The threads' scratch is let go (it is as large as the largest Z_RR).
+        rayon::broadcast(|_| {
+            SCRATCH.with(|cell| {
+                if let Ok(mut b) = cell.try_borrow_mut() {
+                    *b = Vec::new();
+                }
+            })
+        });
         if tree.failed.load(Ordering::Relaxed) {
             return None;
         }
@@ -318,7 +327,6 @@ fn invert_supernode(
     let pattern = node.pattern();
     let r = pattern.len();
     let nrows = k + r;
-    let mut out = vec![0.0; nrows * k];
     let ljj = lv.get(..k, ..k);
     // M = L_JJ⁻¹ (lower) and the diagonal term (L_JJ L_JJᵀ)⁻¹ = Mᵀ M, its lower triangle.
     let mut minv = Mat::<f64>::zeros(k, k);
@@ -335,49 +343,82 @@ fn invert_supernode(
         1.0,
         par,
     );
-    if r > 0 {
-        // L̂ = L_RJ L_JJ⁻¹, i.e. L̂ᵀ = L_JJ⁻ᵀ L_RJᵀ.
-        let mut lhat_t = lv.get(k.., ..).transpose().to_owned();
-        solve_upper_triangular_in_place(ljj.transpose(), lhat_t.as_mut(), par);
-        let zrr = gather_zrr(l, pattern, sup_of, z)?;
-        // Z_RJ = −Z_RR L̂ and Z_JJ −= L̂ᵀ Z_RJ (its lower triangle).
-        let mut zrj = Mat::<f64>::zeros(r, k);
-        matmul(
-            zrj.as_mut(),
-            Accum::Replace,
-            zrr.as_ref(),
-            lhat_t.transpose(),
-            -1.0,
-            par,
-        );
-        triangular::matmul(
-            zjj.as_mut(),
-            BlockStructure::TriangularLower,
-            Accum::Add,
-            lhat_t.as_ref(),
-            BlockStructure::Rectangular,
-            zrj.as_ref(),
-            BlockStructure::Rectangular,
-            -1.0,
-            par,
-        );
+    // Z_RR and Z_RJ in this thread's scratch (a fresh buffer should a nested job of the
+    // dense kernels' hold it): reused from one supernode to the next, so neither zeroed
+    // nor faulted in anew; every entry is written before it is read.
+    let mut own = Vec::new();
+    SCRATCH.with(|cell| {
+        let mut held = cell.try_borrow_mut();
+        let buf: &mut Vec<f64> = match held.as_mut() {
+            Ok(b) => b,
+            Err(_) => &mut own,
+        };
+        if buf.len() < r * (r + k) {
+            buf.resize(r * (r + k), 0.0);
+        }
+        let (zrr_s, rest) = buf.split_at_mut(r * r);
+        let zrj_s = &mut rest[..r * k];
+        if r > 0 {
+            // L̂ = L_RJ L_JJ⁻¹, i.e. L̂ᵀ = L_JJ⁻ᵀ L_RJᵀ.
+            let mut lhat_t = lv.get(k.., ..).transpose().to_owned();
+            solve_upper_triangular_in_place(ljj.transpose(), lhat_t.as_mut(), par);
+            gather_zrr(l, pattern, sup_of, z, zrr_s)?;
+            let zrr = MatRef::from_column_major_slice(zrr_s, r, r);
+            let mut zrj = MatMut::from_column_major_slice_mut(zrj_s, r, k);
+            // Z_RJ = −Z_RR L̂ from Z_RR's lower triangle: −(tril Z_RR) L̂ − (stril Z_RR)ᵀ L̂;
+            // then Z_JJ −= L̂ᵀ Z_RJ (its lower triangle).
+            triangular::matmul(
+                zrj.as_mut(),
+                BlockStructure::Rectangular,
+                Accum::Replace,
+                zrr,
+                BlockStructure::TriangularLower,
+                lhat_t.transpose(),
+                BlockStructure::Rectangular,
+                -1.0,
+                par,
+            );
+            triangular::matmul(
+                zrj.as_mut(),
+                BlockStructure::Rectangular,
+                Accum::Add,
+                zrr.transpose(),
+                BlockStructure::StrictTriangularUpper,
+                lhat_t.transpose(),
+                BlockStructure::Rectangular,
+                -1.0,
+                par,
+            );
+            triangular::matmul(
+                zjj.as_mut(),
+                BlockStructure::TriangularLower,
+                Accum::Add,
+                lhat_t.as_ref(),
+                BlockStructure::Rectangular,
+                zrj.as_ref(),
+                BlockStructure::Rectangular,
+                -1.0,
+                par,
+            );
+        }
+        // Column j: Z_JJ (its lower triangle mirrored), then Z_RJ.
+        let mut out = Vec::with_capacity(nrows * k);
         for j in 0..k {
-            for i in 0..r {
-                out[j * nrows + k + i] = zrj[(i, j)];
-            }
+            out.extend((0..k).map(|i| if i >= j { zjj[(i, j)] } else { zjj[(j, i)] }));
+            out.extend_from_slice(&zrj_s[j * r..(j + 1) * r]);
         }
-    }
-    for j in 0..k {
-        for i in j..k {
-            out[j * nrows + i] = zjj[(i, j)];
-            out[i * nrows + j] = zjj[(i, j)];
-        }
-    }
-    Some(out)
+        Some(out)
+    })
 }
 
-/// Z_RR for the rows R (`pattern`) of a supernode, from the later supernodes' columns
-/// of Z: its lower triangle column by column, then mirrored. Rows pattern[b..] of column
+thread_local! {
+    /// The selected inversion's Z_RR and Z_RJ of the supernode a thread is inverting.
+    static SCRATCH: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
+}
+
+/// The lower triangle of Z_RR (column-major r × r in `zrr`; the upper is left as it was)
+/// for the rows R (`pattern`) of a supernode, from the later supernodes' columns of Z,
+/// column by column. Rows pattern[b..] of column
 /// pattern[b] lie in the columns' supernode s2 (R is a clique of the filled graph); where
 /// their storage is in s2 is found once for a run of columns in the same supernode, by
 /// one merge with its pattern.
@@ -386,9 +427,12 @@ fn gather_zrr(
     pattern: &[usize],
     sup_of: &[usize],
     z: &[OnceLock<Vec<f64>>],
-) -> Option<Mat<f64>> {
+    zrr: &mut [f64],
+) -> Option<()> {
     let r = pattern.len();
-    let mut zrr = Mat::<f64>::zeros(r, r);
+    if zrr.len() != r * r {
+        return None;
+    }
     let (mut run_sup, mut run_start) = (usize::MAX, 0);
     let mut at = Vec::with_capacity(r);
     for b in 0..r {
@@ -413,17 +457,12 @@ fn gather_zrr(
             }
         }
         let z2 = &z[s2].get()?[(col - st2) * (k2 + pat2.len())..];
-        let zcol = zrr.col_mut(b).try_as_col_major_mut()?.as_slice_mut();
+        let zcol = &mut zrr[b * r..(b + 1) * r];
         for (zv, &i) in zcol[b..].iter_mut().zip(&at[b - run_start..]) {
             *zv = *z2.get(i)?;
         }
     }
-    for b in 0..r {
-        for a in b + 1..r {
-            zrr[(b, a)] = zrr[(a, b)];
-        }
-    }
-    Some(zrr)
+    Some(())
 }
 
 /// Entries of S⁻¹ on the pattern of the factor.
@@ -678,6 +717,83 @@ mod tests {
             super::super::ordering::block_ordering(n, &col_ptr, &row_idx, &[0, 3, n - 1]).is_none()
         );
         assert!(super::super::ordering::block_ordering(n, &col_ptr, &row_idx, &[0, n]).is_none());
+    }
+
+    #[test]
+    fn the_selected_inverse_of_large_supernodes_equals_solves() {
+        // 6-component blocks on a 24 × 24 grid, each coupled to the blocks up to two steps
+        // away: separators of a few hundred columns, inverted with the dense kernels split
+        // (above BIG_SUPERNODE) and nested jobs of those kernels on the same threads.
+        let (nx, ny, b) = (24usize, 24usize, 6usize);
+        let nb = nx * ny;
+        let n = nb * b;
+        let id = |x: usize, y: usize| y * nx + x;
+        let mut cols: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
+        for y in 0..ny {
+            for x in 0..nx {
+                let bj = id(x, y);
+                for y2 in y.saturating_sub(2)..=y {
+                    for x2 in x.saturating_sub(2)..(x + 3).min(nx) {
+                        let bi = id(x2, y2);
+                        if bi > bj {
+                            continue;
+                        }
+                        for q in 0..b {
+                            for p in 0..b {
+                                let (i, j) = (bi * b + p, bj * b + q);
+                                if i > j {
+                                    continue;
+                                }
+                                let v = if i == j {
+                                    30.0 + 0.01 * (i % 7) as f64
+                                } else {
+                                    -0.1 * (((i * 31 + j * 17) % 11) as f64 / 11.0)
+                                };
+                                cols[j].push((i, v));
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        let mut col_ptr = vec![0];
+        let (mut row_idx, mut vals) = (vec![], vec![]);
+        for c in &mut cols {
+            c.sort_by_key(|e| e.0);
+            row_idx.extend(c.iter().map(|e| e.0));
+            vals.extend(c.iter().map(|e| e.1));
+            col_ptr.push(row_idx.len());
+        }
+        let bounds: Vec<usize> = (0..=nb).map(|k| k * b).collect();
+        let fac = Factoriser::with_blocks(n, &col_ptr, &row_idx, &bounds).unwrap();
+        let f = fac.factor(&vals).unwrap();
+        let z = fac.selected_inverse(&f).unwrap();
+        assert!(
+            z.ncols
+                .iter()
+                .zip(&z.patterns)
+                .any(|(&k, p)| (k + p.len()) * k >= BIG_SUPERNODE),
+            "no supernode takes the split kernels"
+        );
+        // Columns of S⁻¹ by solves, compared on S's pattern.
+        let mut checked = 0;
+        for j in (0..n).step_by(97) {
+            let mut e = vec![0.0; n];
+            e[j] = 1.0;
+            let x = fac.solve(&f, &e, 1);
+            let rows = &row_idx[col_ptr[j]..col_ptr[j + 1]];
+            let mut col = vec![0.0; rows.len()];
+            assert!(z.get_rows(rows, j, &mut col));
+            for (&i, v) in rows.iter().zip(&col) {
+                assert!(
+                    (v - x[i]).abs() < 1e-12 * x[j].abs(),
+                    "({i},{j}) {v} vs {}",
+                    x[i]
+                );
+                checked += 1;
+            }
+        }
+        assert!(checked > 1000);
     }
 
     #[test]
