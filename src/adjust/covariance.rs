@@ -509,6 +509,17 @@ impl Adjusted {
             None => self.pattern_from_solves(),
         };
         self.z_s = Some(z);
+        // The pairs among the blocks coupled to most others (calibration, a GPS shift per
+        // block), asked for by their correlations, lie in the factor's last supernode but
+        // need not be on S's pattern: read from the selected inverse while it is there,
+        // instead of a solve per block later.
+        let dense = self.layout.dense_reduced();
+        let pairs: PairSet<(usize, usize)> = dense
+            .iter()
+            .enumerate()
+            .flat_map(|(i, &a)| dense[i..].iter().map(move |&b| (a, b)))
+            .collect();
+        self.compute_reduced(&pairs);
         // Everything later reads S⁻¹ on S's pattern, or solves off it: the selected
         // inverse (as large as the factor) is freed before the reliability records are
         // built.
@@ -996,6 +1007,97 @@ mod tests {
             }
         }
         (prob, xs)
+    }
+
+    /// e = Σ_i c_i x_i − l over one-component blocks.
+    struct Sum {
+        c: Vec<f64>,
+        l: f64,
+        sizes: Vec<usize>,
+    }
+    impl Model for Sum {
+        fn residual_count(&self) -> usize {
+            1
+        }
+        fn parameter_sizes(&self) -> &[usize] {
+            &self.sizes
+        }
+        fn evaluate(&self, p: &[&[f64]], r: &mut [f64], j: Option<&mut [f64]>) {
+            r[0] = self.c.iter().zip(p).map(|(c, x)| c * x[0]).sum::<f64>() - self.l;
+            if let Some(j) = j {
+                j.copy_from_slice(&self.c);
+            }
+        }
+    }
+
+    #[test]
+    fn pairs_of_blocks_coupled_to_most_others_are_kept_from_the_selected_inverse() {
+        // 150 blocks x, each observed with g1 and, apart, with g2 (g1 and g2 never in one
+        // observation: off S's pattern), g1 also alone. g1 and g2 are dense blocks.
+        let mut prob = Problem::new();
+        let g1 = prob.add_block("g1", &[0.0]).unwrap();
+        let g2 = prob.add_block("g2", &[0.0]).unwrap();
+        let f = |k: usize| ((k as f64 * 0.7548).sin() * 1000.0).fract();
+        let mut rows: Vec<[f64; 3]> = Vec::new();
+        let add = |prob: &mut Problem, coef: Vec<f64>, blocks: &[ParamId], k: usize| {
+            let sizes = vec![1; blocks.len()];
+            let model = Sum {
+                c: coef,
+                l: f(k),
+                sizes,
+            };
+            prob.add_residual(
+                "obs",
+                k as u64,
+                Arc::new(model),
+                &Noise::Sigmas(vec![1.0]),
+                blocks,
+            )
+            .unwrap();
+        };
+        for i in 0..150 {
+            let x = prob.add_block(format!("x{i}"), &[0.0]).unwrap();
+            let (a, b) = (1.0 + f(3 * i), 0.5 + f(3 * i + 1));
+            add(&mut prob, vec![1.0, a], &[x, g1], 3 * i);
+            add(&mut prob, vec![1.0, b], &[x, g2], 3 * i + 1);
+            rows.push([a, b, 0.0]);
+        }
+        add(&mut prob, vec![1.0], &[g1], 1000);
+        let mut adj = Adjusted::new(&prob, &SolverOptions::default()).unwrap();
+        let (r1, r2) = match (adj.layout.roles[g1.0], adj.layout.roles[g2.0]) {
+            (Role::Reduced(a), Role::Reduced(b)) => (a.min(b), a.max(b)),
+            other => panic!("{other:?}"),
+        };
+        assert!(!adj.layout.pair_offset.contains_key(&(r1 as u32, r2 as u32)));
+        assert_eq!(adj.layout.dense_reduced(), vec![r1, r2]);
+        adj.compute_pattern();
+        assert!(
+            adj.cache.contains_key(&(r1, r2)),
+            "read from the selected inverse"
+        );
+        // Against the dense inverse of the normal matrix (g1, g2, x_0, …).
+        let n = 152;
+        let mut nm = nalgebra::DMatrix::<f64>::zeros(n, n);
+        for (i, [a, b, _]) in rows.iter().enumerate() {
+            for (g, c) in [(0, *a), (1, *b)] {
+                let idx = [2 + i, g];
+                let coef = [1.0, c];
+                for u in 0..2 {
+                    for v in 0..2 {
+                        nm[(idx[u], idx[v])] += coef[u] * coef[v];
+                    }
+                }
+            }
+        }
+        nm[(0, 0)] += 1.0;
+        let q = nm.try_inverse().unwrap();
+        let got = adj.cofactor(&prob, g1, g2).unwrap()[0];
+        assert!(
+            (got - q[(0, 1)]).abs() < 1e-12 * q[(0, 0)],
+            "{got} vs {}",
+            q[(0, 1)]
+        );
+        assert!(q[(0, 1)].abs() > 1e-6);
     }
 
     #[test]

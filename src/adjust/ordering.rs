@@ -41,6 +41,13 @@
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::sparse::SymbolicSparseColMat;
 
+/// AMD's threshold for a dense row of a graph of n vertices: max(16, 10 √n). A block
+/// with more neighbours than this is coupled to a large share of the others (calibration,
+/// one GPS shift per block).
+pub(crate) fn dense_degree(n: usize) -> usize {
+    ((10.0 * (n as f64).sqrt()) as usize).max(16)
+}
+
 /// The block graph of an upper CSC pattern: block of each scalar, and for each block its
 /// neighbours (both triangles, no self loop, sorted).
 struct BlockGraph {
@@ -116,9 +123,9 @@ impl BlockGraph {
         &self.adj[self.adj_ptr[b]..self.adj_ptr[b + 1]]
     }
 
-    /// AMD's threshold for a dense row: max(16, 10 √n).
+    /// AMD's threshold for a dense row ([`dense_degree`]).
     fn dense_degree(&self) -> usize {
-        ((10.0 * (self.len() as f64).sqrt()) as usize).max(16)
+        dense_degree(self.len())
     }
 
     /// The elimination order (block indices) from faer's AMD.

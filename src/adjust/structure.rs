@@ -218,6 +218,22 @@ impl Layout {
         })
     }
 
+    /// The reduced blocks coupled in S to more others than [`dense_degree`] allows
+    /// (calibration, a GPS shift per block): the factor's ordering puts them last.
+    ///
+    /// [`dense_degree`]: super::ordering::dense_degree
+    pub fn dense_reduced(&self) -> Vec<usize> {
+        let mut degree = vec![0usize; self.reduced.len()];
+        for &(a, b) in self.pair_offset.keys() {
+            if a != b {
+                degree[a as usize] += 1;
+                degree[b as usize] += 1;
+            }
+        }
+        let limit = super::ordering::dense_degree(self.reduced.len());
+        (0..degree.len()).filter(|&b| degree[b] > limit).collect()
+    }
+
     /// The observations touching eliminated block `e`.
     pub fn elim_residuals(&self, e: usize) -> &[usize] {
         &self.elim_res[self.elim_res_ptr[e]..self.elim_res_ptr[e + 1]]
