@@ -284,7 +284,7 @@ impl Adjusted {
     /// times their unknowns: 390 MB at 10,000 images) once the reliability pass no longer
     /// needs them; the W of a point is then evaluated afresh from its own observations.
     pub(crate) fn free_jacobians(&mut self) {
-        self.ev.j = Vec::new();
+        super::drop_in_background(std::mem::take(&mut self.ev.j));
     }
 
     /// Y_c = W_cp V_p⁻¹ for every camera of eliminated block p.
@@ -523,7 +523,9 @@ impl Adjusted {
         // Everything later reads S⁻¹ on S's pattern, or solves off it: the selected
         // inverse (as large as the factor) is freed before the reliability records are
         // built.
-        self.selinv = None;
+        if let Some(z) = self.selinv.take() {
+            super::drop_in_background(z);
+        }
     }
 
     /// S⁻¹ on S's pattern from the selected inverse, if it covers every entry.
