@@ -133,13 +133,7 @@ fn fill_h(adj: &Adjusted, k: usize, ctx: Option<&ElimContext>, h: &mut [f64]) {
             for q in 0..sb {
                 let col = layout.col_start(rb, q, off);
                 if ra == rb {
-                    // Upper triangle of a diagonal block: off-diagonal terms twice.
-                    let zc = &z[col..col + q + 1];
-                    for (i, hv) in h.iter_mut().enumerate() {
-                        let row = &ja[i * sa..(i + 1) * sa];
-                        let off_diag: f64 = zc[..q].iter().zip(row).map(|(z, a)| z * a).sum();
-                        *hv += row[q] * (2.0 * off_diag + zc[q] * row[q]);
-                    }
+                    add_diagonal_column(h, ja, sa, q, &z[col..col + q + 1]);
                 } else {
                     let zc = &z[col..col + sa];
                     for (i, hv) in h.iter_mut().enumerate() {
@@ -164,26 +158,54 @@ fn fill_h(adj: &Adjusted, k: usize, ctx: Option<&ElimContext>, h: &mut [f64]) {
         let Ok(ci) = ctx.cams.binary_search(&c) else {
             continue;
         };
-        let (ja, sa, q) = (jac(fa), fa.tangent(), ctx.qcp_of(ci));
-        for (i, hv) in h.iter_mut().enumerate() {
-            let prow = &jp[i * t..(i + 1) * t];
-            let mut acc = 0.0;
-            for (r, &a) in ja[i * sa..(i + 1) * sa].iter().enumerate() {
-                let s: f64 = q[r * t..(r + 1) * t]
-                    .iter()
-                    .zip(prow)
-                    .map(|(x, y)| x * y)
-                    .sum();
-                acc += a * s;
-            }
-            *hv += 2.0 * acc;
-        }
+        add_camera_point(h, (jac(fa), fa.tangent()), (jp, t), ctx.qcp_of(ci));
     }
+    add_point(h, jp, t, ctx.qpp);
+}
+
+/// h += the terms of column q of a diagonal pair's upper triangle (`zc`, rows 0..=q) for
+/// the rows of J (`ja`, row-major m × sa): off-diagonal terms twice.
+#[inline(always)]
+fn add_diagonal_column(h: &mut [f64], ja: &[f64], sa: usize, q: usize, zc: &[f64]) {
+    for (i, hv) in h.iter_mut().enumerate() {
+        let row = &ja[i * sa..(i + 1) * sa];
+        let off_diag: f64 = zc[..q].iter().zip(row).map(|(z, a)| z * a).sum();
+        *hv += row[q] * (2.0 * off_diag + zc[q] * row[q]);
+    }
+}
+
+/// h += 2 J_c Q_cp J_pᵀ (per row) for a reduced block's J_c (m × sa), the point's J_p
+/// (m × t) and Q_cp (sa × t, row-major).
+#[inline(always)]
+fn add_camera_point(
+    h: &mut [f64],
+    (ja, sa): (&[f64], usize),
+    (jp, t): (&[f64], usize),
+    qcp: &[f64],
+) {
+    for (i, hv) in h.iter_mut().enumerate() {
+        let prow = &jp[i * t..(i + 1) * t];
+        let mut acc = 0.0;
+        for (r, &a) in ja[i * sa..(i + 1) * sa].iter().enumerate() {
+            let s: f64 = qcp[r * t..(r + 1) * t]
+                .iter()
+                .zip(prow)
+                .map(|(x, y)| x * y)
+                .sum();
+            acc += a * s;
+        }
+        *hv += 2.0 * acc;
+    }
+}
+
+/// h += J_p Q_pp J_pᵀ (per row) for the point's J_p (m × t) and Q_pp (t × t).
+#[inline(always)]
+fn add_point(h: &mut [f64], jp: &[f64], t: usize, qpp: &[f64]) {
     for (i, hv) in h.iter_mut().enumerate() {
         let prow = &jp[i * t..(i + 1) * t];
         let mut acc = 0.0;
         for (a, &pa) in prow.iter().enumerate() {
-            let s: f64 = ctx.qpp[a * t..(a + 1) * t]
+            let s: f64 = qpp[a * t..(a + 1) * t]
                 .iter()
                 .zip(prow)
                 .map(|(x, y)| x * y)
@@ -233,41 +255,13 @@ fn fill_h_image(adj: &Adjusted, k: usize, ctx: &ElimContext, h: &mut [f64]) -> b
     ) else {
         return false;
     };
-    // The camera's own pair, column q of its upper triangle at a time.
+    // The camera's own pair, column q of its upper triangle at a time; then the point's
+    // terms, as fill_h adds them (fixed sizes: the helpers unroll).
     for (qi, zc) in qcc.iter().enumerate() {
-        for (i, hv) in h.iter_mut().enumerate() {
-            let row = &ja[i * 6..(i + 1) * 6];
-            let off_diag: f64 = zc[..qi].iter().zip(row).map(|(z, a)| z * a).sum();
-            *hv += row[qi] * (2.0 * off_diag + zc[qi] * row[qi]);
-        }
+        add_diagonal_column(h, ja, 6, qi, &zc[..=qi]);
     }
-    // 2 J_c Q_cp J_pᵀ, then J_p Q_pp J_pᵀ.
-    for (i, hv) in h.iter_mut().enumerate() {
-        let prow = &jp[i * 3..(i + 1) * 3];
-        let mut acc = 0.0;
-        for (r, &a) in ja[i * 6..(i + 1) * 6].iter().enumerate() {
-            let s: f64 = q[r * 3..(r + 1) * 3]
-                .iter()
-                .zip(prow)
-                .map(|(x, y)| x * y)
-                .sum();
-            acc += a * s;
-        }
-        *hv += 2.0 * acc;
-    }
-    for (i, hv) in h.iter_mut().enumerate() {
-        let prow = &jp[i * 3..(i + 1) * 3];
-        let mut acc = 0.0;
-        for (a, &pa) in prow.iter().enumerate() {
-            let s: f64 = qpp[a * 3..(a + 1) * 3]
-                .iter()
-                .zip(prow)
-                .map(|(x, y)| x * y)
-                .sum();
-            acc += pa * s;
-        }
-        *hv += acc;
-    }
+    add_camera_point(h, (ja, 6), (jp, 3), q);
+    add_point(h, jp, 3, qpp);
     true
 }
 
