@@ -168,17 +168,26 @@ impl Factoriser {
         let Some(chol) = &self.chol else {
             return Vec::new();
         };
-        if let (1, Some(plan), SymbolicCholeskyRaw::Supernodal(sn)) = (k, &self.plan, chol.raw()) {
-            // One right-hand side: the tree-parallel substitutions, in the factor's order.
+        if let (Some(plan), SymbolicCholeskyRaw::Supernodal(sn)) = (&self.plan, chol.raw()) {
+            // Up to four right-hand sides: the tree-parallel substitutions, in the factor's
+            // order, row i of the columns side by side.
             let fwd = chol.perm().map(|p| p.arrays().0);
             let at = |i: usize| fwd.map_or(i, |f| f[i]);
-            let mut y: Vec<f64> = (0..n).map(|i| rhs[at(i)]).collect();
-            plan.solve_in_place(sn, &f.values, &mut y);
-            let mut out = vec![0.0; n];
-            for (i, v) in y.into_iter().enumerate() {
-                out[at(i)] = v;
+            let mut y: Vec<f64> = (0..n * k).map(|e| rhs[(e % k) * n + at(e / k)]).collect();
+            let solved = match k {
+                1 => plan.solve_columns_in_place::<1>(sn, &f.values, &mut y),
+                2 => plan.solve_columns_in_place::<2>(sn, &f.values, &mut y),
+                3 => plan.solve_columns_in_place::<3>(sn, &f.values, &mut y),
+                4 => plan.solve_columns_in_place::<4>(sn, &f.values, &mut y),
+                _ => false,
+            };
+            if solved {
+                let mut out = vec![0.0; n * k];
+                for (e, v) in y.into_iter().enumerate() {
+                    out[(e % k) * n + at(e / k)] = v;
+                }
+                return out;
             }
-            return out;
         }
         let par = faer::get_global_parallelism();
         let mut m = Mat::<f64>::from_fn(n, k, |i, j| rhs[j * n + i]);

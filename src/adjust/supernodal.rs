@@ -184,17 +184,24 @@ impl Plan {
         })
     }
 
-    /// Solves L Lᵀ x = b in place (`x`: b in the factor's order on entry, x on return)
-    /// with the factor's values: the forward substitution subtree by subtree on separate
-    /// threads (each collecting its updates of the top's rows apart, summed before the
-    /// top), then the top; the backward substitution the other way round.
-    pub fn solve_in_place(
+    /// Solves L Lᵀ X = B in place for `R` right-hand sides (`x`: B in the factor's order
+    /// on entry, row i of the R columns at `x[i R..(i + 1) R]`; X on return) with the
+    /// factor's values: the forward substitution subtree by subtree on separate threads
+    /// (each collecting its updates of the top's rows apart, summed before the top), then
+    /// the top; the backward substitution the other way round. Each read of L serves all
+    /// R columns; each column gets the products of a single solve in the same order, but
+    /// for the triangular solves within a supernode (faer's, on a k × R block). False
+    /// (nothing done) if `x` does not hold R columns of the factor's n rows.
+    pub fn solve_columns_in_place<const R: usize>(
         &self,
         sn: &SymbolicSupernodalCholesky<usize>,
         values: &[f64],
         x: &mut [f64],
-    ) {
-        let n = x.len();
+    ) -> bool {
+        let n = x.len() / R;
+        if R == 0 || n * R != x.len() || Some(&n) != self.start.last() {
+            return false;
+        }
         let node = |s: usize| {
             let k = self.start[s + 1] - self.start[s];
             let pat = sn.supernode(s).pattern();
@@ -205,30 +212,44 @@ impl Plan {
             );
             (k, pat, l)
         };
+        // Rows st..st + k of a chunk as a k × R block.
+        fn block<const R: usize>(rows: &mut [f64], k: usize) -> MatMut<'_, f64> {
+            if R == 1 {
+                MatMut::from_column_major_slice_mut(rows, k, 1)
+            } else {
+                MatMut::from_row_major_slice_mut(rows, k, R)
+            }
+        }
         // y_J = L_JJ⁻¹ y_J, then y_R −= L_RJ y_J (t = L_RJ y_J dense, then scattered:
         // rows from `lo` on the chunk, the rest in `far`).
         let forward =
             |s: usize, chunk: &mut [f64], lo: usize, far: &mut [f64], t: &mut Vec<f64>| {
                 let (k, pat, l) = node(s);
                 let st = self.start[s] - lo;
-                let mut yj = MatMut::from_column_major_slice_mut(&mut chunk[st..st + k], k, 1);
-                solve_lower_triangular_in_place(l.subrows(0, k), yj.as_mut(), Par::Seq);
+                let yj = block::<R>(&mut chunk[st * R..(st + k) * R], k);
+                solve_lower_triangular_in_place(l.subrows(0, k), yj, Par::Seq);
                 t.clear();
-                t.resize(pat.len(), 0.0);
+                t.resize(pat.len() * R, 0.0);
                 for j in 0..k {
-                    let v = chunk[st + j];
+                    let v: [f64; R] = std::array::from_fn(|c| chunk[(st + j) * R + c]);
                     if let Some(col) = l.col(j).try_as_col_major() {
-                        for (tv, &lv) in t.iter_mut().zip(&col.as_slice()[k..]) {
-                            *tv += lv * v;
+                        for (tv, &lv) in t.chunks_exact_mut(R).zip(&col.as_slice()[k..]) {
+                            for c in 0..R {
+                                tv[c] += lv * v[c];
+                            }
                         }
                     }
                 }
-                let near = pat.partition_point(|&r| r < lo + chunk.len());
-                for (&r, &tv) in pat[..near].iter().zip(t.iter()) {
-                    chunk[r - lo] -= tv;
+                let near = pat.partition_point(|&r| r < lo + chunk.len() / R);
+                for (&r, tv) in pat[..near].iter().zip(t.chunks_exact(R)) {
+                    for c in 0..R {
+                        chunk[(r - lo) * R + c] -= tv[c];
+                    }
                 }
-                for (&r, &tv) in pat[near..].iter().zip(&t[near..]) {
-                    far[r] -= tv;
+                for (&r, tv) in pat[near..].iter().zip(t[near * R..].chunks_exact(R)) {
+                    for c in 0..R {
+                        far[r * R + c] -= tv[c];
+                    }
                 }
             };
         // x_J = L_JJ⁻ᵀ (x_J − L_RJᵀ x_R), x_R gathered from the chunk (rows from `lo`) or
@@ -236,43 +257,50 @@ impl Plan {
         let backward = |s: usize, chunk: &mut [f64], lo: usize, far: &[f64], t: &mut Vec<f64>| {
             let (k, pat, l) = node(s);
             let st = self.start[s] - lo;
-            let near = pat.partition_point(|&r| r < lo + chunk.len());
+            let near = pat.partition_point(|&r| r < lo + chunk.len() / R);
             t.clear();
-            t.extend(pat[..near].iter().map(|&r| chunk[r - lo]));
-            t.extend(pat[near..].iter().map(|&r| far[r]));
+            for &r in &pat[..near] {
+                t.extend_from_slice(&chunk[(r - lo) * R..(r - lo + 1) * R]);
+            }
+            for &r in &pat[near..] {
+                t.extend_from_slice(&far[r * R..(r + 1) * R]);
+            }
             for j in 0..k {
                 if let Some(col) = l.col(j).try_as_col_major() {
-                    let dot: f64 = col.as_slice()[k..]
-                        .iter()
-                        .zip(t.iter())
-                        .map(|(a, b)| a * b)
-                        .sum();
-                    chunk[st + j] -= dot;
+                    let mut dot = [0.0; R];
+                    for (&a, tv) in col.as_slice()[k..].iter().zip(t.chunks_exact(R)) {
+                        for c in 0..R {
+                            dot[c] += a * tv[c];
+                        }
+                    }
+                    for c in 0..R {
+                        chunk[(st + j) * R + c] -= dot[c];
+                    }
                 }
             }
-            let mut xj = MatMut::from_column_major_slice_mut(&mut chunk[st..st + k], k, 1);
-            solve_upper_triangular_in_place(l.subrows(0, k).transpose(), xj.as_mut(), Par::Seq);
+            let xj = block::<R>(&mut chunk[st * R..(st + k) * R], k);
+            solve_upper_triangular_in_place(l.subrows(0, k).transpose(), xj, Par::Seq);
         };
         let ranges: Vec<(usize, usize)> = self
             .subtrees
             .iter()
-            .map(|&(f, l)| (self.start[f], self.start[l + 1]))
+            .map(|&(f, l)| (self.start[f] * R, self.start[l + 1] * R))
             .collect();
         // Forward: the subtrees, their updates of the top's rows summed, then the top.
         let far: Vec<Vec<f64>> = split_ranges(x, &ranges)
             .into_par_iter()
             .map(|(t, chunk)| {
                 let (f, l) = self.subtrees[t];
-                let (mut far, mut tmp) = (vec![0.0; n], Vec::new());
+                let (mut far, mut tmp) = (vec![0.0; n * R], Vec::new());
                 for s in f..=l {
-                    forward(s, chunk, ranges[t].0, &mut far, &mut tmp);
+                    forward(s, chunk, ranges[t].0 / R, &mut far, &mut tmp);
                 }
                 far
             })
             .collect();
         for f in &far {
             for &s in &self.top {
-                for i in self.start[s]..self.start[s + 1] {
+                for i in self.start[s] * R..self.start[s + 1] * R {
                     x[i] += f[i];
                 }
             }
@@ -292,9 +320,10 @@ impl Plan {
                 let (f, l) = self.subtrees[t];
                 let mut tmp = Vec::new();
                 for s in (f..=l).rev() {
-                    backward(s, chunk, ranges[t].0, &top_x, &mut tmp);
+                    backward(s, chunk, ranges[t].0 / R, &top_x, &mut tmp);
                 }
             });
+        true
     }
 
     /// Supernode `s`: S's entries into its values `own`, the updates of its descendants
@@ -867,9 +896,42 @@ mod tests {
             let plan = Plan::new(sn, &col_ptr, &row_idx, inv, threads).unwrap();
             // In the factor's order.
             let mut x: Vec<f64> = (0..n).map(|i| b[fwd[i]]).collect();
-            plan.solve_in_place(sn, &values, &mut x);
+            assert!(plan.solve_columns_in_place::<1>(sn, &values, &mut x));
             let worst = (0..n).fold(0.0f64, |m, i| m.max((x[inv[i]] - want[(i, 0)]).abs()));
             assert!(worst <= 1e-13 * scale, "{threads} threads: {worst:e}");
+        }
+    }
+
+    #[test]
+    fn several_right_hand_sides_solve_like_one_at_a_time() {
+        let (n, col_ptr, row_idx, vals, bounds) = camera_grid(13, 11);
+        let chol = symbolic(n, &col_ptr, &row_idx, &bounds);
+        let sn = supernodes(&chol);
+        let inv = chol.perm().unwrap().arrays().1;
+        let values = faer_factor(&chol, n, &col_ptr, &row_idx, &vals);
+        let col = |c: usize| -> Vec<f64> {
+            (0..n)
+                .map(|i| (0.3 * (c + 1) as f64 * i as f64).cos() - 0.2 * c as f64)
+                .collect()
+        };
+        for threads in [1, 2] {
+            let plan = Plan::new(sn, &col_ptr, &row_idx, inv, threads).unwrap();
+            let single: Vec<Vec<f64>> = (0..3)
+                .map(|c| {
+                    let mut x = col(c);
+                    assert!(plan.solve_columns_in_place::<1>(sn, &values, &mut x));
+                    x
+                })
+                .collect();
+            let mut x: Vec<f64> = (0..3 * n).map(|e| col(e % 3)[e / 3]).collect();
+            assert!(plan.solve_columns_in_place::<3>(sn, &values, &mut x));
+            let scale = single.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+            let worst = (0..3 * n).fold(0.0f64, |m, e| m.max((x[e] - single[e % 3][e / 3]).abs()));
+            assert!(worst <= 1e-13 * scale, "{threads} threads: {worst:e}");
+            // Columns that do not fit the factor are refused, untouched.
+            let mut short = vec![1.0; 3 * n - 1];
+            assert!(!plan.solve_columns_in_place::<3>(sn, &values, &mut short));
+            assert!(short.iter().all(|&v| v == 1.0));
         }
     }
 
