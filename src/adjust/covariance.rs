@@ -418,12 +418,113 @@ impl Adjusted {
         )
     }
 
+    /// [`Self::sigmas`] of the blocks `ids` at once: the reduced blocks one by one, the
+    /// eliminated ones (points) read from their kept Q_pp in the layout's order, one
+    /// pass through it whatever order the points have in the problem (an SfM export
+    /// numbers them as it triangulated them: one cache miss or two per point otherwise).
+    /// The same values as [`Self::sigmas`], bit for bit; blocks not asked for have none.
+    pub fn sigmas_of(&mut self, problem: &Problem, ids: &[ParamId]) -> BlockSigmas {
+        let nb = problem.blocks().len().min(self.layout.roles.len());
+        let mut wanted = vec![false; nb];
+        for id in ids {
+            if let Some(w) = wanted.get_mut(id.0) {
+                *w = true;
+            }
+        }
+        let mut out = BlockSigmas {
+            start: Vec::with_capacity(nb + 1),
+            values: Vec::new(),
+        };
+        let mut late = Vec::new();
+        for (a, &want) in wanted.iter().enumerate() {
+            out.start.push(out.values.len());
+            if !want {
+                continue;
+            }
+            match self.layout.roles[a] {
+                Role::Eliminated(p) if self.qpp.is_some() => {
+                    let t = self.layout.eliminated[p].size;
+                    out.values.resize(out.values.len() + t, f64::NAN);
+                    late.push(p);
+                }
+                Role::Fixed => {}
+                _ => {
+                    if let Some(sg) = self.sigmas(problem, ParamId(a)) {
+                        out.values.extend(sg);
+                    }
+                }
+            }
+        }
+        out.start.push(out.values.len());
+        if let Some(qpp) = &self.qpp {
+            late.sort_unstable();
+            for p in late {
+                let info = self.layout.eliminated[p];
+                let (t, o, at) = (info.size, self.offs.vinv[p], out.start[info.param]);
+                for i in 0..t {
+                    out.values[at + i] = self.sigma0 * qpp[o + i * t + i].max(0.0).sqrt();
+                }
+            }
+        }
+        out
+    }
+
     /// The cofactor gᵀQg of a linear combination of block components: `terms` are
     /// (block, coefficients over its tangent components). None if a block is fixed or the
     /// system is not factorised.
     pub fn linear_cofactor(&self, problem: &Problem, terms: &[(ParamId, Vec<f64>)]) -> Option<f64> {
+        self.linear_cofactors(problem, &[terms]).pop().flatten()
+    }
+
+    /// [`Self::linear_cofactor`] of several combinations, with one solve for all of them
+    /// (a right-hand side each, side by side: L is read once for up to four).
+    ///
+    /// With g_c the combination's coefficients on the reduced blocks and g_p on the
+    /// eliminated ones, gᵀQg = Σ_p g_pᵀ V_p⁻¹ g_p + uᵀ S⁻¹ u, u = g_c − Σ_p Y_p g_p.
+    pub fn linear_cofactors(
+        &self,
+        problem: &Problem,
+        combinations: &[&[(ParamId, Vec<f64>)]],
+    ) -> Vec<Option<f64>> {
         let n = self.layout.n;
-        let mut u = vec![0.0; n];
+        let parts: Vec<Option<(Vec<f64>, f64)>> = combinations
+            .iter()
+            .map(|terms| self.cofactor_rhs(problem, terms))
+            .collect();
+        let mut q: Vec<Option<f64>> = parts.iter().map(|p| p.as_ref().map(|p| p.1)).collect();
+        let need: Vec<(usize, &[f64])> = parts
+            .iter()
+            .enumerate()
+            .filter_map(|(j, p)| p.as_ref().map(|p| (j, p.0.as_slice())))
+            .filter(|(_, u)| n > 0 && u.iter().any(|v| *v != 0.0))
+            .collect();
+        if !need.is_empty() {
+            let x = self.factor.as_ref().map(|f| {
+                let rhs: Vec<f64> = need.iter().flat_map(|(_, u)| u.iter().copied()).collect();
+                self.fac.solve(f, &rhs, need.len())
+            });
+            for (c, (j, u)) in need.iter().enumerate() {
+                let xc = x.as_ref().and_then(|x| x.get(c * n..(c + 1) * n));
+                q[*j] = match (q[*j], xc) {
+                    (Some(v), Some(xc)) => {
+                        Some(v + u.iter().zip(xc).map(|(a, b)| a * b).sum::<f64>())
+                    }
+                    _ => None,
+                };
+            }
+        }
+        q.into_iter().map(|v| v.filter(|v| v.is_finite())).collect()
+    }
+
+    /// u (over the reduced unknowns) and Σ_p g_pᵀ V_p⁻¹ g_p of one linear combination
+    /// (see [`Self::linear_cofactors`]); None if a block is fixed or a coefficient vector
+    /// does not fit its block.
+    fn cofactor_rhs(
+        &self,
+        problem: &Problem,
+        terms: &[(ParamId, Vec<f64>)],
+    ) -> Option<(Vec<f64>, f64)> {
+        let mut u = vec![0.0; self.layout.n];
         let mut q = 0.0;
         for (id, g) in terms {
             match self.layout.roles.get(id.0).copied()? {
@@ -456,12 +557,7 @@ impl Adjusted {
                 Role::Fixed => return None,
             }
         }
-        if n > 0 && u.iter().any(|v| *v != 0.0) {
-            let f = self.factor.as_ref()?;
-            let x = self.fac.solve(f, &u, 1);
-            q += u.iter().zip(&x).map(|(a, b)| a * b).sum::<f64>();
-        }
-        q.is_finite().then_some(q)
+        Some((u, q))
     }
 
     /// The correlation matrix of a set of blocks (their tangent components, in order).
@@ -825,30 +921,6 @@ impl Adjusted {
             self.qpp = Some(qpp);
         }
     }
-
-    /// Per-group counts and vᵀPv (redundancy filled by the reliability pass).
-    pub fn group_stats(&self, problem: &Problem) -> Vec<GroupStats> {
-        let mut g: Vec<GroupStats> = problem
-            .group_names()
-            .iter()
-            .map(|n| GroupStats {
-                name: n.clone(),
-                observations: 0,
-                vtpv: 0.0,
-                redundancy: 0.0,
-                sigma0: f64::NAN,
-            })
-            .collect();
-        for rl in &self.layout.residuals {
-            let gi = problem.residuals[rl.index].group.0;
-            g[gi].observations += rl.m;
-            g[gi].vtpv += self.ev.e[rl.e_offset..rl.e_offset + rl.m]
-                .iter()
-                .map(|v| v * v)
-                .sum::<f64>();
-        }
-        g
-    }
 }
 
 /// One 3 × 6 block (three rows of six): Y_cᵀ or Q_cpᵀ of a point and a 6-component block.
@@ -886,6 +958,22 @@ fn sub_m_y(acc: &mut Rows3x6, m: &[[f64; 6]; 6], y: &Rows3x6) {
                 *a -= v * s;
             }
         }
+    }
+}
+
+/// The a-posteriori σ's of blocks' tangent components ([`Adjusted::sigmas_of`]).
+#[derive(Clone, Debug, Default)]
+pub struct BlockSigmas {
+    /// Where each block's σ's start in `values`, then their length.
+    start: Vec<usize>,
+    values: Vec<f64>,
+}
+
+impl BlockSigmas {
+    /// The σ's of block `id`; None if it is fixed or had none.
+    pub fn get(&self, id: ParamId) -> Option<&[f64]> {
+        let (a, b) = (*self.start.get(id.0)?, *self.start.get(id.0 + 1)?);
+        (b > a).then(|| &self.values[a..b])
     }
 }
 
@@ -1169,6 +1257,98 @@ mod tests {
             lin_before,
             adj.linear_cofactor(&prob, &[(p0, vec![1.0, -2.0, 0.5])])
         );
+    }
+
+    #[test]
+    fn linear_cofactors_in_one_solve_equal_the_sum_over_cofactor_blocks() {
+        let (prob, xs) = linear_block();
+        let mut adj = Adjusted::new(&prob, &SolverOptions::default()).unwrap();
+        let (p0, p5) = (ParamId(xs.len()), ParamId(xs.len() + 5));
+        let combos: Vec<Vec<(ParamId, Vec<f64>)>> = vec![
+            vec![(xs[0], vec![1.0, 0.0]), (p0, vec![1.0, -2.0, 0.5])],
+            vec![(p5, vec![0.0, 1.0, 0.0])],
+            vec![
+                (xs[2], vec![0.3, -1.0]),
+                (p0, vec![0.0, 0.0, 1.0]),
+                (p5, vec![2.0, 0.0, -1.0]),
+            ],
+            vec![(p0, vec![0.5, 0.5, 0.5]), (p5, vec![0.5, 0.5, 0.5])],
+            vec![(xs[4], vec![0.0, 1.0])],
+        ];
+        // gᵀQg = Σ_ab g_aᵀ Q_ab g_b from the cofactor blocks.
+        let want: Vec<f64> = combos
+            .iter()
+            .map(|terms| {
+                let mut q = 0.0;
+                for (a, ga) in terms {
+                    for (b, gb) in terms {
+                        let blk = adj.cofactor(&prob, *a, *b).unwrap();
+                        for (i, u) in ga.iter().enumerate() {
+                            for (j, v) in gb.iter().enumerate() {
+                                q += u * blk[i * gb.len() + j] * v;
+                            }
+                        }
+                    }
+                }
+                q
+            })
+            .collect();
+        // Three at once (the tree-parallel substitutions), five at once (faer's), one by one.
+        for k in [3, 5] {
+            let slices: Vec<&[(ParamId, Vec<f64>)]> =
+                combos[..k].iter().map(Vec::as_slice).collect();
+            let got = adj.linear_cofactors(&prob, &slices);
+            for (g, w) in got.iter().zip(&want) {
+                let g = g.unwrap();
+                assert!((g - w).abs() <= 1e-12 * w.abs(), "{k} at once: {g} vs {w}");
+                assert!(w.abs() > 1e-6);
+            }
+        }
+        for (terms, w) in combos.iter().zip(&want) {
+            let g = adj.linear_cofactor(&prob, terms).unwrap();
+            assert!((g - w).abs() <= 1e-12 * w.abs(), "{g} vs {w}");
+        }
+        // A coefficient vector that does not fit its block: None for that one only.
+        let bad = [(p0, vec![1.0, 0.0])];
+        let got = adj.linear_cofactors(&prob, &[&bad, &combos[1]]);
+        assert!(got[0].is_none());
+        assert!((got[1].unwrap() - want[1]).abs() <= 1e-12 * want[1].abs());
+    }
+
+    #[test]
+    fn sigmas_of_many_blocks_at_once_are_each_blocks_sigmas_bit_for_bit() {
+        let (mut prob, xs) = linear_block_of(6, 8);
+        prob.set_fixed(xs[5], true).unwrap();
+        let mut adj = Adjusted::new(&prob, &SolverOptions::default()).unwrap();
+        let nb = prob.blocks().len();
+        let renumbered = adj
+            .layout
+            .eliminated
+            .windows(2)
+            .any(|w| w[0].param > w[1].param);
+        assert!(renumbered, "the layout orders the points by their first x");
+        // Before the reliability pass (no Q_pp kept: the points one by one) and after.
+        for kept in [false, true] {
+            if kept {
+                crate::adjust::reliability::reliability(&prob, &mut adj, 4.13).unwrap();
+                assert!(adj.qpp.is_some());
+            }
+            let every: Vec<ParamId> = (0..nb).map(ParamId).collect();
+            let all = adj.sigmas_of(&prob, &every);
+            for a in 0..nb {
+                let want = adj.sigmas(&prob, ParamId(a));
+                let got = all.get(ParamId(a)).map(<[f64]>::to_vec);
+                assert_eq!(got, want, "block {a}, Q_pp kept: {kept}");
+            }
+            assert!(all.get(xs[5]).is_none(), "a fixed block has no σ");
+            assert_eq!(all.get(ParamId(nb - 1)).map(<[f64]>::len), Some(3));
+            assert!(all.get(ParamId(nb)).is_none());
+            // Only the blocks asked for.
+            let some = adj.sigmas_of(&prob, &[xs[1], ParamId(nb - 1)]);
+            assert_eq!(some.get(xs[1]), all.get(xs[1]));
+            assert_eq!(some.get(ParamId(nb - 1)), all.get(ParamId(nb - 1)));
+            assert!(some.get(xs[0]).is_none() && some.get(ParamId(nb - 2)).is_none());
+        }
     }
 
     #[test]

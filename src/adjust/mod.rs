@@ -33,7 +33,7 @@ pub mod solver;
 pub mod structure;
 mod supernodal;
 
-pub use covariance::{Adjusted, GroupStats};
+pub use covariance::{Adjusted, BlockSigmas, GroupStats};
 pub use jacobian_check::{check_jacobians, JacobianReport};
 pub use loss::Loss;
 pub use problem::{

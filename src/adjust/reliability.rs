@@ -18,7 +18,7 @@
 use super::covariance::{Adjusted, ContextScratch, ElimContext, GroupStats};
 use super::problem::{Problem, ResidualId};
 use super::solver::{solve_keeping_system, IterationInfo, SolverOptions, Summary};
-use super::structure::{split_at_boundaries, Role};
+use super::structure::{split_at_boundaries, Layout, Role};
 use super::AdjustError;
 use rayon::prelude::*;
 
@@ -336,6 +336,31 @@ fn leverages(problem: &Problem, adj: &Adjusted) -> Result<(Vec<f64>, Vec<f64>), 
     Ok((h, qpp))
 }
 
+/// The layout's observation blocks (their indices in `layout.residuals`) in the
+/// problem's order: placed by the problem's index (linear; the active observations are a
+/// subset of the problem's).
+fn in_problem_order(problem: &Problem, layout: &Layout) -> Result<Vec<u32>, AdjustError> {
+    let res = &layout.residuals;
+    let internal = || {
+        AdjustError::Numerical(
+            "internal: the layout lists an observation twice or one the problem lacks".into(),
+        )
+    };
+    let n = u32::try_from(res.len()).map_err(|_| internal())?;
+    if res.windows(2).all(|w| w[0].index < w[1].index) {
+        return Ok((0..n).collect());
+    }
+    let mut slot = vec![u32::MAX; problem.residuals.len()];
+    for (k, rl) in (0..n).zip(res) {
+        *slot.get_mut(rl.index).ok_or_else(internal)? = k;
+    }
+    slot.retain(|&k| k != u32::MAX);
+    if slot.len() != res.len() {
+        return Err(internal());
+    }
+    Ok(slot)
+}
+
 /// The reliability pass: per-observation values and per-group redundancy and σ̂0.
 pub fn reliability(
     problem: &Problem,
@@ -350,28 +375,14 @@ pub fn reliability(
     // its own observations' again.
     adj_mut.free_jacobians();
     let adj = &*adj_mut;
-    // In the order of the observations (the problem's: the layout groups them by eliminated
-    // block, and keeps the problem's order where it already does).
-    let mut in_order: Vec<&super::structure::ResLayout> = adj.layout.residuals.iter().collect();
-    if in_order.windows(2).any(|w| w[0].index > w[1].index) {
-        // Placed by index (linear; the active observations are a subset of the problem's).
-        let mut slot: Vec<Option<&super::structure::ResLayout>> =
-            vec![None; problem.residuals.len()];
-        for rl in &adj.layout.residuals {
-            if let Some(s) = slot.get_mut(rl.index) {
-                *s = Some(rl);
-            }
-        }
-        in_order = slot.into_iter().flatten().collect();
-        if in_order.len() != adj.layout.residuals.len() {
-            return Err(AdjustError::Numerical(
-                "internal: the layout lists an observation twice or one the problem lacks".into(),
-            ));
-        }
-    }
-    let mut blocks = Vec::with_capacity(in_order.len());
+    let layout = &adj.layout;
+    // In the order of the observations (the problem's: the layout groups them by
+    // eliminated block, and keeps the problem's order where it already does).
+    let order = in_problem_order(problem, layout)?;
+    let mut blocks = Vec::with_capacity(order.len());
     let mut at = 0;
-    for rl in &in_order {
+    for &k in &order {
+        let rl = &layout.residuals[k as usize];
         blocks.push((rl.index, at));
         at += rl.m;
     }
@@ -382,33 +393,49 @@ pub fn reliability(
         sigma: vec![0.0; at],
         delta0,
     };
-    // Filled and summed per group in fixed chunks of blocks, in parallel; the chunks' sums
-    // added in chunk order (the same sums whatever the threads do).
+    // Filled and summed per group (observations, vᵀPv, Σr) in fixed chunks of blocks, in
+    // parallel; the chunks' sums added in chunk order (the same sums whatever the threads
+    // do).
     const CHUNK: usize = 1 << 14;
-    let bounds: Vec<usize> = (0..in_order.len())
+    let bounds: Vec<usize> = (0..order.len())
         .step_by(CHUNK)
         .map(|b| rel.blocks[b].1)
         .chain([at])
         .collect();
-    let mut groups = adj.group_stats(problem);
+    let mut groups: Vec<GroupStats> = problem
+        .group_names()
+        .iter()
+        .map(|n| GroupStats {
+            name: n.clone(),
+            observations: 0,
+            vtpv: 0.0,
+            redundancy: 0.0,
+            sigma0: f64::NAN,
+        })
+        .collect();
     let ng = groups.len();
     let e = &adj.ev.e;
-    let per_chunk: Vec<Vec<f64>> = split_at_boundaries(&mut rel.redundancy, &bounds)
+    let per_chunk: Vec<Vec<(usize, f64, f64)>> = split_at_boundaries(&mut rel.redundancy, &bounds)
         .into_par_iter()
         .zip(split_at_boundaries(&mut rel.whitened, &bounds))
         .zip(split_at_boundaries(&mut rel.sigma, &bounds))
-        .zip(in_order.par_chunks(CHUNK))
+        .zip(order.par_chunks(CHUNK))
         .map(|(((r_out, w_out), s_out), chunk)| {
-            let mut sums = vec![0.0; ng];
+            let mut sums = vec![(0, 0.0, 0.0); ng];
             let mut o = 0;
-            for rl in chunk {
+            for &k in chunk {
+                let rl = &layout.residuals[k as usize];
                 let res = &problem.residuals[rl.index];
+                let sum = &mut sums[res.group.0];
+                sum.0 += rl.m;
                 for i in 0..rl.m {
                     let r = (1.0 - h[rl.e_offset + i]).clamp(0.0, 1.0);
+                    let ei = e[rl.e_offset + i];
                     r_out[o] = r;
-                    w_out[o] = e[rl.e_offset + i];
+                    w_out[o] = ei;
                     s_out[o] = res.whitening.sigma(i).unwrap_or(f64::NAN);
-                    sums[res.group.0] += r;
+                    sum.1 += ei * ei;
+                    sum.2 += r;
                     o += 1;
                 }
             }
@@ -416,8 +443,10 @@ pub fn reliability(
         })
         .collect();
     for sums in per_chunk {
-        for (g, v) in groups.iter_mut().zip(sums) {
-            g.redundancy += v;
+        for (g, (m, vtpv, r)) in groups.iter_mut().zip(sums) {
+            g.observations += m;
+            g.vtpv += vtpv;
+            g.redundancy += r;
         }
     }
     for g in groups.iter_mut() {
@@ -608,10 +637,11 @@ mod tests {
     }
 
     /// Six 6-component blocks, twelve points each seen from four of them (two rows each),
-    /// two points also with a 3-row control observation; every row's σ 0.5. Returns the
+    /// three points also with a 3-row control observation; every row's σ 0.5. Returns the
     /// problem and the whitened dense Jacobian (rows in the problem's order, columns the
-    /// blocks in the order added).
-    fn block() -> (Problem, DMatrix<f64>) {
+    /// blocks in the order added). The observations are added point by point, or with
+    /// `by_image` image by image (the control ones last), as an SfM export lists them.
+    fn block_of(by_image: bool) -> (Problem, DMatrix<f64>) {
         let f = |k: usize| ((k as f64 * 0.7548).sin() * 1000.0).fract();
         let mut prob = Problem::new();
         let xs: Vec<ParamId> = (0..6)
@@ -621,7 +651,15 @@ mod tests {
             })
             .collect();
         let (n_x, n_u) = (36, 36 + 36);
-        let mut rows: Vec<Vec<(usize, f64)>> = Vec::new();
+        // (group, sort key, model, blocks, dense rows)
+        type Obs = (
+            &'static str,
+            usize,
+            Linear,
+            Vec<ParamId>,
+            Vec<Vec<(usize, f64)>>,
+        );
+        let mut all: Vec<Obs> = Vec::new();
         let mut k = 0;
         for pi in 0..12 {
             let p = prob.add_block(format!("p{pi}"), &[0.0; 3]).unwrap();
@@ -634,45 +672,41 @@ mod tests {
                 let b: Vec<f64> = (0..6)
                     .map(|i| f(k + 12 + i) + if i % 4 == 0 { 1.0 } else { 0.0 })
                     .collect();
+                let rows = (0..2)
+                    .map(|i| {
+                        let mut row: Vec<(usize, f64)> =
+                            (0..6).map(|q| (6 * xi + q, a[i * 6 + q] / 0.5)).collect();
+                        row.extend((0..3).map(|q| (pcol + q, b[i * 3 + q] / 0.5)));
+                        row
+                    })
+                    .collect();
                 let model = Linear {
                     a: Some(a),
-                    b: b.clone(),
+                    b,
                     l: vec![f(k + 18), f(k + 19)],
                 };
-                prob.add_residual(
-                    "image",
-                    k as u64,
-                    Arc::new(model),
-                    &Noise::Sigmas(vec![0.5; 2]),
-                    &[xs[xi], p],
-                )
-                .unwrap();
-                for i in 0..2 {
-                    let mut row: Vec<(usize, f64)> =
-                        (0..6).map(|q| (6 * xi + q, a[i * 6 + q] / 0.5)).collect();
-                    row.extend((0..3).map(|q| (pcol + q, b[i * 3 + q] / 0.5)));
-                    rows.push(row);
-                }
+                all.push(("image", xi, model, vec![xs[xi], p], rows));
                 k += 20;
             }
             if pi % 5 == 0 {
-                let b = vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0];
                 let model = Linear {
                     a: None,
-                    b,
+                    b: vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
                     l: vec![0.1, -0.2, 0.3],
                 };
-                prob.add_residual(
-                    "gcp",
-                    k as u64,
-                    Arc::new(model),
-                    &Noise::Sigmas(vec![0.5; 3]),
-                    &[p],
-                )
-                .unwrap();
-                rows.extend((0..3).map(|q| vec![(pcol + q, 2.0)]));
-                k += 1;
+                let rows = (0..3).map(|q| vec![(pcol + q, 2.0)]).collect();
+                all.push(("gcp", usize::MAX, model, vec![p], rows));
             }
+        }
+        if by_image {
+            all.sort_by_key(|o| o.1);
+        }
+        let mut rows: Vec<Vec<(usize, f64)>> = Vec::new();
+        for (tag, (group, _, model, blocks, r)) in all.into_iter().enumerate() {
+            let noise = Noise::Sigmas(vec![0.5; model.l.len()]);
+            prob.add_residual(group, tag as u64, Arc::new(model), &noise, &blocks)
+                .unwrap();
+            rows.extend(r);
         }
         let mut j = DMatrix::zeros(rows.len(), n_u);
         for (r, row) in rows.iter().enumerate() {
@@ -681,6 +715,66 @@ mod tests {
             }
         }
         (prob, j)
+    }
+
+    fn block() -> (Problem, DMatrix<f64>) {
+        block_of(false)
+    }
+
+    #[test]
+    fn records_follow_the_problems_order_when_the_layout_regroups_the_observations() {
+        let (prob, j) = block_of(true);
+        let mut adj = Adjusted::new(&prob, &SolverOptions::default()).unwrap();
+        let regrouped = adj
+            .layout
+            .residuals
+            .windows(2)
+            .any(|w| w[0].index > w[1].index);
+        assert!(
+            regrouped,
+            "the layout keeps a point's observations together"
+        );
+        let whitened_e: Vec<f64> = {
+            let mut e = vec![0.0; adj.ev.e.len()];
+            // The layout's e, laid out in the problem's order of the blocks.
+            let mut order: Vec<_> = adj.layout.residuals.iter().collect();
+            order.sort_by_key(|rl| rl.index);
+            let mut o = 0;
+            for rl in order {
+                e[o..o + rl.m].copy_from_slice(&adj.ev.e[rl.e_offset..rl.e_offset + rl.m]);
+                o += rl.m;
+            }
+            e
+        };
+        let (rel, groups) = reliability(&prob, &mut adj, 4.13).unwrap();
+        let q = (j.transpose() * &j).try_inverse().unwrap();
+        let h = &j * q * j.transpose();
+        let recs: Vec<ObservationReliability> = rel.iter().collect();
+        assert_eq!(recs.len(), j.nrows());
+        let mut last = 0;
+        for (i, o) in recs.iter().enumerate() {
+            assert!(o.residual_block >= last, "blocks in the problem's order");
+            last = o.residual_block;
+            assert!((o.redundancy - (1.0 - h[(i, i)])).abs() < 1e-10, "r[{i}]");
+            assert_eq!(o.whitened, whitened_e[i]);
+            assert_eq!(o.residual, whitened_e[i] * 0.5);
+        }
+        // Per group: its rows, vᵀPv and Σr.
+        for g in &groups {
+            let rows: Vec<usize> = (0..recs.len())
+                .filter(|&i| prob.groups[prob.residuals[recs[i].residual_block].group.0] == g.name)
+                .collect();
+            assert_eq!(g.observations, rows.len(), "{}", g.name);
+            let vtpv: f64 = rows.iter().map(|&i| whitened_e[i] * whitened_e[i]).sum();
+            let r: f64 = rows.iter().map(|&i| 1.0 - h[(i, i)]).sum();
+            assert!((g.vtpv - vtpv).abs() <= 1e-12 * vtpv, "{}", g.name);
+            assert!((g.redundancy - r).abs() < 1e-9, "{}", g.name);
+            assert!((g.sigma0 - (vtpv / r).sqrt()).abs() <= 1e-9 * g.sigma0);
+        }
+        assert_eq!(
+            groups.iter().map(|g| g.observations).sum::<usize>(),
+            j.nrows()
+        );
     }
 
     #[test]

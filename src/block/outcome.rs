@@ -459,17 +459,21 @@ struct Solved<'a> {
     adj: &'a mut Adjusted,
 }
 
+/// σ's of a block that are there and finite; else a numerical failure naming the block.
+fn finite_sigmas<'a>(prob: &Problem, id: ParamId, s: Option<&'a [f64]>) -> Result<&'a [f64]> {
+    match s {
+        Some(s) if s.iter().all(|v| v.is_finite()) => Ok(s),
+        _ => {
+            Err(AdjustError::Numerical(format!("no finite σ for '{}'", prob.block(id).name)).into())
+        }
+    }
+}
+
 impl Solved<'_> {
     /// A-posteriori σ's of a block; a missing or non-finite σ is a numerical failure.
     fn sigmas(&mut self, id: ParamId) -> Result<Vec<f64>> {
-        match self.adj.sigmas(self.prob, id) {
-            Some(s) if s.iter().all(|v| v.is_finite()) => Ok(s),
-            _ => Err(AdjustError::Numerical(format!(
-                "no finite σ for '{}'",
-                self.prob.block(id).name
-            ))
-            .into()),
-        }
+        let s = self.adj.sigmas(self.prob, id);
+        finite_sigmas(self.prob, id, s.as_deref()).map(<[f64]>::to_vec)
     }
     fn values(&self, id: ParamId) -> &[f64] {
         self.prob.values(id)
@@ -779,9 +783,12 @@ fn images_and_points(
     b: &Built,
     data: &BlockData,
 ) -> Result<(Vec<ImageResult>, Vec<PointResult>)> {
+    // The EOs' and points' σ's at once (the points' in one pass through their cofactors).
+    let ids: Vec<ParamId> = b.eo.iter().chain(&b.points).copied().collect();
+    let all = s.adj.sigmas_of(s.prob, &ids);
     let mut images = Vec::with_capacity(b.eo.len());
     for (i, &id) in b.eo.iter().enumerate() {
-        let sg = s.sigmas(id)?;
+        let sg = finite_sigmas(s.prob, id, all.get(id))?;
         let v = s.values(id);
         // Angles nothing observes are held (tangent of the centre only): σ 0, as fixed.
         let sa = sg
@@ -801,7 +808,7 @@ fn images_and_points(
     let mut points = Vec::with_capacity(b.points.len());
     for (k, &id) in b.points.iter().enumerate() {
         let p = &data.points[k];
-        let sg = s.sigmas(id)?;
+        let sg = finite_sigmas(s.prob, id, all.get(id))?;
         let v = s.values(id);
         let v = [v[0], v[1], v[2]];
         let check_diff_mm = match (p.kind, p.coords_m) {
@@ -825,7 +832,7 @@ fn images_and_points(
 
 /// RMS and largest |difference| of the check points; the RMS the adjustment predicts; the
 /// mean difference and its σ from the full covariance of the adjusted check points (one
-/// solve per axis, [`Adjusted::linear_cofactor`]) and the survey σ's.
+/// solve for the three axes, [`Adjusted::linear_cofactors`]) and the survey σ's.
 fn check_points(s: &Solved, b: &Built, data: &BlockData, points: &[PointResult]) -> CheckPoints {
     let diffs: Vec<[f64; 3]> = points.iter().filter_map(|p| p.check_diff_mm).collect();
     let n = diffs.len();
@@ -836,17 +843,22 @@ fn check_points(s: &Solved, b: &Built, data: &BlockData, points: &[PointResult])
         .collect();
     let survey_sigmas_known = cps.iter().all(|&k| data.points[k].sigma_m.is_some());
     let s0 = s.adj.sigma0;
+    // One combination per axis (the mean of the check points' coordinate), one solve.
+    let per_axis: Vec<Vec<(ParamId, Vec<f64>)>> = (0..3)
+        .map(|axis| {
+            cps.iter()
+                .map(|&k| {
+                    let mut g = vec![0.0; 3];
+                    g[axis] = 1.0 / nf;
+                    (b.points[k], g)
+                })
+                .collect()
+        })
+        .collect();
+    let combinations: Vec<&[(ParamId, Vec<f64>)]> = per_axis.iter().map(Vec::as_slice).collect();
+    let qs = s.adj.linear_cofactors(s.prob, &combinations);
     let mut mean_sigma_mm = Some([0.0; 3]);
-    for axis in 0..3 {
-        let terms: Vec<(ParamId, Vec<f64>)> = cps
-            .iter()
-            .map(|&k| {
-                let mut g = vec![0.0; 3];
-                g[axis] = 1.0 / nf;
-                (b.points[k], g)
-            })
-            .collect();
-        let q = s.adj.linear_cofactor(s.prob, &terms);
+    for (axis, q) in qs.into_iter().enumerate() {
         let survey: f64 = cps
             .iter()
             .map(|&k| data.points[k].sigma_m.map_or(0.0, |v| v[axis] * v[axis]))
@@ -876,6 +888,14 @@ fn finite(v: f64) -> Option<f64> {
     v.is_finite().then_some(v)
 }
 
+/// What [`statistics`] reads of the engine's outcome.
+#[derive(Clone, Copy)]
+struct EngineStats<'a> {
+    groups: &'a [crate::adjust::GroupStats],
+    rejected: &'a [crate::adjust::Rejection],
+    observations: &'a crate::adjust::Reliabilities,
+}
+
 /// What [`statistics`] makes of the engine's per-observation reliability.
 struct Statistics {
     groups: Vec<Group>,
@@ -890,7 +910,7 @@ struct Statistics {
 /// the flagged ones: see [`ResidualRows`]), and what a report needs of all of them: a
 /// histogram of w per group and the largest |w| per image.
 fn statistics(
-    sn: &Snooped,
+    sn: EngineStats,
     b: &Built,
     data: &BlockData,
     rows: ResidualRows,
@@ -1014,26 +1034,41 @@ pub(super) fn summarise(
     b: &Built,
     sn: &mut Snooped,
 ) -> Result<Outcome> {
-    let stats = statistics(
-        sn,
-        b,
-        data,
-        project.output.residuals,
-        project.snooping.critical,
-    );
-    let diag_input_summary = sn.summary.clone();
-    let mut s = Solved {
-        prob: &b.problem,
-        adj: &mut sn.adjusted,
+    // The per-observation statistics (one pass over every scalar observation, on one
+    // thread) beside the σ's and the check points' solves.
+    let engine = EngineStats {
+        groups: &sn.groups,
+        rejected: &sn.rejected,
+        observations: &sn.observations,
     };
-    let cal = calibration(&mut s, b)?;
-    let (calibration_components, calibration_correlation) = calibration_components(&mut s, b)?;
-    let (mut images, points) = images_and_points(&mut s, b, data)?;
+    let adjusted = &mut sn.adjusted;
+    let (stats, solved) = rayon::join(
+        || {
+            statistics(
+                engine,
+                b,
+                data,
+                project.output.residuals,
+                project.snooping.critical,
+            )
+        },
+        || -> Result<_> {
+            let mut s = Solved {
+                prob: &b.problem,
+                adj: adjusted,
+            };
+            let cal = calibration(&mut s, b)?;
+            let components = calibration_components(&mut s, b)?;
+            let (images, points) = images_and_points(&mut s, b, data)?;
+            let cps = check_points(&s, b, data, &points);
+            Ok((cal, components, images, points, cps))
+        },
+    );
+    let (cal, (calibration_components, calibration_correlation), mut images, points, cps) = solved?;
     for (im, w) in images.iter_mut().zip(&stats.max_abs_w) {
         im.max_abs_w = *w;
     }
-    let cps = check_points(&s, b, data, &points);
-    let adj = &*s.adj;
+    let adj = &sn.adjusted;
     let (observations, unknowns, redundancy, sigma0) = (
         adj.observations,
         adj.unknowns,
@@ -1063,10 +1098,10 @@ pub(super) fn summarise(
         block: project.block.name.clone(),
         control: project.adjustment.control,
         shift_model: project.adjustment.shift,
-        iterations: diag_input_summary.iterations,
-        converged: diag_input_summary.converged(),
-        termination: diag_input_summary.termination.to_string(),
-        final_cost: diag_input_summary.final_cost,
+        iterations: sn.summary.iterations,
+        converged: sn.summary.converged(),
+        termination: sn.summary.termination.to_string(),
+        final_cost: sn.summary.final_cost,
         observations,
         unknowns,
         redundancy,
