@@ -168,9 +168,11 @@ impl Factoriser {
         let Some(chol) = &self.chol else {
             return Vec::new();
         };
-        if let (Some(plan), SymbolicCholeskyRaw::Supernodal(sn)) = (&self.plan, chol.raw()) {
+        if let (true, Some(plan), SymbolicCholeskyRaw::Supernodal(sn)) =
+            ((1..=4).contains(&k), &self.plan, chol.raw())
+        {
             // Up to four right-hand sides: the tree-parallel substitutions, in the factor's
-            // order, row i of the columns side by side.
+            // order, row i of the columns side by side (more take faer's path below).
             let fwd = chol.perm().map(|p| p.arrays().0);
             let at = |i: usize| fwd.map_or(i, |f| f[i]);
             let mut y: Vec<f64> = (0..n * k).map(|e| rhs[(e % k) * n + at(e / k)]).collect();
