@@ -797,6 +797,71 @@ fn the_cofactor_of_a_linear_combination_matches_the_dense_reference() {
     }
 }
 
+/// A solve that ends on a Gauss–Newton step below the step tolerance hands that step's
+/// undamped factor to the covariance pass. Its cofactors are those of the linearisation one
+/// negligible step before the solution: every σ and redundancy number agrees with a fresh
+/// assembly and factorisation at the solution, and the redundancy numbers still add up to
+/// n − u (the Jacobians and the factor are of the same linearisation). A damped start keeps
+/// λ > 0 to the end, so its covariance is assembled afresh: the same bits as a fresh one.
+#[test]
+fn the_last_gauss_newton_factor_serves_the_covariance() {
+    for initial_lambda in [0.0, 1e-3] {
+        let mut net = network(true, None);
+        let opts = SolverOptions {
+            initial_lambda,
+            ..Default::default()
+        };
+        let snooped = adjust_with_snooping(&mut net.prob, &opts, None, &mut quiet()).unwrap();
+        let last = snooped.summary.history.last().unwrap();
+        assert!(snooped.summary.converged(), "{:?}", snooped.summary);
+        assert_eq!(last.lambda == 0.0, initial_lambda == 0.0, "{last:?}");
+        let mut kept = snooped.adjusted;
+        let mut fresh = Adjusted::new(&net.prob, &opts).unwrap();
+        let (fresh_obs, _) = syncal::adjust::reliability(&net.prob, &mut fresh, 4.13).unwrap();
+        let ids: Vec<ParamId> = net
+            .stations
+            .iter()
+            .chain(&net.landmarks)
+            .chain([&net.bias])
+            .copied()
+            .collect();
+        let tol = if initial_lambda == 0.0 { 1e-9 } else { 0.0 };
+        // The Gauss–Newton solve ends on a step below the tolerance (the path that keeps
+        // the factor), not on the cost tolerance.
+        let x_norm = ids
+            .iter()
+            .flat_map(|&i| net.prob.values(i).to_vec())
+            .map(|v| v * v)
+            .sum::<f64>()
+            .sqrt();
+        let small = last.step_norm <= opts.tol_step * (x_norm + opts.tol_step) * (1.0 + 1e-6);
+        assert!(small || initial_lambda > 0.0, "{last:?}");
+        for &id in &ids {
+            let (a, b) = (
+                kept.sigmas(&net.prob, id).unwrap(),
+                fresh.sigmas(&net.prob, id).unwrap(),
+            );
+            for (x, y) in a.iter().zip(&b) {
+                assert!((x - y).abs() <= tol * y, "{id:?}: σ {x} vs {y}");
+            }
+        }
+        assert_eq!(kept.sigma0, fresh.sigma0, "the same values and residuals");
+        let mut sum_r = 0.0;
+        for (k, f) in snooped.observations.iter().zip(fresh_obs.iter()) {
+            assert!(
+                (k.redundancy - f.redundancy).abs() <= tol,
+                "r {} vs {}",
+                k.redundancy,
+                f.redundancy
+            );
+            assert_eq!(k.residual, f.residual);
+            sum_r += k.redundancy;
+        }
+        let r = kept.redundancy as f64;
+        assert!((sum_r - r).abs() <= 1e-9 * r, "Σr = {sum_r}, n − u = {r}");
+    }
+}
+
 /// e = atan(x), σ 1: from x = 10 the Gauss–Newton step overshoots to x ≈ −138, where the
 /// cost is higher, and the solver has to back off.
 struct Atan;

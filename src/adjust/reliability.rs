@@ -514,7 +514,8 @@ pub struct EnginePhases {
     /// Of which: layout and symbolic analysis, the first evaluation, the first
     /// iteration's conditioning check.
     pub setup: super::solver::SetupTimes,
-    /// The factorisation for the covariance (`Adjusted::new`).
+    /// The assembly and factorisation for the covariance (`Adjusted::with_system`); near 0
+    /// when the solve's last Gauss–Newton factor is taken.
     pub covariance_s: f64,
     /// Redundancy numbers, w-tests, group σ̂0's.
     pub reliability_s: f64,
@@ -539,13 +540,14 @@ pub fn adjust_with_snooping(
     loop {
         round += 1;
         let t = std::time::Instant::now();
-        let (summary, system, ev, buffers) = solve_keeping_system(problem, opts, progress)?;
+        let solved = solve_keeping_system(problem, opts, progress)?;
+        let summary = solved.summary.clone();
         phases.solve_s += t.elapsed().as_secs_f64();
         phases.setup.symbolic_s += summary.setup.symbolic_s;
         phases.setup.first_evaluation_s += summary.setup.first_evaluation_s;
         phases.setup.rank_check_s += summary.setup.rank_check_s;
         let t = std::time::Instant::now();
-        let mut adjusted = Adjusted::with_system(problem, system, ev, buffers)?;
+        let mut adjusted = Adjusted::with_system(problem, solved)?;
         phases.covariance_s += t.elapsed().as_secs_f64();
         let t = std::time::Instant::now();
         let (obs, groups) = reliability(problem, &mut adjusted, so.delta0)?;

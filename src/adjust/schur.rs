@@ -108,32 +108,39 @@ impl System {
     }
 
     /// δ for the reduced and the eliminated blocks (tangent space) of an assembled system
-    /// (with its factor when already computed).
+    /// (with its factor when already computed), and the factor of S it was solved with
+    /// (None when there are no reduced blocks); hand it back with `fac.recycle` when done.
     pub fn solve_step(
         &self,
         problem: &Problem,
         ev: &Evaluation,
         a: &Assembled,
         factor: Option<Factor>,
-    ) -> Result<(Vec<f64>, Vec<f64>), AdjustError> {
+    ) -> Result<Step, AdjustError> {
         let layout = &self.layout;
-        let dc = if layout.n > 0 {
+        let (dc, factor) = if layout.n > 0 {
             let f = match factor {
                 Some(f) => f,
                 None => self.factor(problem, &a.s)?,
             };
-            let dc = self.fac.solve(&f, &a.rhs, 1);
-            self.fac.recycle(f);
-            dc
+            (self.fac.solve(&f, &a.rhs, 1), Some(f))
         } else {
-            Vec::new()
+            (Vec::new(), None)
         };
         if dc.iter().any(|v| !v.is_finite()) {
             return Err(diagnose_defect(problem, layout, &self.fac, &a.s));
         }
         let dp = back_substitute(layout, &self.offs, ev, a, &dc)?;
-        Ok((dc, dp))
+        Ok(Step { dc, dp, factor })
     }
+}
+
+/// A step of [`System::solve_step`]: δ of the reduced blocks (`dc`, in `Layout::reduced`
+/// order) and of the eliminated ones (`dp`), and the factor of S it was solved with.
+pub(crate) struct Step {
+    pub dc: Vec<f64>,
+    pub dp: Vec<f64>,
+    pub factor: Option<Factor>,
 }
 
 /// Offsets of the per-eliminated-block storage (V⁻¹). W is not stored: it is as large as

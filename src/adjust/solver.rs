@@ -13,13 +13,22 @@
 //! the solve; a rejected step below the tolerance, or one that predicts less reduction than
 //! the cost tolerance, ends it too — as converged, not with more damping.
 //!
+//! A Gauss–Newton step (λ = 0) below the step tolerance is the last: the undamped N it was
+//! solved with is the cofactor matrix's, as in the classic adjustment (Q_xx = N⁻¹ of the
+//! last iteration, whose corrections are negligible). Its factor and assembly are kept for
+//! the covariance pass ([`Solved::undamped_factor`]) with the Jacobians they were built
+//! from, and the trial is evaluated for its residuals only: the values, residuals and cost
+//! are those of the step taken; the cofactors come from the linearisation one step below
+//! the tolerance before them, with no second assembly and factorisation of N.
+//!
 //! Once, in the first iteration, the undamped reduced system is checked for a rank defect
 //! hidden by rounding (`rank`).
 
 use super::evaluate::Evaluation;
+use super::factor::Factor;
 use super::problem::Problem;
 use super::rank::check_conditioning;
-use super::schur::{Assembled, System};
+use super::schur::{Assembled, Step, System};
 use super::structure::Layout;
 use super::AdjustError;
 
@@ -270,24 +279,123 @@ impl Damping {
     }
 }
 
+/// A step from the current values, with what the solver knows of it before the trial.
+struct Trial {
+    dc: Vec<f64>,
+    dp: Vec<f64>,
+    step_norm: f64,
+    /// Predicted cost reduction.
+    pred: f64,
+    /// ‖x‖ before the step.
+    x_norm: f64,
+    /// Below the step tolerance.
+    small_step: bool,
+    /// Whether the trial evaluates Jacobians (not when the last linearisation's are kept).
+    with_jacobians: bool,
+}
+
+/// Takes the step, evaluates the trial, and keeps it or rolls back (Levenberg–Marquardt's
+/// update of λ); returns the iteration's record (`info` completed) and how the solve ends,
+/// if it does.
+fn try_step(
+    problem: &mut Problem,
+    sys: &System,
+    ev: &mut Evaluation,
+    opts: &SolverOptions,
+    damping: &mut Damping,
+    trial: &Trial,
+    mut info: IterationInfo,
+) -> Result<(IterationInfo, Option<Termination>), AdjustError> {
+    let t_eval = std::time::Instant::now();
+    let lambda = info.lambda;
+    let saved = apply_step(problem, &sys.layout, &trial.dc, &trial.dp);
+    // The trial is evaluated with its Jacobians, into the buffers of the current
+    // evaluation: a step is nearly always accepted, and then the trial is the next
+    // iteration's evaluation; a rejected step is evaluated again at the restored values.
+    // One set of Jacobians in memory instead of two (390 MB at 10,000 images).
+    let old_cost = ev.cost;
+    let new_cost = sys
+        .evaluate_into(problem, trial.with_jacobians, ev)
+        .map_or(f64::INFINITY, |()| ev.cost);
+    // A cost within rounding of the current one is accepted for a Gauss–Newton step and
+    // for a step already below the tolerance (which then ends the solve).
+    let accepted = new_cost <= old_cost
+        || ((lambda == 0.0 || trial.small_step)
+            && new_cost.is_finite()
+            && new_cost <= old_cost * (1.0 + 1e-12));
+    info.accepted = accepted;
+    let step = Termination::StepTolerance {
+        step: trial.step_norm,
+    };
+    if accepted {
+        info.cost = new_cost;
+        info.evaluate_s = t_eval.elapsed().as_secs_f64();
+        let rho = if trial.pred > 0.0 {
+            (old_cost - new_cost) / trial.pred
+        } else {
+            1.0
+        };
+        damping.accept(rho);
+        if trial.small_step {
+            return Ok((info, Some(step)));
+        }
+        let scale = old_cost.max(f64::MIN_POSITIVE);
+        let change = (old_cost - new_cost).abs();
+        let ended = (change <= opts.tol_cost * scale).then_some(Termination::CostTolerance {
+            relative_change: change / scale,
+        });
+        return Ok((info, ended));
+    }
+    rollback(problem, saved);
+    sys.evaluate_into(problem, trial.with_jacobians, ev)?;
+    info.evaluate_s = t_eval.elapsed().as_secs_f64();
+    // At the minimum rounding makes every further step "raise" the cost: a step already
+    // below the step tolerance, or one that predicts less than the cost tolerance, means
+    // convergence, not more damping.
+    if trial.small_step || trial.pred.abs() <= opts.tol_cost * ev.cost.max(f64::MIN_POSITIVE) {
+        return Ok((info, Some(step)));
+    }
+    damping.reject();
+    let ended = (damping.lambda > 1e16).then_some(Termination::DampingExhausted {
+        small_step: trial.step_norm <= 1e-6 * (trial.x_norm + 1e-6),
+    });
+    Ok((info, ended))
+}
+
 /// Runs Gauss–Newton / Levenberg–Marquardt on the problem, updating its values.
 pub fn solve(
     problem: &mut Problem,
     opts: &SolverOptions,
     progress: &mut dyn FnMut(&IterationInfo),
 ) -> Result<Summary, AdjustError> {
-    solve_keeping_system(problem, opts, progress).map(|(summary, ..)| summary)
+    solve_keeping_system(problem, opts, progress).map(|solved| solved.summary)
 }
 
-/// [`solve`], also returning the system it built (layout and symbolic analysis), which
-/// stays valid for the covariance pass as long as no observation is switched off, and the
-/// evaluation (residuals and Jacobians) at the values the problem is left with, and the
-/// buffers of its last assembly (to be assembled into again).
+/// What [`solve_keeping_system`] leaves for the covariance pass, beside the summary.
+pub(crate) struct Solved {
+    pub summary: Summary,
+    /// The system the solver built (layout and symbolic analysis); valid for the
+    /// covariance pass as long as no observation is switched off.
+    pub system: System,
+    /// Residuals and Jacobians at the values the problem is left with (the Jacobians one
+    /// step before them with `undamped_factor`).
+    pub ev: Evaluation,
+    /// The buffers of the last assembly (to be assembled into again).
+    pub buffers: Assembled,
+    /// When the solve ended on a Gauss–Newton step below the step tolerance: the factor of
+    /// the undamped S that step was solved with. Then `buffers` hold that undamped
+    /// assembly and `ev.j` the Jacobians it was built from (`ev.e` and `ev.cost` are at
+    /// the values after the step).
+    pub undamped_factor: Option<Factor>,
+}
+
+/// [`solve`], also returning the system it built, its evaluation and its last assembly
+/// ([`Solved`]).
 pub(crate) fn solve_keeping_system(
     problem: &mut Problem,
     opts: &SolverOptions,
     progress: &mut dyn FnMut(&IterationInfo),
-) -> Result<(Summary, System, Evaluation, Assembled), AdjustError> {
+) -> Result<Solved, AdjustError> {
     let schur = use_schur(problem, opts);
     let clock = std::time::Instant::now();
     let sys = System::new(problem, schur)?;
@@ -309,6 +417,7 @@ pub(crate) fn solve_keeping_system(
         iterations: opts.max_iterations,
     };
     let mut iterations = 0;
+    let mut undamped_factor = None;
     // Buffers kept across iterations: the assembled system.
     let mut a = Assembled::default();
     for it in 1..=opts.max_iterations {
@@ -336,79 +445,50 @@ pub(crate) fn solve_keeping_system(
             setup.rank_check_s = clock.elapsed().as_secs_f64();
         }
         let t_solve = std::time::Instant::now();
-        let (dc, dp) = sys.solve_step(problem, &ev, &a, first_factor)?;
+        let Step { dc, dp, factor } = sys.solve_step(problem, &ev, &a, first_factor)?;
         let solve_s = t_solve.elapsed().as_secs_f64();
-        let t_eval = std::time::Instant::now();
         let step_norm = dc.iter().chain(&dp).map(|v| v * v).sum::<f64>().sqrt();
         let pred = predicted_reduction(&a, &dc, &dp, lambda);
         let x_norm = free_norm(problem);
-        let saved = apply_step(problem, layout, &dc, &dp);
-        // The trial is evaluated with its Jacobians, into the buffers of the current
-        // evaluation: a step is nearly always accepted, and then the trial is the next
-        // iteration's evaluation; a rejected step is evaluated again at the restored
-        // values. One set of Jacobians in memory instead of two (390 MB at 10,000 images).
-        let old_cost = ev.cost;
-        let new_cost = sys
-            .evaluate_into(problem, true, &mut ev)
-            .map_or(f64::INFINITY, |()| ev.cost);
-        // A cost within rounding of the current one is accepted for a Gauss–Newton step
-        // and for a step already below the tolerance (which then ends the solve).
         let small_step = step_norm <= opts.tol_step * (x_norm + opts.tol_step);
-        let accepted = new_cost <= old_cost
-            || ((lambda == 0.0 || small_step)
-                && new_cost.is_finite()
-                && new_cost <= old_cost * (1.0 + 1e-12));
-        let mut info = IterationInfo {
+        // A Gauss–Newton step below the tolerance ends the solve: its factor is kept for
+        // the covariance, and the Jacobians it was computed from with it, so the trial
+        // needs only its residuals.
+        let last = small_step && lambda == 0.0;
+        let keep = match factor {
+            Some(f) if last => Some(f),
+            Some(f) => {
+                sys.fac.recycle(f);
+                None
+            }
+            None => None,
+        };
+        let trial = Trial {
+            dc,
+            dp,
+            step_norm,
+            pred,
+            x_norm,
+            small_step,
+            with_jacobians: keep.is_none(),
+        };
+        undamped_factor = keep;
+        let info = IterationInfo {
             iteration: it,
-            cost: if accepted { new_cost } else { old_cost },
+            cost: ev.cost,
             step_norm,
             lambda,
-            accepted,
+            accepted: false,
             assemble_s,
             solve_s,
             evaluate_s: 0.0,
         };
-        if accepted {
-            info.evaluate_s = t_eval.elapsed().as_secs_f64();
-            progress(&info);
-            history.push(info);
-            let rho = if pred > 0.0 {
-                (old_cost - new_cost) / pred
-            } else {
-                1.0
-            };
-            damping.accept(rho);
-            if small_step {
-                termination = Termination::StepTolerance { step: step_norm };
-                break;
-            }
-            let scale = old_cost.max(f64::MIN_POSITIVE);
-            if (old_cost - new_cost).abs() <= opts.tol_cost * scale {
-                termination = Termination::CostTolerance {
-                    relative_change: (old_cost - new_cost).abs() / scale,
-                };
-                break;
-            }
-        } else {
-            rollback(problem, saved);
-            sys.evaluate_into(problem, true, &mut ev)?;
-            info.evaluate_s = t_eval.elapsed().as_secs_f64();
-            progress(&info);
-            history.push(info);
-            // At the minimum rounding makes every further step "raise" the cost: a step
-            // already below the step tolerance, or one that predicts less than the cost
-            // tolerance, means convergence, not more damping.
-            if small_step || pred.abs() <= opts.tol_cost * ev.cost.max(f64::MIN_POSITIVE) {
-                termination = Termination::StepTolerance { step: step_norm };
-                break;
-            }
-            damping.reject();
-            if damping.lambda > 1e16 {
-                termination = Termination::DampingExhausted {
-                    small_step: step_norm <= 1e-6 * (x_norm + 1e-6),
-                };
-                break;
-            }
+        let (info, ended) = try_step(problem, &sys, &mut ev, opts, &mut damping, &trial, info)?;
+        progress(&info);
+        history.push(info);
+        if let Some(t) = ended {
+            termination = t;
+            break;
         }
     }
     let summary = Summary {
@@ -420,5 +500,11 @@ pub(crate) fn solve_keeping_system(
         schur,
         setup,
     };
-    Ok((summary, sys, ev, a))
+    Ok(Solved {
+        summary,
+        system: sys,
+        ev,
+        buffers: a,
+        undamped_factor,
+    })
 }
