@@ -11,8 +11,9 @@ are only told apart by running them in turn, many times, and comparing pair by p
 
 Each run is `BINARY adjust PROJECT -o TMP --timings --quiet` under `/usr/bin/time`; its
 output folder is removed afterwards. Per run it prints, from the `--timings` report on
-stderr: the steady iteration (mean of iterations 2 on, each assembly + factorisation +
-solve + evaluation) and its factorisation + solve, covariance, reliability and its
+stderr: the steady iteration (mean of iterations 2 on of assembly + factorisation + solve,
+plus the mean evaluation of iterations 2 on but the last, which since 9ff9754 evaluates
+only residuals when it ends a Gauss-Newton solve) and its factorisation + solve, covariance, reliability and its
 selected inverse, σ's + summary, (covariance + reliability) / steady iteration (the
 issue-14 ratio), and from `time` the wall and system seconds and peak RSS. At the end,
 the median of each figure per binary.
@@ -53,8 +54,13 @@ def one_run(binary, project):
     if p.returncode != 0 or not its or not phases or not time:
         return None, f"{binary}: exit {p.returncode}; stderr:\n{err}"
     steady = its[1:] or its
+    # The last iteration of a Gauss-Newton solve evaluates only the residuals of its trial
+    # (its step is below the tolerance, and its factor serves the covariance): the
+    # evaluation is averaged over the iterations before it, where there are any.
+    full = steady[:-1] or steady
     cov, rel, sel, sig = map(float, phases.groups())
-    it_s = statistics.mean(sum(i) for i in steady)
+    it_s = (statistics.mean(i[0] + i[1] for i in steady)
+            + statistics.mean(i[2] for i in full))
     return {
         "steady_s": it_s,
         "factor_s": statistics.mean(i[1] for i in steady),
