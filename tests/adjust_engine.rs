@@ -151,6 +151,16 @@ struct Net {
     bias: ParamId,
 }
 
+impl Net {
+    /// Every block: the stations, the landmarks, the bias (the dense reference's order).
+    fn ids(&self) -> Vec<ParamId> {
+        let mut ids = self.stations.clone();
+        ids.extend(&self.landmarks);
+        ids.push(self.bias);
+        ids
+    }
+}
+
 /// 4 stations, 12 landmarks, a range bias; station 0 held by a tight prior, station 1's
 /// heading by a prior (datum); starting values perturbed from the truth.
 fn network(with_datum: bool, blunder: Option<usize>) -> Net {
@@ -350,13 +360,7 @@ fn nonlinear_network_matches_a_dense_reference_and_schur_equals_plain() {
         assert!(summary.converged(), "{solver:?}: {summary:?}");
         assert_eq!(summary.schur, solver == LinearSolver::Schur);
         let mut adj = Adjusted::new(&net.prob, &opts).unwrap();
-        let ids: Vec<ParamId> = net
-            .stations
-            .iter()
-            .chain(&net.landmarks)
-            .chain([&net.bias])
-            .copied()
-            .collect();
+        let ids = net.ids();
         let mut q = vec![];
         for &a in &ids {
             for &b in &ids {
@@ -818,13 +822,7 @@ fn the_last_gauss_newton_factor_serves_the_covariance() {
         let mut kept = snooped.adjusted;
         let mut fresh = Adjusted::new(&net.prob, &opts).unwrap();
         let (fresh_obs, _) = syncal::adjust::reliability(&net.prob, &mut fresh, 4.13).unwrap();
-        let ids: Vec<ParamId> = net
-            .stations
-            .iter()
-            .chain(&net.landmarks)
-            .chain([&net.bias])
-            .copied()
-            .collect();
+        let ids = net.ids();
         let tol = if initial_lambda == 0.0 { 1e-9 } else { 0.0 };
         // The Gauss–Newton solve ends on a step below the tolerance (the path that keeps
         // the factor), not on the cost tolerance.

@@ -102,7 +102,6 @@ impl Adjusted {
             ev,
             buffers,
             undamped_factor,
-            ..
         } = solved;
         match undamped_factor {
             Some(f) => Ok(Self::assembled(system, ev, buffers, Some(f))),

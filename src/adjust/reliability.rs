@@ -540,8 +540,7 @@ pub fn adjust_with_snooping(
     loop {
         round += 1;
         let t = std::time::Instant::now();
-        let solved = solve_keeping_system(problem, opts, progress)?;
-        let summary = solved.summary.clone();
+        let (summary, solved) = solve_keeping_system(problem, opts, progress)?;
         phases.solve_s += t.elapsed().as_secs_f64();
         phases.setup.symbolic_s += summary.setup.symbolic_s;
         phases.setup.first_evaluation_s += summary.setup.first_evaluation_s;

@@ -368,12 +368,11 @@ pub fn solve(
     opts: &SolverOptions,
     progress: &mut dyn FnMut(&IterationInfo),
 ) -> Result<Summary, AdjustError> {
-    solve_keeping_system(problem, opts, progress).map(|solved| solved.summary)
+    solve_keeping_system(problem, opts, progress).map(|(summary, _)| summary)
 }
 
 /// What [`solve_keeping_system`] leaves for the covariance pass, beside the summary.
 pub(crate) struct Solved {
-    pub summary: Summary,
     /// The system the solver built (layout and symbolic analysis); valid for the
     /// covariance pass as long as no observation is switched off.
     pub system: System,
@@ -395,7 +394,7 @@ pub(crate) fn solve_keeping_system(
     problem: &mut Problem,
     opts: &SolverOptions,
     progress: &mut dyn FnMut(&IterationInfo),
-) -> Result<Solved, AdjustError> {
+) -> Result<(Summary, Solved), AdjustError> {
     let schur = use_schur(problem, opts);
     let clock = std::time::Instant::now();
     let sys = System::new(problem, schur)?;
@@ -455,14 +454,13 @@ pub(crate) fn solve_keeping_system(
         // the covariance, and the Jacobians it was computed from with it, so the trial
         // needs only its residuals.
         let last = small_step && lambda == 0.0;
-        let keep = match factor {
-            Some(f) if last => Some(f),
-            Some(f) => {
-                sys.fac.recycle(f);
-                None
+        let keep = factor.and_then(|f| {
+            if last {
+                return Some(f);
             }
-            None => None,
-        };
+            sys.fac.recycle(f);
+            None
+        });
         let trial = Trial {
             dc,
             dp,
@@ -500,11 +498,11 @@ pub(crate) fn solve_keeping_system(
         schur,
         setup,
     };
-    Ok(Solved {
-        summary,
+    let solved = Solved {
         system: sys,
         ev,
         buffers: a,
         undamped_factor,
-    })
+    };
+    Ok((summary, solved))
 }
