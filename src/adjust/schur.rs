@@ -402,7 +402,15 @@ struct Partial {
     b_red: Vec<f64>,
     /// diag(U): the direct contributions only, for Marquardt's scaling.
     d_red: Vec<f64>,
+    /// The upper triangles of the 6 × 6 diagonal blocks U_cc of two-row observations
+    /// (image observations of an exterior orientation), [`PACKED_6`] per reduced block,
+    /// added into `s` once at the end of the chunk: summed here they stay in cache, where
+    /// S's columns, visited in the observations' order (point by point), do not.
+    u6: Vec<f64>,
 }
+
+/// Entries of a packed upper triangle of a 6 × 6 block (column by column).
+const PACKED_6: usize = 21;
 
 /// Direct contributions J̃_cᵀ J̃_c' and b_c of observations `range` (all observations,
 /// including those that also touch an eliminated block).
@@ -426,11 +434,15 @@ fn assemble_direct(
             for &(cb, jb) in &blocks[i..] {
                 let off = layout.pair_pos[pi];
                 pi += 1;
-                // An image observation's exterior orientation: the fixed-size kernel.
+                // An image observation's exterior orientation: the fixed-size kernel, into
+                // the block's packed triangle.
                 if ca == cb
                     && m == 2
                     && layout.reduced[ca].size == 6
-                    && add_gram_upper_2x6(&mut part.s, |q| layout.col_start(ca, q, off), ja)
+                    && part
+                        .u6
+                        .get_mut(ca * PACKED_6..(ca + 1) * PACKED_6)
+                        .is_some_and(|u| add_gram_upper_2x6(u, |q| q * (q + 1) / 2, ja))
                 {
                     continue;
                 }
@@ -445,6 +457,32 @@ fn assemble_direct(
                     *bq -= row[q] * ev_;
                     *dq += row[q] * row[q];
                 }
+            }
+        }
+    }
+    add_packed_6(layout, part);
+}
+
+/// Adds the packed triangles `part.u6` into the diagonal blocks of S (`part.s`) and
+/// zeroes them for the next chunk.
+fn add_packed_6(layout: &Layout, part: &mut Partial) {
+    for (c, u) in part.u6.chunks_exact_mut(PACKED_6).enumerate() {
+        let Some(info) = layout.reduced.get(c) else {
+            break;
+        };
+        if info.size != 6 || u.iter().all(|&v| v == 0.0) {
+            continue;
+        }
+        for q in 0..6 {
+            // Column q of a diagonal block ends with its diagonal entry (upper CSC).
+            let end = layout.col_ptr[info.offset + q + 1];
+            let from = q * (q + 1) / 2;
+            for (sv, uv) in part.s[end - q - 1..end]
+                .iter_mut()
+                .zip(&mut u[from..from + q + 1])
+            {
+                *sv += *uv;
+                *uv = 0.0;
             }
         }
     }
@@ -796,6 +834,7 @@ fn assemble(
             zeroed(&mut part.rhs, n);
             zeroed(&mut part.b_red, n);
             zeroed(&mut part.d_red, n);
+            zeroed(&mut part.u6, layout.reduced.len() * PACKED_6);
             assemble_direct(layout, ev, res_bounds[i]..res_bounds[i + 1], part);
             assemble_eliminated(
                 problem,
