@@ -994,3 +994,223 @@ fn the_order_of_observations_and_points_changes_nothing_but_rounding() {
         );
     }
 }
+
+/// A two-row projection of a point (x, y, z) into a camera (centre c, small rotation ω:
+/// p = d + ω × d with d = X − c), scaled by an optional focal factor (u, v) = f (p_x, p_y)
+/// / p_z: the shapes of an image observation (a 6-component exterior orientation, a
+/// 3-component point), with or without a shared 1-component block.
+struct Projection {
+    u: f64,
+    v: f64,
+    with_focal: bool,
+}
+
+impl Projection {
+    fn predict(cam: &[f64], pt: &[f64], f: f64) -> [f64; 2] {
+        let d = [pt[0] - cam[0], pt[1] - cam[1], pt[2] - cam[2]];
+        let w = &cam[3..6];
+        let p = [
+            d[0] + w[1] * d[2] - w[2] * d[1],
+            d[1] + w[2] * d[0] - w[0] * d[2],
+            d[2] + w[0] * d[1] - w[1] * d[0],
+        ];
+        [f * p[0] / p[2], f * p[1] / p[2]]
+    }
+}
+
+impl Model for Projection {
+    fn residual_count(&self) -> usize {
+        2
+    }
+    fn parameter_sizes(&self) -> &[usize] {
+        if self.with_focal {
+            &[6, 3, 1]
+        } else {
+            &[6, 3]
+        }
+    }
+    fn evaluate(&self, p: &[&[f64]], r: &mut [f64], j: Option<&mut [f64]>) {
+        let f = if self.with_focal { p[2][0] } else { 1.0 };
+        let (cam, pt) = (p[0], p[1]);
+        let uv = Self::predict(cam, pt, f);
+        r[0] = uv[0] - self.u;
+        r[1] = uv[1] - self.v;
+        let Some(j) = j else { return };
+        let d = [pt[0] - cam[0], pt[1] - cam[1], pt[2] - cam[2]];
+        let w = &cam[3..6];
+        let pp = [
+            d[0] + w[1] * d[2] - w[2] * d[1],
+            d[1] + w[2] * d[0] - w[0] * d[2],
+            d[2] + w[0] * d[1] - w[1] * d[0],
+        ];
+        // ∂(u, v)/∂p, then ∂p/∂X = I + [ω]×, ∂p/∂c = −(I + [ω]×), ∂p/∂ω = −[d]×.
+        let z = pp[2];
+        let duv = [
+            [f / z, 0.0, -f * pp[0] / (z * z)],
+            [0.0, f / z, -f * pp[1] / (z * z)],
+        ];
+        let dp_dx = [[1.0, -w[2], w[1]], [w[2], 1.0, -w[0]], [-w[1], w[0], 1.0]];
+        let dp_dw = [[0.0, d[2], -d[1]], [-d[2], 0.0, d[0]], [d[1], -d[0], 0.0]];
+        let sizes: &[usize] = self.parameter_sizes();
+        let mut bl = syncal::adjust::split_jacobians(j, 2, sizes);
+        for row in 0..2 {
+            for c in 0..3 {
+                let (mut gx, mut gw) = (0.0, 0.0);
+                for k in 0..3 {
+                    gx += duv[row][k] * dp_dx[k][c];
+                    gw += duv[row][k] * dp_dw[k][c];
+                }
+                bl[0][row * 6 + c] = -gx;
+                bl[0][row * 6 + 3 + c] = gw;
+                bl[1][row * 3 + c] = gx;
+            }
+        }
+        if self.with_focal {
+            bl[2][0] = uv[0] / f;
+            bl[2][1] = uv[1] / f;
+        }
+    }
+}
+
+/// Cameras on a 3 × 2 grid above a field of points (created in a scrambled order), each
+/// point seen by the 2–4 cameras nearest to it; cameras held by priors. With
+/// `with_focal`, the observations of every third point share a focal factor as well.
+fn projection_block(with_focal: bool) -> (Problem, Vec<ParamId>) {
+    let mut prob = Problem::new();
+    let mut ids = vec![];
+    let cams: Vec<[f64; 6]> = (0..6)
+        .map(|i| {
+            let (cx, cy) = ((i % 3) as f64 * 4.0, (i / 3) as f64 * 5.0);
+            [
+                cx,
+                cy,
+                -10.0 - 0.3 * noise(i),
+                0.01 * noise(i + 20),
+                -0.02 * noise(i + 30),
+                0.03,
+            ]
+        })
+        .collect();
+    for (i, c) in cams.iter().enumerate() {
+        let start: Vec<f64> = c
+            .iter()
+            .enumerate()
+            .map(|(k, v)| v + 0.01 * noise(10 * i + k))
+            .collect();
+        let id = prob.add_block(format!("camera {i}"), &start).unwrap();
+        prob.add_prior(
+            id,
+            c,
+            &Noise::Sigmas(vec![0.05, 0.05, 0.05, 0.002, 0.002, 0.002]),
+        )
+        .unwrap();
+        ids.push(id);
+    }
+    let focal_true = 1.02;
+    let focal = with_focal.then(|| {
+        let f = prob.add_block("focal", &[1.0]).unwrap();
+        ids.push(f);
+        f
+    });
+    let mut k = 0;
+    for q in 0..60 {
+        // Points in a scrambled order over the field, their cameras by distance.
+        let s = (q * 37) % 60;
+        let x = [
+            (s % 10) as f64 * 0.9 - 0.5,
+            (s / 10) as f64 * 1.0 - 0.5,
+            2.0 + 0.5 * noise(s + 400),
+        ];
+        let mut near: Vec<usize> = (0..6).collect();
+        let dist = |c: usize| (cams[c][0] - x[0]).powi(2) + (cams[c][1] - x[1]).powi(2);
+        near.sort_by(|&a, &b| dist(a).total_cmp(&dist(b)));
+        let seen = 2 + s % 3;
+        let start = [
+            x[0] + 0.05 * noise(s + 500),
+            x[1] - 0.05 * noise(s + 600),
+            x[2] + 0.1,
+        ];
+        let pt = prob.add_block(format!("point {s}"), &start).unwrap();
+        prob.set_eliminable(pt, true).unwrap();
+        ids.push(pt);
+        let f = focal.filter(|_| s % 3 == 0);
+        for &c in &near[..seen] {
+            let uv = Projection::predict(&cams[c], &x, if f.is_some() { focal_true } else { 1.0 });
+            let model = Projection {
+                u: uv[0] + 1e-4 * noise(k + 700),
+                v: uv[1] - 1e-4 * noise(k + 800),
+                with_focal: f.is_some(),
+            };
+            let mut params = vec![ids[c], pt];
+            params.extend(f);
+            prob.add_residual(
+                "image",
+                k as u64,
+                Arc::new(model),
+                &Noise::Sigmas(vec![1e-4, 1e-4]),
+                &params,
+            )
+            .unwrap();
+            k += 1;
+        }
+    }
+    (prob, ids)
+}
+
+#[test]
+fn the_schur_elimination_of_image_shaped_blocks_equals_the_plain_solve() {
+    // Six-component cameras and three-component points with two-row observations take the
+    // Schur elimination's fixed-size kernels (and the cameras' packed diagonal blocks),
+    // a shared one-component block the general code: all must give the plain solve's
+    // values, σ0, cofactors and σ's.
+    for with_focal in [false, true] {
+        let mut results = vec![];
+        for solver in [LinearSolver::Schur, LinearSolver::Plain] {
+            let (mut prob, ids) = projection_block(with_focal);
+            let opts = SolverOptions {
+                linear_solver: solver,
+                ..Default::default()
+            };
+            let summary = solve(&mut prob, &opts, &mut quiet()).unwrap();
+            assert!(summary.converged(), "{solver:?}: {summary:?}");
+            let mut adj = Adjusted::new(&prob, &opts).unwrap();
+            let x: Vec<f64> = ids.iter().flat_map(|&i| prob.values(i).to_vec()).collect();
+            let mut q = vec![];
+            for &a in &ids[..8] {
+                for &b in &ids {
+                    q.extend(adj.cofactor(&prob, a, b).unwrap());
+                }
+            }
+            let sig: Vec<f64> = ids
+                .iter()
+                .flat_map(|&i| adj.sigmas(&prob, i).unwrap())
+                .collect();
+            results.push((x, adj.sigma0, q, sig));
+        }
+        let (a, b) = (&results[0], &results[1]);
+        let close = |u: f64, v: f64, scale: f64| (u - v).abs() <= 1e-9 * scale;
+        let xs = a.0.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(
+            a.0.iter().zip(&b.0).all(|(u, v)| close(*u, *v, xs)),
+            "values, focal {with_focal}"
+        );
+        assert!(close(a.1, b.1, b.1), "σ0 {} vs {}", a.1, b.1);
+        let qs = b.2.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(
+            a.2.iter().zip(&b.2).all(|(u, v)| close(*u, *v, qs)),
+            "cofactors, focal {with_focal}"
+        );
+        assert!(
+            // The focal factor is nearly collinear with the cameras' heights: σ's to 1e-8.
+            a.3.iter()
+                .zip(&b.3)
+                .all(|(u, v)| close(*u, *v, 10.0 * v.abs())),
+            "σ's, focal {with_focal}: {:?}",
+            a.3.iter()
+                .zip(&b.3)
+                .map(|(u, v)| (u - v).abs() / v.abs())
+                .fold(0.0f64, f64::max)
+        );
+        assert!(a.1 > 0.3 && a.1 < 3.0, "σ0 {} of unit-weight noise", a.1);
+    }
+}
