@@ -402,10 +402,11 @@ struct Partial {
     b_red: Vec<f64>,
     /// diag(U): the direct contributions only, for Marquardt's scaling.
     d_red: Vec<f64>,
-    /// The upper triangles of the 6 × 6 diagonal blocks U_cc of two-row observations
-    /// (image observations of an exterior orientation), [`PACKED_6`] per reduced block,
-    /// added into `s` once at the end of the chunk: summed here they stay in cache, where
-    /// S's columns, visited in the observations' order (point by point), do not.
+    /// The upper triangles of the 6 × 6 diagonal blocks of S that image observations of
+    /// an exterior orientation update — their J̃_cᵀ J̃_c and the points' −Y_c W_cᵀ —,
+    /// [`PACKED_6`] per reduced block, added into `s` once at the end of the chunk:
+    /// summed here they stay in cache, where S's columns, visited in the observations'
+    /// order (point by point), do not.
     u6: Vec<f64>,
 }
 
@@ -460,7 +461,6 @@ fn assemble_direct(
             }
         }
     }
-    add_packed_6(layout, part);
 }
 
 /// Adds the packed triangles `part.u6` into the diagonal blocks of S (`part.s`) and
@@ -651,16 +651,19 @@ fn eliminate_one<const T: usize>(
             // S(ca, cb) −= Y_a W_bᵀ, straight into the column storage (ca ≤ cb).
             if T == 3 && sa == 6 && sb == 6 {
                 // Exterior orientations of a point: fixed-size kernels, with the same
-                // products subtracted in the same order.
+                // products subtracted in the same order; a diagonal block into its packed
+                // triangle.
+                if ca == cb {
+                    let packed = part.u6.get_mut(ca * PACKED_6..(ca + 1) * PACKED_6);
+                    if !packed.is_some_and(|u| sub_packed_6x3(u, yt, w)) {
+                        return Err(kernel_sizes());
+                    }
+                    continue;
+                }
                 for q in 0..6 {
                     let col = layout.col_start(cb, q, off);
                     let wq = &w[q * 3..q * 3 + 3];
-                    let done = if ca == cb {
-                        sub_column_upper_6x3(&mut part.s[col..col + q + 1], q, yt, wq)
-                    } else {
-                        sub_column_6x3(&mut part.s[col..col + 6], yt, wq)
-                    };
-                    if !done {
+                    if !sub_column_6x3(&mut part.s[col..col + 6], yt, wq) {
                         return Err(kernel_sizes());
                     }
                 }
@@ -756,21 +759,25 @@ fn sub_column_6x3(s: &mut [f64], yt: &[f64], w: &[f64]) -> bool {
     true
 }
 
-/// [`sub_column_6x3`] for column q of a diagonal block: its rows 0..=q (the upper
-/// triangle).
+/// u −= the upper triangle of Y Wᵀ for a diagonal 6 × 6 block of S, packed column by
+/// column (column q's rows 0..=q from q(q + 1)/2), with Yᵀ 3 × 6 and W 6 × 3 row-major
+/// (k by k, as [`sub_column_6x3`] subtracts them).
 #[inline(always)]
-fn sub_column_upper_6x3(s: &mut [f64], q: usize, yt: &[f64], w: &[f64]) -> bool {
-    let (Some(yt), Ok(w)) = (
+fn sub_packed_6x3(u: &mut [f64], yt: &[f64], w: &[f64]) -> bool {
+    let (Ok(u), Some(yt), Some(w)) = (
+        <&mut [f64; PACKED_6]>::try_from(u),
         yt.get(..18).and_then(|y| <&[f64; 18]>::try_from(y).ok()),
-        <&[f64; 3]>::try_from(w),
+        w.get(..18).and_then(|w| <&[f64; 18]>::try_from(w).ok()),
     ) else {
         return false;
     };
-    let rows = (q + 1).min(6).min(s.len());
-    for k in 0..3 {
-        let wk = w[k];
-        for (r, sv) in s[..rows].iter_mut().enumerate() {
-            *sv -= yt[k * 6 + r] * wk;
+    for q in 0..6 {
+        let from = q * (q + 1) / 2;
+        for k in 0..3 {
+            let wk = w[q * 3 + k];
+            for r in 0..=q {
+                u[from + r] -= yt[k * 6 + r] * wk;
+            }
         }
     }
     true
@@ -849,7 +856,9 @@ fn assemble(
                     b: b_out,
                     d: d_out,
                 },
-            )
+            )?;
+            add_packed_6(layout, part);
+            Ok(())
         })
         .collect();
     done?;
