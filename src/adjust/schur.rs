@@ -489,9 +489,9 @@ fn add_packed_6(layout: &Layout, part: &mut Partial) {
 }
 
 /// S(c, c) += J̃_cᵀ J̃_c of a two-row observation of a 6-component block c, its upper
-/// triangle straight into the column storage (column q from `col(q)`), each entry's two
-/// products added as [`add_pair`] adds them. False, and nothing changed, if a slice is
-/// shorter than that.
+/// triangle into storage column by column (column q's rows from `col(q)`: S's columns,
+/// or a packed triangle), each entry's two products added as [`add_pair`] adds them.
+/// False, and nothing changed, if a slice is shorter than that.
 #[inline(always)]
 fn add_gram_upper_2x6(s: &mut [f64], col: impl Fn(usize) -> usize, j: &[f64]) -> bool {
     let Some(j) = j.get(..12).and_then(|j| <&[f64; 12]>::try_from(j).ok()) else {
