@@ -1006,7 +1006,8 @@ struct Projection {
 }
 
 impl Projection {
-    fn predict(cam: &[f64], pt: &[f64], f: f64) -> [f64; 2] {
+    /// d = X − c and p = d + ω × d.
+    fn rotated(cam: &[f64], pt: &[f64]) -> ([f64; 3], [f64; 3]) {
         let d = [pt[0] - cam[0], pt[1] - cam[1], pt[2] - cam[2]];
         let w = &cam[3..6];
         let p = [
@@ -1014,6 +1015,11 @@ impl Projection {
             d[1] + w[2] * d[0] - w[0] * d[2],
             d[2] + w[0] * d[1] - w[1] * d[0],
         ];
+        (d, p)
+    }
+
+    fn predict(cam: &[f64], pt: &[f64], f: f64) -> [f64; 2] {
+        let (_, p) = Self::rotated(cam, pt);
         [f * p[0] / p[2], f * p[1] / p[2]]
     }
 }
@@ -1036,13 +1042,8 @@ impl Model for Projection {
         r[0] = uv[0] - self.u;
         r[1] = uv[1] - self.v;
         let Some(j) = j else { return };
-        let d = [pt[0] - cam[0], pt[1] - cam[1], pt[2] - cam[2]];
+        let (d, pp) = Self::rotated(cam, pt);
         let w = &cam[3..6];
-        let pp = [
-            d[0] + w[1] * d[2] - w[2] * d[1],
-            d[1] + w[2] * d[0] - w[0] * d[2],
-            d[2] + w[0] * d[1] - w[1] * d[0],
-        ];
         // ∂(u, v)/∂p, then ∂p/∂X = I + [ω]×, ∂p/∂c = −(I + [ω]×), ∂p/∂ω = −[d]×.
         let z = pp[2];
         let duv = [

@@ -463,10 +463,9 @@ fn assemble_direct(
     }
 }
 
-/// Adds the packed triangles `part.u6` into the diagonal blocks of S (`part.s`) and
-/// zeroes them for the next chunk.
+/// Adds the packed triangles `part.u6` into the diagonal blocks of S (`part.s`).
 fn add_packed_6(layout: &Layout, part: &mut Partial) {
-    for (c, u) in part.u6.chunks_exact_mut(PACKED_6).enumerate() {
+    for (c, u) in part.u6.chunks_exact(PACKED_6).enumerate() {
         let Some(info) = layout.reduced.get(c) else {
             break;
         };
@@ -479,10 +478,9 @@ fn add_packed_6(layout: &Layout, part: &mut Partial) {
             let from = q * (q + 1) / 2;
             for (sv, uv) in part.s[end - q - 1..end]
                 .iter_mut()
-                .zip(&mut u[from..from + q + 1])
+                .zip(&u[from..from + q + 1])
             {
-                *sv += *uv;
-                *uv = 0.0;
+                *sv += uv;
             }
         }
     }
