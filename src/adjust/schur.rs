@@ -402,16 +402,17 @@ struct Partial {
     b_red: Vec<f64>,
     /// diag(U): the direct contributions only, for Marquardt's scaling.
     d_red: Vec<f64>,
-    /// The upper triangles of the 6 × 6 diagonal blocks of S that image observations of
-    /// an exterior orientation update — their J̃_cᵀ J̃_c and the points' −Y_c W_cᵀ —,
-    /// [`PACKED_6`] per reduced block, added into `s` once at the end of the chunk:
-    /// summed here they stay in cache, where S's columns, visited in the observations'
-    /// order (point by point), do not.
+    /// The 6 × 6 diagonal blocks of S that image observations of an exterior orientation
+    /// update — their J̃_cᵀ J̃_c and the points' −Y_c W_cᵀ —, [`BLOCK_6`] entries per
+    /// reduced block (column-major; only the upper triangle is added into `s`, once at
+    /// the end of the chunk): summed here they stay in cache, where S's columns, visited
+    /// in the observations' order (point by point), do not. Whole columns are kept so that
+    /// the points' updates take the same six-row kernel as the blocks off the diagonal.
     u6: Vec<f64>,
 }
 
-/// Entries of a packed upper triangle of a 6 × 6 block (column by column).
-const PACKED_6: usize = 21;
+/// Entries of a 6 × 6 block.
+const BLOCK_6: usize = 36;
 
 /// Direct contributions J̃_cᵀ J̃_c' and b_c of observations `range` (all observations,
 /// including those that also touch an eliminated block).
@@ -436,14 +437,14 @@ fn assemble_direct(
                 let off = layout.pair_pos[pi];
                 pi += 1;
                 // An image observation's exterior orientation: the fixed-size kernel, into
-                // the block's packed triangle.
+                // its block in `u6`.
                 if ca == cb
                     && m == 2
                     && layout.reduced[ca].size == 6
                     && part
                         .u6
-                        .get_mut(ca * PACKED_6..(ca + 1) * PACKED_6)
-                        .is_some_and(|u| add_gram_upper_2x6(u, |q| q * (q + 1) / 2, ja))
+                        .get_mut(ca * BLOCK_6..(ca + 1) * BLOCK_6)
+                        .is_some_and(|u| add_gram_upper_2x6(u, |q| 6 * q, ja))
                 {
                     continue;
                 }
@@ -463,9 +464,10 @@ fn assemble_direct(
     }
 }
 
-/// Adds the packed triangles `part.u6` into the diagonal blocks of S (`part.s`).
-fn add_packed_6(layout: &Layout, part: &mut Partial) {
-    for (c, u) in part.u6.chunks_exact(PACKED_6).enumerate() {
+/// Adds the upper triangles of the blocks `part.u6` into the diagonal blocks of S
+/// (`part.s`).
+fn add_diagonal_6(layout: &Layout, part: &mut Partial) {
+    for (c, u) in part.u6.chunks_exact(BLOCK_6).enumerate() {
         let Some(info) = layout.reduced.get(c) else {
             break;
         };
@@ -475,10 +477,9 @@ fn add_packed_6(layout: &Layout, part: &mut Partial) {
         for q in 0..6 {
             // Column q of a diagonal block ends with its diagonal entry (upper CSC).
             let end = layout.col_ptr[info.offset + q + 1];
-            let from = q * (q + 1) / 2;
             for (sv, uv) in part.s[end - q - 1..end]
                 .iter_mut()
-                .zip(&u[from..from + q + 1])
+                .zip(&u[6 * q..6 * q + q + 1])
             {
                 *sv += uv;
             }
@@ -488,7 +489,7 @@ fn add_packed_6(layout: &Layout, part: &mut Partial) {
 
 /// S(c, c) += J̃_cᵀ J̃_c of a two-row observation of a 6-component block c, its upper
 /// triangle into storage column by column (column q's rows from `col(q)`: S's columns,
-/// or a packed triangle), each entry's two products added as [`add_pair`] adds them.
+/// or a block of `u6`), each entry's two products added as [`add_pair`] adds them.
 /// False, and nothing changed, if a slice is shorter than that.
 #[inline(always)]
 fn add_gram_upper_2x6(s: &mut [f64], col: impl Fn(usize) -> usize, j: &[f64]) -> bool {
@@ -648,12 +649,16 @@ fn eliminate_one<const T: usize>(
             pi += 1;
             // S(ca, cb) −= Y_a W_bᵀ, straight into the column storage (ca ≤ cb).
             if T == 3 && sa == 6 && sb == 6 {
-                // Exterior orientations of a point: fixed-size kernels, with the same
-                // products subtracted in the same order; a diagonal block into its packed
-                // triangle.
+                // Exterior orientations of a point: a fixed-size kernel, column by
+                // column; a diagonal block into its block of `u6`.
                 if ca == cb {
-                    let packed = part.u6.get_mut(ca * PACKED_6..(ca + 1) * PACKED_6);
-                    if !packed.is_some_and(|u| sub_packed_6x3(u, yt, w)) {
+                    let block = part.u6.get_mut(ca * BLOCK_6..(ca + 1) * BLOCK_6);
+                    let ok = block.is_some_and(|u| {
+                        u.chunks_exact_mut(6)
+                            .zip(w.chunks_exact(3))
+                            .all(|(col, wq)| sub_column_6x3(col, yt, wq))
+                    });
+                    if !ok {
                         return Err(kernel_sizes());
                     }
                     continue;
@@ -737,8 +742,9 @@ fn push_y_6x3(ys: &mut Vec<f64>, w: &[f64], vinv: &[f64]) -> bool {
     true
 }
 
-/// s −= Σ_k Y[k] w[k] for a column of 6 rows of an off-diagonal 6 × 6 block of S, with
-/// Yᵀ 3 × 6 row-major (k by k, as the general loop subtracts them).
+/// s −= Σ_k Y[k] w[k] for a column of 6 rows of a 6 × 6 block of S, with Yᵀ 3 × 6
+/// row-major: the three products summed first, then subtracted (independent of s until
+/// the last operation, so the loads of s, which miss the cache most, wait for nothing).
 #[inline(always)]
 fn sub_column_6x3(s: &mut [f64], yt: &[f64], w: &[f64]) -> bool {
     let (Ok(s), Some(yt), Ok(w)) = (
@@ -748,35 +754,8 @@ fn sub_column_6x3(s: &mut [f64], yt: &[f64], w: &[f64]) -> bool {
     ) else {
         return false;
     };
-    for k in 0..3 {
-        let wk = w[k];
-        for r in 0..6 {
-            s[r] -= yt[k * 6 + r] * wk;
-        }
-    }
-    true
-}
-
-/// u −= the upper triangle of Y Wᵀ for a diagonal 6 × 6 block of S, packed column by
-/// column (column q's rows 0..=q from q(q + 1)/2), with Yᵀ 3 × 6 and W 6 × 3 row-major
-/// (k by k, as [`sub_column_6x3`] subtracts them).
-#[inline(always)]
-fn sub_packed_6x3(u: &mut [f64], yt: &[f64], w: &[f64]) -> bool {
-    let (Ok(u), Some(yt), Some(w)) = (
-        <&mut [f64; PACKED_6]>::try_from(u),
-        yt.get(..18).and_then(|y| <&[f64; 18]>::try_from(y).ok()),
-        w.get(..18).and_then(|w| <&[f64; 18]>::try_from(w).ok()),
-    ) else {
-        return false;
-    };
-    for q in 0..6 {
-        let from = q * (q + 1) / 2;
-        for k in 0..3 {
-            let wk = w[q * 3 + k];
-            for r in 0..=q {
-                u[from + r] -= yt[k * 6 + r] * wk;
-            }
-        }
+    for r in 0..6 {
+        s[r] -= yt[r] * w[0] + yt[6 + r] * w[1] + yt[12 + r] * w[2];
     }
     true
 }
@@ -839,7 +818,7 @@ fn assemble(
             zeroed(&mut part.rhs, n);
             zeroed(&mut part.b_red, n);
             zeroed(&mut part.d_red, n);
-            zeroed(&mut part.u6, layout.reduced.len() * PACKED_6);
+            zeroed(&mut part.u6, layout.reduced.len() * BLOCK_6);
             assemble_direct(layout, ev, res_bounds[i]..res_bounds[i + 1], part);
             assemble_eliminated(
                 problem,
@@ -855,7 +834,7 @@ fn assemble(
                     d: d_out,
                 },
             )?;
-            add_packed_6(layout, part);
+            add_diagonal_6(layout, part);
             Ok(())
         })
         .collect();
