@@ -777,7 +777,6 @@ fn assemble(
     let nel = layout.eliminated.len();
     let nres = layout.residuals.len();
     let threads = rayon::current_num_threads().max(1);
-    zeroed(&mut a.s, nnz);
     zeroed(&mut a.rhs, n);
     zeroed(&mut a.b_red, n);
     zeroed(&mut a.b_elim, ne);
@@ -839,11 +838,9 @@ fn assemble(
         })
         .collect();
     done?;
+    sum_partials(&partials, &mut a.s, nnz, threads);
     for part in &partials {
         for (x, y) in a.d_red.iter_mut().zip(&part.d_red) {
-            *x += y;
-        }
-        for (x, y) in a.s.iter_mut().zip(&part.s) {
             *x += y;
         }
         for (x, y) in a.rhs.iter_mut().zip(&part.rhs) {
@@ -860,6 +857,26 @@ fn assemble(
         a.s[layout.col_ptr[c + 1] - 1] += lambda * a.d_red[c];
     }
     Ok(())
+}
+
+/// S = the sum of the chunks' partial sums of S, in parallel over ranges of its entries
+/// (each entry summed in the chunks' order, as a serial sum would).
+fn sum_partials(partials: &[Partial], s: &mut Vec<f64>, nnz: usize, threads: usize) {
+    if s.len() != nnz {
+        zeroed(s, nnz);
+    }
+    let piece = nnz.div_ceil(4 * threads).max(4096);
+    s.par_chunks_mut(piece).enumerate().for_each(|(i, out)| {
+        let range = i * piece..i * piece + out.len();
+        out.fill(0.0);
+        for part in partials {
+            if let Some(from) = part.s.get(range.clone()) {
+                for (x, y) in out.iter_mut().zip(from) {
+                    *x += y;
+                }
+            }
+        }
+    });
 }
 
 /// δp = V⁻¹ (bp − Σ_c W_cᵀ δc), block by block in parallel, with Σ_c W_cᵀ δc =
