@@ -139,7 +139,9 @@ impl Adjusted {
         assembled: Assembled,
         factor: Option<Factor>,
     ) -> Self {
-        let System { layout, offs, fac } = sys;
+        let System {
+            layout, offs, fac, ..
+        } = sys;
         let observations = layout.n_residuals;
         let unknowns = layout.n + layout.n_eliminated;
         let redundancy = observations.saturating_sub(unknowns);

@@ -39,6 +39,8 @@ pub(crate) struct System {
     pub layout: Layout,
     pub offs: ElimOffsets,
     pub fac: Factoriser,
+    /// Where the assembly's partial sums hold S's block pairs.
+    tiles: Tiles,
 }
 
 impl System {
@@ -54,7 +56,13 @@ impl System {
             .collect();
         let fac = Factoriser::with_blocks(layout.n, &layout.col_ptr, &layout.row_idx, &bounds)
             .map_err(AdjustError::Numerical)?;
-        Ok(System { layout, offs, fac })
+        let tiles = Tiles::new(&layout)?;
+        Ok(System {
+            layout,
+            offs,
+            fac,
+            tiles,
+        })
     }
 
     /// Whitened residuals (and Jacobians) of every active observation block.
@@ -84,7 +92,7 @@ impl System {
         lambda: f64,
     ) -> Result<Assembled, AdjustError> {
         let mut a = Assembled::default();
-        assemble(problem, &self.layout, &self.offs, ev, lambda, &mut a)?;
+        assemble(problem, self, ev, lambda, &mut a)?;
         Ok(a)
     }
 
@@ -97,7 +105,7 @@ impl System {
         lambda: f64,
         a: &mut Assembled,
     ) -> Result<(), AdjustError> {
-        assemble(problem, &self.layout, &self.offs, ev, lambda, a)
+        assemble(problem, self, ev, lambda, a)
     }
 
     /// The numeric factorisation of S, or the rank defect that prevents it.
@@ -161,6 +169,75 @@ impl ElimOffsets {
             vo += info.size * info.size;
         }
         ElimOffsets { vinv, vinv_len: vo }
+    }
+}
+
+/// Where the assembly's partial sums of S hold its block pairs: each pair (a ≤ b) of
+/// reduced blocks one contiguous tile, size_a × size_b column-major (a diagonal pair the
+/// whole square, of which S keeps the upper triangle), block column after block column,
+/// in the order of S's rows. A point's update of a pair then writes one run of memory
+/// instead of size_b pieces of S's columns, size_a × 8 bytes each, a column's length
+/// apart (which is what the elimination waited for most). The tiles are gathered into
+/// S's columns once per assembly, when the threads' partial sums are added.
+///
+/// The tile of row block a in block column b starts at `base[b] + off · size_b`, `off`
+/// being a's offset in b's columns of S (`Layout::pair_pos`): the tiles of a column
+/// follow each other as S's row blocks do.
+struct Tiles {
+    /// Start of each block column's tiles.
+    base: Vec<usize>,
+    /// Entries of all tiles.
+    len: usize,
+    /// Per block column: its row blocks and their offsets in its columns (the diagonal
+    /// block last), `rows[rows_ptr[b]..rows_ptr[b + 1]]`.
+    rows_ptr: Vec<usize>,
+    rows: Vec<(usize, usize)>,
+}
+
+impl Tiles {
+    /// From S's pattern (each block column's first column lists its row blocks).
+    fn new(layout: &Layout) -> Result<Tiles, AdjustError> {
+        let bad = || AdjustError::Numerical("internal: S's pattern is not block-shaped".into());
+        let red = &layout.reduced;
+        let mut t = Tiles {
+            base: Vec::with_capacity(red.len()),
+            len: 0,
+            rows_ptr: vec![0],
+            rows: Vec::new(),
+        };
+        for (b, info) in red.iter().enumerate() {
+            let j0 = info.offset;
+            let (from, to) = (layout.col_ptr[j0], layout.col_ptr[j0 + 1]);
+            let mut i = from;
+            while i < to {
+                let r = layout.row_idx[i];
+                let a = red.partition_point(|x| x.offset + x.size <= r);
+                let ai = red.get(a).filter(|ai| ai.offset == r).ok_or_else(bad)?;
+                t.rows.push((a, i - from));
+                i += if a == b { 1 } else { ai.size };
+            }
+            match t.rows.last() {
+                Some(&(a, off)) if a == b && i == to => {
+                    t.base.push(t.len);
+                    t.len += (off + info.size) * info.size;
+                }
+                _ => return Err(bad()),
+            }
+            t.rows_ptr.push(t.rows.len());
+        }
+        Ok(t)
+    }
+
+    /// Start of the tile of the row block at offset `off` in block column b.
+    #[inline]
+    fn start(&self, layout: &Layout, b: usize, off: u32) -> usize {
+        self.base[b] + off as usize * layout.reduced[b].size
+    }
+
+    /// Start of block b's diagonal tile.
+    fn diagonal(&self, layout: &Layout, b: usize) -> Option<usize> {
+        let &(a, off) = self.rows[..self.rows_ptr[b + 1]].last()?;
+        (a == b).then(|| self.base[b] + off * layout.reduced[b].size)
     }
 }
 
@@ -334,11 +411,12 @@ pub(crate) struct Assembled {
     partials: Vec<Partial>,
 }
 
-/// Adds aᵀb of two Jacobian blocks into S at block pair (ca, cb) (a ≤ b after ordering).
+/// Adds aᵀb of two Jacobian blocks into the tile of block pair (ca, cb) (a ≤ b after
+/// ordering; the upper triangle of a diagonal one).
 #[inline]
 #[allow(clippy::too_many_arguments)]
 fn add_pair(
-    layout: &Layout,
+    (layout, tiles): (&Layout, &Tiles),
     s: &mut [f64],
     off: u32,
     ca: usize,
@@ -359,8 +437,9 @@ fn add_pair(
     tmp.clear();
     tmp.resize(pa * pb, 0.0);
     atb_add(ja, jb, m, pa, pb, tmp);
+    let tile = tiles.start(layout, rb, off);
     for q in 0..pb {
-        let base = layout.col_start(rb, q, off);
+        let base = tile + q * pa;
         let rows = if ra == rb { q + 1 } else { pa };
         for p in 0..rows {
             s[base + p] += sign * tmp[p * pb + q];
@@ -418,7 +497,7 @@ const BLOCK_6: usize = 36;
 /// including those that also touch an eliminated block).
 #[inline(never)]
 fn assemble_direct(
-    layout: &Layout,
+    (layout, tiles): (&Layout, &Tiles),
     ev: &Evaluation,
     range: std::ops::Range<usize>,
     part: &mut Partial,
@@ -448,7 +527,8 @@ fn assemble_direct(
                 {
                     continue;
                 }
-                add_pair(layout, &mut part.s, off, ca, cb, ja, jb, m, 1.0, &mut tmp);
+                let lt = (layout, tiles);
+                add_pair(lt, &mut part.s, off, ca, cb, ja, jb, m, 1.0, &mut tmp);
             }
             let info = layout.reduced[ca];
             let b = &mut part.b_red[info.offset..info.offset + info.size];
@@ -464,9 +544,8 @@ fn assemble_direct(
     }
 }
 
-/// Adds the upper triangles of the blocks `part.u6` into the diagonal blocks of S
-/// (`part.s`).
-fn add_diagonal_6(layout: &Layout, part: &mut Partial) {
+/// Adds the blocks `part.u6` into the diagonal tiles of the partial sum (`part.s`).
+fn add_diagonal_6(layout: &Layout, tiles: &Tiles, part: &mut Partial) {
     for (c, u) in part.u6.chunks_exact(BLOCK_6).enumerate() {
         let Some(info) = layout.reduced.get(c) else {
             break;
@@ -474,15 +553,11 @@ fn add_diagonal_6(layout: &Layout, part: &mut Partial) {
         if info.size != 6 || u.iter().all(|&v| v == 0.0) {
             continue;
         }
-        for q in 0..6 {
-            // Column q of a diagonal block ends with its diagonal entry (upper CSC).
-            let end = layout.col_ptr[info.offset + q + 1];
-            for (sv, uv) in part.s[end - q - 1..end]
-                .iter_mut()
-                .zip(&u[6 * q..6 * q + q + 1])
-            {
-                *sv += uv;
-            }
+        let Some(at) = tiles.diagonal(layout, c) else {
+            continue;
+        };
+        for (sv, uv) in part.s[at..at + BLOCK_6].iter_mut().zip(u) {
+            *sv += uv;
         }
     }
 }
@@ -526,17 +601,13 @@ struct ElimOut<'a> {
 /// Elimination of the eliminated blocks `range`: V_p⁻¹, b_p into their slices;
 /// S −= W V⁻¹ Wᵀ and rhs −= W V⁻¹ b_p into the partial sums. Points (t = 3) take a
 /// kernel compiled for that size; other sizes the same code with t at run time.
-#[allow(clippy::too_many_arguments)]
 fn assemble_eliminated(
-    problem: &Problem,
-    layout: &Layout,
-    offs: &ElimOffsets,
-    ev: &Evaluation,
-    lambda: f64,
+    (problem, sys, ev, lambda): (&Problem, &System, &Evaluation, f64),
     range: std::ops::Range<usize>,
     part: &mut Partial,
     out: ElimOut,
 ) -> Result<(), AdjustError> {
+    let (layout, offs) = (&sys.layout, &sys.offs);
     let base = match layout.eliminated.get(range.start) {
         Some(info) => ChunkBase {
             vinv: offs.vinv[range.start],
@@ -548,7 +619,7 @@ fn assemble_eliminated(
     let mut ys: Vec<f64> = Vec::new();
     let mut w = PointW::default();
     for p in range {
-        let args = (problem, layout, offs, ev, lambda);
+        let args = (problem, sys, ev, lambda);
         let scratch = (&mut w, &mut ys);
         if layout.eliminated[p].size == 3 {
             eliminate_one::<3>(args, p, base, part, &mut out, scratch)?;
@@ -562,13 +633,14 @@ fn assemble_eliminated(
 /// The elimination of block p, of size T (or, with T = 0, its size at run time).
 #[inline(never)]
 fn eliminate_one<const T: usize>(
-    (problem, layout, offs, ev, lambda): (&Problem, &Layout, &ElimOffsets, &Evaluation, f64),
+    (problem, sys, ev, lambda): (&Problem, &System, &Evaluation, f64),
     p: usize,
     base: ChunkBase,
     part: &mut Partial,
     out: &mut ElimOut,
     (pw, ys): (&mut PointW, &mut Vec<f64>),
 ) -> Result<(), AdjustError> {
+    let (layout, offs, tiles) = (&sys.layout, &sys.offs, &sys.tiles);
     let info = layout.eliminated[p];
     let t = if T > 0 { T } else { info.size };
     let cams = layout.elim_cams(p);
@@ -647,33 +719,28 @@ fn eliminate_one<const T: usize>(
             let w = &pw.w[wo..wo + sb * t];
             let off = layout.pair_pos[pi];
             pi += 1;
-            // S(ca, cb) −= Y_a W_bᵀ, straight into the column storage (ca ≤ cb).
+            // S(ca, cb) −= Y_a W_bᵀ, into the pair's tile (ca ≤ cb).
+            let tile = tiles.start(layout, cb, off);
             if T == 3 && sa == 6 && sb == 6 {
                 // Exterior orientations of a point: a fixed-size kernel, column by
-                // column; a diagonal block into its block of `u6`.
-                if ca == cb {
-                    let block = part.u6.get_mut(ca * BLOCK_6..(ca + 1) * BLOCK_6);
-                    let ok = block.is_some_and(|u| {
-                        u.chunks_exact_mut(6)
-                            .zip(w.chunks_exact(3))
-                            .all(|(col, wq)| sub_column_6x3(col, yt, wq))
-                    });
-                    if !ok {
-                        return Err(kernel_sizes());
-                    }
-                    continue;
-                }
-                for q in 0..6 {
-                    let col = layout.col_start(cb, q, off);
-                    let wq = &w[q * 3..q * 3 + 3];
-                    if !sub_column_6x3(&mut part.s[col..col + 6], yt, wq) {
-                        return Err(kernel_sizes());
-                    }
+                // column, into the tile or, for a diagonal block, its block of `u6`.
+                let block = if ca == cb {
+                    part.u6.get_mut(ca * BLOCK_6..(ca + 1) * BLOCK_6)
+                } else {
+                    part.s.get_mut(tile..tile + BLOCK_6)
+                };
+                let ok = block.is_some_and(|u| {
+                    u.chunks_exact_mut(6)
+                        .zip(w.chunks_exact(3))
+                        .all(|(col, wq)| sub_column_6x3(col, yt, wq))
+                });
+                if !ok {
+                    return Err(kernel_sizes());
                 }
                 continue;
             }
             for q in 0..sb {
-                let col = layout.col_start(cb, q, off);
+                let col = tile + q * sa;
                 let rows = if ca == cb { q + 1 } else { sa };
                 let wq = &w[q * t..(q + 1) * t];
                 let sc = &mut part.s[col..col + rows];
@@ -762,15 +829,15 @@ fn sub_column_6x3(s: &mut [f64], yt: &[f64], w: &[f64]) -> bool {
 
 /// Assembles S and its right-hand side at damping λ, eliminating the eliminable blocks.
 /// Observations and eliminated blocks are processed in parallel chunks with
-/// thread-local sums of S.
+/// thread-local sums of S, in [`Tiles`].
 fn assemble(
     problem: &Problem,
-    layout: &Layout,
-    offs: &ElimOffsets,
+    sys: &System,
     ev: &Evaluation,
     lambda: f64,
     a: &mut Assembled,
 ) -> Result<(), AdjustError> {
+    let (layout, offs, tiles) = (&sys.layout, &sys.offs, &sys.tiles);
     let nnz = layout.row_idx.len();
     let n = layout.n;
     let ne = layout.n_eliminated;
@@ -813,18 +880,15 @@ fn assemble(
         .into_par_iter()
         .map(|(i, part, vinv_out, b_out, d_out)| {
             // Each thread zeroes its own partial sums (in parallel, and its own pages).
-            zeroed(&mut part.s, nnz);
+            zeroed(&mut part.s, tiles.len);
             zeroed(&mut part.rhs, n);
             zeroed(&mut part.b_red, n);
             zeroed(&mut part.d_red, n);
             zeroed(&mut part.u6, layout.reduced.len() * BLOCK_6);
-            assemble_direct(layout, ev, res_bounds[i]..res_bounds[i + 1], part);
+            let res = res_bounds[i]..res_bounds[i + 1];
+            assemble_direct((layout, tiles), ev, res, part);
             assemble_eliminated(
-                problem,
-                layout,
-                offs,
-                ev,
-                lambda,
+                (problem, sys, ev, lambda),
                 el_bounds[i]..el_bounds[i + 1],
                 part,
                 ElimOut {
@@ -833,12 +897,12 @@ fn assemble(
                     d: d_out,
                 },
             )?;
-            add_diagonal_6(layout, part);
+            add_diagonal_6(layout, tiles, part);
             Ok(())
         })
         .collect();
     done?;
-    sum_partials(&partials, &mut a.s, nnz, threads);
+    gather_tiles((layout, tiles), &partials, &mut a.s, nnz, threads);
     for part in &partials {
         for (x, y) in a.d_red.iter_mut().zip(&part.d_red) {
             *x += y;
@@ -859,20 +923,50 @@ fn assemble(
     Ok(())
 }
 
-/// S = the sum of the chunks' partial sums of S, in parallel over ranges of its entries
-/// (each entry summed in the chunks' order, as a serial sum would).
-fn sum_partials(partials: &[Partial], s: &mut Vec<f64>, nnz: usize, threads: usize) {
+/// S = the sum of the chunks' partial sums, gathered from their tiles into S's columns,
+/// in parallel over ranges of block columns (each entry summed in the chunks' order, as
+/// a serial sum would).
+fn gather_tiles(
+    (layout, tiles): (&Layout, &Tiles),
+    partials: &[Partial],
+    s: &mut Vec<f64>,
+    nnz: usize,
+    threads: usize,
+) {
     if s.len() != nnz {
         zeroed(s, nnz);
     }
-    let piece = nnz.div_ceil(4 * threads).max(4096);
-    s.par_chunks_mut(piece).enumerate().for_each(|(i, out)| {
-        let range = i * piece..i * piece + out.len();
-        out.fill(0.0);
-        for part in partials {
-            if let Some(from) = part.s.get(range.clone()) {
-                for (x, y) in out.iter_mut().zip(from) {
-                    *x += y;
+    let nb = layout.reduced.len();
+    let groups = (4 * threads).min(nb).max(1);
+    let first: Vec<usize> = (0..=groups).map(|g| g * nb / groups).collect();
+    let bounds: Vec<usize> = first
+        .iter()
+        .map(|&b| {
+            layout
+                .reduced
+                .get(b)
+                .map_or(nnz, |i| layout.col_ptr[i.offset])
+        })
+        .collect();
+    let pieces = split_at_boundaries(s, &bounds);
+    pieces.into_par_iter().enumerate().for_each(|(g, out)| {
+        let origin = bounds[g];
+        for b in first[g]..first[g + 1] {
+            let info = layout.reduced[b];
+            let rows = &tiles.rows[tiles.rows_ptr[b]..tiles.rows_ptr[b + 1]];
+            for q in 0..info.size {
+                let col = layout.col_ptr[info.offset + q] - origin;
+                for &(a, off) in rows {
+                    let sa = layout.reduced[a].size;
+                    let len = if a == b { q + 1 } else { sa };
+                    let tile = tiles.base[b] + off * info.size + q * sa;
+                    let dst = &mut out[col + off..col + off + len];
+                    dst.fill(0.0);
+                    for part in partials {
+                        for (x, y) in dst.iter_mut().zip(&part.s[tile..tile + len]) {
+                            *x += y;
+                        }
+                    }
                 }
             }
         }
@@ -941,4 +1035,78 @@ fn back_substitute(
             Ok(())
         })?;
     Ok(dp)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::adjust::problem::{Model, Noise};
+    use std::sync::Arc;
+
+    /// One residual, the sum of every component of its blocks (sizes as given).
+    struct Sum(Vec<usize>);
+    impl Model for Sum {
+        fn residual_count(&self) -> usize {
+            1
+        }
+        fn parameter_sizes(&self) -> &[usize] {
+            &self.0
+        }
+        fn evaluate(&self, p: &[&[f64]], r: &mut [f64], j: Option<&mut [f64]>) {
+            r[0] = p.iter().flat_map(|b| b.iter()).sum();
+            if let Some(j) = j {
+                j.fill(1.0);
+            }
+        }
+    }
+
+    #[test]
+    fn every_entry_of_s_has_its_own_tile_entry_and_is_gathered_from_it() {
+        // Blocks of sizes 2, 3, 2 and 1 coupled in pairs (the last to three others).
+        let sizes = [2usize, 3, 2, 1];
+        let mut prob = Problem::new();
+        let ids: Vec<_> = sizes
+            .iter()
+            .enumerate()
+            .map(|(i, &s)| prob.add_block(format!("b{i}"), &vec![0.0; s]).unwrap())
+            .collect();
+        for (k, &(a, b)) in [(0, 1), (1, 2), (0, 3), (2, 3), (1, 3)].iter().enumerate() {
+            let model = Arc::new(Sum(vec![sizes[a], sizes[b]]));
+            let noise = Noise::Sigmas(vec![1.0]);
+            prob.add_residual("obs", k as u64, model, &noise, &[ids[a], ids[b]])
+                .unwrap();
+        }
+        let layout = Layout::build(&prob, false).unwrap();
+        let tiles = Tiles::new(&layout).unwrap();
+        // Each pair's entry (row r of block a, column q of block b), written where the
+        // kernels write it, as a code of its scalar row and column.
+        let code = |i: usize, j: usize| (1000 * i + j) as f64;
+        let mut part = Partial {
+            s: vec![f64::NAN; tiles.len],
+            ..Partial::default()
+        };
+        let mut written = vec![false; tiles.len];
+        for (&(a, b), &off) in layout.pair_offset.iter() {
+            let (ia, ib) = (layout.reduced[a as usize], layout.reduced[b as usize]);
+            let tile = tiles.start(&layout, b as usize, off);
+            for q in 0..ib.size {
+                let rows = if a == b { q + 1 } else { ia.size };
+                for r in 0..rows {
+                    let at = tile + q * ia.size + r;
+                    assert!(!written[at], "two entries of S share tile entry {at}");
+                    written[at] = true;
+                    part.s[at] = code(ia.offset + r, ib.offset + q);
+                }
+            }
+        }
+        let nnz = layout.row_idx.len();
+        assert_eq!(written.iter().filter(|&&w| w).count(), nnz);
+        let mut s = Vec::new();
+        gather_tiles((&layout, &tiles), &[part], &mut s, nnz, 3);
+        for j in 0..layout.n {
+            for k in layout.col_ptr[j]..layout.col_ptr[j + 1] {
+                assert_eq!(s[k], code(layout.row_idx[k], j), "entry {k} of column {j}");
+            }
+        }
+    }
 }
