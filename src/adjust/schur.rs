@@ -1104,8 +1104,9 @@ mod tests {
         let mut s = Vec::new();
         gather_tiles((&layout, &tiles), &[part], &mut s, nnz, 3);
         for j in 0..layout.n {
-            for k in layout.col_ptr[j]..layout.col_ptr[j + 1] {
-                assert_eq!(s[k], code(layout.row_idx[k], j), "entry {k} of column {j}");
+            let range = layout.col_ptr[j]..layout.col_ptr[j + 1];
+            for (&v, &i) in s[range.clone()].iter().zip(&layout.row_idx[range]) {
+                assert_eq!(v, code(i, j), "row {i} of column {j}");
             }
         }
     }
