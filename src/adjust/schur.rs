@@ -15,7 +15,8 @@
 //! seeing p. W is not kept: each point's W_cp = J̃_cᵀ J̃_p is as large as the Jacobians
 //! it comes from, and is recomputed from them where the cofactors need it; the
 //! back-substitution forms Wᵀ δc = Σ_k J̃_kpᵀ (J̃_kc δc) observation by observation.
-//! S is stored upper-triangular CSC with a pattern fixed for the solve; faer's
+//! S is stored upper-triangular CSC with a pattern fixed for the solve (while it is
+//! summed, each thread holds its block pairs as contiguous tiles: [`Tiles`]); faer's
 //! sparse Cholesky does the symbolic analysis once ([`System::new`]) and a numeric
 //! factorisation per iteration. The plain path puts every block in the reduced system.
 //!
@@ -268,7 +269,7 @@ impl PointW {
     /// Jacobian storage, `jp` in it the m × t Jacobian of block p). False if one of them is
     /// not among p's cameras, or its slices do not have the sizes they claim (a layout that
     /// contradicts itself).
-    #[inline]
+    #[inline(always)]
     fn add<const T: usize>(
         &mut self,
         layout: &Layout,
@@ -413,7 +414,7 @@ pub(crate) struct Assembled {
 
 /// Adds aᵀb of two Jacobian blocks into the tile of block pair (ca, cb) (a ≤ b after
 /// ordering; the upper triangle of a diagonal one).
-#[inline]
+#[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn add_pair(
     (layout, tiles): (&Layout, &Tiles),
@@ -483,10 +484,11 @@ struct Partial {
     d_red: Vec<f64>,
     /// The 6 × 6 diagonal blocks of S that image observations of an exterior orientation
     /// update — their J̃_cᵀ J̃_c and the points' −Y_c W_cᵀ —, [`BLOCK_6`] entries per
-    /// reduced block (column-major; only the upper triangle is added into `s`, once at
-    /// the end of the chunk): summed here they stay in cache, where S's columns, visited
-    /// in the observations' order (point by point), do not. Whole columns are kept so that
-    /// the points' updates take the same six-row kernel as the blocks off the diagonal.
+    /// reduced block (column-major), added into the blocks' diagonal tiles in `s` once at
+    /// the end of the chunk (S takes their upper triangles): summed here they stay in
+    /// cache, where the tiles, visited in the observations' order (point by point), do
+    /// not. Whole columns are kept so that the points' updates take the same six-row
+    /// kernel as the blocks off the diagonal.
     u6: Vec<f64>,
 }
 
@@ -495,7 +497,7 @@ const BLOCK_6: usize = 36;
 
 /// Direct contributions J̃_cᵀ J̃_c' and b_c of observations `range` (all observations,
 /// including those that also touch an eliminated block).
-#[inline(never)]
+#[inline(always)]
 fn assemble_direct(
     (layout, tiles): (&Layout, &Tiles),
     ev: &Evaluation,
@@ -545,6 +547,7 @@ fn assemble_direct(
 }
 
 /// Adds the blocks `part.u6` into the diagonal tiles of the partial sum (`part.s`).
+#[inline(always)]
 fn add_diagonal_6(layout: &Layout, tiles: &Tiles, part: &mut Partial) {
     for (c, u) in part.u6.chunks_exact(BLOCK_6).enumerate() {
         let Some(info) = layout.reduced.get(c) else {
@@ -563,8 +566,8 @@ fn add_diagonal_6(layout: &Layout, tiles: &Tiles, part: &mut Partial) {
 }
 
 /// S(c, c) += J̃_cᵀ J̃_c of a two-row observation of a 6-component block c, its upper
-/// triangle into storage column by column (column q's rows from `col(q)`: S's columns,
-/// or a block of `u6`), each entry's two products added as [`add_pair`] adds them.
+/// triangle into storage column by column (column q's rows from `col(q)`: 6 q in a block
+/// of `u6`), each entry's two products added as [`add_pair`] adds them.
 /// False, and nothing changed, if a slice is shorter than that.
 #[inline(always)]
 fn add_gram_upper_2x6(s: &mut [f64], col: impl Fn(usize) -> usize, j: &[f64]) -> bool {
@@ -601,6 +604,7 @@ struct ElimOut<'a> {
 /// Elimination of the eliminated blocks `range`: V_p⁻¹, b_p into their slices;
 /// S −= W V⁻¹ Wᵀ and rhs −= W V⁻¹ b_p into the partial sums. Points (t = 3) take a
 /// kernel compiled for that size; other sizes the same code with t at run time.
+#[inline(always)]
 fn assemble_eliminated(
     (problem, sys, ev, lambda): (&Problem, &System, &Evaluation, f64),
     range: std::ops::Range<usize>,
@@ -631,7 +635,7 @@ fn assemble_eliminated(
 }
 
 /// The elimination of block p, of size T (or, with T = 0, its size at run time).
-#[inline(never)]
+#[inline(always)]
 fn eliminate_one<const T: usize>(
     (problem, sys, ev, lambda): (&Problem, &System, &Evaluation, f64),
     p: usize,
@@ -729,12 +733,7 @@ fn eliminate_one<const T: usize>(
                 } else {
                     part.s.get_mut(tile..tile + BLOCK_6)
                 };
-                let ok = block.is_some_and(|u| {
-                    u.chunks_exact_mut(6)
-                        .zip(w.chunks_exact(3))
-                        .all(|(col, wq)| sub_column_6x3(col, yt, wq))
-                });
-                if !ok {
+                if !block.is_some_and(|u| sub_block_6x6(u, yt, w)) {
                     return Err(kernel_sizes());
                 }
                 continue;
@@ -809,6 +808,20 @@ fn push_y_6x3(ys: &mut Vec<f64>, w: &[f64], vinv: &[f64]) -> bool {
     true
 }
 
+/// u −= Y Wᵀ for a 6 × 6 block (column-major), column by column with
+/// [`sub_column_6x3`], W 6 × 3 row-major. False, and nothing changed, if a slice is
+/// shorter than that.
+#[inline(always)]
+fn sub_block_6x6(u: &mut [f64], yt: &[f64], w: &[f64]) -> bool {
+    if u.len() < BLOCK_6 || w.len() < 18 || yt.len() < 18 {
+        return false;
+    }
+    for (col, wq) in u.chunks_exact_mut(6).zip(w.chunks_exact(3)) {
+        sub_column_6x3(col, yt, wq);
+    }
+    true
+}
+
 /// s −= Σ_k Y[k] w[k] for a column of 6 rows of a 6 × 6 block of S, with Yᵀ 3 × 6
 /// row-major: the three products summed first, then subtracted (independent of s until
 /// the last operation, so the loads of s, which miss the cache most, wait for nothing).
@@ -825,6 +838,37 @@ fn sub_column_6x3(s: &mut [f64], yt: &[f64], w: &[f64]) -> bool {
         s[r] -= yt[r] * w[0] + yt[6 + r] * w[1] + yt[12 + r] * w[2];
     }
     true
+}
+
+/// One chunk of an assembly: the direct contributions of observations `ranges.0`, the
+/// elimination of blocks `ranges.1`, the diagonal blocks into the tiles. Run through
+/// [`pulp::Arch::dispatch`], its kernels (all inlined) are compiled for AVX2 as well and
+/// take that code where the processor has it: the same operations in the same order,
+/// so the same bits as the baseline code.
+struct Chunk<'a, 'o> {
+    args: (&'a Problem, &'a System, &'a Evaluation, f64),
+    ranges: (std::ops::Range<usize>, std::ops::Range<usize>),
+    part: &'a mut Partial,
+    out: ElimOut<'o>,
+}
+
+impl pulp::WithSimd for Chunk<'_, '_> {
+    type Output = Result<(), AdjustError>;
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> Self::Output {
+        let Chunk {
+            args,
+            ranges,
+            part,
+            out,
+        } = self;
+        let (layout, tiles) = (&args.1.layout, &args.1.tiles);
+        assemble_direct((layout, tiles), args.2, ranges.0, part);
+        assemble_eliminated(args, ranges.1, part, out)?;
+        add_diagonal_6(layout, tiles, part);
+        Ok(())
+    }
 }
 
 /// Assembles S and its right-hand side at damping λ, eliminating the eliminable blocks.
@@ -851,6 +895,7 @@ fn assemble(
     zeroed(&mut a.d_elim, ne);
     zeroed(&mut a.vinv, offs.vinv_len);
     let chunks = threads;
+    let arch = pulp::Arch::new();
     let mut partials = std::mem::take(&mut a.partials);
     partials.resize_with(chunks, Partial::default);
     let res_bounds: Vec<usize> = (0..=chunks).map(|i| i * nres / chunks).collect();
@@ -886,19 +931,18 @@ fn assemble(
             zeroed(&mut part.d_red, n);
             zeroed(&mut part.u6, layout.reduced.len() * BLOCK_6);
             let res = res_bounds[i]..res_bounds[i + 1];
-            assemble_direct((layout, tiles), ev, res, part);
-            assemble_eliminated(
-                (problem, sys, ev, lambda),
-                el_bounds[i]..el_bounds[i + 1],
+            let out = ElimOut {
+                vinv: vinv_out,
+                b: b_out,
+                d: d_out,
+            };
+            let elim = el_bounds[i]..el_bounds[i + 1];
+            arch.dispatch(Chunk {
+                args: (problem, sys, ev, lambda),
+                ranges: (res, elim),
                 part,
-                ElimOut {
-                    vinv: vinv_out,
-                    b: b_out,
-                    d: d_out,
-                },
-            )?;
-            add_diagonal_6(layout, tiles, part);
-            Ok(())
+                out,
+            })
         })
         .collect();
     done?;
