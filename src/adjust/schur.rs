@@ -810,14 +810,21 @@ fn push_y_6x3(ys: &mut Vec<f64>, w: &[f64], vinv: &[f64]) -> bool {
 
 /// u −= Y Wᵀ for a 6 × 6 block (column-major), column by column with
 /// [`sub_column_6x3`], W 6 × 3 row-major. False, and nothing changed, if a slice is
-/// shorter than that.
+/// shorter than that (the column kernel takes fixed-size arrays, with no checks of its
+/// own).
 #[inline(always)]
 fn sub_block_6x6(u: &mut [f64], yt: &[f64], w: &[f64]) -> bool {
-    if u.len() < BLOCK_6 || w.len() < 18 || yt.len() < 18 {
+    let (Some(u), Some(yt), Some(w)) = (
+        u.get_mut(..BLOCK_6),
+        yt.get(..18).and_then(|y| <&[f64; 18]>::try_from(y).ok()),
+        w.get(..18),
+    ) else {
         return false;
-    }
+    };
     for (col, wq) in u.chunks_exact_mut(6).zip(w.chunks_exact(3)) {
-        sub_column_6x3(col, yt, wq);
+        if let (Ok(col), Ok(wq)) = (<&mut [f64; 6]>::try_from(col), <&[f64; 3]>::try_from(wq)) {
+            sub_column_6x3(col, yt, wq);
+        }
     }
     true
 }
@@ -826,18 +833,10 @@ fn sub_block_6x6(u: &mut [f64], yt: &[f64], w: &[f64]) -> bool {
 /// row-major: the three products summed first, then subtracted (independent of s until
 /// the last operation, so the loads of s, which miss the cache most, wait for nothing).
 #[inline(always)]
-fn sub_column_6x3(s: &mut [f64], yt: &[f64], w: &[f64]) -> bool {
-    let (Ok(s), Some(yt), Ok(w)) = (
-        <&mut [f64; 6]>::try_from(s),
-        yt.get(..18).and_then(|y| <&[f64; 18]>::try_from(y).ok()),
-        <&[f64; 3]>::try_from(w),
-    ) else {
-        return false;
-    };
+fn sub_column_6x3(s: &mut [f64; 6], yt: &[f64; 18], w: &[f64; 3]) {
     for r in 0..6 {
         s[r] -= yt[r] * w[0] + yt[6 + r] * w[1] + yt[12 + r] * w[2];
     }
-    true
 }
 
 /// One chunk of an assembly: the direct contributions of observations `ranges.0`, the
