@@ -393,6 +393,75 @@ fn eliminated_jac_of<'a>(
     Ok(&jk[start..start + rl.m * t])
 }
 
+/// An image observation of point p (of size t = 3; two rows, its free blocks one
+/// exterior orientation of 6 and the point): the camera's position among the point's cameras `cams`
+/// (tried at `hint` first: a point's observations usually come in its cameras' order),
+/// and the 2 × 6 and 2 × 3 Jacobians in its storage `jk`. None for any other observation.
+#[inline(always)]
+fn image_observation<'a>(
+    layout: &Layout,
+    rl: &ResLayout,
+    jk: &'a [f64],
+    (p, t): (usize, usize),
+    cams: &[usize],
+    hint: usize,
+) -> Option<(usize, &'a [f64; 12], &'a [f64; 6])> {
+    let [a, b] = layout.free_of(rl) else {
+        return None;
+    };
+    if rl.m != 2 || t != 3 {
+        return None;
+    }
+    let (fc, fp, c) = match (a.role, b.role) {
+        (Role::Reduced(c), Role::Eliminated(e)) if e == p => (a, b, c),
+        (Role::Eliminated(e), Role::Reduced(c)) if e == p => (b, a, c),
+        _ => return None,
+    };
+    if fc.tangent() != 6 || fp.tangent() != 3 || layout.reduced.get(c)?.size != 6 {
+        return None;
+    }
+    let local = if cams.get(hint) == Some(&c) {
+        hint
+    } else {
+        cams.binary_search(&c).ok()?
+    };
+    let jc = jk.get(fc.jac_offset()..fc.jac_offset() + 12)?;
+    let jp = jk.get(fp.jac_offset()..fp.jac_offset() + 6)?;
+    Some((local, jc.try_into().ok()?, jp.try_into().ok()?))
+}
+
+/// V += J̃_pᵀ J̃_p, b_p −= J̃_pᵀ ẽ and W_cp += J̃_cᵀ J̃_p of a two-row observation of a
+/// point (V 3 × 3 and W 6 × 3 row-major, J̃_c 2 × 6 and J̃_p 2 × 3), entry by entry in
+/// the order of the general loop of [`eliminate_one`] and [`PointW::add`]. False, and
+/// nothing changed, if a slice does not have its size.
+#[inline(always)]
+fn add_image_observation(
+    v: &mut [f64],
+    bp: Option<&mut [f64]>,
+    w: Option<&mut [f64]>,
+    (jc, jp): (&[f64; 12], &[f64; 6]),
+    e: &[f64],
+) -> bool {
+    let (Ok(v), Some(Ok(bp)), Some(w), Ok(e)) = (
+        <&mut [f64; 9]>::try_from(v),
+        bp.map(<&mut [f64; 3]>::try_from),
+        w.filter(|w| w.len() == 18),
+        <&[f64; 2]>::try_from(e),
+    ) else {
+        return false;
+    };
+    for i in 0..2 {
+        let row = [jp[i * 3], jp[i * 3 + 1], jp[i * 3 + 2]];
+        for a in 0..3 {
+            bp[a] -= row[a] * e[i];
+            for c in 0..3 {
+                v[a * 3 + c] += row[a] * row[c];
+            }
+        }
+    }
+    add_atb_2x6x3(w, jc, jp)
+}
+
 /// The (damped) normal equations after elimination.
 #[derive(Default)]
 pub(crate) struct Assembled {
@@ -510,6 +579,28 @@ fn assemble_direct(
         let rl = &layout.residuals[k];
         let m = rl.m;
         let e = &ev.e[rl.e_offset..rl.e_offset + m];
+        if let Some((c, jc)) = image_observation_eo(layout, rl, &ev.j[rl.j_offset..]) {
+            // An image observation: its exterior orientation alone, fixed sizes, the same
+            // sums in the same order as the general loop below.
+            let o = layout.reduced[c].offset;
+            if let (Some(u), Some(b), Some(d), Ok(e)) = (
+                part.u6.get_mut(c * BLOCK_6..(c + 1) * BLOCK_6),
+                part.b_red.get_mut(o..o + 6),
+                part.d_red.get_mut(o..o + 6),
+                <&[f64; 2]>::try_from(e),
+            ) {
+                if add_gram_upper_2x6(u, |q| 6 * q, jc) {
+                    for (r, &ev_) in e.iter().enumerate() {
+                        for q in 0..6 {
+                            let j = jc[r * 6 + q];
+                            b[q] -= j * ev_;
+                            d[q] += j * j;
+                        }
+                    }
+                    continue;
+                }
+            }
+        }
         blocks.clear();
         blocks.extend(reduced_jac(layout, ev, k));
         let mut pi = rl.pair_start();
@@ -544,6 +635,32 @@ fn assemble_direct(
             }
         }
     }
+}
+
+/// An observation of two rows whose only reduced block is an exterior orientation (6
+/// components; an image observation of a point, eliminated or held): that block and its
+/// 2 × 6 Jacobian in the observation's storage `jk`.
+#[inline(always)]
+fn image_observation_eo<'a>(
+    layout: &Layout,
+    rl: &ResLayout,
+    jk: &'a [f64],
+) -> Option<(usize, &'a [f64; 12])> {
+    if rl.m != 2 {
+        return None;
+    }
+    let mut found = None;
+    for f in layout.free_of(rl) {
+        if let Role::Reduced(c) = f.role {
+            if found.is_some() || f.tangent() != 6 || layout.reduced.get(c)?.size != 6 {
+                return None;
+            }
+            found = Some((c, f.jac_offset()));
+        }
+    }
+    let (c, at) = found?;
+    let jc = jk.get(at..at + 12)?;
+    Some((c, jc.try_into().ok()?))
 }
 
 /// Adds the blocks `part.u6` into the diagonal tiles of the partial sum (`part.s`).
@@ -652,11 +769,22 @@ fn eliminate_one<const T: usize>(
     let mut v = [0.0f64; 81];
     let v = &mut v[..t * t];
     let bo = info.offset - base.b;
+    let mut hint = 0;
     for &k in layout.elim_residuals(p) {
         let rl = &layout.residuals[k];
         let m = rl.m;
         let e = &ev.e[rl.e_offset..rl.e_offset + m];
         let jk = &ev.j[rl.j_offset..];
+        // An image observation: fixed-size kernels, the same sums in the same order.
+        if let Some((local, jc, jp)) = image_observation(layout, rl, jk, (p, t), cams, hint) {
+            let wo = pw.off[local];
+            let (bp, w) = (out.b.get_mut(bo..bo + 3), pw.w.get_mut(wo..wo + 18));
+            if !add_image_observation(v, bp, w, (jc, jp), e) {
+                return Err(kernel_sizes());
+            }
+            hint = local + 1;
+            continue;
+        }
         let jp = eliminated_jac_of(layout, rl, jk, p, t)?;
         let bp = &mut out.b[bo..bo + t];
         for i in 0..m {
@@ -753,6 +881,9 @@ fn eliminate_one<const T: usize>(
         }
         let oa = layout.reduced[ca].offset;
         let rhs = &mut part.rhs[oa..oa + sa];
+        if T == 3 && sub_rhs_6x3(rhs, yt, bp) {
+            continue;
+        }
         for k in 0..t {
             for (rv, &yv) in rhs.iter_mut().zip(&yt[k * sa..(k + 1) * sa]) {
                 *rv -= yv * bp[k];
@@ -760,6 +891,26 @@ fn eliminate_one<const T: usize>(
         }
     }
     Ok(())
+}
+
+/// rhs −= Y b_p for a point's exterior orientation (Yᵀ 3 × 6 row-major), term by term
+/// in the order of the general loop. False, and nothing changed, if a slice does not
+/// have its size.
+#[inline(always)]
+fn sub_rhs_6x3(rhs: &mut [f64], yt: &[f64], bp: &[f64]) -> bool {
+    let (Ok(rhs), Ok(yt), Ok(bp)) = (
+        <&mut [f64; 6]>::try_from(rhs),
+        <&[f64; 18]>::try_from(yt),
+        <&[f64; 3]>::try_from(bp),
+    ) else {
+        return false;
+    };
+    for k in 0..3 {
+        for r in 0..6 {
+            rhs[r] -= yt[k * 6 + r] * bp[k];
+        }
+    }
+    true
 }
 
 /// W (6 × 3, row-major) += J_cᵀ J_p of one image observation (J_c 2 × 6, J_p 2 × 3,
@@ -794,12 +945,14 @@ fn push_y_6x3(ys: &mut Vec<f64>, w: &[f64], vinv: &[f64]) -> bool {
     ) else {
         return false;
     };
+    // W's columns, contiguous: each row of Yᵀ is then a sum of three whole columns.
+    let wc: [[f64; 6]; 3] = std::array::from_fn(|k| std::array::from_fn(|r| w[r * 3 + k]));
     let mut y = [0.0f64; 18];
     for l in 0..3 {
         for r in 0..6 {
             let mut acc = 0.0;
-            for k in 0..3 {
-                acc += w[r * 3 + k] * vi[k * 3 + l];
+            for (k, col) in wc.iter().enumerate() {
+                acc += col[r] * vi[k * 3 + l];
             }
             y[l * 6 + r] = acc;
         }
