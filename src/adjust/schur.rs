@@ -1204,9 +1204,32 @@ fn back_substitute(
                 let r = &mut r[..t];
                 r.copy_from_slice(&a.b_elim[info.offset..info.offset + t]);
                 // r −= Σ_c W_cpᵀ Δc_c = Σ_k J̃_kpᵀ (Σ_c J̃_kc Δc_c), observation by observation.
+                let (cams, mut hint) = (layout.elim_cams(p), 0);
                 for &k in layout.elim_residuals(p) {
                     let rl = &layout.residuals[k];
                     let jk = &ev.j[rl.j_offset..];
+                    let image = image_observation(layout, rl, jk, (p, t), cams, hint);
+                    if let Some((local, jc, jp)) = image {
+                        // An image observation: fixed sizes, the same sums in the same order.
+                        let ci = layout.reduced[cams[local]];
+                        let (Some(d), Ok(r)) = (
+                            dc.get(ci.offset..ci.offset + 6),
+                            <&mut [f64; 3]>::try_from(&mut *r),
+                        ) else {
+                            return Err(kernel_sizes());
+                        };
+                        let mut u = [0.0f64; 2];
+                        for (uv, row) in u.iter_mut().zip(jc.chunks_exact(6)) {
+                            *uv += row.iter().zip(d).map(|(j, d)| j * d).sum::<f64>();
+                        }
+                        for (row, &uv) in jp.chunks_exact(3).zip(&u) {
+                            for (rv, &j) in r.iter_mut().zip(row) {
+                                *rv -= j * uv;
+                            }
+                        }
+                        hint = local + 1;
+                        continue;
+                    }
                     let jp = eliminated_jac_of(layout, rl, jk, p, t)?;
                     u.clear();
                     u.resize(rl.m, 0.0);
