@@ -1159,6 +1159,45 @@ fn projection_block(with_focal: bool) -> (Problem, Vec<ParamId>) {
 }
 
 #[test]
+fn one_schur_step_of_image_shaped_blocks_equals_the_plain_step() {
+    // A single iteration from the perturbed start: the points' step comes from the
+    // back-substitution alone (a wrong one would still converge to the same solution,
+    // which the test below compares), the cameras' from the reduced system.
+    for with_focal in [false, true] {
+        let mut values = vec![];
+        for solver in [LinearSolver::Schur, LinearSolver::Plain] {
+            let (mut prob, ids) = projection_block(with_focal);
+            let start: Vec<f64> = ids.iter().flat_map(|&i| prob.values(i).to_vec()).collect();
+            let opts = SolverOptions {
+                linear_solver: solver,
+                max_iterations: 1,
+                ..Default::default()
+            };
+            solve(&mut prob, &opts, &mut quiet()).unwrap();
+            let x: Vec<f64> = ids.iter().flat_map(|&i| prob.values(i).to_vec()).collect();
+            let moved = x
+                .iter()
+                .zip(&start)
+                .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+            assert!(
+                moved > 1e-6,
+                "{solver:?}: the step moved nothing ({moved:e})"
+            );
+            values.push(x);
+        }
+        let scale = values[1].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let worst = values[0]
+            .iter()
+            .zip(&values[1])
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        assert!(
+            worst <= 1e-9 * scale,
+            "focal {with_focal}: Schur and plain steps differ by {worst:e} (scale {scale:e})"
+        );
+    }
+}
+
+#[test]
 fn the_schur_elimination_of_image_shaped_blocks_equals_the_plain_solve() {
     // Six-component cameras and three-component points with two-row observations take the
     // Schur elimination's fixed-size kernels (and the cameras' packed diagonal blocks),
