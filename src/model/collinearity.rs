@@ -80,7 +80,12 @@ impl Model for Collinearity {
         // ∂/∂P = (u, w)ᵀ Rᵀ: rows are R u, R w.
         let ru = r * u;
         let rw = r * w;
-        let [je, jp] = &mut split_jacobians(j, 2, self.parameter_sizes())[..] else {
+        // ∂/∂EO (2 × 6) then ∂/∂P (2 × 3), row-major: split here rather than through
+        // `split_jacobians`, whose list of slices costs as much as these products.
+        let Some((je, rest)) = j.split_at_mut_checked(12) else {
+            return;
+        };
+        let Some(jp) = rest.get_mut(..6) else {
             return;
         };
         for k in 0..3 {
