@@ -393,10 +393,11 @@ fn eliminated_jac_of<'a>(
     Ok(&jk[start..start + rl.m * t])
 }
 
-/// An image observation of point p (of size t = 3; two rows, its free blocks one
-/// exterior orientation of 6 and the point): the camera's position among the point's cameras `cams`
-/// (tried at `hint` first: a point's observations usually come in its cameras' order),
-/// and the 2 × 6 and 2 × 3 Jacobians in its storage `jk`. None for any other observation.
+/// An image observation of point p (of size t = 3): two free blocks, the exterior
+/// orientation of [`image_observation_eo`] and the point. The camera's position among
+/// the point's cameras `cams` (tried at `hint` first: a point's observations usually
+/// come in its cameras' order), and the 2 × 6 and 2 × 3 Jacobians in its storage `jk`.
+/// None for any other observation.
 #[inline(always)]
 fn image_observation<'a>(
     layout: &Layout,
@@ -409,25 +410,18 @@ fn image_observation<'a>(
     let [a, b] = layout.free_of(rl) else {
         return None;
     };
-    if rl.m != 2 || t != 3 {
+    let fp = [a, b].into_iter().find(|f| f.role == Role::Eliminated(p))?;
+    if t != 3 || fp.tangent() != 3 {
         return None;
     }
-    let (fc, fp, c) = match (a.role, b.role) {
-        (Role::Reduced(c), Role::Eliminated(e)) if e == p => (a, b, c),
-        (Role::Eliminated(e), Role::Reduced(c)) if e == p => (b, a, c),
-        _ => return None,
-    };
-    if fc.tangent() != 6 || fp.tangent() != 3 || layout.reduced.get(c)?.size != 6 {
-        return None;
-    }
+    let (c, jc) = image_observation_eo(layout, rl, jk)?;
     let local = if cams.get(hint) == Some(&c) {
         hint
     } else {
         cams.binary_search(&c).ok()?
     };
-    let jc = jk.get(fc.jac_offset()..fc.jac_offset() + 12)?;
     let jp = jk.get(fp.jac_offset()..fp.jac_offset() + 6)?;
-    Some((local, jc.try_into().ok()?, jp.try_into().ok()?))
+    Some((local, jc, jp.try_into().ok()?))
 }
 
 /// V += J̃_pᵀ J̃_p, b_p −= J̃_pᵀ ẽ and W_cp += J̃_cᵀ J̃_p of a two-row observation of a
