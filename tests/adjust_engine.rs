@@ -1158,6 +1158,18 @@ fn projection_block(with_focal: bool) -> (Problem, Vec<ParamId>) {
     (prob, ids)
 }
 
+/// The values of blocks `ids`, one after the other.
+fn values_of(prob: &Problem, ids: &[ParamId]) -> Vec<f64> {
+    ids.iter().flat_map(|&i| prob.values(i).to_vec()).collect()
+}
+
+/// The largest |a − b| over two equally long lists.
+fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .fold(0.0f64, |m, (u, v)| m.max((u - v).abs()))
+}
+
 #[test]
 fn one_schur_step_of_image_shaped_blocks_equals_the_plain_step() {
     // A single iteration from the perturbed start: the points' step comes from the
@@ -1167,18 +1179,15 @@ fn one_schur_step_of_image_shaped_blocks_equals_the_plain_step() {
         let mut values = vec![];
         for solver in [LinearSolver::Schur, LinearSolver::Plain] {
             let (mut prob, ids) = projection_block(with_focal);
-            let start: Vec<f64> = ids.iter().flat_map(|&i| prob.values(i).to_vec()).collect();
+            let start = values_of(&prob, &ids);
             let opts = SolverOptions {
                 linear_solver: solver,
                 max_iterations: 1,
                 ..Default::default()
             };
             solve(&mut prob, &opts, &mut quiet()).unwrap();
-            let x: Vec<f64> = ids.iter().flat_map(|&i| prob.values(i).to_vec()).collect();
-            let moved = x
-                .iter()
-                .zip(&start)
-                .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+            let x = values_of(&prob, &ids);
+            let moved = max_abs_diff(&x, &start);
             assert!(
                 moved > 1e-6,
                 "{solver:?}: the step moved nothing ({moved:e})"
@@ -1186,10 +1195,7 @@ fn one_schur_step_of_image_shaped_blocks_equals_the_plain_step() {
             values.push(x);
         }
         let scale = values[1].iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let worst = values[0]
-            .iter()
-            .zip(&values[1])
-            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        let worst = max_abs_diff(&values[0], &values[1]);
         assert!(
             worst <= 1e-9 * scale,
             "focal {with_focal}: Schur and plain steps differ by {worst:e} (scale {scale:e})"
@@ -1214,7 +1220,7 @@ fn the_schur_elimination_of_image_shaped_blocks_equals_the_plain_solve() {
             let summary = solve(&mut prob, &opts, &mut quiet()).unwrap();
             assert!(summary.converged(), "{solver:?}: {summary:?}");
             let mut adj = Adjusted::new(&prob, &opts).unwrap();
-            let x: Vec<f64> = ids.iter().flat_map(|&i| prob.values(i).to_vec()).collect();
+            let x = values_of(&prob, &ids);
             let mut q = vec![];
             for &a in &ids[..8] {
                 for &b in &ids {
