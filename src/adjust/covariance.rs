@@ -700,6 +700,7 @@ impl Adjusted {
     }
 
     /// [`Self::point_w`] into `pw`, its buffers reused.
+    #[inline(always)]
     fn point_w_into(&self, problem: &Problem, p: usize, pw: &mut PointW) {
         let source = if self.ev.j.len() == self.layout.j_len {
             JacobianSource::Stored(&self.ev)
@@ -715,6 +716,7 @@ impl Adjusted {
     /// buffers of `scratch` (reused from point to point: no allocation once they have
     /// grown). Points (t = 3) seen by 6-component blocks only take a kernel compiled for
     /// those sizes, which also keeps each camera's full Q_cc.
+    #[inline(always)]
     pub(crate) fn elim_context<'s>(
         &'s self,
         problem: &Problem,
@@ -741,6 +743,7 @@ impl Adjusted {
 
     /// [`Self::elim_context`]'s general loop for a block of size T (or, with T = 0, its
     /// size at run time).
+    #[inline(always)]
     fn elim_context_t<const T: usize>(
         &self,
         problem: &Problem,
@@ -831,6 +834,7 @@ impl Adjusted {
     /// are subtracted in the order of the general loop. Each camera's Q_cc, completed
     /// from its upper triangle on the way, is kept (`ContextScratch::qcc`). None (nothing
     /// computed) for any other shape.
+    #[inline(always)]
     fn elim_context_poses(
         &self,
         problem: &Problem,

@@ -106,6 +106,7 @@ impl Reliabilities {
 
 /// h (length m) of observation k: (J̃ Q J̃ᵀ)_ii over its free blocks, with the point's
 /// cofactor context when it has one, S⁻¹ read on S's pattern.
+#[inline(always)]
 fn fill_h(adj: &Adjusted, k: usize, ctx: Option<&ElimContext>, h: &mut [f64]) {
     let (z, layout) = (adj.z_pattern(), &adj.layout);
     let rl = &layout.residuals[k];
@@ -220,6 +221,7 @@ fn add_point(h: &mut [f64], jp: &[f64], t: usize, qpp: &[f64]) {
 /// block and the 3-component point, nothing else) whose context kept its camera's Q_cc:
 /// the same products summed in the same order, on fixed sizes, and Q_cc read from the
 /// context instead of from S⁻¹ again. False (h untouched) for any other shape.
+#[inline(always)]
 fn fill_h_image(adj: &Adjusted, k: usize, ctx: &ElimContext, h: &mut [f64]) -> bool {
     let layout = &adj.layout;
     let rl = &layout.residuals[k];
@@ -302,6 +304,7 @@ fn leverages(problem: &Problem, adj: &Adjusted) -> Result<(Vec<f64>, Vec<f64>), 
     let mut qpp = vec![0.0; offs.vinv_len];
     let vinv_bounds: Vec<usize> = offs.vinv.iter().copied().chain([offs.vinv_len]).collect();
     let qpp_parts = split_at_boundaries(&mut qpp, &vinv_bounds);
+    let arch = pulp::Arch::new();
     stretches
         .into_par_iter()
         .zip(qpp_parts)
@@ -309,18 +312,15 @@ fn leverages(problem: &Problem, adj: &Adjusted) -> Result<(Vec<f64>, Vec<f64>), 
         .try_for_each_init(
             ContextScratch::default,
             |scratch, (p, (stretch, qpp_out))| {
-                let ctx = adj.elim_context(problem, p, scratch);
-                for &k in adj.layout.elim_residuals(p) {
-                    let rl = &adj.layout.residuals[k];
-                    let at = rl.e_offset.checked_sub(bounds[p]).ok_or(())?;
-                    let out = stretch.get_mut(at..at + rl.m).ok_or(())?;
-                    if !fill_h_image(adj, k, &ctx, out) {
-                        fill_h(adj, k, Some(&ctx), out);
-                    }
-                }
-                (qpp_out.len() == ctx.qpp.len())
-                    .then(|| qpp_out.copy_from_slice(ctx.qpp))
-                    .ok_or(())
+                arch.dispatch(PointLeverages {
+                    problem,
+                    adj,
+                    p,
+                    start: bounds[p],
+                    stretch,
+                    qpp_out,
+                    scratch,
+                })
             },
         )
         .map_err(|()| {
@@ -334,6 +334,50 @@ fn leverages(problem: &Problem, adj: &Adjusted) -> Result<(Vec<f64>, Vec<f64>), 
         h[off..off + v.len()].copy_from_slice(&v);
     }
     Ok((h, qpp))
+}
+
+/// One point's leverages (the h of its observations, into `stretch`, which starts at
+/// `start` in h) and its Q_pp (into `qpp_out`). Run through [`pulp::Arch::dispatch`], its
+/// kernels (inlined: the cofactor context's products and those of [`fill_h_image`] and
+/// [`fill_h`]) are compiled for AVX2 as well and take that code where the processor has
+/// it: the same operations in the same order, so the same bits as the baseline code.
+struct PointLeverages<'a, 's> {
+    problem: &'a Problem,
+    adj: &'a Adjusted,
+    p: usize,
+    start: usize,
+    stretch: &'a mut [f64],
+    qpp_out: &'a mut [f64],
+    scratch: &'s mut ContextScratch,
+}
+
+impl pulp::WithSimd for PointLeverages<'_, '_> {
+    type Output = Result<(), ()>;
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> Self::Output {
+        let PointLeverages {
+            problem,
+            adj,
+            p,
+            start,
+            stretch,
+            qpp_out,
+            scratch,
+        } = self;
+        let ctx = adj.elim_context(problem, p, scratch);
+        for &k in adj.layout.elim_residuals(p) {
+            let rl = &adj.layout.residuals[k];
+            let at = rl.e_offset.checked_sub(start).ok_or(())?;
+            let out = stretch.get_mut(at..at + rl.m).ok_or(())?;
+            if !fill_h_image(adj, k, &ctx, out) {
+                fill_h(adj, k, Some(&ctx), out);
+            }
+        }
+        (qpp_out.len() == ctx.qpp.len())
+            .then(|| qpp_out.copy_from_slice(ctx.qpp))
+            .ok_or(())
+    }
 }
 
 /// The layout's observation blocks (their indices in `layout.residuals`) in the
