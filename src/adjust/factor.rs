@@ -25,7 +25,6 @@
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::matmul::triangular::{self, BlockStructure};
 use faer::linalg::triangular_inverse::invert_lower_triangular;
-use faer::linalg::triangular_solve::solve_upper_triangular_in_place;
 use faer::sparse::linalg::cholesky::supernodal::SupernodalLltRef;
 use faer::sparse::linalg::cholesky::{
     factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky,
@@ -370,9 +369,21 @@ fn invert_supernode(
         let (zrr_s, rest) = buf.split_at_mut(r * r);
         let zrj_s = &mut rest[..r * k];
         if r > 0 {
-            // L̂ = L_RJ L_JJ⁻¹, i.e. L̂ᵀ = L_JJ⁻ᵀ L_RJᵀ.
-            let mut lhat_t = lv.get(k.., ..).transpose().to_owned();
-            solve_upper_triangular_in_place(ljj.transpose(), lhat_t.as_mut(), par);
+            // L̂ = L_RJ L_JJ⁻¹ = L_RJ M, M lower triangular (a triangular product runs at
+            // the rate of a matrix product, twice that of the triangular solve it replaces).
+            let mut lhat = Mat::<f64>::zeros(r, k);
+            triangular::matmul(
+                lhat.as_mut(),
+                BlockStructure::Rectangular,
+                Accum::Replace,
+                lv.get(k.., ..),
+                BlockStructure::Rectangular,
+                minv.as_ref(),
+                BlockStructure::TriangularLower,
+                1.0,
+                par,
+            );
+            let lhat_t = lhat.transpose();
             gather_zrr(l, pattern, sup_of, z, zrr_s)?;
             let zrr = MatRef::from_column_major_slice(zrr_s, r, r);
             let mut zrj = MatMut::from_column_major_slice_mut(zrj_s, r, k);
@@ -404,7 +415,7 @@ fn invert_supernode(
                 zjj.as_mut(),
                 BlockStructure::TriangularLower,
                 Accum::Add,
-                lhat_t.as_ref(),
+                lhat_t,
                 BlockStructure::Rectangular,
                 zrj.as_ref(),
                 BlockStructure::Rectangular,
