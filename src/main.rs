@@ -22,7 +22,33 @@ fn message(e: &dyn std::error::Error) -> String {
     text
 }
 
+/// Keeps freed memory in the process's heap for the next allocation (glibc on Linux).
+///
+/// A large adjustment allocates and frees buffers of tens to hundreds of MB many times: the
+/// Schur complement's values and the factor every iteration, the selected inverse, the
+/// reliability pass's per-observation columns. glibc serves each request above its mmap
+/// threshold (at most 32 MB) from a fresh `mmap` and gives it back with `munmap` when freed,
+/// so each reuse faults every page in again. At 10,000 images that was ≈ 300 k minor faults
+/// of 1.0 M per run, at 2.5–7 µs each on a virtual machine. With `mmap` off for allocations
+/// and trimming off, a freed buffer's pages (already faulted) serve the next request. A
+/// command-line run loses nothing by it: the memory is the process's until it exits, and
+/// its peak is set by the largest live set either way.
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+fn keep_freed_memory() {
+    // SAFETY: `mallopt` only sets two of glibc's allocation parameters; it is called first
+    // thing in `main`, before any other thread exists. Its result is not needed: if glibc
+    // refused, allocation works as before, only with more page faults.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_MAX, 0);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, libc::c_int::MAX);
+    }
+}
+
+#[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+fn keep_freed_memory() {}
+
 fn main() -> ExitCode {
+    keep_freed_memory();
     let args = cli::Cli::parse();
     // `qa --json` answers a pipeline in JSON even when the run fails.
     let json_errors = matches!(&args.command, cli::Command::Qa(a) if a.json);
