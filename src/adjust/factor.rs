@@ -443,7 +443,8 @@ thread_local! {
 /// column by column. Rows pattern[b..] of column
 /// pattern[b] lie in the columns' supernode s2 (R is a clique of the filled graph); where
 /// their storage is in s2 is found once for a run of columns in the same supernode, by
-/// one merge with its pattern.
+/// one merge with its pattern, and kept as stretches of rows stored one after the other
+/// (a separator's rows mostly are): each column is then copied stretch by stretch.
 fn gather_zrr(
     l: &SupernodalLltRef<'_, usize, f64>,
     pattern: &[usize],
@@ -456,32 +457,48 @@ fn gather_zrr(
         return None;
     }
     let (mut run_sup, mut run_start) = (usize::MAX, 0);
-    let mut at = Vec::with_capacity(r);
+    // The run's stretches: (first row of R, from run_start; first storage row in s2's
+    // columns; length), in order; `first` is the stretch column b starts in.
+    let mut stretches: Vec<(usize, usize, usize)> = Vec::new();
+    let mut first = 0;
     for b in 0..r {
         let col = pattern[b];
         let s2 = sup_of[col];
         let node2 = l.supernode(s2);
         let (st2, k2, pat2) = (node2.start(), node2.val().ncols(), node2.pattern());
         if s2 != run_sup {
-            (run_sup, run_start) = (s2, b);
-            at.clear();
+            (run_sup, run_start, first) = (s2, b, 0);
+            stretches.clear();
             let mut p2 = 0;
-            for &row in &pattern[b..] {
-                if row < st2 + k2 {
-                    at.push(row - st2);
-                    continue;
+            for (q, &row) in pattern[b..].iter().enumerate() {
+                let at = if row < st2 + k2 {
+                    row - st2
+                } else {
+                    p2 += pat2[p2..].partition_point(|&x| x < row);
+                    if pat2.get(p2) != Some(&row) {
+                        return None;
+                    }
+                    k2 + p2
+                };
+                match stretches.last_mut() {
+                    Some((q0, a0, n)) if *q0 + *n == q && *a0 + *n == at => *n += 1,
+                    _ => stretches.push((q, at, 1)),
                 }
-                p2 += pat2[p2..].partition_point(|&x| x < row);
-                if pat2.get(p2) != Some(&row) {
-                    return None;
-                }
-                at.push(k2 + p2);
             }
         }
         let z2 = &z[s2].get()?[(col - st2) * (k2 + pat2.len())..];
         let zcol = &mut zrr[b * r..(b + 1) * r];
-        for (zv, &i) in zcol[b..].iter_mut().zip(&at[b - run_start..]) {
-            *zv = *z2.get(i)?;
+        // Rows pattern[b..] are the run's from q = b − run_start on.
+        let q = b - run_start;
+        while stretches.get(first).is_some_and(|&(q0, _, n)| q0 + n <= q) {
+            first += 1;
+        }
+        for &(q0, a0, n) in stretches.get(first..)? {
+            let skip = q.saturating_sub(q0);
+            let (dst, src) = (b + q0 + skip - q, a0 + skip);
+            let len = n - skip;
+            zcol.get_mut(dst..dst + len)?
+                .copy_from_slice(z2.get(src..src + len)?);
         }
     }
     Some(())
