@@ -10,7 +10,7 @@
 
 use super::build::{Built, ObsKind};
 use super::data::BlockData;
-use crate::adjust::{AdjustError, Adjusted, ParamId, Problem, ResidualId, Snooped};
+use crate::adjust::{AdjustError, Adjusted, BlockSigmas, ParamId, Problem, ResidualId, Snooped};
 use crate::error::Result;
 use crate::io::block_tables::PointKind;
 use crate::io::project::{ControlModel, Project, ResidualRows, ShiftModel};
@@ -778,18 +778,22 @@ fn calibration_components(
 }
 
 /// Exterior orientations and points with their σ's; check-point differences.
+/// The EOs' and points' σ's at once (the points' in one pass through their cofactors).
+fn eo_and_point_sigmas(s: &mut Solved, b: &Built) -> BlockSigmas {
+    let ids: Vec<ParamId> = b.eo.iter().chain(&b.points).copied().collect();
+    s.adj.sigmas_of(s.prob, &ids)
+}
+
 fn images_and_points(
-    s: &mut Solved,
+    prob: &Problem,
+    all: &BlockSigmas,
     b: &Built,
     data: &BlockData,
 ) -> Result<(Vec<ImageResult>, Vec<PointResult>)> {
-    // The EOs' and points' σ's at once (the points' in one pass through their cofactors).
-    let ids: Vec<ParamId> = b.eo.iter().chain(&b.points).copied().collect();
-    let all = s.adj.sigmas_of(s.prob, &ids);
     let mut images = Vec::with_capacity(b.eo.len());
     for (i, &id) in b.eo.iter().enumerate() {
-        let sg = finite_sigmas(s.prob, id, all.get(id))?;
-        let v = s.values(id);
+        let sg = finite_sigmas(prob, id, all.get(id))?;
+        let v = prob.values(id);
         // Angles nothing observes are held (tangent of the centre only): σ 0, as fixed.
         let sa = sg
             .get(3..6)
@@ -808,8 +812,8 @@ fn images_and_points(
     let mut points = Vec::with_capacity(b.points.len());
     for (k, &id) in b.points.iter().enumerate() {
         let p = &data.points[k];
-        let sg = finite_sigmas(s.prob, id, all.get(id))?;
-        let v = s.values(id);
+        let sg = finite_sigmas(prob, id, all.get(id))?;
+        let v = prob.values(id);
         let v = [v[0], v[1], v[2]];
         let check_diff_mm = match (p.kind, p.coords_m) {
             (PointKind::Check, Some(c)) => Some(std::array::from_fn(|i| (v[i] - c[i]) * 1e3)),
@@ -830,20 +834,23 @@ fn images_and_points(
     Ok((images, points))
 }
 
-/// RMS and largest |difference| of the check points; the RMS the adjustment predicts; the
-/// mean difference and its σ from the full covariance of the adjusted check points (one
-/// solve for the three axes, [`Adjusted::linear_cofactors`]) and the survey σ's.
-fn check_points(s: &Solved, b: &Built, data: &BlockData, points: &[PointResult]) -> CheckPoints {
-    let diffs: Vec<[f64; 3]> = points.iter().filter_map(|p| p.check_diff_mm).collect();
-    let n = diffs.len();
-    let nf = n.max(1) as f64;
-    let preds: Vec<[f64; 3]> = points.iter().filter_map(|p| p.check_sigma_mm).collect();
-    let cps: Vec<usize> = (0..points.len())
-        .filter(|&k| points[k].check_diff_mm.is_some())
-        .collect();
-    let survey_sigmas_known = cps.iter().all(|&k| data.points[k].sigma_m.is_some());
-    let s0 = s.adj.sigma0;
-    // One combination per axis (the mean of the check points' coordinate), one solve.
+/// The check points (surveyed coordinates known): their indices in the block's points.
+fn check_point_indices(data: &BlockData) -> Vec<usize> {
+    (0..data.points.len())
+        .filter(|&k| data.points[k].kind == PointKind::Check && data.points[k].coords_m.is_some())
+        .collect()
+}
+
+/// The cofactor of the mean of the check points' adjusted coordinates, per axis: one
+/// combination per axis, one solve for the three ([`Adjusted::linear_cofactors`]).
+fn check_point_mean_cofactors(
+    adj: &Adjusted,
+    prob: &Problem,
+    b: &Built,
+    data: &BlockData,
+) -> Vec<Option<f64>> {
+    let cps = check_point_indices(data);
+    let nf = cps.len().max(1) as f64;
     let per_axis: Vec<Vec<(ParamId, Vec<f64>)>> = (0..3)
         .map(|axis| {
             cps.iter()
@@ -856,7 +863,25 @@ fn check_points(s: &Solved, b: &Built, data: &BlockData, points: &[PointResult])
         })
         .collect();
     let combinations: Vec<&[(ParamId, Vec<f64>)]> = per_axis.iter().map(Vec::as_slice).collect();
-    let qs = s.adj.linear_cofactors(s.prob, &combinations);
+    adj.linear_cofactors(prob, &combinations)
+}
+
+/// RMS and largest |difference| of the check points; the RMS the adjustment predicts; the
+/// mean difference and its σ from the full covariance of the adjusted check points (`qs`,
+/// [`check_point_mean_cofactors`]) and the survey σ's.
+fn check_points(
+    sigma0: f64,
+    qs: Vec<Option<f64>>,
+    data: &BlockData,
+    points: &[PointResult],
+) -> CheckPoints {
+    let diffs: Vec<[f64; 3]> = points.iter().filter_map(|p| p.check_diff_mm).collect();
+    let n = diffs.len();
+    let nf = n.max(1) as f64;
+    let preds: Vec<[f64; 3]> = points.iter().filter_map(|p| p.check_sigma_mm).collect();
+    let cps = check_point_indices(data);
+    let survey_sigmas_known = cps.iter().all(|&k| data.points[k].sigma_m.is_some());
+    let s0 = sigma0;
     let mut mean_sigma_mm = Some([0.0; 3]);
     for (axis, q) in qs.into_iter().enumerate() {
         let survey: f64 = cps
@@ -1059,8 +1084,15 @@ pub(super) fn summarise(
             };
             let cal = calibration(&mut s, b)?;
             let components = calibration_components(&mut s, b)?;
-            let (images, points) = images_and_points(&mut s, b, data)?;
-            let cps = check_points(&s, b, data, &points);
+            let all = eo_and_point_sigmas(&mut s, b);
+            // The images' and points' results beside the check points' solve.
+            let adj = &*s.adj;
+            let (results, qs) = rayon::join(
+                || images_and_points(s.prob, &all, b, data),
+                || check_point_mean_cofactors(adj, s.prob, b, data),
+            );
+            let (images, points) = results?;
+            let cps = check_points(adj.sigma0, qs, data, &points);
             Ok((cal, components, images, points, cps))
         },
     );
