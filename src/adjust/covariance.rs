@@ -505,11 +505,13 @@ impl Adjusted {
         self.linear_cofactors(problem, &[terms]).pop().flatten()
     }
 
-    /// [`Self::linear_cofactor`] of several combinations, with one solve for all of them
-    /// (a right-hand side each, side by side: L is read once for up to four).
+    /// [`Self::linear_cofactor`] of several combinations, with one forward substitution
+    /// for all of them (a right-hand side each, side by side: L is read once for up to
+    /// four).
     ///
     /// With g_c the combination's coefficients on the reduced blocks and g_p on the
-    /// eliminated ones, gᵀQg = Σ_p g_pᵀ V_p⁻¹ g_p + uᵀ S⁻¹ u, u = g_c − Σ_p Y_p g_p.
+    /// eliminated ones, gᵀQg = Σ_p g_pᵀ V_p⁻¹ g_p + uᵀ S⁻¹ u, u = g_c − Σ_p Y_p g_p, and
+    /// uᵀ S⁻¹ u = ‖L⁻¹ P u‖² for PSPᵀ = LLᵀ ([`Factoriser::inverse_quadratic_forms`]).
     pub fn linear_cofactors(
         &self,
         problem: &Problem,
@@ -528,16 +530,15 @@ impl Adjusted {
             .filter(|(_, u)| n > 0 && u.iter().any(|v| *v != 0.0))
             .collect();
         if !need.is_empty() {
-            let x = self.factor.as_ref().map(|f| {
+            // uᵀ S⁻¹ u of every combination at once.
+            let forms = self.factor.as_ref().map(|f| {
                 let rhs: Vec<f64> = need.iter().flat_map(|(_, u)| u.iter().copied()).collect();
-                self.fac.solve(f, &rhs, need.len())
+                self.fac.inverse_quadratic_forms(f, &rhs, need.len())
             });
-            for (c, (j, u)) in need.iter().enumerate() {
-                let xc = x.as_ref().and_then(|x| x.get(c * n..(c + 1) * n));
-                q[*j] = match (q[*j], xc) {
-                    (Some(v), Some(xc)) => {
-                        Some(v + u.iter().zip(xc).map(|(a, b)| a * b).sum::<f64>())
-                    }
+            for (c, (j, _)) in need.iter().enumerate() {
+                let form = forms.as_ref().and_then(|v| v.get(c).copied());
+                q[*j] = match (q[*j], form) {
+                    (Some(v), Some(form)) => Some(v + form),
                     _ => None,
                 };
             }

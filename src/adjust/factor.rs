@@ -161,6 +161,48 @@ impl Factoriser {
         }
     }
 
+    /// bᵀ S⁻¹ b for each of the k columns b of `rhs` (column-major, n × k): ‖L⁻¹ P b‖²
+    /// from the tree-parallel forward substitution alone, four columns at a time, at
+    /// half a solve's reads of the factor; bᵀ x from a whole solve where that plan does
+    /// not apply. NaN for a column if the factor is missing or the solve fails.
+    pub fn inverse_quadratic_forms(&self, f: &Factor, rhs: &[f64], k: usize) -> Vec<f64> {
+        let n = self.n;
+        if let (Some(chol), Some(plan)) = (&self.chol, &self.plan) {
+            if let SymbolicCholeskyRaw::Supernodal(sn) = chol.raw() {
+                let fwd = chol.perm().map(|p| p.arrays().0);
+                let at = |i: usize| fwd.map_or(i, |f| f[i]);
+                let mut out = Vec::with_capacity(k);
+                for c0 in (0..k).step_by(4) {
+                    let r = (k - c0).min(4);
+                    // Row i of the r columns side by side, in the factor's order.
+                    let mut y: Vec<f64> = (0..n * r)
+                        .map(|e| rhs[(c0 + e % r) * n + at(e / r)])
+                        .collect();
+                    let done = match r {
+                        1 => plan.forward_columns_in_place::<1>(sn, &f.values, &mut y),
+                        2 => plan.forward_columns_in_place::<2>(sn, &f.values, &mut y),
+                        3 => plan.forward_columns_in_place::<3>(sn, &f.values, &mut y),
+                        _ => plan.forward_columns_in_place::<4>(sn, &f.values, &mut y),
+                    };
+                    out.extend((0..r).map(|c| match done {
+                        true => y.iter().skip(c).step_by(r).map(|v| v * v).sum(),
+                        false => f64::NAN,
+                    }));
+                }
+                return out;
+            }
+        }
+        let x = self.solve(f, rhs, k);
+        (0..k)
+            .map(
+                |c| match (rhs.get(c * n..(c + 1) * n), x.get(c * n..(c + 1) * n)) {
+                    (Some(b), Some(x)) => b.iter().zip(x).map(|(a, b)| a * b).sum(),
+                    _ => f64::NAN,
+                },
+            )
+            .collect()
+    }
+
     /// Solves S X = B for k right-hand sides (column-major n × k).
     pub fn solve(&self, f: &Factor, rhs: &[f64], k: usize) -> Vec<f64> {
         let n = self.n;
@@ -720,6 +762,40 @@ mod tests {
         for i in 0..n {
             let want: f64 = (0..n).map(|k| inv[(i, k)] * rhs[k]).sum();
             assert!((x[i] - want).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn inverse_quadratic_forms_equal_those_of_the_dense_inverse() {
+        let (n, col_ptr, row_idx, vals, dense) = grid(9, 7);
+        let fac = Factoriser::new(n, &col_ptr, &row_idx).unwrap();
+        assert!(
+            fac.plan.is_some(),
+            "the test is of the forward substitution's path"
+        );
+        let f = fac.factor(&vals).unwrap();
+        let inv = dense.try_inverse().unwrap();
+        let col = |c: usize| -> Vec<f64> {
+            (0..n)
+                .map(|i| ((c + 2) as f64 * 0.37 * i as f64).sin() + 0.1 * c as f64)
+                .collect()
+        };
+        // One, three, six columns (four and two, in two passes).
+        for k in [1, 3, 6] {
+            let rhs: Vec<f64> = (0..k).flat_map(col).collect();
+            let got = fac.inverse_quadratic_forms(&f, &rhs, k);
+            assert_eq!(got.len(), k);
+            for (c, g) in got.iter().enumerate() {
+                let b = col(c);
+                let want: f64 = (0..n)
+                    .map(|i| (0..n).map(|j| b[i] * inv[(i, j)] * b[j]).sum::<f64>())
+                    .sum();
+                assert!(want > 1e-3);
+                assert!(
+                    (g - want).abs() <= 1e-12 * want,
+                    "{k} columns, {c}: {g} vs {want}"
+                );
+            }
         }
     }
 

@@ -186,13 +186,75 @@ impl Plan {
 
     /// Solves L Lᵀ X = B in place for `R` right-hand sides (`x`: B in the factor's order
     /// on entry, row i of the R columns at `x[i R..(i + 1) R]`; X on return) with the
-    /// factor's values: the forward substitution subtree by subtree on separate threads
-    /// (each collecting its updates of the top's rows apart, summed before the top), then
-    /// the top; the backward substitution the other way round. Each read of L serves all
-    /// R columns; each column gets the products of a single solve in the same order, but
-    /// for the triangular solves within a supernode (faer's, on a k × R block). False
-    /// (nothing done) if `x` does not hold R columns of the factor's n rows.
+    /// factor's values: the forward substitution ([`Self::forward_columns_in_place`]),
+    /// then the backward substitution, the top first, then the subtrees on separate
+    /// threads. Each read of L serves all R columns; each column gets the products of a
+    /// single solve in the same order, but for the triangular solves within a supernode
+    /// (faer's, on a k × R block). False (nothing done) if `x` does not hold R columns of
+    /// the factor's n rows.
     pub fn solve_columns_in_place<const R: usize>(
+        &self,
+        sn: &SymbolicSupernodalCholesky<usize>,
+        values: &[f64],
+        x: &mut [f64],
+    ) -> bool {
+        if !self.forward_columns_in_place::<R>(sn, values, x) {
+            return false;
+        }
+        // x_J = L_JJ⁻ᵀ (x_J − L_RJᵀ x_R), x_R gathered from the chunk (rows from `lo`) or
+        // `far`.
+        let backward = |s: usize, chunk: &mut [f64], lo: usize, far: &[f64], t: &mut Vec<f64>| {
+            let (k, pat, l) = self.node(sn, values, s);
+            let st = self.start[s] - lo;
+            let near = pat.partition_point(|&r| r < lo + chunk.len() / R);
+            t.clear();
+            for &r in &pat[..near] {
+                t.extend_from_slice(&chunk[(r - lo) * R..(r - lo + 1) * R]);
+            }
+            for &r in &pat[near..] {
+                t.extend_from_slice(&far[r * R..(r + 1) * R]);
+            }
+            for j in 0..k {
+                if let Some(col) = l.col(j).try_as_col_major() {
+                    let mut dot = [0.0; R];
+                    for (&a, tv) in col.as_slice()[k..].iter().zip(t.chunks_exact(R)) {
+                        for c in 0..R {
+                            dot[c] += a * tv[c];
+                        }
+                    }
+                    for c in 0..R {
+                        chunk[(st + j) * R + c] -= dot[c];
+                    }
+                }
+            }
+            let xj = rows_block::<R>(&mut chunk[st * R..(st + k) * R], k);
+            solve_upper_triangular_in_place(l.subrows(0, k).transpose(), xj, Par::Seq);
+        };
+        let ranges = self.column_ranges::<R>();
+        // The top, then the subtrees reading the top's x from a copy.
+        let mut tmp = Vec::new();
+        for &s in self.top.iter().rev() {
+            backward(s, x, 0, &[], &mut tmp);
+        }
+        let top_x = x.to_vec();
+        split_ranges(x, &ranges)
+            .into_par_iter()
+            .for_each(|(t, chunk)| {
+                let (f, l) = self.subtrees[t];
+                let mut tmp = Vec::new();
+                for s in (f..=l).rev() {
+                    backward(s, chunk, ranges[t].0 / R, &top_x, &mut tmp);
+                }
+            });
+        true
+    }
+
+    /// The forward substitution alone, Y = L⁻¹ B in place (`x` as in
+    /// [`Self::solve_columns_in_place`]): subtree by subtree on separate threads, each
+    /// collecting its updates of the top's rows apart, summed before the top. Enough for a
+    /// quadratic form bᵀ S⁻¹ b = ‖L⁻¹ b‖², at half a solve's reads of L. False (nothing
+    /// done) if `x` does not hold R columns of the factor's n rows.
+    pub fn forward_columns_in_place<const R: usize>(
         &self,
         sn: &SymbolicSupernodalCholesky<usize>,
         values: &[f64],
@@ -202,31 +264,13 @@ impl Plan {
         if R == 0 || n * R != x.len() || Some(&n) != self.start.last() {
             return false;
         }
-        let node = |s: usize| {
-            let k = self.start[s + 1] - self.start[s];
-            let pat = sn.supernode(s).pattern();
-            let l = MatRef::from_column_major_slice(
-                &values[self.val_ptr[s]..self.val_ptr[s + 1]],
-                k + pat.len(),
-                k,
-            );
-            (k, pat, l)
-        };
-        // Rows st..st + k of a chunk as a k × R block.
-        fn block<const R: usize>(rows: &mut [f64], k: usize) -> MatMut<'_, f64> {
-            if R == 1 {
-                MatMut::from_column_major_slice_mut(rows, k, 1)
-            } else {
-                MatMut::from_row_major_slice_mut(rows, k, R)
-            }
-        }
         // y_J = L_JJ⁻¹ y_J, then y_R −= L_RJ y_J (t = L_RJ y_J dense, then scattered:
         // rows from `lo` on the chunk, the rest in `far`).
         let forward =
             |s: usize, chunk: &mut [f64], lo: usize, far: &mut [f64], t: &mut Vec<f64>| {
-                let (k, pat, l) = node(s);
+                let (k, pat, l) = self.node(sn, values, s);
                 let st = self.start[s] - lo;
-                let yj = block::<R>(&mut chunk[st * R..(st + k) * R], k);
+                let yj = rows_block::<R>(&mut chunk[st * R..(st + k) * R], k);
                 solve_lower_triangular_in_place(l.subrows(0, k), yj, Par::Seq);
                 t.clear();
                 t.resize(pat.len() * R, 0.0);
@@ -252,41 +296,8 @@ impl Plan {
                     }
                 }
             };
-        // x_J = L_JJ⁻ᵀ (x_J − L_RJᵀ x_R), x_R gathered from the chunk (rows from `lo`) or
-        // `far`.
-        let backward = |s: usize, chunk: &mut [f64], lo: usize, far: &[f64], t: &mut Vec<f64>| {
-            let (k, pat, l) = node(s);
-            let st = self.start[s] - lo;
-            let near = pat.partition_point(|&r| r < lo + chunk.len() / R);
-            t.clear();
-            for &r in &pat[..near] {
-                t.extend_from_slice(&chunk[(r - lo) * R..(r - lo + 1) * R]);
-            }
-            for &r in &pat[near..] {
-                t.extend_from_slice(&far[r * R..(r + 1) * R]);
-            }
-            for j in 0..k {
-                if let Some(col) = l.col(j).try_as_col_major() {
-                    let mut dot = [0.0; R];
-                    for (&a, tv) in col.as_slice()[k..].iter().zip(t.chunks_exact(R)) {
-                        for c in 0..R {
-                            dot[c] += a * tv[c];
-                        }
-                    }
-                    for c in 0..R {
-                        chunk[(st + j) * R + c] -= dot[c];
-                    }
-                }
-            }
-            let xj = block::<R>(&mut chunk[st * R..(st + k) * R], k);
-            solve_upper_triangular_in_place(l.subrows(0, k).transpose(), xj, Par::Seq);
-        };
-        let ranges: Vec<(usize, usize)> = self
-            .subtrees
-            .iter()
-            .map(|&(f, l)| (self.start[f] * R, self.start[l + 1] * R))
-            .collect();
-        // Forward: the subtrees, their updates of the top's rows summed, then the top.
+        let ranges = self.column_ranges::<R>();
+        // The subtrees, their updates of the top's rows summed, then the top.
         let far: Vec<Vec<f64>> = split_ranges(x, &ranges)
             .into_par_iter()
             .map(|(t, chunk)| {
@@ -309,21 +320,33 @@ impl Plan {
         for &s in &self.top {
             forward(s, x, 0, &mut none, &mut tmp);
         }
-        // Backward: the top, then the subtrees reading the top's x from a copy.
-        for &s in self.top.iter().rev() {
-            backward(s, x, 0, &[], &mut tmp);
-        }
-        let top_x = x.to_vec();
-        split_ranges(x, &ranges)
-            .into_par_iter()
-            .for_each(|(t, chunk)| {
-                let (f, l) = self.subtrees[t];
-                let mut tmp = Vec::new();
-                for s in (f..=l).rev() {
-                    backward(s, chunk, ranges[t].0 / R, &top_x, &mut tmp);
-                }
-            });
         true
+    }
+
+    /// Supernode s of the factor: its column count k, its rows R below them, and its
+    /// block of L ((k + |R|) × k, column-major).
+    fn node<'v>(
+        &self,
+        sn: &'v SymbolicSupernodalCholesky<usize>,
+        values: &'v [f64],
+        s: usize,
+    ) -> (usize, &'v [usize], MatRef<'v, f64>) {
+        let k = self.start[s + 1] - self.start[s];
+        let pat = sn.supernode(s).pattern();
+        let l = MatRef::from_column_major_slice(
+            &values[self.val_ptr[s]..self.val_ptr[s + 1]],
+            k + pat.len(),
+            k,
+        );
+        (k, pat, l)
+    }
+
+    /// Each subtree's stretch of R columns' rows (as laid out for the substitutions).
+    fn column_ranges<const R: usize>(&self) -> Vec<(usize, usize)> {
+        self.subtrees
+            .iter()
+            .map(|&(f, l)| (self.start[f] * R, self.start[l + 1] * R))
+            .collect()
     }
 
     /// Supernode `s`: S's entries into its values `own`, the updates of its descendants
@@ -492,6 +515,15 @@ impl Plan {
             }
         }
         true
+    }
+}
+
+/// Rows st..st + k of R columns laid out row by row, as a k × R block.
+fn rows_block<const R: usize>(rows: &mut [f64], k: usize) -> MatMut<'_, f64> {
+    if R == 1 {
+        MatMut::from_column_major_slice_mut(rows, k, 1)
+    } else {
+        MatMut::from_row_major_slice_mut(rows, k, R)
     }
 }
 
@@ -931,6 +963,35 @@ mod tests {
             // Columns that do not fit the factor are refused, untouched.
             let mut short = vec![1.0; 3 * n - 1];
             assert!(!plan.solve_columns_in_place::<3>(sn, &values, &mut short));
+            assert!(short.iter().all(|&v| v == 1.0));
+        }
+    }
+
+    #[test]
+    fn the_forward_substitution_gives_the_inverse_quadratic_form() {
+        let (n, col_ptr, row_idx, vals, bounds) = camera_grid(13, 11);
+        let chol = symbolic(n, &col_ptr, &row_idx, &bounds);
+        let sn = supernodes(&chol);
+        let inv = chol.perm().unwrap().arrays().1;
+        let values = faer_factor(&chol, n, &col_ptr, &row_idx, &vals);
+        let b: Vec<f64> = (0..n).map(|i| (0.45 * i as f64).cos() - 0.3).collect();
+        for threads in [1, 2, 4] {
+            let plan = Plan::new(sn, &col_ptr, &row_idx, inv, threads).unwrap();
+            // bᵀ S⁻¹ b (in the factor's order) from a whole solve, and as ‖L⁻¹ b‖².
+            let mut x = b.clone();
+            assert!(plan.solve_columns_in_place::<1>(sn, &values, &mut x));
+            let want: f64 = b.iter().zip(&x).map(|(u, v)| u * v).sum();
+            let mut y = b.clone();
+            assert!(plan.forward_columns_in_place::<1>(sn, &values, &mut y));
+            let got: f64 = y.iter().map(|v| v * v).sum();
+            assert!(want > 1e-3);
+            assert!(
+                (got - want).abs() <= 1e-12 * want,
+                "{threads} threads: {got} vs {want}"
+            );
+            // Columns that do not fit the factor are refused, untouched.
+            let mut short = vec![1.0; n - 1];
+            assert!(!plan.forward_columns_in_place::<1>(sn, &values, &mut short));
             assert!(short.iter().all(|&v| v == 1.0));
         }
     }
