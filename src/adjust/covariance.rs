@@ -884,6 +884,9 @@ impl Adjusted {
         qcc.resize(cams.len(), [[0.0; 6]; 6]);
         let mut pi = layout.elim_pairs[p].0;
         for i in 0..cams.len() {
+            // Q_ip is updated by every pair of row i, one after the other: held in a
+            // local block (registers) for the row, the same operations in the same order.
+            let mut qi = qt[i];
             for j in i..cams.len() {
                 let poff = layout.pair_pos[pi];
                 pi += 1;
@@ -901,7 +904,7 @@ impl Adjusted {
                             head[q][q + 1 + k] = later[q];
                         }
                     }
-                    sub_m_y(&mut qt[i], zc, &yt[i]);
+                    sub_m_y(&mut qi, zc, &yt[i]);
                 } else {
                     // zc[q] = column q of Z_ab, zt its transpose.
                     let mut zc = [[0.0f64; 6]; 6];
@@ -915,11 +918,11 @@ impl Adjusted {
                             zt[r][q] = v;
                         }
                     }
-                    let (lo, hi) = qt.split_at_mut(j);
-                    sub_m_y(&mut lo[i], &zc, &yt[j]);
-                    sub_m_y(&mut hi[0], &zt, &yt[i]);
+                    sub_m_y(&mut qi, &zc, &yt[j]);
+                    sub_m_y(&mut qt[j], &zt, &yt[i]);
                 }
             }
+            qt[i] = qi;
         }
         // Q_pp = V⁻¹ − Σ_c Y_cᵀ Q_cp (summed in a local array: no reloads through the
         // buffer).
@@ -986,13 +989,17 @@ fn copy_upper(dst: &mut [f64; 6], src: &[f64]) {
 /// subtracted in ascending c.
 #[inline(always)]
 fn sub_m_y(acc: &mut Rows3x6, m: &[[f64; 6]; 6], y: &Rows3x6) {
-    for (al, yl) in acc.iter_mut().zip(y) {
+    // On copies: values the compiler keeps in registers (through the references it
+    // stored every update back to memory, one entry at a time).
+    let (mut a, m, y) = (*acc, *m, *y);
+    for (al, yl) in a.iter_mut().zip(&y) {
         for (mc, &s) in m.iter().zip(yl) {
             for (a, &v) in al.iter_mut().zip(mc) {
                 *a -= v * s;
             }
         }
     }
+    *acc = a;
 }
 
 /// The a-posteriori σ's of blocks' tangent components ([`Adjusted::sigmas_of`]).

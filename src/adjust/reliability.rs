@@ -258,12 +258,15 @@ fn fill_h_image(adj: &Adjusted, k: usize, ctx: &ElimContext, h: &mut [f64]) -> b
         return false;
     };
     // The camera's own pair, column q of its upper triangle at a time; then the point's
-    // terms, as fill_h adds them (fixed sizes: the helpers unroll).
+    // terms, as fill_h adds them (fixed sizes: the helpers unroll). Summed in a local
+    // copy, which stays in registers (through `h`, every term was stored back).
+    let mut hl = *h;
     for (qi, zc) in qcc.iter().enumerate() {
-        add_diagonal_column(h, ja, 6, qi, &zc[..=qi]);
+        add_diagonal_column(&mut hl, ja, 6, qi, &zc[..=qi]);
     }
-    add_camera_point(h, (ja, 6), (jp, 3), q);
-    add_point(h, jp, 3, qpp);
+    add_camera_point(&mut hl, (ja, 6), (jp, 3), q);
+    add_point(&mut hl, jp, 3, qpp);
+    *h = hl;
     true
 }
 
