@@ -235,11 +235,14 @@ impl WHistogram {
             return;
         };
         self.values += 1;
-        let k = ((w + W_HISTOGRAM_LIMIT) / W_HISTOGRAM_BIN).floor();
-        if w.abs() < W_HISTOGRAM_LIMIT && k >= 0.0 && (k as usize) < self.counts.len() {
-            self.counts[k as usize] += 1;
-        } else {
-            self.outside += 1;
+        // Inside the limits w + limit ≥ 0, so truncation is the floor (`floor` itself is
+        // a library call on baseline x86-64, once per observation).
+        let bin = (w.abs() < W_HISTOGRAM_LIMIT)
+            .then(|| ((w + W_HISTOGRAM_LIMIT) / W_HISTOGRAM_BIN) as usize)
+            .and_then(|k| self.counts.get_mut(k));
+        match bin {
+            Some(c) => *c += 1,
+            None => self.outside += 1,
         }
     }
 }
@@ -1175,4 +1178,36 @@ pub(super) fn summarise(
             geoid: project.block.geoid.clone(),
         }),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn histogram_bins_are_those_of_the_floor_inside_the_limits() {
+        let mut h = WHistogram::new("image");
+        let ws = [
+            -5.0, -4.999, -4.5, -0.25, -1e-300, 0.0, 0.25, 0.5, 4.499, 4.999, 5.0, 7.0, -9.0,
+        ];
+        for w in ws {
+            h.add(Some(w));
+        }
+        h.add(None);
+        let mut want = vec![0usize; h.counts.len()];
+        let mut outside = 0;
+        for w in ws {
+            let k = ((w + W_HISTOGRAM_LIMIT) / W_HISTOGRAM_BIN).floor();
+            if w.abs() < W_HISTOGRAM_LIMIT && k >= 0.0 && (k as usize) < want.len() {
+                want[k as usize] += 1;
+            } else {
+                outside += 1;
+            }
+        }
+        assert_eq!(h.counts, want);
+        assert_eq!((h.outside, h.undefined, h.values), (outside, 1, ws.len()));
+        // −4.999 in the first bin, −0.25 below the middle; −1e-300 (5 − 1e-300 rounds
+        // to 5), 0 and 0.25 in the bin from 0; ±5 and beyond outside.
+        assert_eq!((want[0], want[9], want[10], outside), (1, 1, 3, 4));
+    }
 }
