@@ -30,9 +30,10 @@ fn message(e: &dyn std::error::Error) -> String {
 /// threshold (at most 32 MB) from a fresh `mmap` and gives it back with `munmap` when freed,
 /// so each reuse faults every page in again. At 10,000 images that was ≈ 300 k minor faults
 /// of 1.0 M per run, at 2.5–7 µs each on a virtual machine. With `mmap` off for allocations
-/// and trimming off, a freed buffer's pages (already faulted) serve the next request. A
-/// command-line run loses nothing by it: the memory is the process's until it exits, and
-/// its peak is set by the largest live set either way.
+/// and trimming off, a freed buffer's pages (already faulted) serve the next request: 0.7 M
+/// faults instead of 1.0 M. The price is a little more peak memory, as freed pieces of the
+/// heap do not always fit the next request (2.64 → 2.78 GB at 10,000 images); a
+/// command-line run keeps its memory until it exits either way.
 #[cfg(all(target_os = "linux", target_env = "gnu"))]
 fn keep_freed_memory() {
     // SAFETY: `mallopt` only sets two of glibc's allocation parameters; it is called first

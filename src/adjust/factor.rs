@@ -169,15 +169,10 @@ impl Factoriser {
         let n = self.n;
         if let (Some(chol), Some(plan)) = (&self.chol, &self.plan) {
             if let SymbolicCholeskyRaw::Supernodal(sn) = chol.raw() {
-                let fwd = chol.perm().map(|p| p.arrays().0);
-                let at = |i: usize| fwd.map_or(i, |f| f[i]);
                 let mut out = Vec::with_capacity(k);
                 for c0 in (0..k).step_by(4) {
                     let r = (k - c0).min(4);
-                    // Row i of the r columns side by side, in the factor's order.
-                    let mut y: Vec<f64> = (0..n * r)
-                        .map(|e| rhs[(c0 + e % r) * n + at(e / r)])
-                        .collect();
+                    let mut y = side_by_side(chol, rhs, n, c0..c0 + r);
                     let done = match r {
                         1 => plan.forward_columns_in_place::<1>(sn, &f.values, &mut y),
                         2 => plan.forward_columns_in_place::<2>(sn, &f.values, &mut y),
@@ -212,11 +207,11 @@ impl Factoriser {
         if let (true, Some(plan), SymbolicCholeskyRaw::Supernodal(sn)) =
             ((1..=4).contains(&k), &self.plan, chol.raw())
         {
-            // Up to four right-hand sides: the tree-parallel substitutions, in the factor's
-            // order, row i of the columns side by side (more take faer's path below).
+            // Up to four right-hand sides: the tree-parallel substitutions (more take
+            // faer's path below).
+            let mut y = side_by_side(chol, rhs, n, 0..k);
             let fwd = chol.perm().map(|p| p.arrays().0);
             let at = |i: usize| fwd.map_or(i, |f| f[i]);
-            let mut y: Vec<f64> = (0..n * k).map(|e| rhs[(e % k) * n + at(e / k)]).collect();
             let solved = match k {
                 1 => plan.solve_columns_in_place::<1>(sn, &f.values, &mut y),
                 2 => plan.solve_columns_in_place::<2>(sn, &f.values, &mut y),
@@ -544,6 +539,21 @@ fn gather_zrr(
         }
     }
     Some(())
+}
+
+/// Columns `cols` of `rhs` (column-major, n rows each) in the factor's order, row i of the
+/// columns side by side, as the tree-parallel substitutions take them.
+fn side_by_side(
+    chol: &SymbolicCholesky<usize>,
+    rhs: &[f64],
+    n: usize,
+    cols: std::ops::Range<usize>,
+) -> Vec<f64> {
+    let fwd = chol.perm().map(|p| p.arrays().0);
+    let r = cols.len();
+    (0..n * r)
+        .map(|e| rhs[(cols.start + e % r) * n + fwd.map_or(e / r, |f| f[e / r])])
+        .collect()
 }
 
 /// Entries of S⁻¹ on the pattern of the factor.

@@ -780,13 +780,13 @@ fn calibration_components(
     Ok((comps, corr))
 }
 
-/// Exterior orientations and points with their σ's; check-point differences.
 /// The EOs' and points' σ's at once (the points' in one pass through their cofactors).
 fn eo_and_point_sigmas(s: &mut Solved, b: &Built) -> BlockSigmas {
     let ids: Vec<ParamId> = b.eo.iter().chain(&b.points).copied().collect();
     s.adj.sigmas_of(s.prob, &ids)
 }
 
+/// Exterior orientations and points with their σ's (`all`); check-point differences.
 fn images_and_points(
     prob: &Problem,
     all: &BlockSigmas,
@@ -837,22 +837,22 @@ fn images_and_points(
     Ok((images, points))
 }
 
-/// The check points (surveyed coordinates known): their indices in the block's points.
+/// The check points (surveyed coordinates known, as [`images_and_points`] takes them for a
+/// difference): their indices in the block's points.
 fn check_point_indices(data: &BlockData) -> Vec<usize> {
     (0..data.points.len())
         .filter(|&k| data.points[k].kind == PointKind::Check && data.points[k].coords_m.is_some())
         .collect()
 }
 
-/// The cofactor of the mean of the check points' adjusted coordinates, per axis: one
-/// combination per axis, one solve for the three ([`Adjusted::linear_cofactors`]).
+/// The cofactor of the mean of the check points' (`cps`) adjusted coordinates, per axis:
+/// one combination per axis, one solve for the three ([`Adjusted::linear_cofactors`]).
 fn check_point_mean_cofactors(
     adj: &Adjusted,
     prob: &Problem,
     b: &Built,
-    data: &BlockData,
+    cps: &[usize],
 ) -> Vec<Option<f64>> {
-    let cps = check_point_indices(data);
     let nf = cps.len().max(1) as f64;
     let per_axis: Vec<Vec<(ParamId, Vec<f64>)>> = (0..3)
         .map(|axis| {
@@ -873,8 +873,8 @@ fn check_point_mean_cofactors(
 /// mean difference and its σ from the full covariance of the adjusted check points (`qs`,
 /// [`check_point_mean_cofactors`]) and the survey σ's.
 fn check_points(
-    sigma0: f64,
-    qs: Vec<Option<f64>>,
+    s0: f64,
+    (cps, qs): (&[usize], Vec<Option<f64>>),
     data: &BlockData,
     points: &[PointResult],
 ) -> CheckPoints {
@@ -882,9 +882,7 @@ fn check_points(
     let n = diffs.len();
     let nf = n.max(1) as f64;
     let preds: Vec<[f64; 3]> = points.iter().filter_map(|p| p.check_sigma_mm).collect();
-    let cps = check_point_indices(data);
     let survey_sigmas_known = cps.iter().all(|&k| data.points[k].sigma_m.is_some());
-    let s0 = sigma0;
     let mut mean_sigma_mm = Some([0.0; 3]);
     for (axis, q) in qs.into_iter().enumerate() {
         let survey: f64 = cps
@@ -1090,12 +1088,13 @@ pub(super) fn summarise(
             let all = eo_and_point_sigmas(&mut s, b);
             // The images' and points' results beside the check points' solve.
             let adj = &*s.adj;
+            let check = check_point_indices(data);
             let (results, qs) = rayon::join(
                 || images_and_points(s.prob, &all, b, data),
-                || check_point_mean_cofactors(adj, s.prob, b, data),
+                || check_point_mean_cofactors(adj, s.prob, b, &check),
             );
             let (images, points) = results?;
-            let cps = check_points(adj.sigma0, qs, data, &points);
+            let cps = check_points(adj.sigma0, (&check, qs), data, &points);
             Ok((cal, components, images, points, cps))
         },
     );
