@@ -52,13 +52,13 @@ fn file(name: &str, data: &[u8]) -> PathBuf {
 
 /// A CSV/text trajectory log, without and with a column map; the same text as NMEA.
 pub fn csv_trajectory(data: &[u8]) {
-    use crate::io::columns::ColumnMap;
-    use crate::io::csv_trajectory::{read_trajectory, CsvOptions};
+    use crate::io::nav::columns::ColumnMap;
+    use crate::io::nav::csv::{read_trajectory, CsvOptions};
     let p = file("log.csv", data);
     let _ = read_trajectory(&p, &CsvOptions::default());
-    let _ = crate::io::nmea::read_trajectory(&p);
-    let _ = crate::io::rtklib_pos::read_trajectory(&p, &[]);
-    let _ = crate::io::novatel_ascii::read_trajectory(&p);
+    let _ = crate::io::nav::nmea::read_trajectory(&p);
+    let _ = crate::io::nav::rtklib::read_trajectory(&p, &[]);
+    let _ = crate::io::nav::novatel::read_trajectory(&p);
     if let Ok(map) = ColumnMap::parse_cli("time=t:gps_sow_s,lat=a:deg,lon=b:deg,h=c:m") {
         let opts = CsvOptions {
             map,
@@ -73,7 +73,7 @@ pub fn csv_trajectory(data: &[u8]) {
 /// An SBET log.
 pub fn sbet(data: &[u8]) {
     let p = file("log.out", data);
-    let _ = crate::io::sbet::read_trajectory(&p, 2100);
+    let _ = crate::io::nav::sbet::read_trajectory(&p, 2100);
 }
 
 /// An events file, in the format the first byte picks.
@@ -90,21 +90,21 @@ pub fn events(data: &[u8]) {
 /// An exposure table.
 pub fn exposures(data: &[u8]) {
     let p = file("exposures.csv", data);
-    let _ = crate::io::exposures::read(&p);
+    let _ = crate::io::project::exposures::read(&p);
 }
 
 /// A visitor that wants every channel and touches every message.
 struct Everything(usize);
 
-impl crate::io::mcap_read::container::Visitor for Everything {
+impl crate::io::nav::mcap::container::Visitor for Everything {
     fn channel(
         &mut self,
-        _c: &crate::io::mcap_read::container::Channel,
-        _s: Option<&crate::io::mcap_read::container::Schema>,
+        _c: &crate::io::nav::mcap::container::Channel,
+        _s: Option<&crate::io::nav::mcap::container::Schema>,
     ) -> crate::Result<bool> {
         Ok(true)
     }
-    fn message(&mut self, m: &crate::io::mcap_read::container::Message) -> crate::Result<()> {
+    fn message(&mut self, m: &crate::io::nav::mcap::container::Message) -> crate::Result<()> {
         self.0 += m.data.len();
         Ok(())
     }
@@ -112,7 +112,7 @@ impl crate::io::mcap_read::container::Visitor for Everything {
 
 /// The MCAP container, both ways through it.
 pub fn mcap_container(data: &[u8]) {
-    use crate::io::mcap_read::container::{read_bytes_mode, Mode};
+    use crate::io::nav::mcap::container::{read_bytes_mode, Mode};
     let p = Path::new("fuzz.mcap");
     for mode in [Mode::Indexed, Mode::Streaming] {
         for strict in [false, true] {
@@ -124,8 +124,8 @@ pub fn mcap_container(data: &[u8]) {
 /// An MCAP log as a trajectory and as events (schemas and every decoder).
 pub fn mcap_trajectory(data: &[u8]) {
     let p = file("log.mcap", data);
-    let _ = crate::io::mcap_read::read_trajectory(&p, &Default::default());
-    let _ = crate::io::mcap_read::list_topics(&p, false);
+    let _ = crate::io::nav::mcap::read_trajectory(&p, &Default::default());
+    let _ = crate::io::nav::mcap::list_topics(&p, false);
 }
 
 /// Splits `data` at the first `sep` byte: (before, after).
@@ -138,7 +138,7 @@ fn split(data: &[u8], sep: u8) -> (&[u8], &[u8]) {
 
 /// A ros2msg schema text and a CDR payload (separated by a NUL byte).
 pub fn cdr(data: &[u8]) {
-    use crate::io::mcap_read::ros2msg::{parse_schema, Plan};
+    use crate::io::nav::mcap::ros2msg::{parse_schema, Plan};
     let (schema, payload) = split(data, 0);
     let Ok(text) = std::str::from_utf8(schema) else {
         return;
@@ -156,7 +156,7 @@ pub fn cdr(data: &[u8]) {
 
 /// A FileDescriptorSet and a protobuf payload (length-prefixed by a u16).
 pub fn protobuf(data: &[u8]) {
-    use crate::io::mcap_read::protobuf::{Descriptors, ProtoPlan};
+    use crate::io::nav::mcap::protobuf::{Descriptors, ProtoPlan};
     if data.len() < 2 {
         return;
     }
@@ -180,9 +180,9 @@ pub fn protobuf(data: &[u8]) {
 
 /// A JSON message of the Foxglove schemas.
 pub fn json(data: &[u8]) {
-    use crate::io::mcap_read::container::Schema;
-    use crate::io::mcap_read::decode::Decoder;
-    use crate::io::mcap_read::messages::Family;
+    use crate::io::nav::mcap::container::Schema;
+    use crate::io::nav::mcap::decode::Decoder;
+    use crate::io::nav::mcap::messages::Family;
     let schema = Schema {
         id: 1,
         name: "foxglove.LocationFix".into(),
@@ -284,22 +284,22 @@ pub fn sfm_models(data: &[u8]) {
         let _ = std::fs::remove_file(d.join("cameras.bin"));
         let _ = std::fs::write(d.join(a), data);
         let _ = std::fs::write(d.join(b), "1 PINHOLE 10 10 5 5 5 5\n");
-        let _ = crate::io::colmap::read(&d);
+        let _ = crate::io::sfm::colmap::read(&d);
     }
     for (a, b) in [("cameras.bin", "images.bin"), ("images.bin", "cameras.bin")] {
         let _ = std::fs::write(d.join(a), data);
         let _ = std::fs::write(d.join(b), [0u8; 8]);
-        let _ = crate::io::colmap::read(&d);
+        let _ = crate::io::sfm::colmap::read(&d);
     }
     let _ = std::fs::write(d.join("list.txt"), "a.jpg\nb.jpg\n");
-    let _ = crate::io::bundler::read(
+    let _ = crate::io::sfm::bundler::read(
         &file("bundle.out", data),
         Some(&d.join("list.txt")),
         (100, 80),
     );
     let _ = std::fs::write(d.join("tracks.csv"), data);
     let _ = std::fs::write(d.join("reconstruction.json"), data);
-    let _ = crate::io::opensfm::read(&d.join("reconstruction.json"));
+    let _ = crate::io::sfm::opensfm::read(&d.join("reconstruction.json"));
     let _ = crate::frames::crs::GeoidGrid::read(&file("g.gtx", data));
     if let Ok(text) = std::str::from_utf8(data) {
         let _ = crate::frames::crs::Crs::parse(text);
@@ -308,14 +308,18 @@ pub fn sfm_models(data: &[u8]) {
         let map =
             crate::frames::MappingFrame::new(crate::frames::Geodetic::from_deg(45.0, 9.0, 100.0));
         let heights = crate::frames::crs::Heights::Ellipsoidal;
-        let frame = crate::io::ground_points::GroundFrame {
+        let frame = crate::io::project::ground_points::GroundFrame {
             crs: Some(&crs),
             heights: &heights,
             map: &map,
             default_sigma_m: Some([0.01; 3]),
         };
         let p = file("gcps.csv", data);
-        let _ = crate::io::ground_points::read(&p, crate::io::block_tables::PointKind::Gcp, &frame);
+        let _ = crate::io::project::ground_points::read(
+            &p,
+            crate::io::project::tables::PointKind::Gcp,
+            &frame,
+        );
     }
     at_readers(data);
 }
@@ -327,12 +331,12 @@ fn at_readers(data: &[u8]) {
     let _ = std::fs::create_dir_all(&ori);
     let _ = std::fs::write(ori.join("Orientation-a.jpg.xml"), data);
     let _ = std::fs::write(ori.join("AutoCal.xml"), data);
-    let _ = crate::io::micmac::read(&ori);
-    let mut m = crate::io::colmap::Model::default();
+    let _ = crate::io::sfm::micmac::read(&ori);
+    let mut m = crate::io::sfm::colmap::Model::default();
     let p = file("pts.xml", data);
-    let _ = crate::io::micmac::add_ground(&mut m, Some(&p), Some(&p));
-    let _ = crate::io::metashape_xml::read(&file("cameras.xml", data));
-    let _ = crate::io::eo_table::read(&file("eo.csv", data));
+    let _ = crate::io::sfm::micmac::add_ground(&mut m, Some(&p), Some(&p));
+    let _ = crate::io::sfm::metashape::read(&file("cameras.xml", data));
+    let _ = crate::io::sfm::eo_table::read(&file("eo.csv", data));
     let mut events = vec![crate::io::events::ExposureEvent {
         id: "1".into(),
         time: crate::io::events::EventTime::SecondsOfWeek(1.0),

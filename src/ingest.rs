@@ -17,7 +17,7 @@ use crate::frames::geodesy::{geodetic_to_ecef, ned_from_ecef};
 use crate::frames::navigation::{nav_from_body_rate, nav_rate_wrt_inertial_in_nav};
 use crate::frames::{Geodetic, GpsTime, MappingFrame};
 use crate::io::events::ExposureEvent;
-use crate::io::exposures::{ExposureRecord, ExposureTable};
+use crate::io::project::exposures::{ExposureRecord, ExposureTable};
 use crate::trajectory::interpolate::{AttitudeMethod, Interpolator, Refusal, State};
 use crate::trajectory::validate::{validate, Limits, Report};
 use crate::trajectory::{stencil, Source, Trajectory};

@@ -153,7 +153,7 @@ fn syncal(args: &[&str]) -> std::process::Output {
 
 #[test]
 fn syncal_points_turns_utm_gcps_with_orthometric_heights_into_the_mapping_frame() {
-    use syncal::io::block_tables::{read_image_points, read_points, ImageCoordinates};
+    use syncal::io::project::tables::{read_image_points, read_points, ImageCoordinates};
     let d = tempfile::tempdir().unwrap();
     let p = |n: &str| d.path().join(n).to_str().unwrap().to_string();
     // Orthometric heights 100 m with N = 47 m: h = 147 m.

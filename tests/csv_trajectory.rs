@@ -4,9 +4,9 @@
 use std::path::{Path, PathBuf};
 use syncal::frames::geodesy::geodetic_to_ecef;
 use syncal::frames::GpsTime;
-use syncal::io::columns::ColumnMap;
-use syncal::io::csv_trajectory::{read_trajectory, CsvOptions};
-use syncal::io::sbet;
+use syncal::io::nav::columns::ColumnMap;
+use syncal::io::nav::csv::{read_trajectory, CsvOptions};
+use syncal::io::nav::sbet;
 use syncal::trajectory::analytic::CoordinatedTurn;
 use syncal::trajectory::validate::validate;
 use syncal::trajectory::Trajectory;
@@ -389,7 +389,7 @@ fn quaternion_attitudes_in_ros_or_ned_frames_and_either_order_give_the_true_atti
     // FRD in NED, w first, named in the map.
     let p = write(&dir, "ned.csv", &quaternion_log(true, true));
     let map = ColumnMap {
-        quaternion_frame: syncal::io::columns::QuaternionFrame::parse("frd-ned"),
+        quaternion_frame: syncal::io::nav::columns::QuaternionFrame::parse("frd-ned"),
         ..Default::default()
     };
     let o = CsvOptions {

@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-use syncal::io::block_tables::read_eo_observations;
+use syncal::io::project::tables::read_eo_observations;
 use syncal::io::project::Project;
 
 fn root() -> PathBuf {
@@ -155,7 +155,7 @@ fn a_colmap_export_is_a_model_whose_poses_are_the_adjusted_eo() {
         "-o",
         model.to_str().unwrap(),
     ]);
-    let m = syncal::io::colmap::read(&model).unwrap();
+    let m = syncal::io::sfm::colmap::read(&model).unwrap();
     assert_eq!(m.images.len(), 12);
     let cam = &m.cameras[&1];
     // The example camera: c 150 mm, 0.012 mm pixels, 230 mm format, principal point centred.

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use syncal::frames::{Geodetic, GpsTime, MappingFrame};
-use syncal::io::exposures;
+use syncal::io::project::exposures;
 use syncal::trajectory::analytic::CoordinatedTurn;
 
 fn syncal(args: &[&str]) -> Output {

@@ -9,7 +9,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use syncal::frames::{Geodetic, MappingFrame};
-use syncal::io::block_tables::{read_image_points, read_images, read_points, ImageCoordinates};
+use syncal::io::project::tables::{read_image_points, read_images, read_points, ImageCoordinates};
 use syncal::io::project::Project;
 
 fn root() -> PathBuf {
@@ -305,7 +305,7 @@ fn the_real_balbianello_bundle_file_reads_with_bundlers_conventions() {
             .collect::<String>(),
     )
     .unwrap();
-    let m = syncal::io::bundler::read(&bundle, None, (1000, 750)).unwrap();
+    let m = syncal::io::sfm::bundler::read(&bundle, None, (1000, 750)).unwrap();
     assert_eq!(
         (m.cameras.len(), m.images.len(), m.points.len()),
         (1, 5, 544)
@@ -430,7 +430,7 @@ fn a_bundler_export_of_the_example_block_imports_to_the_native_dt() {
 #[test]
 fn the_real_opensfm_berlin_reconstruction_reads_with_its_conventions() {
     let dir = root().join("fixtures/opensfm");
-    let m = syncal::io::opensfm::read(&dir.join("reconstruction.json")).unwrap();
+    let m = syncal::io::sfm::opensfm::read(&dir.join("reconstruction.json")).unwrap();
     assert_eq!((m.cameras.len(), m.images.len()), (1, 3));
     // perspective, focal 0.8696658484855359 of max(3264, 2448): RADIAL at the image centre.
     let c = &m.cameras[&1];
@@ -463,7 +463,7 @@ fn the_real_opensfm_berlin_reconstruction_reads_with_its_conventions() {
     let g0 = &m.named_points[0];
     assert_eq!(
         g0.surveyed,
-        Some(syncal::io::colmap::Surveyed::Wgs84([
+        Some(syncal::io::sfm::colmap::Surveyed::Wgs84([
             52.51926834404209,
             13.400703631118825,
             14.946108041331172
@@ -486,7 +486,7 @@ fn opensfm_example(dir: &Path) -> PathBuf {
     let obs = read_image_points(&ex.join("image_points.csv")).unwrap();
     let frame = MappingFrame::new(Geodetic::from_deg(45.19, 9.16, 120.0));
     let size = 19167.0;
-    let norm = |o: &syncal::io::block_tables::ImagePointRow| {
+    let norm = |o: &syncal::io::project::tables::ImagePointRow| {
         let ImageCoordinates::Mm { x, y } = o.coordinates else {
             panic!("mm")
         };
@@ -602,8 +602,8 @@ fn colmap_poses_in_the_mapping_frame_are_the_true_exterior_orientations() {
         ],
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let eo =
-        syncal::io::block_tables::read_eo_observations(&dir.join("eo_observations.csv")).unwrap();
+    let eo = syncal::io::project::tables::read_eo_observations(&dir.join("eo_observations.csv"))
+        .unwrap();
     let truth: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(root().join("fixtures/example-project/truth.json")).unwrap(),
     )
@@ -652,7 +652,7 @@ fn xml_numbers(text: &str, tag: &str) -> Vec<Vec<f64>> {
 fn the_real_micmac_orientations_reproject_their_own_check_points() {
     // fixtures/micmac: MicMac's own test block (4 Pentax K5 images, ModRad with 4 terms).
     let ori = root().join("fixtures/micmac/Ori-Ground_mm3d");
-    let mut m = syncal::io::micmac::read(&ori).unwrap();
+    let mut m = syncal::io::sfm::micmac::read(&ori).unwrap();
     assert_eq!(m.images.len(), 4);
     assert_eq!(m.cameras.len(), 1, "one AutoCal shared by the four");
     let cam = &m.cameras[&1];
@@ -727,7 +727,7 @@ fn the_real_micmac_orientations_reproject_their_own_check_points() {
     );
     // The ground points and measurements.
     let mm = root().join("fixtures/micmac");
-    syncal::io::micmac::add_ground(
+    syncal::io::sfm::micmac::add_ground(
         &mut m,
         Some(&mm.join("Ground-Pts3D.xml")),
         Some(&mm.join("GroundMeasure.xml")),
@@ -750,7 +750,7 @@ fn the_real_micmac_orientations_reproject_their_own_check_points() {
     let p = m.named_points.iter().find(|p| p.id == "I-of-I").unwrap();
     assert_eq!(
         p.surveyed,
-        Some(syncal::io::colmap::Surveyed::World([
+        Some(syncal::io::sfm::colmap::Surveyed::World([
             0.754045221758523621,
             0.496427193197002514,
             0.431416432371162006
@@ -812,8 +812,8 @@ fn micmac_poses_and_ground_points_placed_by_a_crs_become_eo_and_gcps() {
         dir.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let eo =
-        syncal::io::block_tables::read_eo_observations(&dir.join("eo_observations.csv")).unwrap();
+    let eo = syncal::io::project::tables::read_eo_observations(&dir.join("eo_observations.csv"))
+        .unwrap();
     assert_eq!(eo.len(), 4);
     let e = eo.iter().find(|e| e.image_id == "IMGP4167.JPG").unwrap();
     // A few metres from the projection's origin the plane is the ENU frame there to a few µm
@@ -983,16 +983,17 @@ fn eo_only_block(dir: &Path, centres_only: bool) -> PathBuf {
     p.files.points = None;
     p.files.eo_observations = Some(dir.join("eo_observations.csv"));
     if centres_only {
-        let eo = syncal::io::block_tables::read_eo_observations(&dir.join("eo_observations.csv"))
-            .unwrap();
+        let eo =
+            syncal::io::project::tables::read_eo_observations(&dir.join("eo_observations.csv"))
+                .unwrap();
         let rows: Vec<_> = eo
             .into_iter()
-            .map(|r| syncal::io::block_tables::EoObservationRow {
+            .map(|r| syncal::io::project::tables::EoObservationRow {
                 attitude: false,
                 ..r
             })
             .collect();
-        syncal::io::block_tables::write_eo_observations(&dir.join("eo_observations.csv"), &rows)
+        syncal::io::project::tables::write_eo_observations(&dir.join("eo_observations.csv"), &rows)
             .unwrap();
     }
     let path = dir.join("eo_only.toml");
@@ -1006,9 +1007,9 @@ fn eo_only_block(dir: &Path, centres_only: bool) -> PathBuf {
 /// time).
 fn eo_table_utm(block: &Path, out: &Path, header: &str, rename: impl Fn(&str) -> String) {
     use syncal::frames::crs::{Crs, Heights, Place};
-    let eo =
-        syncal::io::block_tables::read_eo_observations(&block.join("eo_observations.csv")).unwrap();
-    let ex = syncal::io::exposures::read(&block.join("exposures.csv")).unwrap();
+    let eo = syncal::io::project::tables::read_eo_observations(&block.join("eo_observations.csv"))
+        .unwrap();
+    let ex = syncal::io::project::exposures::read(&block.join("exposures.csv")).unwrap();
     let crs = Crs::parse("EPSG:32632").unwrap();
     let place = Place {
         crs: &crs,
@@ -1145,8 +1146,9 @@ fn an_eo_table_in_utm_imports_to_the_native_dt_with_and_without_attitudes() {
         println!("EO table in UTM 32N (centres only: {centres_only}): Δt {b} ± {sb} ms, native {a} ± {sa} ms");
         assert!(((b - a) / a).abs() < 1e-6, "{b} vs {a}");
         assert!(((sb - sa) / sa).abs() < 1e-6, "{sb} vs {sa}");
-        let eo = syncal::io::block_tables::read_eo_observations(&dir.join("eo_observations.csv"))
-            .unwrap();
+        let eo =
+            syncal::io::project::tables::read_eo_observations(&dir.join("eo_observations.csv"))
+                .unwrap();
         assert!(eo.iter().all(|r| r.attitude != centres_only));
         // [block] crs = the import's: the adjusted EO is also written in UTM 32N, next to
         // the observed table (adjusted − observed: the EO residuals, centimetres; the angles
@@ -1296,20 +1298,22 @@ fn yaw_pitch_roll_follow_metashapes_camera_convention() {
         "label,x,y,z,yaw,pitch,roll\nA.jpg,0,0,0,0,0,0\nB.jpg,0,0,0,30,0,0\nC.jpg,0,0,0,0,90,0\n",
     )
     .unwrap();
-    let table = syncal::io::exposures::read(&root().join("fixtures/example-project/exposures.csv"))
-        .unwrap();
-    let opts = syncal::io::import::ImportOptions {
-        world: Some(syncal::io::import::ModelFrame::Map),
+    let table = syncal::io::project::exposures::read(
+        &root().join("fixtures/example-project/exposures.csv"),
+    )
+    .unwrap();
+    let opts = syncal::io::sfm::import::ImportOptions {
+        world: Some(syncal::io::sfm::import::ModelFrame::Map),
         eo_sigmas: Some([1.0; 6]),
         exposures: Path::new("x"),
         pixel_mm: None,
         ground: Vec::new(),
         frame: None,
-        matching: syncal::io::import::Matching::Name,
+        matching: syncal::io::sfm::import::Matching::Name,
         measurements: Vec::new(),
     };
-    let eo = syncal::io::eo_table::read(&t).unwrap();
-    let m = syncal::io::import::model_of_eo_table(&t, &eo, &table, &opts).unwrap();
+    let eo = syncal::io::sfm::eo_table::read(&t).unwrap();
+    let m = syncal::io::sfm::import::model_of_eo_table(&t, &eo, &table, &opts).unwrap();
     let ours = |k: usize| {
         // Back from COLMAP's pose to syncal's camera: R_c^l = R_cwᵀ diag(1, −1, −1).
         let [w, x, y, z] = m.images[k].q_wxyz;
@@ -1438,8 +1442,8 @@ fn a_metashape_cameras_xml_of_the_example_block_imports_to_its_eo_and_the_native
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let said = String::from_utf8_lossy(&o.stdout);
     assert!(said.contains("1 cameras not aligned"), "{said}");
-    let eo =
-        syncal::io::block_tables::read_eo_observations(&dir.join("eo_observations.csv")).unwrap();
+    let eo = syncal::io::project::tables::read_eo_observations(&dir.join("eo_observations.csv"))
+        .unwrap();
     let want: Vec<Vec<f64>> = std::fs::read_to_string(native.join("eo.csv"))
         .unwrap()
         .lines()

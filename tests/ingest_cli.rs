@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use syncal::frames::rotation::so3_log;
 use syncal::frames::GpsTime;
-use syncal::io::exposures;
+use syncal::io::project::exposures;
 use syncal::trajectory::analytic::CoordinatedTurn;
 
 fn syncal(args: &[&str]) -> Output {
@@ -484,7 +484,7 @@ fn info_describes_a_log_without_events() {
 
 #[test]
 fn init_writes_a_project_that_loads_and_tables_the_readers_accept_and_never_overwrites() {
-    use syncal::io::block_tables::{
+    use syncal::io::project::tables::{
         read_eo_observations, read_image_points, read_images, read_points,
     };
     let d = tempfile::tempdir().unwrap();
@@ -521,7 +521,7 @@ fn init_writes_a_project_that_loads_and_tables_the_readers_accept_and_never_over
 
 /// The image ids and GPS times (s since the GPS epoch) of an exposure table.
 fn ids_and_times(table: &Path) -> Vec<(String, f64)> {
-    let t = syncal::io::exposures::read(table).unwrap();
+    let t = syncal::io::project::exposures::read(table).unwrap();
     let e0 = GpsTime::from_ns(0);
     t.rows
         .iter()

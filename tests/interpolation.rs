@@ -199,8 +199,8 @@ fn jittered_time_tags_leave_velocities_from_the_logs_velocities_exact() {
 /// excursion over s = 0.25, 0.5, 0.75 of every interval, and the speeds' range.
 #[test]
 fn stencil_velocities_of_a_real_10_hz_log_do_not_ripple_between_fixes() {
-    use syncal::io::columns::ColumnMap;
-    use syncal::io::csv_trajectory::{read_trajectory, CsvOptions};
+    use syncal::io::nav::columns::ColumnMap;
+    use syncal::io::nav::csv::{read_trajectory, CsvOptions};
     // The receiver's own epochs (header stamps, UTC), not the host's jittery log_time.
     let src = std::fs::read_to_string(
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/ublox/gps_fix_head.csv"),

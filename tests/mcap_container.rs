@@ -11,7 +11,7 @@ use serde_json::{json, Value};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use syncal::error::{Error, Position};
-use syncal::io::mcap_read::container::{
+use syncal::io::nav::mcap::container::{
     read_bytes, read_bytes_mode, Channel, Message, Mode, Schema, Visitor,
 };
 

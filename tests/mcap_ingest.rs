@@ -12,8 +12,8 @@ use std::process::Command;
 use syncal::error::Error;
 use syncal::frames::geodesy::EARTH_RATE_RADPS;
 use syncal::frames::GpsTime;
-use syncal::io::mcap_read::{read_events, read_trajectory, McapOptions, Stamp};
-use syncal::io::mcap_write::{imu_cdr, navsatfix_cdr, ros_orientation, schemas, Cdr};
+use syncal::io::nav::mcap::write::{imu_cdr, navsatfix_cdr, ros_orientation, schemas, Cdr};
+use syncal::io::nav::mcap::{read_events, read_trajectory, McapOptions, Stamp};
 use syncal::trajectory::analytic::{CoordinatedTurn, TrueState};
 use syncal::trajectory::Trajectory;
 
@@ -641,7 +641,7 @@ fn events_come_from_trigger_or_image_topics() {
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(text.contains("11 matched, 0 refused"), "{text}");
     assert!(text.contains("position ← topic '/fix'"), "{text}");
-    let rows = syncal::io::exposures::read(&out).unwrap().rows;
+    let rows = syncal::io::project::exposures::read(&out).unwrap().rows;
     assert_eq!(rows.len(), 11);
     let tr = turn();
     for (k, r) in rows.iter().enumerate() {
@@ -959,7 +959,7 @@ fn ros_frames_from_tf_static_carry_a_mounted_imu_and_a_base_link_twist_into_the_
 
 #[test]
 fn the_nav2_turtlebot4_tf_static_tree_composes_to_its_urdf() {
-    use syncal::io::mcap_read::read_frames;
+    use syncal::io::nav::mcap::read_frames;
     let tree = read_frames(
         &Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/mcap/nav2/nav2_turtlebot.mcap"),
         false,

@@ -7,10 +7,10 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use syncal::frames::GpsTime;
-use syncal::io::mcap_read::container::{read_file, Channel, Message, Schema, Visitor};
-use syncal::io::mcap_read::decode::{family_of, Decoder};
-use syncal::io::mcap_read::ros2msg::parse_schema;
-use syncal::io::mcap_read::{list_topics, read_trajectory, McapOptions, Stamp};
+use syncal::io::nav::mcap::container::{read_file, Channel, Message, Schema, Visitor};
+use syncal::io::nav::mcap::decode::{family_of, Decoder};
+use syncal::io::nav::mcap::ros2msg::parse_schema;
+use syncal::io::nav::mcap::{list_topics, read_trajectory, McapOptions, Stamp};
 
 fn fixtures() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/mcap")

@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 use syncal::frames::geodesy::{geodetic_to_ecef, ned_from_ecef};
-use syncal::io::sbet::{self, RECORD_BYTES};
+use syncal::io::nav::sbet::{self, RECORD_BYTES};
 
 fn fixture(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))

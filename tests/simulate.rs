@@ -5,7 +5,7 @@ use std::sync::OnceLock;
 use syncal::frames::geodesy::geodetic_to_ecef;
 use syncal::frames::rotation::{so3_exp, so3_log};
 use syncal::frames::GpsTime;
-use syncal::io::{csv_trajectory, exposures, sbet};
+use syncal::io::{nav::csv, nav::sbet, project::exposures};
 use syncal::simulate::mission::{camera, PointKind};
 use syncal::simulate::{
     apply_overrides, write_project_with, LogFormats, Mission, SimConfig, Written,
@@ -123,8 +123,7 @@ fn noise_free_measurements_satisfy_collinearity() {
 fn written_logs_read_back_to_the_simulated_values() {
     let (m, w, _) = mission();
     let csv =
-        csv_trajectory::read_trajectory(w.trajectory_csv.as_ref().unwrap(), &Default::default())
-            .unwrap();
+        csv::read_trajectory(w.trajectory_csv.as_ref().unwrap(), &Default::default()).unwrap();
     let sb = sbet::read_trajectory(w.trajectory_sbet.as_ref().unwrap(), m.config.gps_week).unwrap();
     assert_eq!(csv.len(), m.log.len());
     assert_eq!(sb.len(), m.log.len());
@@ -345,7 +344,7 @@ fn the_mcap_log_holds_the_simulated_values_in_ros_conventions() {
 #[test]
 fn ros_orientations_of_known_attitudes() {
     use syncal::frames::HeadingPitchRoll;
-    use syncal::io::mcap_write::ros_orientation;
+    use syncal::io::nav::mcap::write::ros_orientation;
     let q = |h: f64, p: f64, r: f64| {
         let q = ros_orientation(&HeadingPitchRoll::new(
             h.to_radians(),
@@ -389,7 +388,7 @@ fn ros_orientations_of_known_attitudes() {
 fn the_mcap_log_ingests_back_to_the_simulated_trajectory() {
     // Through the product's own MCAP reader: epochs of the GNSS fixes (every 2nd sample),
     // or of the IMU (every sample, positions linearly interpolated between fixes).
-    use syncal::io::mcap_read::{read_trajectory, McapOptions};
+    use syncal::io::nav::mcap::{read_trajectory, McapOptions};
     let (m, w, _) = mission();
     let index = |t: GpsTime| (t.seconds_since(m.t0) * m.config.rate_hz).round() as usize;
     let (traj, _) =

@@ -6,8 +6,8 @@
 
 use std::path::{Path, PathBuf};
 use syncal::frames::GpsTime;
-use syncal::io::nmea;
-use syncal::io::trajectory::{read_trajectory, TrajectoryFormat, TrajectoryInput};
+use syncal::io::nav::nmea;
+use syncal::io::nav::{read_trajectory, TrajectoryFormat, TrajectoryInput};
 
 fn fixture(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -458,7 +458,7 @@ fn novatel_lines_with_a_wrong_crc_are_dropped_and_counted() {
     // A field that is not a number, CRC made right: refused at its line and field.
     let body = lines[k + 1].replacen("51.15", "5x.15", 1);
     let data = &body[1..body.rfind('*').unwrap()];
-    let crc = syncal::io::novatel_ascii::crc32(data.as_bytes());
+    let crc = syncal::io::nav::novatel::crc32(data.as_bytes());
     lines[k + 1] = format!("%{data}*{crc:08x}");
     std::fs::write(&p, lines.join("\n")).unwrap();
     let e = read_trajectory(&p, &TrajectoryInput::default())
@@ -476,7 +476,7 @@ fn novatel_mark_logs_are_events_at_gps_time() {
     let with_crc = |body: &str| {
         format!(
             "#{body}*{:08x}",
-            syncal::io::novatel_ascii::crc32(body.as_bytes())
+            syncal::io::nav::novatel::crc32(body.as_bytes())
         )
     };
     // A real MARK1PVAA line (a public logger's receiver output; its CRC checks) and two

@@ -8,8 +8,8 @@ use std::path::Path;
 use std::time::Instant;
 use syncal::frames::geodesy::{geodetic_to_ecef, ned_from_ecef};
 use syncal::frames::GpsTime;
-use syncal::io::csv_trajectory::{read_trajectory, CsvOptions};
-use syncal::io::sbet::{self, SbetRecord};
+use syncal::io::nav::csv::{read_trajectory, CsvOptions};
+use syncal::io::nav::sbet::{self, SbetRecord};
 use syncal::trajectory::analytic::CoordinatedTurn;
 use syncal::trajectory::interpolate::{AttitudeMethod, Interpolator};
 use syncal::trajectory::validate::{validate, Limits};
@@ -41,14 +41,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         n as f64 / 200.0
     );
     let mut csv = String::with_capacity(n * 260);
-    csv += syncal::io::csv_trajectory::CANONICAL_HEADER;
+    csv += syncal::io::nav::csv::CANONICAL_HEADER;
     csv.push('\n');
     let mut recs = Vec::with_capacity(n);
     for i in 0..n {
         let t = i as f64 / 200.0;
         let s = turn.state(t);
         let (p, v, a, w) = (s.position, s.velocity_ned_mps, s.attitude, s.gyro_radps);
-        csv += &syncal::io::csv_trajectory::canonical_row(t0.plus_seconds(t), &p, &v, &a, &w);
+        csv += &syncal::io::nav::csv::canonical_row(t0.plus_seconds(t), &p, &v, &a, &w);
         csv.push('\n');
         recs.push(SbetRecord::from_nav(
             t0.plus_seconds(t).seconds_of_week(),

@@ -2,7 +2,7 @@
 //! 200 Hz + 120,000 `sensor_msgs/NavSatFix` at 40 Hz, 3000 s of an analytic turn), written
 //! uncompressed and with zstd chunks, read (a) by the `mcap` crate's raw message iteration
 //! (`MessageStream`, which decompresses chunks and yields every message) and (b) by
-//! `syncal::io::mcap_read::read_trajectory` into a validated-shape trajectory — on the
+//! `syncal::io::nav::mcap::read_trajectory` into a validated-shape trajectory — on the
 //! fixes' epochs (default) and on the IMU's epochs (`--epochs-from /imu/data`).
 //!
 //! `cargo run --release --example bench_mcap [-- REPEATS]` prints messages/s and the
@@ -12,8 +12,8 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::Instant;
 use syncal::frames::GpsTime;
-use syncal::io::mcap_read::{read_trajectory, McapOptions};
-use syncal::io::mcap_write::{imu_cdr, navsatfix_cdr, schemas};
+use syncal::io::nav::mcap::write::{imu_cdr, navsatfix_cdr, schemas};
+use syncal::io::nav::mcap::{read_trajectory, McapOptions};
 use syncal::trajectory::analytic::CoordinatedTurn;
 
 const IMU_HZ: usize = 200;

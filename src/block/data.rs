@@ -1,4 +1,4 @@
-//! A block's tables read ([`crate::io::block_tables`], [`crate::io::exposures`]) and
+//! A block's tables read ([`crate::io::project::tables`], [`crate::io::project::exposures`]) and
 //! cross-checked: every image has a camera of the project and an exposure row, every
 //! measurement an image and a point, every point at least two rays, no id twice. Errors
 //! name the file, the line and the field. The full trajectory log, when the project names
@@ -7,12 +7,12 @@
 
 use crate::error::{Error, Location, Result};
 use crate::frames::{Geodetic, MappingFrame};
-use crate::io::block_tables::{
+use crate::io::nav::{read_trajectory, TrajectoryInput};
+use crate::io::project::exposures::{self, ExposureRecord};
+use crate::io::project::tables::{
     self, EoObservationRow, ImageCoordinates, ImageRow, PointKind, PointRow, ResolvedImagePoint,
 };
-use crate::io::exposures::{self, ExposureRecord};
 use crate::io::project::{CameraSection, ControlModel, Project};
-use crate::io::trajectory::{read_trajectory, TrajectoryInput};
 use crate::trajectory::validate::{validate, Limits, Report};
 use crate::trajectory::Trajectory;
 use rayon::prelude::*;
@@ -67,7 +67,7 @@ pub fn load(project: &Project) -> Result<BlockData> {
     let f = &project.files;
     let mut notes = Vec::new();
     let (frame, exposures) = load_exposures(project, &mut notes)?;
-    let image_rows = block_tables::read_images(&f.images)?;
+    let image_rows = tables::read_images(&f.images)?;
     let (images, camera_of, exposures) = match_images(project, image_rows, &exposures)?;
     // Absent tables read as empty ones (an EO-only block has no image measurements).
     let points_path = f
@@ -75,13 +75,13 @@ pub fn load(project: &Project) -> Result<BlockData> {
         .clone()
         .unwrap_or_else(|| PathBuf::from("points.csv (none)"));
     let points = match &f.points {
-        Some(p) => block_tables::read_points(p)?,
+        Some(p) => tables::read_points(p)?,
         None => Vec::new(),
     };
     let (points, measurements) =
         match_measurements(project, &images, &camera_of, points, &points_path)?;
     let eo_observations = match &f.eo_observations {
-        Some(p) => match_eo(p, &images, block_tables::read_eo_observations(p)?)?,
+        Some(p) => match_eo(p, &images, tables::read_eo_observations(p)?)?,
         None => vec![None; images.len()],
     };
     let trajectory = load_trajectory(project)?;
@@ -256,11 +256,10 @@ fn match_measurements(
     let Some(ip_path) = &project.files.image_points else {
         return Ok((Vec::new(), Vec::new()));
     };
-    let ips = block_tables::read_image_points_resolved(
-        ip_path,
-        &|id| img_by_id.get(id).copied(),
-        &|id| pt_by_id.get(id).copied(),
-    )?;
+    let ips =
+        tables::read_image_points_resolved(ip_path, &|id| img_by_id.get(id).copied(), &|id| {
+            pt_by_id.get(id).copied()
+        })?;
     if let Some(k) = first_repeat(ip_path, &ips, images.len(), points.len())? {
         let m = &ips[k];
         return Err(Error::input(

@@ -12,7 +12,7 @@ use super::build::{Built, ObsKind};
 use super::data::BlockData;
 use crate::adjust::{AdjustError, Adjusted, BlockSigmas, ParamId, Problem, ResidualId, Snooped};
 use crate::error::Result;
-use crate::io::block_tables::PointKind;
+use crate::io::project::tables::PointKind;
 use crate::io::project::{ControlModel, Project, ResidualRows, ShiftModel};
 use serde::{Deserialize, Serialize};
 

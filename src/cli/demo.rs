@@ -14,8 +14,8 @@ use syncal::block::{Outcome, Severity};
 use syncal::error::{Error, Result};
 use syncal::ingest::IngestOptions;
 use syncal::io::events::EventsInput;
+use syncal::io::nav::{TrajectoryFormat, TrajectoryInput};
 use syncal::io::project::{ControlModel, Project, ShiftModel};
-use syncal::io::trajectory::{TrajectoryFormat, TrajectoryInput};
 use syncal::simulate::{write_project, Mission, SimConfig};
 
 const SBET: &[u8] = include_bytes!("../../fixtures/sbet/leeward_sbet.out");

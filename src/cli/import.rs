@@ -1,12 +1,12 @@
 //! `syncal import FORMAT PATH --exposures exposures.csv --pixel-mm P -o DIR`: a project from an
 //! aerial triangulation / SfM result (COLMAP, Bundler, OpenSfM, MicMac, EO tables), with
-//! ground control and check points from their files in a CRS ([`syncal::io::import`]).
+//! ground control and check points from their files in a CRS ([`syncal::io::sfm::import`]).
 
 use clap::{Args, ValueEnum};
 use std::path::PathBuf;
 use syncal::error::{Error, Result};
 use syncal::frames::MappingFrame;
-use syncal::io::import::{
+use syncal::io::sfm::import::{
     from_colmap, model_of_eo_table, write, ImportOptions, Matching, ModelFrame,
 };
 
@@ -133,7 +133,7 @@ pub fn run(a: ImportArgs) -> Result<()> {
             tolerance_m: tol.unwrap_or(10.0),
         },
     };
-    let mut table = syncal::io::exposures::read(&a.exposures)?;
+    let mut table = syncal::io::project::exposures::read(&a.exposures)?;
     if let Some(o) = &a.origin {
         let v: Vec<f64> = o.split(',').filter_map(|x| x.trim().parse().ok()).collect();
         let g = match v[..] {
@@ -150,7 +150,7 @@ pub fn run(a: ImportArgs) -> Result<()> {
     }
     let mut metashape_world = None;
     let model = match a.format {
-        ImportFormat::Colmap => syncal::io::colmap::read(&a.path)?,
+        ImportFormat::Colmap => syncal::io::sfm::colmap::read(&a.path)?,
         ImportFormat::Bundler => {
             let size = a
                 .image_size
@@ -163,19 +163,19 @@ pub fn run(a: ImportArgs) -> Result<()> {
                         "bundler: give the images' size with --image-size W,H (pixels)".into(),
                     )
                 })?;
-            syncal::io::bundler::read(&a.path, a.list.as_deref(), size)?
+            syncal::io::sfm::bundler::read(&a.path, a.list.as_deref(), size)?
         }
-        ImportFormat::Opensfm => syncal::io::opensfm::read(&a.path)?,
+        ImportFormat::Opensfm => syncal::io::sfm::opensfm::read(&a.path)?,
         ImportFormat::Metashape if is_xml(&a.path) => {
-            let (m, w) = syncal::io::metashape_xml::read(&a.path)?;
+            let (m, w) = syncal::io::sfm::metashape::read(&a.path)?;
             metashape_world = Some(w);
             m
         }
         // Read below: an EO table is placed by the options.
         ImportFormat::EoCsv | ImportFormat::Metashape => Default::default(),
         ImportFormat::Micmac => {
-            let mut m = syncal::io::micmac::read(&a.path)?;
-            syncal::io::micmac::add_ground(
+            let mut m = syncal::io::sfm::micmac::read(&a.path)?;
+            syncal::io::sfm::micmac::add_ground(
                 &mut m,
                 a.micmac_points.as_deref(),
                 a.micmac_measures.as_deref(),
@@ -201,7 +201,7 @@ pub fn run(a: ImportArgs) -> Result<()> {
         // An EO table's coordinates are in --crs.
         None if table_format && a.ground.crs.is_some() => Some(ModelFrame::Crs),
         // A georeferenced Metashape chunk's world is geocentric.
-        None if metashape_world == Some(syncal::io::metashape_xml::World::Geocentric) => {
+        None if metashape_world == Some(syncal::io::sfm::metashape::World::Geocentric) => {
             Some(ModelFrame::Ecef)
         }
         None => None,
@@ -233,7 +233,7 @@ pub fn run(a: ImportArgs) -> Result<()> {
         measurements: a.measurements.clone(),
     };
     let model = if table_format {
-        let t = syncal::io::eo_table::read(&a.path)?;
+        let t = syncal::io::sfm::eo_table::read(&a.path)?;
         model_of_eo_table(&a.path, &t, &table, &opts)?
     } else {
         model

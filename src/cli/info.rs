@@ -7,8 +7,8 @@ use super::ingest::LogArgs;
 use clap::Args;
 use std::path::PathBuf;
 use syncal::error::Result;
-use syncal::io::mcap_read::McapOptions;
-use syncal::io::trajectory::read_trajectory;
+use syncal::io::nav::mcap::McapOptions;
+use syncal::io::nav::read_trajectory;
 use syncal::trajectory::validate::validate;
 use syncal::trajectory::Trajectory;
 

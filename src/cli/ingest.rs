@@ -10,12 +10,12 @@ use std::path::{Path, PathBuf};
 use syncal::error::{Error, Result};
 use syncal::frames::{Geodetic, GpsTime};
 use syncal::ingest::{ingest, IngestOptions, Ingested, VelocityFrom};
-use syncal::io::columns::{ColumnMap, QuaternionFrame};
-use syncal::io::csv_trajectory::CsvOptions;
 use syncal::io::events::{read_exposure_events, EventFormat, EventsInput, TimeScale};
-use syncal::io::exposures;
-use syncal::io::mcap_read::{McapOptions, Stamp, TopicInfo};
-use syncal::io::trajectory::{read_trajectory, TrajectoryFormat, TrajectoryInput};
+use syncal::io::nav::columns::{ColumnMap, QuaternionFrame};
+use syncal::io::nav::csv::CsvOptions;
+use syncal::io::nav::mcap::{McapOptions, Stamp, TopicInfo};
+use syncal::io::nav::{read_trajectory, TrajectoryFormat, TrajectoryInput};
+use syncal::io::project::exposures;
 use syncal::trajectory::validate::{Limits, DEFAULT_MAX_GAP_S, DEFAULT_MAX_SPEED_MPS};
 
 /// Trajectory file formats.
@@ -366,7 +366,7 @@ impl LogArgs {
             mcap,
             min_time: self.min_time.as_deref().map(parse_min_time).transpose()?,
             keep_q: match &self.keep_q {
-                Some(k) => syncal::io::rtklib_pos::parse_qualities(k)
+                Some(k) => syncal::io::nav::rtklib::parse_qualities(k)
                     .map_err(|m| Error::Config(format!("--keep-q: {m}")))?,
                 None => Vec::new(),
             },
@@ -666,7 +666,7 @@ pub fn summary_json(ing: &Ingested, output: &Path) -> serde_json::Value {
 
 pub fn run(args: IngestArgs) -> Result<()> {
     if let Some(file) = &args.mcap.list_topics {
-        let (topics, report) = syncal::io::mcap_read::list_topics(file, args.mcap.strict)?;
+        let (topics, report) = syncal::io::nav::mcap::list_topics(file, args.mcap.strict)?;
         if args.json {
             let v: Vec<serde_json::Value> = topics
                 .iter()

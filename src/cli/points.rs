@@ -7,8 +7,8 @@ use std::path::PathBuf;
 use syncal::error::{Error, Result};
 use syncal::frames::crs::{Crs, Geoid, GeoidGrid, Heights};
 use syncal::frames::MappingFrame;
-use syncal::io::block_tables::{write_image_points, write_points, PointKind};
-use syncal::io::ground_points::{read, GroundFrame};
+use syncal::io::project::ground_points::{read, GroundFrame};
+use syncal::io::project::tables::{write_image_points, write_points, PointKind};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum HeightArg {
@@ -175,7 +175,7 @@ pub fn run(a: PointsArgs) -> Result<()> {
         if let Some(p) = g.points.iter().find(|p| {
             points
                 .iter()
-                .any(|q: &syncal::io::block_tables::PointRow| q.point_id == p.point_id)
+                .any(|q: &syncal::io::project::tables::PointRow| q.point_id == p.point_id)
         }) {
             return Err(Error::Config(format!(
                 "point '{}' is both a GCP and a check point",

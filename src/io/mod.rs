@@ -1,29 +1,22 @@
 //! I/O at the borders: readers convert to the project's conventions, writers are atomic.
+//!
+//! One room per concern, so that the reader of a format finds its neighbours:
+//! - [`nav`]: trajectory logs — CSV/text with a column map, SBET, MCAP (ROS 2, Foxglove,
+//!   NovAtel messages; also the simulator's writer), NMEA, RTKLIB/Emlid solutions, NovAtel
+//!   ASCII, logger PHOTO lines, KITTI oxts — and the dispatcher that picks one.
+//! - [`events`]: exposure events — CSV, POSPac, InsSynchro, trigger logs, folders of images
+//!   named by their time, and the event marks of RTKLIB, NovAtel and MCAP logs.
+//! - [`sfm`]: aerial-triangulation / SfM models and EO tables (COLMAP, Bundler, OpenSfM,
+//!   MicMac, Metashape, EO CSV) and the import of one into a project.
+//! - [`project`]: the project file and its own tables (images, image points, points, EO
+//!   observations, the exposure table), ground control in a CRS.
+//! - Beside them, what every room uses: [`text`] (lines, fields, delimiters), [`xml`],
+//!   [`atomic`] (outputs written to a temporary file and renamed).
 
 pub mod atomic;
-pub mod block_tables;
-pub mod bundler;
-pub mod colmap;
-pub mod columns;
-pub mod csv_trajectory;
-pub mod eo_table;
 pub mod events;
-pub mod exposures;
-pub mod ground_points;
-pub mod import;
-pub mod kitti_oxts;
-pub mod mcap_read;
-pub mod mcap_write;
-pub mod metashape_xml;
-pub mod micmac;
-pub mod nmea;
-pub mod novatel_ascii;
-pub mod opensfm;
-pub mod photo_log;
+pub mod nav;
 pub mod project;
-pub mod project_check;
-pub mod rtklib_pos;
-pub mod sbet;
+pub mod sfm;
 pub mod text;
-pub mod trajectory;
 pub mod xml;

@@ -14,7 +14,7 @@ use super::svg::{colour, esc, heatmap, strip_colour, Plot, CHECK_COLOUR, GCP_COL
 use super::Document;
 use crate::block::outcome::{WHistogram, W_HISTOGRAM_BIN, W_HISTOGRAM_LIMIT};
 use crate::block::{Outcome, PointResult};
-use crate::io::block_tables::PointKind;
+use crate::io::project::tables::PointKind;
 use std::collections::BTreeMap;
 use std::fmt::Write;
 

@@ -7,7 +7,8 @@ use super::mission::Mission;
 use crate::error::{Error, Result};
 use crate::frames::rotation::wrap_pi;
 use crate::io::atomic::write_atomic;
-use crate::io::block_tables::{
+use crate::io::nav::sbet::{self, SbetRecord};
+use crate::io::project::tables::{
     write_eo_observations, write_image_points, write_images, write_points, EoObservationRow,
     ImageCoordinates, ImagePointRow, ImageRow, PointKind, PointRow,
 };
@@ -15,7 +16,6 @@ use crate::io::project::{
     AdjustmentSection, BlockSection, CameraSection, ControlModel, FilesSection, Project,
     ShiftModel, SigmasSection, SnoopingSection,
 };
-use crate::io::sbet::{self, SbetRecord};
 use std::path::{Path, PathBuf};
 
 /// Which formats the trajectory log is written in.
@@ -184,9 +184,9 @@ fn eo_rows(m: &Mission) -> Vec<EoObservationRow> {
 fn write_csv_log(m: &Mission, path: &Path) -> Result<()> {
     csv(
         path,
-        crate::io::csv_trajectory::CANONICAL_HEADER,
+        crate::io::nav::csv::CANONICAL_HEADER,
         m.log.iter().map(|s| {
-            crate::io::csv_trajectory::canonical_row(
+            crate::io::nav::csv::canonical_row(
                 s.t,
                 &s.position,
                 &s.velocity_ned_mps,
@@ -222,10 +222,10 @@ fn write_sbet_log(m: &Mission, path: &Path) -> Result<()> {
 /// The log as a ROS 2 MCAP: NavSatFix + Imu + TwistStamped (the GNSS topics at ≤ 10 Hz).
 fn write_mcap_log(m: &Mission, path: &Path) -> Result<()> {
     let cfg = &m.config;
-    let samples: Vec<crate::io::mcap_write::NavSample> = m
+    let samples: Vec<crate::io::nav::mcap::write::NavSample> = m
         .log
         .iter()
-        .map(|s| crate::io::mcap_write::NavSample {
+        .map(|s| crate::io::nav::mcap::write::NavSample {
             t: s.t,
             position: s.position,
             velocity_ned_mps: s.velocity_ned_mps,
@@ -234,7 +234,7 @@ fn write_mcap_log(m: &Mission, path: &Path) -> Result<()> {
         })
         .collect();
     let gnss_every = (cfg.rate_hz / 10.0).round().max(1.0) as usize;
-    crate::io::mcap_write::write_ros2(path, &samples, gnss_every, cfg.sigma_position_m)
+    crate::io::nav::mcap::write::write_ros2(path, &samples, gnss_every, cfg.sigma_position_m)
 }
 
 /// The logs in the formats asked for.
@@ -260,11 +260,11 @@ fn write_logs(m: &Mission, dir: &Path, logs: LogFormats) -> Result<[Option<PathB
 
 /// The exposure table, by the product's own ingestion of the written log.
 fn write_exposures(m: &Mission, log: &Path, events: &Path, path: &Path) -> Result<()> {
-    let input = crate::io::trajectory::TrajectoryInput {
+    let input = crate::io::nav::TrajectoryInput {
         gps_week: Some(m.config.gps_week),
         ..Default::default()
     };
-    let traj = crate::io::trajectory::read_trajectory(log, &input)?;
+    let traj = crate::io::nav::read_trajectory(log, &input)?;
     let evs = crate::io::events::read_events(events, crate::io::events::EventFormat::Csv, None)?;
     let ing = crate::ingest::ingest(
         traj,
@@ -275,7 +275,7 @@ fn write_exposures(m: &Mission, log: &Path, events: &Path, path: &Path) -> Resul
             ..Default::default()
         },
     )?;
-    crate::io::exposures::write(path, &ing.table, "syncal simulate")
+    crate::io::project::exposures::write(path, &ing.table, "syncal simulate")
 }
 
 /// The mission's cameras as the project declares them: the nominal interior orientation,

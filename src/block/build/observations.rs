@@ -7,7 +7,7 @@ use super::start::Starts;
 use super::{ObsKind, PriorKind, Setup};
 use crate::adjust::{Model, Noise, ParamId, Problem};
 use crate::error::{Error, Result};
-use crate::io::block_tables::PointKind;
+use crate::io::project::tables::PointKind;
 use crate::model::aerial::{EoObservation, PointObservation, VelocityObservation};
 use crate::model::collinearity::{Collinearity, CollinearitySelfCal};
 use smallvec::SmallVec;

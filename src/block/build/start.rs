@@ -6,7 +6,7 @@ use crate::adjust::{Derive, ParamId, Problem, SubsetManifold};
 use crate::error::{Error, Location, Result};
 use crate::frames::rotation::body_frd_from_body_flu;
 use crate::frames::OmegaPhiKappa;
-use crate::io::block_tables::PointKind;
+use crate::io::project::tables::PointKind;
 use crate::model::rotation_derivatives::EoRotation;
 use nalgebra::{Matrix3, Vector3};
 use std::sync::Arc;

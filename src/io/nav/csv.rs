@@ -8,17 +8,17 @@
 //! nanoseconds, text for ISO-8601 times). If polars refuses the text, the offending
 //! line and field are found by a second, plain scan.
 //!
-//! Frames at the border (see [`super::columns`]): ECEF and mapping-frame positions are
+//! Frames at the border (see [`crate::io::nav::columns`]): ECEF and mapping-frame positions are
 //! converted to geodetic; ENU and ECEF velocities to NED at the sample; degrees to
 //! radians. Times go to GPS time (UTC/Unix through the leap-second table, seconds of
 //! week with a week column or the caller's week). Continuous GPS and Unix seconds are
 //! parsed from their decimal text exactly to the nanosecond; Unix nanoseconds as integers.
 
-use super::columns::{ColumnMap, Field, QuaternionFrame, Unit};
-use super::text::{split_fields, Delimiter};
 use crate::error::{Error, Location, Result};
 use crate::frames::geodesy::{ecef_to_geodetic, ned_from_ecef};
 use crate::frames::{Geodetic, GpsTime, HeadingPitchRoll, MappingFrame};
+use crate::io::nav::columns::{ColumnMap, Field, QuaternionFrame, Unit};
+use crate::io::text::{split_fields, Delimiter};
 use crate::trajectory::{SampleLocator, Source, Trajectory};
 use nalgebra::Vector3;
 use polars::prelude::*;
@@ -95,7 +95,7 @@ fn prepare<'a>(text: &'a str, path: &Path, map: &ColumnMap) -> Result<Prepared<'
     } else {
         Some(comment)
     };
-    let mut it = super::text::data_lines(text, comment.as_deref());
+    let mut it = crate::io::text::data_lines(text, comment.as_deref());
     let mut format_note = None;
     let forced = match &map.delimiter {
         Some(d) => Some(Delimiter::parse(d).ok_or_else(|| {
@@ -211,7 +211,8 @@ fn prepare<'a>(text: &'a str, path: &Path, map: &ColumnMap) -> Result<Prepared<'
     let mut buffer = Vec::with_capacity(text.len() + 64);
     buffer.extend_from_slice(header_text.as_bytes());
     buffer.push(b'\n');
-    let rows = super::text::data_lines(text, comment.as_deref()).filter(|(n, _)| *n > header_line);
+    let rows =
+        crate::io::text::data_lines(text, comment.as_deref()).filter(|(n, _)| *n > header_line);
     for (_, l) in rows {
         match delimiter {
             Delimiter::Byte(_) => buffer.extend_from_slice(l.as_bytes()),
@@ -443,7 +444,7 @@ fn before_gps_epoch(text: &str, unit: Unit) -> bool {
 
 /// Reads a CSV / text trajectory log.
 pub fn read_trajectory(path: &Path, opts: &CsvOptions) -> Result<Trajectory> {
-    let mapped = super::text::MappedText::open(path)?;
+    let mapped = crate::io::text::MappedText::open(path)?;
     let prep = prepare(mapped.as_str(), path, &opts.map)?;
     let header_loc = if prep.header_line > 0 {
         Location::line(path, prep.header_line)
@@ -787,7 +788,7 @@ impl<'a> Builder<'a> {
             }
             let r = match frame {
                 QuaternionFrame::FluEnu => {
-                    super::mcap_read::messages::nav_from_ros_quaternion(x[i], y[i], z[i], w[i])
+                    crate::io::nav::mcap::messages::nav_from_ros_quaternion(x[i], y[i], z[i], w[i])
                         .map(|u| u.to_rotation_matrix().into_inner())
                 }
                 QuaternionFrame::FrdNed => Some(

@@ -2,6 +2,11 @@
 //! documented for users in docs/PROJECT.md; [`TEMPLATE`] is a complete commented project
 //! (what `syncal init` writes), [`TABLE_TEMPLATES`] its tables with their headers.
 
+pub mod check;
+pub mod exposures;
+pub mod ground_points;
+pub mod tables;
+
 use crate::error::{Error, Location, Result};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -385,8 +390,11 @@ impl OutputSection {
 impl Project {
     /// Reads a project file; file paths are made relative to its folder.
     pub fn load(path: &Path) -> Result<Project> {
-        let text =
-            super::text::read_small_text(path, super::text::MAX_SETTINGS_BYTES, "a project file")?;
+        let text = crate::io::text::read_small_text(
+            path,
+            crate::io::text::MAX_SETTINGS_BYTES,
+            "a project file",
+        )?;
         let mut p: Project = toml::from_str(&text).map_err(|e| {
             let line = e
                 .span()
@@ -414,7 +422,7 @@ impl Project {
                 "at least one [[cameras]] entry is needed",
             ));
         }
-        super::project_check::check(&p, path, &text)?;
+        crate::io::project::check::check(&p, path, &text)?;
         Ok(p)
     }
 

@@ -1,5 +1,5 @@
 //! OpenSfM `reconstruction.json` + `tracks.csv` (+ `ground_control_points.json`), read into
-//! the sparse model of [`super::colmap`] (docs/FORMATS.md §3.7).
+//! the sparse model of [`crate::io::sfm::colmap`] (docs/FORMATS.md §3.7).
 //!
 //! - `reconstruction.json`: a list of reconstructions; the first is read. `cameras`: id →
 //!   `projection_type` `perspective` (`focal`, `k1`, `k2`) or `brown` (`focal_x`, `focal_y`,
@@ -16,8 +16,8 @@
 //!   longitude, altitude}, observations[{shot_id, projection[x, y]}]}]`, projections normalised
 //!   as above; a point without `position` is a named tie point.
 
-use super::colmap::{Camera, Image, Model, NamedPoint, Surveyed};
 use crate::error::{Error, Location, Result};
+use crate::io::sfm::colmap::{Camera, Image, Model, NamedPoint, Surveyed};
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -84,7 +84,7 @@ fn camera(id: i64, c: &Value, path: &Path, notes: &mut Vec<String>) -> Result<(C
 
 /// Reads `reconstruction.json` with `tracks.csv` (and `ground_control_points.json`) beside it.
 pub fn read(reconstruction: &Path) -> Result<Model> {
-    let text = super::text::read_to_string(reconstruction)?;
+    let text = crate::io::text::read_to_string(reconstruction)?;
     let json: Value = serde_json::from_str(&text).map_err(|e| {
         Error::input_at(
             Location::line(reconstruction, e.line()),
@@ -173,7 +173,7 @@ fn read_tracks(
     track_ids: &BTreeMap<String, i64>,
     m: &mut Model,
 ) -> Result<()> {
-    let text = super::text::read_to_string(path)?;
+    let text = crate::io::text::read_to_string(path)?;
     for (n, l) in text
         .lines()
         .enumerate()
@@ -215,7 +215,7 @@ fn read_gcps(
     shots: &BTreeMap<String, (usize, f64, f64, f64)>,
     m: &mut Model,
 ) -> Result<()> {
-    let text = super::text::read_to_string(path)?;
+    let text = crate::io::text::read_to_string(path)?;
     let json: Value = serde_json::from_str(&text)
         .map_err(|e| Error::input_at(Location::line(path, e.line()), format!("not JSON: {e}")))?;
     for p in json

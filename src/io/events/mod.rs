@@ -13,7 +13,7 @@
 //!   `ID #EVENT TIME(s) …` records).
 //! - **Trigger logs**: iXblue InsSynchro (`yyyy/mm/dd<TAB>hh:mm:ss.ssss<TAB>counter`, UTC);
 //!   logger `PHOTO unix_s lon lat alt heading pitch roll logger_s` lines (ids: line numbers,
-//!   [`super::photo_log`]); or one time per line in a scale the caller gives.
+//!   [`crate::io::nav::photo`]); or one time per line in a scale the caller gives.
 //!
 //! Every format can be named ([`EventFormat::NAMES`]: `auto`, `csv`, `pospac`,
 //! `pospac-event`, `pospac-eo`, `inssynchro`, `photo`, `times`, `trigger`) or detected.
@@ -21,10 +21,10 @@
 //! Seconds of week without a week are resolved to the week that puts the event nearest
 //! the trajectory ([`crate::frames::time::resolve_seconds_of_week`]).
 
-use super::text::{data_lines, split_fields, Delimiter};
 use crate::error::{Error, Location, Result};
 use crate::frames::time::resolve_seconds_of_week;
 use crate::frames::GpsTime;
+use crate::io::text::{data_lines, split_fields, Delimiter};
 use std::path::Path;
 
 /// An event's time as the file gives it.
@@ -78,9 +78,9 @@ pub enum EventFormat {
     Times,
     /// Any trigger log (InsSynchro, PHOTO or one time per line), line by line.
     Trigger,
-    /// RTKLIB / Emlid Studio `_events.pos` ([`super::rtklib_pos`]).
+    /// RTKLIB / Emlid Studio `_events.pos` ([`crate::io::nav::rtklib`]).
     Rtklib,
-    /// NovAtel ASCII mark logs ([`super::novatel_ascii`]).
+    /// NovAtel ASCII mark logs ([`crate::io::nav::novatel`]).
     Novatel,
 }
 
@@ -384,7 +384,7 @@ fn read_inssynchro(text: &str, path: &Path) -> Result<Vec<ExposureEvent>> {
 
 /// Logger PHOTO lines; the id of an event is its line number.
 fn read_photo(text: &str, path: &Path) -> Result<Vec<ExposureEvent>> {
-    Ok(super::photo_log::parse(path, text)?
+    Ok(crate::io::nav::photo::parse(path, text)?
         .into_iter()
         .map(|p| ExposureEvent {
             id: p.line.to_string(),
@@ -414,7 +414,7 @@ fn read_times(text: &str, path: &Path, scale: Option<TimeScale>) -> Result<Vec<E
 
 /// A trigger log detected from its lines: InsSynchro, PHOTO lines, or one time per line.
 fn read_trigger(text: &str, path: &Path, scale: Option<TimeScale>) -> Result<Vec<ExposureEvent>> {
-    if super::photo_log::is_photo_log(text) {
+    if crate::io::nav::photo::is_photo_log(text) {
         return read_photo(text, path);
     }
     let first = data_lines(text, Some("#")).next();
@@ -442,10 +442,10 @@ fn detect(text: &str) -> EventFormat {
     if text.contains(POSPAC_EO_UNITS) {
         return EventFormat::PospacEo;
     }
-    if super::rtklib_pos::is_rtklib_pos(text) {
+    if crate::io::nav::rtklib::is_rtklib_pos(text) {
         return EventFormat::Rtklib;
     }
-    if super::novatel_ascii::is_novatel_ascii(text) {
+    if crate::io::nav::novatel::is_novatel_ascii(text) {
         return EventFormat::Novatel;
     }
     let first = data_lines(text, Some("#"))
@@ -472,7 +472,7 @@ pub fn read_events(
     if path.is_dir() {
         return read_named_folder(path, scale);
     }
-    let mapped = super::text::MappedText::open(path)?;
+    let mapped = crate::io::text::MappedText::open(path)?;
     let text = mapped.as_str();
     let format = match format {
         EventFormat::Auto => detect(text),
@@ -487,8 +487,8 @@ pub fn read_events(
         EventFormat::Photo => read_photo(text, path)?,
         EventFormat::Times => read_times(text, path, scale)?,
         EventFormat::Trigger => read_trigger(text, path, scale)?,
-        EventFormat::Rtklib => super::rtklib_pos::read_events(text, path)?,
-        EventFormat::Novatel => super::novatel_ascii::read_events(text, path)?,
+        EventFormat::Rtklib => crate::io::nav::rtklib::read_events(text, path)?,
+        EventFormat::Novatel => crate::io::nav::novatel::read_events(text, path)?,
     };
     if events.is_empty() {
         return Err(Error::input_at(
@@ -557,7 +557,7 @@ fn read_named_folder(dir: &Path, scale: Option<TimeScale>) -> Result<Vec<Exposur
 /// event order (then the counts must agree). Returns a note; events the file does not name
 /// keep their ids (counted in the note).
 pub fn name_events(events: &mut [ExposureEvent], path: &Path) -> Result<String> {
-    let text = super::text::read_to_string(path)?;
+    let text = crate::io::text::read_to_string(path)?;
     let lines: Vec<(usize, &str)> = data_lines(&text, Some("#")).collect();
     let Some(&(_, first)) = lines.first() else {
         return Err(Error::input_at(
@@ -659,7 +659,7 @@ pub fn names_beside_inssynchro(events: &Path) -> Option<std::path::PathBuf> {
     if !events.is_file() || !names.is_file() || names == events {
         return None;
     }
-    let text = super::text::read_to_string(events).ok()?;
+    let text = crate::io::text::read_to_string(events).ok()?;
     let (_, first) = data_lines(&text, Some("#")).next()?;
     let f: Vec<&str> = first.split_whitespace().collect();
     (f.len() >= 3 && f[0].contains('/') && f[1].contains(':')).then_some(names)
@@ -677,7 +677,7 @@ pub enum EventsInput {
     /// A topic of an MCAP log (TimeReference, or the stamps of any header-carrying message).
     McapTopic {
         topic: String,
-        stamp: crate::io::mcap_read::Stamp,
+        stamp: crate::io::nav::mcap::Stamp,
         strict: bool,
     },
 }
@@ -699,6 +699,6 @@ pub fn read_exposure_events(path: &Path, input: &EventsInput) -> Result<Vec<Expo
             topic,
             stamp,
             strict,
-        } => crate::io::mcap_read::read_events(path, topic, *stamp, *strict).map(|(e, _)| e),
+        } => crate::io::nav::mcap::read_events(path, topic, *stamp, *strict).map(|(e, _)| e),
     }
 }

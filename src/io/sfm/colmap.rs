@@ -150,7 +150,7 @@ fn read_text(dir: &Path) -> Result<Model> {
         ..Default::default()
     };
     let p = dir.join("cameras.txt");
-    let text = super::text::MappedText::open(&p)?;
+    let text = crate::io::text::MappedText::open(&p)?;
     for (n, l) in lines(text.as_str()).filter(|(_, l)| !l.is_empty()) {
         let f: Vec<&str> = l.split_whitespace().collect();
         let (model, count) = f
@@ -179,7 +179,7 @@ fn read_text(dir: &Path) -> Result<Model> {
         );
     }
     let p = dir.join("images.txt");
-    let text = super::text::MappedText::open(&p)?;
+    let text = crate::io::text::MappedText::open(&p)?;
     let mut it = lines(text.as_str());
     while let Some((n, l)) = it.next() {
         if l.is_empty() {
@@ -221,7 +221,7 @@ fn read_text(dir: &Path) -> Result<Model> {
     }
     let p = dir.join("points3D.txt");
     if p.is_file() {
-        let text = super::text::MappedText::open(&p)?;
+        let text = crate::io::text::MappedText::open(&p)?;
         for (n, l) in lines(text.as_str()).filter(|(_, l)| !l.is_empty()) {
             let f: Vec<&str> = l.split_whitespace().collect();
             let g = |k: usize, name: &str| num::<f64>(&p, n, name, f.get(k).copied());

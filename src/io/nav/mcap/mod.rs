@@ -17,6 +17,7 @@ pub mod frames;
 pub mod messages;
 pub mod protobuf;
 pub mod ros2msg;
+pub mod write;
 
 pub use assemble::{
     list_topics, read_events, read_frames, read_trajectory, McapOptions, Stamp, TopicInfo,

@@ -20,9 +20,9 @@
 //! heading clockwise from true north, pitch nose up, roll right wing down — the INS
 //! convention of docs/CONVENTIONS.md.
 
-use super::text::data_lines;
 use crate::error::{Error, Location, Result};
 use crate::frames::{Geodetic, GpsTime, HeadingPitchRoll};
+use crate::io::text::data_lines;
 use crate::trajectory::{SampleLocator, Trajectory};
 use std::path::Path;
 
@@ -343,7 +343,7 @@ pub fn parse(text: &str, path: &Path) -> Result<NmeaLog> {
 
 /// Reads an NMEA log as a trajectory: positions (and attitude where every epoch has one).
 pub fn read_trajectory(path: &Path) -> Result<Trajectory> {
-    let mapped = super::text::MappedText::open(path)?;
+    let mapped = crate::io::text::MappedText::open(path)?;
     let log = parse(mapped.as_str(), path)?;
     let seen = || {
         log.seen

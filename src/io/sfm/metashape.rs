@@ -1,5 +1,5 @@
 //! Agisoft Metashape's cameras XML ("Export Cameras → Agisoft XML", or a chunk's `doc.xml`),
-//! read into the shared sparse model ([`super::colmap::Model`]; docs/FORMATS.md §3.11).
+//! read into the shared sparse model ([`crate::io::sfm::colmap::Model`]; docs/FORMATS.md §3.11).
 //!
 //! - `<document><chunk>`: `<sensors><sensor id>` with `<resolution width height>`, the property
 //!   `pixel_width` (mm) and `<calibration type="frame" class="adjusted">` (or "initial"):
@@ -22,9 +22,9 @@
 //!   `<frames><frame><markers><marker marker_id><location camera_id x y>` (or `<location>`s
 //!   directly under the chunk's `<marker>`), `valid="0"` skipped.
 
-use super::colmap::{Camera, Image, Model, NamedPoint, Surveyed};
-use super::xml::{child, child_text, children, Xml};
 use crate::error::Result;
+use crate::io::sfm::colmap::{Camera, Image, Model, NamedPoint, Surveyed};
+use crate::io::xml::{child, child_text, children, Xml};
 use nalgebra::{Matrix3, Matrix4, Rotation3, UnitQuaternion, Vector3};
 use roxmltree::Node;
 use std::collections::BTreeMap;
@@ -41,7 +41,7 @@ pub enum World {
 
 /// Reads the first chunk of a Metashape cameras XML.
 pub fn read(path: &Path) -> Result<(Model, World)> {
-    let text = super::text::read_to_string(path)?;
+    let text = crate::io::text::read_to_string(path)?;
     let x = Xml::parse(path, &text)?;
     let root = x.root();
     let chunk = if root.tag_name().name() == "chunk" {
@@ -227,7 +227,7 @@ fn sensor(x: &Xml, s: Node, id: i64, notes: &mut Vec<String>) -> Result<Camera> 
         .map(|(i, v)| v / fm.powi(2 * (i as i32 + 1)))
         .collect();
     let r_max = (w / 2.0).hypot(h / 2.0);
-    let (k1, k2, worst) = super::micmac::two_radial_terms(&k_px, r_max);
+    let (k1, k2, worst) = crate::io::sfm::micmac::two_radial_terms(&k_px, r_max);
     if let Some(worst) = worst.filter(|_| k[2] != 0.0 || k[3] != 0.0) {
         notes.push(format!("sensor '{label}': k3, k4 fitted into k1, k2 (syncal's camera has two): largest difference {worst:.4} px out to r = {r_max:.0} px"));
     }

@@ -24,11 +24,11 @@
 //! `INITIALIZING_BIASES`, `MOTION_DETECT`) are skipped and counted; `INS_HIGH_VARIANCE`
 //! and `INS_ALIGNMENT_COMPLETE` (aligned, not yet converged) are kept with a warning. Angles:
 //! NovAtel's azimuth, pitch and roll are the heading, pitch and roll of R_b'^l' (proved
-//! in [`super::mcap_read::messages`]); velocities north/east/up → NED.
+//! in [`crate::io::nav::mcap::messages`]); velocities north/east/up → NED.
 
-use super::text::data_lines;
 use crate::error::{Error, Location, Result};
 use crate::frames::{Geodetic, GpsTime, HeadingPitchRoll};
+use crate::io::text::data_lines;
 use crate::trajectory::{SampleLocator, Source, Trajectory};
 use nalgebra::Vector3;
 use std::collections::BTreeMap;
@@ -304,7 +304,7 @@ fn crc_note(bad: &[usize]) -> Option<String> {
 /// Reads a NovAtel ASCII log as a trajectory: the INS log kind with the most records
 /// (INSPVA/INSPVAS or INSPVAX), else BESTPOS positions.
 pub fn read_trajectory(path: &Path) -> Result<Trajectory> {
-    let mapped = super::text::MappedText::open(path)?;
+    let mapped = crate::io::text::MappedText::open(path)?;
     let parsed = parse(mapped.as_str(), path)?;
     let seen = || {
         parsed
@@ -414,7 +414,7 @@ fn mark_kind(name: &str) -> Option<(u8, &'static str)> {
 /// Reads the mark events of a NovAtel ASCII log: one per line of the chosen port and kind
 /// (MARK1 first; PVA, then TIME, then POS), id = ordinal. A mark line with a wrong CRC is an
 /// error, not a dropped line: dropping it would renumber every later event.
-pub fn read_events(text: &str, path: &Path) -> Result<Vec<super::events::ExposureEvent>> {
+pub fn read_events(text: &str, path: &Path) -> Result<Vec<crate::io::events::ExposureEvent>> {
     let mut found: BTreeMap<(u8, u8), Vec<(usize, GpsTime)>> = BTreeMap::new();
     for (n, l) in data_lines(text, None) {
         let Some(l) = log_start(l) else { continue };
@@ -453,9 +453,9 @@ pub fn read_events(text: &str, path: &Path) -> Result<Vec<super::events::Exposur
     Ok(marks
         .iter()
         .enumerate()
-        .map(|(k, (n, t))| super::events::ExposureEvent {
+        .map(|(k, (n, t))| crate::io::events::ExposureEvent {
             id: (k + 1).to_string(),
-            time: super::events::EventTime::Gps(*t),
+            time: crate::io::events::EventTime::Gps(*t),
             line: *n,
         })
         .collect())

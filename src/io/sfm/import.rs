@@ -1,7 +1,7 @@
 //! A project from an aerial triangulation / SfM result: `syncal import FORMAT PATH -o DIR`
-//! (docs/FORMATS.md §3.5–3.9): COLMAP ([`super::colmap`]), Bundler ([`super::bundler`]),
-//! OpenSfM ([`super::opensfm`]), MicMac ([`super::micmac`]) and EO tables
-//! ([`super::eo_table`], incl. Metashape's reference export), all read into one sparse model.
+//! (docs/FORMATS.md §3.5–3.9): COLMAP ([`crate::io::sfm::colmap`]), Bundler ([`crate::io::sfm::bundler`]),
+//! OpenSfM ([`crate::io::sfm::opensfm`]), MicMac ([`crate::io::sfm::micmac`]) and EO tables
+//! ([`crate::io::sfm::eo_table`], incl. Metashape's reference export), all read into one sparse model.
 //!
 //! What the importer does, and what it approximates:
 //! - **Cameras**: c = f·pixel, format = width·pixel × height·pixel, principal point
@@ -28,19 +28,19 @@
 //!   (R_cam_from_world, t) gives the projection centre C = −Rᵀ t and R_c^l = R_l_from_world Rᵀ F
 //!   with F = diag(1, −1, −1) (COLMAP's camera x right, y down, z forward; ours x right, y up,
 //!   z back), written to `eo_observations.csv` with the σ's given.
-//! - **Ground control / check points** come from their files ([`super::ground_points`]), in
+//! - **Ground control / check points** come from their files ([`crate::io::project::ground_points`]), in
 //!   their CRS; their image measurements (an OpenDroneMap gcp_list) name images by file name,
 //!   matched like the model's.
 
-use super::block_tables::{
+use crate::error::{Error, Location, Result};
+use crate::io::project::exposures::{ExposureRecord, ExposureTable};
+use crate::io::project::ground_points::{read as read_ground, GroundFrame};
+use crate::io::project::tables::{
     write_eo_observations, write_image_points, write_images, write_points, EoObservationRow,
     ImageCoordinates, ImagePointRow, ImageRow, PointKind, PointRow,
 };
-use super::colmap::{Camera, Model, Surveyed};
-use super::exposures::{ExposureRecord, ExposureTable};
-use super::ground_points::{read as read_ground, GroundFrame};
-use super::project::{CameraSection, Project, TEMPLATE};
-use crate::error::{Error, Location, Result};
+use crate::io::project::{CameraSection, Project, TEMPLATE};
+use crate::io::sfm::colmap::{Camera, Model, Surveyed};
 use nalgebra::{Matrix3, Vector3};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -255,7 +255,7 @@ fn list(v: &[String]) -> String {
     s
 }
 
-type Matched<'m, 'e> = Vec<(&'m super::colmap::Image, &'e ExposureRecord)>;
+type Matched<'m, 'e> = Vec<(&'m crate::io::sfm::colmap::Image, &'e ExposureRecord)>;
 
 /// How images are matched to exposures.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -289,7 +289,7 @@ fn near(
 /// Err: several, with their ids and distances).
 fn find_near<'e>(
     model: &Model,
-    im: &super::colmap::Image,
+    im: &crate::io::sfm::colmap::Image,
     table: &'e ExposureTable,
     matching: Matching,
     world: Option<&World>,
@@ -335,7 +335,7 @@ fn find_near<'e>(
 }
 
 /// The projection centre C = −Rᵀ t of a pose.
-fn centre(im: &super::colmap::Image) -> Vector3<f64> {
+fn centre(im: &crate::io::sfm::colmap::Image) -> Vector3<f64> {
     let [w, x, y, z] = im.q_wxyz;
     let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
     -(q.inverse() * Vector3::from(im.t))
@@ -516,7 +516,7 @@ fn add_measurements(
 ) -> Result<()> {
     let known: BTreeSet<&str> = points.iter().map(|p| p.point_id.as_str()).collect();
     for file in &opts.measurements {
-        let rows = super::block_tables::read_image_points(file)?;
+        let rows = crate::io::project::tables::read_image_points(file)?;
         let n = rows.len();
         for ip in rows {
             let at = Location::line(file, ip.line);
@@ -640,7 +640,7 @@ fn add_named(
 /// EO observations from the poses of the matched images (R_cam_from_world, t in COLMAP's
 /// camera axes), placed by the world frame.
 fn eo_rows(
-    matched: &[(&super::colmap::Image, &ExposureRecord)],
+    matched: &[(&crate::io::sfm::colmap::Image, &ExposureRecord)],
     world: &World,
     sigmas: [f64; 6],
 ) -> Result<Vec<EoObservationRow>> {
@@ -798,7 +798,7 @@ fn project_of(
         project.files.image_points = None;
     }
     if !has_eo && !points.iter().any(|p| p.kind == PointKind::Gcp) {
-        project.adjustment.shift = super::project::ShiftModel::None;
+        project.adjustment.shift = crate::io::project::ShiftModel::None;
         notes.push("no ground control points: [adjustment] shift = \"none\" (a GPS shift is only separable from the block with GCPs)".into());
     }
     Ok(project)
@@ -885,15 +885,15 @@ pub fn from_colmap(
 /// The form of a model read from an EO table: its poses are the data.
 pub const EO_TABLE: &str = "EO table";
 
-/// An EO table ([`super::eo_table`]) as a sparse model of poses (no cameras, no points): ω φ
+/// An EO table ([`crate::io::sfm::eo_table`]) as a sparse model of poses (no cameras, no points): ω φ
 /// κ about the world's axes at the point; yaw, pitch, roll about east, north, up there.
 pub fn model_of_eo_table(
     path: &Path,
-    t: &super::eo_table::EoTable,
+    t: &crate::io::sfm::eo_table::EoTable,
     table: &ExposureTable,
     opts: &ImportOptions,
 ) -> Result<Model> {
-    use super::eo_table::Angles;
+    use crate::io::sfm::eo_table::Angles;
     let map = crate::frames::MappingFrame::new(table.frame.origin);
     let frame = opts.world.ok_or_else(|| {
         Error::Config("an EO table needs the frame of its coordinates: --model-frame crs with --crs (or map, ecef)".into())
@@ -953,7 +953,7 @@ pub fn model_of_eo_table(
         if let Some(ts) = r.time_s {
             m.times.insert(id, ts);
         }
-        m.images.push(super::colmap::Image {
+        m.images.push(crate::io::sfm::colmap::Image {
             id,
             camera_id: 1,
             name: r.name.clone(),
@@ -968,7 +968,7 @@ pub fn model_of_eo_table(
 /// Writes the project folder all at once: project.toml (its header the notes), the
 /// tables, and a copy of the exposure table.
 pub fn write(dir: &Path, imported: &Imported, exposures: &Path) -> Result<()> {
-    super::atomic::write_dir_atomic(dir, &[], |tmp| {
+    crate::io::atomic::write_dir_atomic(dir, &[], |tmp| {
         let mut text: String = imported.notes.iter().map(|n| format!("# {n}\n")).collect();
         text += "# docs/PROJECT.md documents every key; the [adjustment] and [sigmas] are the template's: set them for the mission.\n";
         text += &imported.project.to_toml()?;
@@ -998,7 +998,7 @@ mod tests {
         r_cl: Matrix3<f64>,
         map: &MappingFrame,
         frame: ModelFrame,
-    ) -> super::super::colmap::Image {
+    ) -> crate::io::sfm::colmap::Image {
         let flip = Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0));
         let (c, world_from_cam) = match frame {
             ModelFrame::Map => (x_map, r_cl),
@@ -1011,7 +1011,7 @@ mod tests {
         let r_cw = (world_from_cam * flip).transpose();
         let q = UnitQuaternion::from_matrix(&r_cw);
         let t = -r_cw * c;
-        super::super::colmap::Image {
+        crate::io::sfm::colmap::Image {
             id: 1,
             camera_id: 1,
             name: "a.tif".into(),

@@ -8,9 +8,9 @@
 //! (`crate::block::data`). Columns are found by name, in any order; the delimiter is
 //! detected from the header; `#` lines are comments.
 
-use super::atomic::write_atomic;
-use super::text::{chunk_lines, data_lines, line_chunks, split_fields, split_into, Delimiter};
 use crate::error::{Error, Location, Result};
+use crate::io::atomic::write_atomic;
+use crate::io::text::{chunk_lines, data_lines, line_chunks, split_fields, split_into, Delimiter};
 use rayon::prelude::*;
 use std::io::Write;
 use std::path::Path;
@@ -265,8 +265,8 @@ impl<'a> Table<'a> {
 }
 
 /// Maps a table's text (UTF-8 checked; no copy of the file in the heap).
-pub(crate) fn read_text(path: &Path) -> Result<super::text::MappedText> {
-    super::text::MappedText::open(path)
+pub(crate) fn read_text(path: &Path) -> Result<crate::io::text::MappedText> {
+    crate::io::text::MappedText::open(path)
 }
 
 /// Reads `images.csv`.
@@ -734,7 +734,7 @@ mod tests {
     fn a_table_of_many_chunks_reads_in_file_order_with_true_lines() {
         let p = Path::new("image_points.csv");
         let text = many_image_points(150_000);
-        assert!(text.len() > 3 * super::super::text::CHUNK_BYTES);
+        assert!(text.len() > 3 * crate::io::text::CHUNK_BYTES);
         let rows = parse_image_points(p, &text).unwrap();
         assert_eq!(rows.len(), 150_000);
         // Every row as a serial reading of the lines gives it.

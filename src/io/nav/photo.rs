@@ -10,9 +10,9 @@
 //! lines (other logger records, comments) are skipped; the event id of a line is its line
 //! number in the file, so dropping a line does not renumber the others.
 
-use super::text::data_lines;
 use crate::error::{Error, Location, Result};
 use crate::frames::{Geodetic, GpsTime, HeadingPitchRoll};
+use crate::io::text::data_lines;
 use crate::trajectory::{SampleLocator, Trajectory};
 use std::path::Path;
 
@@ -97,7 +97,7 @@ pub fn parse(path: &Path, text: &str) -> Result<Vec<PhotoLine>> {
 
 /// A PHOTO log as a trajectory: positions and attitudes at the logged epochs, sorted.
 pub fn read_trajectory(path: &Path) -> Result<Trajectory> {
-    let text = super::text::MappedText::open(path)?;
+    let text = crate::io::text::MappedText::open(path)?;
     let mut lines = parse(path, text.as_str())?;
     lines.sort_by_key(|l| l.epoch);
     let t_ref = lines[0].epoch;

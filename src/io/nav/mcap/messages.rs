@@ -525,7 +525,7 @@ pub fn kind_for(schema_name: &str, family: Family) -> Option<&'static MessageKin
 mod tests {
     use super::*;
     use crate::frames::rotation::{r1, r2, r3};
-    use crate::io::mcap_write::ros_orientation;
+    use crate::io::nav::mcap::write::ros_orientation;
 
     #[test]
     fn novatel_angles_are_heading_pitch_roll() {

@@ -18,11 +18,11 @@
 //! convergence ignored: exact when σx = σy). A point named twice with other coordinates is
 //! an error.
 
-use super::block_tables::{ImageCoordinates, ImagePointRow, PointKind, PointRow};
-use super::text::{data_lines, split_fields, Delimiter};
 use crate::error::{Error, Location, Result};
 use crate::frames::crs::{Crs, Heights};
 use crate::frames::MappingFrame;
+use crate::io::project::tables::{ImageCoordinates, ImagePointRow, PointKind, PointRow};
+use crate::io::text::{data_lines, split_fields, Delimiter};
 use std::path::Path;
 
 /// How to turn a ground-point file into the mapping frame.
@@ -101,7 +101,7 @@ fn to_map(crs: &Crs, f: &GroundFrame, xyz: [f64; 3], at: &Location) -> Result<[f
 /// Reads a ground-point file: ODM `gcp_list.txt` (detected by its CRS first line and
 /// image columns) or a plain CSV.
 pub fn read(path: &Path, kind: PointKind, frame: &GroundFrame) -> Result<GroundPoints> {
-    let text = super::text::read_to_string(path)?;
+    let text = crate::io::text::read_to_string(path)?;
     let first = data_lines(&text, Some("#")).next();
     let Some((n0, l0)) = first else {
         return Err(Error::input_at(

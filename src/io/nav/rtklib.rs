@@ -27,11 +27,11 @@
 //! rover's RINEX) has the same layout; as events, the time of each line is the exposure
 //! time and its id is its ordinal (1, 2, …) in the file.
 
-use super::text::data_lines;
 use crate::error::{Error, Location, Result};
 use crate::frames::geodesy::{ecef_to_geodetic, enu_from_ecef, geodetic_to_ecef, ned_from_ecef};
 use crate::frames::time::{parse_decimal_seconds_ns, GPS_EPOCH_UNIX_S};
 use crate::frames::{Geodetic, GpsTime};
+use crate::io::text::data_lines;
 use crate::trajectory::{SampleLocator, Source, Trajectory};
 use nalgebra::Vector3;
 use std::path::Path;
@@ -570,7 +570,7 @@ fn median(mut v: Vec<f64>) -> Option<f64> {
 /// Reads a solution file as a trajectory, keeping the epochs whose quality is in `keep_q`
 /// (all when empty).
 pub fn read_trajectory(path: &Path, keep_q: &[u8]) -> Result<Trajectory> {
-    let mapped = super::text::MappedText::open(path)?;
+    let mapped = crate::io::text::MappedText::open(path)?;
     let file = parse(mapped.as_str(), path)?;
     let mut counts = std::collections::BTreeMap::new();
     for e in &file.epochs {
@@ -663,15 +663,15 @@ pub fn read_trajectory(path: &Path, keep_q: &[u8]) -> Result<Trajectory> {
 }
 
 /// Reads an `_events.pos` file as exposure events: one per line, id = ordinal.
-pub fn read_events(text: &str, path: &Path) -> Result<Vec<super::events::ExposureEvent>> {
+pub fn read_events(text: &str, path: &Path) -> Result<Vec<crate::io::events::ExposureEvent>> {
     let file = parse(text, path)?;
     Ok(file
         .epochs
         .iter()
         .enumerate()
-        .map(|(k, e)| super::events::ExposureEvent {
+        .map(|(k, e)| crate::io::events::ExposureEvent {
             id: (k + 1).to_string(),
-            time: super::events::EventTime::Gps(e.time),
+            time: crate::io::events::EventTime::Gps(e.time),
             line: e.line,
         })
         .collect())

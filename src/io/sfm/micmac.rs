@@ -1,5 +1,5 @@
 //! MicMac (v1, `mm3d`) orientations and ground-point files, read into the shared sparse
-//! model ([`super::colmap::Model`]; docs/FORMATS.md §3.8).
+//! model ([`crate::io::sfm::colmap::Model`]; docs/FORMATS.md §3.8).
 //!
 //! - **`Ori-*/Orientation-<image>.xml`**: `<ExportAPERO><OrientationConique>` with
 //!   `TypeProj` eProjStenope, `<Externe><Centre>` (the projection centre C in the world) and
@@ -29,9 +29,9 @@
 //!   PP and every measurement would move by the same half pixel: the image rays, and so the
 //!   adjustment, do not change; only x0, y0 would read half a pixel off.
 
-use super::colmap::{Camera, Image, Model, NamedPoint, Surveyed};
-use super::xml::{child, child_text, children, Xml};
 use crate::error::{Error, Location, Result};
+use crate::io::sfm::colmap::{Camera, Image, Model, NamedPoint, Surveyed};
+use crate::io::xml::{child, child_text, children, Xml};
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -62,7 +62,7 @@ pub fn read(ori: &Path) -> Result<Model> {
     // Calibration file (or inline calibration of an orientation) → camera id.
     let mut calibrations: BTreeMap<String, i64> = BTreeMap::new();
     for f in &files {
-        let text = super::text::read_to_string(f)?;
+        let text = crate::io::text::read_to_string(f)?;
         let x = Xml::parse(f, &text)?;
         let oc = conique(&x)?;
         let (key, camera) = interior(&x, oc, ori, &mut m.notes)?;
@@ -173,7 +173,7 @@ fn interior(
             ),
         ));
     }
-    let text = super::text::read_to_string(&path)?;
+    let text = crate::io::text::read_to_string(&path)?;
     let c = Xml::parse(&path, &text)?;
     let root = c.root();
     let cal = if root.tag_name().name() == "CalibrationInternConique" {
@@ -301,7 +301,7 @@ pub fn two_radial_terms(k: &[f64], r_max: f64) -> (f64, f64, Option<f64>) {
 pub fn add_ground(model: &mut Model, points: Option<&Path>, measures: Option<&Path>) -> Result<()> {
     let mut by_name: BTreeMap<String, usize> = BTreeMap::new();
     if let Some(path) = points {
-        let text = super::text::read_to_string(path)?;
+        let text = crate::io::text::read_to_string(path)?;
         let x = Xml::parse(path, &text)?;
         for p in children(x.root(), "OneAppuisDAF") {
             let id = child_text(p, "NamePt")
@@ -331,7 +331,7 @@ pub fn add_ground(model: &mut Model, points: Option<&Path>, measures: Option<&Pa
         }
     }
     if let Some(path) = measures {
-        let text = super::text::read_to_string(path)?;
+        let text = crate::io::text::read_to_string(path)?;
         let x = Xml::parse(path, &text)?;
         for im in children(x.root(), "MesureAppuiFlottant1Im") {
             let image = child_text(im, "NameIm")

@@ -11,10 +11,10 @@
 //! - TwistStamped: linear velocity in ENU (frame `enu`), angular velocity in FLU.
 //! - Header stamps and log_time: UTC as Unix nanoseconds (GPS time − leap seconds).
 
-use super::atomic::write_atomic;
 use crate::error::{Error, Result};
 use crate::frames::rotation::{body_frd_from_body_flu, map_from_nav_constant};
 use crate::frames::{Geodetic, GpsTime, HeadingPitchRoll};
+use crate::io::atomic::write_atomic;
 use nalgebra::{UnitQuaternion, Vector3};
 use std::collections::BTreeMap;
 use std::path::Path;

@@ -4,12 +4,21 @@
 //! trajectory` all come through here, so a format is dispatched in one place and an MCAP
 //! reader's warnings always reach the trajectory's notes.
 
-use super::csv_trajectory::{self, CsvOptions};
-use super::mcap_read::{self, McapOptions};
-use super::sbet;
+pub mod columns;
+pub mod csv;
+pub mod kitti;
+pub mod mcap;
+pub mod nmea;
+pub mod novatel;
+pub mod photo;
+pub mod rtklib;
+pub mod sbet;
+
 use crate::error::{Error, Result};
 use crate::frames::GpsTime;
 use crate::trajectory::Trajectory;
+use csv::CsvOptions;
+use mcap::McapOptions;
 use std::path::Path;
 
 /// Trajectory file formats.
@@ -22,15 +31,15 @@ pub enum TrajectoryFormat {
     Csv,
     Sbet,
     Mcap,
-    /// Logger PHOTO lines ([`super::photo_log`]).
+    /// Logger PHOTO lines ([`crate::io::nav::photo`]).
     Photo,
-    /// NMEA 0183 sentences ([`super::nmea`]).
+    /// NMEA 0183 sentences ([`crate::io::nav::nmea`]).
     Nmea,
-    /// RTKLIB / Emlid Studio solution (`.pos`, [`super::rtklib_pos`]).
+    /// RTKLIB / Emlid Studio solution (`.pos`, [`crate::io::nav::rtklib`]).
     Rtklib,
-    /// NovAtel OEM ASCII logs (INSPVA(S)A, INSPVAXA, BESTPOSA; [`super::novatel_ascii`]).
+    /// NovAtel OEM ASCII logs (INSPVA(S)A, INSPVAXA, BESTPOSA; [`crate::io::nav::novatel`]).
     Novatel,
-    /// A KITTI raw `oxts/` folder ([`super::kitti_oxts`]).
+    /// A KITTI raw `oxts/` folder ([`crate::io::nav::kitti`]).
     Kitti,
 }
 
@@ -45,7 +54,7 @@ impl TrajectoryFormat {
             return Ok(self);
         }
         if path.is_dir() {
-            return match super::kitti_oxts::oxts_folder(path) {
+            return match crate::io::nav::kitti::oxts_folder(path) {
                 Some(_) => Ok(TrajectoryFormat::Kitti),
                 None => Err(Error::input_at(
                     crate::error::Location::file(path),
@@ -67,16 +76,16 @@ impl TrajectoryFormat {
         } else {
             text.rsplit_once('\n').map_or(text.as_ref(), |(a, _)| a)
         };
-        if super::photo_log::is_photo_log(whole) {
+        if crate::io::nav::photo::is_photo_log(whole) {
             return Ok(TrajectoryFormat::Photo);
         }
-        if super::nmea::is_nmea(whole) {
+        if crate::io::nav::nmea::is_nmea(whole) {
             return Ok(TrajectoryFormat::Nmea);
         }
-        if super::rtklib_pos::is_rtklib_pos(whole) {
+        if crate::io::nav::rtklib::is_rtklib_pos(whole) {
             return Ok(TrajectoryFormat::Rtklib);
         }
-        if super::novatel_ascii::is_novatel_ascii(whole) {
+        if crate::io::nav::novatel::is_novatel_ascii(whole) {
             return Ok(TrajectoryFormat::Novatel);
         }
         let ext = path
@@ -176,7 +185,7 @@ pub fn read_trajectory(path: &Path, input: &TrajectoryInput) -> Result<Trajector
 fn read_format(path: &Path, input: &TrajectoryInput) -> Result<Trajectory> {
     match input.format.resolve(path)? {
         TrajectoryFormat::Mcap => {
-            let (mut traj, report) = mcap_read::read_trajectory(path, &input.mcap)?;
+            let (mut traj, report) = mcap::read_trajectory(path, &input.mcap)?;
             traj.notes
                 .extend(report.warnings.into_iter().map(|w| format!("warning: {w}")));
             Ok(traj)
@@ -190,18 +199,18 @@ fn read_format(path: &Path, input: &TrajectoryInput) -> Result<Trajectory> {
             })?;
             sbet::read_trajectory(path, week)
         }
-        TrajectoryFormat::Photo => super::photo_log::read_trajectory(path),
-        TrajectoryFormat::Nmea => super::nmea::read_trajectory(path),
-        TrajectoryFormat::Rtklib => super::rtklib_pos::read_trajectory(path, &input.keep_q),
-        TrajectoryFormat::Novatel => super::novatel_ascii::read_trajectory(path),
-        TrajectoryFormat::Kitti => super::kitti_oxts::read_trajectory(path, input.undulation_m),
+        TrajectoryFormat::Photo => crate::io::nav::photo::read_trajectory(path),
+        TrajectoryFormat::Nmea => crate::io::nav::nmea::read_trajectory(path),
+        TrajectoryFormat::Rtklib => crate::io::nav::rtklib::read_trajectory(path, &input.keep_q),
+        TrajectoryFormat::Novatel => crate::io::nav::novatel::read_trajectory(path),
+        TrajectoryFormat::Kitti => crate::io::nav::kitti::read_trajectory(path, input.undulation_m),
         TrajectoryFormat::Csv | TrajectoryFormat::Auto => {
             let mut opts = input.csv.clone();
             if opts.gps_week.is_none() {
                 opts.gps_week = input.gps_week;
             }
             opts.min_time = opts.min_time.or(input.min_time);
-            csv_trajectory::read_trajectory(path, &opts)
+            csv::read_trajectory(path, &opts)
         }
     }
 }

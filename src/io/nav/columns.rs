@@ -443,8 +443,11 @@ impl ColumnMap {
 
     /// Parses a TOML map file.
     pub fn from_toml_file(path: &Path) -> Result<Self> {
-        let text =
-            super::text::read_small_text(path, super::text::MAX_SETTINGS_BYTES, "a column map")?;
+        let text = crate::io::text::read_small_text(
+            path,
+            crate::io::text::MAX_SETTINGS_BYTES,
+            "a column map",
+        )?;
         let parsed: MapToml = toml::from_str(&text).map_err(|e| {
             let line = e
                 .span()

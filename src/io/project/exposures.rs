@@ -18,10 +18,10 @@
 //!
 //! Attitude and rate columns are empty when the log has no attitude.
 
-use super::atomic::write_atomic;
-use super::text::{data_lines, split_fields, Delimiter};
 use crate::error::{Error, Location, Result};
 use crate::frames::{Geodetic, GpsTime, HeadingPitchRoll, MappingFrame};
+use crate::io::atomic::write_atomic;
+use crate::io::text::{data_lines, split_fields, Delimiter};
 use crate::trajectory::Source;
 use nalgebra::{Matrix3, Vector3};
 use std::path::{Path, PathBuf};
@@ -336,7 +336,7 @@ fn read_row(path: &Path, n: usize, f: &[&str], cols: &[usize]) -> Result<Exposur
 
 /// Reads an exposure table: the origin and provenance from its comment lines, and the rows.
 pub fn read(path: &Path) -> Result<ExposureTable> {
-    let mapped = super::text::MappedText::open(path)?;
+    let mapped = crate::io::text::MappedText::open(path)?;
     let text = mapped.as_str();
     let (frame, trajectory_source, notes) = read_header(path, text)?;
     let mut lines = data_lines(text, Some("#"));

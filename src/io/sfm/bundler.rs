@@ -1,5 +1,5 @@
 //! Bundler `bundle.out` (v0.3) with its `list.txt`, read into the sparse model of
-//! [`super::colmap`] so that the same import builds the project (docs/FORMATS.md §3.6).
+//! [`crate::io::sfm::colmap`] so that the same import builds the project (docs/FORMATS.md §3.6).
 //!
 //! `# Bundle file v0.3`, then `num_cameras num_points`; per camera `f k1 k2`, three rows of
 //! R, one row t; per point `X Y Z`, `R G B`, then `n (camera key x y) × n`. A camera of
@@ -11,20 +11,20 @@
 //! user's (`--image-size W,H`). Bundler estimates f, k1, k2 per image, but a mission's
 //! images come from one physical camera whose boresight, lever arm and Δt syncal calibrates:
 //! the model gets one camera with the median f, k1, k2 of the reconstructed images, and a
-//! note gives their spread. Poses are not used (see [`super::import`]).
+//! note gives their spread. Poses are not used (see [`crate::io::sfm::import`]).
 
-use super::colmap::{Camera, Image, Model};
 use crate::error::{Error, Location, Result};
+use crate::io::sfm::colmap::{Camera, Image, Model};
 use std::path::Path;
 
 /// Reads `bundle.out` and the image names of `list.txt` (beside it when `list` is None).
 pub fn read(bundle: &Path, list: Option<&Path>, image_size: (u64, u64)) -> Result<Model> {
-    let text = super::text::read_to_string(bundle)?;
+    let text = crate::io::text::read_to_string(bundle)?;
     let list_path = match list {
         Some(l) => l.to_path_buf(),
         None => bundle.with_file_name("list.txt"),
     };
-    let names: Vec<String> = super::text::read_to_string(&list_path)?
+    let names: Vec<String> = crate::io::text::read_to_string(&list_path)?
         .lines()
         .filter_map(|l| l.split_whitespace().next().map(str::to_string))
         .collect();

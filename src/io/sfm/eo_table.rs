@@ -24,8 +24,8 @@
 //! Metashape's: (0, 0, 0) is a camera looking down with the top of the image to north, and
 //! R_c^enu = R3(−yaw) R1(pitch) R2(roll) about east, north, up at the point (true north).
 
-use super::text::{data_lines, split_fields, Delimiter};
 use crate::error::{Error, Location, Result};
+use crate::io::text::{data_lines, split_fields, Delimiter};
 use std::path::Path;
 
 /// How a table gives the camera attitude.
@@ -147,7 +147,7 @@ fn columns(head: &[String], path: &Path, hn: usize) -> Result<Columns> {
         ],
     )?
     .0;
-    use super::ground_points::{X_COLUMNS, Y_COLUMNS, Z_COLUMNS};
+    use crate::io::project::ground_points::{X_COLUMNS, Y_COLUMNS, Z_COLUMNS};
     let (x, y, z) = (
         need("x", X_COLUMNS)?,
         need("y", Y_COLUMNS)?,
@@ -249,7 +249,7 @@ fn header<'a>(text: &'a str, path: &Path) -> Result<(usize, &'a str, Lines<'a>)>
 
 /// Reads an EO table.
 pub fn read(path: &Path) -> Result<EoTable> {
-    let text = super::text::read_to_string(path)?;
+    let text = crate::io::text::read_to_string(path)?;
     let (hn, h, data) = header(&text, path)?;
     let delim = Delimiter::detect(h);
     let head: Vec<String> = split_fields(h, delim)
