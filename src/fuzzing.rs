@@ -232,8 +232,8 @@ fn example_block() -> &'static Path {
 pub fn project(data: &[u8]) {
     let p = example_block().join("fuzzed.toml");
     let _ = std::fs::write(&p, data);
-    if let Ok(project) = crate::io::project::Project::load(&p) {
-        let _ = crate::block::data::load(&project);
+    if let Ok(project) = crate::block::project::Project::load(&p) {
+        let _ = crate::io::project::block::load_block(&project);
     }
 }
 
@@ -256,8 +256,8 @@ pub fn block_tables(data: &[u8]) {
         let _ = std::fs::copy(src.join(f), dir.join(f));
     }
     let _ = std::fs::write(dir.join(names[first as usize % names.len()]), rest);
-    if let Ok(project) = crate::io::project::Project::load(&dir.join("project.toml")) {
-        let _ = crate::block::data::load(&project);
+    if let Ok(project) = crate::block::project::Project::load(&dir.join("project.toml")) {
+        let _ = crate::io::project::block::load_block(&project);
     }
 }
 
@@ -300,7 +300,7 @@ pub fn sfm_models(data: &[u8]) {
     let _ = std::fs::write(d.join("tracks.csv"), data);
     let _ = std::fs::write(d.join("reconstruction.json"), data);
     let _ = crate::io::sfm::opensfm::read(&d.join("reconstruction.json"));
-    let _ = crate::frames::crs::GeoidGrid::read(&file("g.gtx", data));
+    let _ = crate::io::project::geoid::read(&file("g.gtx", data));
     if let Ok(text) = std::str::from_utf8(data) {
         let _ = crate::frames::crs::Crs::parse(text);
     }
@@ -317,7 +317,7 @@ pub fn sfm_models(data: &[u8]) {
         let p = file("gcps.csv", data);
         let _ = crate::io::project::ground_points::read(
             &p,
-            crate::io::project::tables::PointKind::Gcp,
+            crate::block::tables::PointKind::Gcp,
             &frame,
         );
     }
@@ -337,9 +337,9 @@ fn at_readers(data: &[u8]) {
     let _ = crate::io::sfm::micmac::add_ground(&mut m, Some(&p), Some(&p));
     let _ = crate::io::sfm::metashape::read(&file("cameras.xml", data));
     let _ = crate::io::sfm::eo_table::read(&file("eo.csv", data));
-    let mut events = vec![crate::io::events::ExposureEvent {
+    let mut events = vec![crate::ingest::event::ExposureEvent {
         id: "1".into(),
-        time: crate::io::events::EventTime::SecondsOfWeek(1.0),
+        time: crate::ingest::event::EventTime::SecondsOfWeek(1.0),
         line: 1,
     }];
     let _ = crate::io::events::name_events(&mut events, &file("names.txt", data));

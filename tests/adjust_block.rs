@@ -4,8 +4,9 @@
 mod mc_common;
 
 use std::path::{Path, PathBuf};
-use syncal::block::{adjust_file, Outcome};
-use syncal::io::project::{ControlModel, Project, ShiftModel};
+use syncal::block::project::{ControlModel, Project, ShiftModel};
+use syncal::block::Outcome;
+use syncal::io::project::block::adjust_file;
 use syncal::simulate::{apply_overrides, write_project, Mission, SimConfig};
 
 fn simulate(preset: &str, sets: &[&str]) -> (Mission, tempfile::TempDir, PathBuf) {
@@ -177,7 +178,7 @@ fn noisy_blocks_estimate_dt_within_three_sigma_and_test_c_is_diagnosed() {
     let d = c
         .diagnostics
         .iter()
-        .find(|d| d.code == syncal::block::diagnostics::Code::DtStripShiftCorrelation)
+        .find(|d| d.code == syncal::block::diagnostic::Code::DtStripShiftCorrelation)
         .unwrap_or_else(|| panic!("{:?}", c.diagnostics));
     assert!(d.message.contains("one shift per block"), "{}", d.message);
     assert!(d.values["max_abs_correlation"] > 0.99, "{d:?}");
@@ -479,7 +480,7 @@ fn an_offset_of_hundreds_of_milliseconds_is_recovered_with_the_exact_time_offset
     let (m, _d, project) = simulate("pavia", &["noise_free=true", "dt_ms=300", "rate_hz=20"]);
     let first = run(&project);
     let exact = run_edited(&project, "exact.toml", |p| {
-        p.adjustment.time_offset = syncal::io::project::TimeOffsetModel::Exact;
+        p.adjustment.time_offset = syncal::block::project::TimeOffsetModel::Exact;
     });
     let (d1, d2) = (
         first.dt_ms().unwrap() - 300.0,
@@ -498,11 +499,11 @@ fn an_offset_of_hundreds_of_milliseconds_is_recovered_with_the_exact_time_offset
     // The exact form takes its gap limit from the project: below the log's 50 ms interval
     // nothing can be interpolated, and the error names the image and the project key.
     let mut p = Project::load(&project).unwrap();
-    p.adjustment.time_offset = syncal::io::project::TimeOffsetModel::Exact;
+    p.adjustment.time_offset = syncal::block::project::TimeOffsetModel::Exact;
     p.files.trajectory_max_gap_s = Some(0.01);
     let path = project.with_file_name("exact_gap.toml");
     std::fs::write(&path, p.to_toml().unwrap()).unwrap();
-    let err = syncal::block::adjust_file(&path, &mut |_| {})
+    let err = syncal::io::project::block::adjust_file(&path, &mut |_| {})
         .err()
         .unwrap()
         .to_string();
@@ -559,7 +560,7 @@ fn a_prior_on_dt_bounds_an_otherwise_undeterminable_offset() {
     );
     let mut p = Project::load(&project).unwrap();
     p.adjustment.shift = ShiftModel::Strip;
-    p.priors.dt_ms = Some(syncal::io::project::Prior {
+    p.priors.dt_ms = Some(syncal::block::project::Prior {
         value: 9.5,
         sigma: 1.0,
     });
@@ -950,9 +951,10 @@ fn residual_rows_follow_the_measurement_file_in_any_order_with_the_same_results(
         std::fs::write(dir.path().join("image_points.csv"), table).unwrap();
         // Whatever the file's order, the block holds the measurements point by point, the
         // points by the first image that sees them (the order the adjustment visits them).
-        let data =
-            syncal::block::data::load(&Project::load(&dir.path().join("project.toml")).unwrap())
-                .unwrap();
+        let data = syncal::io::project::block::load_block(
+            &Project::load(&dir.path().join("project.toml")).unwrap(),
+        )
+        .unwrap();
         let ms = &data.measurements;
         assert_eq!(ms.len(), n);
         let mut first = vec![usize::MAX; data.points.len()];
@@ -971,7 +973,7 @@ fn residual_rows_follow_the_measurement_file_in_any_order_with_the_same_results(
         rays.sort_unstable();
         measured.push((points, rays));
         let o = run_edited(&dir.path().join("project.toml"), "all.toml", |p| {
-            p.output.residuals = syncal::io::project::ResidualRows::All;
+            p.output.residuals = syncal::block::project::ResidualRows::All;
         });
         // The image-coordinate rows, x then y of each measurement, in the file's order.
         let rows: Vec<_> = o

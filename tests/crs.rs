@@ -2,7 +2,7 @@
 //! UTM points north and south against PROJ 9.5.1 (pyproj 3.7.2 from PyPI, printed to 0.1 mm),
 //! and geoid grids in GTX and ISG written here after their published layouts.
 
-use syncal::frames::crs::{Crs, Geoid, GeoidGrid, Heights};
+use syncal::frames::crs::{Crs, Geoid, Heights};
 use syncal::frames::Geodetic;
 
 fn close(a: (f64, f64), b: (f64, f64), tol_m: f64) -> bool {
@@ -112,7 +112,7 @@ fn geoid_grids_in_gtx_and_isg_interpolate_and_refuse_outside() {
     std::fs::write(d.path().join("g.gtx"), &gtx).unwrap();
     std::fs::write(d.path().join("g.isg"), &isg).unwrap();
     for f in ["g.gtx", "g.isg"] {
-        let g = GeoidGrid::read(&d.path().join(f)).unwrap();
+        let g = syncal::io::project::geoid::read(&d.path().join(f)).unwrap();
         for (la, lo) in [
             (45.19, 9.16),
             (45.0, 8.0),
@@ -135,7 +135,7 @@ fn geoid_grids_in_gtx_and_isg_interpolate_and_refuse_outside() {
     }
     // A short GTX file is refused at its place.
     std::fs::write(d.path().join("short.gtx"), &gtx[..100]).unwrap();
-    let e = GeoidGrid::read(&d.path().join("short.gtx"))
+    let e = syncal::io::project::geoid::read(&d.path().join("short.gtx"))
         .unwrap_err()
         .to_string();
     assert!(
@@ -153,7 +153,8 @@ fn syncal(args: &[&str]) -> std::process::Output {
 
 #[test]
 fn syncal_points_turns_utm_gcps_with_orthometric_heights_into_the_mapping_frame() {
-    use syncal::io::project::tables::{read_image_points, read_points, ImageCoordinates};
+    use syncal::block::tables::ImageCoordinates;
+    use syncal::io::project::tables::{read_image_points, read_points};
     let d = tempfile::tempdir().unwrap();
     let p = |n: &str| d.path().join(n).to_str().unwrap().to_string();
     // Orthometric heights 100 m with N = 47 m: h = 147 m.

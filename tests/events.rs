@@ -3,7 +3,8 @@
 
 use std::path::PathBuf;
 use syncal::frames::GpsTime;
-use syncal::io::events::{read_events, EventFormat, EventTime, TimeScale};
+use syncal::ingest::event::EventTime;
+use syncal::io::events::{read_events, EventFormat, TimeScale};
 
 fn write(dir: &tempfile::TempDir, name: &str, text: &str) -> PathBuf {
     let p = dir.path().join(name);

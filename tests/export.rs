@@ -4,8 +4,8 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+use syncal::block::project::Project;
 use syncal::io::project::tables::read_eo_observations;
-use syncal::io::project::Project;
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).to_path_buf()

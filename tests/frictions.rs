@@ -52,9 +52,10 @@ fn an_exposure_table_in_another_mapping_frame_is_converted_with_a_note() {
     table.frame = other;
     exposures::write(&path, &table, "test").unwrap();
     let project = d.path().join("project.toml");
-    let moved = syncal::block::adjust_file(&project, &mut |_| {}).unwrap();
+    let moved = syncal::io::project::block::adjust_file(&project, &mut |_| {}).unwrap();
     let original =
-        syncal::block::adjust_file(&example().join("project.toml"), &mut |_| {}).unwrap();
+        syncal::io::project::block::adjust_file(&example().join("project.toml"), &mut |_| {})
+            .unwrap();
     let (a, b) = (moved.dt_ms().unwrap(), original.dt_ms().unwrap());
     // Converted through the table's printed lat/lon/h (1e-12°, 1 µm): the same Δt.
     assert!(

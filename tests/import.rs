@@ -8,9 +8,10 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+use syncal::block::project::Project;
+use syncal::block::tables::ImageCoordinates;
 use syncal::frames::{Geodetic, MappingFrame};
-use syncal::io::project::tables::{read_image_points, read_images, read_points, ImageCoordinates};
-use syncal::io::project::Project;
+use syncal::io::project::tables::{read_image_points, read_images, read_points};
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).to_path_buf()
@@ -486,7 +487,7 @@ fn opensfm_example(dir: &Path) -> PathBuf {
     let obs = read_image_points(&ex.join("image_points.csv")).unwrap();
     let frame = MappingFrame::new(Geodetic::from_deg(45.19, 9.16, 120.0));
     let size = 19167.0;
-    let norm = |o: &syncal::io::project::tables::ImagePointRow| {
+    let norm = |o: &syncal::block::tables::ImagePointRow| {
         let ImageCoordinates::Mm { x, y } = o.coordinates else {
             panic!("mm")
         };
@@ -988,7 +989,7 @@ fn eo_only_block(dir: &Path, centres_only: bool) -> PathBuf {
                 .unwrap();
         let rows: Vec<_> = eo
             .into_iter()
-            .map(|r| syncal::io::project::tables::EoObservationRow {
+            .map(|r| syncal::block::tables::EoObservationRow {
                 attitude: false,
                 ..r
             })

@@ -495,7 +495,7 @@ fn init_writes_a_project_that_loads_and_tables_the_readers_accept_and_never_over
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let p = syncal::io::project::Project::load(&dir.join("project.toml")).unwrap();
+    let p = syncal::block::project::Project::load(&dir.join("project.toml")).unwrap();
     assert_eq!(p.cameras[0].id, "cam1");
     assert_eq!(p.adjustment.control.as_str(), "spatio-temporal-absolute");
     // Every table template has the header its reader wants (and no rows yet).

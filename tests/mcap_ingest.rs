@@ -614,8 +614,8 @@ fn events_come_from_trigger_or_image_topics() {
     );
     let (ev, _) = read_events(&f, "/camera/trigger", Stamp::Message, false).unwrap();
     assert_eq!(ev.len(), 11);
-    let epoch = |e: &syncal::io::events::ExposureEvent| match e.time {
-        syncal::io::events::EventTime::Gps(t) => t,
+    let epoch = |e: &syncal::ingest::event::ExposureEvent| match e.time {
+        syncal::ingest::event::EventTime::Gps(t) => t,
         _ => panic!("GPS time expected"),
     };
     for (k, e) in ev.iter().enumerate() {

@@ -847,7 +847,7 @@ fn report_txt_speaks_the_project_files_language() {
 #[test]
 fn every_diagnostic_code_is_documented_and_every_documented_code_exists() {
     let documented = documented("## Diagnostic codes");
-    let codes: Vec<String> = syncal::block::diagnostics::Code::ALL
+    let codes: Vec<String> = syncal::block::diagnostic::Code::ALL
         .iter()
         .map(|c| c.as_str().to_string())
         .collect();

@@ -147,7 +147,7 @@ fn written_logs_read_back_to_the_simulated_values() {
     let rows = exposures::read(&w.exposures).unwrap().rows;
     assert_eq!(rows.len(), 131);
     assert_eq!(rows[0].velocity_source, syncal::trajectory::Source::Log);
-    let project = syncal::io::project::Project::load(&w.project).unwrap();
+    let project = syncal::block::project::Project::load(&w.project).unwrap();
     assert!(project.files.exposures.exists());
 }
 
@@ -459,7 +459,7 @@ fn simulate_writes_the_log_formats_asked_for() {
     let o = run(&[&base[..], &["--logs", "sbet", "-o", b.to_str().unwrap()]].concat());
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(b.join("trajectory.out").is_file() && !b.join("trajectory.csv").exists());
-    let p = syncal::io::project::Project::load(&b.join("project.toml")).unwrap();
+    let p = syncal::block::project::Project::load(&b.join("project.toml")).unwrap();
     assert_eq!(
         p.files.trajectory.as_deref(),
         Some(b.join("trajectory.out").as_path())

@@ -324,7 +324,8 @@ fn rtklib_keep_q_drops_other_qualities_and_refusals_name_their_place() {
 
 #[test]
 fn rtklib_events_pos_gives_one_event_per_mark_at_its_gps_time() {
-    use syncal::io::events::{read_events, EventFormat, EventTime};
+    use syncal::ingest::event::EventTime;
+    use syncal::io::events::{read_events, EventFormat};
     let events = read_events(&fixture("rtklib/ev_events.pos"), EventFormat::Auto, None).unwrap();
     let times: Vec<_> = events.iter().map(|e| (e.id.clone(), e.time)).collect();
     assert_eq!(
@@ -472,7 +473,8 @@ fn novatel_lines_with_a_wrong_crc_are_dropped_and_counted() {
 
 #[test]
 fn novatel_mark_logs_are_events_at_gps_time() {
-    use syncal::io::events::{read_events, EventFormat, EventTime};
+    use syncal::ingest::event::EventTime;
+    use syncal::io::events::{read_events, EventFormat};
     let with_crc = |body: &str| {
         format!(
             "#{body}*{:08x}",

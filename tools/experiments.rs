@@ -9,8 +9,9 @@ mod mc_common;
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use syncal::block::{adjust_file, Outcome};
-use syncal::io::project::{ControlModel, Project, ShiftModel};
+use syncal::block::project::{ControlModel, Project, ShiftModel};
+use syncal::block::Outcome;
+use syncal::io::project::block::adjust_file;
 use syncal::simulate::{apply_overrides, write_project, Mission, SimConfig};
 
 type R<T> = Result<T, Box<dyn std::error::Error>>;

@@ -12,8 +12,8 @@
 
 use std::collections::BTreeMap;
 use syncal::block::outcome::ComponentKind;
+use syncal::block::project::{ControlModel, Project, ShiftModel};
 use syncal::block::Outcome;
-use syncal::io::project::{ControlModel, Project, ShiftModel};
 use syncal::simulate::{apply_overrides, write_project, Mission, SimConfig};
 
 /// One adjustment configuration of a simulated block.
@@ -195,7 +195,7 @@ fn one_run(variants: &[Variant], seed: u64, rate_hz: f64) -> Result<Vec<Errors>,
         p.adjustment.estimate_lever_arm = v.estimate_lever_arm;
         let path = dir.path().join(format!("mc{}.toml", out.len()));
         std::fs::write(&path, p.to_toml().map_err(|x| e(&x))?).map_err(|x| e(&x))?;
-        let o = syncal::block::adjust_file(&path, &mut |_| {}).map_err(|x| e(&x))?;
+        let o = syncal::io::project::block::adjust_file(&path, &mut |_| {}).map_err(|x| e(&x))?;
         out.push(errors(cfg, &o));
     }
     Ok(out)

@@ -1,23 +1,25 @@
 //! Integrated sensor orientation of a block: read the project's tables ([`data`]), build
 //! the problem ([`build`]), adjust with the engine (optionally with Baarda's data
 //! snooping), summarise the calibration, precision and check-point accuracy
-//! ([`outcome`]), and make the findings every output carries ([`diagnostics`]).
+//! ([`outcome`]), and make the findings every output carries ([`diagnose`], [`diagnostic`]).
 //!
 //! Nothing here writes files or formats reports: [`adjust`] returns the [`Outcome`] with
 //! the [`BlockData`] it came from, for `crate::report` to present.
 
 pub mod build;
 pub mod data;
-pub mod diagnostics;
+pub mod diagnose;
+pub mod diagnostic;
 pub mod outcome;
+pub mod project;
+pub mod tables;
 
 use crate::adjust::{adjust_with_snooping, IterationInfo, SnoopingOptions, SolverOptions};
+use crate::block::project::Project;
 use crate::error::Result;
-use crate::io::project::Project;
-use std::path::Path;
 
 pub use data::BlockData;
-pub use diagnostics::{Diagnostic, Severity};
+pub use diagnostic::{Diagnostic, Severity};
 pub use outcome::{
     CameraCalibration, CheckPoints, CorrelationMatrix, Distortion, DtEstimate, Estimate3, Group,
     ImageResult, Outcome, PointResult, Rejected, ResidualRow, ShiftEstimate,
@@ -32,11 +34,14 @@ pub struct Adjustment {
     pub timings: outcome::Timings,
 }
 
-/// Adjusts a project; `progress` sees every iteration.
-pub fn adjust(project: &Project, progress: &mut dyn FnMut(&IterationInfo)) -> Result<Adjustment> {
+/// Adjusts a project's block (its tables as read at the border,
+/// [`crate::io::project::block::load_block`]); `progress` sees every iteration.
+pub fn adjust(
+    project: &Project,
+    data: BlockData,
+    progress: &mut dyn FnMut(&IterationInfo),
+) -> Result<Adjustment> {
     let clock = std::time::Instant::now();
-    let data = data::load(project)?;
-    let read_s = clock.elapsed().as_secs_f64();
     let t = std::time::Instant::now();
     let mut built = build::build(project, &data)?;
     let build_s = t.elapsed().as_secs_f64();
@@ -69,10 +74,11 @@ pub fn adjust(project: &Project, progress: &mut dyn FnMut(&IterationInfo)) -> Re
     .map_err(|e| name_the_observation(e, project, &data, &built.obs))?;
     let t = std::time::Instant::now();
     let mut outcome = outcome::summarise(project, &data, &built, &mut snooped)?;
-    outcome.diagnostics = diagnostics::diagnose(&outcome, &data);
+    outcome.diagnostics = diagnose::diagnose(&outcome, &data);
     let p = snooped.phases;
     let timings = outcome::Timings {
-        read_s,
+        // The caller that read the tables says how long it took.
+        read_s: 0.0,
         build_s,
         iterations,
         symbolic_s: p.setup.symbolic_s,
@@ -100,16 +106,16 @@ fn name_the_observation(
     e: crate::adjust::AdjustError,
     project: &Project,
     data: &BlockData,
-    obs: &[build::ObsKind],
+    obs: &[build::ObservationKind],
 ) -> crate::error::Error {
     let crate::adjust::AdjustError::NonFinite { group, tag, what } = &e else {
         return e.into();
     };
     let name = outcome::describe(data, obs, *tag as usize);
-    let exact = project.adjustment.time_offset == crate::io::project::TimeOffsetModel::Exact
+    let exact = project.adjustment.time_offset == crate::block::project::TimeOffsetModel::Exact
         && matches!(
             obs.get(*tag as usize),
-            Some(build::ObsKind::Position { .. } | build::ObsKind::Attitude { .. })
+            Some(build::ObservationKind::Position { .. } | build::ObservationKind::Attitude { .. })
         );
     let hint = if exact {
         format!(
@@ -122,10 +128,4 @@ fn name_the_observation(
     crate::error::Error::Config(format!(
         "the adjustment failed: {group} observation of {name} has a non-finite {what}{hint}"
     ))
-}
-
-/// Loads a project file and adjusts it; the outcome only.
-pub fn adjust_file(path: &Path, progress: &mut dyn FnMut(&IterationInfo)) -> Result<Outcome> {
-    let project = Project::load(path)?;
-    adjust(&project, progress).map(|a| a.outcome)
 }

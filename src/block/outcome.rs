@@ -8,12 +8,12 @@
 //! configuration (σ̂0 without redundancy, w of an uncontrolled observation) is `None`,
 //! never NaN, so that `outcome.json` reads back.
 
-use super::build::{Built, ObsKind};
+use super::build::{BlockProblem, ObservationKind};
 use super::data::BlockData;
 use crate::adjust::{AdjustError, Adjusted, BlockSigmas, ParamId, Problem, ResidualId, Snooped};
+use crate::block::project::{ControlModel, Project, ResidualRows, ShiftModel};
+use crate::block::tables::PointKind;
 use crate::error::Result;
-use crate::io::project::tables::PointKind;
-use crate::io::project::{ControlModel, Project, ResidualRows, ShiftModel};
 use serde::{Deserialize, Serialize};
 
 /// A value with its a-posteriori σ.
@@ -324,8 +324,8 @@ pub struct Outcome {
     pub rejected: Vec<Rejected>,
     /// Critical |w| of data snooping, or None when snooping was off.
     pub snooping_critical: Option<f64>,
-    /// Findings made after the adjustment ([`super::diagnostics::diagnose`]).
-    pub diagnostics: Vec<super::diagnostics::Diagnostic>,
+    /// Findings made after the adjustment ([`super::diagnose::diagnose`]).
+    pub diagnostics: Vec<super::diagnostic::Diagnostic>,
     /// What was converted or assumed while reading the block.
     pub notes: Vec<String>,
     pub images: Vec<ImageResult>,
@@ -344,14 +344,14 @@ pub struct Outcome {
     /// arm, interior orientation and distortion in place of their starting values (what
     /// `syncal export` writes).
     #[serde(default)]
-    pub camera_sections: Vec<crate::io::project::CameraSection>,
+    pub camera_sections: Vec<crate::block::project::CameraSection>,
 }
 
 /// The project's camera sections with the estimates of `cal` in place.
 fn adjusted_sections(
     project: &Project,
     cal: &[CameraCalibration],
-) -> Vec<crate::io::project::CameraSection> {
+) -> Vec<crate::block::project::CameraSection> {
     project
         .cameras
         .iter()
@@ -511,32 +511,32 @@ fn mean3(v: &[[f64; 3]]) -> [f64; 3] {
 }
 
 /// What observation block `k` observed, in words.
-pub(crate) fn describe(data: &BlockData, obs: &[ObsKind], k: usize) -> String {
+pub(crate) fn describe(data: &BlockData, obs: &[ObservationKind], k: usize) -> String {
     let Some(kind) = obs.get(k) else {
         return format!("observation {k}");
     };
     let image = |i: usize| data.images[i].image_id.clone();
     match kind {
-        ObsKind::Image {
+        ObservationKind::Image {
             image: i, point, ..
         } => {
             format!("{} {}", image(*i), data.points[*point].point_id)
         }
-        ObsKind::Gcp { point } => data.points[*point].point_id.clone(),
-        ObsKind::Prior(p) => p.what.clone(),
-        ObsKind::Eo { image: i }
-        | ObsKind::Position { image: i }
-        | ObsKind::Attitude { image: i }
-        | ObsKind::Velocity { image: i } => image(*i),
-        ObsKind::RelativePosition { from, image: i }
-        | ObsKind::RelativeAttitude { from, image: i } => {
+        ObservationKind::Gcp { point } => data.points[*point].point_id.clone(),
+        ObservationKind::Prior(p) => p.what.clone(),
+        ObservationKind::Eo { image: i }
+        | ObservationKind::Position { image: i }
+        | ObservationKind::Attitude { image: i }
+        | ObservationKind::Velocity { image: i } => image(*i),
+        ObservationKind::RelativePosition { from, image: i }
+        | ObservationKind::RelativeAttitude { from, image: i } => {
             format!("{}→{}", image(*from), image(*i))
         }
     }
 }
 
 /// Name and unit of component `c` of observation block `k`.
-fn component(obs: &[ObsKind], k: usize, c: usize) -> (&'static str, &'static str) {
+fn component(obs: &[ObservationKind], k: usize, c: usize) -> (&'static str, &'static str) {
     obs.get(k).map_or(("?", ""), |o| o.component(c))
 }
 
@@ -548,7 +548,7 @@ struct CalibrationSummary {
     corr_dt_lever_arm: Option<[f64; 3]>,
 }
 
-fn calibration(s: &mut Solved, b: &Built) -> Result<CalibrationSummary> {
+fn calibration(s: &mut Solved, b: &BlockProblem) -> Result<CalibrationSummary> {
     let mut dt_estimates = Vec::with_capacity(b.dts.len());
     for (n, id) in &b.dts {
         dt_estimates.push(DtEstimate {
@@ -632,7 +632,7 @@ fn ms(v: f64) -> f64 {
 }
 
 /// Every estimated calibration block, in the order of the correlation matrix.
-fn calibration_blocks(b: &Built) -> Vec<CalBlock> {
+fn calibration_blocks(b: &BlockProblem) -> Vec<CalBlock> {
     let mut v = Vec::new();
     let one_dt = b.dts.len() == 1;
     for (name, id) in &b.dts {
@@ -747,7 +747,7 @@ fn component_label(stem: &str, axis: &str) -> String {
 /// Every estimated calibration component with value and σ, and their correlations.
 fn calibration_components(
     s: &mut Solved,
-    b: &Built,
+    b: &BlockProblem,
 ) -> Result<(Vec<CalibrationComponent>, Option<CorrelationMatrix>)> {
     let blocks = calibration_blocks(b);
     let mut comps = Vec::new();
@@ -781,7 +781,7 @@ fn calibration_components(
 }
 
 /// The EOs' and points' σ's at once (the points' in one pass through their cofactors).
-fn eo_and_point_sigmas(s: &mut Solved, b: &Built) -> BlockSigmas {
+fn eo_and_point_sigmas(s: &mut Solved, b: &BlockProblem) -> BlockSigmas {
     let ids: Vec<ParamId> = b.eo.iter().chain(&b.points).copied().collect();
     s.adj.sigmas_of(s.prob, &ids)
 }
@@ -790,7 +790,7 @@ fn eo_and_point_sigmas(s: &mut Solved, b: &Built) -> BlockSigmas {
 fn images_and_points(
     prob: &Problem,
     all: &BlockSigmas,
-    b: &Built,
+    b: &BlockProblem,
     data: &BlockData,
 ) -> Result<(Vec<ImageResult>, Vec<PointResult>)> {
     let mut images = Vec::with_capacity(b.eo.len());
@@ -850,7 +850,7 @@ fn check_point_indices(data: &BlockData) -> Vec<usize> {
 fn check_point_mean_cofactors(
     adj: &Adjusted,
     prob: &Problem,
-    b: &Built,
+    b: &BlockProblem,
     cps: &[usize],
 ) -> Vec<Option<f64>> {
     let nf = cps.len().max(1) as f64;
@@ -937,7 +937,7 @@ struct Statistics {
 /// histogram of w per group and the largest |w| per image.
 fn statistics(
     sn: EngineStats,
-    b: &Built,
+    b: &BlockProblem,
     data: &BlockData,
     rows: ResidualRows,
     flag_w: f64,
@@ -993,7 +993,9 @@ fn statistics(
         });
         let w = finite(o.standardized);
         histograms[h].add(w);
-        if let (Some(w), Some(ObsKind::Image { image, .. })) = (w, b.obs.get(o.residual_block)) {
+        if let (Some(w), Some(ObservationKind::Image { image, .. })) =
+            (w, b.obs.get(o.residual_block))
+        {
             let m = &mut max_abs_w[*image];
             *m = Some(m.map_or(w.abs(), |m: f64| m.max(w.abs())));
         }
@@ -1004,7 +1006,7 @@ fn statistics(
         }
         let (component_name, unit) = component(&b.obs, o.residual_block, o.component);
         let place = match b.obs.get(o.residual_block) {
-            Some(ObsKind::Image { line, .. }) => (
+            Some(ObservationKind::Image { line, .. }) => (
                 *image_run.get_or_insert(o.residual_block),
                 *line,
                 o.component,
@@ -1057,7 +1059,7 @@ pub(super) fn mean_speed_mps(data: &BlockData) -> f64 {
 pub(super) fn summarise(
     project: &Project,
     data: &BlockData,
-    b: &Built,
+    b: &BlockProblem,
     sn: &mut Snooped,
 ) -> Result<Outcome> {
     // The per-observation statistics (one pass over every scalar observation, on one

@@ -51,9 +51,9 @@ pub fn run(args: AdjustArgs) -> Result<()> {
         pb.enable_steady_tick(std::time::Duration::from_millis(120));
         pb
     });
-    let mut project = syncal::io::project::Project::load(&args.project)?;
+    let mut project = syncal::block::project::Project::load(&args.project)?;
     if let Some(r) = args.residuals {
-        use syncal::io::project::ResidualRows;
+        use syncal::block::project::ResidualRows;
         project.output.residuals = match r {
             ResidualRowsArg::Auto => ResidualRows::Auto,
             ResidualRowsArg::All => ResidualRows::All,
@@ -63,7 +63,7 @@ pub fn run(args: AdjustArgs) -> Result<()> {
     let mut inputs = project.input_files();
     inputs.push(("the project file".into(), args.project.clone()));
     syncal::io::atomic::refuse_output_over_inputs(&args.output, true, &inputs)?;
-    let adjustment = syncal::block::adjust(&project, &mut |it| {
+    let adjustment = syncal::io::project::block::adjust_project(&project, &mut |it| {
         let line = format!(
             "iteration {:>2}: cost {:.6e} step {:.2e} λ {:.1e}{}",
             it.iteration,

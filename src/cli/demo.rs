@@ -10,12 +10,12 @@
 use super::ingest::{ingest_to_file, summary, Job};
 use clap::Args;
 use std::path::{Path, PathBuf};
+use syncal::block::project::{ControlModel, Project, ShiftModel};
 use syncal::block::{Outcome, Severity};
 use syncal::error::{Error, Result};
 use syncal::ingest::IngestOptions;
 use syncal::io::events::EventsInput;
 use syncal::io::nav::{TrajectoryFormat, TrajectoryInput};
-use syncal::io::project::{ControlModel, Project, ShiftModel};
 use syncal::simulate::{write_project, Mission, SimConfig};
 
 const SBET: &[u8] = include_bytes!("../../fixtures/sbet/leeward_sbet.out");
@@ -278,7 +278,7 @@ fn pavia(dir: &Path) -> Result<()> {
         };
         for (name, control, shift, what) in tests {
             let p = variant(&w.project, *control, *shift, &format!("test_{name}.toml"))?;
-            let a = syncal::block::adjust(&Project::load(&p)?, &mut |_| {})?;
+            let a = syncal::io::project::block::adjust_project(&Project::load(&p)?, &mut |_| {})?;
             let doc = syncal::report::Document::new(a.outcome.clone(), &a.data);
             let out = sim_dir.join(format!("test_{name}"));
             syncal::report::write_result_set(&doc, &out, true)?;

@@ -4,11 +4,12 @@
 
 use clap::{Args, ValueEnum};
 use std::path::PathBuf;
+use syncal::block::tables::PointKind;
 use syncal::error::{Error, Result};
-use syncal::frames::crs::{Crs, Geoid, GeoidGrid, Heights};
+use syncal::frames::crs::{Crs, Geoid, Heights};
 use syncal::frames::MappingFrame;
 use syncal::io::project::ground_points::{read, GroundFrame};
-use syncal::io::project::tables::{write_image_points, write_points, PointKind};
+use syncal::io::project::tables::{write_image_points, write_points};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum HeightArg {
@@ -119,9 +120,9 @@ pub fn heights_of(
             "--undulation-m/--geoid are for --heights orthometric".into(),
         )),
         (HeightArg::Orthometric, Some(n), None) => Ok(Heights::Orthometric(Geoid::Constant(n))),
-        (HeightArg::Orthometric, None, Some(p)) => {
-            Ok(Heights::Orthometric(Geoid::Grid(GeoidGrid::read(p)?)))
-        }
+        (HeightArg::Orthometric, None, Some(p)) => Ok(Heights::Orthometric(Geoid::Grid(
+            syncal::io::project::geoid::read(p)?,
+        ))),
         (HeightArg::Orthometric, _, _) => Err(Error::Config(
             "--heights orthometric needs one of --undulation-m N or --geoid FILE".into(),
         )),
@@ -142,7 +143,7 @@ pub fn sigmas(text: Option<&str>) -> Result<Option<[f64; 3]>> {
 
 fn origin(a: &PointsArgs) -> Result<syncal::frames::Geodetic> {
     if let Some(p) = &a.project {
-        let b = syncal::io::project::Project::load(p)?.block;
+        let b = syncal::block::project::Project::load(p)?.block;
         return Ok(syncal::frames::Geodetic::from_deg(
             b.origin_lat_deg,
             b.origin_lon_deg,
@@ -175,7 +176,7 @@ pub fn run(a: PointsArgs) -> Result<()> {
         if let Some(p) = g.points.iter().find(|p| {
             points
                 .iter()
-                .any(|q: &syncal::io::project::tables::PointRow| q.point_id == p.point_id)
+                .any(|q: &syncal::block::tables::PointRow| q.point_id == p.point_id)
         }) {
             return Err(Error::Config(format!(
                 "point '{}' is both a GCP and a check point",

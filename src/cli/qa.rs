@@ -34,7 +34,7 @@ pub fn run(args: QaArgs) -> Result<ExitCode> {
         }];
         (report, "output_folder", inputs)
     } else {
-        let project = syncal::io::project::Project::load(&args.input)?;
+        let project = syncal::block::project::Project::load(&args.input)?;
         let mut inputs = vec![QaInput {
             role: "project".into(),
             path: path(&args.input),
@@ -43,7 +43,7 @@ pub fn run(args: QaArgs) -> Result<ExitCode> {
             role,
             path: path(&p),
         }));
-        let a = syncal::block::adjust(&project, &mut |_| {})?;
+        let a = syncal::io::project::block::adjust_project(&project, &mut |_| {})?;
         (syncal::report::summary_json(&a.outcome)?, "project", inputs)
     };
     let q = QaReport::new(&report, kind, inputs, &args.thresholds, &t);

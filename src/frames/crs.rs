@@ -23,7 +23,6 @@
 use super::Geodetic;
 use nalgebra::{Matrix3, Vector3};
 use proj4rs::Proj;
-use std::path::Path;
 
 /// A coordinate reference system.
 pub struct Crs {
@@ -145,123 +144,42 @@ pub struct GeoidGrid {
 }
 
 impl GeoidGrid {
-    /// Reads a `.gtx` or ISG (`.isg`, `.gri`) grid, by its first bytes.
-    pub fn read(path: &Path) -> crate::error::Result<GeoidGrid> {
-        use crate::error::{Error, Location};
-        // Mapped, not read: a global grid (EGM2008 at 1′) is close to a gigabyte.
-        let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-        let bytes = crate::io::text::map_file(&file, path)?;
-        let head = String::from_utf8_lossy(&bytes[..bytes.len().min(4096)]).to_string();
-        let grid = if head.contains("begin_of_head") {
-            Self::isg(&String::from_utf8_lossy(&bytes))
-        } else {
-            Self::gtx(&bytes)
-        };
-        grid.map_err(|(at, m)| Error::input_at(Location::byte(path, at as u64), m))
-    }
-
-    fn gtx(b: &[u8]) -> Result<GeoidGrid, (usize, String)> {
-        if b.len() < 40 {
-            return Err((
-                0,
-                format!("{} bytes: a GTX grid has a 40-byte header", b.len()),
+    /// A grid of `rows` × `cols` nodes from (lat0, lon0) (its south-west node, deg) at
+    /// spacings (dlat, dlon) (deg), the undulations `n_m` row by row from the south (NaN:
+    /// no data). Anything else than at least 2 × 2 nodes at positive finite spacings with
+    /// one value each is refused with the reason.
+    pub fn new(
+        south_west_deg: (f64, f64),
+        spacing_deg: (f64, f64),
+        rows: usize,
+        cols: usize,
+        n_m: Vec<f32>,
+    ) -> Result<GeoidGrid, String> {
+        let (dlat_deg, dlon_deg) = spacing_deg;
+        if rows < 2 || cols < 2 {
+            return Err(format!(
+                "{rows} × {cols} nodes: a grid needs at least 2 × 2"
             ));
         }
-        let f = |k: usize| f64::from_be_bytes(b[k..k + 8].try_into().unwrap_or([0; 8]));
-        let i = |k: usize| i32::from_be_bytes(b[k..k + 4].try_into().unwrap_or([0; 4]));
-        let (rows, cols) = (i(32), i(36));
-        let (dlat, dlon) = (f(16), f(24));
-        if rows < 2
-            || cols < 2
-            || !(dlat > 0.0 && dlon > 0.0 && dlat.is_finite() && dlon.is_finite())
-        {
-            return Err((
-                16,
-                format!("GTX header: {rows} × {cols} nodes at {dlat} × {dlon}°: not a grid"),
+        if !(dlat_deg > 0.0 && dlon_deg > 0.0 && dlat_deg.is_finite() && dlon_deg.is_finite()) {
+            return Err(format!(
+                "spacing {dlat_deg} × {dlon_deg}°: not positive finite numbers"
             ));
         }
-        let (rows, cols) = (rows as usize, cols as usize);
-        let need = rows
-            .checked_mul(cols)
-            .and_then(|n| n.checked_mul(4))
-            .and_then(|n| n.checked_add(40))
-            .ok_or((32, "GTX header: grid size overflows".to_string()))?;
-        if b.len() != need {
-            return Err((
-                40,
-                format!(
-                    "GTX grid of {rows} × {cols} nodes needs {need} bytes, the file has {}",
-                    b.len()
-                ),
+        if !(south_west_deg.0.is_finite() && south_west_deg.1.is_finite()) {
+            return Err(format!(
+                "south-west node {}°, {}°: not finite",
+                south_west_deg.0, south_west_deg.1
             ));
         }
-        let n_m = b[40..]
-            .chunks_exact(4)
-            .map(|c| {
-                let v = f32::from_be_bytes([c[0], c[1], c[2], c[3]]);
-                if (v + 88.8888).abs() < 1e-3 {
-                    f32::NAN
-                } else {
-                    v
-                }
-            })
-            .collect();
-        Ok(GeoidGrid {
-            lat0_deg: f(0),
-            lon0_deg: f(8),
-            dlat_deg: dlat,
-            dlon_deg: dlon,
-            rows,
-            cols,
-            n_m,
-        })
-    }
-
-    fn isg(text: &str) -> Result<GeoidGrid, (usize, String)> {
-        let (head, data) = text
-            .split_once("end_of_head")
-            .ok_or((0, "ISG: no end_of_head line".to_string()))?;
-        let key = |k: &str| -> Result<f64, (usize, String)> {
-            head.lines()
-                .filter_map(|l| l.split_once('='))
-                .find(|(n, _)| n.trim() == k)
-                .and_then(|(_, v)| v.trim().parse::<f64>().ok())
-                .ok_or((0, format!("ISG header: no numeric '{k}'")))
-        };
-        let (lat_min, lon_min) = (key("lat_min")?, key("lon_min")?);
-        let (dlat, dlon) = (key("delta_lat")?, key("delta_lon")?);
-        let (rows, cols) = (key("nrows")? as usize, key("ncols")? as usize);
-        let nodata = key("nodata").unwrap_or(-9999.0);
-        // The values start on the line after `end_of_head ====…`.
-        let data = data.split_once('\n').map_or("", |(_, d)| d);
-        let vals: Vec<f64> = data
-            .split_whitespace()
-            .map(|w| w.parse::<f64>())
-            .collect::<Result<_, _>>()
-            .map_err(|_| (head.len(), "ISG data: a value is not a number".to_string()))?;
-        if rows < 2 || cols < 2 || vals.len() != rows * cols || !(dlat > 0.0 && dlon > 0.0) {
-            return Err((
-                head.len(),
-                format!("ISG: {} values for {rows} × {cols} nodes", vals.len()),
-            ));
-        }
-        // ISG rows run north to south: store from the south.
-        let mut n_m = Vec::with_capacity(rows * cols);
-        for r in (0..rows).rev() {
-            for c in 0..cols {
-                let v = vals[r * cols + c];
-                n_m.push(if (v - nodata).abs() < 1e-6 {
-                    f32::NAN
-                } else {
-                    v as f32
-                });
-            }
+        if rows.checked_mul(cols) != Some(n_m.len()) {
+            return Err(format!("{} values for {rows} × {cols} nodes", n_m.len()));
         }
         Ok(GeoidGrid {
-            lat0_deg: lat_min,
-            lon0_deg: lon_min,
-            dlat_deg: dlat,
-            dlon_deg: dlon,
+            lat0_deg: south_west_deg.0,
+            lon0_deg: south_west_deg.1,
+            dlat_deg,
+            dlon_deg,
             rows,
             cols,
             n_m,

@@ -19,10 +19,10 @@
 //! tool's GPS/INS offset settings; `calibration.json` has them all with σ's.
 
 use super::tables::{in_crs, write_eo_table};
+use crate::block::project::CameraSection;
 use crate::block::Outcome;
 use crate::error::{Error, Result};
 use crate::io::atomic::{write_atomic, write_dir_atomic};
-use crate::io::project::CameraSection;
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use std::path::Path;
 

@@ -10,11 +10,11 @@
 //! `crate::block::diagnostics`, as report.json and report.txt carry them). The page is
 //! well-formed XHTML; every plot is one `<svg class="plot">`.
 
+use super::document::Document;
 use super::svg::{colour, esc, heatmap, strip_colour, Plot, CHECK_COLOUR, GCP_COLOUR};
-use super::Document;
 use crate::block::outcome::{WHistogram, W_HISTOGRAM_BIN, W_HISTOGRAM_LIMIT};
+use crate::block::tables::PointKind;
 use crate::block::{Outcome, PointResult};
-use crate::io::project::tables::PointKind;
 use std::collections::BTreeMap;
 use std::fmt::Write;
 
@@ -316,7 +316,7 @@ fn calibration(page: &mut Page, o: &Outcome) {
                 page.body,
                 "<p>{} calibration components are too many for a readable correlation map: the pairs above {} are in section 5, the full matrix in report.json (<code>calibration_correlation</code>).</p>",
                 c.labels.len(),
-                crate::block::diagnostics::CORRELATION_LIMIT
+                crate::block::diagnostic::CORRELATION_LIMIT
             );
         }
         None => {}

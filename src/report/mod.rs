@@ -5,6 +5,7 @@
 //! `residuals.csv` ([`tables`]), `calibration.json` and, on request, `report.html`
 //! ([`html`], plots from [`svg`]). [`qa`] checks a report against thresholds.
 
+pub mod document;
 pub mod export;
 pub mod html;
 pub mod profile;
@@ -14,44 +15,14 @@ pub mod svg;
 pub mod tables;
 pub mod text;
 
-use crate::block::{BlockData, Outcome};
+use crate::block::Outcome;
 use crate::error::{Error, Location, Result};
 use crate::io::atomic::write_atomic;
-use profile::{ExposureSummary, TrajectoryProfile};
-use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
+pub use document::Document;
 pub use schema::{CalibrationJson, ReportJson, SCHEMA_VERSION};
 pub use text::text;
-
-/// Everything the outputs are made of: the outcome, the INS/GPS state at the exposures and
-/// the thinned trajectory log. Written as `outcome.json` (its layout follows the program's
-/// version, `tool_version`, not `report.json`'s schema).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Document {
-    /// The syncal version that wrote it.
-    pub tool_version: String,
-    pub outcome: Outcome,
-    pub exposures: Vec<ExposureSummary>,
-    pub trajectory: Option<TrajectoryProfile>,
-    /// Phase wall times for report.json (`adjust --timings`); not kept in outcome.json.
-    #[serde(skip)]
-    pub timings: Option<crate::block::outcome::Timings>,
-}
-
-impl Document {
-    /// The document of an adjusted block (its outcome moved in, not copied: at 10,000
-    /// images it is the largest structure of a run).
-    pub fn new(outcome: Outcome, data: &BlockData) -> Document {
-        Document {
-            tool_version: env!("CARGO_PKG_VERSION").to_string(),
-            outcome,
-            exposures: profile::exposure_summaries(data),
-            trajectory: profile::trajectory_profile(data),
-            timings: None,
-        }
-    }
-}
 
 /// The `report.json` value of an outcome.
 pub fn summary_json(o: &Outcome) -> Result<serde_json::Value> {

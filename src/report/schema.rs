@@ -6,9 +6,9 @@
 //! Both are written with their keys in alphabetical order (through `serde_json::Value`),
 //! pretty-printed.
 
+use crate::block::project::{ControlModel, ShiftModel};
 use crate::block::{Estimate3, Outcome};
 use crate::error::{Error, Result};
-use crate::io::project::{ControlModel, ShiftModel};
 use serde::Serialize;
 
 /// Version of the `report.json` layout (docs/REPORT_SCHEMA.md). 2: added

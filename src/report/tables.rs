@@ -7,7 +7,7 @@
 use crate::block::outcome::ImageResult;
 use crate::block::Outcome;
 use crate::error::{Error, Result};
-use crate::frames::crs::{Crs, Geoid, GeoidGrid, Heights, Place};
+use crate::frames::crs::{Crs, Geoid, Heights, Place};
 use crate::frames::{Geodetic, MappingFrame, OmegaPhiKappa};
 use crate::io::atomic::write_atomic;
 use nalgebra::Vector3;
@@ -73,7 +73,7 @@ pub fn in_crs(o: &Outcome) -> Result<Option<InCrs<'_>>> {
     let crs = Crs::parse(&oc.name).map_err(Error::Config)?;
     let heights = match (oc.undulation_m, &oc.geoid) {
         (Some(n), _) => Heights::Orthometric(Geoid::Constant(n)),
-        (None, Some(g)) => Heights::Orthometric(Geoid::Grid(GeoidGrid::read(g)?)),
+        (None, Some(g)) => Heights::Orthometric(Geoid::Grid(crate::io::project::geoid::read(g)?)),
         (None, None) => Heights::Ellipsoidal,
     };
     let map = MappingFrame::new(Geodetic::from_deg(origin[0], origin[1], origin[2]));

@@ -14,11 +14,11 @@
 use super::config::{ShiftTruth, SimConfig};
 use super::flight::{Flight, NavState};
 use super::rng::Rng;
+pub use crate::block::tables::PointKind;
 use crate::frames::rotation::{
     body_frd_from_body_flu, map_from_nav_rigorous, HeadingPitchRoll, OmegaPhiKappa,
 };
 use crate::frames::{Geodetic, GpsTime, MappingFrame};
-pub use crate::io::project::tables::PointKind;
 use crate::model::collinearity::Collinearity;
 use nalgebra::{Matrix3, Vector3};
 use serde::Serialize;

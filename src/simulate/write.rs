@@ -4,17 +4,19 @@
 //! `project.toml`, and `truth.json`. Every file is written atomically.
 
 use super::mission::Mission;
+use crate::block::project::{
+    AdjustmentSection, BlockSection, CameraSection, ControlModel, FilesSection, Project,
+    ShiftModel, SigmasSection, SnoopingSection,
+};
+use crate::block::tables::{
+    EoObservationRow, ImageCoordinates, ImagePointRow, ImageRow, PointKind, PointRow,
+};
 use crate::error::{Error, Result};
 use crate::frames::rotation::wrap_pi;
 use crate::io::atomic::write_atomic;
 use crate::io::nav::sbet::{self, SbetRecord};
 use crate::io::project::tables::{
-    write_eo_observations, write_image_points, write_images, write_points, EoObservationRow,
-    ImageCoordinates, ImagePointRow, ImageRow, PointKind, PointRow,
-};
-use crate::io::project::{
-    AdjustmentSection, BlockSection, CameraSection, ControlModel, FilesSection, Project,
-    ShiftModel, SigmasSection, SnoopingSection,
+    write_eo_observations, write_image_points, write_images, write_points,
 };
 use std::path::{Path, PathBuf};
 
@@ -346,7 +348,7 @@ pub fn project_of(m: &Mission, trajectory: &str) -> Project {
             estimate_dt: true,
             attitude_rate: false,
             map_from_nav: crate::frames::MapFromNavForm::Rigorous,
-            time_offset: crate::io::project::TimeOffsetModel::FirstOrder,
+            time_offset: crate::block::project::TimeOffsetModel::FirstOrder,
             dt_per_strip: false,
             shift_drift: false,
             estimate_interior: false,

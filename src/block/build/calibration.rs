@@ -5,10 +5,10 @@
 //! so that every model sees the same parameters whatever is estimated. A shift drift D
 //! (m/s) of a strip enters as D τ with τ the exposure epoch minus the strip's mean epoch.
 
-use super::{CameraBlocks, Setup};
+use super::problem::{CameraBlocks, Setup};
 use crate::adjust::{ParamId, Problem};
+use crate::block::project::{CameraSection, ShiftModel, TimeOffsetModel};
 use crate::error::{Error, Result};
-use crate::io::project::{CameraSection, ShiftModel, TimeOffsetModel};
 
 /// The calibration blocks and which image uses which.
 pub(super) struct Calibration {

@@ -10,10 +10,10 @@
 
 use super::calibration::Calibration;
 use super::observations::Observer;
+use super::problem::{ObservationKind, Setup};
 use super::start::Starts;
-use super::{ObsKind, Setup};
+use crate::block::project::{ControlModel, TimeOffsetModel};
 use crate::error::{Error, Location, Result};
-use crate::io::project::{ControlModel, TimeOffsetModel};
 use crate::model::aerial::{
     AttitudeControl, AttitudeControlExact, PositionControl, PositionControlExact,
     RelativeAttitudeControl, RelativePositionControl,
@@ -79,7 +79,7 @@ fn absolute(setup: &Setup, starts: &Starts, cal: &Calibration, obs: &mut Observe
             params.push(obs.velocity_block(setup, i, sv)?);
             params.push(cal.dt_of(i));
         }
-        let kind = ObsKind::Position { image: i };
+        let kind = ObservationKind::Position { image: i };
         obs.observe("INS/GPS position", Arc::new(model), &sp, &params, kind)?;
         let Some(att) = e.attitude else {
             continue;
@@ -101,7 +101,7 @@ fn absolute(setup: &Setup, starts: &Starts, cal: &Calibration, obs: &mut Observe
         if rate.is_some() {
             params.push(cal.dt_of(i));
         }
-        let kind = ObsKind::Attitude { image: i };
+        let kind = ObservationKind::Attitude { image: i };
         obs.observe("INS/GPS attitude", Arc::new(model), &sa, &params, kind)?;
     }
     Ok(())
@@ -153,7 +153,7 @@ fn absolute_exact(
             cal.lever_of(setup, i),
             cal.dt_of(i),
         ];
-        let kind = ObsKind::Position { image: i };
+        let kind = ObservationKind::Position { image: i };
         obs.observe("INS/GPS position", Arc::new(model), &sp, &params, kind)?;
         if e.attitude.is_none() {
             continue;
@@ -164,7 +164,7 @@ fn absolute_exact(
             map_from_nav: setup.map_from_nav(i),
         };
         let params = [starts.eo[i], cal.boresight_of(setup, i), cal.dt_of(i)];
-        let kind = ObsKind::Attitude { image: i };
+        let kind = ObservationKind::Attitude { image: i };
         obs.observe("INS/GPS attitude", Arc::new(model), &sa, &params, kind)?;
     }
     Ok(())
@@ -229,7 +229,7 @@ fn relative_pair(
         params.push(obs.velocity_block(setup, i2, setup.project.sigmas.velocity_mps)?);
         params.push(cal.dt_of(i2));
     }
-    let kind = ObsKind::RelativePosition {
+    let kind = ObservationKind::RelativePosition {
         from: i1,
         image: i2,
     };
@@ -264,7 +264,7 @@ fn relative_pair(
     if rates.is_some() {
         params.push(cal.dt_of(i2));
     }
-    let kind = ObsKind::RelativeAttitude {
+    let kind = ObservationKind::RelativeAttitude {
         from: i1,
         image: i2,
     };

@@ -3,11 +3,11 @@
 //! block together with what it is (module docs of [`super`]).
 
 use super::calibration::Calibration;
+use super::problem::{ObservationKind, PriorKind, Setup};
 use super::start::Starts;
-use super::{ObsKind, PriorKind, Setup};
 use crate::adjust::{Model, Noise, ParamId, Problem};
+use crate::block::tables::PointKind;
 use crate::error::{Error, Result};
-use crate::io::project::tables::PointKind;
 use crate::model::aerial::{EoObservation, PointObservation, VelocityObservation};
 use crate::model::collinearity::{Collinearity, CollinearitySelfCal};
 use smallvec::SmallVec;
@@ -16,7 +16,7 @@ use std::sync::Arc;
 /// The problem being built and the kind of each of its observation blocks, kept in step.
 pub(super) struct Observer {
     pub problem: Problem,
-    obs: Vec<ObsKind>,
+    obs: Vec<ObservationKind>,
 }
 
 impl Observer {
@@ -35,7 +35,7 @@ impl Observer {
         model: Arc<dyn Model>,
         sigmas: &[f64],
         params: &[ParamId],
-        kind: ObsKind,
+        kind: ObservationKind,
     ) -> Result<()> {
         self.problem
             .add_residual_sigmas(group, self.obs.len() as u64, model, sigmas, params)?;
@@ -43,11 +43,11 @@ impl Observer {
         Ok(())
     }
 
-    /// A prior on a block, recorded as an observation of kind [`ObsKind::Prior`].
+    /// A prior on a block, recorded as an observation of kind [`ObservationKind::Prior`].
     fn prior(&mut self, id: ParamId, p: Prior<'_>, what: String) -> Result<()> {
         self.problem
             .add_prior(id, p.value, &Noise::Sigmas(p.sigma.to_vec()))?;
-        self.obs.push(ObsKind::Prior(Box::new(PriorKind {
+        self.obs.push(ObservationKind::Prior(Box::new(PriorKind {
             what,
             components: p.components,
             unit: p.unit,
@@ -76,7 +76,7 @@ impl Observer {
             Arc::new(VelocityObservation { observed_mps: v }),
             &sigma_mps,
             &[vid],
-            ObsKind::Velocity { image: i },
+            ObservationKind::Velocity { image: i },
         )?;
         Ok(vid)
     }
@@ -116,7 +116,7 @@ impl Observer {
                         SmallVec::from_slice(&[starts.eo[m.image], starts.points[m.point]]),
                     ),
                 };
-            let kind = ObsKind::Image {
+            let kind = ObservationKind::Image {
                 image: m.image,
                 point: m.point,
                 line: m.line,
@@ -130,7 +130,7 @@ impl Observer {
                     Arc::new(PointObservation { observed_m: c }),
                     &s,
                     &[starts.points[k]],
-                    ObsKind::Gcp { point: k },
+                    ObservationKind::Gcp { point: k },
                 )?;
             }
         }
@@ -145,7 +145,7 @@ impl Observer {
                     }),
                     &o.sigmas[..n],
                     &[starts.eo[i]],
-                    ObsKind::Eo { image: i },
+                    ObservationKind::Eo { image: i },
                 )?;
             }
         }
@@ -158,7 +158,7 @@ impl Observer {
     }
 
     /// The problem and the observation kinds.
-    pub fn finish(self) -> (Problem, Vec<ObsKind>) {
+    pub fn finish(self) -> (Problem, Vec<ObservationKind>) {
         (self.problem, self.obs)
     }
 }

@@ -1,12 +1,12 @@
 //! Phase 1: exterior orientations and points with their starting values (module docs of
 //! [`super`]).
 
-use super::Setup;
+use super::problem::Setup;
 use crate::adjust::{Derive, ParamId, Problem, SubsetManifold};
+use crate::block::tables::PointKind;
 use crate::error::{Error, Location, Result};
 use crate::frames::rotation::body_frd_from_body_flu;
 use crate::frames::OmegaPhiKappa;
-use crate::io::project::tables::PointKind;
 use crate::model::rotation_derivatives::EoRotation;
 use nalgebra::{Matrix3, Vector3};
 use std::sync::Arc;

@@ -414,7 +414,7 @@ fn mark_kind(name: &str) -> Option<(u8, &'static str)> {
 /// Reads the mark events of a NovAtel ASCII log: one per line of the chosen port and kind
 /// (MARK1 first; PVA, then TIME, then POS), id = ordinal. A mark line with a wrong CRC is an
 /// error, not a dropped line: dropping it would renumber every later event.
-pub fn read_events(text: &str, path: &Path) -> Result<Vec<crate::io::events::ExposureEvent>> {
+pub fn read_events(text: &str, path: &Path) -> Result<Vec<crate::ingest::event::ExposureEvent>> {
     let mut found: BTreeMap<(u8, u8), Vec<(usize, GpsTime)>> = BTreeMap::new();
     for (n, l) in data_lines(text, None) {
         let Some(l) = log_start(l) else { continue };
@@ -453,9 +453,9 @@ pub fn read_events(text: &str, path: &Path) -> Result<Vec<crate::io::events::Exp
     Ok(marks
         .iter()
         .enumerate()
-        .map(|(k, (n, t))| crate::io::events::ExposureEvent {
+        .map(|(k, (n, t))| crate::ingest::event::ExposureEvent {
             id: (k + 1).to_string(),
-            time: crate::io::events::EventTime::Gps(*t),
+            time: crate::ingest::event::EventTime::Gps(*t),
             line: *n,
         })
         .collect())

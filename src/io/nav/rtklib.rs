@@ -663,15 +663,15 @@ pub fn read_trajectory(path: &Path, keep_q: &[u8]) -> Result<Trajectory> {
 }
 
 /// Reads an `_events.pos` file as exposure events: one per line, id = ordinal.
-pub fn read_events(text: &str, path: &Path) -> Result<Vec<crate::io::events::ExposureEvent>> {
+pub fn read_events(text: &str, path: &Path) -> Result<Vec<crate::ingest::event::ExposureEvent>> {
     let file = parse(text, path)?;
     Ok(file
         .epochs
         .iter()
         .enumerate()
-        .map(|(k, e)| crate::io::events::ExposureEvent {
+        .map(|(k, e)| crate::ingest::event::ExposureEvent {
             id: (k + 1).to_string(),
-            time: crate::io::events::EventTime::Gps(e.time),
+            time: crate::ingest::event::EventTime::Gps(e.time),
             line: e.line,
         })
         .collect())

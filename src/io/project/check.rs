@@ -2,8 +2,8 @@
 //! and in range, every file it names present — each error naming the file, the line of the
 //! key and the key (`sigmas.image_mm`, `cameras[1].c_mm`, `files.points`).
 
+use crate::block::project::Project;
 use crate::error::{Error, Location, Result};
-use crate::io::project::Project;
 use std::path::Path;
 
 /// Finds the line of `key` in section `section` (the `nth` table of an array of tables

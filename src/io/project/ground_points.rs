@@ -18,10 +18,10 @@
 //! convergence ignored: exact when σx = σy). A point named twice with other coordinates is
 //! an error.
 
+use crate::block::tables::{ImageCoordinates, ImagePointRow, PointKind, PointRow};
 use crate::error::{Error, Location, Result};
 use crate::frames::crs::{Crs, Heights};
 use crate::frames::MappingFrame;
-use crate::io::project::tables::{ImageCoordinates, ImagePointRow, PointKind, PointRow};
 use crate::io::text::{data_lines, split_fields, Delimiter};
 use std::path::Path;
 

@@ -1,108 +1,23 @@
 //! The block tables of a project — `images.csv`, `image_points.csv`, `points.csv` and
-//! `eo_observations.csv` — read and written through one set of row types, by the
-//! adjustment and by the simulator alike (docs/FORMATS.md §3.2).
+//! `eo_observations.csv` — read and written through one set of row types
+//! ([`crate::block::tables`]), by the adjustment and by the simulator alike
+//! (docs/FORMATS.md §3.2).
 //!
 //! The readers check each row on its own (values present, numbers finite, σ's positive,
 //! kinds known) and name the file, line and column of anything wrong; the cross-checks
-//! between tables (ids that exist, cameras of the project) are the block's
-//! (`crate::block::data`). Columns are found by name, in any order; the delimiter is
+//! between tables (ids that exist, cameras of the project) are
+//! [`crate::io::project::block`]'s. Columns are found by name, in any order; the delimiter is
 //! detected from the header; `#` lines are comments.
 
+use crate::block::tables::{
+    EoObservationRow, ImageCoordinates, ImagePointRow, ImageRow, PointKind, PointRow,
+};
 use crate::error::{Error, Location, Result};
 use crate::io::atomic::write_atomic;
 use crate::io::text::{chunk_lines, data_lines, line_chunks, split_fields, split_into, Delimiter};
 use rayon::prelude::*;
 use std::io::Write;
 use std::path::Path;
-
-/// Kind of a point of `points.csv`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum PointKind {
-    /// Ground control point: coordinates and σ's, observed.
-    Gcp,
-    /// Check point: coordinates known, not used by the adjustment, compared after it.
-    Check,
-    /// Tie point: coordinates unknown.
-    Tie,
-}
-
-impl PointKind {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            PointKind::Gcp => "gcp",
-            PointKind::Check => "check",
-            PointKind::Tie => "tie",
-        }
-    }
-
-    pub fn parse(text: &str) -> Option<PointKind> {
-        match text {
-            "gcp" => Some(PointKind::Gcp),
-            "check" => Some(PointKind::Check),
-            "tie" => Some(PointKind::Tie),
-            _ => None,
-        }
-    }
-}
-
-/// A row of `images.csv`.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ImageRow {
-    pub image_id: String,
-    pub camera_id: String,
-    pub strip_id: String,
-    /// The recorded time tag as written (GPS seconds); informative, the exposure table's
-    /// epoch is the one used.
-    pub t_recorded_gps_s: String,
-    /// 1-based line in the file (0 for rows not read from a file).
-    pub line: usize,
-}
-
-/// Image coordinates of a measurement, as the file gives them.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum ImageCoordinates {
-    /// Camera frame, mm (x right, y up).
-    Mm { x: f64, y: f64 },
-    /// Pixels: column right, row down, origin at the corner of the top-left pixel.
-    Px { col: f64, row: f64 },
-}
-
-/// A row of `image_points.csv`.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ImagePointRow {
-    pub image_id: String,
-    pub point_id: String,
-    pub coordinates: ImageCoordinates,
-    pub line: usize,
-}
-
-/// A row of `points.csv`.
-#[derive(Clone, Debug, PartialEq)]
-pub struct PointRow {
-    pub point_id: String,
-    pub kind: PointKind,
-    /// E, N, U in the mapping frame (m); required for GCPs and check points.
-    pub coords_m: Option<[f64; 3]>,
-    /// σ of E, N, U (m); required for GCPs.
-    pub sigma_m: Option<[f64; 3]>,
-    pub line: usize,
-}
-
-/// A row of `eo_observations.csv`: an exterior orientation observed by an external
-/// aerial triangulation.
-#[derive(Clone, Debug, PartialEq)]
-pub struct EoObservationRow {
-    pub image_id: String,
-    /// X, Y, Z (m), ω, φ, κ (deg).
-    pub values: [f64; 6],
-    /// σ of X, Y, Z (m), ω, φ, κ (mdeg).
-    pub sigmas: [f64; 6],
-    /// Whether ω, φ, κ are observed; a centre-only row (empty angle fields) has `false` and
-    /// `values[3..]`, `sigmas[3..]` unused.
-    pub attitude: bool,
-    pub line: usize,
-}
 
 /// Column names of `eo_observations.csv`, values then σ's.
 pub const EO_COLUMNS: [&str; 12] = [

@@ -32,14 +32,17 @@
 //!   their CRS; their image measurements (an OpenDroneMap gcp_list) name images by file name,
 //!   matched like the model's.
 
+use crate::block::project::{CameraSection, Project};
+use crate::block::tables::{
+    EoObservationRow, ImageCoordinates, ImagePointRow, ImageRow, PointKind, PointRow,
+};
 use crate::error::{Error, Location, Result};
-use crate::io::project::exposures::{ExposureRecord, ExposureTable};
+use crate::ingest::table::{ExposureRecord, ExposureTable};
 use crate::io::project::ground_points::{read as read_ground, GroundFrame};
 use crate::io::project::tables::{
-    write_eo_observations, write_image_points, write_images, write_points, EoObservationRow,
-    ImageCoordinates, ImagePointRow, ImageRow, PointKind, PointRow,
+    write_eo_observations, write_image_points, write_images, write_points,
 };
-use crate::io::project::{CameraSection, Project, TEMPLATE};
+use crate::io::project::TEMPLATE;
 use crate::io::sfm::colmap::{Camera, Model, Surveyed};
 use nalgebra::{Matrix3, Vector3};
 use std::collections::{BTreeMap, BTreeSet};
@@ -798,7 +801,7 @@ fn project_of(
         project.files.image_points = None;
     }
     if !has_eo && !points.iter().any(|p| p.kind == PointKind::Gcp) {
-        project.adjustment.shift = crate::io::project::ShiftModel::None;
+        project.adjustment.shift = crate::block::project::ShiftModel::None;
         notes.push("no ground control points: [adjustment] shift = \"none\" (a GPS shift is only separable from the block with GCPs)".into());
     }
     Ok(project)

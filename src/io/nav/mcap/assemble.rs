@@ -28,7 +28,7 @@ use crate::error::{Error, Location, Result};
 use crate::frames::geodesy::EARTH_RATE_RADPS;
 use crate::frames::time::gps_minus_utc_s;
 use crate::frames::{Geodetic, GpsTime, HeadingPitchRoll};
-use crate::io::events::{EventTime, ExposureEvent};
+use crate::ingest::event::{EventTime, ExposureEvent};
 use crate::trajectory::{SampleLocator, Source, Trajectory};
 use nalgebra::{UnitQuaternion, Vector3};
 use std::collections::{BTreeMap, HashMap};

@@ -12,12 +12,15 @@
 //! 5. Express position and velocity in the mapping frame l at the origin (given, or the
 //!    first exposure's position), and form Ω_il'^b' and Ṙ_b'^l'.
 
+pub mod event;
+pub mod table;
+
 use crate::error::{Error, Location, Result};
 use crate::frames::geodesy::{geodetic_to_ecef, ned_from_ecef};
 use crate::frames::navigation::{nav_from_body_rate, nav_rate_wrt_inertial_in_nav};
 use crate::frames::{Geodetic, GpsTime, MappingFrame};
-use crate::io::events::ExposureEvent;
-use crate::io::project::exposures::{ExposureRecord, ExposureTable};
+use crate::ingest::event::ExposureEvent;
+use crate::ingest::table::{ExposureRecord, ExposureTable};
 use crate::trajectory::interpolate::{AttitudeMethod, Interpolator, Refusal, State};
 use crate::trajectory::validate::{validate, Limits, Report};
 use crate::trajectory::{stencil, Source, Trajectory};
