@@ -7,7 +7,7 @@
 //!    configurations A–E; `pavia-nonconst` gives test E. Our figures are printed next to
 //!    the paper's.
 
-use super::ingest::{ingest_to_file, summary, Job};
+use super::common::run_ingest_job;
 use clap::Args;
 use std::path::{Path, PathBuf};
 use syncal::block::project::{ControlModel, Project, ShiftModel};
@@ -15,7 +15,9 @@ use syncal::block::{Outcome, Severity};
 use syncal::error::{Error, Result};
 use syncal::ingest::IngestOptions;
 use syncal::io::events::EventsInput;
+use syncal::io::ingest::IngestJob;
 use syncal::io::nav::{TrajectoryFormat, TrajectoryInput};
+use syncal::report::ingest::summary;
 use syncal::simulate::{write_project, Mission, SimConfig};
 
 const SBET: &[u8] = include_bytes!("../../fixtures/sbet/leeward_sbet.out");
@@ -47,7 +49,7 @@ fn ingestion(dir: &Path) -> Result<()> {
     sayln!(
         "   An SBET records GPS seconds of week only and this file's week is not documented: the demo\n   places them in week {DEMO_GPS_WEEK} (2020). Another week changes t_gps_s and the dates, nothing else.\n"
     );
-    let job = Job {
+    let job = IngestJob {
         trajectory: traj,
         input: TrajectoryInput {
             format: TrajectoryFormat::Sbet,
@@ -60,9 +62,8 @@ fn ingestion(dir: &Path) -> Result<()> {
         output: output.clone(),
         columns_file: None,
         image_names: None,
-        progress: true,
     };
-    let ing = ingest_to_file(&job)?;
+    let ing = run_ingest_job(&job, true)?;
     say!("{}", summary(&ing, &output));
     sayln!(
         "\n{:<9} {:>14} {:>10} {:>10} {:>8} {:>8} {:>7} {:>8} {:>7} {:>7}",

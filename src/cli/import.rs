@@ -83,7 +83,7 @@ pub struct ImportArgs {
     #[arg(long, value_name = "FILE")]
     pub micmac_measures: Option<PathBuf>,
     #[command(flatten)]
-    pub ground: super::points::GroundArgs,
+    pub ground: super::common::GroundArgs,
     /// Image measurements of the ground points, for point files without them (CSV:
     /// image_id = the image's file name or stem, point_id, col_px, row_px or x_mm, y_mm).
     #[arg(long, value_name = "FILE")]

@@ -3,7 +3,7 @@
 //! from, gaps against `--max-gap-s`, the reader's notes and the plausibility findings
 //! ([`syncal::trajectory::plausibility`]). No events needed.
 
-use super::ingest::LogArgs;
+use super::common::{LogArgs, StampArg};
 use clap::Args;
 use std::path::PathBuf;
 use syncal::error::Result;
@@ -25,7 +25,7 @@ pub struct InfoArgs {
     pub body_frame: Option<String>,
     /// MCAP: which stamp is a message's epoch (see ingest).
     #[arg(long, value_enum, default_value = "message")]
-    pub stamp: super::ingest::StampArg,
+    pub stamp: StampArg,
     /// Print the summary as JSON.
     #[arg(long)]
     pub json: bool,

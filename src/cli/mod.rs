@@ -20,6 +20,7 @@ macro_rules! sayln {
 }
 
 mod adjust;
+mod common;
 mod demo;
 mod export;
 mod import;

@@ -50,6 +50,22 @@ impl Geodetic {
         Ok(())
     }
 
+    /// Parses `lat_deg,lon_deg,h_m` (a mapping-frame origin on a command line), checked
+    /// as [`Self::check`] does.
+    pub fn parse_lat_lon_h(text: &str) -> Result<Self, String> {
+        let v: Vec<f64> = text
+            .split(',')
+            .map(|s| s.trim().parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|_| format!("'{text}' is not lat_deg,lon_deg,h_m"))?;
+        let [lat, lon, h] = v.as_slice() else {
+            return Err(format!("'{text}' is not lat_deg,lon_deg,h_m"));
+        };
+        let g = Geodetic::from_deg(*lat, *lon, *h);
+        g.check().map_err(|e| format!("'{text}': {e}"))?;
+        Ok(g)
+    }
+
     /// From degrees and metres.
     pub fn from_deg(lat_deg: f64, lon_deg: f64, h_m: f64) -> Self {
         Geodetic {

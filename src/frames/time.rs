@@ -68,6 +68,8 @@ pub enum TimeError {
     BadSecondsOfWeek(f64),
     #[error("cannot parse '{0}' as an ISO-8601 UTC time (e.g. 2021-03-22T15:03:38.8Z)")]
     BadIso(String),
+    #[error("cannot read '{0}' as an epoch: give continuous GPS seconds (1300000000.5), WEEK:SOW (2200:300000.25) or ISO-8601 UTC (2021-03-22T15:03:38.8Z)")]
+    BadEpoch(String),
 }
 
 impl GpsTime {
@@ -291,6 +293,28 @@ impl GpsTime {
             return Err(TimeError::OutOfRange(format!("{text} GPS s")));
         }
         Ok(GpsTime { ns })
+    }
+
+    /// An epoch as a user writes it: continuous GPS seconds (`1300000000.5`), GPS week and
+    /// seconds of week (`2200:300000.25`), or ISO-8601 UTC (`2021-03-22T15:03:38.8Z`).
+    pub fn parse_epoch(text: &str) -> Result<Self, TimeError> {
+        let t = text.trim();
+        if let Some((w, sow)) = t
+            .split_once(':')
+            .filter(|(w, _)| !w.is_empty() && w.chars().all(|c| c.is_ascii_digit()))
+        {
+            let week: i64 = w
+                .parse()
+                .map_err(|_| TimeError::OutOfRange(format!("GPS week '{w}'")))?;
+            let sow_s: f64 = sow
+                .parse()
+                .map_err(|_| TimeError::BadEpoch(text.to_string()))?;
+            return GpsTime::from_week_sow(week, sow_s);
+        }
+        if t.parse::<f64>().is_ok() {
+            return GpsTime::parse_gps_seconds(t);
+        }
+        GpsTime::parse_utc_iso(t).map_err(|_| TimeError::BadEpoch(text.to_string()))
     }
 
     /// From Unix seconds written as decimal text, exactly.

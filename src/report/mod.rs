@@ -8,6 +8,7 @@
 pub mod document;
 pub mod export;
 pub mod html;
+pub mod ingest;
 pub mod profile;
 pub mod qa;
 pub mod schema;
