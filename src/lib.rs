@@ -26,6 +26,7 @@ pub mod adjust;
 pub mod block;
 pub mod error;
 pub mod frames;
+#[cfg(feature = "fuzzing")]
 #[doc(hidden)]
 pub mod fuzzing;
 pub mod ingest;

@@ -12,6 +12,8 @@
 //! - [`interpolate`]: the state at any epoch (exposures): cubic Hermite positions,
 //!   SO(3) Hermite attitudes using the body rates, linear gyro rates; Ω_il'^b' and Ṙ.
 
+/// Test oracle (analytic trajectories with exact rates), compiled for the tests only.
+#[cfg(any(test, feature = "test-oracles"))]
 pub mod analytic;
 pub mod interpolate;
 pub mod plausibility;
