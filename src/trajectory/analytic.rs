@@ -10,7 +10,7 @@
 //! level frame is ω_l'b'^b' = R1(γ)ᵀ R2(ϑ)ᵀ (0, 0, ψ̇) + R1(γ)ᵀ (0, ϑ̇, 0) + (γ̇, 0, 0), and
 //! the gyro rate ω_ib'^b' = ω_l'b'^b' + R_l'^b' ω_il'^l'.
 
-use super::{SampleLocator, Source, Trajectory};
+use super::{Columns, SampleLocator, Trajectory};
 use crate::frames::geodesy::ned_from_ecef;
 use crate::frames::navigation::nav_rate_wrt_inertial_in_nav;
 use crate::frames::rotation::{r1, r2};
@@ -119,21 +119,25 @@ impl CoordinatedTurn {
         with_gyro: bool,
     ) -> Trajectory {
         let n = (duration_s * rate_hz).round() as usize + 1;
-        let t_s: Vec<f64> = (0..n).map(|i| i as f64 / rate_hz).collect();
-        let states: Vec<TrueState> = t_s.iter().map(|&t| self.state(t)).collect();
-        Trajectory {
-            source: "analytic-coordinated-turn".into(),
-            locator: SampleLocator::Lines((1..=n).collect()),
-            t_ref,
-            t_s,
+        // Whole nanoseconds from t_ref: the epochs are exact, and so are the t_s.
+        let epochs: Vec<GpsTime> = (0..n)
+            .map(|i| GpsTime::from_ns(t_ref.ns() + (i as f64 * 1e9 / rate_hz).round() as i64))
+            .collect();
+        let states: Vec<TrueState> = epochs
+            .iter()
+            .map(|e| self.state(e.seconds_since(t_ref)))
+            .collect();
+        let columns = Columns {
+            epochs,
             position: states.iter().map(|s| s.position).collect(),
             velocity_ned_mps: with_velocity
                 .then(|| states.iter().map(|s| s.velocity_ned_mps).collect()),
-            velocity_source: with_velocity.then_some(Source::Log),
             attitude: Some(states.iter().map(|s| s.attitude).collect()),
             gyro_radps: with_gyro.then(|| states.iter().map(|s| s.gyro_radps).collect()),
-            rates_source: with_gyro.then_some(Source::Log),
-            notes: vec![],
-        }
+        };
+        let lines = SampleLocator::Lines((1..=n).collect());
+        // The columns are consistent by construction.
+        Trajectory::new("analytic-coordinated-turn", lines, columns, vec![])
+            .expect("an analytic trajectory has consistent columns")
     }
 }

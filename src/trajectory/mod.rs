@@ -88,7 +88,79 @@ pub struct Trajectory {
     pub notes: Vec<String>,
 }
 
+/// The columns of a trajectory as a reader has them: one absolute epoch per sample, the
+/// positions, and the optional columns the log carries (velocities and gyro rates as
+/// logged, [`Source::Log`]).
+#[derive(Clone, Debug, Default)]
+pub struct Columns {
+    pub epochs: Vec<GpsTime>,
+    pub position: Vec<Geodetic>,
+    pub velocity_ned_mps: Option<Vec<Vector3<f64>>>,
+    pub attitude: Option<Vec<HeadingPitchRoll>>,
+    pub gyro_radps: Option<Vec<Vector3<f64>>>,
+}
+
 impl Trajectory {
+    /// The one way to make a trajectory: the columns a reader of `source` read, each sample
+    /// found at `locator`, and the reader's notes. The reference epoch is the first
+    /// sample's. Refused (naming the file and the column): no sample; a column or the
+    /// locator with another count of values than the epochs. Time order, gaps and
+    /// plausibility are [`validate`]'s, against the user's limits.
+    pub fn new(
+        source: impl Into<PathBuf>,
+        locator: SampleLocator,
+        columns: Columns,
+        notes: Vec<String>,
+    ) -> crate::error::Result<Trajectory> {
+        let source = source.into();
+        let n = columns.epochs.len();
+        let refuse = |field: &str, message: String| {
+            crate::error::Error::input(Location::file(&source), field, message)
+        };
+        let Some(&t_ref) = columns.epochs.first() else {
+            return Err(refuse("time", "the log holds no sample".into()));
+        };
+        let lengths = [
+            ("position", Some(columns.position.len())),
+            ("velocity", columns.velocity_ned_mps.as_ref().map(Vec::len)),
+            ("attitude", columns.attitude.as_ref().map(Vec::len)),
+            ("gyro rates", columns.gyro_radps.as_ref().map(Vec::len)),
+            (
+                "sample locations",
+                match &locator {
+                    SampleLocator::Lines(v) => Some(v.len()),
+                    SampleLocator::Offsets(v) => Some(v.len()),
+                    SampleLocator::Records { .. } => None,
+                },
+            ),
+        ];
+        if let Some((field, m)) = lengths
+            .iter()
+            .find_map(|(f, m)| m.filter(|&m| m != n).map(|m| (*f, m)))
+        {
+            return Err(refuse(field, format!("{m} values for {n} epochs")));
+        }
+        let has_velocity = columns.velocity_ned_mps.is_some();
+        let has_rates = columns.gyro_radps.is_some();
+        Ok(Trajectory {
+            source,
+            locator,
+            t_ref,
+            t_s: columns
+                .epochs
+                .iter()
+                .map(|t| t.seconds_since(t_ref))
+                .collect(),
+            position: columns.position,
+            velocity_ned_mps: columns.velocity_ned_mps,
+            velocity_source: has_velocity.then_some(Source::Log),
+            attitude: columns.attitude,
+            gyro_radps: columns.gyro_radps,
+            rates_source: has_rates.then_some(Source::Log),
+            notes,
+        })
+    }
+
     /// Number of samples.
     pub fn len(&self) -> usize {
         self.t_s.len()

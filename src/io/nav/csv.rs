@@ -19,7 +19,7 @@ use crate::frames::geodesy::{ecef_to_geodetic, ned_from_ecef};
 use crate::frames::{Geodetic, GpsTime, HeadingPitchRoll, MappingFrame};
 use crate::io::nav::columns::{ColumnMap, Field, QuaternionFrame, Unit};
 use crate::io::text::{split_fields, Delimiter};
-use crate::trajectory::{SampleLocator, Source, Trajectory};
+use crate::trajectory::{SampleLocator, Trajectory};
 use nalgebra::Vector3;
 use polars::prelude::*;
 use std::collections::BTreeMap;
@@ -844,25 +844,17 @@ fn build(path: &Path, prep: &Prepared, data: Columns, opts: &CsvOptions) -> Resu
         notes: prep.format_note.iter().cloned().collect(),
     };
     let epochs = b.epochs()?;
-    let t_ref = epochs[0];
-    let t_s: Vec<f64> = epochs.iter().map(|t| t.seconds_since(t_ref)).collect();
     let position = b.positions()?;
-    let velocity = b.velocities(&position)?;
-    let attitude = b.attitude()?;
-    let gyro = b.gyro()?;
-    Ok(Trajectory {
-        source: path.to_path_buf(),
-        locator: SampleLocator::Lines(prep.lines.clone()),
-        t_ref,
-        t_s,
+    let velocity_ned_mps = b.velocities(&position)?;
+    let columns = crate::trajectory::Columns {
+        epochs,
         position,
-        velocity_source: velocity.as_ref().map(|_| Source::Log),
-        velocity_ned_mps: velocity,
-        rates_source: gyro.as_ref().map(|_| Source::Log),
-        attitude,
-        gyro_radps: gyro,
-        notes: b.notes,
-    })
+        velocity_ned_mps,
+        attitude: b.attitude()?,
+        gyro_radps: b.gyro()?,
+    };
+    let lines = SampleLocator::Lines(prep.lines.clone());
+    Trajectory::new(path, lines, columns, b.notes)
 }
 
 /// The header of a trajectory CSV in the product's canonical column names (read back

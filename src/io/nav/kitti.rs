@@ -23,7 +23,7 @@
 
 use crate::error::{Error, Location, Result};
 use crate::frames::{Geodetic, GpsTime, HeadingPitchRoll};
-use crate::trajectory::{SampleLocator, Source, Trajectory};
+use crate::trajectory::{Columns, SampleLocator, Trajectory};
 use nalgebra::Vector3;
 use std::path::{Path, PathBuf};
 
@@ -128,7 +128,7 @@ pub fn read_trajectory(path: &Path, undulation_m: Option<f64>) -> Result<Traject
         )
     })?;
     let text = std::fs::read_to_string(&stamps_path).map_err(|e| Error::io(&stamps_path, e))?;
-    let (mut t_s, mut position, mut vel, mut att, mut gyro, mut lines) = (
+    let (mut epochs, mut position, mut vel, mut att, mut gyro, mut lines) = (
         Vec::new(),
         Vec::new(),
         Vec::new(),
@@ -136,7 +136,6 @@ pub fn read_trajectory(path: &Path, undulation_m: Option<f64>) -> Result<Traject
         Vec::new(),
         Vec::new(),
     );
-    let mut t_ref = None;
     for (i, l) in text.lines().enumerate() {
         if l.trim().is_empty() {
             continue;
@@ -153,8 +152,7 @@ pub fn read_trajectory(path: &Path, undulation_m: Option<f64>) -> Result<Traject
         let p = Geodetic::from_deg(v[0], v[1], v[2] + n_m);
         p.check()
             .map_err(|m| Error::input(Location::line(&frame_path, 1), "position", m))?;
-        let t0 = *t_ref.get_or_insert(t);
-        t_s.push(t.seconds_since(t0));
+        epochs.push(t);
         position.push(p);
         vel.push(Vector3::new(v[6], v[7], -v[10]));
         att.push(HeadingPitchRoll::new(
@@ -165,12 +163,12 @@ pub fn read_trajectory(path: &Path, undulation_m: Option<f64>) -> Result<Traject
         gyro.push(Vector3::new(v[17], -v[18], -v[19]));
         lines.push(i + 1);
     }
-    let Some(t_ref) = t_ref else {
+    if epochs.is_empty() {
         return Err(Error::input_at(
             Location::file(&stamps_path),
             "no timestamps in timestamps.txt",
         ));
-    };
+    }
     let extra = std::fs::read_dir(dir.join("data"))
         .map(|d| d.filter(|e| e.is_ok()).count())
         .unwrap_or(0);
@@ -184,17 +182,12 @@ pub fn read_trajectory(path: &Path, undulation_m: Option<f64>) -> Result<Traject
             lines.len()
         ));
     }
-    Ok(Trajectory {
-        source: stamps_path,
-        locator: SampleLocator::Lines(lines),
-        t_ref,
-        t_s,
+    let columns = Columns {
+        epochs,
         position,
         velocity_ned_mps: Some(vel),
-        velocity_source: Some(Source::Log),
         attitude: Some(att),
         gyro_radps: Some(gyro),
-        rates_source: Some(Source::Log),
-        notes,
-    })
+    };
+    Trajectory::new(stamps_path, SampleLocator::Lines(lines), columns, notes)
 }

@@ -23,7 +23,7 @@
 use crate::error::{Error, Location, Result};
 use crate::frames::{Geodetic, GpsTime, HeadingPitchRoll};
 use crate::io::text::data_lines;
-use crate::trajectory::{SampleLocator, Trajectory};
+use crate::trajectory::{Columns, SampleLocator, Trajectory};
 use std::path::Path;
 
 /// Whether a text looks like NMEA: its first data line is a `$` sentence with a talker
@@ -389,18 +389,14 @@ pub fn read_trajectory(path: &Path) -> Result<Trajectory> {
     for e in &epochs {
         times.push(to_gps(e)?);
     }
-    let t_ref = times[0];
     let all_attitude = epochs.iter().all(|e| e.hpr_deg.is_some());
     let mut notes = vec!["NMEA: UTC times of day on the log's date, converted to GPS time with the leap-second table; h = GGA altitude + geoid separation".to_string()];
     notes.extend(log.notes.iter().cloned());
     if !all_attitude && epochs.iter().any(|e| e.hpr_deg.is_some()) {
         notes.push("attitude sentences do not cover every epoch: attitude not used".into());
     }
-    Ok(Trajectory {
-        source: path.to_path_buf(),
-        locator: SampleLocator::Lines(epochs.iter().map(|e| e.line).collect()),
-        t_ref,
-        t_s: times.iter().map(|t| t.seconds_since(t_ref)).collect(),
+    let columns = Columns {
+        epochs: times,
         position: epochs
             .iter()
             .map(|e| {
@@ -412,7 +408,6 @@ pub fn read_trajectory(path: &Path) -> Result<Trajectory> {
             })
             .collect(),
         velocity_ned_mps: None,
-        velocity_source: None,
         attitude: all_attitude.then(|| {
             epochs
                 .iter()
@@ -420,7 +415,7 @@ pub fn read_trajectory(path: &Path) -> Result<Trajectory> {
                 .collect()
         }),
         gyro_radps: None,
-        rates_source: None,
-        notes,
-    })
+    };
+    let lines = SampleLocator::Lines(epochs.iter().map(|e| e.line).collect());
+    Trajectory::new(path, lines, columns, notes)
 }

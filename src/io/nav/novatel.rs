@@ -29,7 +29,7 @@
 use crate::error::{Error, Location, Result};
 use crate::frames::{Geodetic, GpsTime, HeadingPitchRoll};
 use crate::io::text::data_lines;
-use crate::trajectory::{SampleLocator, Source, Trajectory};
+use crate::trajectory::{Columns, SampleLocator, Trajectory};
 use nalgebra::Vector3;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -365,16 +365,9 @@ pub fn read_trajectory(path: &Path) -> Result<Trajectory> {
     if weak > 0 {
         notes.push(format!("warning: {weak} records with INS status INS_HIGH_VARIANCE or INS_ALIGNMENT_COMPLETE (aligned, not converged)"));
     }
-    let t_ref = records[0].time;
     let ins = kind.starts_with("INS");
-    Ok(Trajectory {
-        source: path.to_path_buf(),
-        locator: SampleLocator::Lines(records.iter().map(|r| r.line).collect()),
-        t_ref,
-        t_s: records
-            .iter()
-            .map(|r| r.time.seconds_since(t_ref))
-            .collect(),
+    let columns = Columns {
+        epochs: records.iter().map(|r| r.time).collect(),
         position: records.iter().map(|r| r.position).collect(),
         velocity_ned_mps: ins.then(|| {
             records
@@ -382,7 +375,6 @@ pub fn read_trajectory(path: &Path) -> Result<Trajectory> {
                 .map(|r| r.velocity_ned_mps.unwrap_or_default())
                 .collect()
         }),
-        velocity_source: ins.then_some(Source::Log),
         attitude: ins.then(|| {
             records
                 .iter()
@@ -390,9 +382,9 @@ pub fn read_trajectory(path: &Path) -> Result<Trajectory> {
                 .collect()
         }),
         gyro_radps: None,
-        rates_source: None,
-        notes,
-    })
+    };
+    let lines = SampleLocator::Lines(records.iter().map(|r| r.line).collect());
+    Trajectory::new(path, lines, columns, notes)
 }
 
 /// The mark port (1–4) and kind (`PVA`, `TIME`, `POS`) of a MARK log name.

@@ -13,7 +13,7 @@
 use crate::error::{Error, Location, Result};
 use crate::frames::{Geodetic, GpsTime, HeadingPitchRoll};
 use crate::io::text::data_lines;
-use crate::trajectory::{SampleLocator, Trajectory};
+use crate::trajectory::{Columns, SampleLocator, Trajectory};
 use std::path::Path;
 
 /// One `PHOTO` line.
@@ -100,21 +100,17 @@ pub fn read_trajectory(path: &Path) -> Result<Trajectory> {
     let text = crate::io::text::MappedText::open(path)?;
     let mut lines = parse(path, text.as_str())?;
     lines.sort_by_key(|l| l.epoch);
-    let t_ref = lines[0].epoch;
-    Ok(Trajectory {
-        source: path.to_path_buf(),
-        locator: SampleLocator::Lines(lines.iter().map(|l| l.line).collect()),
-        t_ref,
-        t_s: lines.iter().map(|l| l.epoch.seconds_since(t_ref)).collect(),
+    let columns = Columns {
+        epochs: lines.iter().map(|l| l.epoch).collect(),
         position: lines.iter().map(|l| l.position).collect(),
         velocity_ned_mps: None,
-        velocity_source: None,
         attitude: Some(lines.iter().map(|l| l.attitude).collect()),
         gyro_radps: None,
-        rates_source: None,
-        notes: vec![
-            "PHOTO log: Unix (UTC) times converted to GPS time with the leap-second table".into(),
-            "PHOTO log: the altitude taken as the ellipsoidal height; heading/pitch/roll as the INS's (clockwise from north, nose up, right wing down)".into(),
-        ],
-    })
+    };
+    let notes = vec![
+        "PHOTO log: Unix (UTC) times converted to GPS time with the leap-second table".into(),
+        "PHOTO log: the altitude taken as the ellipsoidal height; heading/pitch/roll as the INS's (clockwise from north, nose up, right wing down)".into(),
+    ];
+    let locator = SampleLocator::Lines(lines.iter().map(|l| l.line).collect());
+    Trajectory::new(path, locator, columns, notes)
 }

@@ -32,7 +32,7 @@ use crate::frames::geodesy::{ecef_to_geodetic, enu_from_ecef, geodetic_to_ecef, 
 use crate::frames::time::{parse_decimal_seconds_ns, GPS_EPOCH_UNIX_S};
 use crate::frames::{Geodetic, GpsTime};
 use crate::io::text::data_lines;
-use crate::trajectory::{SampleLocator, Source, Trajectory};
+use crate::trajectory::{Columns, SampleLocator, Trajectory};
 use nalgebra::Vector3;
 use std::path::Path;
 
@@ -641,12 +641,8 @@ pub fn read_trajectory(path: &Path, keep_q: &[u8]) -> Result<Trajectory> {
             .fold(0.0_f64, f64::max);
         notes.push(format!("the file's velocities are not used: their σ reach {worst:.2} m/s (RTKLIB writes zeros when dynamics are off); velocities come from the positions"));
     }
-    let t_ref = epochs[0].time;
-    Ok(Trajectory {
-        source: path.to_path_buf(),
-        locator: SampleLocator::Lines(epochs.iter().map(|e| e.line).collect()),
-        t_ref,
-        t_s: epochs.iter().map(|e| e.time.seconds_since(t_ref)).collect(),
+    let columns = Columns {
+        epochs: epochs.iter().map(|e| e.time).collect(),
         position: epochs.iter().map(|e| e.position).collect(),
         velocity_ned_mps: velocity_ok.then(|| {
             epochs
@@ -654,12 +650,11 @@ pub fn read_trajectory(path: &Path, keep_q: &[u8]) -> Result<Trajectory> {
                 .map(|e| e.velocity.map_or(Vector3::zeros(), |(v, _)| v))
                 .collect()
         }),
-        velocity_source: velocity_ok.then_some(Source::Log),
         attitude: None,
         gyro_radps: None,
-        rates_source: None,
-        notes,
-    })
+    };
+    let lines = SampleLocator::Lines(epochs.iter().map(|e| e.line).collect());
+    Trajectory::new(path, lines, columns, notes)
 }
 
 /// Reads an `_events.pos` file as exposure events: one per line, id = ordinal.

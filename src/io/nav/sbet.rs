@@ -19,7 +19,7 @@ use crate::error::{Error, Location, Result};
 use crate::frames::rotation::wrap_pi;
 use crate::frames::time::SECONDS_PER_WEEK;
 use crate::frames::{Geodetic, GpsTime, HeadingPitchRoll};
-use crate::trajectory::{SampleLocator, Source, Trajectory};
+use crate::trajectory::{Columns, SampleLocator, Trajectory};
 use nalgebra::Vector3;
 use std::path::Path;
 
@@ -211,11 +211,9 @@ fn build(
             e.to_string(),
         )
     };
-    let t_ref =
-        GpsTime::from_week_sow(gps_week, first.time_sow_s).map_err(|e| field_err(0, "time", e))?;
     let mut week = gps_week;
     let mut prev_sow = first.time_sow_s;
-    let mut t_s = Vec::with_capacity(records.len());
+    let mut epochs = Vec::with_capacity(records.len());
     let mut position = Vec::with_capacity(records.len());
     let mut vel = Vec::with_capacity(records.len());
     let mut att = Vec::with_capacity(records.len());
@@ -239,7 +237,7 @@ fn build(
         }
         prev_sow = r.time_sow_s;
         let t = GpsTime::from_week_sow(week, r.time_sow_s).map_err(|e| field_err(i, "time", e))?;
-        t_s.push(t.seconds_since(t_ref));
+        epochs.push(t);
         position.push(Geodetic {
             lat_rad: r.lat_rad,
             lon_rad: r.lon_rad,
@@ -249,21 +247,17 @@ fn build(
         att.push(r.attitude());
         gyro.push(Vector3::from(r.rate_radps));
     }
-    Ok(Trajectory {
-        source: path.to_path_buf(),
-        locator: SampleLocator::Records {
-            record_bytes: RECORD_BYTES as u64,
-        },
-        t_ref,
-        t_s,
+    let columns = Columns {
+        epochs,
         position,
         velocity_ned_mps: Some(vel),
-        velocity_source: Some(Source::Log),
         attitude: Some(att),
         gyro_radps: Some(gyro),
-        rates_source: Some(Source::Log),
-        notes,
-    })
+    };
+    let records = SampleLocator::Records {
+        record_bytes: RECORD_BYTES as u64,
+    };
+    Trajectory::new(path, records, columns, notes)
 }
 
 /// Reads an SBET file as a trajectory: its size checked first, then mapped and decoded

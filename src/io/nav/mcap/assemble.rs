@@ -29,7 +29,7 @@ use crate::frames::geodesy::EARTH_RATE_RADPS;
 use crate::frames::time::gps_minus_utc_s;
 use crate::frames::{Geodetic, GpsTime, HeadingPitchRoll};
 use crate::ingest::event::{EventTime, ExposureEvent};
-use crate::trajectory::{SampleLocator, Source, Trajectory};
+use crate::trajectory::{Columns, SampleLocator, Trajectory};
 use nalgebra::{UnitQuaternion, Vector3};
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
@@ -1007,7 +1007,6 @@ pub fn read_trajectory(path: &Path, opts: &McapOptions) -> Result<(Trajectory, R
             "no epoch of the topic is covered by every chosen source",
         ));
     }
-    let t_ref = s.t_abs[0];
     notes.extend(source_notes(&c, &chosen, base_i));
     notes.extend(frame_notes);
     if base_i != pos_i {
@@ -1037,20 +1036,14 @@ pub fn read_trajectory(path: &Path, opts: &McapOptions) -> Result<(Trajectory, R
         .warnings
         .extend(c.refused.iter().map(|r| format!("topic not used: {r}")));
     let has_velocity = src.velocity.is_some();
-    let has_rates = src.rates.is_some();
-    let traj = Trajectory {
-        source: path.to_path_buf(),
-        locator: SampleLocator::Offsets(s.offsets),
-        t_ref,
-        t_s: s.t_abs.iter().map(|t| t.seconds_since(t_ref)).collect(),
+    let columns = Columns {
+        epochs: s.t_abs,
         position: s.position,
         velocity_ned_mps: has_velocity.then_some(s.velocity),
-        velocity_source: has_velocity.then_some(Source::Log),
         attitude: attitude_hpr,
         gyro_radps: gyro,
-        rates_source: has_rates.then_some(Source::Log),
-        notes,
     };
+    let traj = Trajectory::new(path, SampleLocator::Offsets(s.offsets), columns, notes)?;
     Ok((traj, report))
 }
 
