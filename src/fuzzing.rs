@@ -64,7 +64,7 @@ pub fn csv_trajectory(data: &[u8]) {
             map,
             gps_week: Some(2000),
             origin: None,
-            min_time: Some(crate::frames::GpsTime::from_ns(0)),
+            min_time: Some(crate::frames::GpsTime::EPOCH),
         };
         let _ = read_trajectory(&p, &opts);
     }

@@ -167,7 +167,7 @@ fn ecef_and_mapping_frame_positions_and_velocities_convert_to_the_truth() {
         let s = turn.state(t);
         let x = geodetic_to_ecef(&s.position);
         let v = frame.map_from_ecef().transpose() * s.velocity_map_mps;
-        let tg = t_ref.plus_seconds(t).to_gps_seconds_string();
+        let tg = t_ref.plus_seconds(t).unwrap().to_gps_seconds_string();
         ecef += &format!(
             "{tg},{:.6},{:.6},{:.6},{:.9},{:.9},{:.9}\n",
             x[0], x[1], x[2], v[0], v[1], v[2]
@@ -352,7 +352,7 @@ fn quaternion_log(frd_ned: bool, w_first: bool) -> String {
         };
         s += &format!(
             "{},{:.13},{:.13},{:.9},{qs}\n",
-            t_ref.plus_seconds(t).to_gps_seconds_string(),
+            t_ref.plus_seconds(t).unwrap().to_gps_seconds_string(),
             p.lat_rad.to_degrees(),
             p.lon_rad.to_degrees(),
             p.h_m

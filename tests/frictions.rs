@@ -85,7 +85,7 @@ fn photo_log(dir: &Path) -> PathBuf {
     for k in 0..40 {
         let t = k as f64 * 0.5;
         let st = turn.state(t);
-        let unix_ns = t0.plus_seconds(t).to_unix_ns();
+        let unix_ns = t0.plus_seconds(t).unwrap().to_unix_ns();
         let p = st.position;
         let a = st.attitude;
         text += &format!(

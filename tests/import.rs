@@ -1018,7 +1018,7 @@ fn eo_table_utm(block: &Path, out: &Path, header: &str, rename: impl Fn(&str) ->
         map: &ex.frame,
     };
     let mut text = format!("{header}\n");
-    let epoch0 = syncal::frames::GpsTime::from_ns(0);
+    let epoch0 = syncal::frames::GpsTime::EPOCH;
     for r in &eo {
         let v = r.values;
         let enh = place

@@ -36,7 +36,7 @@ fn write_log(dir: &Path, rate_hz: f64, full: bool) -> PathBuf {
         let a = st.attitude;
         s += &format!(
             "{},{:.13},{:.13},{:.9},{:.10},{:.10},{:.10}",
-            t_ref().plus_seconds(t).to_gps_seconds_string(),
+            t_ref().plus_seconds(t).unwrap().to_gps_seconds_string(),
             p.lat_rad.to_degrees(),
             p.lon_rad.to_degrees(),
             p.h_m,
@@ -66,7 +66,7 @@ fn write_events(dir: &Path, extra: &str) -> PathBuf {
     for (k, t) in EXPOSURE_TIMES_S.iter().enumerate() {
         s += &format!(
             "IMG_{k:03},{}\n",
-            t_ref().plus_seconds(*t).to_gps_seconds_string()
+            t_ref().plus_seconds(*t).unwrap().to_gps_seconds_string()
         );
     }
     s += extra;
@@ -200,7 +200,7 @@ fn tpa_only_log_gets_stencil_velocities_and_rates() {
 fn exposure_outside_the_trajectory_is_refused_with_file_line_id_and_time() {
     let dir = tempfile::tempdir().unwrap();
     let log = write_log(dir.path(), 10.0, true);
-    let late = t_ref().plus_seconds(31.5).to_gps_seconds_string();
+    let late = t_ref().plus_seconds(31.5).unwrap().to_gps_seconds_string();
     let ev = write_events(dir.path(), &format!("IMG_LATE,{late}\n"));
     let out = dir.path().join("exposures.csv");
     let o = run_ingest(&log, &ev, &out, &[]);
@@ -370,7 +370,7 @@ fn records_without_a_fix_or_before_the_gps_epoch_are_refused_and_min_time_drops_
     let ev = write_events(dir.path(), "");
     let out = dir.path().join("exposures.csv");
     // A logger's lines before its first fix: lat = lon = 0, 5 and 4 s before the log.
-    let early = |dt: f64| t_ref().plus_seconds(-dt).to_gps_seconds_string();
+    let early = |dt: f64| t_ref().plus_seconds(-dt).unwrap().to_gps_seconds_string();
     let nofix: Vec<String> = [5.0, 4.0]
         .iter()
         .map(|&dt| format!("{},0,0,0,0,0,0,0,0,0,0,0,0", early(dt)))
@@ -522,7 +522,7 @@ fn init_writes_a_project_that_loads_and_tables_the_readers_accept_and_never_over
 /// The image ids and GPS times (s since the GPS epoch) of an exposure table.
 fn ids_and_times(table: &Path) -> Vec<(String, f64)> {
     let t = syncal::io::project::exposures::read(table).unwrap();
-    let e0 = GpsTime::from_ns(0);
+    let e0 = GpsTime::EPOCH;
     t.rows
         .iter()
         .map(|r| (r.image_id.clone(), r.epoch.seconds_since(e0)))
@@ -543,7 +543,7 @@ fn events_carry_the_image_names_their_logs_give() {
     let mut ins = String::from("# InsSynchro version 3 export\r\n");
     let mut names = String::from("# counter image\n");
     for (k, t) in EXPOSURE_TIMES_S.iter().enumerate() {
-        let utc = t_ref().plus_seconds(*t).to_utc();
+        let utc = t_ref().plus_seconds(*t).unwrap().to_utc();
         use chrono::Timelike;
         let sec = utc.second() as f64 + utc.nanosecond() as f64 * 1e-9;
         ins += &format!(
@@ -569,14 +569,14 @@ fn events_carry_the_image_names_their_logs_give() {
     let cam = d.path().join("cam0/data");
     std::fs::create_dir_all(&cam).unwrap();
     for t in EXPOSURE_TIMES_S {
-        let ns = t_ref().plus_seconds(t).to_unix_ns();
+        let ns = t_ref().plus_seconds(t).unwrap().to_unix_ns();
         std::fs::write(cam.join(format!("{ns}.png")), b"").unwrap();
     }
     let out = d.path().join("euroc.csv");
     let o = run_ingest(&log, &cam, &out, &["--events-time-scale", "unix-ns"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     for (((gi, gt), (_, wt)), t) in ids_and_times(&out).iter().zip(&want).zip(EXPOSURE_TIMES_S) {
-        let ns = t_ref().plus_seconds(t).to_unix_ns();
+        let ns = t_ref().plus_seconds(t).unwrap().to_unix_ns();
         assert_eq!(gi, &format!("{ns}.png"));
         assert!((gt - wt).abs() < 1e-8, "{gi}: {gt} vs {wt}");
     }

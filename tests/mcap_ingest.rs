@@ -160,7 +160,7 @@ fn write_mcap(path: &Path, duration_s: f64, topics: &[Topic]) {
         let n = (duration_s * t.rate_hz).round() as usize;
         for i in 0..=n {
             let ts = i as f64 / t.rate_hz;
-            events.push((t0().plus_seconds(ts), k, ts));
+            events.push((t0().plus_seconds(ts).unwrap(), k, ts));
         }
     }
     events.sort_by_key(|e| (e.0, e.1));
@@ -402,7 +402,7 @@ fn time_reference() -> Topic {
         time_reference_schema(),
         0.5,
         Box::new(|ts, _, _| {
-            let t = t0().plus_seconds(1.0 + 0.9 * ts);
+            let t = t0().plus_seconds(1.0 + 0.9 * ts).unwrap();
             let mut c = Cdr::new();
             c.header(utc_ns(t) + 20_000_000, "camera");
             let ns = utc_ns(t);
@@ -422,7 +422,7 @@ fn compressed_image() -> Topic {
         1.0,
         Box::new(|_, t, _| {
             let mut c = Cdr::new();
-            c.header(utc_ns(t.plus_seconds(0.25)), "camera");
+            c.header(utc_ns(t.plus_seconds(0.25).unwrap()), "camera");
             c.string("jpeg");
             c.u32(5);
             for b in [0xffu8, 0xd8, 0xff, 0xd9, 0] {
@@ -552,7 +552,7 @@ fn novatel_inspvax_and_corrimu_round_trip_with_gnss_time() {
     );
     // The epochs are nov_header's GNSS times; the first and last INSPVAX lie outside the
     // CORRIMU interval midpoints and are dropped, as the notes say.
-    assert_eq!(traj.t_ref, t0().plus_seconds(0.05));
+    assert_eq!(traj.t_ref, t0().plus_seconds(0.05).unwrap());
     assert_eq!(traj.len(), 199);
     assert!(note_has(&traj, "2 epochs dropped"), "{:?}", traj.notes);
     let (ep, ea, ev, ew) = errors(&traj);
@@ -571,7 +571,7 @@ fn novatel_inspvax_and_corrimu_round_trip_with_gnss_time() {
     )
     .unwrap();
     // (the first INSPVAX, GNSS time t0, carries the stamp t0 + 0.5 s, inside the CORRIMU span).
-    assert_eq!(th.t_ref, t0().plus_seconds(0.5));
+    assert_eq!(th.t_ref, t0().plus_seconds(0.5).unwrap());
     assert!(note_has(&th, "header.stamp (UTC)"), "{:?}", th.notes);
 }
 
@@ -620,13 +620,13 @@ fn events_come_from_trigger_or_image_topics() {
     };
     for (k, e) in ev.iter().enumerate() {
         assert_eq!(e.id, format!("{}", k + 1));
-        assert_eq!(epoch(e), t0().plus_seconds(1.0 + 1.8 * k as f64));
+        assert_eq!(epoch(e), t0().plus_seconds(1.0 + 1.8 * k as f64).unwrap());
     }
     let (eh, _) = read_events(&f, "/camera/trigger", Stamp::Header, false).unwrap();
     assert!((epoch(&eh[0]).seconds_since(epoch(&ev[0])) - 0.020).abs() < 1e-12);
     let (ei, _) = read_events(&f, "/camera/image/compressed", Stamp::Message, false).unwrap();
     assert_eq!(ei.len(), 21);
-    assert_eq!(epoch(&ei[3]), t0().plus_seconds(3.25));
+    assert_eq!(epoch(&ei[3]), t0().plus_seconds(3.25).unwrap());
 
     // Through the binary: trajectory and events from the same file.
     let out = d.path().join("exposures.csv");

@@ -27,10 +27,10 @@ fn the_real_rmc_and_ptnthpr_log_gives_its_epochs_and_is_refused_without_heights(
     let text = std::fs::read_to_string(&path).unwrap();
     assert!(nmea::is_nmea(&text));
     let log = nmea::parse(&text, &path).unwrap();
-    assert_eq!(log.date, chrono::NaiveDate::from_ymd_opt(2010, 4, 24));
+    assert_eq!(log.date, Some((2010, 4, 24)));
     assert_eq!(log.epochs.len(), 3);
     let e = &log.epochs[0];
-    assert_eq!(e.seconds_of_day, 11.0 * 3600.0 + 27.0 * 60.0 + 23.0);
+    assert_eq!(e.ns_of_day, (11 * 3600 + 27 * 60 + 23) * 1_000_000_000);
     assert!((e.lat_deg.unwrap() - (50.0 + 40.3182 / 60.0)).abs() < 1e-12);
     assert!((e.lon_deg.unwrap() - (5.0 + 5.9469 / 60.0)).abs() < 1e-12);
     // Its PTNTHPR lines were edited by hand without their checksums (ExifTool does not
@@ -493,15 +493,15 @@ fn novatel_mark_logs_are_events_at_gps_time() {
     assert_eq!(ev.len(), 2);
     assert_eq!(
         ev[0].time,
-        EventTime::Gps(GpsTime::from_ns(
-            GpsTime::from_week_sow(2100, 1000.125).unwrap().ns() - 20
-        ))
+        EventTime::Gps(
+            GpsTime::from_ns(GpsTime::from_week_sow(2100, 1000.125).unwrap().ns() - 20).unwrap()
+        )
     );
     assert_eq!(
         ev[1].time,
-        EventTime::Gps(GpsTime::from_ns(
-            GpsTime::from_week_sow(2100, 1001.375).unwrap().ns() + 30
-        ))
+        EventTime::Gps(
+            GpsTime::from_ns(GpsTime::from_week_sow(2100, 1001.375).unwrap().ns() + 30).unwrap()
+        )
     );
     // PVA marks are preferred to TIME marks of the same port.
     std::fs::write(&p, format!("{t1}\n{pva}\n{t2}\n")).unwrap();
@@ -509,9 +509,9 @@ fn novatel_mark_logs_are_events_at_gps_time() {
     assert_eq!(ev.len(), 1);
     assert_eq!(
         ev[0].time,
-        EventTime::Gps(GpsTime::from_ns(
-            GpsTime::from_week_sow(1753, 238_273.05).unwrap().ns() + 25
-        ))
+        EventTime::Gps(
+            GpsTime::from_ns(GpsTime::from_week_sow(1753, 238_273.05).unwrap().ns() + 25).unwrap()
+        )
     );
     assert_eq!(ev[0].line, 2);
     // A mark with a wrong CRC is refused: dropping it would renumber the later events.

@@ -48,10 +48,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let t = i as f64 / 200.0;
         let s = turn.state(t);
         let (p, v, a, w) = (s.position, s.velocity_ned_mps, s.attitude, s.gyro_radps);
-        csv += &syncal::io::nav::csv::canonical_row(t0.plus_seconds(t), &p, &v, &a, &w);
+        csv += &syncal::io::nav::csv::canonical_row(t0.plus_seconds(t).unwrap(), &p, &v, &a, &w);
         csv.push('\n');
         recs.push(SbetRecord::from_nav(
-            t0.plus_seconds(t).seconds_of_week(),
+            t0.plus_seconds(t).unwrap().seconds_of_week(),
             &p,
             &v,
             &a,

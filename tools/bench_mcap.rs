@@ -45,7 +45,7 @@ fn write(path: &Path, compression: Option<mcap::Compression>) {
     for i in 0..IMU_HZ * SECONDS {
         let ts = i as f64 / IMU_HZ as f64;
         let s = turn.state(ts);
-        let ns = t0.plus_seconds(ts).to_unix_ns();
+        let ns = t0.plus_seconds(ts).unwrap().to_unix_ns();
         if i % FIX_EVERY == 0 {
             let fix = navsatfix_cdr(ns, "gnss", &s.position, [0.1, 0.1, 0.1]);
             w.write_to_known_channel(

@@ -10,7 +10,7 @@
 //! 2017-01-01. Times before 1980-01-06 are refused; dates after the last table entry
 //! use the last offset (no leap second has been announced after 2017-01-01).
 
-use chrono::{DateTime, NaiveDate, NaiveDateTime, Utc};
+use chrono::{DateTime, NaiveDate, Utc};
 
 /// Nanoseconds per second.
 const NS_PER_S: i64 = 1_000_000_000;
@@ -66,6 +66,8 @@ pub enum TimeError {
     OutOfRange(String),
     #[error("seconds of week {0} outside [0, 604800)")]
     BadSecondsOfWeek(f64),
+    #[error("{0} is not a date of the Gregorian calendar")]
+    BadDate(String),
     #[error("cannot parse '{0}' as an ISO-8601 UTC time (e.g. 2021-03-22T15:03:38.8Z)")]
     BadIso(String),
     #[error("cannot read '{0}' as an epoch: give continuous GPS seconds (1300000000.5), WEEK:SOW (2200:300000.25) or ISO-8601 UTC (2021-03-22T15:03:38.8Z)")]
@@ -76,9 +78,19 @@ impl GpsTime {
     /// The GPS epoch itself.
     pub const EPOCH: GpsTime = GpsTime { ns: 0 };
 
-    /// From integer nanoseconds since the GPS epoch.
-    pub const fn from_ns(ns: i64) -> Self {
-        GpsTime { ns }
+    /// The latest epoch held: 8·10⁹ s after the GPS epoch (the year 2233), so that every
+    /// conversion (Unix time adds 3.2·10¹⁷ ns) stays inside i64 nanoseconds.
+    pub const MAX_NS: i64 = 8_000_000_000 * NS_PER_S;
+
+    /// From integer nanoseconds since the GPS epoch: refused before the epoch or after
+    /// [`Self::MAX_NS`] (every constructor comes through here).
+    pub fn from_ns(ns: i64) -> Result<Self, TimeError> {
+        if !(0..=Self::MAX_NS).contains(&ns) {
+            return Err(TimeError::OutOfRange(format!(
+                "{ns} ns after the GPS epoch"
+            )));
+        }
+        Ok(GpsTime { ns })
     }
 
     /// Nanoseconds since the GPS epoch.
@@ -97,9 +109,7 @@ impl GpsTime {
         }
         let whole = t_gps_s.floor();
         let frac_ns = ((t_gps_s - whole) * 1e9).round() as i64;
-        Ok(GpsTime {
-            ns: whole as i64 * NS_PER_S + frac_ns,
-        })
+        Self::from_ns(whole as i64 * NS_PER_S + frac_ns)
     }
 
     /// From GPS week and seconds of week.
@@ -115,9 +125,7 @@ impl GpsTime {
         }
         let whole = sow_s.floor();
         let frac_ns = ((sow_s - whole) * 1e9).round() as i64;
-        Ok(GpsTime {
-            ns: (week * SECONDS_PER_WEEK + whole as i64) * NS_PER_S + frac_ns,
-        })
+        Self::from_ns((week * SECONDS_PER_WEEK + whole as i64) * NS_PER_S + frac_ns)
     }
 
     /// From a UTC instant given as Unix nanoseconds.
@@ -127,9 +135,7 @@ impl GpsTime {
             return Err(TimeError::OutOfRange(format!("Unix {unix_ns} ns")));
         }
         let leap = gps_minus_utc_s(unix_s);
-        Ok(GpsTime {
-            ns: unix_ns - GPS_EPOCH_UNIX_S * NS_PER_S + leap * NS_PER_S,
-        })
+        Self::from_ns(unix_ns - GPS_EPOCH_UNIX_S * NS_PER_S + leap * NS_PER_S)
     }
 
     /// From a UTC instant given as Unix seconds (f64, rounded to the nanosecond).
@@ -154,23 +160,27 @@ impl GpsTime {
     }
 
     /// Parses an ISO-8601 / RFC 3339 UTC time: `2021-03-22T15:03:38.8Z`, with `T` or a
-    /// space, with or without `Z`, or with an explicit offset (`+02:00`).
+    /// space, with or without `Z`, with an explicit offset (`+02:00`, `+0200`), or with
+    /// `/` between the date's fields; exact to the nanosecond ([`Self::from_calendar`]).
     pub fn parse_utc_iso(text: &str) -> Result<Self, TimeError> {
+        let bad = || TimeError::BadIso(text.to_string());
         let s = text.trim();
-        if let Ok(t) = DateTime::parse_from_rfc3339(s) {
-            return Self::from_utc(t.with_timezone(&Utc));
-        }
-        let s_no_z = s.strip_suffix('Z').unwrap_or(s);
-        for fmt in [
-            "%Y-%m-%dT%H:%M:%S%.f",
-            "%Y-%m-%d %H:%M:%S%.f",
-            "%Y/%m/%d %H:%M:%S%.f",
-        ] {
-            if let Ok(t) = NaiveDateTime::parse_from_str(s_no_z, fmt) {
-                return Self::from_utc(t.and_utc());
-            }
-        }
-        Err(TimeError::BadIso(text.to_string()))
+        let split = s.find(['T', 't', ' ']).ok_or_else(bad)?;
+        let (date, rest) = (&s[..split], s[split + 1..].trim_start());
+        let sep = if date.contains('/') { '/' } else { '-' };
+        let date = parse_date(date, sep).ok_or_else(bad)?;
+        // The offset: Z, or ±hh:mm / ±hhmm / ±hh after the time.
+        let (time, offset_s) = if let Some(t) = rest.strip_suffix(['Z', 'z']) {
+            (t, 0)
+        } else if let Some(k) = rest.rfind(['+', '-']) {
+            (&rest[..k], parse_utc_offset_s(&rest[k..]).ok_or_else(bad)?)
+        } else {
+            (rest, 0)
+        };
+        let ns_of_day = parse_time_of_day_ns(time)
+            .filter(|_| time.contains(':'))
+            .ok_or_else(bad)?;
+        Self::from_calendar(date, ns_of_day, CalendarScale::Utc { offset_s })
     }
 
     /// Start of a GPS week given a UTC calendar date inside it.
@@ -222,11 +232,36 @@ impl GpsTime {
         (d / NS_PER_S) as f64 + (d % NS_PER_S) as f64 * 1e-9
     }
 
-    /// `self + dt_s` (rounded to the nanosecond).
-    pub fn plus_seconds(self, dt_s: f64) -> GpsTime {
-        GpsTime {
-            ns: self.ns + (dt_s * 1e9).round() as i64,
+    /// `self + dt_s` (rounded to the nanosecond); refused for a non-finite offset or an
+    /// epoch outside what [`Self::from_ns`] holds.
+    pub fn plus_seconds(self, dt_s: f64) -> Result<GpsTime, TimeError> {
+        if !dt_s.is_finite() {
+            return Err(TimeError::NotFinite(dt_s));
         }
+        if dt_s.abs() > 9.0e9 {
+            return Err(TimeError::OutOfRange(format!("{dt_s} s from an epoch")));
+        }
+        self.plus_ns((dt_s * 1e9).round() as i64)
+    }
+
+    /// `self + dt_s` for an offset known to stay in range (a trajectory's own sample
+    /// times, a simulated mission's), clamped to what [`Self::from_ns`] holds; input
+    /// offsets go through [`Self::plus_seconds`].
+    pub fn saturating_plus_seconds(self, dt_s: f64) -> GpsTime {
+        // `as` saturates (and takes NaN to 0): exact for any offset in range.
+        let dt_ns = (dt_s * 1e9).round() as i64;
+        GpsTime {
+            ns: self.ns.saturating_add(dt_ns).clamp(0, Self::MAX_NS),
+        }
+    }
+
+    /// `self + dt_ns`, checked as [`Self::plus_seconds`].
+    pub fn plus_ns(self, dt_ns: i64) -> Result<GpsTime, TimeError> {
+        let ns = self
+            .ns
+            .checked_add(dt_ns)
+            .ok_or_else(|| TimeError::OutOfRange(format!("{dt_ns} ns from an epoch")))?;
+        Self::from_ns(ns)
     }
 
     /// The epoch as people read it: GPS week and seconds of week, and ISO UTC, e.g.
@@ -289,10 +324,7 @@ impl GpsTime {
     pub fn parse_gps_seconds(text: &str) -> Result<Self, TimeError> {
         let ns = parse_decimal_seconds_ns(text)
             .ok_or_else(|| TimeError::OutOfRange(format!("'{text}' is not a number")))?;
-        if ns < 0 {
-            return Err(TimeError::OutOfRange(format!("{text} GPS s")));
-        }
-        Ok(GpsTime { ns })
+        Self::from_ns(ns).map_err(|_| TimeError::OutOfRange(format!("{text} GPS s")))
     }
 
     /// An epoch as a user writes it: continuous GPS seconds (`1300000000.5`), GPS week and
@@ -322,6 +354,140 @@ impl GpsTime {
         let ns = parse_decimal_seconds_ns(text)
             .ok_or_else(|| TimeError::OutOfRange(format!("'{text}' is not a number")))?;
         Self::from_unix_ns(ns)
+    }
+}
+
+/// The time scale of a calendar date and time of day.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CalendarScale {
+    /// GPS time (no leap seconds: RTKLIB's GPST, DJI's and Emlid's logs).
+    Gps,
+    /// Local time `offset_s` seconds ahead of UTC (0 for UTC itself; JST is +9 h; an EXIF
+    /// `OffsetTimeOriginal` of −03:00 is −10 800 s), converted through the leap-second table.
+    Utc { offset_s: i64 },
+}
+
+/// Days from 1970-01-01 to a date of the proleptic Gregorian calendar (H. Hinnant's
+/// `days_from_civil`); None for a month outside 1–12 or a day outside the month.
+pub fn days_from_civil(year: i64, month: u32, day: u32) -> Option<i64> {
+    let leap = (year % 4 == 0 && year % 100 != 0) || year % 400 == 0;
+    let days_in_month = match month {
+        1 | 3 | 5 | 7 | 8 | 10 | 12 => 31,
+        4 | 6 | 9 | 11 => 30,
+        2 if leap => 29,
+        2 => 28,
+        _ => return None,
+    };
+    if !(1..=days_in_month).contains(&day) || !(-100_000..=100_000).contains(&year) {
+        return None;
+    }
+    let (m, d) = (month as i64, day as i64);
+    let y = if m <= 2 { year - 1 } else { year };
+    let era = y.div_euclid(400);
+    let yoe = y - era * 400;
+    let doy = (153 * (m + if m > 2 { -3 } else { 9 }) + 2) / 5 + d - 1;
+    let doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
+    Some(era * 146_097 + doe - 719_468)
+}
+
+/// A date `YYYY<sep>MM<sep>DD` (RTKLIB `2021/03/22`, ISO `2021-03-22`, EXIF
+/// `2021:03:22`) as (year, month, day), checked against the calendar; None otherwise.
+pub fn parse_date(text: &str, sep: char) -> Option<(i64, u32, u32)> {
+    let mut it = text.trim().split(sep);
+    let (y, m, d) = (it.next()?, it.next()?, it.next()?);
+    let digits = |x: &str, n: std::ops::RangeInclusive<usize>| {
+        n.contains(&x.len()) && x.bytes().all(|c| c.is_ascii_digit())
+    };
+    if it.next().is_some() || !digits(y, 4..=4) || !digits(m, 1..=2) || !digits(d, 1..=2) {
+        return None;
+    }
+    let date = (y.parse().ok()?, m.parse().ok()?, d.parse().ok()?);
+    days_from_civil(date.0, date.1, date.2).map(|_| date)
+}
+
+/// A UTC offset `±hh:mm`, `±hhmm` or `±hh` (up to ±18 h) in seconds; None otherwise.
+pub fn parse_utc_offset_s(text: &str) -> Option<i64> {
+    let t = text.trim();
+    let (sign, body) = match t.as_bytes().first()? {
+        b'+' => (1, &t[1..]),
+        b'-' => (-1, &t[1..]),
+        _ => return None,
+    };
+    let (h, m) = match (body.len(), body.split_once(':')) {
+        (_, Some((h, m))) => (h, m),
+        (4, None) => (body.get(0..2)?, body.get(2..4)?),
+        (2, None) => (body, "00"),
+        _ => return None,
+    };
+    let two = |x: &str| x.len() == 2 && x.bytes().all(|c| c.is_ascii_digit());
+    if !two(h) || !two(m) {
+        return None;
+    }
+    let (h, m): (i64, i64) = (h.parse().ok()?, m.parse().ok()?);
+    (h <= 18 && m < 60).then_some(sign * (h * 3600 + m * 60))
+}
+
+/// A time of day `hh:mm:ss[.f…]` (separators `:`) or `hhmmss[.f…]` (NMEA) as integer
+/// nanoseconds since midnight, exactly; seconds up to 60.999… (a leap second). None for
+/// anything else.
+pub fn parse_time_of_day_ns(text: &str) -> Option<i64> {
+    let t = text.trim();
+    let (h, m, s) = if t.contains(':') {
+        let mut it = t.split(':');
+        let hms = (it.next()?, it.next()?, it.next()?);
+        if it.next().is_some() {
+            return None;
+        }
+        hms
+    } else {
+        let b = t.as_bytes();
+        if b.len() < 6 || !b[..6].iter().all(u8::is_ascii_digit) {
+            return None;
+        }
+        // The first six bytes are ASCII digits: slicing there is on character boundaries.
+        (t.get(0..2)?, t.get(2..4)?, t.get(4..)?)
+    };
+    let digits = |x: &str| !x.is_empty() && x.len() <= 2 && x.bytes().all(|c| c.is_ascii_digit());
+    if !digits(h) || !digits(m) || s.starts_with(['-', '+']) {
+        return None;
+    }
+    let (h, m): (i64, i64) = (h.parse().ok()?, m.parse().ok()?);
+    let s_ns = parse_decimal_seconds_ns(s)?;
+    if !(0..24).contains(&h) || !(0..60).contains(&m) || !(0..61 * NS_PER_S).contains(&s_ns) {
+        return None;
+    }
+    Some((h * 3600 + m * 60) * NS_PER_S + s_ns)
+}
+
+impl GpsTime {
+    /// From a calendar date (proleptic Gregorian) and the nanoseconds since its midnight
+    /// (a time of day, or more for a log that runs past midnight), on the given scale: the
+    /// one conversion of calendar times in syncal, exact to the nanosecond (no floating
+    /// point).
+    pub fn from_calendar(
+        (year, month, day): (i64, u32, u32),
+        ns_since_midnight: i64,
+        scale: CalendarScale,
+    ) -> Result<Self, TimeError> {
+        let date = || format!("{year:04}-{month:02}-{day:02}");
+        let days = days_from_civil(year, month, day).ok_or_else(|| TimeError::BadDate(date()))?;
+        if ns_since_midnight < 0 {
+            return Err(TimeError::OutOfRange(format!("a time before {}", date())));
+        }
+        let calendar_ns = days
+            .checked_mul(86_400 * NS_PER_S)
+            .and_then(|n| n.checked_add(ns_since_midnight))
+            .ok_or_else(|| TimeError::OutOfRange(date()))?;
+        match scale {
+            CalendarScale::Gps => GpsTime::from_ns(calendar_ns - GPS_EPOCH_UNIX_S * NS_PER_S),
+            CalendarScale::Utc { offset_s } => {
+                let unix_ns = offset_s
+                    .checked_mul(NS_PER_S)
+                    .and_then(|o| calendar_ns.checked_sub(o))
+                    .ok_or_else(|| TimeError::OutOfRange(date()))?;
+                GpsTime::from_unix_ns(unix_ns)
+            }
+        }
     }
 }
 
@@ -466,9 +632,87 @@ mod tests {
 
     #[test]
     fn gps_seconds_text_keeps_nanoseconds() {
-        let t = GpsTime::from_ns(1_300_000_000_123_456_789);
+        let t = GpsTime::from_ns(1_300_000_000_123_456_789).unwrap();
         assert_eq!(t.to_gps_seconds_string(), "1300000000.123456789");
         let big = GpsTime::from_gps_seconds(1_300_000_000.25).unwrap();
         assert_eq!(big.ns(), 1_300_000_000_250_000_000);
+    }
+
+    #[test]
+    fn epochs_and_offsets_outside_the_range_are_errors_not_wraps() {
+        assert!(GpsTime::from_ns(-1).is_err());
+        assert!(GpsTime::from_ns(GpsTime::MAX_NS + 1).is_err());
+        let t = GpsTime::from_week_sow(2200, 10.0).unwrap();
+        assert!(t.plus_seconds(f64::NAN).is_err());
+        assert!(t.plus_seconds(f64::INFINITY).is_err());
+        assert!(t.plus_seconds(1e300).is_err());
+        // Before the GPS epoch.
+        assert!(t.plus_seconds(-(t.gps_seconds() + 1.0)).is_err());
+        assert!(t.plus_ns(i64::MAX).is_err());
+        assert_eq!(
+            t.plus_seconds(-10.0).unwrap(),
+            GpsTime::from_week_sow(2200, 0.0).unwrap()
+        );
+        // Continuous GPS seconds that would overflow the Unix conversion are refused.
+        assert!(GpsTime::parse_gps_seconds("9200000000").is_err());
+        let last = GpsTime::from_ns(GpsTime::MAX_NS).unwrap();
+        assert!(last.to_unix_ns() > 0);
+        assert_eq!(t.saturating_plus_seconds(1e300).ns(), GpsTime::MAX_NS);
+        assert_eq!(t.saturating_plus_seconds(-1e300), GpsTime::EPOCH);
+    }
+
+    #[test]
+    fn calendar_times_convert_exactly_on_every_scale() {
+        // Days from civil against chrono's count of days.
+        for (y, m, d) in [
+            (1970, 1, 1),
+            (1980, 1, 6),
+            (2000, 2, 29),
+            (2024, 12, 31),
+            (1900, 3, 1),
+        ] {
+            let chrono_days = NaiveDate::from_ymd_opt(y as i32, m, d)
+                .unwrap()
+                .signed_duration_since(NaiveDate::from_ymd_opt(1970, 1, 1).unwrap())
+                .num_days();
+            assert_eq!(days_from_civil(y, m, d), Some(chrono_days), "{y}-{m}-{d}");
+        }
+        assert_eq!(days_from_civil(2023, 2, 29), None);
+        assert_eq!(parse_date("2021/03/22", '/'), Some((2021, 3, 22)));
+        assert_eq!(parse_date("2021:3:2", ':'), Some((2021, 3, 2)));
+        assert_eq!(parse_date("2021/02/29", '/'), None);
+        assert_eq!(parse_date("21/02/28", '/'), None);
+        assert_eq!(days_from_civil(2024, 13, 1), None);
+        assert_eq!(days_from_civil(2024, 4, 31), None);
+        // 2021-03-22T15:03:38.123456789 UTC: 18 leap seconds ahead on GPS.
+        let tod = parse_time_of_day_ns("15:03:38.123456789").unwrap();
+        assert_eq!(parse_time_of_day_ns("150338.123456789"), Some(tod));
+        let utc =
+            GpsTime::from_calendar((2021, 3, 22), tod, CalendarScale::Utc { offset_s: 0 }).unwrap();
+        assert_eq!(
+            utc,
+            GpsTime::parse_utc_iso("2021-03-22T15:03:38.123456789Z").unwrap()
+        );
+        let gps = GpsTime::from_calendar((2021, 3, 22), tod, CalendarScale::Gps).unwrap();
+        assert_eq!(utc.ns() - gps.ns(), 18_000_000_000);
+        // Local time 3 h ahead of UTC is 3 h earlier in UTC.
+        let local =
+            GpsTime::from_calendar((2021, 3, 22), tod, CalendarScale::Utc { offset_s: 10_800 })
+                .unwrap();
+        assert_eq!(utc.ns() - local.ns(), 10_800_000_000_000);
+        // Bad times of day and dates.
+        for bad in [
+            "24:00:00", "12:60:00", "12:00:61", "1200", "12:00", "ab:cd:ef", "12é456",
+        ] {
+            assert_eq!(parse_time_of_day_ns(bad), None, "{bad}");
+        }
+        assert!(GpsTime::from_calendar((2021, 2, 30), 0, CalendarScale::Gps).is_err());
+        assert_eq!(parse_utc_offset_s("+03:00"), Some(10_800));
+        assert_eq!(parse_utc_offset_s("-0930"), Some(-34_200));
+        assert_eq!(parse_utc_offset_s("+05"), Some(18_000));
+        for bad in ["03:00", "+3:00", "+19:00", "+03:60", "+", "+03:0é"] {
+            assert_eq!(parse_utc_offset_s(bad), None, "{bad}");
+        }
+        assert!(GpsTime::from_calendar((1979, 12, 31), 0, CalendarScale::Gps).is_err());
     }
 }

@@ -138,7 +138,9 @@ pub fn ingest(
     let (first, last) = traj
         .span()
         .ok_or_else(|| Error::input_at(Location::file(&traj.source), "no trajectory records"))?;
-    let middle = first.plus_seconds(last.seconds_since(first) * 0.5);
+    let middle = first
+        .plus_ns((last.ns() - first.ns()) / 2)
+        .map_err(|e| Error::input(Location::file(&traj.source), "time", e.to_string()))?;
     let interp = Interpolator::new(&traj, opts.limits.max_gap_s, opts.attitude_method)?;
     let mut states = Vec::with_capacity(events.len());
     let mut refused = Vec::new();

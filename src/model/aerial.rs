@@ -642,7 +642,7 @@ mod tests {
         use crate::trajectory::analytic::CoordinatedTurn;
         use crate::trajectory::interpolate::{AttitudeMethod, Interpolator};
         let turn = CoordinatedTurn::example();
-        let traj = turn.sample(crate::frames::GpsTime::from_ns(0), 50.0, 20.0, true, true);
+        let traj = turn.sample(crate::frames::GpsTime::EPOCH, 50.0, 20.0, true, true);
         let interp = std::sync::Arc::new(
             Interpolator::new(&traj, 1.0, AttitudeMethod::GyroHermite).unwrap(),
         );

@@ -92,7 +92,9 @@ pub fn trajectory_profile(data: &BlockData) -> Option<TrajectoryProfile> {
             .iter()
             .map(|g| {
                 [
-                    traj.epoch(0).plus_seconds(g.start_s).seconds_since(t0),
+                    traj.epoch(0)
+                        .saturating_plus_seconds(g.start_s)
+                        .seconds_since(t0),
                     g.length_s,
                 ]
             })

@@ -247,8 +247,8 @@ fn image_truth(
         image_id: format!("IMG_{number:04}{}", m.suffix),
         camera_id: m.id.to_string(),
         strip_id: strip + 1,
-        t_true_gps_s: t0.plus_seconds(t_true).to_gps_seconds_string(),
-        t_recorded_gps_s: t0.plus_seconds(t_rec).to_gps_seconds_string(),
+        t_true_gps_s: t0.saturating_plus_seconds(t_true).to_gps_seconds_string(),
+        t_recorded_gps_s: t0.saturating_plus_seconds(t_rec).to_gps_seconds_string(),
         x_m: [x[0], x[1], x[2]],
         omega_phi_kappa_deg: [
             opk.omega_rad.to_degrees(),
@@ -268,7 +268,7 @@ fn image_truth(
         ],
         shift_m: shifts.at(t_rec, ctrl.s_m),
         eo: [x[0], x[1], x[2], opk.omega_rad, opk.phi_rad, opk.kappa_rad],
-        t_recorded: t0.plus_seconds(t_rec),
+        t_recorded: t0.saturating_plus_seconds(t_rec),
     }
 }
 
@@ -637,7 +637,7 @@ fn logged_trajectory(
                     * cfg.sigma_gyro_radps
         };
         log.push(LogSample {
-            t: t0.plus_seconds(t),
+            t: t0.saturating_plus_seconds(t),
             position,
             velocity_ned_mps,
             attitude,

@@ -121,7 +121,7 @@ impl CoordinatedTurn {
         let n = (duration_s * rate_hz).round() as usize + 1;
         // Whole nanoseconds from t_ref: the epochs are exact, and so are the t_s.
         let epochs: Vec<GpsTime> = (0..n)
-            .map(|i| GpsTime::from_ns(t_ref.ns() + (i as f64 * 1e9 / rate_hz).round() as i64))
+            .map(|i| t_ref.saturating_plus_seconds(i as f64 / rate_hz))
             .collect();
         let states: Vec<TrueState> = epochs
             .iter()

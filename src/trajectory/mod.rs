@@ -187,9 +187,10 @@ impl Trajectory {
         }
     }
 
-    /// Epoch of sample `i`.
+    /// Epoch of sample `i` (its offset from `t_ref` came from an epoch the constructor
+    /// was given, so it stays in range).
     pub fn epoch(&self, i: usize) -> GpsTime {
-        self.t_ref.plus_seconds(self.t_s[i])
+        self.t_ref.saturating_plus_seconds(self.t_s[i])
     }
 
     /// First and last epoch.

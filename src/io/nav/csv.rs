@@ -309,7 +309,9 @@ enum ColumnData {
     F64(Vec<f64>),
     I64(Vec<i64>),
     /// Text times, parsed while extracted (no per-row allocation).
-    Epochs(Vec<GpsTime>),
+    /// Exact epochs; None for a time before the GPS epoch (a logger whose clock was not
+    /// set yet), refused or dropped by [`Builder::epochs`].
+    Epochs(Vec<Option<GpsTime>>),
 }
 
 fn extract(
@@ -341,15 +343,15 @@ fn extract(
             // Parsed in parallel: exact decimal parsing is the costliest per-row step.
             use rayon::prelude::*;
             let texts: Vec<Option<&str>> = ca.iter().collect();
-            let out: Result<Vec<GpsTime>> = texts
+            let out: Result<Vec<Option<GpsTime>>> = texts
                 .par_iter()
                 .enumerate()
                 .map(|(row, v)| {
                     let text = v.ok_or_else(|| missing(row))?;
                     if before_gps_epoch(text, unit) {
-                        return Ok(BEFORE_GPS_EPOCH);
+                        return Ok(None);
                     }
-                    parse(text).map_err(|e| {
+                    parse(text).map(Some).map_err(|e| {
                         Error::input(
                             Location::line(path, prep.lines.get(row).copied().unwrap_or(0)),
                             name,
@@ -427,10 +429,6 @@ fn group(cols: &Columns, fields: &[Field], what: &str) -> std::result::Result<bo
         ))
     }
 }
-
-/// Marks a time before the GPS epoch (a logger whose clock was not yet set) until
-/// [`Builder::epochs`] refuses it or drops it for `--min-time`.
-const BEFORE_GPS_EPOCH: GpsTime = GpsTime::from_ns(i64::MIN);
 
 /// Unix or GPS seconds before 1980-01-06 (the GPS epoch).
 fn before_gps_epoch(text: &str, unit: Unit) -> bool {
@@ -567,10 +565,10 @@ impl<'a> Builder<'a> {
         let mut epochs = Vec::with_capacity(n);
         for row in 0..n {
             let r = match (time_col, time_unit) {
-                (ColumnData::Epochs(v), _) if v[row] == BEFORE_GPS_EPOCH => {
+                (ColumnData::Epochs(v), _) if v[row].is_none() => {
                     match self.opts.min_time {
                         // Dropped later with the other records before --min-time.
-                        Some(m) => Ok(m.plus_seconds(-1.0)),
+                        Some(m) => m.plus_seconds(-1.0),
                         None => {
                             return Err(Error::input(
                                 Location::line(self.path, self.prep.lines[row]),
@@ -580,7 +578,9 @@ impl<'a> Builder<'a> {
                         }
                     }
                 }
-                (ColumnData::Epochs(v), _) => Ok(v[row]),
+                (ColumnData::Epochs(v), _) => {
+                    v[row].ok_or(crate::frames::time::TimeError::BadEpoch(String::new()))
+                }
                 (ColumnData::I64(v), Unit::UnixNanoseconds) => GpsTime::from_unix_ns(v[row]),
                 (ColumnData::F64(v), Unit::GpsSecondsOfWeek) => {
                     let week = match (week_i64, self.opts.gps_week) {

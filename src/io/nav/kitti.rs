@@ -37,19 +37,15 @@ pub fn oxts_folder(path: &Path) -> Option<PathBuf> {
 
 /// Parses `yyyy-mm-dd hh:mm:ss[.f…]` (read as UTC) to a GPS epoch.
 fn stamp(text: &str) -> Option<GpsTime> {
+    use crate::frames::time::{parse_date, parse_time_of_day_ns, CalendarScale};
     let (date, time) = text.trim().split_once(' ')?;
-    let date = chrono::NaiveDate::parse_from_str(date, "%Y-%m-%d").ok()?;
-    let mut hms = time.split(':');
-    let (h, m): (i64, i64) = (hms.next()?.parse().ok()?, hms.next()?.parse().ok()?);
-    let s_ns = crate::frames::time::parse_decimal_seconds_ns(hms.next()?)?;
-    if hms.next().is_some() || !(0..24).contains(&h) || !(0..60).contains(&m) {
-        return None;
-    }
-    let midnight = date.and_hms_opt(0, 0, 0)?.and_utc().timestamp();
-    let ns = (midnight + h * 3600 + m * 60)
-        .checked_mul(1_000_000_000)?
-        .checked_add(s_ns)?;
-    GpsTime::from_unix_ns(ns).ok()
+    let ns_of_day = parse_time_of_day_ns(time).filter(|_| time.contains(':'))?;
+    GpsTime::from_calendar(
+        parse_date(date, '-')?,
+        ns_of_day,
+        CalendarScale::Utc { offset_s: 0 },
+    )
+    .ok()
 }
 
 /// One frame's values.

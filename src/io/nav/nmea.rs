@@ -21,6 +21,7 @@
 //! convention of docs/CONVENTIONS.md.
 
 use crate::error::{Error, Location, Result};
+use crate::frames::time::CalendarScale;
 use crate::frames::{Geodetic, GpsTime, HeadingPitchRoll};
 use crate::io::text::data_lines;
 use crate::trajectory::{Columns, SampleLocator, Trajectory};
@@ -40,9 +41,9 @@ pub fn is_nmea(text: &str) -> bool {
 pub struct NmeaEpoch {
     /// First line that gave this epoch.
     pub line: usize,
-    /// Seconds of the UTC day (with the day count from the first date).
+    /// Days after the log's first date, and the time of that UTC day (ns).
     pub day: i64,
-    pub seconds_of_day: f64,
+    pub ns_of_day: i64,
     pub lat_deg: Option<f64>,
     pub lon_deg: Option<f64>,
     pub h_m: Option<f64>,
@@ -53,7 +54,8 @@ pub struct NmeaEpoch {
 /// What a log held.
 #[derive(Clone, Debug, Default)]
 pub struct NmeaLog {
-    pub date: Option<chrono::NaiveDate>,
+    /// The first date (year, month, day) of an RMC or ZDA sentence.
+    pub date: Option<(i64, u32, u32)>,
     pub epochs: Vec<NmeaEpoch>,
     /// Sentence types seen (e.g. `GGA`, `PTNTHPR`) with their counts.
     pub seen: std::collections::BTreeMap<String, usize>,
@@ -91,22 +93,26 @@ fn num(path: &Path, line: usize, name: &str, t: &str) -> Result<f64> {
         .ok_or_else(|| err(path, line, name, format!("'{t}' is not a number")))
 }
 
-/// hhmmss.sss → seconds of the day.
-fn time_of_day(path: &Path, line: usize, t: &str) -> Result<f64> {
+/// hhmmss.sss → nanoseconds of the day, exactly.
+fn time_of_day(path: &Path, line: usize, t: &str) -> Result<i64> {
     let t = t.trim();
-    let bad = || err(path, line, "time", format!("'{t}' is not hhmmss[.sss]"));
-    if t.len() < 6 || !t[..6].bytes().all(|b| b.is_ascii_digit()) {
-        return Err(bad());
-    }
-    let (h, m): (f64, f64) = (
-        t[0..2].parse().map_err(|_| bad())?,
-        t[2..4].parse().map_err(|_| bad())?,
-    );
-    let s: f64 = t[4..].parse().map_err(|_| bad())?;
-    if h >= 24.0 || m >= 60.0 || s >= 61.0 {
-        return Err(bad());
-    }
-    Ok(h * 3600.0 + m * 60.0 + s)
+    crate::frames::time::parse_time_of_day_ns(t)
+        .filter(|_| !t.contains(':'))
+        .ok_or_else(|| err(path, line, "time", format!("'{t}' is not hhmmss[.sss]")))
+}
+
+/// An NMEA date: RMC's `ddmmyy` (years 80–99 are 1980–1999, 00–79 are 2000–2079: the GPS
+/// era) or ZDA's day, month and year fields.
+fn nmea_date(d: &str, m: &str, y: &str) -> Option<(i64, u32, u32)> {
+    let year: i64 = match y.len() {
+        2 => y
+            .parse::<i64>()
+            .ok()
+            .map(|v| if v >= 80 { 1900 + v } else { 2000 + v })?,
+        4 => y.parse().ok()?,
+        _ => return None,
+    };
+    crate::frames::time::parse_date(&format!("{year}-{m}-{d}"), '-')
 }
 
 /// ddmm.mmmm + hemisphere → signed degrees.
@@ -215,7 +221,7 @@ pub fn parse(text: &str, path: &Path) -> Result<NmeaLog> {
     let mut current: Option<usize> = None;
     let mut untimed_dropped = 0usize;
     let mut bad_sum: Vec<usize> = Vec::new();
-    let (mut day, mut last_sod) = (0i64, None::<f64>);
+    let (mut day, mut last_ns) = (0i64, None::<i64>);
     for (line, l) in data_lines(text, None) {
         let l = l.trim();
         if !l.starts_with('$') {
@@ -232,24 +238,25 @@ pub fn parse(text: &str, path: &Path) -> Result<NmeaLog> {
         };
         *log.seen.entry(kind.to_string()).or_default() += 1;
         let g = |k: usize, what: &str| field(&f, k, path, line, what);
-        let mut at = |sod: f64, log: &mut NmeaLog| -> usize {
-            if let Some(p) = last_sod {
-                if sod + 43_200.0 < p {
+        let mut at = |ns: i64, log: &mut NmeaLog| -> usize {
+            // A time of day half a day before the last one: the log ran past midnight.
+            if let Some(p) = last_ns {
+                if ns + 43_200_000_000_000 < p {
                     day += 1;
                 }
             }
-            last_sod = Some(sod);
+            last_ns = Some(ns);
             match log
                 .epochs
                 .iter()
-                .rposition(|e| e.day == day && e.seconds_of_day == sod)
+                .rposition(|e| e.day == day && e.ns_of_day == ns)
             {
                 Some(i) => i,
                 None => {
                     log.epochs.push(NmeaEpoch {
                         line,
                         day,
-                        seconds_of_day: sod,
+                        ns_of_day: ns,
                         ..Default::default()
                     });
                     log.epochs.len() - 1
@@ -279,11 +286,14 @@ pub fn parse(text: &str, path: &Path) -> Result<NmeaLog> {
                 }
                 let date = g(8, "date")?.trim();
                 if log.date.is_none() {
-                    log.date = Some(
-                        chrono::NaiveDate::parse_from_str(date, "%d%m%y").map_err(|_| {
-                            err(path, line, "date", format!("'{date}' is not ddmmyy"))
-                        })?,
-                    );
+                    let parts = (date.get(0..2), date.get(2..4), date.get(4..));
+                    let parsed = match parts {
+                        (Some(d), Some(m), Some(y)) if date.len() == 6 => nmea_date(d, m, y),
+                        _ => None,
+                    };
+                    log.date = Some(parsed.ok_or_else(|| {
+                        err(path, line, "date", format!("'{date}' is not ddmmyy"))
+                    })?);
                 }
                 let i = at(time_of_day(path, line, g(0, "time")?)?, &mut log);
                 let (lat, lon) = lat_lon(&f, 2, path, line)?;
@@ -300,17 +310,15 @@ pub fn parse(text: &str, path: &Path) -> Result<NmeaLog> {
                     g(3, "year")?.trim(),
                 );
                 if log.date.is_none() {
-                    let date = format!("{y}-{m}-{d}");
-                    log.date = Some(
-                        chrono::NaiveDate::parse_from_str(&date, "%Y-%m-%d").map_err(|_| {
+                    log.date =
+                        Some(nmea_date(d, m, y).filter(|_| y.len() == 4).ok_or_else(|| {
                             err(
                                 path,
                                 line,
                                 "date",
                                 format!("'{d},{m},{y}' is not dd,mm,yyyy"),
                             )
-                        })?,
-                    );
+                        })?);
                 }
                 current = Some(at(time_of_day(path, line, g(0, "time")?)?, &mut log));
             }
@@ -376,14 +384,10 @@ pub fn read_trajectory(path: &Path) -> Result<Trajectory> {
             format!("no height for this epoch: RMC carries none and there is no GGA at its time (sentences: {}); a height is never guessed", seen()),
         ));
     }
-    let midnight = date
-        .and_hms_opt(0, 0, 0)
-        .map(|d| d.and_utc())
-        .ok_or_else(|| Error::input_at(Location::file(path), "bad NMEA date"))?;
     let to_gps = |e: &NmeaEpoch| -> Result<GpsTime> {
-        let unix_ns = (midnight.timestamp() + e.day * 86_400) * 1_000_000_000
-            + (e.seconds_of_day * 1e9).round() as i64;
-        GpsTime::from_unix_ns(unix_ns).map_err(|x| err(path, e.line, "time", x.to_string()))
+        let ns = e.day * 86_400_000_000_000 + e.ns_of_day;
+        GpsTime::from_calendar(date, ns, CalendarScale::Utc { offset_s: 0 })
+            .map_err(|x| err(path, e.line, "time", x.to_string()))
     };
     let mut times = Vec::with_capacity(epochs.len());
     for e in &epochs {

@@ -430,7 +430,11 @@ pub fn read_events(text: &str, path: &Path) -> Result<Vec<crate::ingest::event::
             "PVA" => (0, f.time(0, 1)?),
             "TIME" => {
                 let t = f.time(0, 1)?;
-                (1, t.plus_seconds(-f.num(2, "offset")?))
+                let offset_s = f.num(2, "offset")?;
+                let mark = t
+                    .plus_seconds(-offset_s)
+                    .map_err(|e| Error::input(Location::line(path, n), "offset", e.to_string()))?;
+                (1, mark)
             }
             _ => (2, h.time(5, 6)?),
         };

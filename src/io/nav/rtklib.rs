@@ -29,7 +29,9 @@
 
 use crate::error::{Error, Location, Result};
 use crate::frames::geodesy::{ecef_to_geodetic, enu_from_ecef, geodetic_to_ecef, ned_from_ecef};
-use crate::frames::time::{parse_decimal_seconds_ns, GPS_EPOCH_UNIX_S};
+use crate::frames::time::{
+    parse_date, parse_decimal_seconds_ns, parse_time_of_day_ns, CalendarScale,
+};
 use crate::frames::{Geodetic, GpsTime};
 use crate::io::text::data_lines;
 use crate::trajectory::{Columns, SampleLocator, Trajectory};
@@ -268,50 +270,18 @@ fn header(text: &str, path: &Path) -> Result<Header> {
     })
 }
 
-/// Days from 1970-01-01 to a proleptic Gregorian date.
-fn days_from_civil(y: i64, m: i64, d: i64) -> i64 {
-    let y = if m <= 2 { y - 1 } else { y };
-    let era = y.div_euclid(400);
-    let yoe = y - era * 400;
-    let doy = (153 * (m + if m > 2 { -3 } else { 9 }) + 2) / 5 + d - 1;
-    let doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
-    era * 146_097 + doe - 719_468
-}
-
 /// The epoch of the two time fields.
 fn epoch(a: &str, b: &str, system: TimeSystem) -> Option<GpsTime> {
     const NS: i64 = 1_000_000_000;
     if a.contains('/') {
-        let d: Vec<i64> = a
-            .split('/')
-            .map(|x| x.parse().ok())
-            .collect::<Option<_>>()?;
-        let [y, m, day] = d.as_slice() else {
-            return None;
+        let date = parse_date(a, '/')?;
+        let ns_of_day = parse_time_of_day_ns(b).filter(|_| b.contains(':'))?;
+        let scale = match system {
+            TimeSystem::Gpst => CalendarScale::Gps,
+            TimeSystem::Utc => CalendarScale::Utc { offset_s: 0 },
+            TimeSystem::Jst => CalendarScale::Utc { offset_s: 9 * 3600 },
         };
-        if !(1..=12).contains(m) || !(1..=31).contains(day) {
-            return None;
-        }
-        let hms: Vec<&str> = b.split(':').collect();
-        let [h, mi, s] = hms.as_slice() else {
-            return None;
-        };
-        let (h, mi): (i64, i64) = (h.parse().ok()?, mi.parse().ok()?);
-        let s_ns = parse_decimal_seconds_ns(s)?;
-        if !(0..24).contains(&h) || !(0..60).contains(&mi) || !(0..61 * NS).contains(&s_ns) {
-            return None;
-        }
-        let calendar_ns = (days_from_civil(*y, *m, *day) * 86_400 + h * 3600 + mi * 60)
-            .checked_mul(NS)?
-            .checked_add(s_ns)?;
-        match system {
-            TimeSystem::Gpst => {
-                let ns = calendar_ns.checked_sub(GPS_EPOCH_UNIX_S * NS)?;
-                (ns >= 0).then_some(GpsTime::from_ns(ns))
-            }
-            TimeSystem::Utc => GpsTime::from_unix_ns(calendar_ns).ok(),
-            TimeSystem::Jst => GpsTime::from_unix_ns(calendar_ns - 9 * 3600 * NS).ok(),
-        }
+        GpsTime::from_calendar(date, ns_of_day, scale).ok()
     } else {
         let week: i64 = a.parse().ok()?;
         let sow_ns = parse_decimal_seconds_ns(b)?;
@@ -320,7 +290,7 @@ fn epoch(a: &str, b: &str, system: TimeSystem) -> Option<GpsTime> {
         }
         let ns = week * 604_800 * NS + sow_ns;
         match system {
-            TimeSystem::Gpst => Some(GpsTime::from_ns(ns)),
+            TimeSystem::Gpst => GpsTime::from_ns(ns).ok(),
             // RTKLIB writes week/seconds only for GPST; in another system they would be a
             // UTC-based count, which nobody uses.
             _ => None,
@@ -675,13 +645,6 @@ pub fn read_events(text: &str, path: &Path) -> Result<Vec<crate::ingest::event::
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn civil_days_match_known_dates() {
-        assert_eq!(days_from_civil(1970, 1, 1), 0);
-        assert_eq!(days_from_civil(1980, 1, 6), GPS_EPOCH_UNIX_S / 86_400);
-        assert_eq!(days_from_civil(2000, 3, 1), 11_017);
-    }
 
     #[test]
     fn gpst_calendar_has_no_leap_seconds_and_utc_has() {

@@ -306,7 +306,7 @@ fn find_near<'e>(
                     im.name
                 )));
             };
-            let epoch0 = crate::frames::GpsTime::from_ns(0);
+            let epoch0 = crate::frames::GpsTime::EPOCH;
             near(&table.rows, tolerance_s, |r| {
                 let e = if t < 604_800.0 {
                     r.epoch.seconds_of_week()
@@ -1031,7 +1031,7 @@ mod tests {
         let a = OmegaPhiKappa::new(0.0082, -0.04, 0.0475);
         let r = ExposureRecord {
             image_id: "a".into(),
-            epoch: GpsTime::from_ns(0),
+            epoch: GpsTime::EPOCH,
             position: Geodetic::from_deg(45.19, 9.16, 120.0),
             position_map_m: Vector3::zeros(),
             velocity_map_mps: Vector3::zeros(),

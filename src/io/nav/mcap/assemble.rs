@@ -707,8 +707,9 @@ fn rate_track(t: &Tracks) -> Track<Vector3<f64>> {
     let mut out = Track::default();
     for k in 1..inc.times.len() {
         let dt = inc.times[k].seconds_since(inc.times[k - 1]);
-        if dt > 0.0 {
-            out.push(inc.times[k - 1].plus_seconds(dt / 2.0), inc.values[k] / dt);
+        let middle = inc.times[k - 1].plus_ns((inc.times[k].ns() - inc.times[k - 1].ns()) / 2);
+        if let (true, Ok(middle)) = (dt > 0.0, middle) {
+            out.push(middle, inc.values[k] / dt);
         }
     }
     out

@@ -29,6 +29,7 @@
 //! - `NavSatFix` with `status.status < 0` (no fix) and Imu fields whose covariance[0] is
 //!   −1 ("not provided", REP 145) give no value.
 
+use crate::frames::time::CalendarScale;
 use crate::frames::{Geodetic, GpsTime, HeadingPitchRoll};
 use nalgebra::{Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
 
@@ -276,19 +277,26 @@ fn nav_pvt(v: &[f64]) -> Sample {
     else {
         return Sample::default();
     };
+    // Seconds clamped to 59 (a leap second's 60 is within the second before), the
+    // signed nanosecond fraction added after.
     let utc = (valid as u32 & 3 == 3)
         .then(|| {
-            chrono::NaiveDate::from_ymd_opt(year as i32, month as u32, day as u32)?.and_hms_opt(
-                hour as u32,
-                min as u32,
-                (sec as u32).min(59),
-            )
+            let date = (
+                year as i64,
+                u32::try_from(month as i64).ok()?,
+                u32::try_from(day as i64).ok()?,
+            );
+            let (h, m, sec) = (hour as i64, min as i64, (sec as i64).min(59));
+            if !((0..24).contains(&h) && (0..60).contains(&m) && (0..60).contains(&sec)) {
+                return None;
+            }
+            let ns_of_day = (h * 3600 + m * 60 + sec) * 1_000_000_000;
+            GpsTime::from_calendar(date, ns_of_day, CalendarScale::Utc { offset_s: 0 })
+                .ok()?
+                .plus_ns(nano as i64)
+                .ok()
         })
-        .flatten()
-        .and_then(|t| {
-            let ns = t.and_utc().timestamp().checked_mul(1_000_000_000)?;
-            GpsTime::from_unix_ns(ns.checked_add(nano as i64)?).ok()
-        });
+        .flatten();
     let gps =
         utc.and_then(|u| crate::frames::time::resolve_seconds_of_week(itow_ms / 1000.0, u).ok());
     let fixed = (fix_type == 3.0 || fix_type == 4.0) && flags as u32 & 1 == 1 && gps.is_some();
