@@ -419,6 +419,49 @@ fn quaternion_attitudes_in_ros_or_ned_frames_and_either_order_give_the_true_atti
         e.contains("line 4: field 'quaternion'") && e.contains("norm"),
         "{e}"
     );
+    // Quaternions scaled by 1.004 (within the one tolerance of 1 %) are normalised, give
+    // the true attitude and a warning with the largest deviation; by 1.02 they are refused.
+    let scaled = |k: f64| {
+        let text = quaternion_log(false, false);
+        let mut out = String::new();
+        for (i, l) in text.lines().enumerate() {
+            if i == 0 {
+                out += l;
+            } else {
+                let f: Vec<&str> = l.split(',').collect();
+                let q: Vec<String> = f[4..]
+                    .iter()
+                    .map(|v| format!("{:.15}", v.parse::<f64>().unwrap() * k))
+                    .collect();
+                out += &format!("{},{}", f[..4].join(","), q.join(","));
+            }
+            out += "\n";
+        }
+        out
+    };
+    let t = read_trajectory(
+        &write(&dir, "scaled.csv", &scaled(1.004)),
+        &CsvOptions::default(),
+    )
+    .unwrap();
+    assert!(max_attitude_error(&t) < 1e-12);
+    assert!(
+        t.notes
+            .iter()
+            .any(|n| n.contains("warning: 30 quaternions normalised") && n.contains("4.00e-3")),
+        "{:?}",
+        t.notes
+    );
+    let e = read_trajectory(
+        &write(&dir, "scaled2.csv", &scaled(1.02)),
+        &CsvOptions::default(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("line 2: field 'quaternion'") && e.contains("norm 1.02"),
+        "{e}"
+    );
     // Incomplete quaternion and both attitudes are refused by name.
     let half = "t_gps_s,lat_deg,lon_deg,h_m,qw,qx\n1300000000,45,9,1200,1,0\n";
     let e = read_trajectory(&write(&dir, "half.csv", half), &CsvOptions::default())

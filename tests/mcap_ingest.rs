@@ -988,3 +988,70 @@ fn the_nav2_turtlebot4_tf_static_tree_composes_to_its_urdf() {
     assert!((r * Vector3::x() + Vector3::y()).norm() < 1e-6);
     assert!((r * Vector3::y() + Vector3::z()).norm() < 1e-6);
 }
+
+/// An Imu topic whose orientation quaternions are scaled by `k` (a driver that does not
+/// normalise, or a garbled field).
+fn scaled_imu(k: f64) -> Topic {
+    let (name, text) = schemas()[1].clone();
+    ros(
+        "/imu",
+        name,
+        text,
+        50.0,
+        Box::new(move |_, t, s| {
+            let mut c = Cdr::new();
+            c.header(utc_ns(t), "imu_link");
+            let q = ros_orientation(&s.attitude);
+            for x in [q.i, q.j, q.k, q.w] {
+                c.f64(x * k);
+            }
+            for _ in 0..9 {
+                c.f64(0.0);
+            }
+            for x in (flu() * s.gyro_radps).iter() {
+                c.f64(*x);
+            }
+            for _ in 0..12 {
+                c.f64(0.0);
+            }
+            c.f64(-1.0);
+            for _ in 0..8 {
+                c.f64(0.0);
+            }
+            c.into_bytes()
+        }),
+    )
+}
+
+#[test]
+fn imu_quaternions_go_through_the_one_intake_normalised_with_a_warning_or_refused() {
+    let d = tmp();
+    // Off unit length by 0.3 %: normalised, the true attitude, and a warning naming the topic.
+    let f = d.path().join("scaled.mcap");
+    write_mcap(&f, 5.0, &[navsatfix(), scaled_imu(1.003)]);
+    let (traj, _) = read_trajectory(&f, &McapOptions::default()).unwrap();
+    let (_, att, _, _) = errors(&traj);
+    assert!(att < 1e-9, "{att}");
+    assert!(
+        note_has(&traj, "orientation quaternions of topic '/imu' normalised")
+            && note_has(&traj, "3.00e-3"),
+        "{:?}",
+        traj.notes
+    );
+    // Unit ones: no warning.
+    let f = d.path().join("unit.mcap");
+    write_mcap(&f, 5.0, &[navsatfix(), scaled_imu(1.0)]);
+    let (traj, _) = read_trajectory(&f, &McapOptions::default()).unwrap();
+    assert!(!note_has(&traj, "normalised"), "{:?}", traj.notes);
+    // Off by 5 %: refused, naming the file, the byte, the topic and the norm (it was
+    // silently normalised anywhere in [0.5, 1.5] before).
+    let f = d.path().join("bad.mcap");
+    write_mcap(&f, 5.0, &[navsatfix(), scaled_imu(1.05)]);
+    let e = read_trajectory(&f, &McapOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("bad.mcap, byte ") && e.contains("'/imu'") && e.contains("norm 1.05"),
+        "{e}"
+    );
+}

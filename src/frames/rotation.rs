@@ -18,6 +18,35 @@ use super::geodesy::{enu_from_ecef, ned_from_ecef};
 use nalgebra::{Matrix3, Vector3};
 
 /// Rotation about x by `a` (active).
+/// How far from unit length a quaternion read from a file may be (|‖q‖ − 1|): values
+/// printed with three or more decimals, or converted through f32, stay well inside 1 %;
+/// anything further is not an attitude (a wrong column, a scaled or garbled value).
+pub const QUATERNION_NORM_TOLERANCE: f64 = 1e-2;
+
+/// A deviation from unit length below this is rounding, not worth a warning.
+pub const QUATERNION_NORM_NOTE: f64 = 1e-6;
+
+/// The one intake of quaternions from files (CSV columns, ROS/Foxglove messages, /tf): the
+/// components (w, x, y, z) as given → the normalised rotation and |‖q‖ − 1|, for the reader
+/// to warn about when it exceeds [`QUATERNION_NORM_NOTE`]; refused with the reason when a
+/// component is not finite or the norm is not within [`QUATERNION_NORM_TOLERANCE`] of 1.
+pub fn unit_quaternion(
+    w: f64,
+    x: f64,
+    y: f64,
+    z: f64,
+) -> Result<(nalgebra::UnitQuaternion<f64>, f64), String> {
+    let q = nalgebra::Quaternion::new(w, x, y, z);
+    let norm = q.norm();
+    let deviation = (norm - 1.0).abs();
+    if !(deviation <= QUATERNION_NORM_TOLERANCE) {
+        return Err(format!(
+            "quaternion (w {w}, x {x}, y {y}, z {z}) has norm {norm:.6}: a unit quaternion is expected (within {QUATERNION_NORM_TOLERANCE})"
+        ));
+    }
+    Ok((nalgebra::UnitQuaternion::from_quaternion(q), deviation))
+}
+
 pub fn r1(a: f64) -> Matrix3<f64> {
     let (s, c) = a.sin_cos();
     Matrix3::new(1.0, 0.0, 0.0, 0.0, c, -s, 0.0, s, c)

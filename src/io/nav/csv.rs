@@ -776,31 +776,32 @@ impl<'a> Builder<'a> {
             return Err(self.cfg("internal: numeric quaternion columns expected".into()));
         };
         let mut out = Vec::with_capacity(self.n());
+        let (mut normalised, mut worst) = (0usize, 0.0f64);
         for i in 0..self.n() {
-            let q = nalgebra::Quaternion::new(w[i], x[i], y[i], z[i]);
-            let norm = q.norm();
-            if !(norm.is_finite() && (norm - 1.0).abs() <= 0.01) {
-                return Err(Error::input(
+            let (q, deviation) = crate::frames::rotation::unit_quaternion(w[i], x[i], y[i], z[i])
+                .map_err(|m| {
+                Error::input(
                     Location::line(self.path, self.prep.lines[i]),
                     "quaternion",
-                    format!("norm {norm:.6} is not 1 (a unit quaternion w, x, y, z is expected)"),
-                ));
+                    m,
+                )
+            })?;
+            if deviation > crate::frames::rotation::QUATERNION_NORM_NOTE {
+                normalised += 1;
+                worst = worst.max(deviation);
             }
-            let r = match frame {
-                QuaternionFrame::FluEnu => {
-                    crate::io::nav::mcap::messages::nav_from_ros_quaternion(x[i], y[i], z[i], w[i])
-                        .map(|u| u.to_rotation_matrix().into_inner())
-                }
-                QuaternionFrame::FrdNed => Some(
-                    nalgebra::UnitQuaternion::from_quaternion(q)
-                        .to_rotation_matrix()
-                        .into_inner(),
-                ),
+            let nav_from_body = match frame {
+                QuaternionFrame::FluEnu => crate::io::nav::mcap::messages::nav_from_flu_in_enu(&q),
+                QuaternionFrame::FrdNed => q,
             };
-            let Some(r) = r else {
-                return Err(self.cfg("internal: quaternion conversion failed".into()));
-            };
-            out.push(HeadingPitchRoll::from_nav_from_body(&r));
+            out.push(HeadingPitchRoll::from_nav_from_body(
+                &nav_from_body.to_rotation_matrix().into_inner(),
+            ));
+        }
+        if normalised > 0 {
+            self.notes.push(format!(
+                "warning: {normalised} quaternions normalised (|q| - 1 up to {worst:.2e})"
+            ));
         }
         self.notes.push(format!(
             "attitude from quaternions ({}{})",

@@ -22,10 +22,11 @@
 use super::container::{self, Channel, Message, ReadReport, Schema, Visitor};
 use super::decode::{family_of, table_name, Decoder};
 use super::frames::{frd_sensor_from_body, FrameTree, TfDecoder, Transform, TF_SCHEMA};
-use super::messages::{kind_for, Field, MessageKind, Sample, KINDS, STAMPED};
+use super::messages::{kind_for, Field, MessageKind, Orientation, Sample, KINDS, STAMPED};
 use super::ros2msg::normalize_type_name;
 use crate::error::{Error, Location, Result};
 use crate::frames::geodesy::EARTH_RATE_RADPS;
+use crate::frames::rotation::QUATERNION_NORM_NOTE;
 use crate::frames::time::gps_minus_utc_s;
 use crate::frames::{Geodetic, GpsTime, HeadingPitchRoll};
 use crate::ingest::event::{EventTime, ExposureEvent};
@@ -199,6 +200,9 @@ struct Series {
     /// UTC → GPS conversions seen (leap seconds).
     leap_s: Option<i64>,
     time_from: &'static str,
+    /// Orientation quaternions normalised beyond rounding: how many, and the largest
+    /// |‖q‖ − 1|.
+    normalised: (usize, f64),
 }
 
 struct Collector<'a> {
@@ -301,6 +305,7 @@ impl Visitor for Collector<'_> {
             messages: 0,
             leap_s: None,
             time_from: "",
+            normalised: (0, 0.0),
         });
         Ok(true)
     }
@@ -342,6 +347,20 @@ impl Visitor for Collector<'_> {
         }
         s.messages += 1;
         let sample = (s.kind.convert)(&self.buf);
+        match &sample.orientation {
+            Orientation::Refused(why) => {
+                return Err(Error::input(
+                    Location::byte(self.path, m.offset),
+                    s.topic.clone(),
+                    format!("message {} of the topic: {why}", s.messages),
+                ))
+            }
+            Orientation::Read { deviation, .. } if *deviation > QUATERNION_NORM_NOTE => {
+                s.normalised.0 += 1;
+                s.normalised.1 = s.normalised.1.max(*deviation);
+            }
+            _ => {}
+        }
         let (utc_ns, from) = match self.stamp {
             Stamp::Message => {
                 if sample.is_void() {
@@ -903,6 +922,12 @@ fn source_notes(c: &Collector, chosen: &BTreeMap<Field, usize>, base_i: usize) -
             }
         ));
         notes.push(format!("  {}", s.kind.note));
+        if *f == Field::Attitude && s.normalised.0 > 0 {
+            notes.push(format!(
+                "warning: {} orientation quaternions of topic '{}' normalised (|q| - 1 up to {:.2e})",
+                s.normalised.0, s.topic, s.normalised.1
+            ));
+        }
     }
     notes
 }

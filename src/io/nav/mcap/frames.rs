@@ -16,7 +16,7 @@
 //!   velocity of F's origin; the lever-arm term ω × r between the origins is left out).
 
 use super::ros2msg::{parse_schema, Plan};
-use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use std::collections::{BTreeMap, HashMap};
 
 /// The schema name of transform messages.
@@ -64,20 +64,27 @@ impl TfDecoder {
         let mut bad = None;
         self.0
             .decode_elements(payload, |v, s| {
-                let q = Quaternion::new(v[6], v[3], v[4], v[5]);
-                let n = q.norm();
-                if !(n.is_finite() && (n - 1.0).abs() < 1e-3)
-                    || v[..3].iter().any(|x| !x.is_finite())
-                {
-                    bad.get_or_insert_with(|| {
-                        format!("transform {} → {}: quaternion norm {n}", s[0], s[1])
-                    });
-                    return;
-                }
+                let q = crate::frames::rotation::unit_quaternion(v[6], v[3], v[4], v[5]);
+                let q = match q {
+                    Ok((q, _)) if v[..3].iter().all(|x| x.is_finite()) => q,
+                    Ok(_) => {
+                        bad.get_or_insert_with(|| {
+                            format!(
+                                "transform {} → {}: the translation is not finite",
+                                s[0], s[1]
+                            )
+                        });
+                        return;
+                    }
+                    Err(e) => {
+                        bad.get_or_insert_with(|| format!("transform {} → {}: {e}", s[0], s[1]));
+                        return;
+                    }
+                };
                 out.push(Transform {
                     parent: frame_name(&s[0]),
                     child: frame_name(&s[1]),
-                    rotation: UnitQuaternion::from_quaternion(q),
+                    rotation: q,
                     translation_m: Vector3::new(v[0], v[1], v[2]),
                 });
             })

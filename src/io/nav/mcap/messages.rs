@@ -29,6 +29,7 @@
 //! - `NavSatFix` with `status.status < 0` (no fix) and Imu fields whose covariance[0] is
 //!   −1 ("not provided", REP 145) give no value.
 
+use crate::frames::rotation::unit_quaternion;
 use crate::frames::time::CalendarScale;
 use crate::frames::{Geodetic, GpsTime, HeadingPitchRoll};
 use nalgebra::{Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
@@ -83,6 +84,9 @@ pub struct Sample {
     pub position: Option<Geodetic>,
     /// R_b'^l'.
     pub attitude: Option<UnitQuaternion<f64>>,
+    /// The orientation quaternion as read, when the message carries one (its norm's
+    /// deviation for a note, or why it was refused).
+    pub orientation: Orientation,
     pub rates_radps: Option<Vector3<f64>>,
     /// Angle increments in b' over the interval ending at this message (NovAtel CORRIMU).
     pub increments_rad: Option<Vector3<f64>>,
@@ -131,18 +135,53 @@ fn flip() -> Matrix3<f64> {
     Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0))
 }
 
-/// R_b'^l' from a REP-103 quaternion of FLU in ENU.
-pub fn nav_from_ros_quaternion(x: f64, y: f64, z: f64, w: f64) -> Option<UnitQuaternion<f64>> {
-    let q = Quaternion::new(w, x, y, z);
-    let n = q.norm();
-    if !n.is_finite() || !(0.5..=1.5).contains(&n) {
-        return None;
-    }
+/// R_b'^l' of a unit quaternion of the FLU body in ENU (REP 103).
+pub fn nav_from_flu_in_enu(q: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
     // S and D are half turns: about (1, 1, 0)/√2 and about x.
     let h = std::f64::consts::FRAC_1_SQRT_2;
     let s = UnitQuaternion::new_unchecked(Quaternion::new(0.0, h, h, 0.0));
     let d = UnitQuaternion::new_unchecked(Quaternion::new(0.0, 1.0, 0.0, 0.0));
-    Some(s * UnitQuaternion::from_quaternion(q) * d)
+    s * q * d
+}
+
+/// A message's orientation quaternion (x, y, z, w as ROS orders them): R_b'^l' through the
+/// one quaternion intake ([`unit_quaternion`]), the norm's deviation kept for the reader's
+/// note, or the reason it is refused. An all-zero quaternion is ROS' "no orientation"
+/// (REP 145 drivers publish it with covariance −1): no attitude, not an error.
+fn orientation_of(x: f64, y: f64, z: f64, w: f64) -> Orientation {
+    if [x, y, z, w].iter().all(|c| *c == 0.0) {
+        return Orientation::None;
+    }
+    match unit_quaternion(w, x, y, z) {
+        Ok((q, deviation)) => Orientation::Read {
+            nav_from_body: nav_from_flu_in_enu(&q),
+            deviation,
+        },
+        Err(e) => Orientation::Refused(e),
+    }
+}
+
+/// What a message's orientation gave.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub enum Orientation {
+    #[default]
+    None,
+    /// R_b'^l', and |‖q‖ − 1| of the quaternion as the message carried it.
+    Read {
+        nav_from_body: UnitQuaternion<f64>,
+        deviation: f64,
+    },
+    /// Not a unit quaternion: why.
+    Refused(String),
+}
+
+impl Orientation {
+    fn attitude(&self) -> Option<UnitQuaternion<f64>> {
+        match self {
+            Orientation::Read { nav_from_body, .. } => Some(*nav_from_body),
+            _ => None,
+        }
+    }
 }
 
 /// R_b'^l' from NovAtel azimuth, pitch, roll (deg).
@@ -195,11 +234,15 @@ fn nav_sat_fix(v: &[f64]) -> Sample {
 }
 
 fn imu(v: &[f64]) -> Sample {
+    let orientation = if provided(v[6]) {
+        orientation_of(v[2], v[3], v[4], v[5])
+    } else {
+        Orientation::None
+    };
     Sample {
         header_unix_ns: unix_ns(v[0], v[1]),
-        attitude: provided(v[6])
-            .then(|| nav_from_ros_quaternion(v[2], v[3], v[4], v[5]))
-            .flatten(),
+        attitude: orientation.attitude(),
+        orientation,
         rates_radps: provided(v[10])
             .then(|| vec3(&v[7..10]).map(|w| flip() * w))
             .flatten(),
@@ -208,9 +251,11 @@ fn imu(v: &[f64]) -> Sample {
 }
 
 fn odometry(v: &[f64]) -> Sample {
+    let orientation = orientation_of(v[2], v[3], v[4], v[5]);
     Sample {
         header_unix_ns: unix_ns(v[0], v[1]),
-        attitude: nav_from_ros_quaternion(v[2], v[3], v[4], v[5]),
+        attitude: orientation.attitude(),
+        orientation,
         velocity_body_mps: vec3(&v[6..9]).map(|x| flip() * x),
         rates_radps: vec3(&v[9..12]).map(|w| flip() * w),
         ..Default::default()
@@ -330,9 +375,11 @@ fn location_fix(v: &[f64]) -> Sample {
 }
 
 fn pose_in_frame(v: &[f64]) -> Sample {
+    let orientation = orientation_of(v[2], v[3], v[4], v[5]);
     Sample {
         own_unix_ns: unix_ns(v[0], v[1]),
-        attitude: nav_from_ros_quaternion(v[2], v[3], v[4], v[5]),
+        attitude: orientation.attitude(),
+        orientation,
         ..Default::default()
     }
 }
@@ -563,20 +610,43 @@ mod tests {
     #[test]
     fn ros_quaternions_round_trip_with_the_writer() {
         // Identity: FLU = ENU, a level vehicle heading east.
-        let q = nav_from_ros_quaternion(0.0, 0.0, 0.0, 1.0).unwrap();
+        let Orientation::Read {
+            nav_from_body: q, ..
+        } = orientation_of(0.0, 0.0, 0.0, 1.0)
+        else {
+            panic!("the identity is a unit quaternion")
+        };
         let hpr = HeadingPitchRoll::from_nav_from_body(&q.to_rotation_matrix().into_inner());
         assert!((hpr.heading_rad - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
         assert!(hpr.pitch_rad.abs() < 1e-12 && hpr.roll_rad.abs() < 1e-12);
         // A pitched, rolled, northwest-heading vehicle through the simulator's writer and back.
         let truth = HeadingPitchRoll::new(-0.8, 0.1, -0.2);
         let w = ros_orientation(&truth);
-        let q = nav_from_ros_quaternion(w.i, w.j, w.k, w.w).unwrap();
+        let q = orientation_of(w.i, w.j, w.k, w.w).attitude().unwrap();
         let back = HeadingPitchRoll::from_nav_from_body(&q.to_rotation_matrix().into_inner());
         assert!((back.heading_rad - truth.heading_rad).abs() < 1e-12);
         assert!((back.pitch_rad - truth.pitch_rad).abs() < 1e-12);
         assert!((back.roll_rad - truth.roll_rad).abs() < 1e-12);
-        // A zero quaternion is no orientation.
-        assert!(nav_from_ros_quaternion(0.0, 0.0, 0.0, 0.0).is_none());
+        // A zero quaternion is no orientation; one off unit length by more than 1 % is
+        // refused, one off by less is normalised and its deviation kept.
+        assert_eq!(orientation_of(0.0, 0.0, 0.0, 0.0), Orientation::None);
+        assert!(matches!(
+            orientation_of(0.0, 0.0, 0.0, 1.02),
+            Orientation::Refused(_)
+        ));
+        assert!(matches!(
+            orientation_of(0.0, 0.0, f64::NAN, 1.0),
+            Orientation::Refused(_)
+        ));
+        let Orientation::Read {
+            nav_from_body,
+            deviation,
+        } = orientation_of(0.0, 0.0, 0.0, 1.005)
+        else {
+            panic!("within 1 %")
+        };
+        assert!((deviation - 0.005).abs() < 1e-12);
+        assert!((nav_from_body.into_inner().norm() - 1.0).abs() < 1e-15);
     }
 
     #[test]
