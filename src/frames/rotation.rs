@@ -39,7 +39,7 @@ pub fn unit_quaternion(
     let q = nalgebra::Quaternion::new(w, x, y, z);
     let norm = q.norm();
     let deviation = (norm - 1.0).abs();
-    if !(deviation <= QUATERNION_NORM_TOLERANCE) {
+    if deviation.is_nan() || deviation > QUATERNION_NORM_TOLERANCE {
         return Err(format!(
             "quaternion (w {w}, x {x}, y {y}, z {z}) has norm {norm:.6}: a unit quaternion is expected (within {QUATERNION_NORM_TOLERANCE})"
         ));
