@@ -332,7 +332,7 @@ fn at_readers(data: &[u8]) {
     let _ = std::fs::write(ori.join("Orientation-a.jpg.xml"), data);
     let _ = std::fs::write(ori.join("AutoCal.xml"), data);
     let _ = crate::io::sfm::micmac::read(&ori);
-    let mut m = crate::io::sfm::colmap::Model::default();
+    let mut m = crate::io::sfm::model::Model::default();
     let p = file("pts.xml", data);
     let _ = crate::io::sfm::micmac::add_ground(&mut m, Some(&p), Some(&p));
     let _ = crate::io::sfm::metashape::read(&file("cameras.xml", data));

@@ -3,8 +3,8 @@
 use nalgebra::{DMatrix, DVector};
 use std::sync::Arc;
 use syncal::adjust::{
-    adjust_with_snooping, check_jacobians, solve, AdjustError, Adjusted, LinearSolver, Loss, Model,
-    Noise, ParamId, Problem, SnoopingOptions, SolverOptions, SubsetManifold,
+    adjust_with_snooping, check_jacobians, solve, AdjustError, Covariance, LinearSolver, Loss,
+    Model, Noise, ParamId, Problem, SnoopingOptions, SolverOptions, SubsetManifold,
 };
 
 /// e = a + b x − y.
@@ -95,7 +95,7 @@ fn linear_regression_matches_its_analytic_solution_and_covariance() {
         .iter()
         .map(|&(x, y, s)| ((sol[0] + sol[1] * x - y) / s).powi(2))
         .sum();
-    let mut adj = Adjusted::new(&prob, &SolverOptions::default()).unwrap();
+    let mut adj = Covariance::new(&prob, &SolverOptions::default()).unwrap();
     assert_eq!(adj.redundancy, n - 2);
     assert!((adj.sigma0 - (vtpv / (n - 2) as f64).sqrt()).abs() < 1e-12);
     let qe = adj.cofactor(&prob, ab, ab).unwrap();
@@ -359,7 +359,7 @@ fn nonlinear_network_matches_a_dense_reference_and_schur_equals_plain() {
         let summary = solve(&mut net.prob, &opts, &mut quiet()).unwrap();
         assert!(summary.converged(), "{solver:?}: {summary:?}");
         assert_eq!(summary.schur, solver == LinearSolver::Schur);
-        let mut adj = Adjusted::new(&net.prob, &opts).unwrap();
+        let mut adj = Covariance::new(&net.prob, &opts).unwrap();
         let ids = net.ids();
         let mut q = vec![];
         for &a in &ids {
@@ -656,7 +656,7 @@ fn subset_manifold_holds_components_constant() {
     assert_eq!(v[1], 0.7);
     // a absorbs the mean misfit: mean(y − 0.7 x) = 1 − 0.2 · 4.5.
     assert!((v[0] - (1.0 - 0.2 * 4.5)).abs() < 1e-12, "{v:?}");
-    let mut adj = Adjusted::new(&prob, &SolverOptions::default()).unwrap();
+    let mut adj = Covariance::new(&prob, &SolverOptions::default()).unwrap();
     assert_eq!(adj.unknowns, 1);
     assert_eq!(adj.sigmas(&prob, ab).unwrap().len(), 1);
 }
@@ -675,7 +675,7 @@ fn the_network_model_jacobians_pass_the_checker() {
 fn correlations_are_symmetric_with_unit_diagonal() {
     let mut net = network(true, None);
     solve(&mut net.prob, &SolverOptions::default(), &mut quiet()).unwrap();
-    let mut adj = Adjusted::new(&net.prob, &SolverOptions::default()).unwrap();
+    let mut adj = Covariance::new(&net.prob, &SolverOptions::default()).unwrap();
     let c = adj
         .correlations(&net.prob, &[net.bias, net.stations[2], net.landmarks[3]])
         .unwrap();
@@ -745,7 +745,7 @@ fn full_covariance_noise_gives_the_generalised_least_squares_solution() {
         (v[0] - sol[0]).abs() < 1e-12 && (v[1] - sol[1]).abs() < 1e-12,
         "{v:?} vs {sol}"
     );
-    let mut adj = Adjusted::new(&prob, &SolverOptions::default()).unwrap();
+    let mut adj = Covariance::new(&prob, &SolverOptions::default()).unwrap();
     let qe = adj.cofactor(&prob, ab, ab).unwrap();
     for i in 0..2 {
         for j in 0..2 {
@@ -767,7 +767,7 @@ fn the_cofactor_of_a_linear_combination_matches_the_dense_reference() {
             ..Default::default()
         };
         solve(&mut net.prob, &opts, &mut quiet()).unwrap();
-        let adj = Adjusted::new(&net.prob, &opts).unwrap();
+        let adj = Covariance::new(&net.prob, &opts).unwrap();
         // Problem order: stations (3 each), landmarks (2 each), bias (1).
         let terms = vec![
             (net.landmarks[0], vec![0.5, -1.0]),
@@ -820,7 +820,7 @@ fn the_last_gauss_newton_factor_serves_the_covariance() {
         assert!(snooped.summary.converged(), "{:?}", snooped.summary);
         assert_eq!(last.lambda == 0.0, initial_lambda == 0.0, "{last:?}");
         let mut kept = snooped.adjusted;
-        let mut fresh = Adjusted::new(&net.prob, &opts).unwrap();
+        let mut fresh = Covariance::new(&net.prob, &opts).unwrap();
         let (fresh_obs, _) = syncal::adjust::reliability(&net.prob, &mut fresh, 4.13).unwrap();
         let ids = net.ids();
         let tol = if initial_lambda == 0.0 { 1e-9 } else { 0.0 };
@@ -1219,7 +1219,7 @@ fn the_schur_elimination_of_image_shaped_blocks_equals_the_plain_solve() {
             };
             let summary = solve(&mut prob, &opts, &mut quiet()).unwrap();
             assert!(summary.converged(), "{solver:?}: {summary:?}");
-            let mut adj = Adjusted::new(&prob, &opts).unwrap();
+            let mut adj = Covariance::new(&prob, &opts).unwrap();
             let x = values_of(&prob, &ids);
             let mut q = vec![];
             for &a in &ids[..8] {

@@ -159,9 +159,11 @@ fn a_colmap_export_is_a_model_whose_poses_are_the_adjusted_eo() {
     assert_eq!(m.images.len(), 12);
     let cam = &m.cameras[&1];
     // The example camera: c 150 mm, 0.012 mm pixels, 230 mm format, principal point centred.
-    assert_eq!(cam.model, "PINHOLE");
-    assert!((cam.params[0] - 12500.0).abs() < 1e-9);
-    assert!((cam.params[2] - 230.0 / 0.012 / 2.0).abs() < 1e-9);
+    let syncal::io::sfm::model::CameraModel::Pinhole { fx, cx, .. } = cam.model else {
+        panic!("a PINHOLE camera: {:?}", cam.model)
+    };
+    assert!((fx - 12500.0).abs() < 1e-9);
+    assert!((cx - 230.0 / 0.012 / 2.0).abs() < 1e-9);
     let points = std::fs::read_to_string(out.join("points.csv"))
         .unwrap()
         .lines()

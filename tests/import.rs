@@ -330,7 +330,7 @@ fn the_real_balbianello_bundle_file_reads_with_bundlers_conventions() {
         v[2]
     };
     assert_eq!(
-        m.cameras[&1].params,
+        m.cameras[&1].model.params(),
         vec![median(0), 500.0, 375.0, median(1), median(2)]
     );
     // Point 0 in camera 0: (45.27, −38.37) from the centre, y up → (545.27, 413.37).
@@ -435,9 +435,12 @@ fn the_real_opensfm_berlin_reconstruction_reads_with_its_conventions() {
     assert_eq!((m.cameras.len(), m.images.len()), (1, 3));
     // perspective, focal 0.8696658484855359 of max(3264, 2448): RADIAL at the image centre.
     let c = &m.cameras[&1];
-    assert_eq!((c.model, c.width, c.height), ("RADIAL", 3264, 2448));
     assert_eq!(
-        c.params,
+        (c.model.kind().name(), c.width, c.height),
+        ("RADIAL", 3264, 2448)
+    );
+    assert_eq!(
+        c.model.params(),
         vec![
             0.8696658484855359 * 3264.0,
             1632.0,
@@ -464,7 +467,7 @@ fn the_real_opensfm_berlin_reconstruction_reads_with_its_conventions() {
     let g0 = &m.named_points[0];
     assert_eq!(
         g0.surveyed,
-        Some(syncal::io::sfm::colmap::Surveyed::Wgs84([
+        Some(syncal::io::sfm::model::Surveyed::Wgs84([
             52.51926834404209,
             13.400703631118825,
             14.946108041331172
@@ -657,9 +660,12 @@ fn the_real_micmac_orientations_reproject_their_own_check_points() {
     assert_eq!(m.images.len(), 4);
     assert_eq!(m.cameras.len(), 1, "one AutoCal shared by the four");
     let cam = &m.cameras[&1];
-    assert_eq!((cam.model, cam.width, cam.height), ("RADIAL", 1728, 1152));
     assert_eq!(
-        &cam.params[..3],
+        (cam.model.kind().name(), cam.width, cam.height),
+        ("RADIAL", 1728, 1152)
+    );
+    assert_eq!(
+        &cam.model.params()[..3],
         &[
             2112.04115765381403,
             856.865441648138244,
@@ -674,13 +680,9 @@ fn the_real_micmac_orientations_reproject_their_own_check_points() {
     // Every <Verif> <Appuis> of the orientation files (terrain point → its pixel, as MicMac
     // computed them with its own 4-term model) reprojects through the imported camera and
     // pose within 0.05 px (the largest difference of the two-term fit is 0.024 px).
-    let (f, cx, cy, k1, k2) = (
-        cam.params[0],
-        cam.params[1],
-        cam.params[2],
-        cam.params[3],
-        cam.params[4],
-    );
+    let syncal::io::sfm::model::CameraModel::Radial { f, cx, cy, k1, k2 } = cam.model else {
+        panic!("a RADIAL camera: {:?}", cam.model)
+    };
     let mut worst: f64 = 0.0;
     let mut n = 0;
     for im in &m.images {
@@ -751,7 +753,7 @@ fn the_real_micmac_orientations_reproject_their_own_check_points() {
     let p = m.named_points.iter().find(|p| p.id == "I-of-I").unwrap();
     assert_eq!(
         p.surveyed,
-        Some(syncal::io::sfm::colmap::Surveyed::World([
+        Some(syncal::io::sfm::model::Surveyed::World([
             0.754045221758523621,
             0.496427193197002514,
             0.431416432371162006

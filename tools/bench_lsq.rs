@@ -13,7 +13,7 @@
 
 use std::sync::Arc;
 use std::time::Instant;
-use syncal::adjust::{reliability, solve, Adjusted, LinearSolver, Noise, Problem, SolverOptions};
+use syncal::adjust::{reliability, solve, Covariance, LinearSolver, Noise, Problem, SolverOptions};
 use syncal::model::collinearity::Collinearity;
 
 struct Rng(u64);
@@ -238,7 +238,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     if stats {
         let t = Instant::now();
-        let mut adj = Adjusted::new(&prob, &opts)?;
+        let mut adj = Covariance::new(&prob, &opts)?;
         let t_fac = t.elapsed().as_secs_f64();
         let (obs, groups) = reliability(&prob, &mut adj, 4.13)?;
         let t_all = t.elapsed().as_secs_f64();

@@ -33,8 +33,8 @@ use super::factor::{Factor, Factoriser, SelectedInverse};
 use super::pairs::{PairMap, PairSet};
 use super::problem::{ParamId, Problem};
 use super::rank::check_conditioning;
-use super::schur::{Assembled, ElimOffsets, JacobianSource, PointW, System};
-use super::solver::{use_schur, Solved, SolverOptions};
+use super::schur::{Assembled, CouplingBlocks, ElimOffsets, JacobianSource, System};
+use super::solver::{use_schur, SolverOptions, SystemAtSolution};
 use super::structure::{split_at_boundaries, Layout, Role};
 use super::AdjustError;
 use rayon::prelude::*;
@@ -51,7 +51,7 @@ pub struct GroupStats {
 }
 
 /// The converged system, factorised once more without damping.
-pub struct Adjusted {
+pub struct Covariance {
     pub(crate) layout: Layout,
     pub(crate) offs: ElimOffsets,
     /// V_p⁻¹ of every eliminated block at the solution (undamped); the rest of the
@@ -79,7 +79,7 @@ pub struct Adjusted {
     pub sigma0: f64,
 }
 
-impl Adjusted {
+impl Covariance {
     /// Re-evaluates and factorises the problem at its current values (the solution).
     pub fn new(problem: &Problem, opts: &SolverOptions) -> Result<Self, AdjustError> {
         let sys = System::new(problem, use_schur(problem, opts))?;
@@ -96,8 +96,11 @@ impl Adjusted {
     /// checked this system's conditioning at its first iteration (same observations, same
     /// blocks), so it is not checked again; a system that lost positive definiteness on
     /// the way still fails to factorise.
-    pub(crate) fn with_system(problem: &Problem, solved: Solved) -> Result<Self, AdjustError> {
-        let Solved {
+    pub(crate) fn with_system(
+        problem: &Problem,
+        solved: SystemAtSolution,
+    ) -> Result<Self, AdjustError> {
+        let SystemAtSolution {
             system,
             ev,
             buffers,
@@ -152,7 +155,7 @@ impl Adjusted {
             f64::NAN
         };
         let Assembled { vinv, .. } = assembled;
-        Adjusted {
+        Covariance {
             layout,
             offs,
             vinv,
@@ -303,8 +306,8 @@ impl Adjusted {
     /// module's note on the linearisation). The solver evaluated the same observations
     /// there without error, so this should not fail; if it did, W is NaN and so is every
     /// cofactor drawn from it (never a silent zero).
-    fn point_w(&self, problem: &Problem, p: usize) -> PointW {
-        let mut pw = PointW::default();
+    fn point_w(&self, problem: &Problem, p: usize) -> CouplingBlocks {
+        let mut pw = CouplingBlocks::default();
         self.point_w_into(problem, p, &mut pw);
         pw
     }
@@ -702,7 +705,7 @@ impl Adjusted {
 
     /// [`Self::point_w`] into `pw`, its buffers reused.
     #[inline(always)]
-    fn point_w_into(&self, problem: &Problem, p: usize, pw: &mut PointW) {
+    fn point_w_into(&self, problem: &Problem, p: usize, pw: &mut CouplingBlocks) {
         let source = if self.ev.j.len() == self.layout.j_len {
             JacobianSource::Stored(&self.ev)
         } else {
@@ -758,7 +761,7 @@ impl Adjusted {
         // Y_c = W_cp V_p⁻¹, row-major size_c × t, one after the other (as W is laid out).
         self.point_w_into(problem, p, &mut scratch.pw);
         let ContextScratch {
-            pw: PointW { w, off },
+            pw: CouplingBlocks { w, off },
             ys,
             qcp,
             qpp,
@@ -851,7 +854,7 @@ impl Adjusted {
         let vinv: &[f64; 9] = self.vinv.get(v0..v0 + 9)?.try_into().ok()?;
         self.point_w_into(problem, p, &mut scratch.pw);
         let ContextScratch {
-            pw: PointW { w, .. },
+            pw: CouplingBlocks { w, .. },
             yt,
             qt,
             qcc,
@@ -904,7 +907,7 @@ impl Adjusted {
                             head[q][q + 1 + k] = later[q];
                         }
                     }
-                    sub_m_y(&mut qi, zc, &yt[i]);
+                    subtract_y_times_m_transposed(&mut qi, zc, &yt[i]);
                 } else {
                     // zc[q] = column q of Z_ab, zt its transpose.
                     let mut zc = [[0.0f64; 6]; 6];
@@ -918,8 +921,8 @@ impl Adjusted {
                             zt[r][q] = v;
                         }
                     }
-                    sub_m_y(&mut qi, &zc, &yt[j]);
-                    sub_m_y(&mut qt[j], &zt, &yt[i]);
+                    subtract_y_times_m_transposed(&mut qi, &zc, &yt[j]);
+                    subtract_y_times_m_transposed(&mut qt[j], &zt, &yt[i]);
                 }
             }
             qt[i] = qi;
@@ -988,7 +991,7 @@ fn copy_upper(dst: &mut [f64; 6], src: &[f64]) {
 /// of M: every update runs along six contiguous entries, each entry's products
 /// subtracted in ascending c.
 #[inline(always)]
-fn sub_m_y(acc: &mut Rows3x6, m: &[[f64; 6]; 6], y: &Rows3x6) {
+fn subtract_y_times_m_transposed(acc: &mut Rows3x6, m: &[[f64; 6]; 6], y: &Rows3x6) {
     // On copies: values the compiler keeps in registers (through the references it
     // stored every update back to memory, one entry at a time).
     let (mut a, m, y) = (*acc, *m, *y);
@@ -1002,7 +1005,7 @@ fn sub_m_y(acc: &mut Rows3x6, m: &[[f64; 6]; 6], y: &Rows3x6) {
     *acc = a;
 }
 
-/// The a-posteriori σ's of blocks' tangent components ([`Adjusted::sigmas_of`]).
+/// The a-posteriori σ's of blocks' tangent components ([`Covariance::sigmas_of`]).
 #[derive(Clone, Debug, Default)]
 pub struct BlockSigmas {
     /// Where each block's σ's start in `values`, then their length.
@@ -1031,7 +1034,7 @@ pub(crate) struct ElimContext<'a> {
 
 impl ElimContext<'_> {
     /// Q_cp of camera `cams[i]`.
-    pub fn qcp_of(&self, i: usize) -> &[f64] {
+    pub fn reduced_point_cofactor(&self, i: usize) -> &[f64] {
         &self.qcp[self.off[i]..self.off[i + 1]]
     }
 }
@@ -1039,7 +1042,7 @@ impl ElimContext<'_> {
 /// The buffers of a point's cofactor context, reused from one point to the next.
 #[derive(Default)]
 pub(crate) struct ContextScratch {
-    pw: PointW,
+    pw: CouplingBlocks,
     ys: Vec<f64>,
     yt: Vec<Rows3x6>,
     qt: Vec<Rows3x6>,
@@ -1194,7 +1197,7 @@ mod tests {
             rows.push([a, b, 0.0]);
         }
         add(&mut prob, vec![1.0], &[g1], 1000);
-        let mut adj = Adjusted::new(&prob, &SolverOptions::default()).unwrap();
+        let mut adj = Covariance::new(&prob, &SolverOptions::default()).unwrap();
         let (r1, r2) = match (adj.layout.roles[g1.0], adj.layout.roles[g2.0]) {
             (Role::Reduced(a), Role::Reduced(b)) => (a.min(b), a.max(b)),
             other => panic!("{other:?}"),
@@ -1234,7 +1237,7 @@ mod tests {
     #[test]
     fn s_inverse_on_s_pattern_is_the_same_from_the_selected_inverse_and_from_solves() {
         let (prob, _) = linear_block();
-        let mut adj = Adjusted::new(&prob, &SolverOptions::default()).unwrap();
+        let mut adj = Covariance::new(&prob, &SolverOptions::default()).unwrap();
         adj.ensure_selected_inverse();
         let from_selinv = adj.pattern_from_selected_inverse().unwrap();
         let from_solves = adj.pattern_from_solves();
@@ -1249,8 +1252,8 @@ mod tests {
     fn cofactors_read_from_s_inverse_on_its_pattern_equal_the_selected_inverse_and_solves() {
         let (prob, xs) = linear_block();
         // Cofactors before S⁻¹ on S's pattern exists: selected inverse (and solves).
-        let mut before = Adjusted::new(&prob, &SolverOptions::default()).unwrap();
-        let mut after = Adjusted::new(&prob, &SolverOptions::default()).unwrap();
+        let mut before = Covariance::new(&prob, &SolverOptions::default()).unwrap();
+        let mut after = Covariance::new(&prob, &SolverOptions::default()).unwrap();
         after.compute_pattern();
         assert!(after.selinv.is_none(), "the selected inverse is freed");
         // x0–x1, x0–x2 lie on S's pattern (a point sees three consecutive x's), x0–x3
@@ -1276,7 +1279,7 @@ mod tests {
     #[test]
     fn cofactors_of_points_are_the_same_once_the_jacobians_are_freed() {
         let (prob, xs) = linear_block();
-        let mut adj = Adjusted::new(&prob, &SolverOptions::default()).unwrap();
+        let mut adj = Covariance::new(&prob, &SolverOptions::default()).unwrap();
         adj.compute_pattern();
         // Points are the blocks after the six x's.
         let (p0, p5) = (ParamId(xs.len()), ParamId(xs.len() + 5));
@@ -1303,7 +1306,7 @@ mod tests {
     #[test]
     fn linear_cofactors_in_one_solve_equal_the_sum_over_cofactor_blocks() {
         let (prob, xs) = linear_block();
-        let mut adj = Adjusted::new(&prob, &SolverOptions::default()).unwrap();
+        let mut adj = Covariance::new(&prob, &SolverOptions::default()).unwrap();
         let (p0, p5) = (ParamId(xs.len()), ParamId(xs.len() + 5));
         let combos: Vec<Vec<(ParamId, Vec<f64>)>> = vec![
             vec![(xs[0], vec![1.0, 0.0]), (p0, vec![1.0, -2.0, 0.5])],
@@ -1360,7 +1363,7 @@ mod tests {
     fn sigmas_of_many_blocks_at_once_are_each_blocks_sigmas_bit_for_bit() {
         let (mut prob, xs) = linear_block_of(6, 8);
         prob.set_fixed(xs[5], true).unwrap();
-        let mut adj = Adjusted::new(&prob, &SolverOptions::default()).unwrap();
+        let mut adj = Covariance::new(&prob, &SolverOptions::default()).unwrap();
         let nb = prob.blocks().len();
         let renumbered = adj
             .layout
@@ -1399,7 +1402,7 @@ mod tests {
         // pair (Q_cp from the Y's and S⁻¹ blocks, Q_pp likewise).
         for (sx, per) in [(6, 8), (2, 4)] {
             let (prob, xs) = linear_block_of(sx, per);
-            let mut adj = Adjusted::new(&prob, &SolverOptions::default()).unwrap();
+            let mut adj = Covariance::new(&prob, &SolverOptions::default()).unwrap();
             adj.compute_pattern();
             let mut compared = 0;
             for p in 0..adj.layout.eliminated.len() {

@@ -6,7 +6,7 @@
 //! Blocks are evaluated in parallel chunks of whole observation blocks writing into
 //! disjoint slices of one residual and one Jacobian buffer laid out by [`Layout`].
 //!
-//! Before that, each parameter block with a [`super::Derive`] has its derived quantities
+//! Before that, each parameter block with a [`super::DerivedQuantities`] has its derived quantities
 //! computed once ([`Derived`]), at the values of this evaluation; every model of its
 //! observations receives them ([`super::Model::evaluate_derived`]).
 
@@ -17,7 +17,7 @@ use super::structure::{Layout, ResLayout};
 use super::AdjustError;
 use rayon::prelude::*;
 
-/// The derived quantities of every parameter block that has a [`super::Derive`], at the
+/// The derived quantities of every parameter block that has a [`super::DerivedQuantities`], at the
 /// blocks' current values.
 #[derive(Default)]
 pub(crate) struct Derived {
@@ -264,7 +264,7 @@ pub(crate) fn evaluate_block<'p>(
 
 #[cfg(test)]
 mod tests {
-    use super::super::problem::{Derive, Model};
+    use super::super::problem::{DerivedQuantities, Model};
     use super::super::solver::{solve, SolverOptions};
     use super::*;
     use std::sync::atomic::{AtomicUsize, Ordering};
@@ -272,7 +272,7 @@ mod tests {
 
     /// Derived quantities of a block [x, y]: (x², x y).
     struct Products;
-    impl Derive for Products {
+    impl DerivedQuantities for Products {
         fn size(&self) -> usize {
             2
         }

@@ -33,11 +33,12 @@ pub mod solver;
 pub mod structure;
 mod supernodal;
 
-pub use covariance::{Adjusted, BlockSigmas, GroupStats};
+pub use covariance::{BlockSigmas, Covariance, GroupStats};
 pub use jacobian_check::{check_jacobians, JacobianReport};
 pub use loss::Loss;
 pub use problem::{
-    split_jacobians, Derive, Manifold, Model, Noise, ParamId, Problem, ResidualId, SubsetManifold,
+    split_jacobians, DerivedQuantities, Manifold, Model, Noise, ParamId, Problem, ResidualId,
+    SubsetManifold,
 };
 pub use reliability::{
     adjust_with_snooping, reliability, EnginePhases, ObservationReliability, Rejection,

@@ -4,7 +4,7 @@
 //! - A **parameter block** has a name, a fixed small size (1–9), values, and is free or
 //!   fixed, optionally eliminable (3-D points: removed by the Schur complement), optionally
 //!   on a [`Manifold`] (the solver then works on its tangent space), optionally with a
-//!   prior (added as an observation block of group `prior`), optionally with a [`Derive`]:
+//!   prior (added as an observation block of group `prior`), optionally with a [`DerivedQuantities`]:
 //!   quantities derived from its values that the models of its observations share
 //!   (computed once per evaluation, see [`Model::evaluate_derived`]).
 //! - An **observation block** couples a [`Model`] to its parameter blocks. The model
@@ -43,7 +43,7 @@ pub trait Model: Send + Sync {
     /// row-major m × size_k (see [`split_jacobians`]).
     fn evaluate(&self, params: &[&[f64]], residuals: &mut [f64], jacobians: Option<&mut [f64]>);
     /// [`Self::evaluate`] given also the derived quantities of each parameter block, in
-    /// block order (an empty slice for a block without a [`Derive`]). A model that uses
+    /// block order (an empty slice for a block without a [`DerivedQuantities`]). A model that uses
     /// them must give the same values as `evaluate` (bit for bit: the engine evaluates
     /// either way); the default ignores them.
     fn evaluate_derived(
@@ -62,7 +62,7 @@ pub trait Model: Send + Sync {
 /// observations reuse (an attitude's rotation matrix and its derivatives, for the hundreds
 /// of image observations of one exterior orientation): computed once per block and
 /// evaluation, and handed to [`Model::evaluate_derived`].
-pub trait Derive: Send + Sync {
+pub trait DerivedQuantities: Send + Sync {
     /// Number of derived values.
     fn size(&self) -> usize;
     /// Fills `out` (length [`Self::size`]) from the block's values.
@@ -260,8 +260,8 @@ pub struct ParamBlock {
     pub fixed: bool,
     pub eliminable: bool,
     pub manifold: Option<Arc<dyn Manifold>>,
-    /// Quantities its observations' models reuse (see [`Derive`]).
-    pub derive: Option<Arc<dyn Derive>>,
+    /// Quantities its observations' models reuse (see [`DerivedQuantities`]).
+    pub derive: Option<Arc<dyn DerivedQuantities>>,
 }
 
 impl ParamBlock {
@@ -381,8 +381,12 @@ impl Problem {
         Ok(())
     }
 
-    /// Derived quantities for the models of the block's observations (see [`Derive`]).
-    pub fn set_derive(&mut self, id: ParamId, derive: Arc<dyn Derive>) -> Result<(), AdjustError> {
+    /// Derived quantities for the models of the block's observations (see [`DerivedQuantities`]).
+    pub fn set_derive(
+        &mut self,
+        id: ParamId,
+        derive: Arc<dyn DerivedQuantities>,
+    ) -> Result<(), AdjustError> {
         self.block_mut(id)?.derive = Some(derive);
         Ok(())
     }

@@ -15,7 +15,7 @@
 //!   the critical value (3.29 by default, α0 = 0.1 % two-sided), re-adjust; until no |w|
 //!   exceeds it or the rejection limit is reached.
 
-use super::covariance::{Adjusted, ContextScratch, ElimContext, GroupStats};
+use super::covariance::{ContextScratch, Covariance, ElimContext, GroupStats};
 use super::problem::{Problem, ResidualId};
 use super::solver::{solve_keeping_system, IterationInfo, SolverOptions, Summary};
 use super::structure::{split_at_boundaries, Layout, Role};
@@ -107,7 +107,7 @@ impl Reliabilities {
 /// h (length m) of observation k: (J̃ Q J̃ᵀ)_ii over its free blocks, with the point's
 /// cofactor context when it has one, S⁻¹ read on S's pattern.
 #[inline(always)]
-fn fill_h(adj: &Adjusted, k: usize, ctx: Option<&ElimContext>, h: &mut [f64]) {
+fn fill_h(adj: &Covariance, k: usize, ctx: Option<&ElimContext>, h: &mut [f64]) {
     let (z, layout) = (adj.z_pattern(), &adj.layout);
     let rl = &layout.residuals[k];
     let m = rl.m;
@@ -159,7 +159,12 @@ fn fill_h(adj: &Adjusted, k: usize, ctx: Option<&ElimContext>, h: &mut [f64]) {
         let Ok(ci) = ctx.cams.binary_search(&c) else {
             continue;
         };
-        add_camera_point(h, (jac(fa), fa.tangent()), (jp, t), ctx.qcp_of(ci));
+        add_camera_point(
+            h,
+            (jac(fa), fa.tangent()),
+            (jp, t),
+            ctx.reduced_point_cofactor(ci),
+        );
     }
     add_point(h, jp, t, ctx.qpp);
 }
@@ -222,7 +227,7 @@ fn add_point(h: &mut [f64], jp: &[f64], t: usize, qpp: &[f64]) {
 /// the same products summed in the same order, on fixed sizes, and Q_cc read from the
 /// context instead of from S⁻¹ again. False (h untouched) for any other shape.
 #[inline(always)]
-fn fill_h_image(adj: &Adjusted, k: usize, ctx: &ElimContext, h: &mut [f64]) -> bool {
+fn fill_h_image(adj: &Covariance, k: usize, ctx: &ElimContext, h: &mut [f64]) -> bool {
     let layout = &adj.layout;
     let rl = &layout.residuals[k];
     let free = layout.free_of(rl);
@@ -252,7 +257,7 @@ fn fill_h_image(adj: &Adjusted, k: usize, ctx: &ElimContext, h: &mut [f64]) -> b
         return false;
     };
     let (Ok(q), Ok(qpp)) = (
-        <&[f64; 18]>::try_from(ctx.qcp_of(ci)),
+        <&[f64; 18]>::try_from(ctx.reduced_point_cofactor(ci)),
         <&[f64; 9]>::try_from(ctx.qpp),
     ) else {
         return false;
@@ -274,7 +279,7 @@ fn fill_h_image(adj: &Adjusted, k: usize, ctx: &ElimContext, h: &mut [f64]) -> b
 /// of every eliminated block (laid out as V⁻¹), on S⁻¹'s pattern (after
 /// `compute_pattern`). In parallel: observations without an eliminated block, then point
 /// by point, each point's cofactor context computed once.
-fn leverages(problem: &Problem, adj: &Adjusted) -> Result<(Vec<f64>, Vec<f64>), AdjustError> {
+fn leverages(problem: &Problem, adj: &Covariance) -> Result<(Vec<f64>, Vec<f64>), AdjustError> {
     let n = adj.layout.n_residuals;
     let mut h = vec![0.0; n];
     let direct: Vec<(usize, Vec<f64>)> = adj
@@ -346,7 +351,7 @@ fn leverages(problem: &Problem, adj: &Adjusted) -> Result<(Vec<f64>, Vec<f64>), 
 /// it: the same operations in the same order, so the same bits as the baseline code.
 struct PointLeverages<'a, 's> {
     problem: &'a Problem,
-    adj: &'a Adjusted,
+    adj: &'a Covariance,
     p: usize,
     start: usize,
     stretch: &'a mut [f64],
@@ -411,7 +416,7 @@ fn in_problem_order(problem: &Problem, layout: &Layout) -> Result<Vec<u32>, Adju
 /// The reliability pass: per-observation values and per-group redundancy and σ̂0.
 pub fn reliability(
     problem: &Problem,
-    adj: &mut Adjusted,
+    adj: &mut Covariance,
     delta0: f64,
 ) -> Result<(Reliabilities, Vec<GroupStats>), AdjustError> {
     adj.compute_pattern();
@@ -545,7 +550,7 @@ pub struct Rejection {
 /// Outcome of an adjustment with data snooping.
 pub struct Snooped {
     pub summary: Summary,
-    pub adjusted: Adjusted,
+    pub adjusted: Covariance,
     pub observations: Reliabilities,
     pub groups: Vec<GroupStats>,
     pub rejected: Vec<Rejection>,
@@ -561,7 +566,7 @@ pub struct EnginePhases {
     /// Of which: layout and symbolic analysis, the first evaluation, the first
     /// iteration's conditioning check.
     pub setup: super::solver::SetupTimes,
-    /// The assembly and factorisation for the covariance (`Adjusted::with_system`); near 0
+    /// The assembly and factorisation for the covariance (`Covariance::with_system`); near 0
     /// when the solve's last Gauss–Newton factor is taken.
     pub covariance_s: f64,
     /// Redundancy numbers, w-tests, group σ̂0's.
@@ -593,7 +598,7 @@ pub fn adjust_with_snooping(
         phases.setup.first_evaluation_s += summary.setup.first_evaluation_s;
         phases.setup.rank_check_s += summary.setup.rank_check_s;
         let t = std::time::Instant::now();
-        let mut adjusted = Adjusted::with_system(problem, solved)?;
+        let mut adjusted = Covariance::with_system(problem, solved)?;
         phases.covariance_s += t.elapsed().as_secs_f64();
         let t = std::time::Instant::now();
         let (obs, groups) = reliability(problem, &mut adjusted, so.delta0)?;
@@ -772,7 +777,7 @@ mod tests {
     #[test]
     fn records_follow_the_problems_order_when_the_layout_regroups_the_observations() {
         let (prob, j) = block_of(true);
-        let mut adj = Adjusted::new(&prob, &SolverOptions::default()).unwrap();
+        let mut adj = Covariance::new(&prob, &SolverOptions::default()).unwrap();
         let regrouped = adj
             .layout
             .residuals
@@ -828,7 +833,7 @@ mod tests {
     #[test]
     fn image_observations_of_points_take_the_fixed_kernel_with_the_same_bits_and_true_redundancy() {
         let (prob, j) = block();
-        let mut adj = Adjusted::new(&prob, &SolverOptions::default()).unwrap();
+        let mut adj = Covariance::new(&prob, &SolverOptions::default()).unwrap();
         adj.compute_pattern();
         // The fixed kernel is taken for every image observation and gives fill_h's bits.
         let mut fixed = 0;

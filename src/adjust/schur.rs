@@ -16,7 +16,7 @@
 //! it comes from, and is recomputed from them where the cofactors need it; the
 //! back-substitution forms Wᵀ δc = Σ_k J̃_kpᵀ (J̃_kc δc) observation by observation.
 //! S is stored upper-triangular CSC with a pattern fixed for the solve (while it is
-//! summed, each thread holds its block pairs as contiguous tiles: [`Tiles`]); faer's
+//! summed, each thread holds its block pairs as contiguous tiles: [`TileLayout`]); faer's
 //! sparse Cholesky does the symbolic analysis once ([`System::new`]) and a numeric
 //! factorisation per iteration. The plain path puts every block in the reduced system.
 //!
@@ -41,7 +41,7 @@ pub(crate) struct System {
     pub offs: ElimOffsets,
     pub fac: Factoriser,
     /// Where the assembly's partial sums hold S's block pairs.
-    tiles: Tiles,
+    tiles: TileLayout,
 }
 
 impl System {
@@ -57,7 +57,7 @@ impl System {
             .collect();
         let fac = Factoriser::with_blocks(layout.n, &layout.col_ptr, &layout.row_idx, &bounds)
             .map_err(AdjustError::Numerical)?;
-        let tiles = Tiles::new(&layout)?;
+        let tiles = TileLayout::new(&layout)?;
         Ok(System {
             layout,
             offs,
@@ -153,7 +153,7 @@ pub(crate) struct Step {
 }
 
 /// Offsets of the per-eliminated-block storage (V⁻¹). W is not stored: it is as large as
-/// the Jacobians it is computed from ([`PointW`]).
+/// the Jacobians it is computed from ([`CouplingBlocks`]).
 #[derive(Clone, Debug)]
 pub(crate) struct ElimOffsets {
     /// Start of V_p⁻¹ (t × t) per eliminated block.
@@ -184,7 +184,7 @@ impl ElimOffsets {
 /// The tile of row block a in block column b starts at `base[b] + off · size_b`, `off`
 /// being a's offset in b's columns of S (`Layout::pair_pos`): the tiles of a column
 /// follow each other as S's row blocks do.
-struct Tiles {
+struct TileLayout {
     /// Start of each block column's tiles.
     base: Vec<usize>,
     /// Entries of all tiles.
@@ -195,12 +195,12 @@ struct Tiles {
     rows: Vec<(usize, usize)>,
 }
 
-impl Tiles {
+impl TileLayout {
     /// From S's pattern (each block column's first column lists its row blocks).
-    fn new(layout: &Layout) -> Result<Tiles, AdjustError> {
+    fn new(layout: &Layout) -> Result<TileLayout, AdjustError> {
         let bad = || AdjustError::Numerical("internal: S's pattern is not block-shaped".into());
         let red = &layout.reduced;
-        let mut t = Tiles {
+        let mut t = TileLayout {
             base: Vec::with_capacity(red.len()),
             len: 0,
             rows_ptr: vec![0],
@@ -246,12 +246,12 @@ impl Tiles {
 /// `Layout::elim_cams` order) row-major size_c × t, one after the other; `off[i]` is where
 /// camera i's block starts (and `off[cams]` the total).
 #[derive(Default)]
-pub(crate) struct PointW {
+pub(crate) struct CouplingBlocks {
     pub w: Vec<f64>,
     pub off: Vec<usize>,
 }
 
-impl PointW {
+impl CouplingBlocks {
     /// Zeroed storage for eliminated block p (of size t).
     fn reset(&mut self, layout: &Layout, p: usize, t: usize) {
         self.off.clear();
@@ -357,7 +357,7 @@ impl PointW {
     }
 }
 
-/// Where [`PointW::compute`] takes the Jacobians from.
+/// Where [`CouplingBlocks::compute`] takes the Jacobians from.
 #[derive(Clone, Copy)]
 pub(crate) enum JacobianSource<'a> {
     /// An evaluation that kept them.
@@ -426,7 +426,7 @@ fn image_observation<'a>(
 
 /// V += J̃_pᵀ J̃_p, b_p −= J̃_pᵀ ẽ and W_cp += J̃_cᵀ J̃_p of a two-row observation of a
 /// point (V 3 × 3 and W 6 × 3 row-major, J̃_c 2 × 6 and J̃_p 2 × 3), entry by entry in
-/// the order of the general loop of [`eliminate_one`] and [`PointW::add`]. False, and
+/// the order of the general loop of [`eliminate_one`] and [`CouplingBlocks::add`]. False, and
 /// nothing changed, if a slice does not have its size.
 #[inline(always)]
 fn add_image_observation(
@@ -480,7 +480,7 @@ pub(crate) struct Assembled {
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn add_pair(
-    (layout, tiles): (&Layout, &Tiles),
+    (layout, tiles): (&Layout, &TileLayout),
     s: &mut [f64],
     off: u32,
     ca: usize,
@@ -552,7 +552,7 @@ struct Partial {
     /// cache, where the tiles, visited in the observations' order (point by point), do
     /// not. Whole columns are kept so that the points' updates take the same six-row
     /// kernel as the blocks off the diagonal.
-    u6: Vec<f64>,
+    diagonal_blocks_6x6: Vec<f64>,
 }
 
 /// Entries of a 6 × 6 block.
@@ -562,7 +562,7 @@ const BLOCK_6: usize = 36;
 /// including those that also touch an eliminated block).
 #[inline(always)]
 fn assemble_direct(
-    (layout, tiles): (&Layout, &Tiles),
+    (layout, tiles): (&Layout, &TileLayout),
     ev: &Evaluation,
     range: std::ops::Range<usize>,
     part: &mut Partial,
@@ -578,7 +578,8 @@ fn assemble_direct(
             // sums in the same order as the general loop below.
             let o = layout.reduced[c].offset;
             if let (Some(u), Some(b), Some(d), Ok(e)) = (
-                part.u6.get_mut(c * BLOCK_6..(c + 1) * BLOCK_6),
+                part.diagonal_blocks_6x6
+                    .get_mut(c * BLOCK_6..(c + 1) * BLOCK_6),
                 part.b_red.get_mut(o..o + 6),
                 part.d_red.get_mut(o..o + 6),
                 <&[f64; 2]>::try_from(e),
@@ -603,12 +604,12 @@ fn assemble_direct(
                 let off = layout.pair_pos[pi];
                 pi += 1;
                 // An image observation's exterior orientation: the fixed-size kernel, into
-                // its block in `u6`.
+                // its block in `diagonal_blocks_6x6`.
                 if ca == cb
                     && m == 2
                     && layout.reduced[ca].size == 6
                     && part
-                        .u6
+                        .diagonal_blocks_6x6
                         .get_mut(ca * BLOCK_6..(ca + 1) * BLOCK_6)
                         .is_some_and(|u| add_gram_upper_2x6(u, |q| 6 * q, ja))
                 {
@@ -657,10 +658,10 @@ fn image_observation_eo<'a>(
     Some((c, jc.try_into().ok()?))
 }
 
-/// Adds the blocks `part.u6` into the diagonal tiles of the partial sum (`part.s`).
+/// Adds the blocks `part.diagonal_blocks_6x6` into the diagonal tiles of the partial sum (`part.s`).
 #[inline(always)]
-fn add_diagonal_6(layout: &Layout, tiles: &Tiles, part: &mut Partial) {
-    for (c, u) in part.u6.chunks_exact(BLOCK_6).enumerate() {
+fn add_diagonal_6(layout: &Layout, tiles: &TileLayout, part: &mut Partial) {
+    for (c, u) in part.diagonal_blocks_6x6.chunks_exact(BLOCK_6).enumerate() {
         let Some(info) = layout.reduced.get(c) else {
             break;
         };
@@ -678,7 +679,7 @@ fn add_diagonal_6(layout: &Layout, tiles: &Tiles, part: &mut Partial) {
 
 /// S(c, c) += J̃_cᵀ J̃_c of a two-row observation of a 6-component block c, its upper
 /// triangle into storage column by column (column q's rows from `col(q)`: 6 q in a block
-/// of `u6`), each entry's two products added as [`add_pair`] adds them.
+/// of `diagonal_blocks_6x6`), each entry's two products added as [`add_pair`] adds them.
 /// False, and nothing changed, if a slice is shorter than that.
 #[inline(always)]
 fn add_gram_upper_2x6(s: &mut [f64], col: impl Fn(usize) -> usize, j: &[f64]) -> bool {
@@ -732,7 +733,7 @@ fn assemble_eliminated(
     };
     let mut out = out;
     let mut ys: Vec<f64> = Vec::new();
-    let mut w = PointW::default();
+    let mut w = CouplingBlocks::default();
     for p in range {
         let args = (problem, sys, ev, lambda);
         let scratch = (&mut w, &mut ys);
@@ -753,7 +754,7 @@ fn eliminate_one<const T: usize>(
     base: ChunkBase,
     part: &mut Partial,
     out: &mut ElimOut,
-    (pw, ys): (&mut PointW, &mut Vec<f64>),
+    (pw, ys): (&mut CouplingBlocks, &mut Vec<f64>),
 ) -> Result<(), AdjustError> {
     let (layout, offs, tiles) = (&sys.layout, &sys.offs, &sys.tiles);
     let info = layout.eliminated[p];
@@ -849,9 +850,10 @@ fn eliminate_one<const T: usize>(
             let tile = tiles.start(layout, cb, off);
             if T == 3 && sa == 6 && sb == 6 {
                 // Exterior orientations of a point: a fixed-size kernel, column by
-                // column, into the tile or, for a diagonal block, its block of `u6`.
+                // column, into the tile or, for a diagonal block, its block of `diagonal_blocks_6x6`.
                 let block = if ca == cb {
-                    part.u6.get_mut(ca * BLOCK_6..(ca + 1) * BLOCK_6)
+                    part.diagonal_blocks_6x6
+                        .get_mut(ca * BLOCK_6..(ca + 1) * BLOCK_6)
                 } else {
                     part.s.get_mut(tile..tile + BLOCK_6)
                 };
@@ -1019,7 +1021,7 @@ impl pulp::WithSimd for Chunk<'_, '_> {
 
 /// Assembles S and its right-hand side at damping λ, eliminating the eliminable blocks.
 /// Observations and eliminated blocks are processed in parallel chunks with
-/// thread-local sums of S, in [`Tiles`].
+/// thread-local sums of S, in [`TileLayout`].
 fn assemble(
     problem: &Problem,
     sys: &System,
@@ -1075,7 +1077,10 @@ fn assemble(
             zeroed(&mut part.rhs, n);
             zeroed(&mut part.b_red, n);
             zeroed(&mut part.d_red, n);
-            zeroed(&mut part.u6, layout.reduced.len() * BLOCK_6);
+            zeroed(
+                &mut part.diagonal_blocks_6x6,
+                layout.reduced.len() * BLOCK_6,
+            );
             let res = res_bounds[i]..res_bounds[i + 1];
             let out = ElimOut {
                 vinv: vinv_out,
@@ -1117,7 +1122,7 @@ fn assemble(
 /// in parallel over ranges of block columns (each entry summed in the chunks' order, as
 /// a serial sum would).
 fn gather_tiles(
-    (layout, tiles): (&Layout, &Tiles),
+    (layout, tiles): (&Layout, &TileLayout),
     partials: &[Partial],
     s: &mut Vec<f64>,
     nnz: usize,
@@ -1290,7 +1295,7 @@ mod tests {
                 .unwrap();
         }
         let layout = Layout::build(&prob, false).unwrap();
-        let tiles = Tiles::new(&layout).unwrap();
+        let tiles = TileLayout::new(&layout).unwrap();
         // Each pair's entry (row r of block a, column q of block b), written where the
         // kernels write it, as a code of its scalar row and column.
         let code = |i: usize, j: usize| (1000 * i + j) as f64;

@@ -16,7 +16,7 @@
 //! A Gauss–Newton step (λ = 0) below the step tolerance is the last: the undamped N it was
 //! solved with is the cofactor matrix's, as in the classic adjustment (Q_xx = N⁻¹ of the
 //! last iteration, whose corrections are negligible). Its factor and assembly are kept for
-//! the covariance pass ([`Solved::undamped_factor`]) with the Jacobians they were built
+//! the covariance pass ([`SystemAtSolution::undamped_factor`]) with the Jacobians they were built
 //! from, and the trial is evaluated for its residuals only: the values, residuals and cost
 //! are those of the step taken; the cofactors come from the linearisation one step below
 //! the tolerance before them, with no second assembly and factorisation of N.
@@ -372,7 +372,7 @@ pub fn solve(
 }
 
 /// What [`solve_keeping_system`] leaves for the covariance pass, beside the summary.
-pub(crate) struct Solved {
+pub(crate) struct SystemAtSolution {
     /// The system the solver built (layout and symbolic analysis); valid for the
     /// covariance pass as long as no observation is switched off.
     pub system: System,
@@ -389,12 +389,12 @@ pub(crate) struct Solved {
 }
 
 /// [`solve`], also returning the system it built, its evaluation and its last assembly
-/// ([`Solved`]).
+/// ([`SystemAtSolution`]).
 pub(crate) fn solve_keeping_system(
     problem: &mut Problem,
     opts: &SolverOptions,
     progress: &mut dyn FnMut(&IterationInfo),
-) -> Result<(Summary, Solved), AdjustError> {
+) -> Result<(Summary, SystemAtSolution), AdjustError> {
     let schur = use_schur(problem, opts);
     let clock = std::time::Instant::now();
     let sys = System::new(problem, schur)?;
@@ -498,7 +498,7 @@ pub(crate) fn solve_keeping_system(
         schur,
         setup,
     };
-    let solved = Solved {
+    let solved = SystemAtSolution {
         system: sys,
         ev,
         buffers: a,

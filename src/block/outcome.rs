@@ -10,7 +10,7 @@
 
 use super::build::{BlockProblem, ObservationKind};
 use super::data::BlockData;
-use crate::adjust::{AdjustError, Adjusted, BlockSigmas, ParamId, Problem, ResidualId, Snooped};
+use crate::adjust::{AdjustError, BlockSigmas, Covariance, ParamId, Problem, ResidualId, Snooped};
 use crate::block::project::{ControlModel, Project, ResidualRows, ShiftModel};
 use crate::block::tables::PointKind;
 use crate::error::Result;
@@ -457,9 +457,9 @@ impl Outcome {
 }
 
 /// The solved problem and its statistics, as the summary reads them.
-struct Solved<'a> {
+struct Solution<'a> {
     prob: &'a Problem,
-    adj: &'a mut Adjusted,
+    adj: &'a mut Covariance,
 }
 
 /// σ's of a block that are there and finite; else a numerical failure naming the block.
@@ -472,7 +472,7 @@ fn finite_sigmas<'a>(prob: &Problem, id: ParamId, s: Option<&'a [f64]>) -> Resul
     }
 }
 
-impl Solved<'_> {
+impl Solution<'_> {
     /// A-posteriori σ's of a block; a missing or non-finite σ is a numerical failure.
     fn sigmas(&mut self, id: ParamId) -> Result<Vec<f64>> {
         let s = self.adj.sigmas(self.prob, id);
@@ -548,7 +548,7 @@ struct CalibrationSummary {
     corr_dt_lever_arm: Option<[f64; 3]>,
 }
 
-fn calibration(s: &mut Solved, b: &BlockProblem) -> Result<CalibrationSummary> {
+fn calibration(s: &mut Solution, b: &BlockProblem) -> Result<CalibrationSummary> {
     let mut dt_estimates = Vec::with_capacity(b.dts.len());
     for (n, id) in &b.dts {
         dt_estimates.push(DtEstimate {
@@ -578,7 +578,7 @@ fn calibration(s: &mut Solved, b: &BlockProblem) -> Result<CalibrationSummary> {
     }
     let mut cameras = Vec::with_capacity(b.cameras.len());
     for c in &b.cameras {
-        let opt = |s: &mut Solved, id: Option<ParamId>, f: fn(f64) -> f64| match id {
+        let opt = |s: &mut Solution, id: Option<ParamId>, f: fn(f64) -> f64| match id {
             Some(id) => s.estimate3(id, f).map(Some),
             None => Ok(None),
         };
@@ -746,7 +746,7 @@ fn component_label(stem: &str, axis: &str) -> String {
 
 /// Every estimated calibration component with value and σ, and their correlations.
 fn calibration_components(
-    s: &mut Solved,
+    s: &mut Solution,
     b: &BlockProblem,
 ) -> Result<(Vec<CalibrationComponent>, Option<CorrelationMatrix>)> {
     let blocks = calibration_blocks(b);
@@ -781,7 +781,7 @@ fn calibration_components(
 }
 
 /// The EOs' and points' σ's at once (the points' in one pass through their cofactors).
-fn eo_and_point_sigmas(s: &mut Solved, b: &BlockProblem) -> BlockSigmas {
+fn eo_and_point_sigmas(s: &mut Solution, b: &BlockProblem) -> BlockSigmas {
     let ids: Vec<ParamId> = b.eo.iter().chain(&b.points).copied().collect();
     s.adj.sigmas_of(s.prob, &ids)
 }
@@ -846,9 +846,9 @@ fn check_point_indices(data: &BlockData) -> Vec<usize> {
 }
 
 /// The cofactor of the mean of the check points' (`cps`) adjusted coordinates, per axis:
-/// one combination per axis, one solve for the three ([`Adjusted::linear_cofactors`]).
+/// one combination per axis, one solve for the three ([`Covariance::linear_cofactors`]).
 fn check_point_mean_cofactors(
-    adj: &Adjusted,
+    adj: &Covariance,
     prob: &Problem,
     b: &BlockProblem,
     cps: &[usize],
@@ -1081,7 +1081,7 @@ pub(super) fn summarise(
             )
         },
         || -> Result<_> {
-            let mut s = Solved {
+            let mut s = Solution {
                 prob: &b.problem,
                 adj: adjusted,
             };

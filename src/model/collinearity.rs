@@ -206,7 +206,7 @@ mod tests {
 
     #[test]
     fn with_the_eo_rotation_handed_over_both_models_give_the_same_bits() {
-        use crate::adjust::Derive;
+        use crate::adjust::DerivedQuantities;
         let eo = [100.0, -50.0, 1250.0, 0.05, -0.08, 2.3];
         let (pt, io, dist) = (
             [180.0, 30.0, 40.0],

@@ -14,7 +14,7 @@
 //! For R3(ψ) R2(ϑ) R1(γ) (INS attitude) the order is reversed: with M = R2 R1, R = R3 M,
 //! ∂R/∂ψ = G3 R, ∂R/∂ϑ = R3 (G2 M), ∂R/∂γ = R G1.
 
-use crate::adjust::Derive;
+use crate::adjust::DerivedQuantities;
 use crate::frames::rotation::{r1, r2, r3};
 use nalgebra::{Matrix3, MatrixView3};
 
@@ -53,7 +53,7 @@ impl EoRotation {
     }
 }
 
-impl Derive for EoRotation {
+impl DerivedQuantities for EoRotation {
     fn size(&self) -> usize {
         36
     }

@@ -2,7 +2,7 @@
 //! [`super`]).
 
 use super::problem::Setup;
-use crate::adjust::{Derive, ParamId, Problem, SubsetManifold};
+use crate::adjust::{DerivedQuantities, ParamId, Problem, SubsetManifold};
 use crate::block::tables::PointKind;
 use crate::error::{Error, Location, Result};
 use crate::frames::rotation::body_frd_from_body_flu;
@@ -78,7 +78,7 @@ pub(super) fn add_blocks(setup: &Setup, prob: &mut Problem) -> Result<Starts> {
     let data = setup.data;
     let mut eo = Vec::with_capacity(data.images.len());
     let mut centre_and_rotation = Vec::with_capacity(data.images.len());
-    let rotation: Arc<dyn Derive> = Arc::new(EoRotation);
+    let rotation: Arc<dyn DerivedQuantities> = Arc::new(EoRotation);
     let mut measured = vec![false; data.images.len()];
     for m in &data.measurements {
         measured[m.image] = true;

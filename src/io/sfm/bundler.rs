@@ -14,7 +14,7 @@
 //! note gives their spread. Poses are not used (see [`crate::io::sfm::import`]).
 
 use crate::error::{Error, Location, Result};
-use crate::io::sfm::colmap::{Camera, Image, Model};
+use crate::io::sfm::model::{Camera, CameraModel, Image, Model};
 use std::path::Path;
 
 /// Reads `bundle.out` and the image names of `list.txt` (beside it when `list` is None).
@@ -98,10 +98,15 @@ pub fn read(bundle: &Path, list: Option<&Path>, image_size: (u64, u64)) -> Resul
         1,
         Camera {
             id: 1,
-            model: "RADIAL",
+            model: CameraModel::Radial {
+                f,
+                cx: w as f64 / 2.0,
+                cy: h as f64 / 2.0,
+                k1,
+                k2,
+            },
             width: w,
             height: h,
-            params: vec![f, w as f64 / 2.0, h as f64 / 2.0, k1, k2],
         },
     );
     m.notes.push(format!(

@@ -14,101 +14,9 @@
 //! Image coordinates are pixels with the origin at the corner of the top-left pixel, x right,
 //! y down — the convention of syncal's `col_px`, `row_px` (docs/CONVENTIONS.md §4).
 
+use super::model::{Camera, Image, Model, ModelKind};
 use crate::error::{Error, Location, Result};
-use std::collections::BTreeMap;
 use std::path::Path;
-
-/// COLMAP camera models read, with their model id and parameter count.
-pub const MODELS: [(&str, i32, usize); 5] = [
-    ("SIMPLE_PINHOLE", 0, 3),
-    ("PINHOLE", 1, 4),
-    ("SIMPLE_RADIAL", 2, 4),
-    ("RADIAL", 3, 5),
-    ("OPENCV", 4, 8),
-];
-
-#[derive(Clone, Debug, PartialEq)]
-pub struct Camera {
-    pub id: i64,
-    pub model: &'static str,
-    pub width: u64,
-    pub height: u64,
-    pub params: Vec<f64>,
-}
-
-#[derive(Clone, Debug, PartialEq)]
-pub struct Image {
-    pub id: i64,
-    pub camera_id: i64,
-    pub name: String,
-    /// qw, qx, qy, qz of R_cam_from_world; t.
-    pub q_wxyz: [f64; 4],
-    pub t: [f64; 3],
-    /// (x, y, point3D id) of the triangulated observations.
-    pub points: Vec<(f64, f64, i64)>,
-}
-
-/// Where a named point was surveyed.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Surveyed {
-    /// WGS84 latitude, longitude (deg) and height (m, of the file's height kind): OpenSfM.
-    Wgs84([f64; 3]),
-    /// Coordinates in the model's world (MicMac's GCP files), placed by the model frame.
-    World([f64; 3]),
-    /// Coordinates in the CRS of `--crs` (Metashape markers: the chunk's CRS).
-    Crs([f64; 3]),
-}
-
-/// A named point of a model (ground control, or a named tie point): its survey when it has
-/// one, with the σ's the file gives (m), and its measurements (image name, corner-origin
-/// pixels).
-#[derive(Clone, Debug, PartialEq)]
-pub struct NamedPoint {
-    pub id: String,
-    pub surveyed: Option<Surveyed>,
-    pub sigma_m: Option<[f64; 3]>,
-    pub observations: Vec<(String, f64, f64)>,
-}
-
-/// A sparse model.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct Model {
-    pub cameras: BTreeMap<i64, Camera>,
-    pub images: Vec<Image>,
-    /// Point id → world coordinates.
-    pub points: BTreeMap<i64, [f64; 3]>,
-    /// What it is: "COLMAP text", "COLMAP binary", "Bundler v0.3".
-    pub form: &'static str,
-    /// What the reader converted or approximated.
-    pub notes: Vec<String>,
-    /// Named points with their measurements (surveyed: ground control; else tie points).
-    pub named_points: Vec<NamedPoint>,
-    /// Whether the images' poses were read (COLMAP) or are placeholders (Bundler, OpenSfM).
-    pub has_poses: bool,
-    /// Per image id: its time from the file (s: GPS seconds, or seconds of the GPS week).
-    pub times: BTreeMap<i64, f64>,
-    /// Image ids whose pose is a centre only (the file has no attitude for them).
-    pub centres_only: std::collections::BTreeSet<i64>,
-    /// Per image id: σ of its EO from the file (x, y, z m; ω, φ, κ mdeg).
-    pub eo_sigmas: BTreeMap<i64, [f64; 6]>,
-    /// Per camera id: the physical pixel size (mm) where the file gives it (Metashape).
-    pub pixel_mm: BTreeMap<i64, f64>,
-}
-
-fn model_of_name(name: &str) -> Option<(&'static str, usize)> {
-    MODELS.iter().find(|m| m.0 == name).map(|m| (m.0, m.2))
-}
-
-fn model_of_id(id: i32) -> Option<(&'static str, usize)> {
-    MODELS.iter().find(|m| m.1 == id).map(|m| (m.0, m.2))
-}
-
-fn unknown_model(what: &str) -> String {
-    format!(
-        "camera model {what} is not read (read: {}); undistort the images or convert the camera",
-        MODELS.map(|m| m.0).join(", ")
-    )
-}
 
 /// Reads the model in `dir`: the `.bin` files if present, else the `.txt` files.
 pub fn read(dir: &Path) -> Result<Model> {
@@ -153,17 +61,17 @@ fn read_text(dir: &Path) -> Result<Model> {
     let text = crate::io::text::MappedText::open(&p)?;
     for (n, l) in lines(text.as_str()).filter(|(_, l)| !l.is_empty()) {
         let f: Vec<&str> = l.split_whitespace().collect();
-        let (model, count) = f
+        let kind = f
             .get(1)
-            .and_then(|name| model_of_name(name))
+            .and_then(|name| ModelKind::of_name(name))
             .ok_or_else(|| {
                 Error::input(
                     Location::line(&p, n),
                     "MODEL",
-                    unknown_model(f.get(1).unwrap_or(&"")),
+                    ModelKind::unknown(f.get(1).unwrap_or(&"")),
                 )
             })?;
-        let params = (0..count)
+        let params = (0..kind.parameter_count())
             .map(|k| num::<f64>(&p, n, "PARAMS", f.get(4 + k).copied()))
             .collect::<Result<Vec<_>>>()?;
         let id = num(&p, n, "CAMERA_ID", f.first().copied())?;
@@ -171,10 +79,11 @@ fn read_text(dir: &Path) -> Result<Model> {
             id,
             Camera {
                 id,
-                model,
+                model: kind.with_params(&params).ok_or_else(|| {
+                    Error::input(Location::line(&p, n), "PARAMS", "too few parameters")
+                })?,
                 width: num(&p, n, "WIDTH", f.get(2).copied())?,
                 height: num(&p, n, "HEIGHT", f.get(3).copied())?,
-                params,
             },
         );
     }
@@ -300,17 +209,24 @@ fn read_binary(dir: &Path) -> Result<Model> {
         let id = r.i32("camera_id")? as i64;
         let at = r.at;
         let mid = r.i32("model_id")?;
-        let (model, count) = model_of_id(mid).ok_or_else(|| {
+        let kind = ModelKind::of_id(mid).ok_or_else(|| {
             Error::input(
                 Location::byte(&p, at as u64),
                 "model_id",
-                unknown_model(&format!("id {mid}")),
+                ModelKind::unknown(&format!("id {mid}")),
             )
         })?;
         let (width, height) = (r.u64("width")?, r.u64("height")?);
-        let params = (0..count)
+        let params = (0..kind.parameter_count())
             .map(|_| r.f64("params"))
             .collect::<Result<Vec<_>>>()?;
+        let model = kind.with_params(&params).ok_or_else(|| {
+            Error::input(
+                Location::byte(&p, at as u64),
+                "params",
+                "too few parameters",
+            )
+        })?;
         m.cameras.insert(
             id,
             Camera {
@@ -318,7 +234,6 @@ fn read_binary(dir: &Path) -> Result<Model> {
                 model,
                 width,
                 height,
-                params,
             },
         );
     }

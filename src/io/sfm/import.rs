@@ -43,7 +43,7 @@ use crate::io::project::tables::{
     write_eo_observations, write_image_points, write_images, write_points,
 };
 use crate::io::project::TEMPLATE;
-use crate::io::sfm::colmap::{Camera, Model, Surveyed};
+use crate::io::sfm::model::{Camera, Model, Surveyed};
 use nalgebra::{Matrix3, Vector3};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -63,29 +63,20 @@ pub struct Imported {
 
 /// The camera of a COLMAP model in syncal's terms, and the notes of what was approximated.
 pub fn camera_section(cam: &Camera, pixel_mm: f64) -> (CameraSection, Vec<String>) {
-    let p = &cam.params;
     let mut notes = Vec::new();
-    let (f, cx, cy) = match cam.model {
-        "PINHOLE" | "OPENCV" => {
-            let (fx, fy) = (p[0], p[1]);
-            if ((fx - fy) / fx).abs() > 1e-9 {
-                notes.push(format!(
-                    "camera {}: fx {fx} ≠ fy {fy} px ({:.2e} relative): c from their mean (syncal has one principal distance)",
-                    cam.id,
-                    (fx - fy) / fx
-                ));
-            }
-            ((fx + fy) / 2.0, p[2], p[3])
-        }
-        _ => (p[0], p[1], p[2]),
-    };
+    let (fx, fy) = cam.model.focal_px();
+    if ((fx - fy) / fx).abs() > 1e-9 {
+        notes.push(format!(
+            "camera {}: fx {fx} ≠ fy {fy} px ({:.2e} relative): c from their mean (syncal has one principal distance)",
+            cam.id,
+            (fx - fy) / fx
+        ));
+    }
+    // The mean of two equal focal lengths is the focal length itself.
+    let f = if fx == fy { fx } else { (fx + fy) / 2.0 };
+    let (cx, cy) = cam.model.principal_point_px();
     let c_mm = f * pixel_mm;
-    let (k1, k2, p1, p2) = match cam.model {
-        "SIMPLE_RADIAL" => (p[3], 0.0, 0.0, 0.0),
-        "RADIAL" => (p[3], p[4], 0.0, 0.0),
-        "OPENCV" => (p[4], p[5], p[6], p[7]),
-        _ => (0.0, 0.0, 0.0, 0.0),
-    };
+    let [k1, k2, p1, p2] = cam.model.distortion();
     let section = CameraSection {
         id: format!("cam{}", cam.id),
         c_mm,
@@ -258,7 +249,7 @@ fn list(v: &[String]) -> String {
     s
 }
 
-type Matched<'m, 'e> = Vec<(&'m crate::io::sfm::colmap::Image, &'e ExposureRecord)>;
+type Matched<'m, 'e> = Vec<(&'m crate::io::sfm::model::Image, &'e ExposureRecord)>;
 
 /// How images are matched to exposures.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -292,7 +283,7 @@ fn near(
 /// Err: several, with their ids and distances).
 fn find_near<'e>(
     model: &Model,
-    im: &crate::io::sfm::colmap::Image,
+    im: &crate::io::sfm::model::Image,
     table: &'e ExposureTable,
     matching: Matching,
     world: Option<&World>,
@@ -338,7 +329,7 @@ fn find_near<'e>(
 }
 
 /// The projection centre C = −Rᵀ t of a pose.
-fn centre(im: &crate::io::sfm::colmap::Image) -> Vector3<f64> {
+fn centre(im: &crate::io::sfm::model::Image) -> Vector3<f64> {
     let [w, x, y, z] = im.q_wxyz;
     let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
     -(q.inverse() * Vector3::from(im.t))
@@ -643,7 +634,7 @@ fn add_named(
 /// EO observations from the poses of the matched images (R_cam_from_world, t in COLMAP's
 /// camera axes), placed by the world frame.
 fn eo_rows(
-    matched: &[(&crate::io::sfm::colmap::Image, &ExposureRecord)],
+    matched: &[(&crate::io::sfm::model::Image, &ExposureRecord)],
     world: &World,
     sigmas: [f64; 6],
 ) -> Result<Vec<EoObservationRow>> {
@@ -956,7 +947,7 @@ pub fn model_of_eo_table(
         if let Some(ts) = r.time_s {
             m.times.insert(id, ts);
         }
-        m.images.push(crate::io::sfm::colmap::Image {
+        m.images.push(crate::io::sfm::model::Image {
             id,
             camera_id: 1,
             name: r.name.clone(),
@@ -1001,7 +992,7 @@ mod tests {
         r_cl: Matrix3<f64>,
         map: &MappingFrame,
         frame: ModelFrame,
-    ) -> crate::io::sfm::colmap::Image {
+    ) -> crate::io::sfm::model::Image {
         let flip = Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0));
         let (c, world_from_cam) = match frame {
             ModelFrame::Map => (x_map, r_cl),
@@ -1014,7 +1005,7 @@ mod tests {
         let r_cw = (world_from_cam * flip).transpose();
         let q = UnitQuaternion::from_matrix(&r_cw);
         let t = -r_cw * c;
-        crate::io::sfm::colmap::Image {
+        crate::io::sfm::model::Image {
             id: 1,
             camera_id: 1,
             name: "a.tif".into(),

@@ -1,5 +1,5 @@
 //! Agisoft Metashape's cameras XML ("Export Cameras → Agisoft XML", or a chunk's `doc.xml`),
-//! read into the shared sparse model ([`crate::io::sfm::colmap::Model`]; docs/FORMATS.md §3.11).
+//! read into the shared sparse model ([`crate::io::sfm::model::Model`]; docs/FORMATS.md §3.11).
 //!
 //! - `<document><chunk>`: `<sensors><sensor id>` with `<resolution width height>`, the property
 //!   `pixel_width` (mm) and `<calibration type="frame" class="adjusted">` (or "initial"):
@@ -23,7 +23,7 @@
 //!   directly under the chunk's `<marker>`), `valid="0"` skipped.
 
 use crate::error::Result;
-use crate::io::sfm::colmap::{Camera, Image, Model, NamedPoint, Surveyed};
+use crate::io::sfm::model::{Camera, CameraModel, Image, Model, NamedPoint, Surveyed};
 use crate::io::xml::{child, child_text, children, Xml};
 use nalgebra::{Matrix3, Matrix4, Rotation3, UnitQuaternion, Vector3};
 use roxmltree::Node;
@@ -234,19 +234,19 @@ fn sensor(x: &Xml, s: Node, id: i64, notes: &mut Vec<String>) -> Result<Camera> 
     let (p1, p2) = (num("p1")?, num("p2")?);
     Ok(Camera {
         id,
-        model: "OPENCV",
+        model: CameraModel::OpenCv {
+            fx: fm,
+            fy: fm,
+            cx: w / 2.0 + num("cx")?,
+            cy: h / 2.0 + num("cy")?,
+            k1: k1 * fm * fm,
+            k2: k2 * fm.powi(4),
+            // Metashape's P1/P2 are OpenCV's p2/p1.
+            p1: p2,
+            p2: p1,
+        },
         width: w as u64,
         height: h as u64,
-        params: vec![
-            fm,
-            fm,
-            w / 2.0 + num("cx")?,
-            h / 2.0 + num("cy")?,
-            k1 * fm * fm,
-            k2 * fm.powi(4),
-            p2,
-            p1,
-        ],
     })
 }
 
@@ -345,11 +345,11 @@ mod tests {
         let c = &m.cameras[&1];
         // The adjusted calibration, not the initial one; f + b1/2; the principal point from
         // the centre; OpenCV's p1 = Metashape's p2.
-        assert_eq!(&c.params[..4], &[3001.0, 3001.0, 2010.0, 1495.0]);
-        assert_eq!((c.params[6], c.params[7]), (0.002, 0.001));
+        assert_eq!(&c.model.params()[..4], &[3001.0, 3001.0, 2010.0, 1495.0]);
+        assert_eq!((c.model.params()[6], c.model.params()[7]), (0.002, 0.001));
         // k3 folded into k1, k2: close to the original over the image, said in a note.
         assert!(
-            (c.params[4] + 0.05).abs() < 0.01
+            (c.model.params()[4] + 0.05).abs() < 0.01
                 && m.notes.iter().any(|n| n.contains("k3, k4 fitted"))
         );
         assert!(m.notes.iter().any(|n| n.contains("b1 = 2")));

@@ -1,5 +1,5 @@
 //! MicMac (v1, `mm3d`) orientations and ground-point files, read into the shared sparse
-//! model ([`crate::io::sfm::colmap::Model`]; docs/FORMATS.md §3.8).
+//! model ([`crate::io::sfm::model::Model`]; docs/FORMATS.md §3.8).
 //!
 //! - **`Ori-*/Orientation-<image>.xml`**: `<ExportAPERO><OrientationConique>` with
 //!   `TypeProj` eProjStenope, `<Externe><Centre>` (the projection centre C in the world) and
@@ -30,7 +30,7 @@
 //!   adjustment, do not change; only x0, y0 would read half a pixel off.
 
 use crate::error::{Error, Location, Result};
-use crate::io::sfm::colmap::{Camera, Image, Model, NamedPoint, Surveyed};
+use crate::io::sfm::model::{Camera, CameraModel, Image, Model, NamedPoint, Surveyed};
 use crate::io::xml::{child, child_text, children, Xml};
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 use std::collections::BTreeMap;
@@ -248,17 +248,25 @@ fn camera(x: &Xml, cal: roxmltree::Node, notes: &mut Vec<String>) -> Result<Came
     }
     // Pixel terms → COLMAP's normalised ones (u = x/F): k1ᶜ = k1 F², k2ᶜ = k2 F⁴.
     let (k1, k2) = (k1 * f * f, k2 * f.powi(4));
-    let (model, params) = if p == [0.0, 0.0] {
-        ("RADIAL", vec![f, cx, cy, k1, k2])
+    let model = if p == [0.0, 0.0] {
+        CameraModel::Radial { f, cx, cy, k1, k2 }
     } else {
-        ("OPENCV", vec![f, f, cx, cy, k1, k2, p[1] * f, p[0] * f])
+        CameraModel::OpenCv {
+            fx: f,
+            fy: f,
+            cx,
+            cy,
+            k1,
+            k2,
+            p1: p[1] * f,
+            p2: p[0] * f,
+        }
     };
     Ok(Camera {
         id: 0,
         model,
         width: w as u64,
         height: h as u64,
-        params,
     })
 }
 

@@ -1,5 +1,5 @@
 //! Aerial-triangulation and SfM results and EO tables, read into one model of cameras,
-//! images, points and tracks ([`colmap::Model`]), and the import of such a model into a
+//! images, points and tracks ([`model::Model`]), and the import of such a model into a
 //! project ([`import`]).
 
 pub mod bundler;
@@ -8,4 +8,5 @@ pub mod eo_table;
 pub mod import;
 pub mod metashape;
 pub mod micmac;
+pub mod model;
 pub mod opensfm;

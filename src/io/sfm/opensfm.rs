@@ -17,7 +17,7 @@
 //!   as above; a point without `position` is a named tie point.
 
 use crate::error::{Error, Location, Result};
-use crate::io::sfm::colmap::{Camera, Image, Model, NamedPoint, Surveyed};
+use crate::io::sfm::model::{Camera, CameraModel, Image, Model, NamedPoint, Surveyed};
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -43,28 +43,28 @@ fn camera(id: i64, c: &Value, path: &Path, notes: &mut Vec<String>) -> Result<(C
         .get("projection_type")
         .and_then(Value::as_str)
         .unwrap_or("");
-    let (model, params) = match kind {
-        "perspective" => (
-            "RADIAL",
-            vec![num(c, "focal", path, what)? * s, w / 2.0, h / 2.0, opt("k1"), opt("k2")],
-        ),
+    let model = match kind {
+        "perspective" => CameraModel::Radial {
+            f: num(c, "focal", path, what)? * s,
+            cx: w / 2.0,
+            cy: h / 2.0,
+            k1: opt("k1"),
+            k2: opt("k2"),
+        },
         "brown" => {
             if opt("k3") != 0.0 {
                 notes.push(format!("OpenSfM camera {id}: k3 = {} is not modelled", opt("k3")));
             }
-            (
-                "OPENCV",
-                vec![
-                    num(c, "focal_x", path, what)? * s,
-                    num(c, "focal_y", path, what)? * s,
-                    w / 2.0 + opt("c_x") * s,
-                    h / 2.0 + opt("c_y") * s,
-                    opt("k1"),
-                    opt("k2"),
-                    opt("p1"),
-                    opt("p2"),
-                ],
-            )
+            CameraModel::OpenCv {
+                fx: num(c, "focal_x", path, what)? * s,
+                fy: num(c, "focal_y", path, what)? * s,
+                cx: w / 2.0 + opt("c_x") * s,
+                cy: h / 2.0 + opt("c_y") * s,
+                k1: opt("k1"),
+                k2: opt("k2"),
+                p1: opt("p1"),
+                p2: opt("p2"),
+            }
         }
         other => {
             return Err(bad(path, what, format!("projection_type '{other}' is not read (perspective, brown); undistort the images first")))
@@ -76,7 +76,6 @@ fn camera(id: i64, c: &Value, path: &Path, notes: &mut Vec<String>) -> Result<(C
             model,
             width: w as u64,
             height: h as u64,
-            params,
         },
         s,
     ))
