@@ -1,6 +1,10 @@
 //! The `syncal` command line. Only this file turns errors into messages and exit codes:
-//! 0 success, 2 the run failed (bad input, bad options, I/O); `qa --json` also gets the
-//! message as one JSON object on stdout.
+//! - 0 success;
+//! - 1 `qa`: a check failed;
+//! - 2 the run failed (bad input, bad options, I/O); `qa --json` also gets the message as
+//!   one JSON object on stdout;
+//! - 3 `adjust`: the adjustment did not converge (its outputs are written, for diagnosis;
+//!   `qa` fails such a result unless `require_converged = false`).
 
 use clap::Parser;
 use std::process::ExitCode;

@@ -477,8 +477,9 @@ fn qa_json_is_a_versioned_contract_with_n_a_apart_from_fail() {
             "{id}"
         );
     }
-    // Convergence was not asked for: not checked.
-    assert!(checks.iter().all(|c| c["id"] != "converged"));
+    // Convergence is checked unless require_converged = false (the default since #39).
+    let converged = checks.iter().find(|c| c["id"] == "converged").unwrap();
+    assert_eq!(converged["status"], "pass");
     let velocity = checks
         .iter()
         .find(|c| c["id"] == "sigma0_ins_gps_velocity")
@@ -1064,4 +1065,95 @@ fn flagged_residual_rows_keep_what_fails_and_the_report_still_sees_every_observa
         "residuals.csv holds the {} flagged rows",
         kept.len()
     )));
+}
+
+/// The example project copied into `dir` with `[adjustment] max_iterations = n`.
+fn example_with_max_iterations(dir: &Path, n: usize) -> PathBuf {
+    let ex = root().join("fixtures/example-project");
+    let text = std::fs::read_to_string(ex.join("project.toml")).unwrap();
+    // Paths of the copy point at the example's tables.
+    let mut p = syncal::block::project::Project::load(&ex.join("project.toml")).unwrap();
+    assert!(text.contains("[adjustment]"));
+    p.adjustment.max_iterations = Some(n);
+    let path = dir.join(format!("max{n}.toml"));
+    std::fs::write(&path, p.to_toml().unwrap()).unwrap();
+    path
+}
+
+#[test]
+fn a_non_converged_adjustment_writes_its_outputs_exits_3_and_fails_qa_by_default() {
+    let d = tempfile::tempdir().unwrap();
+    let project = example_with_max_iterations(d.path(), 1);
+    let out = d.path().join("out");
+    let o = syncal(&["adjust", s(&project), "-o", s(&out), "--quiet"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(3), "{err}");
+    assert!(
+        err.contains("did not converge") && err.contains("after 1 iterations"),
+        "{err}"
+    );
+    // The outputs are there, and say so.
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(report["converged"], false);
+    assert!(
+        report["diagnostics"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|d| d["code"] == "not_converged"),
+        "{report}"
+    );
+    // qa fails it without being asked to check convergence; require_converged = false
+    // drops the check.
+    let empty = d.path().join("empty.toml");
+    std::fs::write(&empty, "[thresholds]\n").unwrap();
+    let q = syncal(&["qa", s(&out), "--thresholds", s(&empty), "--json"]);
+    assert_eq!(
+        q.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&q.stdout)
+    );
+    let j: serde_json::Value = serde_json::from_slice(&q.stdout).unwrap();
+    let conv: Vec<_> = j["checks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|c| c["id"] == "converged")
+        .collect();
+    assert_eq!(conv.len(), 1, "{j}");
+    assert_eq!(conv[0]["status"], "fail");
+    let off = d.path().join("off.toml");
+    std::fs::write(&off, "[thresholds]\nrequire_converged = false\n").unwrap();
+    let q = syncal(&["qa", s(&out), "--thresholds", s(&off), "--json"]);
+    let j: serde_json::Value = serde_json::from_slice(&q.stdout).unwrap();
+    assert!(
+        j["checks"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|c| c["id"] != "converged"),
+        "{j}"
+    );
+    // The same project with room to converge: exit 0 and the check passes.
+    let project = example_with_max_iterations(d.path(), 30);
+    let out = d.path().join("out30");
+    let o = syncal(&["adjust", s(&project), "-o", s(&out), "--quiet"]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let q = syncal(&["qa", s(&out), "--thresholds", s(&empty), "--json"]);
+    let j: serde_json::Value = serde_json::from_slice(&q.stdout).unwrap();
+    let conv = j["checks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["id"] == "converged")
+        .cloned()
+        .unwrap();
+    assert_eq!(conv["status"], "pass", "{j}");
 }

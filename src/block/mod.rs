@@ -49,7 +49,10 @@ pub fn adjust(
     // Gauss–Newton first (λ = 0): the first iteration's conditioning check then shares
     // the step's factorisation; a step that raises the cost switches to Levenberg–Marquardt.
     let opts = SolverOptions {
-        max_iterations: 30,
+        max_iterations: project
+            .adjustment
+            .max_iterations
+            .unwrap_or(project::DEFAULT_MAX_ITERATIONS),
         initial_lambda: 0.0,
         ..Default::default()
     };

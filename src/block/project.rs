@@ -174,7 +174,15 @@ pub struct AdjustmentSection {
     /// Self-calibration of radial and decentring distortion (k1, k2, p1, p2).
     #[serde(default)]
     pub estimate_distortion: bool,
+    /// Most Gauss–Newton / Levenberg–Marquardt iterations (default
+    /// [`DEFAULT_MAX_ITERATIONS`]); a solve that has not converged by then ends
+    /// `not_converged` (exit status 3 of `syncal adjust`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_iterations: Option<usize>,
 }
+
+/// The iterations an adjustment may take unless `[adjustment] max_iterations` says.
+pub const DEFAULT_MAX_ITERATIONS: usize = 30;
 
 /// How the time offset enters the absolute control.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]

@@ -41,7 +41,11 @@ pub enum ResidualRowsArg {
     Flagged,
 }
 
-pub fn run(args: AdjustArgs) -> Result<()> {
+/// Exit status of an adjustment that did not converge: its outputs are written (they show
+/// why), but a pipeline must not take its numbers (main.rs lists every status).
+pub const NOT_CONVERGED: u8 = 3;
+
+pub fn run(args: AdjustArgs) -> Result<std::process::ExitCode> {
     let quiet = args.quiet;
     // On a terminal a spinner carries the iterations; otherwise one line per iteration
     // (CI, pipelines); nothing with --quiet.
@@ -114,5 +118,14 @@ pub fn run(args: AdjustArgs) -> Result<()> {
             sayln!("wrote {}", h.display());
         }
     }
-    Ok(())
+    if !outcome.converged {
+        eprintln!(
+            "error: the adjustment did not converge ({}) after {} iterations: its outputs in {} show where it stopped; do not use its values (exit status {NOT_CONVERGED})",
+            outcome.termination,
+            outcome.iterations,
+            args.output.display()
+        );
+        return Ok(std::process::ExitCode::from(NOT_CONVERGED));
+    }
+    Ok(std::process::ExitCode::SUCCESS)
 }

@@ -89,7 +89,7 @@ pub fn run(cli: Cli) -> syncal::Result<std::process::ExitCode> {
         Command::Init(a) => init::run(a).map(|_| ok),
         Command::Import(a) => import::run(a).map(|_| ok),
         Command::Points(a) => points::run(a).map(|_| ok),
-        Command::Adjust(a) => adjust::run(a).map(|_| ok),
+        Command::Adjust(a) => adjust::run(a),
         Command::Report(a) => report::run(a).map(|_| ok),
         Command::Export(a) => export::run(a).map(|_| ok),
         Command::Qa(a) => qa::run(a),

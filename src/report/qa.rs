@@ -7,8 +7,9 @@
 //! Thresholds (TOML, a `[thresholds]` table, every key optional; see `fixtures/qa.toml`):
 //! `max_abs_dt_ms`, `max_sigma_dt_ms`, `max_cp_rms_e_mm`, `max_cp_rms_n_mm`,
 //! `max_cp_rms_u_mm`, `max_sigma0`, `max_group_sigma0` (each group's σ̂0),
-//! `max_rejected`, `max_trajectory_gap_s`, `require_converged` (default false: checked
-//! only when asked), `na_is_failure` (default false).
+//! `max_rejected`, `max_trajectory_gap_s`, `require_converged` (default true: a
+//! non-converged adjustment fails QA unless this is set to false), `na_is_failure`
+//! (default false).
 //!
 //! Every check is `pass`, `fail` or `na`. A check is n/a when the block does not carry
 //! what it measures: no Δt estimated, no check points (an EO-only block), a group whose
@@ -36,7 +37,7 @@ pub struct Thresholds {
     pub max_group_sigma0: Option<f64>,
     pub max_rejected: Option<usize>,
     pub max_trajectory_gap_s: Option<f64>,
-    /// Check that the adjustment converged (only when true).
+    /// Check that the adjustment converged (default true; false drops the check).
     pub require_converged: Option<bool>,
     /// An n/a check fails the run (default: n/a is reported and does not fail).
     pub na_is_failure: Option<bool>,
@@ -243,7 +244,7 @@ pub fn check(report: &serde_json::Value, t: &Thresholds) -> Vec<Check> {
         "the project names no full trajectory log ([files] trajectory)",
     );
     let mut out = c.0;
-    if t.require_converged == Some(true) {
+    if t.require_converged != Some(false) {
         let v = report.get("converged").and_then(|c| c.as_bool());
         out.push(Check {
             id: "converged".into(),
@@ -400,6 +401,7 @@ mod tests {
         let mut t = Thresholds {
             max_group_sigma0: Some(1.5),
             max_cp_rms_e_mm: Some(100.0),
+            require_converged: Some(false),
             ..Default::default()
         };
         let c = check(&report, &t);
@@ -412,14 +414,20 @@ mod tests {
                 ("sigma0_ins_gps_velocity", Status::Na),
             ]
         );
-        // Not converged, but convergence was not asked for.
+        // Not converged, but the check was switched off.
         assert!(passed(&c, &t));
         t.na_is_failure = Some(true);
         assert!(!passed(&c, &t));
         t.na_is_failure = None;
-        t.require_converged = Some(true);
-        let c = check(&report, &t);
-        assert_eq!(c.last().map(|c| c.status), Some(Status::Fail));
-        assert!(!passed(&c, &t));
+        // Unset, require_converged is true: the non-converged report fails.
+        for require in [None, Some(true)] {
+            t.require_converged = require;
+            let c = check(&report, &t);
+            assert_eq!(
+                c.last().map(|c| (c.id.as_str(), c.status)),
+                Some(("converged", Status::Fail))
+            );
+            assert!(!passed(&c, &t));
+        }
     }
 }

@@ -353,6 +353,7 @@ pub fn project_of(m: &Mission, trajectory: &str) -> Project {
             shift_drift: false,
             estimate_interior: false,
             estimate_distortion: false,
+            max_iterations: None,
         },
         sigmas: SigmasSection {
             image_mm: [cfg.sigma_image_mm; 2],

@@ -60,6 +60,7 @@ dt_per_strip = false             # one Δt per strip
 shift_drift = false              # a linear drift of each strip's shift (shift = "strip")
 estimate_interior = false        # self-calibrate c, x0, y0
 estimate_distortion = false      # self-calibrate k1, k2, p1, p2 (camera keys k1_per_mm2 …)
+max_iterations = 30              # not converged by then: outputs written, exit status 3
 
 [sigmas]                         # 1 σ of each observation group
 image_mm = [0.005, 0.005]
