@@ -505,7 +505,7 @@ fn ros2_navsatfix_imu_twist_odometry_round_trip_to_the_truth() {
         "{ep} {ea} {ev} {ew}"
     );
 
-    // The IMU's 50 Hz epochs: positions linearly interpolated between the 10 Hz fixes.
+    // The IMU's 50 Hz epochs: positions between the 10 Hz fixes by the ECEF Hermite.
     let (t50, _) = read_trajectory(
         &f,
         &McapOptions {
@@ -516,8 +516,8 @@ fn ros2_navsatfix_imu_twist_odometry_round_trip_to_the_truth() {
     .unwrap();
     assert_eq!(t50.len(), 1001);
     let (ep, ea, ev, _) = errors(&t50);
-    assert!(ep < 0.02 && ea < 1e-9 && ev < 1e-3, "{ep} {ea} {ev}");
-    assert!(note_has(&t50, "positions linearly interpolated"));
+    assert!(ep < 1e-4 && ea < 1e-9 && ev < 1e-3, "{ep} {ea} {ev}");
+    assert!(note_has(&t50, "cubic Hermite in ECEF"), "{:?}", t50.notes);
 
     // Odometry as the attitude and velocity source: its twist is in the body frame.
     let (to, _) = read_trajectory(
@@ -1054,4 +1054,61 @@ fn imu_quaternions_go_through_the_one_intake_normalised_with_a_warning_or_refuse
         e.contains("bad.mcap, byte ") && e.contains("'/imu'") && e.contains("norm 1.05"),
         "{e}"
     );
+}
+
+#[test]
+fn positions_between_fixes_follow_the_ecef_curve_on_a_turn_and_across_the_antimeridian() {
+    let d = tmp();
+    // 1 Hz fixes on the 3°/s, 80 m/s turn, sampled at the IMU's 50 Hz: a chord in
+    // latitude, longitude and height is up to R (1 − cos(θ/2)) ≈ 0.52 m off the arc.
+    let f = d.path().join("turn.mcap");
+    let mut fix = navsatfix();
+    fix.rate_hz = 1.0;
+    write_mcap(&f, 20.0, &[fix, imu(50.0)]);
+    let opts = McapOptions {
+        epochs_from: Some("/imu".into()),
+        ..Default::default()
+    };
+    let (t50, _) = read_trajectory(&f, &opts).unwrap();
+    assert_eq!(t50.len(), 1001);
+    let (ep, _, _, _) = errors(&t50);
+    // The Hermite on stencil velocities: 14 mm at worst (the ends, one-sided stencils).
+    assert!(ep < 0.05, "{ep} m");
+    // A straight eastward line at 10° N through the antimeridian, 1 Hz fixes.
+    let lon_deg = |ts: f64| {
+        let l = 179.9995 + 0.0008 * ts;
+        if l > 180.0 {
+            l - 360.0
+        } else {
+            l
+        }
+    };
+    let (name, text) = schemas()[0].clone();
+    let line = ros(
+        "/fix",
+        name,
+        text,
+        1.0,
+        Box::new(move |ts, t, _| {
+            let p = syncal::frames::Geodetic::from_deg(10.0, lon_deg(ts), 500.0);
+            navsatfix_cdr(utc_ns(t), "gps", &p, [0.1, 0.1, 0.1])
+        }),
+    );
+    let f = d.path().join("antimeridian.mcap");
+    write_mcap(&f, 2.0, &[line, imu(10.0)]);
+    let (t10, _) = read_trajectory(&f, &opts).unwrap();
+    assert_eq!(t10.len(), 21);
+    let mut worst: f64 = 0.0;
+    for k in 0..t10.len() {
+        let ts = t10.epoch(k).seconds_since(t0());
+        let truth = syncal::frames::Geodetic::from_deg(10.0, lon_deg(ts), 500.0);
+        let (a, b) = (
+            syncal::frames::geodesy::geodetic_to_ecef(&t10.position[k]),
+            syncal::frames::geodesy::geodetic_to_ecef(&truth),
+        );
+        worst = worst.max((a - b).norm());
+    }
+    // The line is a small circle, the curve its Hermite: millimetres (a chord in longitude
+    // would go round the Earth through 0°).
+    assert!(worst < 0.01, "{worst} m");
 }

@@ -25,7 +25,7 @@ use super::frames::{frd_sensor_from_body, FrameTree, TfDecoder, Transform, TF_SC
 use super::messages::{kind_for, Field, MessageKind, Orientation, Sample, KINDS, STAMPED};
 use super::ros2msg::normalize_type_name;
 use crate::error::{Error, Location, Result};
-use crate::frames::geodesy::EARTH_RATE_RADPS;
+use crate::frames::geodesy::{ecef_to_geodetic, geodetic_to_ecef, EARTH_RATE_RADPS};
 use crate::frames::rotation::QUATERNION_NORM_NOTE;
 use crate::frames::time::gps_minus_utc_s;
 use crate::frames::{Geodetic, GpsTime, HeadingPitchRoll};
@@ -845,20 +845,69 @@ struct Sampled {
     dropped: usize,
 }
 
+/// The positions of a position topic between its own epochs, as the rest of ingestion
+/// interpolates them ([`crate::trajectory::interpolate`]): a cubic Hermite in ECEF with the
+/// three-point stencil velocities of the fixes (no antimeridian or pole to wrap; on a
+/// 3°/s turn at 80 m/s with 1 Hz fixes, millimetres where a chord in latitude, longitude
+/// and height is 0.5 m off). With fewer than three fixes: the ECEF chord.
+struct PositionCurve {
+    curve: Option<(crate::trajectory::interpolate::Interpolator, GpsTime)>,
+}
+
+impl PositionCurve {
+    fn new(track: &Track<Geodetic>, max_gap_s: f64) -> Result<PositionCurve> {
+        if track.times.len() < 3 {
+            return Ok(PositionCurve { curve: None });
+        }
+        let columns = Columns {
+            epochs: track.times.clone(),
+            position: track.values.clone(),
+            ..Default::default()
+        };
+        let locator = SampleLocator::Offsets(vec![0; track.times.len()]);
+        let mut traj = Trajectory::new("the position topic", locator, columns, Vec::new())?;
+        traj.derive_missing();
+        let interp = crate::trajectory::interpolate::Interpolator::new(
+            &traj,
+            max_gap_s,
+            crate::trajectory::interpolate::AttitudeMethod::default(),
+        )?;
+        Ok(PositionCurve {
+            curve: Some((interp, traj.t_ref)),
+        })
+    }
+
+    /// The position at `t`, between fixes `a` and `b` (`u` of the way).
+    fn at(&self, t: GpsTime, a: &Geodetic, b: &Geodetic, u: f64) -> Option<Geodetic> {
+        match &self.curve {
+            Some((interp, t_ref)) => interp.at(t.seconds_since(*t_ref)).ok().map(|s| s.position),
+            None => {
+                let (pa, pb) = (geodetic_to_ecef(a), geodetic_to_ecef(b));
+                Some(ecef_to_geodetic(&lerp3(&pa, &pb, u)))
+            }
+        }
+    }
+}
+
 /// Samples every source at the base epochs (the fixes themselves, or every message of the
 /// epochs topic); an epoch some source does not bracket is dropped.
-fn sample(src: &Sources, base_epochs: &[(GpsTime, u64)], gap: f64) -> Sampled {
+fn sample(src: &Sources, base_epochs: &[(GpsTime, u64)], gap: f64) -> Result<Sampled> {
     let mut out = Sampled::default();
     let mut last: Option<GpsTime> = None;
     let mut hints = [0usize; 4];
+    let curve = PositionCurve::new(src.position, gap)?;
     for (t, off) in base_epochs {
         if last == Some(*t) {
             continue;
         }
-        let p = src.position.at(*t, gap, &mut hints[0], |a, b, u| Geodetic {
-            lat_rad: a.lat_rad + (b.lat_rad - a.lat_rad) * u,
-            lon_rad: a.lon_rad + (b.lon_rad - a.lon_rad) * u,
-            h_m: a.h_m + (b.h_m - a.h_m) * u,
+        // At a fix its own value; between fixes the curve through them.
+        let p = bracket(&src.position.times, *t, gap, &mut hints[0]).and_then(|(k, u)| {
+            let v = &src.position.values;
+            if u == 0.0 {
+                Some(v[k])
+            } else {
+                curve.at(*t, &v[k], &v[k + 1], u)
+            }
         });
         let q = src
             .attitude
@@ -891,7 +940,7 @@ fn sample(src: &Sources, base_epochs: &[(GpsTime, u64)], gap: f64) -> Sampled {
             v
         });
     }
-    out
+    Ok(out)
 }
 
 /// Which topic fed which field, in which frames and time scale.
@@ -1025,7 +1074,7 @@ pub fn read_trajectory(path: &Path, opts: &McapOptions) -> Result<(Trajectory, R
     let mut notes = drop_disjoint_sources(&c, opts, base, &mut chosen);
     let gap = opts.max_gap_s;
     let src = Sources::new(path, &c, &chosen, pos_i)?;
-    let s = sample(&src, &base_epochs(base, src.position, base_i == pos_i), gap);
+    let s = sample(&src, &base_epochs(base, src.position, base_i == pos_i), gap)?;
     if s.t_abs.is_empty() {
         return Err(Error::input(
             Location::file(path),
@@ -1037,7 +1086,7 @@ pub fn read_trajectory(path: &Path, opts: &McapOptions) -> Result<(Trajectory, R
     notes.extend(frame_notes);
     if base_i != pos_i {
         notes.push(format!(
-            "epochs of topic '{}'; positions linearly interpolated",
+            "epochs of topic '{}'; positions interpolated between the fixes by a cubic Hermite in ECEF (three-point stencil velocities)",
             base.topic
         ));
     }
