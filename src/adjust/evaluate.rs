@@ -235,6 +235,7 @@ pub(crate) fn evaluate_block<'p>(
         let dst = &mut jbuf[f.jac_offset()..f.jac_offset() + m * tangent];
         match &blk.manifold {
             None => dst.copy_from_slice(src),
+            Some(man) if man.jacobians_in_tangent() => dst.copy_from_slice(src),
             Some(man) => {
                 sc.pj.resize(size * tangent, 0.0);
                 man.plus_jacobian(&blk.values, &mut sc.pj);

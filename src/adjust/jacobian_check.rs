@@ -2,8 +2,11 @@
 //! finite differences, ∂e/∂x_j ≈ (e(x + h e_j) − e(x − h e_j)) / 2h with
 //! h = step · max(1, |x_j|). Every model's tests use it at generic states. It also checks
 //! that the blocks given have the sizes the model declares ([`Model::parameter_sizes`]).
+//! For a block on a manifold whose models differentiate in its tangent space
+//! ([`Manifold::jacobians_in_tangent`]), the differences are taken along the manifold:
+//! ∂e/∂δ_j ≈ (e(x ⊞ h e_j) − e(x ⊞ −h e_j)) / 2h ([`check_jacobians_on`]).
 
-use super::problem::Model;
+use super::problem::{Manifold, Model};
 
 /// The worst disagreement found.
 #[derive(Clone, Debug, PartialEq)]
@@ -18,6 +21,17 @@ pub struct JacobianReport {
 
 /// Compares the model's Jacobians at `params` with central differences.
 pub fn check_jacobians(model: &dyn Model, params: &[&[f64]], step: f64) -> JacobianReport {
+    check_jacobians_on(model, params, &vec![None; params.len()], step)
+}
+
+/// [`check_jacobians`] with a manifold per block (None: plain additive steps); for a
+/// manifold with tangent Jacobians the step is x ⊞ ±h e_j, with h = `step` · max(1, |x_j|).
+pub fn check_jacobians_on(
+    model: &dyn Model,
+    params: &[&[f64]],
+    manifolds: &[Option<&dyn Manifold>],
+    step: f64,
+) -> JacobianReport {
     let m = model.residual_count();
     let sizes: Vec<usize> = params.iter().map(|p| p.len()).collect();
     let total: usize = sizes.iter().sum();
@@ -37,12 +51,33 @@ pub fn check_jacobians(model: &dyn Model, params: &[&[f64]], step: f64) -> Jacob
     let mut ep = vec![0.0; m];
     let mut em = vec![0.0; m];
     for (k, &size) in sizes.iter().enumerate() {
+        let on = manifolds
+            .get(k)
+            .copied()
+            .flatten()
+            .filter(|m| m.jacobians_in_tangent() && m.tangent_size() == size);
         for j in 0..size {
             let mut xp: Vec<Vec<f64>> = params.iter().map(|p| p.to_vec()).collect();
             let mut xm = xp.clone();
-            let h = step * params[k][j].abs().max(1.0);
-            xp[k][j] += h;
-            xm[k][j] -= h;
+            let h = match on {
+                Some(m) => {
+                    // Scaled by the ambient component of the same index (a centre's
+                    // coordinate, an angle), as the plain step is.
+                    let h = step * params[k].get(j).map_or(1.0, |x| x.abs().max(1.0));
+                    let mut d = vec![0.0; size];
+                    d[j] = h;
+                    m.plus(params[k], &d, &mut xp[k]);
+                    d[j] = -h;
+                    m.plus(params[k], &d, &mut xm[k]);
+                    h
+                }
+                None => {
+                    let h = step * params[k][j].abs().max(1.0);
+                    xp[k][j] += h;
+                    xm[k][j] -= h;
+                    h
+                }
+            };
             let rp: Vec<&[f64]> = xp.iter().map(|v| v.as_slice()).collect();
             let rm: Vec<&[f64]> = xm.iter().map(|v| v.as_slice()).collect();
             model.evaluate(&rp, &mut ep, None);

@@ -34,7 +34,7 @@ pub mod structure;
 mod supernodal;
 
 pub use covariance::{BlockSigmas, Covariance, GroupStats};
-pub use jacobian_check::{check_jacobians, JacobianReport};
+pub use jacobian_check::{check_jacobians, check_jacobians_on, JacobianReport};
 pub use loss::Loss;
 pub use problem::{
     split_jacobians, DerivedQuantities, Manifold, Model, Noise, ParamId, Problem, ResidualId,

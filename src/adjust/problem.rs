@@ -87,13 +87,25 @@ pub fn split_jacobians<'a>(
 }
 
 /// A local parameterisation: x ⊞ δ with δ in a tangent space of `tangent_size` dimensions.
+///
+/// Two ways for the models to meet it. By default (Ceres' `Manifold`) a model gives its
+/// Jacobian with respect to the ambient values and the engine multiplies it by
+/// P = ∂(x ⊞ δ)/∂δ. A manifold whose [`Manifold::jacobians_in_tangent`] is true (GTSAM's
+/// factors, which differentiate with respect to the local coordinates) has models that
+/// give ∂e/∂δ directly: the engine takes it as it is, which is the only way for a chart
+/// whose P is singular somewhere (Euler angles at gimbal lock, [`crate::model::attitude`]).
 pub trait Manifold: Send + Sync {
     fn ambient_size(&self) -> usize;
     fn tangent_size(&self) -> usize;
     /// x ⊞ δ.
     fn plus(&self, x: &[f64], delta: &[f64], out: &mut [f64]);
-    /// ∂(x ⊞ δ)/∂δ at δ = 0, row-major ambient × tangent.
+    /// ∂(x ⊞ δ)/∂δ at δ = 0, row-major ambient × tangent (for covariances of the ambient
+    /// values, and for the models' Jacobians unless they are in the tangent space).
     fn plus_jacobian(&self, x: &[f64], out: &mut [f64]);
+    /// Whether the models of this block give their Jacobians with respect to δ.
+    fn jacobians_in_tangent(&self) -> bool {
+        false
+    }
 }
 
 /// Holds chosen components of a block constant (e.g. a lever arm with a known height).

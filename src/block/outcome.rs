@@ -780,16 +780,31 @@ fn calibration_components(
     Ok((comps, corr))
 }
 
-/// The EOs' and points' σ's at once (the points' in one pass through their cofactors).
-fn eo_and_point_sigmas(s: &mut Solution, b: &BlockProblem) -> BlockSigmas {
+/// The EOs' and points' σ's at once (the points' in one pass through their cofactors): the
+/// σ's of their tangent components, and for each EO whose attitude is solved the σ's of
+/// ω, φ, κ from the covariance of its rotation increment, Σ_Γ = M⁻¹ Σ_δθ M⁻ᵀ
+/// ([`crate::model::attitude::attitude_sigmas`]; about the camera axes at gimbal lock).
+fn eo_and_point_sigmas(s: &mut Solution, b: &BlockProblem) -> (BlockSigmas, Vec<Option<[f64; 3]>>) {
     let ids: Vec<ParamId> = b.eo.iter().chain(&b.points).copied().collect();
-    s.adj.sigmas_of(s.prob, &ids)
+    let all = s.adj.sigmas_of(s.prob, &ids);
+    let angles =
+        b.eo.iter()
+            .map(|&id| {
+                let q = s.adj.covariance(s.prob, id, id).filter(|q| q.len() == 36)?;
+                let v = s.prob.values(id);
+                let m_inv = crate::model::attitude::attitude_sigmas(v[4], v[5]).try_inverse()?;
+                let theta = nalgebra::Matrix3::from_fn(|i, j| q[(3 + i) * 6 + 3 + j]);
+                let angles = m_inv * theta * m_inv.transpose();
+                Some([0, 1, 2].map(|k| angles[(k, k)].max(0.0).sqrt()))
+            })
+            .collect();
+    (all, angles)
 }
 
 /// Exterior orientations and points with their σ's (`all`); check-point differences.
 fn images_and_points(
     prob: &Problem,
-    all: &BlockSigmas,
+    (all, angle_sigmas): &(BlockSigmas, Vec<Option<[f64; 3]>>),
     b: &BlockProblem,
     data: &BlockData,
 ) -> Result<(Vec<ImageResult>, Vec<PointResult>)> {
@@ -798,9 +813,17 @@ fn images_and_points(
         let sg = finite_sigmas(prob, id, all.get(id))?;
         let v = prob.values(id);
         // Angles nothing observes are held (tangent of the centre only): σ 0, as fixed.
-        let sa = sg
-            .get(3..6)
-            .map_or([0.0; 3], |a| [a[0], a[1], a[2]].map(mdeg));
+        let sa = match (sg.get(3..6), angle_sigmas[i]) {
+            (Some(_), Some(a)) if a.iter().all(|v| v.is_finite()) => a.map(mdeg),
+            (Some(_), _) => {
+                return Err(AdjustError::Numerical(format!(
+                    "no finite σ of ω, φ, κ for '{}'",
+                    prob.block(id).name
+                ))
+                .into())
+            }
+            (None, _) => [0.0; 3],
+        };
         images.push(ImageResult {
             image_id: data.images[i].image_id.clone(),
             camera_id: data.images[i].camera_id.clone(),

@@ -136,9 +136,29 @@ impl OmegaPhiKappa {
         r1(self.omega_rad) * r2(self.phi_rad) * r3(self.kappa_rad)
     }
 
-    /// Angles of a rotation of the form R1(ω) R2(φ) R3(κ).
+    /// Angles of a rotation of the form R1(ω) R2(φ) R3(κ), exact everywhere. Near
+    /// φ = ±90° (cos φ < 1e-8, gimbal lock: ω and κ turn about nearly the same axis, and
+    /// only ω ± κ is well determined) κ keeps the usual formula and ω is taken from the
+    /// sum, ω ± κ = atan2(r21, r22), exact to O(cos² φ), so that R(ω, φ, κ) = R to rounding;
+    /// near the lock φ comes from atan2(r13, √(r11² + r12²)), whose precision asin loses.
     pub fn from_matrix(r: &Matrix3<f64>) -> Self {
-        let phi = r[(0, 2)].clamp(-1.0, 1.0).asin();
+        let cos_phi = r[(0, 0)].hypot(r[(0, 1)]);
+        if cos_phi < 1e-8 {
+            let phi = r[(0, 2)].atan2(cos_phi);
+            let kappa = (-r[(0, 1)]).atan2(r[(0, 0)]);
+            let turn = r[(1, 0)].atan2(r[(1, 1)]);
+            let omega = if phi > 0.0 {
+                turn - kappa
+            } else {
+                kappa - turn
+            };
+            return OmegaPhiKappa::new(wrap_pi(omega), phi, kappa);
+        }
+        let phi = if r[(0, 2)].abs() < 0.99 {
+            r[(0, 2)].asin()
+        } else {
+            r[(0, 2)].atan2(cos_phi)
+        };
         let omega = (-r[(1, 2)]).atan2(r[(2, 2)]);
         let kappa = (-r[(0, 1)]).atan2(r[(0, 0)]);
         OmegaPhiKappa::new(omega, phi, kappa)

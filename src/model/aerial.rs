@@ -20,9 +20,9 @@
 //! ∂M/∂Γ_k = R_l'^lᵀ (∂R_c^l/∂Γ_k) R_c^bᵀ R_b^b'ᵀ, ∂M/∂Υ_k = R_l'^lᵀ R_c^l (∂R_c^b/∂Υ_k)ᵀ R_b^b'ᵀ,
 //! ∂M/∂Δt = −Ṙ.
 
-use super::rotation_derivatives::opk_with_derivatives;
+use super::rotation_derivatives::{opk_with_derivatives, opk_with_tangent_derivatives};
 use crate::adjust::{split_jacobians, Model};
-use crate::frames::rotation::{body_frd_from_body_flu, wrap_pi};
+use crate::frames::rotation::{body_frd_from_body_flu, right_jacobian_inv, so3_log, wrap_pi};
 use nalgebra::{Matrix3, Vector3};
 
 /// Heading, pitch, roll of a (nearly orthogonal) matrix, and the derivative of each with
@@ -76,7 +76,7 @@ impl Model for PositionControl {
     }
     fn evaluate(&self, p: &[&[f64]], r: &mut [f64], jac: Option<&mut [f64]>) {
         let (eo, s, a) = (p[0], p[1], p[2]);
-        let (rot, drot) = opk_with_derivatives(eo[3], eo[4], eo[5]);
+        let (rot, drot) = opk_with_tangent_derivatives(eo[3], eo[4], eo[5]);
         let an = Vector3::new(a[0], a[1], a[2] + self.nodal_m);
         let ra = rot * an;
         let k0 = if self.has_drift() { 4 } else { 3 };
@@ -181,7 +181,8 @@ impl Model for AttitudeControl {
     }
     fn evaluate(&self, p: &[&[f64]], r: &mut [f64], jac: Option<&mut [f64]>) {
         let (eo, b) = (p[0], p[1]);
-        let (map_from_camera, d_map_from_camera) = opk_with_derivatives(eo[3], eo[4], eo[5]);
+        let (map_from_camera, d_map_from_camera) =
+            opk_with_tangent_derivatives(eo[3], eo[4], eo[5]);
         let (body_from_camera, d_body_from_camera) = opk_with_derivatives(b[0], b[1], b[2]);
         let camera_from_body = body_from_camera.transpose();
         let nav_from_map = self.map_from_nav.transpose();
@@ -250,8 +251,8 @@ impl Model for RelativePositionControl {
     }
     fn evaluate(&self, p: &[&[f64]], r: &mut [f64], jac: Option<&mut [f64]>) {
         let (e1, e2, a) = (p[0], p[1], p[2]);
-        let (r1, d1) = opk_with_derivatives(e1[3], e1[4], e1[5]);
-        let (r2, d2) = opk_with_derivatives(e2[3], e2[4], e2[5]);
+        let (r1, d1) = opk_with_tangent_derivatives(e1[3], e1[4], e1[5]);
+        let (r2, d2) = opk_with_tangent_derivatives(e2[3], e2[4], e2[5]);
         let an = Vector3::new(a[0], a[1], a[2] + self.nodal_m);
         let diff = (r1 - r2) * an;
         let (v2, dt) = if self.temporal {
@@ -315,8 +316,10 @@ impl Model for RelativeAttitudeControl {
     }
     fn evaluate(&self, p: &[&[f64]], r: &mut [f64], jac: Option<&mut [f64]>) {
         let (e1, e2) = (p[0], p[1]);
-        let (map_from_camera1, d_map_from_camera1) = opk_with_derivatives(e1[3], e1[4], e1[5]);
-        let (map_from_camera2, d_map_from_camera2) = opk_with_derivatives(e2[3], e2[4], e2[5]);
+        let (map_from_camera1, d_map_from_camera1) =
+            opk_with_tangent_derivatives(e1[3], e1[4], e1[5]);
+        let (map_from_camera2, d_map_from_camera2) =
+            opk_with_tangent_derivatives(e2[3], e2[4], e2[5]);
         let dt = if self.rates.is_some() { p[2][0] } else { 0.0 };
         let (rate1, rate2) = self.rates.unwrap_or((Matrix3::zeros(), Matrix3::zeros()));
         let nav_from_body1 = self.nav_from_body1 + rate1 * dt;
@@ -392,7 +395,7 @@ impl Model for PositionControlExact {
         };
         let x = self.frame.ecef_to_map(&st.position_ecef_m);
         let v = self.frame.map_from_ecef() * st.velocity_ecef_mps;
-        let (rot, drot) = opk_with_derivatives(eo[3], eo[4], eo[5]);
+        let (rot, drot) = opk_with_tangent_derivatives(eo[3], eo[4], eo[5]);
         let an = Vector3::new(a[0], a[1], a[2] + self.nodal_m);
         let ra = rot * an;
         for i in 0..3 {
@@ -445,7 +448,8 @@ impl Model for AttitudeControlExact {
             return;
         };
         let (obs, dobs) = hpr_and_derivative(&nav);
-        let (map_from_camera, d_map_from_camera) = opk_with_derivatives(eo[3], eo[4], eo[5]);
+        let (map_from_camera, d_map_from_camera) =
+            opk_with_tangent_derivatives(eo[3], eo[4], eo[5]);
         let (body_from_camera, d_body_from_camera) = opk_with_derivatives(b[0], b[1], b[2]);
         let camera_from_body = body_from_camera.transpose();
         let nav_from_map = self.map_from_nav.transpose();
@@ -479,14 +483,31 @@ impl Model for AttitudeControlExact {
 }
 
 /// An exterior orientation observed directly (an external aerial triangulation):
-/// e = (X − X_obs, wrap(ω − ω_obs), wrap(φ − φ_obs), wrap(κ − κ_obs)), or the centre alone,
-/// e = X − X_obs, when the triangulation gives no attitude.
+/// e = (X − X_obs, log(R(Γ_obs)ᵀ R(Γ))) — the centre's difference and the rotation from the
+/// observed attitude to the estimated one, about the camera axes (never a difference of
+/// angles, which has no meaning at φ = ±90°) —, or the centre alone, e = X − X_obs, when
+/// the triangulation gives no attitude. Jacobians in the EO's tangent space
+/// ([`crate::model::attitude`]): ∂e/∂δX = I, ∂e_att/∂δθ = J_r⁻¹(e_att). The angles' σ's
+/// become the covariance of e_att in the builder ([`crate::model::attitude::attitude_sigmas`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct EoObservation {
     /// X, Y, Z (m), ω, φ, κ (rad; unused without `attitude`).
     pub observed: [f64; 6],
     /// Whether ω, φ, κ are observed.
     pub attitude: bool,
+    /// R(ω, φ, κ) observed, transposed.
+    camera_from_map_observed: Matrix3<f64>,
+}
+
+impl EoObservation {
+    pub fn new(observed: [f64; 6], attitude: bool) -> EoObservation {
+        let r = crate::frames::OmegaPhiKappa::new(observed[3], observed[4], observed[5]).matrix();
+        EoObservation {
+            observed,
+            attitude,
+            camera_from_map_observed: r.transpose(),
+        }
+    }
 }
 
 impl Model for EoObservation {
@@ -501,15 +522,29 @@ impl Model for EoObservation {
         &[6]
     }
     fn evaluate(&self, p: &[&[f64]], r: &mut [f64], jac: Option<&mut [f64]>) {
-        let n = self.residual_count();
-        for i in 0..n {
-            let d = p[0][i] - self.observed[i];
-            r[i] = if i < 3 { d } else { wrap_pi(d) };
+        let eo = p[0];
+        for i in 0..3 {
+            r[i] = eo[i] - self.observed[i];
+        }
+        let e_att = self.attitude.then(|| {
+            let (map_from_camera, _) = opk_with_tangent_derivatives(eo[3], eo[4], eo[5]);
+            so3_log(&(self.camera_from_map_observed * map_from_camera))
+        });
+        if let Some(e) = e_att {
+            r[3..6].copy_from_slice(e.as_slice());
         }
         if let Some(j) = jac {
             j.fill(0.0);
-            for i in 0..n {
+            for i in 0..3 {
                 j[i * 6 + i] = 1.0;
+            }
+            if let Some(e) = e_att {
+                let jr = right_jacobian_inv(&e);
+                for a in 0..3 {
+                    for b in 0..3 {
+                        j[(3 + a) * 6 + 3 + b] = jr[(a, b)];
+                    }
+                }
             }
         }
     }
@@ -536,8 +571,23 @@ impl Model for PointObservation {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::adjust::check_jacobians;
+    use crate::adjust::{check_jacobians_on, JacobianReport, Manifold};
     use crate::frames::rotation::map_from_nav_rigorous;
+    use crate::model::attitude::ExteriorOrientationManifold;
+
+    /// The checker with the exterior orientations (the first `eos` blocks) on their
+    /// manifold: the models differentiate with respect to the rotation increment.
+    fn check_jacobians(m: &dyn Model, params: &[&[f64]], step: f64) -> JacobianReport {
+        check(m, params, 1, step)
+    }
+
+    fn check(m: &dyn Model, params: &[&[f64]], eos: usize, step: f64) -> JacobianReport {
+        let on = ExteriorOrientationManifold;
+        let manifolds: Vec<Option<&dyn Manifold>> = (0..params.len())
+            .map(|k| (k < eos).then_some(&on as &dyn Manifold))
+            .collect();
+        check_jacobians_on(m, params, &manifolds, step)
+    }
 
     #[test]
     fn position_control_jacobians_at_a_generic_state() {
@@ -615,7 +665,7 @@ mod tests {
             } else {
                 vec![&e1, &e2, &a]
             };
-            let rep = check_jacobians(&m, &params, 1e-6);
+            let rep = check(&m, &params, 2, 1e-6);
             assert!(rep.max_error < 1e-7, "position {temporal}: {rep:?}");
         }
         let n1dot = Matrix3::new(0.01, -0.02, 0.003, 0.02, 0.004, -0.01, -0.002, 0.01, 0.0);
@@ -632,7 +682,7 @@ mod tests {
             } else {
                 vec![&e1, &e2]
             };
-            let rep = check_jacobians(&m, &params, 1e-7);
+            let rep = check(&m, &params, 2, 1e-7);
             assert!(rep.max_error < 1e-6, "attitude {rates:?}: {rep:?}");
         }
     }
@@ -695,5 +745,59 @@ mod tests {
             None,
         );
         assert!(r.iter().all(|v| v.abs() < 1e-12), "{r:?}");
+    }
+
+    #[test]
+    fn eo_observation_jacobians_hold_at_gimbal_lock_and_the_residual_is_a_rotation() {
+        use std::f64::consts::FRAC_PI_2;
+        for (observed, eo) in [
+            (
+                [100.0, 20.0, 1250.0, 0.02, -0.03, 1.4],
+                [100.3, 19.8, 1250.5, 0.025, -0.028, 1.41],
+            ),
+            // A camera looking east along the horizon, observed and estimated.
+            (
+                [100.0, 20.0, 30.0, 0.3, FRAC_PI_2, -0.4],
+                [100.3, 19.8, 30.5, 0.31, FRAC_PI_2 - 0.002, -0.39],
+            ),
+        ] {
+            let m = EoObservation::new(observed, true);
+            let rep = check_jacobians(&m, &[&eo], 1e-6);
+            assert!(rep.max_error < 1e-7, "{observed:?}: {rep:?}");
+            // At the observed values the residual vanishes; a rotation δ about the camera
+            // axes gives δ.
+            let mut r = [0.0; 6];
+            m.evaluate(&[&observed], &mut r, None);
+            assert!(r.iter().all(|v| v.abs() < 1e-12), "{r:?}");
+            let mut turned = [0.0; 6];
+            ExteriorOrientationManifold.plus(
+                &observed,
+                &[0.0, 0.0, 0.0, 1e-3, -2e-3, 5e-4],
+                &mut turned,
+            );
+            m.evaluate(&[&turned], &mut r, None);
+            assert!(
+                (r[3] - 1e-3).abs() < 1e-12
+                    && (r[4] + 2e-3).abs() < 1e-12
+                    && (r[5] - 5e-4).abs() < 1e-12,
+                "{r:?}"
+            );
+        }
+        let centre_only = EoObservation::new([1.0, 2.0, 3.0, 0.0, 0.0, 0.0], false);
+        let rep = check_jacobians(&centre_only, &[&[1.1, 2.2, 3.3, 0.3, FRAC_PI_2, 0.1]], 1e-6);
+        assert!(rep.max_error < 1e-9, "{rep:?}");
+    }
+
+    #[test]
+    fn aerial_control_jacobians_hold_at_gimbal_lock() {
+        let eo = [120.0, -40.0, 1300.0, 0.03, std::f64::consts::FRAC_PI_2, 1.7];
+        let m = PositionControl {
+            observed_m: [119.0, -41.0, 1301.0],
+            nodal_m: 0.05,
+            temporal: false,
+            drift_tau_s: None,
+        };
+        let rep = check_jacobians(&m, &[&eo, &[0.1, -0.2, 0.3], &[0.4, -0.3, 1.1]], 1e-6);
+        assert!(rep.max_error < 1e-7, "{rep:?}");
     }
 }

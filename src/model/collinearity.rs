@@ -14,7 +14,7 @@
 //! per image ([`EoRotation`], a derivation of the EO block) instead of every observation
 //! recomputing them; without them the model computes the same values itself.
 
-use super::rotation_derivatives::{opk_with_derivatives, EoRotation};
+use super::rotation_derivatives::{opk_with_tangent_derivatives, EoRotation};
 use crate::adjust::{split_jacobians, Model};
 use nalgebra::Vector3;
 
@@ -31,7 +31,7 @@ pub struct Collinearity {
 impl Collinearity {
     /// The image coordinates (mm) of `point` seen from exterior orientation `eo`.
     pub fn project(&self, eo: &[f64], point: &[f64]) -> Option<(f64, f64)> {
-        let (r, _) = opk_with_derivatives(eo[3], eo[4], eo[5]);
+        let (r, _) = opk_with_tangent_derivatives(eo[3], eo[4], eo[5]);
         let d = Vector3::new(point[0] - eo[0], point[1] - eo[1], point[2] - eo[2]);
         let p = r.transpose() * d;
         if p[2].abs() < 1e-12 {
@@ -202,7 +202,16 @@ impl Model for CollinearitySelfCal {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::adjust::check_jacobians;
+    use crate::adjust::{check_jacobians_on, JacobianReport, Manifold};
+    use crate::model::attitude::ExteriorOrientationManifold;
+
+    /// The checker with the exterior orientation (the first block) on its manifold.
+    fn check_on_so3(m: &dyn Model, params: &[&[f64]], step: f64) -> JacobianReport {
+        let on = ExteriorOrientationManifold;
+        let mut manifolds: Vec<Option<&dyn Manifold>> = vec![None; params.len()];
+        manifolds[0] = Some(&on);
+        check_jacobians_on(m, params, &manifolds, step)
+    }
 
     #[test]
     fn with_the_eo_rotation_handed_over_both_models_give_the_same_bits() {
@@ -245,7 +254,7 @@ mod tests {
             }
         }
         // The derived values are R and its derivatives, column by column.
-        let (r, d) = opk_with_derivatives(eo[3], eo[4], eo[5]);
+        let (r, d) = opk_with_tangent_derivatives(eo[3], eo[4], eo[5]);
         assert_eq!(&rot[..9], r.as_slice());
         assert_eq!(&rot[27..], d[2].as_slice());
     }
@@ -259,10 +268,16 @@ mod tests {
             x0_mm: 0.01,
             y0_mm: -0.02,
         };
-        let eo = [100.0, -50.0, 1250.0, 0.05, -0.08, 2.3];
         let pt = [180.0, 30.0, 40.0];
-        let rep = check_jacobians(&m, &[&eo, &pt], 1e-6);
-        assert!(rep.max_error < 1e-6, "{rep:?}");
+        // Tilted, and a camera looking east along the horizon (φ = 90°: gimbal lock of
+        // the angles, nothing singular for the rotation).
+        for eo in [
+            [100.0, -50.0, 1250.0, 0.05, -0.08, 2.3],
+            [100.0, -50.0, 40.0, 0.3, std::f64::consts::FRAC_PI_2, -0.4],
+        ] {
+            let rep = check_on_so3(&m, &[&eo, &pt], 1e-6);
+            assert!(rep.max_error < 1e-6, "{eo:?}: {rep:?}");
+        }
     }
 
     #[test]
@@ -277,7 +292,7 @@ mod tests {
         let dist = [2e-8, -1e-13, 3e-7, -2e-7];
         // x and y are linear in the distortion coefficients, so the checker's absolute
         // step (1e-6) is exact for them despite their small values.
-        let full = check_jacobians(&m, &[&eo, &pt, &io, &dist], 1e-6);
+        let full = check_on_so3(&m, &[&eo, &pt, &io, &dist], 1e-6);
         assert!(full.max_error < 1e-5, "{full:?}");
         // With zero distortion and the same IO it equals the plain model.
         let plain = Collinearity {

@@ -3,5 +3,6 @@
 //! the exact form coded.
 
 pub mod aerial;
+pub mod attitude;
 pub mod collinearity;
 pub mod rotation_derivatives;

@@ -48,7 +48,7 @@ impl EoRotation {
         if let Some(views) = Self::views(derived) {
             return views;
         }
-        let (r, [d0, d1, d2]) = store.insert(opk_with_derivatives(eo[3], eo[4], eo[5]));
+        let (r, [d0, d1, d2]) = store.insert(opk_with_tangent_derivatives(eo[3], eo[4], eo[5]));
         (r.as_view(), [d0.as_view(), d1.as_view(), d2.as_view()])
     }
 }
@@ -62,7 +62,7 @@ impl DerivedQuantities for EoRotation {
             out.fill(f64::NAN);
             return;
         }
-        let (r, d) = opk_with_derivatives(values[3], values[4], values[5]);
+        let (r, d) = opk_with_tangent_derivatives(values[3], values[4], values[5]);
         for (k, m) in [r, d[0], d[1], d[2]].iter().enumerate() {
             out[9 * k..9 * k + 9].copy_from_slice(m.as_slice());
         }
@@ -91,6 +91,25 @@ fn generator_right(k: usize, x: &Matrix3<f64>) -> Matrix3<f64> {
         out[(r, j)] = -x[(r, i)];
     }
     out
+}
+
+/// R = R1(ω) R2(φ) R3(κ) of an exterior orientation and its derivatives with respect to the
+/// rotation increment of its manifold ([`crate::model::attitude`]): ∂(R exp([δθ×]))/∂δθ_k
+/// at 0 = R G_k, three column moves.
+pub fn opk_with_tangent_derivatives(
+    omega: f64,
+    phi: f64,
+    kappa: f64,
+) -> (Matrix3<f64>, [Matrix3<f64>; 3]) {
+    let r = r1(omega) * r2(phi) * r3(kappa);
+    (
+        r,
+        [
+            generator_right(0, &r),
+            generator_right(1, &r),
+            generator_right(2, &r),
+        ],
+    )
 }
 
 /// R1(a) R2(b) R3(c) and its three partial derivatives.

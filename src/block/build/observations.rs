@@ -9,6 +9,7 @@ use crate::adjust::{Model, Noise, ParamId, Problem};
 use crate::block::tables::PointKind;
 use crate::error::{Error, Result};
 use crate::model::aerial::{EoObservation, PointObservation, VelocityObservation};
+use crate::model::attitude::attitude_sigmas;
 use crate::model::collinearity::{Collinearity, CollinearitySelfCal};
 use smallvec::SmallVec;
 use std::sync::Arc;
@@ -135,19 +136,43 @@ impl Observer {
             }
         }
         for (i, e) in data.eo_observations.iter().enumerate() {
-            if let Some(o) = e {
-                let n = if o.attitude { 6 } else { 3 };
+            let Some(o) = e else { continue };
+            let model = Arc::new(EoObservation::new(o.values, o.attitude));
+            let kind = ObservationKind::Eo { image: i };
+            if !o.attitude {
                 self.observe(
                     "EO observations",
-                    Arc::new(EoObservation {
-                        observed: o.values,
-                        attitude: o.attitude,
-                    }),
-                    &o.sigmas[..n],
+                    model,
+                    &o.sigmas[..3],
                     &[starts.eo[i]],
-                    ObservationKind::Eo { image: i },
+                    kind,
                 )?;
+                continue;
             }
+            // The angles' σ's as the covariance of the rotation residual about the camera
+            // axes: M diag(σ²) Mᵀ (crate::model::attitude::attitude_sigmas).
+            let m = attitude_sigmas(o.values[4], o.values[5]);
+            let d = nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::new(
+                o.sigmas[3].powi(2),
+                o.sigmas[4].powi(2),
+                o.sigmas[5].powi(2),
+            ));
+            let att = m * d * m.transpose();
+            let mut cov = nalgebra::DMatrix::zeros(6, 6);
+            for k in 0..3 {
+                cov[(k, k)] = o.sigmas[k].powi(2);
+                for l in 0..3 {
+                    cov[(3 + k, 3 + l)] = att[(k, l)];
+                }
+            }
+            self.problem.add_residual(
+                "EO observations",
+                self.obs.len() as u64,
+                model,
+                &Noise::Covariance(cov),
+                &[starts.eo[i]],
+            )?;
+            self.obs.push(kind);
         }
         if data.measurements.is_empty() && data.eo_observations.iter().all(Option::is_none) {
             return Err(Error::Config(

@@ -76,8 +76,12 @@ impl ObservationKind {
                 pick(&["dheading", "dpitch", "droll"], "rad")
             }
             ObservationKind::Eo { .. } if k < 3 => pick(&["X", "Y", "Z"], "m"),
+            // The attitude residual is a rotation about the camera axes (EoObservation).
             ObservationKind::Eo { .. } => (
-                ["omega", "phi", "kappa"].get(k - 3).copied().unwrap_or("?"),
+                ["rotation_x", "rotation_y", "rotation_z"]
+                    .get(k - 3)
+                    .copied()
+                    .unwrap_or("?"),
                 "rad",
             ),
             ObservationKind::Prior(p) => pick(p.components, p.unit),

@@ -2,11 +2,12 @@
 //! [`super`]).
 
 use super::problem::Setup;
-use crate::adjust::{DerivedQuantities, ParamId, Problem, SubsetManifold};
+use crate::adjust::{DerivedQuantities, Manifold, ParamId, Problem, SubsetManifold};
 use crate::block::tables::PointKind;
 use crate::error::{Error, Location, Result};
 use crate::frames::rotation::body_frd_from_body_flu;
 use crate::frames::OmegaPhiKappa;
+use crate::model::attitude::ExteriorOrientationManifold;
 use crate::model::rotation_derivatives::EoRotation;
 use nalgebra::{Matrix3, Vector3};
 use std::sync::Arc;
@@ -79,6 +80,7 @@ pub(super) fn add_blocks(setup: &Setup, prob: &mut Problem) -> Result<Starts> {
     let mut eo = Vec::with_capacity(data.images.len());
     let mut centre_and_rotation = Vec::with_capacity(data.images.len());
     let rotation: Arc<dyn DerivedQuantities> = Arc::new(EoRotation);
+    let on_so3: Arc<dyn Manifold> = Arc::new(ExteriorOrientationManifold);
     let mut measured = vec![false; data.images.len()];
     for m in &data.measurements {
         measured[m.image] = true;
@@ -113,6 +115,9 @@ pub(super) fn add_blocks(setup: &Setup, prob: &mut Problem) -> Result<Starts> {
         if e.attitude.is_none() && eo_attitude.is_none() {
             // Nothing observes the attitude: it is held, not solved.
             prob.set_manifold(id, Arc::new(SubsetManifold::new(6, &[3, 4, 5])?))?;
+        } else {
+            // The attitude steps on SO(3) (crate::model::attitude).
+            prob.set_manifold(id, on_so3.clone())?;
         }
         eo.push(id);
         centre_and_rotation.push((x, map_from_camera));
