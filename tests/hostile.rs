@@ -524,3 +524,53 @@ fn image_measurements_with_unknown_ids_repeats_or_bad_numbers_are_named_by_their
         &["image_points.csv, line 21", header[xc], "not a number"],
     );
 }
+
+/// A recording another process is still writing — here rewound and rewritten in a loop,
+/// the file shrinking and growing under the reader — is read, never mapped: every run
+/// ends with an answer or one clear error, never a SIGBUS (a mapped file truncated under
+/// its reader faults when a page past the new end is touched).
+#[test]
+fn a_recording_being_rewritten_while_it_is_read_never_faults() {
+    use std::os::unix::process::ExitStatusExt;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::Arc;
+    let d = tempfile::tempdir().unwrap();
+    let rec = d.path().join("recording.mcap");
+    let full = std::fs::read(fixture("mcap/husky/husky_cdr_zstd.mcap")).unwrap();
+    std::fs::write(&rec, &full).unwrap();
+    let stop = Arc::new(AtomicBool::new(false));
+    let writer = {
+        let (rec, stop) = (rec.clone(), stop.clone());
+        std::thread::spawn(move || {
+            use std::io::Write;
+            let mut k = 0usize;
+            while !stop.load(Ordering::Relaxed) {
+                let f = std::fs::OpenOptions::new().write(true).open(&rec).unwrap();
+                // Truncated to a varying length, then written out again.
+                f.set_len((full.len() / 7 * (1 + k % 6)) as u64).unwrap();
+                let mut f = std::fs::OpenOptions::new().write(true).open(&rec).unwrap();
+                f.write_all(&full).unwrap();
+                k += 1;
+            }
+        })
+    };
+    for _ in 0..25 {
+        let o = syncal(&["info", s(&rec)]);
+        assert_eq!(
+            o.status.signal(),
+            None,
+            "killed by a signal: {:?}",
+            o.status
+        );
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!err.contains("panicked"), "{err}");
+        if !o.status.success() {
+            assert_eq!(o.status.code(), Some(2), "{err}");
+        }
+    }
+    stop.store(true, Ordering::Relaxed);
+    writer.join().unwrap();
+    // Once the writer stops and the file settles, it reads as the recording it is.
+    let o = syncal(&["info", s(&rec)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}

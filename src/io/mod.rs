@@ -11,12 +11,14 @@
 //! - [`project`]: the project file and its own tables (images, image points, points, EO
 //!   observations, the exposure table), ground control in a CRS.
 //! - [`ingest`]: one ingestion from files to a file (log + events → exposure table).
-//! - Beside them, what every room uses: [`text`] (lines, fields, delimiters), [`xml`],
-//!   [`atomic`] (outputs written to a temporary file and renamed).
+//! - Beside them, what every room uses: [`mapped`] (a file's bytes, mapped only when no
+//!   one is still writing it), [`text`] (lines, fields, delimiters), [`xml`], [`atomic`]
+//!   (outputs written to a temporary file and renamed).
 
 pub mod atomic;
 pub mod events;
 pub mod ingest;
+pub mod mapped;
 pub mod nav;
 pub mod project;
 pub mod sfm;

@@ -6,37 +6,9 @@
 //! reported.
 
 use crate::error::{Error, Location, Result};
+use crate::io::mapped::{file_bytes, FileBytes};
 use rayon::prelude::*;
 use std::path::Path;
-
-/// A file's bytes, mapped read-only (an empty file maps to no bytes).
-pub enum Mapped {
-    Empty,
-    Map(memmap2::Mmap),
-}
-
-impl std::ops::Deref for Mapped {
-    type Target = [u8];
-    fn deref(&self) -> &[u8] {
-        match self {
-            Mapped::Empty => &[],
-            Mapped::Map(m) => m,
-        }
-    }
-}
-
-/// Maps an open file: its bytes without reading them into the heap.
-pub fn map_file(file: &std::fs::File, path: &Path) -> Result<Mapped> {
-    let len = file.metadata().map_err(|e| Error::io(path, e))?.len();
-    if len == 0 {
-        return Ok(Mapped::Empty);
-    }
-    // SAFETY: the map is read-only and private; a file changed by another process while
-    // it is read gives wrong bytes (then refused as bad input), nothing worse.
-    unsafe { memmap2::Mmap::map(file) }
-        .map(Mapped::Map)
-        .map_err(|e| Error::io(path, e))
-}
 
 /// No line of a text input is longer than this (1 MiB): a longer one is not text.
 pub const MAX_LINE_BYTES: usize = 1 << 20;
@@ -44,12 +16,12 @@ pub const MAX_LINE_BYTES: usize = 1 << 20;
 /// A text file mapped and checked: no NUL byte in its first 64 KiB, UTF-8 throughout, no
 /// line over [`MAX_LINE_BYTES`] — each refusal at its byte offset or line, found without
 /// copying the file.
-pub struct MappedText(Mapped);
+pub struct MappedText(FileBytes);
 
 impl MappedText {
     pub fn open(path: &Path) -> Result<MappedText> {
         let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-        let map = map_file(&file, path)?;
+        let map = file_bytes(&file, path)?;
         if let Some(k) = map.iter().take(64 << 10).position(|&b| b == 0) {
             return Err(Error::input_at(
                 Location::byte(path, k as u64),

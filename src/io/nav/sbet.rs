@@ -266,6 +266,6 @@ pub fn read_trajectory(path: &Path, gps_week: i64) -> Result<Trajectory> {
     let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
     let len = file.metadata().map_err(|e| Error::io(path, e))?.len();
     check_size(len, path)?;
-    let map = crate::io::text::map_file(&file, path)?;
+    let map = crate::io::mapped::file_bytes(&file, path)?;
     build(records(&map), gps_week, path)
 }

@@ -16,9 +16,9 @@ use std::path::Path;
 
 /// Reads a `.gtx` or ISG grid, by its first bytes.
 pub fn read(path: &Path) -> Result<GeoidGrid> {
-    // Mapped, not read: a global grid (EGM2008 at 1′) is close to a gigabyte.
+    // Mapped when settled, not read: a global grid (EGM2008 at 1′) is close to a gigabyte.
     let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-    let bytes = crate::io::text::map_file(&file, path)?;
+    let bytes = crate::io::mapped::file_bytes(&file, path)?;
     let head = String::from_utf8_lossy(&bytes[..bytes.len().min(4096)]).to_string();
     let grid = if head.contains("begin_of_head") {
         isg(&String::from_utf8_lossy(&bytes))

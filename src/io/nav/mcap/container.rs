@@ -93,10 +93,9 @@ pub fn read_file(path: &Path, strict: bool, visitor: &mut dyn Visitor) -> Result
     if n < 8 || magic != *mcap::MAGIC {
         return Err(err(path, 0, NOT_MCAP));
     }
-    // SAFETY: the map is read-only and private; a file changed by another process while
-    // it is read can give wrong bytes (caught as damage), not undefined behaviour of ours.
-    let map = unsafe { memmap2::Mmap::map(&file) }.map_err(|e| Error::io(path, e))?;
-    read_bytes(path, &map, strict, visitor)
+    // Mapped when settled, else read: an open recording is read as one that ends early.
+    let bytes = crate::io::mapped::file_bytes(&file, path)?;
+    read_bytes(path, &bytes, strict, visitor)
 }
 
 const NOT_MCAP: &str = "not an MCAP file: the magic bytes \\x89MCAP0\\r\\n are missing";
