@@ -569,3 +569,39 @@ fn tum_files_with_or_without_a_commented_header_and_euroc_headers_read() {
         .to_string();
     assert!(e.contains("no header") && e.contains("--names"), "{e}");
 }
+
+#[test]
+fn seconds_of_week_across_the_week_boundary_advance_the_week_as_an_sbet_does() {
+    // A 1 Hz log in seconds of week from SOW 604 797 of week 2150 to SOW 2 of week 2151,
+    // read with --gps-week 2150: the week rolls over where the time drops by more than
+    // half a week (not "time going backwards"), the same rule as the SBET reader's.
+    let dir = tempfile::tempdir().unwrap();
+    let mut text = String::from("gps_sow_s,lat_deg,lon_deg,h_m\n");
+    for sow in [604_797.0, 604_798.0, 604_799.0, 0.0, 1.0, 2.0] {
+        text += &format!("{sow},45.0,9.0,100.0\n");
+    }
+    let p = write(&dir, "sow.csv", &text);
+    let o = CsvOptions {
+        gps_week: Some(2150),
+        ..Default::default()
+    };
+    let t = read_trajectory(&p, &o).unwrap();
+    assert_eq!(t.len(), 6);
+    for k in 0..6 {
+        assert_eq!(t.t_s[k], k as f64, "{k}");
+    }
+    assert_eq!(t.epoch(2).week(), 2150);
+    assert_eq!(t.epoch(3), GpsTime::from_week_sow(2151, 0.0).unwrap());
+    assert!(
+        t.notes
+            .iter()
+            .any(|n| n.contains("GPS week rollover to week 2151 at line 5")),
+        "{:?}",
+        t.notes
+    );
+    validate(&t, &Default::default()).unwrap();
+    // A drop of less than half a week is not a rollover: the validation refuses it.
+    let back = "gps_sow_s,lat_deg,lon_deg,h_m\n1000,45,9,100\n999,45,9,100\n";
+    let t = read_trajectory(&write(&dir, "back.csv", back), &o).unwrap();
+    assert!(validate(&t, &Default::default()).is_err());
+}

@@ -491,6 +491,43 @@ impl GpsTime {
     }
 }
 
+/// The one rule for a log of seconds of week with a starting week (an SBET, a CSV in
+/// seconds of week with `--gps-week`): a time that drops by more than half a week from the
+/// previous record is in the next week (docs/CONVENTIONS.md §1). Records in time order
+/// are assumed, as the logs are written; anything else is the validation's to refuse.
+#[derive(Clone, Copy, Debug)]
+pub struct WeekRollover {
+    week: i64,
+    previous_sow_s: Option<f64>,
+}
+
+impl WeekRollover {
+    pub fn new(first_week: i64) -> WeekRollover {
+        WeekRollover {
+            week: first_week,
+            previous_sow_s: None,
+        }
+    }
+
+    /// The epoch of the next record's seconds of week, and whether the week advanced at it.
+    pub fn epoch(&mut self, sow_s: f64) -> Result<(GpsTime, bool), TimeError> {
+        let rolled = self
+            .previous_sow_s
+            .is_some_and(|p| sow_s < p - (SECONDS_PER_WEEK / 2) as f64);
+        if rolled {
+            self.week += 1;
+        }
+        let t = GpsTime::from_week_sow(self.week, sow_s)?;
+        self.previous_sow_s = Some(sow_s);
+        Ok((t, rolled))
+    }
+
+    /// The week of the last record.
+    pub fn week(&self) -> i64 {
+        self.week
+    }
+}
+
 /// Resolves seconds of week without a week number to the epoch nearest a reference
 /// epoch (e.g. the middle of the trajectory): of the candidates in the reference's
 /// week and its two neighbours, the one closest to `reference` is chosen. This is

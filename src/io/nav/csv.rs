@@ -16,6 +16,7 @@
 
 use crate::error::{Error, Location, Result};
 use crate::frames::geodesy::{ecef_to_geodetic, ned_from_ecef};
+use crate::frames::time::WeekRollover;
 use crate::frames::{Geodetic, GpsTime, HeadingPitchRoll, MappingFrame};
 use crate::io::nav::columns::{ColumnMap, Field, QuaternionFrame, Unit};
 use crate::io::text::{split_fields, Delimiter};
@@ -563,6 +564,10 @@ impl<'a> Builder<'a> {
         };
         let n = self.n();
         let mut epochs = Vec::with_capacity(n);
+        // Seconds of week in one given week: the week advances where the time drops by
+        // more than half a week (the rule of every seconds-of-week log).
+        let mut clock = self.opts.gps_week.map(WeekRollover::new);
+        let mut rollovers = Vec::new();
         for row in 0..n {
             let r = match (time_col, time_unit) {
                 (ColumnData::Epochs(v), _) if v[row].is_none() => {
@@ -582,18 +587,20 @@ impl<'a> Builder<'a> {
                     v[row].ok_or(crate::frames::time::TimeError::BadEpoch(String::new()))
                 }
                 (ColumnData::I64(v), Unit::UnixNanoseconds) => GpsTime::from_unix_ns(v[row]),
-                (ColumnData::F64(v), Unit::GpsSecondsOfWeek) => {
-                    let week = match (week_i64, self.opts.gps_week) {
-                        (Some(w), _) => w[row],
-                        (None, Some(w)) => w,
-                        (None, None) => {
-                            return Err(self.cfg(
-                                "times are GPS seconds of week but there is no gps_week column: give the week (--gps-week or --gps-date)".into(),
-                            ))
+                (ColumnData::F64(v), Unit::GpsSecondsOfWeek) => match (week_i64, &mut clock) {
+                    (Some(w), _) => GpsTime::from_week_sow(w[row], v[row]),
+                    (None, Some(clock)) => clock.epoch(v[row]).map(|(t, rolled)| {
+                        if rolled {
+                            rollovers.push((self.prep.lines[row], clock.week()));
                         }
-                    };
-                    GpsTime::from_week_sow(week, v[row])
-                }
+                        t
+                    }),
+                    (None, None) => {
+                        return Err(self.cfg(
+                            "times are GPS seconds of week but there is no gps_week column: give the week (--gps-week or --gps-date)".into(),
+                        ))
+                    }
+                },
                 _ => {
                     return Err(
                         self.cfg("internal: time column type does not match its unit".into())
@@ -612,6 +619,10 @@ impl<'a> Builder<'a> {
                 self.opts.gps_week.unwrap_or_default()
             )),
             _ => {}
+        }
+        for (line, week) in rollovers {
+            self.notes
+                .push(format!("GPS week rollover to week {week} at line {line}"));
         }
         Ok(epochs)
     }

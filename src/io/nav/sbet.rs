@@ -17,8 +17,8 @@
 
 use crate::error::{Error, Location, Result};
 use crate::frames::rotation::wrap_pi;
-use crate::frames::time::SECONDS_PER_WEEK;
-use crate::frames::{Geodetic, GpsTime, HeadingPitchRoll};
+use crate::frames::time::WeekRollover;
+use crate::frames::{Geodetic, HeadingPitchRoll};
 use crate::trajectory::{Columns, SampleLocator, Trajectory};
 use nalgebra::Vector3;
 use std::path::Path;
@@ -201,9 +201,12 @@ fn build(
     path: &Path,
 ) -> Result<Trajectory> {
     let mut records = records.peekable();
-    let first = *records
-        .peek()
-        .ok_or_else(|| Error::input_at(Location::file(path), "empty SBET file (no records)"))?;
+    if records.peek().is_none() {
+        return Err(Error::input_at(
+            Location::file(path),
+            "empty SBET file (no records)",
+        ));
+    }
     let field_err = |i: usize, field: &str, e: crate::frames::time::TimeError| {
         Error::input(
             Location::byte(path, (i * RECORD_BYTES) as u64),
@@ -211,8 +214,7 @@ fn build(
             e.to_string(),
         )
     };
-    let mut week = gps_week;
-    let mut prev_sow = first.time_sow_s;
+    let mut clock = WeekRollover::new(gps_week);
     let mut epochs = Vec::with_capacity(records.len());
     let mut position = Vec::with_capacity(records.len());
     let mut vel = Vec::with_capacity(records.len());
@@ -231,12 +233,15 @@ fn build(
                 format!("value {} is not finite", r.time_sow_s),
             ));
         }
-        if r.time_sow_s < prev_sow - (SECONDS_PER_WEEK / 2) as f64 {
-            week += 1;
-            notes.push(format!("GPS week rollover to week {week} at record {i}"));
+        let (t, rolled) = clock
+            .epoch(r.time_sow_s)
+            .map_err(|e| field_err(i, "time", e))?;
+        if rolled {
+            notes.push(format!(
+                "GPS week rollover to week {} at record {i}",
+                clock.week()
+            ));
         }
-        prev_sow = r.time_sow_s;
-        let t = GpsTime::from_week_sow(week, r.time_sow_s).map_err(|e| field_err(i, "time", e))?;
         epochs.push(t);
         position.push(Geodetic {
             lat_rad: r.lat_rad,
