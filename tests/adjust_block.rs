@@ -310,24 +310,26 @@ fn bad_project_inputs_give_clear_errors() {
 
 #[test]
 fn monte_carlo_spread_of_every_calibration_parameter_matches_its_sigma() {
-    // CI-sized (30 runs) check of the covariance of every calibration component (Δt, each
+    // CI-sized (80 runs) check of the covariance of every calibration component (Δt, each
     // shift component, each boresight angle, the lever arm): the empirical spread of its
-    // error over the rms σ the adjustment reported must lie in 0.6–1.5 (the 200-run
+    // error over the rms σ the adjustment reported must lie in 0.75–1.3 (the 200-run
     // `cargo run --release --example monte_carlo` gives 0.91–1.04, docs/VALIDATION.md),
-    // and the mean error within 4 σ of the mean.
+    // the mean error within 4 σ of the mean, and, pooled over a configuration's components,
+    // the rms of error/σ within 0.9–1.1: σ's 40 % too large or too small give 0.71 or 1.67
+    // (with ≈ 1,700 normalised errors per configuration, a 5σ margin each way).
     let variants = [
         mc_common::Variant::d(),
         mc_common::Variant::c(),
         mc_common::Variant::lever(),
     ];
-    let results = mc_common::monte_carlo(&variants, 30, 1000, 5.0, &|_| {}).unwrap();
+    let results = mc_common::monte_carlo(&variants, 80, 1000, 5.0, &|_| {}).unwrap();
     print!("{}", mc_common::table(&results));
     let mut seen = std::collections::BTreeSet::new();
     for (config, stats) in &results {
         for st in stats {
             seen.insert(st.name.clone());
             assert!(
-                (0.6..1.5).contains(&st.ratio),
+                (0.75..1.3).contains(&st.ratio),
                 "{config} {}: spread/σ {:.3}",
                 st.name,
                 st.ratio
@@ -340,6 +342,13 @@ fn monte_carlo_spread_of_every_calibration_parameter_matches_its_sigma() {
                 st.bias_sigma
             );
         }
+        let n: usize = stats.iter().map(|st| st.n).sum();
+        let rms_z = (stats.iter().map(|st| st.sum_z2).sum::<f64>() / n as f64).sqrt();
+        println!("{config}: rms of error/σ over {n} normalised errors {rms_z:.3}");
+        assert!(
+            (0.9..1.1).contains(&rms_z),
+            "{config}: rms error/σ {rms_z:.3}"
+        );
     }
     for want in [
         "Δt",
@@ -608,13 +617,27 @@ fn one_time_offset_per_strip_is_estimated_for_every_strip() {
     let mut worst: f64 = 0.0;
     for d in &o.dt_estimates {
         worst = worst.max(((d.dt_ms - m.config.dt_ms) / d.sigma_dt_ms).abs());
-        assert!(d.sigma_dt_ms > 0.05 && d.sigma_dt_ms < 2.0, "{d:?}");
     }
     println!(
         "Δt per strip: worst |error|/σ = {worst:.2}; strip 1 {:?}",
         o.dt_estimates[0]
     );
     assert!(worst < 3.5, "{worst}");
+    // The σ's against the block's own Δt: eleven alike strips each carry about an
+    // eleventh of the information one Δt for the block gets, a little less since each
+    // strip's Δt shares more with the shift and boresight: Σ 1/σ_strip² is 0.79 of
+    // 1/σ_block² here. σ's 40 % off would put it at 0.40 or 2.2. And every strip's σ is
+    // near the others' (the 40 × wide window this replaces took any σ from 0.05 to 2 ms).
+    let one = run(&project);
+    let block = one.dt_estimates[0].sigma_dt_ms;
+    let info: f64 = o.dt_estimates.iter().map(|d| d.sigma_dt_ms.powi(-2)).sum();
+    let ratio = info * block * block;
+    println!("Σ 1/σ_strip² · σ_block² = {ratio:.3} (σ_block {block:.4} ms)");
+    assert!((0.65..1.05).contains(&ratio), "{ratio}");
+    let mut s: Vec<f64> = o.dt_estimates.iter().map(|d| d.sigma_dt_ms).collect();
+    s.sort_by(f64::total_cmp);
+    let median = s[5];
+    assert!(s.iter().all(|v| (v / median - 1.0).abs() < 0.25), "{s:?}");
 }
 
 #[test]

@@ -194,3 +194,108 @@ fn a_colmap_export_is_a_model_whose_poses_are_the_adjusted_eo() {
     ]);
     assert_same_eo(&out, &project);
 }
+
+/// The numbers of a COLMAP images.txt's image lines, by image name (comments skipped).
+fn colmap_poses(path: &Path) -> std::collections::BTreeMap<String, Vec<f64>> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .filter_map(|l| {
+            let f: Vec<&str> = l.split_whitespace().collect();
+            (f.len() == 10).then(|| {
+                let v = f[1..8].iter().map(|x| x.parse().unwrap()).collect();
+                (f[9].to_string(), v)
+            })
+        })
+        .collect()
+}
+
+#[test]
+fn colmaps_own_reader_finds_the_hand_worked_pose_of_every_exported_image() {
+    // fixtures/colmap/export-example: `syncal export colmap` of the example adjustment, as
+    // pycolmap 4.2.1 (COLMAP's reader) read it (read_export.py), beside the adjusted eo.csv.
+    let fx = root().join("fixtures/colmap/export-example");
+    let read: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(fx.join("pycolmap_read.json")).unwrap())
+            .unwrap();
+    // The camera COLMAP sees: PINHOLE, f = 150 mm / 0.012 mm, the principal point at the
+    // centre of the 230 mm format.
+    let cam = &read["cameras"]["1"];
+    assert_eq!(cam["model"], "PINHOLE");
+    let p: Vec<f64> = serde_json::from_value(cam["params"].clone()).unwrap();
+    let centre_px = 230.0 / 0.012 / 2.0;
+    for (got, want) in p.iter().zip([12500.0, 12500.0, centre_px, centre_px]) {
+        assert!((got - want).abs() < 1e-9, "{p:?}");
+    }
+    // Each image's pose worked by hand from eo.csv: R_c^l = R1(ω) R2(φ) R3(κ) (syncal's
+    // camera x right, y up, z back) and COLMAP's camera x right, y down, z forward, so
+    // R_cam_from_world = diag(1, −1, −1) R_c^lᵀ and the centre is X.
+    let eo = adjusted_eo(&fx);
+    assert_eq!(eo.len(), 12);
+    for (name, v) in &eo {
+        let im = &read["images"][name.as_str()];
+        assert!(im.is_object(), "{name} is not in the model COLMAP read");
+        let (o, f, k) = (v[3].to_radians(), v[4].to_radians(), v[5].to_radians());
+        let r1 =
+            nalgebra::Matrix3::new(1.0, 0.0, 0.0, 0.0, o.cos(), -o.sin(), 0.0, o.sin(), o.cos());
+        let r2 =
+            nalgebra::Matrix3::new(f.cos(), 0.0, f.sin(), 0.0, 1.0, 0.0, -f.sin(), 0.0, f.cos());
+        let r3 =
+            nalgebra::Matrix3::new(k.cos(), -k.sin(), 0.0, k.sin(), k.cos(), 0.0, 0.0, 0.0, 1.0);
+        let want = nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::new(1.0, -1.0, -1.0))
+            * (r1 * r2 * r3).transpose();
+        let rows: Vec<Vec<f64>> = serde_json::from_value(im["rotation"].clone()).unwrap();
+        for i in 0..3 {
+            for j in 0..3 {
+                // eo.csv's angles carry 7 decimals of a degree.
+                assert!(
+                    (rows[i][j] - want[(i, j)]).abs() < 1e-8,
+                    "{name} R[{i}][{j}]"
+                );
+            }
+        }
+        let c: Vec<f64> = serde_json::from_value(im["centre"].clone()).unwrap();
+        for i in 0..3 {
+            assert!((c[i] - v[i]).abs() < 1e-4, "{name} centre {c:?} vs {v:?}");
+        }
+    }
+    // And the export today is the one COLMAP read (poses to 1e-9 relative), so the check
+    // above still speaks for the writer.
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("out");
+    let model = d.path().join("colmap");
+    let project = root().join("fixtures/example-project/project.toml");
+    syncal(&[
+        "adjust",
+        project.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    syncal(&[
+        "export",
+        "colmap",
+        out.to_str().unwrap(),
+        "-o",
+        model.to_str().unwrap(),
+    ]);
+    let (now, then) = (
+        colmap_poses(&model.join("images.txt")),
+        colmap_poses(&fx.join("images.txt")),
+    );
+    assert_eq!(now.len(), 12);
+    assert_eq!(
+        now.keys().collect::<Vec<_>>(),
+        then.keys().collect::<Vec<_>>()
+    );
+    for (name, a) in &now {
+        for (x, y) in a.iter().zip(&then[name]) {
+            assert!(
+                (x - y).abs() <= 1e-9 * y.abs().max(1.0),
+                "{name}: {a:?} vs {:?}",
+                then[name]
+            );
+        }
+    }
+}

@@ -1,6 +1,8 @@
-//! Replays every input the fuzz targets found troublesome (`fixtures/fuzz/<target>/`)
-//! through the same entry points (`syncal::fuzzing`), on the stable toolchain: each must
-//! be read or refused without a panic. The fuzzers themselves run by hand (README).
+//! Replays every target's corpus (`fixtures/fuzz/<target>/`: real seed files and every input
+//! a fuzzer found troublesome) through the same entry points (`syncal::fuzzing`), on the
+//! stable toolchain: each must be read or refused without a panic. A target without its
+//! folder, an empty folder or a folder of no target fails: nothing is skipped silently.
+//! The fuzzers themselves run by hand (README).
 
 use std::path::Path;
 
@@ -10,18 +12,29 @@ fn every_saved_fuzz_input_is_read_or_refused_without_a_panic() {
     let mut replayed = 0;
     for (name, target) in syncal::fuzzing::TARGETS {
         let dir = root.join(name);
-        let Ok(entries) = std::fs::read_dir(&dir) else {
-            continue;
-        };
+        let entries = std::fs::read_dir(&dir).unwrap_or_else(|e| {
+            panic!("target {name} has no corpus folder {}: {e}", dir.display())
+        });
+        let mut here = 0;
         for e in entries {
             let p = e.unwrap().path();
-            if p.extension().is_some_and(|x| x == "md") {
-                continue;
-            }
             let data = std::fs::read(&p).unwrap();
             let r = std::panic::catch_unwind(|| target(&data));
             assert!(r.is_ok(), "{name}: {} panics", p.display());
-            replayed += 1;
+            here += 1;
+        }
+        assert!(here > 0, "the corpus folder of target {name} is empty");
+        replayed += here;
+    }
+    // Every folder is a target's.
+    for e in std::fs::read_dir(&root).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            let n = p.file_name().unwrap().to_string_lossy().to_string();
+            assert!(
+                syncal::fuzzing::TARGETS.iter().any(|(t, _)| *t == n),
+                "fixtures/fuzz/{n} is the folder of no target"
+            );
         }
     }
     println!("replayed {replayed} saved fuzz inputs");

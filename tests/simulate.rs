@@ -96,10 +96,40 @@ fn noise_free_measurements_satisfy_collinearity() {
     .unwrap();
     let m = Mission::simulate(&cfg).unwrap();
     let cam = camera(&cfg);
+    // The projection written out here from docs/CONVENTIONS.md §3–4, not the product's:
+    // R = R1(ω) R2(φ) R3(κ) with active elementary rotations, p = Rᵀ (P − X),
+    // x = x0 − c p_x / p_z, y = y0 − c p_y / p_z.
+    let project = |eo: &[f64; 6], point: &[f64; 3]| {
+        let (so, co) = eo[3].sin_cos();
+        let (sp, cp) = eo[4].sin_cos();
+        let (sk, ck) = eo[5].sin_cos();
+        let r1 = [[1.0, 0.0, 0.0], [0.0, co, -so], [0.0, so, co]];
+        let r2 = [[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]];
+        let r3 = [[ck, -sk, 0.0], [sk, ck, 0.0], [0.0, 0.0, 1.0]];
+        let mul = |a: [[f64; 3]; 3], b: [[f64; 3]; 3]| {
+            let mut c = [[0.0; 3]; 3];
+            for i in 0..3 {
+                for j in 0..3 {
+                    c[i][j] = (0..3).map(|k| a[i][k] * b[k][j]).sum();
+                }
+            }
+            c
+        };
+        let r = mul(mul(r1, r2), r3);
+        let d = [point[0] - eo[0], point[1] - eo[1], point[2] - eo[2]];
+        let p: Vec<f64> = (0..3)
+            .map(|j| (0..3).map(|i| r[i][j] * d[i]).sum())
+            .collect();
+        (
+            cam.x0_mm - cam.c_mm * p[0] / p[2],
+            cam.y0_mm - cam.c_mm * p[1] / p[2],
+            p[2],
+        )
+    };
     for o in &m.measurements {
-        let (x, y) = cam
-            .project(&m.images[o.image].eo, &m.points[o.point].true_m)
-            .unwrap();
+        let (x, y, pz) = project(&m.images[o.image].eo, &m.points[o.point].true_m);
+        // In front of the camera (it looks along −z) and where the simulator put it.
+        assert!(pz < 0.0);
         assert!((x - o.x_mm).abs() < 1e-9 && (y - o.y_mm).abs() < 1e-9);
     }
     // And the model's residual is zero at the truth.
@@ -465,15 +495,35 @@ fn simulate_writes_the_log_formats_asked_for() {
         Some(b.join("trajectory.out").as_path())
     );
     assert!(p.files.trajectory_gps_week.is_some());
-    let out = b.join("out");
-    let o = run(&[
-        "adjust",
-        b.join("project.toml").to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "--quiet",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // Both projects adjust to the same Δt: the SBET path reads what the CSV path reads
+    // (to the CSV's printed precision, not to a tolerance of "it ran").
+    let dt = |dir: &std::path::Path| {
+        let out = dir.join("out");
+        let o = run(&[
+            "adjust",
+            dir.join("project.toml").to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--quiet",
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let r: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap())
+                .unwrap();
+        (
+            r["dt_ms"].as_f64().unwrap(),
+            r["sigma_dt_ms"].as_f64().unwrap(),
+        )
+    };
+    let (dt_csv, s_csv) = dt(&a);
+    let (dt_sbet, s_sbet) = dt(&b);
+    assert!((dt_csv - dt_sbet).abs() < 1e-6, "{dt_csv} vs {dt_sbet} ms");
+    assert!((s_csv - s_sbet).abs() < 1e-9, "{s_csv} vs {s_sbet} ms");
+    // And near the truth of the preset (10 ms).
+    assert!(
+        (dt_sbet - 10.0).abs() < 4.0 * s_sbet,
+        "{dt_sbet} ± {s_sbet}"
+    );
     // An unknown format is refused.
     let o = run(&[
         &base[..],

@@ -81,6 +81,9 @@ pub struct Stats {
     pub sigma: f64,
     /// spread / σ (for pooled components: sd of e/σ).
     pub ratio: f64,
+    /// Σ (e/σ)² over the runs: pooled over components, a test of the reported σ's as a
+    /// whole (its mean is 1 when they are right, 1/1.4² or 1/0.6² when 40 % off).
+    pub sum_z2: f64,
 }
 
 fn sd(v: &[f64]) -> (f64, f64) {
@@ -115,6 +118,12 @@ impl Samples {
             spread,
             sigma,
             ratio,
+            sum_z2: self
+                .errors
+                .iter()
+                .zip(&self.sigmas)
+                .map(|(e, s)| (e / s).powi(2))
+                .sum(),
         }
     }
 }

@@ -705,4 +705,87 @@ mod tests {
         let c = corrimu(&[0.0, 0.0, 2134.0, 1000.0, 0.1, 0.2, 0.3]);
         assert_eq!(c.increments_rad, Some(Vector3::new(0.2, 0.1, -0.3)));
     }
+
+    /// Heading, pitch, roll (deg) of a sample's attitude.
+    fn hpr_deg(s: &Sample) -> [f64; 3] {
+        let a = HeadingPitchRoll::from_nav_from_body(
+            &s.attitude.unwrap().to_rotation_matrix().into_inner(),
+        );
+        [a.heading_rad, a.pitch_rad, a.roll_rad].map(f64::to_degrees)
+    }
+
+    fn close(a: [f64; 3], b: [f64; 3]) -> bool {
+        a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-9)
+    }
+
+    #[test]
+    fn rep_103_imu_cases_worked_by_hand() {
+        // Fields: stamp s, ns, orientation x y z w, its covariance[0], rates x y z, their
+        // covariance[0]. The body FLU in an ENU world; INS angles of FRD in NED.
+        let (s45, c45) = (45f64.to_radians().sin(), 45f64.to_radians().cos());
+        // Identity: x forward = east, level.
+        let east = imu(&[1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.1, 0.0]);
+        assert!(
+            close(hpr_deg(&east), [90.0, 0.0, 0.0]),
+            "{:?}",
+            hpr_deg(&east)
+        );
+        // A quarter turn left about up (yaw +90° in ENU): facing north, heading 0.
+        let north = imu(&[1.0, 0.0, 0.0, 0.0, s45, c45, 0.0, 0.0, 0.0, 0.1, 0.0]);
+        assert!(
+            close(hpr_deg(&north), [0.0, 0.0, 0.0]),
+            "{:?}",
+            hpr_deg(&north)
+        );
+        // Facing east, nose up 10°: a turn of −10° about the left (y) axis.
+        let (s5, c5) = (5f64.to_radians().sin(), 5f64.to_radians().cos());
+        let up = imu(&[1.0, 0.0, 0.0, -s5, 0.0, c5, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        assert!(close(hpr_deg(&up), [90.0, 10.0, 0.0]), "{:?}", hpr_deg(&up));
+        // Facing east, right wing down 5°: +5° about forward (x) lifts the left side.
+        let (s2, c2) = (2.5f64.to_radians().sin(), 2.5f64.to_radians().cos());
+        let roll = imu(&[1.0, 0.0, s2, 0.0, 0.0, c2, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        assert!(
+            close(hpr_deg(&roll), [90.0, 0.0, 5.0]),
+            "{:?}",
+            hpr_deg(&roll)
+        );
+        // Rates: turning left at 0.1 rad/s about FLU up is −0.1 about FRD down; a rate
+        // about left (y) changes sign, about forward (x) not.
+        let w = east.rates_radps.unwrap();
+        assert!((w - Vector3::new(0.0, 0.0, -0.1)).norm() < 1e-15, "{w}");
+        let w = imu(&[1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.2, 0.3, 0.0, 0.0]).rates_radps;
+        assert!((w.unwrap() - Vector3::new(0.2, -0.3, 0.0)).norm() < 1e-15);
+        // The stamp: 1 s + 5e8 ns.
+        let t = imu(&[1.0, 5e8, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        assert_eq!(t.header_unix_ns, Some(1_500_000_000));
+    }
+
+    #[test]
+    fn rep_103_twist_odometry_and_fix_cases_worked_by_hand() {
+        // TwistStamped: ENU (3, 4, 1) is NED (4, 3, −1).
+        let v = twist_enu(&[0.0, 0.0, 3.0, 4.0, 1.0])
+            .velocity_ned_mps
+            .unwrap();
+        assert!((v - Vector3::new(4.0, 3.0, -1.0)).norm() < 1e-15, "{v}");
+        // Odometry: facing north, twist 5 m/s forward and 2 m/s to the left in the body
+        // (FLU) frame: FRD (5, −2, 0); yaw rate left 0.1 → FRD −0.1.
+        let (s45, c45) = (45f64.to_radians().sin(), 45f64.to_radians().cos());
+        let o = odometry(&[0.0, 0.0, 0.0, 0.0, s45, c45, 5.0, 2.0, 0.0, 0.0, 0.0, 0.1]);
+        assert!(close(hpr_deg(&o), [0.0, 0.0, 0.0]));
+        let vb = o.velocity_body_mps.unwrap();
+        assert!((vb - Vector3::new(5.0, -2.0, 0.0)).norm() < 1e-15, "{vb}");
+        // In NED through the attitude: 5 north, 2 west.
+        let ned = o.attitude.unwrap() * vb;
+        assert!((ned - Vector3::new(5.0, -2.0, 0.0)).norm() < 1e-12, "{ned}");
+        assert!((o.rates_radps.unwrap() - Vector3::new(0.0, 0.0, -0.1)).norm() < 1e-15);
+        // NavSatFix: degrees and the ellipsoidal altitude as given; no fix (−1), nothing.
+        let f = nav_sat_fix(&[0.0, 0.0, 45.5, -73.25, 120.0, 0.0]);
+        let p = f.position.unwrap();
+        assert!((p.lat_rad.to_degrees() - 45.5).abs() < 1e-12);
+        assert!((p.lon_rad.to_degrees() + 73.25).abs() < 1e-12);
+        assert_eq!(p.h_m, 120.0);
+        assert!(nav_sat_fix(&[0.0, 0.0, 45.5, -73.25, 120.0, -1.0])
+            .position
+            .is_none());
+    }
 }
