@@ -28,6 +28,7 @@
 //! 2·10⁻⁹ relative, its redundancy numbers by 6·10⁻⁸.
 
 use super::dense::{matmul, matmul_at};
+use super::error::AdjustError;
 use super::evaluate::Evaluation;
 use super::factor::{Factor, Factoriser, SelectedInverse};
 use super::pairs::{PairMap, PairSet};
@@ -36,7 +37,6 @@ use super::rank::check_conditioning;
 use super::schur::{Assembled, CouplingBlocks, ElimOffsets, JacobianSource, System};
 use super::solver::{use_schur, SolverOptions, SystemAtSolution};
 use super::structure::{split_at_boundaries, Layout, Role};
-use super::AdjustError;
 use rayon::prelude::*;
 
 /// Per observation group: number of observations, vᵀPv, redundancy and σ̂0.
@@ -316,7 +316,7 @@ impl Covariance {
     /// times their unknowns: 390 MB at 10,000 images) once the reliability pass no longer
     /// needs them; the W of a point is then evaluated afresh from its own observations.
     pub(crate) fn free_jacobians(&mut self) {
-        super::drop_in_background(std::mem::take(&mut self.ev.j));
+        super::dense::drop_in_background(std::mem::take(&mut self.ev.j));
     }
 
     /// Y_c = W_cp V_p⁻¹ for every camera of eliminated block p.
@@ -653,7 +653,7 @@ impl Covariance {
         // inverse (as large as the factor) is freed before the reliability records are
         // built.
         if let Some(z) = self.selinv.take() {
-            super::drop_in_background(z);
+            super::dense::drop_in_background(z);
         }
     }
 

@@ -119,6 +119,17 @@ pub fn zeroed(v: &mut Vec<f64>, len: usize) {
     resize_fresh(v, len);
 }
 
+/// Lets go of a large value (hundreds of MB: the Jacobians, the selected inverse) on a
+/// thread of its own, so that giving its pages back to the system (unmapping them takes
+/// ≈ 0.1 s at 10,000 images) overlaps the work that follows. Should no thread be
+/// available, the closure, and the value with it, is dropped where it failed to start.
+pub(crate) fn drop_in_background<T: Send + 'static>(value: T) {
+    let started = std::thread::Builder::new()
+        .name("syncal-free".into())
+        .spawn(move || drop(value));
+    drop(started);
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -11,10 +11,10 @@
 //! observations receives them ([`super::Model::evaluate_derived`]).
 
 use super::dense::resize_fresh;
+use super::error::AdjustError;
 use super::loss::weigh;
 use super::problem::Problem;
 use super::structure::{Layout, ResLayout};
-use super::AdjustError;
 use rayon::prelude::*;
 
 /// The derived quantities of every parameter block that has a [`super::DerivedQuantities`], at the

@@ -13,8 +13,8 @@
 //!   ẽᵀẽ = eᵀ P e with P = Σ⁻¹. Each block belongs to a named observation group, so
 //!   statistics can be given per group.
 
+use super::error::AdjustError;
 use super::loss::Loss;
-use super::AdjustError;
 use nalgebra::DMatrix;
 use smallvec::SmallVec;
 use std::sync::Arc;

@@ -6,10 +6,10 @@
 //! [`AdjustError::RankDefect`], naming the blocks that carry the (near) null vector: those
 //! whose share of the scaled vector's norm exceeds 5 % of the largest, largest first.
 
+use super::error::AdjustError;
 use super::factor::{Factor, Factoriser};
 use super::problem::Problem;
 use super::structure::Layout;
-use super::AdjustError;
 
 /// Names of the blocks that carry a (near) null vector x of S (Jacobi-scaled).
 fn blocks_of_vector(problem: &Problem, layout: &Layout, x: &[f64]) -> Vec<String> {

@@ -16,10 +16,10 @@
 //!   exceeds it or the rejection limit is reached.
 
 use super::covariance::{ContextScratch, Covariance, ElimContext, GroupStats};
+use super::error::AdjustError;
 use super::problem::{Problem, ResidualId};
 use super::solver::{solve_keeping_system, IterationInfo, SolverOptions, Summary};
 use super::structure::{split_at_boundaries, Layout, Role};
-use super::AdjustError;
 use rayon::prelude::*;
 
 /// Reliability of one scalar observation.

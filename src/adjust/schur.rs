@@ -24,12 +24,12 @@
 //! to each V_p before elimination.
 
 use super::dense::{atb_add, spd_inverse_into, zeroed};
+use super::error::AdjustError;
 use super::evaluate::{evaluate, evaluate_block, evaluate_into, BlockScratch, Derived, Evaluation};
 use super::factor::{Factor, Factoriser};
 use super::problem::Problem;
 use super::rank::diagnose_defect;
 use super::structure::{split_at_boundaries, Layout, ResLayout, Role};
-use super::AdjustError;
 use rayon::prelude::*;
 
 /// The normal equations of a problem: the block layout (reduced and eliminated blocks, the

@@ -24,13 +24,13 @@
 //! Once, in the first iteration, the undamped reduced system is checked for a rank defect
 //! hidden by rounding (`rank`).
 
+use super::error::AdjustError;
 use super::evaluate::Evaluation;
 use super::factor::Factor;
 use super::problem::Problem;
 use super::rank::check_conditioning;
 use super::schur::{Assembled, Step, System};
 use super::structure::Layout;
-use super::AdjustError;
 
 /// Linear solver choice.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]

@@ -4,8 +4,8 @@
 //! matrix S in compressed-column form, with precomputed positions of every block pair
 //! that an observation block or an eliminated block contributes to.
 
+use super::error::AdjustError;
 use super::problem::Problem;
-use super::AdjustError;
 use rayon::prelude::*;
 
 /// Role of a parameter block in a solve.
