@@ -109,6 +109,25 @@ impl Error {
 
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
+/// A number as a person reads it in a message: plain decimals between 1e-4 and 1e9 in
+/// magnitude (and 0, and whole numbers below 1e16), else scientific with ten significant
+/// digits — never the 300 digits `{}` gives 1e300.
+pub fn shown(v: f64) -> String {
+    let a = v.abs();
+    if v == 0.0 || !v.is_finite() || (1e-4..1e9).contains(&a) || (v.fract() == 0.0 && a < 1e16) {
+        format!("{v}")
+    } else {
+        let s = format!("{v:.9e}");
+        // Trailing zeros of the mantissa add nothing: 1.500000000e300 → 1.5e300.
+        match s.split_once('e') {
+            Some((m, e)) if m.contains('.') => {
+                format!("{}e{e}", m.trim_end_matches('0').trim_end_matches('.'))
+            }
+            _ => s,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -122,5 +141,16 @@ mod tests {
         );
         let e = Error::input_at(Location::byte("b.out", 272), "truncated record");
         assert_eq!(e.to_string(), "b.out, byte 272: truncated record");
+    }
+
+    #[test]
+    fn numbers_in_messages_are_short() {
+        assert_eq!(super::shown(1e300), "1e300");
+        assert_eq!(super::shown(-1.5e300), "-1.5e300");
+        assert_eq!(super::shown(367.9332), "367.9332");
+        assert_eq!(super::shown(1.234e-7), "1.234e-7");
+        assert_eq!(super::shown(0.0), "0");
+        assert_eq!(super::shown(4294967296.0), "4294967296");
+        assert_eq!(super::shown(123456789012.5), "1.23456789e11");
     }
 }

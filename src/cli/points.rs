@@ -5,7 +5,8 @@
 use super::common::{parse_origin, GroundArgs};
 use clap::Args;
 use std::path::PathBuf;
-use syncal::error::{Error, Result};
+use syncal::block::tables::PointRow;
+use syncal::error::{Error, Location, Result};
 use syncal::frames::MappingFrame;
 use syncal::io::project::ground_points::read;
 use syncal::io::project::tables::{write_image_points, write_points};
@@ -50,6 +51,10 @@ pub fn run(a: PointsArgs) -> Result<()> {
     let mut points = Vec::new();
     let mut image_points = Vec::new();
     let mut said = Vec::new();
+    // The file each point came from, for naming a point given twice.
+    let mut from: Vec<&std::path::Path> = Vec::new();
+    // The files that carry image measurements.
+    let mut image_files = Vec::new();
     for (file, kind) in &ground.files {
         let kind = *kind;
         let g = read(file, kind, &frame)?;
@@ -60,15 +65,33 @@ pub fn run(a: PointsArgs) -> Result<()> {
             file.display(),
             g.crs
         ));
-        if let Some(p) = g.points.iter().find(|p| {
-            points
+        for p in &g.points {
+            if let Some((q, f)) = points
                 .iter()
-                .any(|q: &syncal::block::tables::PointRow| q.point_id == p.point_id)
-        }) {
-            return Err(Error::Config(format!(
-                "point '{}' is both a GCP and a check point",
-                p.point_id
-            )));
+                .zip(&from)
+                .find(|(q, _): &(&PointRow, _)| q.point_id == p.point_id)
+            {
+                let what = if p.kind == q.kind {
+                    format!("is given twice as a {}", p.kind.as_str())
+                } else {
+                    "is both a GCP and a check point".to_string()
+                };
+                return Err(Error::input_at(
+                    Location::line(file, p.line),
+                    format!(
+                        "point '{}' {what}: a {} here and a {} in {} line {} (one name, one point)",
+                        p.point_id,
+                        p.kind.as_str(),
+                        q.kind.as_str(),
+                        f.display(),
+                        q.line
+                    ),
+                ));
+            }
+        }
+        from.extend(std::iter::repeat_n(file.as_path(), g.points.len()));
+        if !g.image_points.is_empty() {
+            image_files.push(file.display().to_string());
         }
         points.extend(g.points);
         image_points.extend(g.image_points);
@@ -80,8 +103,9 @@ pub fn run(a: PointsArgs) -> Result<()> {
     }
     if !image_points.is_empty() && a.image_points.is_none() {
         return Err(Error::Config(format!(
-            "the files carry {} image measurements: give --image-points FILE to keep them",
-            image_points.len()
+            "{} image measurements in {} (an ODM gcp_list): give --image-points FILE to keep them",
+            image_points.len(),
+            image_files.join(", ")
         )));
     }
     write_points(&a.output, &points)?;

@@ -21,6 +21,7 @@
 //! node is an error, never a guess.
 
 use super::Geodetic;
+use crate::error::shown;
 use nalgebra::{Matrix3, Vector3};
 use proj4rs::Proj;
 
@@ -105,14 +106,14 @@ impl Crs {
             (x, y, z)
         };
         proj4rs::transform::transform(&self.proj, &self.wgs84, &mut p)
-            .map_err(|e| format!("({x}, {y}) in {}: {e}", self.name))?;
+            .map_err(|e| format!("({}, {}) in {}: {e}", shown(x), shown(y), self.name))?;
         let g = Geodetic {
             lat_rad: p.1,
             lon_rad: p.0,
             h_m: p.2,
         };
         g.check()
-            .map_err(|m| format!("({x}, {y}) in {}: {m}", self.name))?;
+            .map_err(|m| format!("({}, {}) in {}: {m}", shown(x), shown(y), self.name))?;
         Ok(g)
     }
 

@@ -133,8 +133,13 @@ fn check_replaceable(target: &Path, ours: &[&str]) -> Result<()> {
     }
     foreign.sort();
     let shown: Vec<&str> = foreign.iter().take(5).map(|s| s.as_str()).collect();
+    let earlier = if ours.is_empty() {
+        ""
+    } else {
+        ", or the folder of an earlier run of this command (nothing but its files)"
+    };
     Err(Error::Config(format!(
-        "{}: the output folder holds other files ({}{}); it is replaced as a whole, so give an empty or new folder, or an earlier result folder",
+        "{}: the output folder holds other files or folders ({}{}); it is replaced as a whole, so give an empty or new folder{earlier}",
         target.display(),
         shown.join(", "),
         if foreign.len() > 5 { ", …" } else { "" }

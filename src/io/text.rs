@@ -1,6 +1,6 @@
 //! Plain-text table helpers shared by the readers: delimiter detection, field
 //! splitting, and iteration over data lines with their 1-based line numbers (comment
-//! and blank lines skipped, CRLF accepted). A large text is checked and parsed in pieces
+//! and blank lines skipped, CRLF and CR-only line ends accepted). A large text is checked and parsed in pieces
 //! of about 1 MiB cut at line ends ([`line_chunks`], [`chunk_lines`]), in parallel, each
 //! piece knowing the number of its first line; the first fault in file order is the one
 //! reported.
@@ -21,7 +21,7 @@ pub struct MappedText(FileBytes);
 impl MappedText {
     pub fn open(path: &Path) -> Result<MappedText> {
         let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-        let map = file_bytes(&file, path)?;
+        let map = cr_line_ends_as_lf(file_bytes(&file, path)?);
         if let Some(k) = map.iter().take(64 << 10).position(|&b| b == 0) {
             return Err(Error::input_at(
                 Location::byte(path, k as u64),
@@ -63,6 +63,42 @@ impl MappedText {
         // Checked in `open`.
         std::str::from_utf8(&self.0).unwrap_or_default()
     }
+}
+
+/// No coordinate on Earth exceeds this in magnitude in any CRS (m, or degrees): 1e8, sixteen
+/// Earth radii.
+pub const MAX_COORDINATE: f64 = 1e8;
+
+/// A coordinate read from `field` at `at`, refused by name when it cannot be on Earth.
+pub fn coordinate(at: &Location, field: &str, v: f64) -> Result<f64> {
+    if v.abs() > MAX_COORDINATE {
+        return Err(Error::input(
+            at.clone(),
+            field,
+            format!(
+                "{} is not a coordinate on Earth (|value| > {} in any CRS)",
+                crate::error::shown(v),
+                crate::error::shown(MAX_COORDINATE)
+            ),
+        ));
+    }
+    Ok(v)
+}
+
+/// A text whose lines end in a lone CR (classic Mac OS, some spreadsheet exports) — a CR
+/// within its first line's length limit, no LF anywhere — with every CR made an LF: the
+/// same bytes at the same offsets, so lines are found and numbered as in any other file.
+fn cr_line_ends_as_lf(bytes: FileBytes) -> FileBytes {
+    let head = &bytes[..bytes.len().min(MAX_LINE_BYTES + 1)];
+    if !head.contains(&b'\r') || bytes.contains(&b'\n') {
+        return bytes;
+    }
+    let mut owned = bytes.to_vec();
+    owned
+        .iter_mut()
+        .filter(|b| **b == b'\r')
+        .for_each(|b| *b = b'\n');
+    FileBytes::Read(owned)
 }
 
 /// What is wrong in a piece of a text file, at a byte offset in the piece.
@@ -268,6 +304,19 @@ mod tests {
         let text = "# head\r\nx,y\r\n\r\n1,2\r\n  # note\r\n3,4\r\n";
         let lines: Vec<_> = data_lines(text, Some("#")).collect();
         assert_eq!(lines, vec![(2, "x,y"), (4, "1,2"), (6, "3,4")]);
+    }
+
+    #[test]
+    fn a_file_with_cr_only_line_ends_reads_as_lines_and_a_crlf_file_is_left_alone() {
+        let d = tempfile::tempdir().unwrap();
+        let cr = d.path().join("cr.csv");
+        std::fs::write(&cr, "point_id,e_m\r# c\rA,1\rB,2\r").unwrap();
+        let t = MappedText::open(&cr).unwrap();
+        let lines: Vec<_> = data_lines(t.as_str(), Some("#")).collect();
+        assert_eq!(lines, vec![(1, "point_id,e_m"), (3, "A,1"), (4, "B,2")]);
+        let crlf = d.path().join("crlf.csv");
+        std::fs::write(&crlf, "a\r\nb\r\n").unwrap();
+        assert_eq!(MappedText::open(&crlf).unwrap().as_str(), "a\r\nb\r\n");
     }
 
     /// A text of several chunks: lines of varying length, comments, blank lines, CRLF.

@@ -1,5 +1,11 @@
 //! XML files of AT tools (MicMac, Metashape) through roxmltree, with errors at the line of
 //! the element they are about.
+//!
+//! roxmltree's tokenizer recurses once per open element, so a crafted file nested tens of
+//! thousands deep would overflow the stack. Before parsing, a lexical pass (comments, CDATA,
+//! processing instructions, the DTD and quoted attribute values skipped) measures the nesting
+//! and refuses a file deeper than [`MAX_XML_DEPTH`] elements at the line where it gets so;
+//! the formats read here nest fewer than ten.
 
 use crate::error::{Error, Location, Result};
 use roxmltree::{Document, Node};
@@ -14,6 +20,18 @@ pub struct Xml<'a> {
 impl<'a> Xml<'a> {
     /// Parses `text` (the contents of `path`).
     pub fn parse(path: &'a Path, text: &'a str) -> Result<Xml<'a>> {
+        if let Some(at) = too_deep_at(text) {
+            let line = 1 + text.as_bytes()[..at]
+                .iter()
+                .filter(|&&b| b == b'\n')
+                .count();
+            return Err(Error::input_at(
+                Location::line(path, line),
+                format!(
+                    "XML nested more than {MAX_XML_DEPTH} elements deep (a limit of this reader)"
+                ),
+            ));
+        }
         let opts = roxmltree::ParsingOptions {
             allow_dtd: true,
             ..Default::default()
@@ -100,6 +118,64 @@ impl<'a> Xml<'a> {
     }
 }
 
+/// The deepest element nesting [`Xml::parse`] accepts.
+pub const MAX_XML_DEPTH: usize = 256;
+
+/// The byte offset of the first start tag that opens element number [`MAX_XML_DEPTH`] + 1
+/// of a nesting, if any. Malformed markup is left for the parser to name.
+fn too_deep_at(text: &str) -> Option<usize> {
+    let b = text.as_bytes();
+    let find = |from: usize, pat: &[u8]| {
+        b.get(from..)
+            .and_then(|r| r.windows(pat.len()).position(|w| w == pat))
+            .map(|k| from + k + pat.len())
+    };
+    // The end of a tag or declaration at `from`: past its `>`, quoted values and (for the
+    // DTD) a bracketed internal subset skipped.
+    let tag_end = |from: usize| {
+        let (mut i, mut quote, mut brackets) = (from, 0u8, 0usize);
+        while i < b.len() {
+            match (quote, b[i]) {
+                (0, q @ (b'"' | b'\'')) => quote = q,
+                (0, b'[') => brackets += 1,
+                (0, b']') => brackets = brackets.saturating_sub(1),
+                (0, b'>') if brackets == 0 => return i + 1,
+                (q, c) if q == c => quote = 0,
+                _ => {}
+            }
+            i += 1;
+        }
+        b.len()
+    };
+    let (mut i, mut depth) = (0, 0usize);
+    while let Some(k) = b.get(i..).and_then(|r| r.iter().position(|&c| c == b'<')) {
+        let at = i + k;
+        let rest = &b[at..];
+        i = if rest.starts_with(b"<!--") {
+            find(at + 4, b"-->").unwrap_or(b.len())
+        } else if rest.starts_with(b"<![CDATA[") {
+            find(at + 9, b"]]>").unwrap_or(b.len())
+        } else if rest.starts_with(b"<?") {
+            find(at + 2, b"?>").unwrap_or(b.len())
+        } else if rest.starts_with(b"<!") {
+            tag_end(at + 2)
+        } else if rest.starts_with(b"</") {
+            depth = depth.saturating_sub(1);
+            tag_end(at + 2)
+        } else {
+            let end = tag_end(at + 1);
+            if end < 2 || b[end - 2] != b'/' {
+                depth += 1;
+                if depth > MAX_XML_DEPTH {
+                    return Some(at);
+                }
+            }
+            end
+        };
+    }
+    None
+}
+
 /// The first child element named `name`.
 pub fn child<'a, 'i>(n: Node<'a, 'i>, name: &str) -> Option<Node<'a, 'i>> {
     n.children()
@@ -115,4 +191,50 @@ pub fn children<'a, 'i>(n: Node<'a, 'i>, name: &'a str) -> impl Iterator<Item = 
 /// The trimmed text of the child `name`, if any.
 pub fn child_text<'a>(n: Node<'a, '_>, name: &str) -> Option<&'a str> {
     child(n, name).and_then(|c| c.text()).map(str::trim)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn nested(n: usize) -> String {
+        format!(
+            "<?xml version=\"1.0\"?>\n<r>\n{}{}\n</r>\n",
+            "<a>".repeat(n),
+            "</a>".repeat(n)
+        )
+    }
+
+    #[test]
+    fn nesting_is_measured_past_comments_cdata_dtd_quotes_and_empty_elements() {
+        assert_eq!(too_deep_at(&nested(MAX_XML_DEPTH - 1)), None);
+        let deep = nested(MAX_XML_DEPTH);
+        let at = too_deep_at(&deep).unwrap();
+        assert_eq!(&deep[at..at + 3], "<a>");
+        assert_eq!(at, deep.find("<a>").unwrap() + 3 * (MAX_XML_DEPTH - 1));
+        // None of these opens an element.
+        let noise =
+            "<!-- <a><a> --><![CDATA[<a><a>]]><?pi <a> ?><!DOCTYPE r [<!ENTITY e \"<a>\">]>\
+                     <e x=\"a>b\" y='/>'/>";
+        let flat = format!(
+            "{}{}",
+            noise.repeat(3 * MAX_XML_DEPTH),
+            nested(MAX_XML_DEPTH - 1)
+        );
+        assert_eq!(too_deep_at(&flat), None);
+    }
+
+    #[test]
+    fn a_file_nested_twenty_thousand_deep_is_refused_at_its_line() {
+        let text = nested(20_000);
+        let e = Xml::parse(Path::new("deep.xml"), &text)
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(
+            e.contains("deep.xml") && e.contains("line 3") && e.contains("256"),
+            "{e}"
+        );
+        assert!(Xml::parse(Path::new("ok.xml"), &nested(200)).is_ok());
+    }
 }

@@ -32,7 +32,9 @@ use std::path::Path;
 pub fn is_nmea(text: &str) -> bool {
     data_lines(text, None).next().is_some_and(|(_, l)| {
         let l = l.trim();
-        l.starts_with('$') && l.len() > 6 && l[1..6].bytes().all(|b| b.is_ascii_alphanumeric())
+        l.len() > 6
+            && l.as_bytes()[0] == b'$'
+            && l.as_bytes()[1..6].iter().all(u8::is_ascii_alphanumeric)
     })
 }
 
@@ -136,8 +138,12 @@ fn angle(
     if t.len() < deg_digits + 2 {
         return Err(bad());
     }
-    let d: f64 = t[..deg_digits].parse().map_err(|_| bad())?;
-    let m: f64 = t[deg_digits..].parse().map_err(|_| bad())?;
+    // Split by bytes only where that is a character boundary (the field may hold any text).
+    let (Some(d), Some(m)) = (t.get(..deg_digits), t.get(deg_digits..)) else {
+        return Err(bad());
+    };
+    let d: f64 = d.parse().map_err(|_| bad())?;
+    let m: f64 = m.parse().map_err(|_| bad())?;
     if m >= 60.0 {
         return Err(bad());
     }

@@ -83,20 +83,41 @@ fn gtx(b: &[u8]) -> std::result::Result<GeoidGrid, Failure> {
     GeoidGrid::new((f(0), f(8)), (f(16), f(24)), rows, cols, n_m).map_err(|m| (0, "header", m))
 }
 
+/// The value of a numeric header key of an ISG grid, and the byte offset of its line.
+fn isg_key_at(head: &str, key: &'static str) -> std::result::Result<(f64, usize), Failure> {
+    let mut at = 0;
+    for l in head.split_inclusive('\n') {
+        if let Some((n, v)) = l.split_once('=') {
+            if n.trim() == key {
+                return v
+                    .trim()
+                    .parse::<f64>()
+                    .map(|v| (v, at))
+                    .map_err(|_| (at, key, format!("'{}' is not a number", v.trim())));
+            }
+        }
+        at += l.len();
+    }
+    Err((0, key, format!("no numeric '{key}' in the ISG header")))
+}
+
 /// The value of a numeric header key of an ISG grid.
 fn isg_key(head: &str, key: &'static str) -> std::result::Result<f64, Failure> {
-    head.lines()
-        .filter_map(|l| l.split_once('='))
-        .find(|(n, _)| n.trim() == key)
-        .and_then(|(_, v)| v.trim().parse::<f64>().ok())
-        .ok_or((0, key, format!("no numeric '{key}' in the ISG header")))
+    isg_key_at(head, key).map(|(v, _)| v)
 }
 
 /// A node count of an ISG header: a whole number from 2 to 2³¹.
 fn isg_count(head: &str, key: &'static str) -> std::result::Result<usize, Failure> {
-    let v = isg_key(head, key)?;
+    let (v, at) = isg_key_at(head, key)?;
     if !(v.fract() == 0.0 && (2.0..=2_147_483_648.0).contains(&v)) {
-        return Err((0, key, format!("{v}: not a node count from 2 to 2^31")));
+        return Err((
+            at,
+            key,
+            format!(
+                "{}: not a node count from 2 to 2^31",
+                crate::error::shown(v)
+            ),
+        ));
     }
     Ok(v as usize)
 }
@@ -170,8 +191,14 @@ mod tests {
     #[test]
     fn isg_sizes_that_overflow_or_exceed_the_data_are_refused_by_field() {
         // 2^32 × 2^32 wraps to 0 in unchecked arithmetic.
-        let e = isg(&isg_text("4294967296", "4294967296", "")).unwrap_err();
+        let text = isg_text("4294967296", "4294967296", "");
+        let e = isg(&text).unwrap_err();
         assert_eq!(e.1, "nrows", "{e:?}");
+        assert_eq!(
+            Some(e.0),
+            text.find("nrows"),
+            "the offset of the field's line"
+        );
         // A size the data does not have.
         let e = isg(&isg_text("1000", "1000", "1 2 3 4")).unwrap_err();
         assert_eq!(e.1, "data", "{e:?}");

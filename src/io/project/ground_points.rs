@@ -110,10 +110,20 @@ pub fn read(path: &Path, kind: PointKind, frame: &GroundFrame) -> Result<GroundP
         ));
     };
     // An ODM file's first line is its CRS; a CSV's is a header, which names no CRS.
-    match Crs::parse(l0) {
-        Ok(crs) => read_odm(&text, path, kind, frame, &crs, n0),
-        Err(_) => read_csv(&text, path, kind, frame),
+    let (g, what) = match Crs::parse(l0) {
+        Ok(crs) => (
+            read_odm(&text, path, kind, frame, &crs, n0)?,
+            "its CRS line",
+        ),
+        Err(_) => (read_csv(&text, path, kind, frame)?, "its header"),
+    };
+    if g.points.is_empty() {
+        return Err(Error::input_at(
+            Location::line(path, n0),
+            format!("no point records after {what} (line {n0}: '{}')", l0.trim()),
+        ));
     }
+    Ok(g)
 }
 
 /// The id, x/y/z and σ columns of a ground-point CSV header.
@@ -203,10 +213,12 @@ fn read_csv(text: &str, path: &Path, kind: PointKind, frame: &GroundFrame) -> Re
         let at = Location::line(path, n);
         let get = |k: usize, name: &str| -> Result<f64> {
             let t = f.get(k).copied().unwrap_or("");
-            t.parse::<f64>()
+            let v = t
+                .parse::<f64>()
                 .ok()
                 .filter(|v| v.is_finite())
-                .ok_or_else(|| Error::input(at.clone(), name, format!("'{t}' is not a number")))
+                .ok_or_else(|| Error::input(at.clone(), name, format!("'{t}' is not a number")))?;
+            crate::io::text::coordinate(&at, name, v)
         };
         let id = f.get(ci).copied().unwrap_or("").to_string();
         if id.is_empty() {
@@ -309,7 +321,8 @@ fn read_odm(
                     Error::input(at.clone(), name, format!("'{}' is not a number", f[k]))
                 })
         };
-        let xyz = [num(0, "geo_x")?, num(1, "geo_y")?, num(2, "geo_z")?];
+        let geo = |k: usize, name: &str| crate::io::text::coordinate(&at, name, num(k, name)?);
+        let xyz = [geo(0, "geo_x")?, geo(1, "geo_y")?, geo(2, "geo_z")?];
         let coords = to_map(crs, frame, xyz, &at)?;
         let id = match f.get(6) {
             Some(name) => name.to_string(),

@@ -298,7 +298,10 @@ pub fn read(path: &Path) -> Result<EoTable> {
                 "missing image name",
             ));
         }
-        let xyz = [req(c.xyz[0])?, req(c.xyz[1])?, req(c.xyz[2])?];
+        let xyz_at = |k: usize| -> Result<f64> {
+            crate::io::text::coordinate(&at, head[k].as_str(), req(k)?)
+        };
+        let xyz = [xyz_at(c.xyz[0])?, xyz_at(c.xyz[1])?, xyz_at(c.xyz[2])?];
         let opt3 = |cols: [usize; 3]| -> Result<Option<[f64; 3]>> {
             let v = [get(cols[0])?, get(cols[1])?, get(cols[2])?];
             match v {

@@ -702,11 +702,18 @@ fn eo_of(
             .get(&im.id)
             .copied()
             .or(opts.eo_sigmas)
-            .ok_or_else(|| {
-                Error::Config(format!(
-                    "image {}: the file gives no σ's for its EO: give --eo-sigmas",
-                    im.name
-                ))
+            .ok_or_else(|| match model.image_at.get(&im.id) {
+                Some(at) => Error::input_at(
+                    at.clone(),
+                    format!(
+                        "image {}: the row gives no σ's for its EO and no --eo-sigmas was given",
+                        im.name
+                    ),
+                ),
+                None => Error::Config(format!(
+                    "the {} gives no σ's for the EO of its images (image {} the first): give --eo-sigmas",
+                    model.form, im.name
+                )),
             })?;
         let mut r = eo_rows(std::slice::from_ref(pair), w, sigmas)?;
         if model.centres_only.contains(&im.id) {
@@ -947,6 +954,7 @@ pub fn model_of_eo_table(
         if let Some(ts) = r.time_s {
             m.times.insert(id, ts);
         }
+        m.image_at.insert(id, at);
         m.images.push(crate::io::sfm::model::Image {
             id,
             camera_id: 1,
@@ -959,10 +967,22 @@ pub fn model_of_eo_table(
     Ok(m)
 }
 
+/// The files of an imported project folder: a folder holding only these (an earlier import)
+/// may be replaced.
+pub const IMPORT_FILES: [&str; 6] = [
+    "project.toml",
+    "images.csv",
+    "image_points.csv",
+    "points.csv",
+    "eo_observations.csv",
+    "exposures.csv",
+];
+
 /// Writes the project folder all at once: project.toml (its header the notes), the
-/// tables, and a copy of the exposure table.
+/// tables, and a copy of the exposure table. An earlier import's folder is replaced; one
+/// that holds anything else (an adjustment's output folder, a user's files) is refused.
 pub fn write(dir: &Path, imported: &Imported, exposures: &Path) -> Result<()> {
-    crate::io::atomic::write_dir_atomic(dir, &[], |tmp| {
+    crate::io::atomic::write_dir_atomic(dir, &IMPORT_FILES, |tmp| {
         let mut text: String = imported.notes.iter().map(|n| format!("# {n}\n")).collect();
         text += "# docs/PROJECT.md documents every key; the [adjustment] and [sigmas] are the template's: set them for the mission.\n";
         text += &imported.project.to_toml()?;

@@ -271,4 +271,6 @@ pub struct Model {
     pub eo_sigmas: BTreeMap<i64, [f64; 6]>,
     /// Per camera id: the physical pixel size (mm) where the file gives it (Metashape).
     pub pixel_mm: BTreeMap<i64, f64>,
+    /// Per image id: where the file gives it (file and line), where the reader knows.
+    pub image_at: BTreeMap<i64, crate::error::Location>,
 }
