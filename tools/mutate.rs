@@ -7,8 +7,10 @@
 //!   message, a time-out, or an input file changed. Defects are printed with their command
 //!   and saved under the output folder.
 //!
-//! `cargo run --release --example mutate -- [--seed N] [--per-reader N] [--out DIR]`
-//! (the binary must be built: `cargo build --release`). By hand, not in CI.
+//! `cargo run --release --example mutate -- [--seed N] [--per-reader N] [--out DIR]
+//! [--only SUBSTRING]`
+//! (the binary must be built: `cargo build --release`; or name a copy in `SYNCAL_BIN`).
+//! By hand, not in CI.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -311,14 +313,399 @@ fn cases() -> Vec<Case> {
             setup: vec![],
         });
     }
+    v.extend(readers_of_models_and_logs());
     v
+}
+
+/// The AT/SfM readers, ground points with geoid grids, `export`, and `info` on every
+/// trajectory format (issue 46's campaign). The Metashape seed (tools/fuzz/
+/// metashape_cameras.xml) is the example block as written by tests/import.rs'
+/// `metashape_example`, in Metashape 1.5's cameras-XML layout.
+fn readers_of_models_and_logs() -> Vec<Case> {
+    let ex = |f: &str| {
+        fixture(&format!("example-project/{f}"))
+            .display()
+            .to_string()
+    };
+    let strs = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    // The example block's exposures with their ids renamed to the images of a model.
+    let renamed = |tag: &str, names: &[&str]| {
+        let mut text = std::fs::read_to_string(ex("exposures.csv")).unwrap_or_default();
+        for (k, n) in names.iter().enumerate() {
+            text = text.replace(&format!("\nIMG_{:04},", k + 1), &format!("\n{n},"));
+        }
+        let p = std::env::temp_dir().join(format!("syncal-mutate-exposures-{tag}.csv"));
+        let _ = std::fs::write(&p, text);
+        p.display().to_string()
+    };
+    let exposures = ex("exposures.csv");
+    let opensfm_exposures = renamed("opensfm", &["01.jpg", "02.jpg", "03.jpg"]);
+    let micmac_exposures = renamed(
+        "micmac",
+        &[
+            "IMGP4167.JPG",
+            "IMGP4168.JPG",
+            "IMGP4169.JPG",
+            "IMGP4170.JPG",
+        ],
+    );
+    let import_with = |exposures: &str, format: &str, path: &str, extra: &[&str]| {
+        let mut a = strs(&[
+            "import",
+            format,
+            path,
+            "--exposures",
+            exposures,
+            "-o",
+            "{work}/out",
+        ]);
+        a.extend(strs(extra));
+        a
+    };
+    let import =
+        |format: &str, path: &str, extra: &[&str]| import_with(&exposures, format, path, extra);
+    let mut v = Vec::new();
+    for (form, dir, files) in [
+        (
+            "colmap text",
+            "colmap/example-text",
+            ["cameras.txt", "images.txt", "points3D.txt"],
+        ),
+        (
+            "colmap binary",
+            "colmap/example-binary",
+            ["cameras.bin", "images.bin", "points3D.bin"],
+        ),
+    ] {
+        let all: Vec<(PathBuf, &'static str)> = std::fs::read_dir(fixture(dir))
+            .map(|d| {
+                d.filter_map(|e| e.ok())
+                    .map(|e| e.path())
+                    .filter_map(|p| {
+                        let n = p.file_name()?.to_str()?.to_string();
+                        Some((p, &*Box::leak(format!("model/{n}").into_boxed_str())))
+                    })
+                    .collect()
+            })
+            .unwrap_or_default();
+        for f in files {
+            let file: &'static str = Box::leak(format!("model/{f}").into_boxed_str());
+            v.push(Case {
+                name: Box::leak(format!("{form} {f}").into_boxed_str()),
+                seed: fixture(&format!("{dir}/{f}")),
+                file,
+                args: import("colmap", "{work}/model", &["--pixel-mm", "0.012"]),
+                setup: all.iter().filter(|(_, to)| *to != file).cloned().collect(),
+            });
+        }
+    }
+    v.push(Case {
+        name: "bundler",
+        seed: fixture("bundler/Balbianello.out"),
+        file: "bundle.out",
+        args: import(
+            "bundler",
+            "{work}/bundle.out",
+            &[
+                "--image-size",
+                "1024,768",
+                "--pixel-mm",
+                "0.005",
+                "--list",
+                "{work}/list.txt",
+            ],
+        ),
+        setup: vec![(root().join("tools/fuzz/bundler_list.txt"), "list.txt")],
+    });
+    for f in [
+        "reconstruction.json",
+        "tracks.csv",
+        "ground_control_points.json",
+    ] {
+        let setup = [
+            "reconstruction.json",
+            "tracks.csv",
+            "ground_control_points.json",
+        ]
+        .iter()
+        .filter(|g| **g != f)
+        .map(|g| (fixture(&format!("opensfm/{g}")), *g))
+        .collect();
+        v.push(Case {
+            name: Box::leak(format!("opensfm {f}").into_boxed_str()),
+            seed: fixture(&format!("opensfm/{f}")),
+            file: f,
+            args: import_with(
+                &opensfm_exposures,
+                "opensfm",
+                "{work}/reconstruction.json",
+                &["--pixel-mm", "0.005", "--sigma-m", "0.02,0.02,0.03"],
+            ),
+            setup,
+        });
+    }
+    let ori: Vec<(PathBuf, &'static str)> = std::fs::read_dir(fixture("micmac/Ori-Ground_mm3d"))
+        .map(|d| {
+            d.filter_map(|e| e.ok())
+                .filter_map(|e| {
+                    let n = e.file_name().to_str()?.to_string();
+                    Some((
+                        e.path(),
+                        &*Box::leak(format!("Ori-Ground_mm3d/{n}").into_boxed_str()),
+                    ))
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    let micmac_args = import_with(
+        &micmac_exposures,
+        "micmac",
+        "{work}/Ori-Ground_mm3d",
+        &[
+            "--pixel-mm",
+            "0.0048",
+            "--micmac-points",
+            "{work}/Ground-Pts3D.xml",
+            "--micmac-measures",
+            "{work}/GroundMeasure.xml",
+        ],
+    );
+    let mut micmac_setup = ori.clone();
+    micmac_setup.push((fixture("micmac/Ground-Pts3D.xml"), "Ground-Pts3D.xml"));
+    micmac_setup.push((fixture("micmac/GroundMeasure.xml"), "GroundMeasure.xml"));
+    for (name, seed, file) in [
+        (
+            "micmac points",
+            fixture("micmac/Ground-Pts3D.xml"),
+            "Ground-Pts3D.xml",
+        ),
+        (
+            "micmac measures",
+            fixture("micmac/GroundMeasure.xml"),
+            "GroundMeasure.xml",
+        ),
+    ]
+    .into_iter()
+    .chain(
+        ori.iter()
+            .filter(|(_, to)| to.contains("Orientation"))
+            .take(2)
+            .map(|(p, to)| ("micmac orientation", p.clone(), *to)),
+    ) {
+        v.push(Case {
+            name,
+            seed,
+            file,
+            args: micmac_args.clone(),
+            setup: micmac_setup
+                .iter()
+                .filter(|(_, to)| *to != file)
+                .cloned()
+                .collect(),
+        });
+    }
+    v.push(Case {
+        name: "metashape xml",
+        seed: root().join("tools/fuzz/metashape_cameras.xml"),
+        file: "cameras.xml",
+        args: import("metashape", "{work}/cameras.xml", &["--crs", "EPSG:4326"]),
+        setup: vec![],
+    });
+    v.push(Case {
+        name: "eo table",
+        seed: root().join("tools/fuzz/eo_table.csv"),
+        file: "eo.csv",
+        args: import("eo-csv", "{work}/eo.csv", &["--crs", "EPSG:32632"]),
+        setup: vec![],
+    });
+    for (name, seed, file, extra) in [
+        (
+            "points csv",
+            root().join("fixtures/fuzz/sfm_models/seed-gcps.csv"),
+            "gcps.csv",
+            vec!["--sigma-m", "0.02,0.02,0.03"],
+        ),
+        (
+            "points odm",
+            root().join("fixtures/fuzz/sfm_models/seed-odm.txt"),
+            "gcps.csv",
+            vec![
+                "--sigma-m",
+                "0.02,0.02,0.03",
+                "--image-points",
+                "{work}/ip.csv",
+            ],
+        ),
+    ] {
+        let mut args = strs(&[
+            "points",
+            "--gcps",
+            "{work}/gcps.csv",
+            "--crs",
+            "EPSG:32632",
+            "--origin",
+            "45.19,9.16,147",
+            "-o",
+            "{work}/p.csv",
+        ]);
+        args.extend(strs(&extra));
+        v.push(Case {
+            name,
+            seed,
+            file,
+            args,
+            setup: vec![],
+        });
+    }
+    for (name, seed, file) in [
+        (
+            "geoid isg",
+            root().join("tools/fuzz/geoid.isg"),
+            "geoid.grid",
+        ),
+        (
+            "geoid gtx",
+            root().join("tools/fuzz/geoid.gtx"),
+            "geoid.grid",
+        ),
+    ] {
+        v.push(Case {
+            name,
+            seed,
+            file,
+            args: strs(&[
+                "points",
+                "--gcps",
+                "{work}/gcps.csv",
+                "--sigma-m",
+                "0.02,0.02,0.03",
+                "--crs",
+                "EPSG:32632",
+                "--heights",
+                "orthometric",
+                "--geoid",
+                "{work}/geoid.grid",
+                "--origin",
+                "45.19,9.16,147",
+                "-o",
+                "{work}/p.csv",
+            ]),
+            setup: vec![(
+                root().join("fixtures/fuzz/sfm_models/seed-gcps.csv"),
+                "gcps.csv",
+            )],
+        });
+    }
+    // `export` reads an adjustment's result folder: the example block's, adjusted once.
+    let result = std::env::temp_dir().join("syncal-mutate-result");
+    if !result.join("report.json").is_file() {
+        let _ = Command::new(root().join("target/release/syncal"))
+            .args(["adjust", &ex("project.toml"), "-o"])
+            .arg(&result)
+            .output();
+    }
+    let result_files: Vec<(PathBuf, &'static str)> = std::fs::read_dir(&result)
+        .map(|d| {
+            d.filter_map(|e| e.ok())
+                .filter_map(|e| {
+                    let n = e.file_name().to_str()?.to_string();
+                    Some((
+                        e.path(),
+                        &*Box::leak(format!("result/{n}").into_boxed_str()),
+                    ))
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    for (f, format) in [
+        ("outcome.json", "colmap"),
+        ("outcome.json", "eo-csv"),
+        ("outcome.json", "metashape"),
+    ] {
+        let file: &'static str = Box::leak(format!("result/{f}").into_boxed_str());
+        let out = if format == "colmap" {
+            "{work}/model"
+        } else {
+            "{work}/out.txt"
+        };
+        v.push(Case {
+            name: Box::leak(format!("export {format} ({f})").into_boxed_str()),
+            seed: result.join(f),
+            file,
+            args: strs(&["export", format, "{work}/result", "-o", out]),
+            setup: result_files
+                .iter()
+                .filter(|(_, to)| *to != file)
+                .cloned()
+                .collect(),
+        });
+    }
+    for (name, seed, extra) in [
+        ("info rtklib", fixture("rtklib/kin_gpst.pos"), &[][..]),
+        ("info rtklib tow", fixture("rtklib/kin_tow.pos"), &[]),
+        ("info rtklib events", fixture("rtklib/ev_events.pos"), &[]),
+        ("info novatel", fixture("novatel_ascii/ins1.asc"), &[]),
+        (
+            "info novatel bestpos",
+            fixture("novatel_ascii/bestpos.asc"),
+            &[],
+        ),
+        ("info nmea", root().join("tools/fuzz/gga_rmc.nmea"), &[]),
+        (
+            "info tum",
+            fixture("tum/freiburg1_xyz-groundtruth-head.txt"),
+            &["--origin", "48,11,500"],
+        ),
+        (
+            "info ublox csv",
+            fixture("ublox/gps_fix_head.csv"),
+            &[
+                "--columns",
+                "time=log_time_ns:unix_ns,lat=latitude_deg,lon=longitude_deg,h=altitude_m",
+            ],
+        ),
+        ("info photo", root().join("tools/fuzz/photo.log"), &[]),
+        (
+            "info sbet",
+            fixture("sbet/leeward_sbet.out"),
+            &["--gps-week", "2100", "--format", "sbet"],
+        ),
+        ("info csv", fixture("example-project/trajectory.csv"), &[]),
+    ] {
+        let mut args = strs(&["info", "{work}/log"]);
+        args.extend(strs(extra));
+        v.push(Case {
+            name,
+            seed,
+            file: "log",
+            args,
+            setup: vec![],
+        });
+    }
+    v
+}
+
+/// Every path under `dir` (relative), for telling what a run left behind.
+fn listing(dir: &Path) -> std::collections::BTreeSet<String> {
+    let mut out = std::collections::BTreeSet::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).into_iter().flatten().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p.clone());
+            }
+            out.insert(p.strip_prefix(dir).unwrap_or(&p).display().to_string());
+        }
+    }
+    out
 }
 
 /// How one run ended.
 enum Verdict {
     Accepted,
     /// A clean refusal; whether its message names the mutated file.
-    Refused(bool),
+    Refused(bool, String),
     Defect(String),
 }
 
@@ -349,7 +736,7 @@ fn run(bin: &Path, case: &Case, work: &Path) -> Verdict {
             if !names && std::env::var_os("SHOW_UNNAMED").is_some() {
                 println!("  unnamed ({}): {}", case.name, err.trim());
             }
-            Verdict::Refused(names)
+            Verdict::Refused(names, err.trim().to_string())
         }
         Some(124) => Verdict::Defect(format!("time-out after {} s", TIME_LIMIT.as_secs())),
         code => Verdict::Defect(format!(
@@ -363,6 +750,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut seed = 1u64;
     let mut per = 300usize;
     let mut out = std::env::temp_dir().join("syncal-mutants");
+    let mut only: Option<String> = None;
     let args: Vec<String> = std::env::args().skip(1).collect();
     let mut i = 0;
     while i < args.len() {
@@ -370,11 +758,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "--seed" => seed = args[i + 1].parse()?,
             "--per-reader" => per = args[i + 1].parse()?,
             "--out" => out = PathBuf::from(&args[i + 1]),
+            "--only" => only = Some(args[i + 1].clone()),
             other => return Err(format!("unknown option {other}").into()),
         }
         i += 2;
     }
-    let bin = root().join("target/release/syncal");
+    // SYNCAL_BIN: a copy of the binary, so that a rebuild during a long campaign changes
+    // nothing under it.
+    let bin = std::env::var_os("SYNCAL_BIN")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| root().join("target/release/syncal"));
     if !bin.is_file() {
         return Err("build the binary first: cargo build --release".into());
     }
@@ -387,23 +780,68 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     let mut naming_all = 0;
     for (ci, case) in cases().iter().enumerate() {
+        if only
+            .as_ref()
+            .is_some_and(|o| !case.name.contains(o.as_str()))
+        {
+            continue;
+        }
         let original = std::fs::read(&case.seed)?;
         let mut rng = Rng::stream(seed, &format!("{}-{ci}", case.name));
         let (mut a, mut r, mut d, mut named) = (0, 0, 0, 0);
+        // The unmutated seed must be accepted, or the mutants test only a refusal path.
+        {
+            let work = tempfile::tempdir()?;
+            for (from, to) in &case.setup {
+                let to = work.path().join(to);
+                if let Some(p) = to.parent() {
+                    std::fs::create_dir_all(p)?;
+                }
+                std::fs::copy(from, to)?;
+            }
+            let path = work.path().join(case.file);
+            if let Some(p) = path.parent() {
+                std::fs::create_dir_all(p)?;
+            }
+            std::fs::write(&path, &original)?;
+            match run(&bin, case, work.path()) {
+                Verdict::Accepted => {}
+                Verdict::Refused(_, e) | Verdict::Defect(e) => {
+                    println!("  (seed of {} not accepted: {e})", case.name)
+                }
+            }
+        }
         for k in 0..per {
             let work = tempfile::tempdir()?;
             for (from, to) in &case.setup {
-                std::fs::copy(from, work.path().join(to))?;
+                let to = work.path().join(to);
+                if let Some(p) = to.parent() {
+                    std::fs::create_dir_all(p)?;
+                }
+                std::fs::copy(from, to)?;
             }
             let mut m = original.clone();
             for _ in 0..1 + (rng.uniform() * 3.0) as usize {
                 mutate_once(&mut m, &mut rng);
             }
             let path = work.path().join(case.file);
+            if let Some(p) = path.parent() {
+                std::fs::create_dir_all(p)?;
+            }
             std::fs::write(&path, &m)?;
-            match run(&bin, case, work.path()) {
+            let before = listing(work.path());
+            let verdict = match run(&bin, case, work.path()) {
+                // A refusal writes nothing: no output, no temporary file left behind.
+                Verdict::Refused(..) if listing(work.path()) != before => {
+                    let new: Vec<String> =
+                        listing(work.path()).difference(&before).cloned().collect();
+                    Verdict::Defect(format!("stray output after a refusal: {new:?}"))
+                }
+                v => v,
+            };
+            match verdict {
                 Verdict::Accepted => a += 1,
-                Verdict::Refused(names) => {
+                Verdict::Refused(names, _) => {
                     r += 1;
                     named += names as usize;
                 }
