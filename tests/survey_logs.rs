@@ -290,11 +290,14 @@ fn rtklib_keep_q_drops_other_qualities_and_refusals_name_their_place() {
         ),
         (src.replace("  70.0215 ", "  7O.0215 "), "line 14", "height"),
         (
+            // Without its column line the file is read as a headerless LLH; its first
+            // epoch cut to 14 fields is then not one.
             src.lines()
                 .filter(|l| !l.starts_with("%  GPST"))
                 .collect::<Vec<_>>()
-                .join("\n"),
-            "",
+                .join("\n")
+                .replace("  70.6869   2   7", "  70.6869   2"),
+            "line 10",
             "no RTKLIB column header",
         ),
     ];
@@ -320,6 +323,111 @@ fn rtklib_keep_q_drops_other_qualities_and_refusals_name_their_place() {
             "case {k}: {e}"
         );
     }
+}
+
+/// The epochs of a solution file as (time, lat, lon, h, Q, σ's), for comparing layouts.
+fn pos_epochs(name: &str) -> (Vec<(GpsTime, [f64; 3], u8, Option<[f64; 3]>)>, Vec<String>) {
+    let p = fixture(&format!("rtklib/{name}"));
+    let f = syncal::io::nav::rtklib::parse(&std::fs::read_to_string(&p).unwrap(), &p)
+        .unwrap_or_else(|e| panic!("{name}: {e}"));
+    let e = f
+        .epochs
+        .iter()
+        .map(|e| {
+            let g = e.position;
+            (
+                e.time,
+                [g.lat_rad.to_degrees(), g.lon_rad.to_degrees(), g.h_m],
+                e.q,
+                e.sd_neu_m,
+            )
+        })
+        .collect();
+    (e, f.notes)
+}
+
+#[test]
+fn headerless_emlid_llh_equals_the_headed_pos_of_the_same_rtklib_run() {
+    // fixtures/rtklib: one rnx2rtkp run written with the full header, with out-outhead=off
+    // (column line only), and as Emlid's headerless .LLH (CRLF) in both time forms.
+    let (headed, notes) = pos_epochs("llh_run_headed.pos");
+    assert_eq!(headed.len(), 11);
+    assert!(notes.is_empty(), "{notes:?}");
+    let (off, off_notes) = pos_epochs("llh_run_outhead_off.pos");
+    assert_eq!(off, headed);
+    assert!(off_notes
+        .iter()
+        .any(|n| n.contains("heights taken as ellipsoidal")));
+    for name in ["emlid_gpst.LLH", "emlid_tow.LLH"] {
+        let (e, notes) = pos_epochs(name);
+        assert_eq!(e, headed, "{name}");
+        assert!(
+            notes
+                .iter()
+                .any(|n| n.contains("no header") && n.contains("taken as GPST")),
+            "{name}: {notes:?}"
+        );
+    }
+    // Hand-worked first line: 2005/04/02 (a Saturday) 00:00:00 GPST is week 1316,
+    // 6 × 86400 s into it; lat/lon/h and Q as written.
+    let (t, llh, q, sd) = headed[0];
+    assert_eq!(t, GpsTime::from_week_sow(1316, 518_400.0).unwrap());
+    assert_eq!(llh, [35.160874407, 139.613835436, 70.9880]);
+    assert_eq!((q, sd), (2, Some([1.5867, 1.2230, 3.6707])));
+    // LF line ends read the same, and detection needs no name: `info` and --format rtklib.
+    let d = tempfile::tempdir().unwrap();
+    let lf = d.path().join("rover");
+    let text = std::fs::read_to_string(fixture("rtklib/emlid_gpst.LLH")).unwrap();
+    assert!(text.contains("\r\n"));
+    std::fs::write(&lf, text.replace("\r\n", "\n")).unwrap();
+    for format in [TrajectoryFormat::Auto, TrajectoryFormat::Rtklib] {
+        let t = read_trajectory(
+            &lf,
+            &TrajectoryInput {
+                format,
+                keep_q: vec![1],
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let fixes = headed.iter().filter(|e| e.2 == 1).count();
+        assert_eq!(t.len(), fixes);
+        assert!(t.notes.iter().any(|n| n.contains("taken as GPST")));
+    }
+    let info = std::process::Command::new(env!("CARGO_BIN_EXE_syncal"))
+        .args(["info", fixture("rtklib/emlid_gpst.LLH").to_str().unwrap()])
+        .output()
+        .unwrap();
+    let said = String::from_utf8_lossy(&info.stdout);
+    assert!(
+        info.status.success(),
+        "{}",
+        String::from_utf8_lossy(&info.stderr)
+    );
+    assert!(
+        said.contains("format: rtklib") && said.contains("records: 11"),
+        "{said}"
+    );
+    assert!(said.contains("taken as GPST"), "{said}");
+}
+
+#[test]
+fn an_llh_line_with_a_field_missing_is_named_by_its_line() {
+    let d = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(fixture("rtklib/emlid_gpst.LLH")).unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    // The 5th epoch loses its ratio: 14 fields.
+    let cut = lines[4].rsplit_once(' ').unwrap().0.trim_end().to_string();
+    lines[4] = cut;
+    let p = d.path().join("rover.LLH");
+    std::fs::write(&p, lines.join("\r\n")).unwrap();
+    let e = read_trajectory(&p, &TrajectoryInput::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("rover.LLH, line 5") && e.contains("14 fields") && e.contains("15"),
+        "{e}"
+    );
 }
 
 #[test]

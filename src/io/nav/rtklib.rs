@@ -45,6 +45,56 @@ pub fn is_rtklib_pos(text: &str) -> bool {
     text.lines()
         .take_while(|l| l.trim_start().starts_with('%') || l.trim().is_empty())
         .any(|l| column_line(l).is_some())
+        || first_data_line(text).is_some_and(|l| headerless_llh_fields(l).is_some())
+}
+
+/// The first line that is neither blank nor a `%` comment.
+fn first_data_line(text: &str) -> Option<&str> {
+    data_lines(text, Some("%")).next().map(|(_, l)| l)
+}
+
+/// The columns of RTKLIB's lat/lon/height solution after the two time fields, as its
+/// column line names them; with `out-outvel=on` the velocity columns follow.
+const LLH_COLUMNS: [&str; 13] = [
+    "latitude(deg)",
+    "longitude(deg)",
+    "height(m)",
+    "Q",
+    "ns",
+    "sdn(m)",
+    "sde(m)",
+    "sdu(m)",
+    "sdne(m)",
+    "sdeu(m)",
+    "sdun(m)",
+    "age(s)",
+    "ratio",
+];
+const LLH_VELOCITY_COLUMNS: [&str; 9] = [
+    "vn(m/s)", "ve(m/s)", "vu(m/s)", "sdvn", "sdve", "sdvu", "sdvne", "sdveu", "sdvun",
+];
+
+/// Whether a line is an epoch of a lat/lon/height solution written without any header
+/// (Emlid Reach `.LLH`, RTKLIB streams): `yyyy/mm/dd hh:mm:ss.sss` or `week tow`, then
+/// latitude and longitude in degrees, height, an integer Q of 1–6 and a satellite count,
+/// six σ's, age and ratio — 15 fields, 24 with velocities. Returns the field count.
+fn headerless_llh_fields(l: &str) -> Option<usize> {
+    let f: Vec<&str> = l.split_whitespace().collect();
+    if f.len() != 2 + LLH_COLUMNS.len() && f.len() != 2 + LLH_COLUMNS.len() + 9 {
+        return None;
+    }
+    let calendar = parse_date(f[0], '/').is_some() && f[1].contains(':');
+    let week_tow = f[0].bytes().all(|b| b.is_ascii_digit())
+        && f[1]
+            .parse::<f64>()
+            .is_ok_and(|t| (0.0..=604_800.0).contains(&t));
+    let num = |k: usize| f[k].parse::<f64>().ok().filter(|v| v.is_finite());
+    let lat_lon =
+        num(2).is_some_and(|v| v.abs() <= 90.0) && num(3).is_some_and(|v| v.abs() <= 360.0);
+    let q = f[5].parse::<u8>().is_ok_and(|q| (1..=6).contains(&q));
+    let ns = f[6].parse::<u16>().is_ok();
+    let rest = (7..f.len()).all(|k| num(k).is_some());
+    ((calendar || week_tow) && lat_lon && q && ns && rest && num(4).is_some()).then_some(f.len())
 }
 
 /// The time system of the time column.
@@ -138,6 +188,8 @@ pub struct PosFile {
     /// `% program` of the header, if any.
     pub program: Option<String>,
     pub epochs: Vec<PosEpoch>,
+    /// What was taken as RTKLIB's defaults because the file does not say it.
+    pub notes: Vec<String>,
 }
 
 /// The column line: the time system and the column names after it.
@@ -170,6 +222,8 @@ struct Header {
     names: Vec<String>,
     base: Option<Geodetic>,
     program: Option<String>,
+    /// What the file does not say and was taken as RTKLIB's defaults, for the notes.
+    assumed: Vec<String>,
 }
 
 fn header(text: &str, path: &Path) -> Result<Header> {
@@ -196,18 +250,23 @@ fn header(text: &str, path: &Path) -> Result<Header> {
             program = Some(rest.trim_start_matches([' ', ':']).trim().to_string());
         }
     }
-    let (system, names) = columns.ok_or_else(|| {
-        Error::input_at(
-            Location::file(path),
-            "no RTKLIB column header ('%  GPST  latitude(deg) …'): the columns and their time system are unknown; write the solution with out-outhead=on",
-        )
-    })?;
-    let (legend_line, legend) = legend.ok_or_else(|| {
-        Error::input_at(
-            Location::file(path),
-            "no RTKLIB legend line ('% (lat/lon/height=WGS84/ellipsoidal,…)'): the height kind is unknown; write the solution with out-outhead=on",
-        )
-    })?;
+    let Some((system, names)) = columns else {
+        return headerless(text, path);
+    };
+    let mut assumed = Vec::new();
+    // RTKLIB writes the legend only with out-outhead=on; without it the column line still
+    // names the coordinates, and heights are RTKLIB's default, ellipsoidal.
+    let (legend_line, legend) = match legend {
+        Some(l) => l,
+        None if names.first().is_some_and(|n| n.starts_with("latitude(")) => {
+            assumed.push("no legend line (out-outhead=off): heights taken as ellipsoidal, RTKLIB's default (out-height=ellipsoidal)".to_string());
+            (0, "(lat/lon/height=WGS84/ellipsoidal".to_string())
+        }
+        None if names.first().is_some_and(|n| n.starts_with("x-ecef(")) => {
+            (0, "(x/y/z-ecef=WGS84".to_string())
+        }
+        None => (0, "(e/n/u-baseline=WGS84".to_string()),
+    };
     let coordinates = if let Some(rest) = legend.strip_prefix("(lat/lon/height=") {
         let kind = rest.split(',').next().unwrap_or("");
         match kind {
@@ -267,6 +326,40 @@ fn header(text: &str, path: &Path) -> Result<Header> {
         names,
         base,
         program,
+        assumed,
+    })
+}
+
+/// The header of a solution written without one (Emlid Reach `.LLH`): lat/lon/height in
+/// RTKLIB's column order, on GPST — the time system Emlid and RTKLIB write by default, and
+/// the only one a file without a header can be read in; said in the notes.
+fn headerless(text: &str, path: &Path) -> Result<Header> {
+    let (n, l) = data_lines(text, Some("%")).next().ok_or_else(|| {
+        Error::input_at(
+            Location::file(path),
+            "no solution epochs in the RTKLIB file",
+        )
+    })?;
+    let fields = headerless_llh_fields(l).ok_or_else(|| {
+        Error::input_at(
+            Location::line(path, n),
+            format!(
+                "no RTKLIB column header ('%  GPST  latitude(deg) …'), and the line is not a headerless lat/lon/height solution ({} fields; an Emlid/RTKLIB LLH line has 15: yyyy/mm/dd hh:mm:ss.sss (or week tow) lat lon h Q ns sdn sde sdu sdne sdeu sdun age ratio)",
+                l.split_whitespace().count()
+            ),
+        )
+    })?;
+    let mut names: Vec<String> = LLH_COLUMNS.iter().map(|s| s.to_string()).collect();
+    if fields > 2 + LLH_COLUMNS.len() {
+        names.extend(LLH_VELOCITY_COLUMNS.iter().map(|s| s.to_string()));
+    }
+    Ok(Header {
+        coordinates: Coordinates::Llh,
+        system: TimeSystem::Gpst,
+        names,
+        base: None,
+        program: None,
+        assumed: vec!["no header (an Emlid Reach .LLH or RTKLIB solution written with out-outhead=off): times taken as GPST, as Emlid and RTKLIB write them; columns lat lon h Q ns sdn sde sdu sdne sdeu sdun age ratio, heights ellipsoidal".to_string()],
     })
 }
 
@@ -509,8 +602,13 @@ pub fn parse(text: &str, path: &Path) -> Result<PosFile> {
             return Err(Error::input_at(
                 Location::line(path, n),
                 format!(
-                    "{} fields, the column header names {} (time = 2 fields)",
+                    "{} fields, the {} {} (time = 2 fields)",
                     f.len(),
+                    if h.assumed.iter().any(|a| a.starts_with("no header")) {
+                        "headerless LLH layout has"
+                    } else {
+                        "column header names"
+                    },
                     lay.total
                 ),
             ));
@@ -521,6 +619,7 @@ pub fn parse(text: &str, path: &Path) -> Result<PosFile> {
         time_system: h.system,
         program: h.program,
         epochs,
+        notes: h.assumed,
     })
 }
 
@@ -578,6 +677,7 @@ pub fn read_trajectory(path: &Path, keep_q: &[u8]) -> Result<Trajectory> {
             _ => ", converted to GPS time with the leap-second table",
         }
     )];
+    notes.extend(file.notes.iter().cloned());
     if epochs.len() < total {
         notes.push(format!(
             "{} epochs of other qualities dropped (kept: {})",
