@@ -325,8 +325,11 @@ fn rtklib_keep_q_drops_other_qualities_and_refusals_name_their_place() {
     }
 }
 
-/// The epochs of a solution file as (time, lat, lon, h, Q, σ's), for comparing layouts.
-fn pos_epochs(name: &str) -> (Vec<(GpsTime, [f64; 3], u8, Option<[f64; 3]>)>, Vec<String>) {
+/// An epoch as (time, lat lon h, Q, σ's).
+type Epoch = (GpsTime, [f64; 3], u8, Option<[f64; 3]>);
+
+/// The epochs of a solution file and its notes, for comparing layouts.
+fn pos_epochs(name: &str) -> (Vec<Epoch>, Vec<String>) {
     let p = fixture(&format!("rtklib/{name}"));
     let f = syncal::io::nav::rtklib::parse(&std::fs::read_to_string(&p).unwrap(), &p)
         .unwrap_or_else(|e| panic!("{name}: {e}"));
