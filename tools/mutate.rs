@@ -644,6 +644,8 @@ fn readers_of_models_and_logs() -> Vec<Case> {
         ("info rtklib", fixture("rtklib/kin_gpst.pos"), &[][..]),
         ("info rtklib tow", fixture("rtklib/kin_tow.pos"), &[]),
         ("info rtklib events", fixture("rtklib/ev_events.pos"), &[]),
+        ("info emlid llh", fixture("rtklib/emlid_gpst.LLH"), &[]),
+        ("info emlid llh tow", fixture("rtklib/emlid_tow.LLH"), &[]),
         ("info novatel", fixture("novatel_ascii/ins1.asc"), &[]),
         (
             "info novatel bestpos",
