@@ -729,8 +729,10 @@ fn run(bin: &Path, case: &Case, work: &Path) -> Verdict {
         Err(e) => return Verdict::Defect(format!("could not run: {e}")),
     };
     let err = String::from_utf8_lossy(&o.stderr);
-    // `qa` exits 1 when a check fails: an answer, not a defect.
-    let answered = |c: i32| c == 0 || (c == 1 && case.args[0] == "qa");
+    // `qa` exits 1 when a check fails, `adjust` 3 when it does not converge (a documented
+    // status with its outputs): answers, not defects.
+    let answered =
+        |c: i32| c == 0 || (c == 1 && case.args[0] == "qa") || (c == 3 && case.args[0] == "adjust");
     match o.status.code() {
         Some(c) if answered(c) && !err.contains("panicked") => Verdict::Accepted,
         Some(2) if err.starts_with("error:") && !err.contains("panicked") => {

@@ -12,6 +12,7 @@ use syncal::error::{Error, Result};
 use syncal::frames::crs::{Crs, Geoid, Heights};
 use syncal::frames::{Geodetic, GpsTime, MappingFrame};
 use syncal::ingest::{IngestOptions, Ingested, VelocityFrom};
+use syncal::io::events::exif::{ExifOptions, SubSec};
 use syncal::io::events::{EventFormat, EventsInput, TimeScale};
 use syncal::io::ingest::{IngestJob, Stage};
 use syncal::io::nav::columns::{ColumnMap, QuaternionFrame};
@@ -461,6 +462,24 @@ pub fn sigmas(text: Option<&str>) -> Result<Option<[f64; 3]>> {
     }
 }
 
+/// How EXIF SubSecTimeOriginal is read.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum SubSecArg {
+    /// The EXIF standard: the digits of a decimal fraction of a second.
+    Fraction,
+    /// Milliseconds.
+    Ms,
+}
+
+impl From<SubSecArg> for SubSec {
+    fn from(a: SubSecArg) -> SubSec {
+        match a {
+            SubSecArg::Fraction => SubSec::Fraction,
+            SubSecArg::Ms => SubSec::Milliseconds,
+        }
+    }
+}
+
 /// The inputs of an ingestion and how to read them, as `ingest` takes them: the log
 /// ([`LogArgs`], [`McapArgs`]), the events, the velocity source and what to do with
 /// exposures the log cannot serve.
@@ -476,10 +495,19 @@ pub struct InputArgs {
     pub events: Option<PathBuf>,
     #[arg(long, value_enum, default_value = "auto")]
     pub events_format: EventFormatArg,
-    /// Time scale of a plain trigger log (one time per line), or of the file names of a
-    /// folder of images named by their time (EuRoC cam0/data/: unix-ns).
+    /// Time scale of a plain trigger log (one time per line), of the file names of a folder
+    /// of images named by their time (EuRoC cam0/data/: unix-ns), or of the camera clock of
+    /// a folder of images timed by EXIF (utc, the default, or gps).
     #[arg(long, value_enum)]
     pub events_time_scale: Option<TimeScaleArg>,
+    /// A folder of images as --events: the camera clock's zone (±HH:MM, e.g. +03:00; +00:00
+    /// for a clock on UTC) for images whose EXIF has no OffsetTimeOriginal.
+    #[arg(long, value_name = "±HH:MM", allow_hyphen_values = true)]
+    pub camera_utc_offset: Option<String>,
+    /// A folder of images as --events: how EXIF SubSecTimeOriginal is read — fraction (the
+    /// EXIF standard: "050" = 0.050 s) or ms (a camera known to write milliseconds).
+    #[arg(long, value_enum, default_value = "fraction")]
+    pub subsec_as: SubSecArg,
     /// Image names of the events: `ID NAME` lines (e.g. InsSynchro counter → image), or one
     /// name per line in event order. An iXblue `images.txt` beside an InsSynchro export is
     /// read without it.
@@ -537,9 +565,26 @@ impl InputArgs {
                 "give the exposure events with --events FILE (or --events-topic TOPIC)".into(),
             )
         })?;
+        let utc_offset_s = match &self.camera_utc_offset {
+            Some(t) => Some(
+                syncal::frames::time::parse_utc_offset_s(t)
+                    .or_else(|| (t.trim() == "Z").then_some(0))
+                    .ok_or_else(|| {
+                        Error::Config(format!(
+                            "--camera-utc-offset '{t}': not a UTC offset ±HH:MM (e.g. +03:00, -05:30, +00:00)"
+                        ))
+                    })?,
+            ),
+            None => None,
+        };
         let input = EventsInput::File {
             format: self.events_format.into(),
             scale: self.events_time_scale.map(Into::into),
+            exif: ExifOptions {
+                utc_offset_s,
+                subsec: self.subsec_as.into(),
+                ..Default::default()
+            },
         };
         Ok((path, input))
     }

@@ -55,7 +55,7 @@ impl IngestJob {
     pub fn ingest(&self, progress: &mut dyn FnMut(Stage)) -> Result<Ingested> {
         progress(Stage::ReadingTrajectory);
         let traj = read_trajectory(&self.trajectory, &self.input)?;
-        let mut events = read_exposure_events(&self.events_path, &self.events)?;
+        let (mut events, event_notes) = read_exposure_events(&self.events_path, &self.events)?;
         let names = self
             .image_names
             .clone()
@@ -68,6 +68,7 @@ impl IngestJob {
             exposures: events.len(),
         });
         let mut ing = ingest(traj, &events, &self.events_path, &self.options)?;
+        ing.table.notes.extend(event_notes);
         ing.table.notes.extend(named);
         Ok(ing)
     }

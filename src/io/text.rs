@@ -65,6 +65,47 @@ impl MappedText {
     }
 }
 
+/// Natural order of names: runs of digits compare as numbers (`IMG_9.jpg` before
+/// `IMG_10.jpg`), the rest byte by byte; equal numbers with more leading zeros sort after.
+pub fn natural_cmp(a: &str, b: &str) -> std::cmp::Ordering {
+    use std::cmp::Ordering;
+    let (a, b) = (a.as_bytes(), b.as_bytes());
+    let (mut i, mut j) = (0, 0);
+    while i < a.len() && j < b.len() {
+        if a[i].is_ascii_digit() && b[j].is_ascii_digit() {
+            let (si, sj) = (i, j);
+            while i < a.len() && a[i].is_ascii_digit() {
+                i += 1;
+            }
+            while j < b.len() && b[j].is_ascii_digit() {
+                j += 1;
+            }
+            let (da, db) = (&a[si..i], &b[sj..j]);
+            let trim = |d: &[u8]| {
+                let k = d.iter().position(|&c| c != b'0').unwrap_or(d.len());
+                d[k..].to_vec()
+            };
+            let (ta, tb) = (trim(da), trim(db));
+            let o = ta
+                .len()
+                .cmp(&tb.len())
+                .then(ta.cmp(&tb))
+                .then(da.len().cmp(&db.len()));
+            if o != Ordering::Equal {
+                return o;
+            }
+        } else {
+            let o = a[i].cmp(&b[j]);
+            if o != Ordering::Equal {
+                return o;
+            }
+            i += 1;
+            j += 1;
+        }
+    }
+    (a.len() - i).cmp(&(b.len() - j))
+}
+
 /// No coordinate on Earth exceeds this in magnitude in any CRS (m, or degrees): 1e8, sixteen
 /// Earth radii.
 pub const MAX_COORDINATE: f64 = 1e8;
@@ -282,6 +323,32 @@ pub fn data_lines<'a>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn natural_order_compares_digit_runs_as_numbers() {
+        let mut v = vec![
+            "IMG_10.jpg",
+            "IMG_9.jpg",
+            "IMG_0010.jpg",
+            "DJI_0100.JPG",
+            "DJI_0099.JPG",
+            "a",
+            "IMG_9a.jpg",
+        ];
+        v.sort_by(|a, b| natural_cmp(a, b));
+        assert_eq!(
+            v,
+            [
+                "DJI_0099.JPG",
+                "DJI_0100.JPG",
+                "IMG_9.jpg",
+                "IMG_9a.jpg",
+                "IMG_10.jpg",
+                "IMG_0010.jpg",
+                "a"
+            ]
+        );
+    }
 
     #[test]
     fn detects_delimiters() {

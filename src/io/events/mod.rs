@@ -21,6 +21,8 @@
 //! Seconds of week without a week are resolved to the week that puts the event nearest
 //! the trajectory ([`crate::frames::time::resolve_seconds_of_week`]).
 
+pub mod exif;
+
 use crate::error::{Error, Location, Result};
 use crate::frames::GpsTime;
 use crate::ingest::event::{EventTime, ExposureEvent};
@@ -440,7 +442,7 @@ pub fn read_events(
     scale: Option<TimeScale>,
 ) -> Result<Vec<ExposureEvent>> {
     if path.is_dir() {
-        return read_named_folder(path, scale);
+        return read_folder(path, scale, &exif::ExifOptions::default()).map(|(e, _)| e);
     }
     let mapped = crate::io::text::MappedText::open(path)?;
     let text = mapped.as_str();
@@ -477,6 +479,41 @@ pub fn read_events(
         }
     }
     Ok(events)
+}
+
+/// A folder of images: named by their time (EuRoC, every stem a number), else timed by
+/// their EXIF tags ([`exif`]). Returns the events and notes.
+pub fn read_folder(
+    dir: &Path,
+    scale: Option<TimeScale>,
+    exif_options: &exif::ExifOptions,
+) -> Result<(Vec<ExposureEvent>, Vec<String>)> {
+    let named_by_time = {
+        let files = exif::image_files(dir)?;
+        !files.is_empty()
+            && files.iter().all(|(n, _)| {
+                Path::new(n)
+                    .file_stem()
+                    .and_then(|s| s.to_str())
+                    .is_some_and(|s| {
+                        !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit() || b == b'.')
+                    })
+            })
+    };
+    if named_by_time && !exif::folder_has_exif_times(dir) {
+        return read_named_folder(dir, scale).map(|e| (e, Vec::new()));
+    }
+    let mut opts = *exif_options;
+    match scale {
+        None | Some(TimeScale::Utc) => opts.scale = exif::ClockScale::Utc,
+        Some(TimeScale::Gps) => opts.scale = exif::ClockScale::Gps,
+        Some(other) => {
+            return Err(Error::Config(format!(
+                "--events-time-scale {other:?} does not apply to EXIF image times: the camera clock is utc (the default) or gps"
+            )))
+        }
+    }
+    exif::read_folder(dir, &opts)
 }
 
 /// A folder of images named by their time (EuRoC `cam0/data/<ns>.png`): one event per file,
@@ -641,8 +678,10 @@ pub enum EventsInput {
     /// An events file in one of the formats above.
     File {
         format: EventFormat,
-        /// Time scale of a plain trigger log.
+        /// Time scale of a plain trigger log, of time-named images or of a camera clock.
         scale: Option<TimeScale>,
+        /// How a folder of images' EXIF times are read.
+        exif: exif::ExifOptions,
     },
     /// A topic of an MCAP log (TimeReference, or the stamps of any header-carrying message).
     McapTopic {
@@ -657,18 +696,29 @@ impl Default for EventsInput {
         EventsInput::File {
             format: EventFormat::Auto,
             scale: None,
+            exif: exif::ExifOptions::default(),
         }
     }
 }
 
-/// Reads the exposure events of `path` as `input` says (file formats or an MCAP topic).
-pub fn read_exposure_events(path: &Path, input: &EventsInput) -> Result<Vec<ExposureEvent>> {
+/// Reads the exposure events of `path` as `input` says (file formats, a folder of images or
+/// an MCAP topic), with the notes of the reading.
+pub fn read_exposure_events(
+    path: &Path,
+    input: &EventsInput,
+) -> Result<(Vec<ExposureEvent>, Vec<String>)> {
     match input {
-        EventsInput::File { format, scale } => read_events(path, *format, *scale),
+        EventsInput::File {
+            scale, exif: opts, ..
+        } if path.is_dir() => read_folder(path, *scale, opts),
+        EventsInput::File { format, scale, .. } => {
+            read_events(path, *format, *scale).map(|e| (e, Vec::new()))
+        }
         EventsInput::McapTopic {
             topic,
             stamp,
             strict,
-        } => crate::io::nav::mcap::read_events(path, topic, *stamp, *strict).map(|(e, _)| e),
+        } => crate::io::nav::mcap::read_events(path, topic, *stamp, *strict)
+            .map(|(e, _)| (e, Vec::new())),
     }
 }
