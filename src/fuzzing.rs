@@ -341,6 +341,7 @@ fn at_readers(data: &[u8]) {
         id: "1".into(),
         time: crate::ingest::event::EventTime::SecondsOfWeek(1.0),
         line: 1,
+        camera_offset_ned_m: None,
     }];
     let _ = crate::io::events::name_events(&mut events, &file("names.txt", data));
 }

@@ -214,3 +214,104 @@ fn syncal_ingest_of_an_emlid_llh_and_a_photo_folder_gives_the_exposures_at_their
     );
     assert!(!d.path().join("x.csv").exists());
 }
+
+/// A MRK line as DJI writes it (tabs, padded values, suffix tags).
+#[allow(clippy::too_many_arguments)]
+fn mrk_line(
+    idx: u32,
+    week: i64,
+    tow: f64,
+    ned_mm: [i32; 3],
+    lat: f64,
+    lon: f64,
+    h: f64,
+    flag: u8,
+) -> String {
+    format!(
+        "{idx}\t{tow:.6}\t[{week}]\t{:>6},N\t{:>6},E\t{:>6},V\t{lat:.8},Lat\t{lon:.8},Lon\t{h:.3},Ellh\t0.010000, 0.010000, 0.020000\t{flag},Q\r\n",
+        ned_mm[0], ned_mm[1], ned_mm[2]
+    )
+}
+
+fn ingest_mrk(
+    dir: &Path,
+    rover: &Path,
+    mrk_text: &str,
+    name: &str,
+) -> syncal::ingest::table::ExposureTable {
+    let mrk = dir.join(format!("{name}_Timestamp.MRK"));
+    std::fs::write(&mrk, mrk_text).unwrap();
+    let out = dir.join(format!("{name}.csv"));
+    let o = syncal(&[
+        "ingest",
+        "--trajectory",
+        rover.to_str().unwrap(),
+        "--events",
+        mrk.to_str().unwrap(),
+        "--origin",
+        "45,9,150",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    syncal::io::project::exposures::read(&out).unwrap()
+}
+
+#[test]
+fn dji_mrk_offsets_move_the_antenna_position_to_the_camera_north_east_and_down() {
+    let d = tempfile::tempdir().unwrap();
+    let rover = d.path().join("rover.LLH");
+    llh(&rover, (11 * 3600 + 59 * 60 + 50) * 1_000_000_000, 50.0);
+    // 2024-05-01 12:00:20 GPST is week 2312, 302420 s; the first row is DJI's placeholder of
+    // an unset clock (its photo index is not reused).
+    let lines = |ned: [i32; 3]| {
+        "1\t-259200.000000\t[-522]\t     0,N\t     0,E\t     0,V\t0.00000000,Lat\t0.00000000,Lon\t0.000,Ellh\t0.000000, 0.000000, 0.000000\t0,Q\r\n".to_string()
+            + &mrk_line(2, 2312, 302_420.0, ned, 45.0, 9.0003, 149.8, 50)
+            + &mrk_line(3, 2312, 302_425.5, ned, 45.0, 9.0010, 149.8, 34)
+    };
+    let antenna = ingest_mrk(d.path(), &rover, &lines([0, 0, 0]), "zero");
+    let camera = ingest_mrk(d.path(), &rover, &lines([100, -50, 200]), "dji");
+    let ids: Vec<&str> = camera.rows.iter().map(|r| r.image_id.as_str()).collect();
+    assert_eq!(ids, ["DJI_0002.JPG", "DJI_0003.JPG"]);
+    for (a, c) in antenna.rows.iter().zip(&camera.rows) {
+        let dx = c.position_map_m - a.position_map_m;
+        // N +0.1 m, E −0.05 m, V +0.2 m down: in ENU at the origin (−0.05, +0.1, −0.2), to
+        // the 5e-5 rad the local level turns over the 300–360 m from the origin (≤ 2e-5 m).
+        for (got, want) in [dx.x, dx.y, dx.z].iter().zip([-0.05, 0.1, -0.2]) {
+            assert!((got - want).abs() < 2e-5, "{dx:?}");
+        }
+        assert_eq!(c.camera_offset_ned_m, Some([0.1, -0.05, 0.2]));
+        assert_eq!(c.epoch, a.epoch);
+    }
+    let notes = camera.notes.join("\n");
+    assert!(
+        notes.contains("placeholder") && notes.contains("photos 1"),
+        "{notes}"
+    );
+    assert!(
+        notes.contains("fixed (50) 1") && notes.contains("float (34) 1"),
+        "{notes}"
+    );
+    // The MRK as a low-rate trajectory: DJI's camera positions; --keep-q fix keeps flag 50.
+    let mrk = d.path().join("dji_Timestamp.MRK");
+    let keep = |q: Vec<u8>| {
+        syncal::io::nav::read_trajectory(
+            &mrk,
+            &syncal::io::nav::TrajectoryInput {
+                keep_q: q,
+                ..Default::default()
+            },
+        )
+        .unwrap()
+    };
+    let fixed = keep(vec![1]);
+    assert_eq!(fixed.len(), 1);
+    assert!(fixed
+        .notes
+        .iter()
+        .any(|n| n.contains("1 photos of other RTK flags dropped")));
+    assert_eq!(keep(vec![1, 2]).len(), 2);
+    let all = syncal::io::nav::read_trajectory(&mrk, &Default::default()).unwrap();
+    assert_eq!(all.len(), 2);
+    assert!((all.position[0].lon_rad.to_degrees() - 9.0003).abs() < 1e-12);
+}

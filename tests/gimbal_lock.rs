@@ -146,6 +146,7 @@ fn write_block(dir: &Path, start_error_rad: f64) -> Vec<[f64; 6]> {
             nav_rate_radps: Vector3::zeros(),
             nav_from_body_rate: None,
             line: 0,
+            camera_offset_ned_m: None,
         });
     }
     let rows: Vec<PointRow> = points

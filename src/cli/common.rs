@@ -40,6 +40,8 @@ pub enum FormatArg {
     Rtklib,
     /// NovAtel OEM ASCII logs (INSPVAA/INSPVASA, INSPVAXA; BESTPOSA without INS).
     Novatel,
+    /// DJI *_Timestamp.MRK (camera positions at the photos, GPST).
+    Mrk,
     /// A KITTI raw oxts folder (timestamps.txt + data/*.txt; needs --undulation-m).
     Kitti,
 }
@@ -55,6 +57,7 @@ impl From<FormatArg> for TrajectoryFormat {
             FormatArg::Nmea => TrajectoryFormat::Nmea,
             FormatArg::Rtklib => TrajectoryFormat::Rtklib,
             FormatArg::Novatel => TrajectoryFormat::Novatel,
+            FormatArg::Mrk => TrajectoryFormat::Mrk,
             FormatArg::Kitti => TrajectoryFormat::Kitti,
         }
     }
@@ -85,6 +88,8 @@ pub enum EventFormatArg {
     Rtklib,
     /// NovAtel ASCII mark logs: MARKTIMEA, MARKnPVAA, MARKnPOSA (id = ordinal).
     Novatel,
+    /// DJI *_Timestamp.MRK (id = DJI_NNNN.JPG of the photo index; per-photo antenna offset).
+    Mrk,
 }
 
 impl From<EventFormatArg> for EventFormat {
@@ -101,6 +106,7 @@ impl From<EventFormatArg> for EventFormat {
             EventFormatArg::Trigger => EventFormat::Trigger,
             EventFormatArg::Rtklib => EventFormat::Rtklib,
             EventFormatArg::Novatel => EventFormat::Novatel,
+            EventFormatArg::Mrk => EventFormat::Mrk,
         }
     }
 }

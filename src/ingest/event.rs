@@ -19,6 +19,10 @@ pub struct ExposureEvent {
     pub time: EventTime,
     /// 1-based line in the events file.
     pub line: usize,
+    /// The offset from the logged (antenna) position to the camera at this exposure, in the
+    /// local navigation frame (north, east, down; m), where the events file gives one (DJI
+    /// `Timestamp.MRK`): added to the interpolated position before anything else.
+    pub camera_offset_ned_m: Option<[f64; 3]>,
 }
 
 impl ExposureEvent {

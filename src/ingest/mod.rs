@@ -60,6 +60,7 @@ struct ExposureRow {
     pub velocity_map_mps: Vector3<f64>,
     pub velocity_source: Source,
     pub rates_source: Option<Source>,
+    pub camera_offset_ned_m: Option<[f64; 3]>,
 }
 
 /// An event that has no state.
@@ -98,6 +99,7 @@ impl ExposureRow {
             nav_rate_radps: s.nav_rate_radps,
             nav_from_body_rate: s.nav_from_body_rate,
             line: 0,
+            camera_offset_ned_m: self.camera_offset_ned_m,
         }
     }
 }
@@ -142,21 +144,7 @@ pub fn ingest(
         .plus_ns((last.ns() - first.ns()) / 2)
         .map_err(|e| Error::input(Location::file(&traj.source), "time", e.to_string()))?;
     let interp = Interpolator::new(&traj, opts.limits.max_gap_s, opts.attitude_method)?;
-    let mut states = Vec::with_capacity(events.len());
-    let mut refused = Vec::new();
-    for ev in events {
-        let epoch = ev.epoch(middle).map_err(|e| {
-            Error::input(Location::line(events_path, ev.line), "time", e.to_string())
-        })?;
-        match interp.at(epoch.seconds_since(traj.t_ref)) {
-            Ok(s) => states.push((ev, epoch, s)),
-            Err(r) => refused.push(Refused {
-                event: ev.clone(),
-                epoch: Some(epoch),
-                reason: refusal_text(&r),
-            }),
-        }
-    }
+    let (mut states, refused) = interpolate_events(&interp, &traj, events, events_path, middle)?;
     if let Some(r) = refused.first() {
         if !opts.skip_refused {
             return Err(Error::input(
@@ -233,6 +221,7 @@ pub fn ingest(
                 velocity_map_mps,
                 velocity_source: vel_source,
                 rates_source: traj.rates_source,
+                camera_offset_ned_m: ev.camera_offset_ned_m,
             }
         })
         .collect();
@@ -252,6 +241,48 @@ pub fn ingest(
         trajectory_span: (first, last),
         trajectory_rate_hz: traj.median_interval_s().map_or(0.0, |d| 1.0 / d),
     })
+}
+
+/// The state at each event's epoch (moved to the camera where the event gives an offset),
+/// and the events the trajectory cannot serve.
+#[allow(clippy::type_complexity)]
+fn interpolate_events<'e>(
+    interp: &Interpolator,
+    traj: &Trajectory,
+    events: &'e [ExposureEvent],
+    events_path: &Path,
+    middle: GpsTime,
+) -> Result<(Vec<(&'e ExposureEvent, GpsTime, State)>, Vec<Refused>)> {
+    let mut states = Vec::with_capacity(events.len());
+    let mut refused = Vec::new();
+    for ev in events {
+        let epoch = ev.epoch(middle).map_err(|e| {
+            Error::input(Location::line(events_path, ev.line), "time", e.to_string())
+        })?;
+        match interp.at(epoch.seconds_since(traj.t_ref)) {
+            Ok(mut s) => {
+                if let Some(o) = ev.camera_offset_ned_m {
+                    move_to_camera(&mut s, o);
+                }
+                states.push((ev, epoch, s))
+            }
+            Err(r) => refused.push(Refused {
+                event: ev.clone(),
+                epoch: Some(epoch),
+                reason: refusal_text(&r),
+            }),
+        }
+    }
+    Ok((states, refused))
+}
+
+/// Moves an interpolated (antenna) state to the camera: the position plus the event's offset
+/// in the local NED frame (docs/CONVENTIONS.md §3: DJI's `N`, `E`, `V` with V positive down,
+/// already rotated by the gimbal attitude). Velocity and attitude are the vehicle's.
+fn move_to_camera(s: &mut State, offset_ned_m: [f64; 3]) {
+    let ecef_from_ned = ned_from_ecef(s.position.lat_rad, s.position.lon_rad).transpose();
+    s.position_ecef_m += ecef_from_ned * Vector3::from(offset_ned_m);
+    s.position = crate::frames::geodesy::ecef_to_geodetic(&s.position_ecef_m);
 }
 
 fn refusal_text(r: &Refusal) -> String {

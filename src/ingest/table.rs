@@ -27,6 +27,9 @@ pub struct ExposureRecord {
     pub nav_from_body_rate: Option<Matrix3<f64>>,
     /// 1-based line in the table (0 for rows not read from a file).
     pub line: usize,
+    /// The antenna → camera offset applied to this exposure's position (north, east, down;
+    /// m), where the events gave one (DJI MRK); None otherwise.
+    pub camera_offset_ned_m: Option<[f64; 3]>,
 }
 
 /// An exposure table: the mapping frame, where the states came from, and the rows.

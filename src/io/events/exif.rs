@@ -255,6 +255,7 @@ pub fn read_folder(dir: &Path, opts: &ExifOptions) -> Result<(Vec<ExposureEvent>
             id: name.clone(),
             time: EventTime::Gps(time),
             line: k + 1,
+            camera_offset_ned_m: None,
         });
     }
     if events.is_empty() {

@@ -54,11 +54,13 @@ pub enum EventFormat {
     Rtklib,
     /// NovAtel ASCII mark logs ([`crate::io::nav::novatel`]).
     Novatel,
+    /// DJI `*_Timestamp.MRK` ([`crate::io::nav::mrk`]).
+    Mrk,
 }
 
 impl EventFormat {
     /// Every format with its name as the command line writes it.
-    pub const NAMES: [(EventFormat, &'static str); 11] = [
+    pub const NAMES: [(EventFormat, &'static str); 12] = [
         (EventFormat::Auto, "auto"),
         (EventFormat::Csv, "csv"),
         (EventFormat::Pospac, "pospac"),
@@ -70,6 +72,7 @@ impl EventFormat {
         (EventFormat::Trigger, "trigger"),
         (EventFormat::Rtklib, "rtklib"),
         (EventFormat::Novatel, "novatel"),
+        (EventFormat::Mrk, "mrk"),
     ];
 
     pub fn name(self) -> &'static str {
@@ -226,7 +229,12 @@ fn read_csv(text: &str, path: &Path) -> Result<Vec<ExposureEvent>> {
         };
         let time = parse_time(get(ti, &header[ti])?, scale, week)
             .map_err(|m| Error::input(Location::line(path, n), header[ti].as_str(), m))?;
-        out.push(ExposureEvent { id, time, line: n });
+        out.push(ExposureEvent {
+            id,
+            time,
+            line: n,
+            camera_offset_ned_m: None,
+        });
     }
     Ok(out)
 }
@@ -266,6 +274,7 @@ fn read_pospac_event(text: &str, path: &Path) -> Result<Vec<ExposureEvent>> {
             id: (out.len() + 1).to_string(),
             time: t,
             line: n,
+            camera_offset_ned_m: None,
         });
     }
     Ok(out)
@@ -306,6 +315,7 @@ fn read_pospac_eo(text: &str, path: &Path) -> Result<Vec<ExposureEvent>> {
             id: f[0].to_string(),
             time: t,
             line: n,
+            camera_offset_ned_m: None,
         });
     }
     Ok(out)
@@ -335,6 +345,7 @@ fn inssynchro_line(f: &[&str], loc: Location, n: usize) -> Result<Option<Exposur
         id: f[2].to_string(),
         time: EventTime::Gps(t),
         line: n,
+        camera_offset_ned_m: None,
     }))
 }
 
@@ -362,6 +373,7 @@ fn read_photo(text: &str, path: &Path) -> Result<Vec<ExposureEvent>> {
             id: p.line.to_string(),
             time: EventTime::Gps(p.epoch),
             line: p.line,
+            camera_offset_ned_m: None,
         })
         .collect())
 }
@@ -379,6 +391,7 @@ fn read_times(text: &str, path: &Path, scale: Option<TimeScale>) -> Result<Vec<E
             id: (out.len() + 1).to_string(),
             time: t,
             line: n,
+            camera_offset_ned_m: None,
         });
     }
     Ok(out)
@@ -420,6 +433,9 @@ fn detect(text: &str) -> EventFormat {
     if crate::io::nav::novatel::is_novatel_ascii(text) {
         return EventFormat::Novatel;
     }
+    if crate::io::nav::mrk::is_mrk(text) {
+        return EventFormat::Mrk;
+    }
     let first = data_lines(text, Some("#"))
         .next()
         .map(|(_, l)| l.to_ascii_lowercase());
@@ -441,8 +457,17 @@ pub fn read_events(
     format: EventFormat,
     scale: Option<TimeScale>,
 ) -> Result<Vec<ExposureEvent>> {
+    read_events_noted(path, format, scale).map(|(e, _)| e)
+}
+
+/// [`read_events`] with the notes of the reading (EXIF folders, DJI MRK).
+pub fn read_events_noted(
+    path: &Path,
+    format: EventFormat,
+    scale: Option<TimeScale>,
+) -> Result<(Vec<ExposureEvent>, Vec<String>)> {
     if path.is_dir() {
-        return read_folder(path, scale, &exif::ExifOptions::default()).map(|(e, _)| e);
+        return read_folder(path, scale, &exif::ExifOptions::default());
     }
     let mapped = crate::io::text::MappedText::open(path)?;
     let text = mapped.as_str();
@@ -450,7 +475,13 @@ pub fn read_events(
         EventFormat::Auto => detect(text),
         f => f,
     };
+    let mut notes = Vec::new();
     let events = match format {
+        EventFormat::Mrk => {
+            let (e, n) = crate::io::nav::mrk::read_events(text, path)?;
+            notes = n;
+            e
+        }
         EventFormat::Auto | EventFormat::Csv => read_csv(text, path)?,
         EventFormat::Pospac => read_pospac(text, path)?,
         EventFormat::PospacEvent => read_pospac_event(text, path)?,
@@ -478,7 +509,7 @@ pub fn read_events(
             ));
         }
     }
-    Ok(events)
+    Ok((events, notes))
 }
 
 /// A folder of images: named by their time (EuRoC, every stem a number), else timed by
@@ -552,6 +583,7 @@ fn read_named_folder(dir: &Path, scale: Option<TimeScale>) -> Result<Vec<Exposur
             id: name.clone(),
             time,
             line: k + 1,
+            camera_offset_ned_m: None,
         });
     }
     Ok(out)
@@ -711,9 +743,7 @@ pub fn read_exposure_events(
         EventsInput::File {
             scale, exif: opts, ..
         } if path.is_dir() => read_folder(path, *scale, opts),
-        EventsInput::File { format, scale, .. } => {
-            read_events(path, *format, *scale).map(|e| (e, Vec::new()))
-        }
+        EventsInput::File { format, scale, .. } => read_events_noted(path, *format, *scale),
         EventsInput::McapTopic {
             topic,
             stamp,

@@ -8,6 +8,7 @@ pub mod columns;
 pub mod csv;
 pub mod kitti;
 pub mod mcap;
+pub mod mrk;
 pub mod nmea;
 pub mod novatel;
 pub mod photo;
@@ -39,6 +40,8 @@ pub enum TrajectoryFormat {
     Rtklib,
     /// NovAtel OEM ASCII logs (INSPVA(S)A, INSPVAXA, BESTPOSA; [`crate::io::nav::novatel`]).
     Novatel,
+    /// DJI `*_Timestamp.MRK` (camera positions at the photos; [`crate::io::nav::mrk`]).
+    Mrk,
     /// A KITTI raw `oxts/` folder ([`crate::io::nav::kitti`]).
     Kitti,
 }
@@ -88,6 +91,9 @@ impl TrajectoryFormat {
         if crate::io::nav::novatel::is_novatel_ascii(whole) {
             return Ok(TrajectoryFormat::Novatel);
         }
+        if crate::io::nav::mrk::is_mrk(whole) {
+            return Ok(TrajectoryFormat::Mrk);
+        }
         let ext = path
             .extension()
             .and_then(|e| e.to_str())
@@ -116,6 +122,7 @@ impl TrajectoryFormat {
             TrajectoryFormat::Nmea => "nmea",
             TrajectoryFormat::Rtklib => "rtklib",
             TrajectoryFormat::Novatel => "novatel",
+            TrajectoryFormat::Mrk => "mrk",
             TrajectoryFormat::Kitti => "kitti",
         }
     }
@@ -203,6 +210,7 @@ fn read_format(path: &Path, input: &TrajectoryInput) -> Result<Trajectory> {
         TrajectoryFormat::Nmea => crate::io::nav::nmea::read_trajectory(path),
         TrajectoryFormat::Rtklib => crate::io::nav::rtklib::read_trajectory(path, &input.keep_q),
         TrajectoryFormat::Novatel => crate::io::nav::novatel::read_trajectory(path),
+        TrajectoryFormat::Mrk => crate::io::nav::mrk::read_trajectory(path, &input.keep_q),
         TrajectoryFormat::Kitti => crate::io::nav::kitti::read_trajectory(path, input.undulation_m),
         TrajectoryFormat::Csv | TrajectoryFormat::Auto => {
             let mut opts = input.csv.clone();

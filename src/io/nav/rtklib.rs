@@ -738,6 +738,7 @@ pub fn read_events(text: &str, path: &Path) -> Result<Vec<crate::ingest::event::
             id: (k + 1).to_string(),
             time: crate::ingest::event::EventTime::Gps(e.time),
             line: e.line,
+            camera_offset_ned_m: None,
         })
         .collect())
 }

@@ -84,15 +84,24 @@ pub fn write(path: &Path, table: &ExposureTable, command: &str) -> Result<()> {
             w,
             "# frames: e/n/u and ve/vn/vu in the mapping frame (ENU at the origin); heading/pitch/roll of R_b'^l' (NED at the vehicle); w* gyro rates in b' (FRD); wil = omega_il'^l' (NED); rdot = dR_b'^l'/dt row-major"
         )?;
-        writeln!(w, "{}", COLUMNS.join(","))?;
+        // The antenna → camera offsets of the events (DJI MRK), only where there are any.
+        let offsets = table.rows.iter().any(|r| r.camera_offset_ned_m.is_some());
+        if offsets {
+            writeln!(w, "{},{}", COLUMNS.join(","), OFFSET_COLUMNS.join(","))?;
+        } else {
+            writeln!(w, "{}", COLUMNS.join(","))?;
+        }
         for r in &table.rows {
-            write_row(w, r)?;
+            write_row(w, r, offsets)?;
         }
         Ok(())
     })
 }
 
-fn write_row(w: &mut dyn std::io::Write, r: &ExposureRecord) -> std::io::Result<()> {
+/// Optional trailing columns: the antenna → camera offset applied to the position (m, NED).
+pub const OFFSET_COLUMNS: [&str; 3] = ["cam_offset_n_m", "cam_offset_e_m", "cam_offset_d_m"];
+
+fn write_row(w: &mut dyn std::io::Write, r: &ExposureRecord, offsets: bool) -> std::io::Result<()> {
     let p = &r.position;
     write!(
         w,
@@ -142,6 +151,12 @@ fn write_row(w: &mut dyn std::io::Write, r: &ExposureRecord) -> std::io::Result<
             }
         }
         None => write!(w, ",,,,,,,,,")?,
+    }
+    if offsets {
+        match r.camera_offset_ned_m {
+            Some(o) => write!(w, ",{:.4},{:.4},{:.4}", o[0], o[1], o[2])?,
+            None => write!(w, ",,,")?,
+        }
     }
     writeln!(w)
 }
@@ -286,7 +301,34 @@ fn read_row(path: &Path, n: usize, f: &[&str], cols: &[usize]) -> Result<Exposur
         nav_rate_radps: Vector3::new(num(21)?, num(22)?, num(23)?),
         nav_from_body_rate: has_rdot.then_some(rdot),
         line: n,
+        camera_offset_ned_m: None,
     })
+}
+
+/// The optional antenna → camera offset of a row (all three values or none).
+fn read_offset(path: &Path, n: usize, f: &[&str], cols: &[usize]) -> Result<Option<[f64; 3]>> {
+    let v: Vec<&str> = cols
+        .iter()
+        .map(|&c| f.get(c).copied().unwrap_or(""))
+        .collect();
+    if v.iter().all(|t| t.is_empty()) {
+        return Ok(None);
+    }
+    let mut out = [0.0; 3];
+    for k in 0..3 {
+        out[k] = v[k]
+            .parse::<f64>()
+            .ok()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| {
+                Error::input(
+                    Location::line(path, n),
+                    OFFSET_COLUMNS[k],
+                    format!("'{}' is not a number", v[k]),
+                )
+            })?;
+    }
+    Ok(Some(out))
 }
 
 /// Reads an exposure table: the origin and provenance from its comment lines, and the rows.
@@ -309,8 +351,19 @@ pub fn read(path: &Path) -> Result<ExposureTable> {
         })
     };
     let cols: Vec<usize> = COLUMNS.iter().map(|c| idx(c)).collect::<Result<_>>()?;
+    let offset_cols: Option<Vec<usize>> = OFFSET_COLUMNS
+        .iter()
+        .map(|c| header.iter().position(|h| h == c))
+        .collect();
     let rows = lines
-        .map(|(n, line)| read_row(path, n, &split_fields(line, Delimiter::Byte(b',')), &cols))
+        .map(|(n, line)| {
+            let f = split_fields(line, Delimiter::Byte(b','));
+            let mut r = read_row(path, n, &f, &cols)?;
+            if let Some(oc) = &offset_cols {
+                r.camera_offset_ned_m = read_offset(path, n, &f, oc)?;
+            }
+            Ok(r)
+        })
         .collect::<Result<_>>()?;
     Ok(ExposureTable {
         frame,

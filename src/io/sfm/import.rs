@@ -1053,6 +1053,7 @@ mod tests {
             nav_rate_radps: Vector3::zeros(),
             nav_from_body_rate: None,
             line: 0,
+            camera_offset_ned_m: None,
         };
         for frame in [ModelFrame::Map, ModelFrame::Ecef] {
             let im = posed(x, a.matrix(), &map, frame);

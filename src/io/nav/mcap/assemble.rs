@@ -1273,6 +1273,7 @@ pub fn read_events(
                 id: format!("{}", k + 1),
                 time: EventTime::Gps(*t),
                 line: k + 1,
+                camera_offset_ned_m: None,
             })
             .collect(),
         report,
