@@ -315,3 +315,177 @@ fn dji_mrk_offsets_move_the_antenna_position_to_the_camera_north_east_and_down()
     assert_eq!(all.len(), 2);
     assert!((all.position[0].lon_rad.to_degrees() - 9.0003).abs() < 1e-12);
 }
+
+/// `yyyy/mm/dd hh:mm:ss.sss` of a GPS time on the GPS time scale (RTKLIB's GPST calendar).
+fn gpst_calendar(t: GpsTime) -> String {
+    let epoch = chrono::NaiveDate::from_ymd_opt(1980, 1, 6)
+        .unwrap()
+        .and_hms_opt(0, 0, 0)
+        .unwrap();
+    (epoch + chrono::Duration::nanoseconds(t.ns()))
+        .format("%Y/%m/%d %H:%M:%S%.3f")
+        .to_string()
+}
+
+/// The README's drone walk-through, end to end on a simulated mission written as a DJI PPK
+/// user has it: the rover's headerless Emlid LLH at 5 Hz (positions only, no attitude), the
+/// drone's Timestamp.MRK (each photo's TOW and its antenna → camera offset, the simulated
+/// lever arm rotated by the camera attitude into north/east/down mm, as DJI writes it), and
+/// an SfM result (COLMAP text, DJI photo names). `ingest` → `import colmap` → `adjust`
+/// recovers the simulated Δt with the project's lever arm left at zero.
+#[test]
+fn a_dji_ppk_mission_through_ingest_import_and_adjust_recovers_its_camera_delay() {
+    let d = tempfile::tempdir().unwrap();
+    let p = |n: &str| d.path().join(n).to_str().unwrap().to_string();
+    let o = syncal(&[
+        "simulate",
+        "--set",
+        "rate_hz=20",
+        "--quiet",
+        "-o",
+        &p("sim"),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let truth: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(p("sim/truth.json")).unwrap()).unwrap();
+    let dt_true_ms = truth["dt_ms"].as_f64().unwrap();
+    let lever = syncal::block::project::Project::load(Path::new(&p("sim/project.toml")))
+        .unwrap()
+        .cameras[0]
+        .lever_arm_m;
+    // The LLH: every 4th record of the 20 Hz log, GPST calendar times.
+    let traj = std::fs::read_to_string(p("sim/trajectory.csv")).unwrap();
+    let mut llh = String::new();
+    for (k, l) in traj.lines().skip(1).enumerate() {
+        if k % 4 != 0 {
+            continue;
+        }
+        let f: Vec<&str> = l.split(',').collect();
+        let t = GpsTime::parse_gps_seconds(f[0]).unwrap();
+        llh += &format!(
+            "{}   {}   {}   {}   1  18   0.0100   0.0100   0.0200   0.0000   0.0000   0.0000   1.00  999.9\r\n",
+            gpst_calendar(t), f[1], f[2], f[3]
+        );
+    }
+    std::fs::write(p("rover.LLH"), llh).unwrap();
+    // The MRK: photo k+1 at its recorded tag; the offset antenna → camera is −R_c^l A^c
+    // (eq. 1: antenna = camera + R_c^l A^c) in north, east, down mm.
+    let frame =
+        syncal::frames::MappingFrame::new(syncal::frames::Geodetic::from_deg(45.19, 9.16, 120.0));
+    let mut mrk = String::new();
+    for (k, im) in truth["images"].as_array().unwrap().iter().enumerate() {
+        let t = GpsTime::parse_gps_seconds(im["t_recorded_gps_s"].as_str().unwrap()).unwrap();
+        let opk: Vec<f64> = im["omega_phi_kappa_deg"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap().to_radians())
+            .collect();
+        let r = syncal::frames::OmegaPhiKappa::new(opk[0], opk[1], opk[2]).matrix();
+        let off = -(r * nalgebra::Vector3::new(lever[0], lever[1], lever[2]));
+        let ned_mm = [
+            (off.y * 1e3).round() as i32,
+            (off.x * 1e3).round() as i32,
+            (-off.z * 1e3).round() as i32,
+        ];
+        let x: Vec<f64> = im["x_m"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        let g = frame.map_to_geodetic(&nalgebra::Vector3::new(x[0], x[1], x[2]));
+        let week = t.week();
+        let tow = t.seconds_since(GpsTime::from_week_sow(week, 0.0).unwrap());
+        mrk += &mrk_line(
+            k as u32 + 1,
+            week,
+            tow,
+            ned_mm,
+            g.lat_rad.to_degrees(),
+            g.lon_rad.to_degrees(),
+            g.h_m,
+            50,
+        );
+    }
+    std::fs::write(p("flight_Timestamp.MRK"), mrk).unwrap();
+    // The SfM result: the native adjustment's poses as COLMAP text, named as DJI names them.
+    let o = syncal(&[
+        "adjust",
+        &p("sim/project.toml"),
+        "-o",
+        &p("native"),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = syncal(&["export", "colmap", &p("native"), "-o", &p("model")]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let images = std::fs::read_to_string(p("model/images.txt")).unwrap();
+    let renamed: String = images
+        .lines()
+        .map(|l| match l.rsplit_once(" IMG_") {
+            Some((a, n)) if !l.starts_with('#') => format!("{a} DJI_{n}.JPG\n"),
+            _ => format!("{l}\n"),
+        })
+        .collect();
+    std::fs::write(p("model/images.txt"), renamed).unwrap();
+    // The walk-through's three commands.
+    for args in [
+        vec![
+            "ingest",
+            "--trajectory",
+            &p("rover.LLH"),
+            "--events",
+            &p("flight_Timestamp.MRK"),
+            "--origin",
+            "45.19,9.16,120",
+            "-o",
+            &p("exposures.csv"),
+        ],
+        vec![
+            "import",
+            "colmap",
+            &p("model"),
+            "--exposures",
+            &p("exposures.csv"),
+            "--pixel-mm",
+            "0.012",
+            "--model-frame",
+            "map",
+            "--eo-sigmas",
+            "0.05,0.05,0.05,3,3,3",
+            "-o",
+            &p("project"),
+        ],
+        vec![
+            "adjust",
+            &p("project/project.toml"),
+            "-o",
+            &p("out"),
+            "--quiet",
+        ],
+    ] {
+        let o = syncal(&args);
+        assert!(
+            o.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(p("out/report.json")).unwrap()).unwrap();
+    let native: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(p("native/report.json")).unwrap()).unwrap();
+    let (dt, sigma) = (
+        report["dt_ms"].as_f64().unwrap(),
+        report["sigma_dt_ms"].as_f64().unwrap(),
+    );
+    let dt_native = native["dt_ms"].as_f64().unwrap();
+    println!("drone walk-through: Δt = {dt:.3} ± {sigma:.3} ms (native {dt_native:.3}, truth {dt_true_ms})");
+    assert!(sigma > 0.0 && sigma < 1.0, "{sigma}");
+    assert!(
+        (dt - dt_true_ms).abs() < 4.0 * sigma,
+        "{dt} ± {sigma} vs truth {dt_true_ms}"
+    );
+    assert!((dt - dt_native).abs() < 0.1, "{dt} vs native {dt_native}");
+}
