@@ -35,6 +35,13 @@ pub enum ExportFormat {
 }
 
 /// Writes the export; returns the notes (what was written, the calibration).
+/// The mapping frame's origin as people read it.
+fn origin_text(o: &Outcome) -> String {
+    o.origin_deg_m.map_or("the project's origin".into(), |g| {
+        format!("lat {:.9} deg, lon {:.9} deg, h {:.3} m", g[0], g[1], g[2])
+    })
+}
+
 pub fn export(format: ExportFormat, o: &Outcome, out: &Path) -> Result<Vec<String>> {
     let mut notes = Vec::new();
     let c = in_crs(o)?;
@@ -53,9 +60,7 @@ pub fn export(format: ExportFormat, o: &Outcome, out: &Path) -> Result<Vec<Strin
         }
         ExportFormat::Colmap => {
             colmap(out, o)?;
-            let at = o.origin_deg_m.map_or("the project's origin".into(), |g| {
-                format!("{:.9}°, {:.9}°, {:.3} m", g[0], g[1], g[2])
-            });
+            let at = origin_text(o);
             notes.push(format!(
                 "COLMAP text model of {} images, {} points in the mapping frame (ENU at {at})",
                 o.images.len(),
@@ -166,7 +171,8 @@ fn colmap(out: &Path, o: &Outcome) -> Result<()> {
                 Ok(())
             })?;
             write_atomic(&tmp.join("images.txt"), |w| {
-                writeln!(w, "# Image list with two lines of data per image:\n#   IMAGE_ID, QW, QX, QY, QZ, TX, TY, TZ, CAMERA_ID, NAME\n#   POINTS2D[] as (X, Y, POINT3D_ID)\n# world: syncal's mapping frame, ENU at {:?} (lat, lon deg, h m)", o.origin_deg_m)?;
+                let at = origin_text(o);
+                writeln!(w, "# Image list with two lines of data per image:\n#   IMAGE_ID, QW, QX, QY, QZ, TX, TY, TZ, CAMERA_ID, NAME\n#   POINTS2D[] as (X, Y, POINT3D_ID)\n# world: syncal's mapping frame, ENU at {at}")?;
                 for (k, i) in o.images.iter().enumerate() {
                     let a = i.omega_phi_kappa_deg.map(f64::to_radians);
                     let r_cl = crate::frames::OmegaPhiKappa::new(a[0], a[1], a[2]).matrix();
