@@ -12,7 +12,7 @@ use std::sync::OnceLock;
 pub type Target = fn(&[u8]);
 
 /// Every target by name.
-pub const TARGETS: [(&str, Target); 14] = [
+pub const TARGETS: [(&str, Target); 16] = [
     ("csv_trajectory", csv_trajectory),
     ("sbet", sbet),
     ("events", events),
@@ -27,6 +27,8 @@ pub const TARGETS: [(&str, Target); 14] = [
     ("qa_thresholds", qa_thresholds),
     ("outcome", outcome),
     ("sfm_models", sfm_models),
+    ("mrk", mrk),
+    ("exif", exif),
 ];
 
 fn scratch() -> &'static Path {
@@ -67,6 +69,41 @@ pub fn csv_trajectory(data: &[u8]) {
             min_time: Some(crate::frames::GpsTime::EPOCH),
         };
         let _ = read_trajectory(&p, &opts);
+    }
+}
+
+/// A DJI Timestamp.MRK, as events and as a trajectory (fixed photos only, and all).
+pub fn mrk(data: &[u8]) {
+    let p = file("flight_Timestamp.MRK", data);
+    if let Ok(text) = std::str::from_utf8(data) {
+        let _ = crate::io::nav::mrk::read_events(text, &p);
+    }
+    let _ = crate::io::nav::mrk::read_trajectory(&p, &[1]);
+    let _ = crate::io::nav::mrk::read_trajectory(&p, &[]);
+}
+
+/// An image's EXIF times: the file's tags, and a folder holding it as events (UTC with a
+/// zone given, and GPS with none).
+pub fn exif(data: &[u8]) {
+    use crate::io::events::exif::{read_folder, read_tags, ClockScale, ExifOptions, SubSec};
+    let dir = scratch().join("photos");
+    let _ = std::fs::create_dir_all(&dir);
+    let p = dir.join("IMG_0001.JPG");
+    let _ = std::fs::write(&p, data);
+    let _ = read_tags(&p);
+    for opts in [
+        ExifOptions {
+            utc_offset_s: Some(10_800),
+            subsec: SubSec::Fraction,
+            scale: ClockScale::Utc,
+        },
+        ExifOptions {
+            utc_offset_s: None,
+            subsec: SubSec::Milliseconds,
+            scale: ClockScale::Gps,
+        },
+    ] {
+        let _ = read_folder(&dir, &opts);
     }
 }
 

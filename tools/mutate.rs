@@ -640,6 +640,78 @@ fn readers_of_models_and_logs() -> Vec<Case> {
                 .collect(),
         });
     }
+    // The drone path: a headerless LLH (11:59:50–12:00:40 GPST on 2024-05-01, 5 Hz) that
+    // covers the EXIF fixtures' photos and a MRK seed's exposures.
+    let rover = std::env::temp_dir().join("syncal-mutate-rover.LLH");
+    let mut llh = String::new();
+    for k in 0..=250 {
+        let ms = (11 * 3600 + 59 * 60 + 50) * 1000 + k * 200;
+        llh += &format!(
+            "2024/05/01 {:02}:{:02}:{:06.3}   45.000000000   {:.9}   150.0000   1  18   0.0100   0.0100   0.0200   0.0000   0.0000   0.0000   1.00  999.9\r\n",
+            ms / 3_600_000,
+            ms / 60_000 % 60,
+            (ms % 60_000) as f64 / 1e3,
+            9.0 + k as f64 * 2.5e-5
+        );
+    }
+    let _ = std::fs::write(&rover, llh);
+    let rover = rover.display().to_string();
+    v.push(Case {
+        name: "ingest dji mrk",
+        seed: root().join("fixtures/fuzz/mrk/seed-placeholder_fixed_float"),
+        file: "flight_Timestamp.MRK",
+        args: strs(&[
+            "ingest",
+            "--trajectory",
+            &rover,
+            "--events",
+            "{work}/flight_Timestamp.MRK",
+            "-o",
+            "{work}/out.csv",
+        ]),
+        setup: vec![],
+    });
+    let photos: Vec<(PathBuf, &'static str)> =
+        ["IMG_9.JPG", "IMG_10.JPG", "IMG_11.JPG", "IMG_12.TIF"]
+            .iter()
+            .map(|f| {
+                (
+                    fixture(&format!("exif/{f}")),
+                    &*Box::leak(format!("photos/{f}").into_boxed_str()),
+                )
+            })
+            .collect();
+    for f in ["IMG_9.JPG", "IMG_12.TIF"] {
+        let file: &'static str = Box::leak(format!("photos/{f}").into_boxed_str());
+        v.push(Case {
+            name: Box::leak(format!("ingest exif {f}").into_boxed_str()),
+            seed: fixture(&format!("exif/{f}")),
+            file,
+            args: strs(&[
+                "ingest",
+                "--trajectory",
+                &rover,
+                "--events",
+                "{work}/photos",
+                "--camera-utc-offset",
+                "+03:00",
+                "-o",
+                "{work}/out.csv",
+            ]),
+            setup: photos
+                .iter()
+                .filter(|(_, to)| *to != file)
+                .cloned()
+                .collect(),
+        });
+    }
+    v.push(Case {
+        name: "info dji mrk",
+        seed: root().join("fixtures/fuzz/mrk/seed-placeholder_fixed_float"),
+        file: "log",
+        args: strs(&["info", "{work}/log"]),
+        setup: vec![],
+    });
     for (name, seed, extra) in [
         ("info rtklib", fixture("rtklib/kin_gpst.pos"), &[][..]),
         ("info rtklib tow", fixture("rtklib/kin_tow.pos"), &[]),
