@@ -489,3 +489,40 @@ fn a_dji_ppk_mission_through_ingest_import_and_adjust_recovers_its_camera_delay(
     );
     assert!((dt - dt_native).abs() < 0.1, "{dt} vs native {dt_native}");
 }
+
+#[test]
+fn rinex_event_epochs_are_all_read_where_rtklib_keeps_one_per_interval() {
+    let (events, notes) =
+        read_exposure_events(&fixture("rinex/rover_events.05o"), &EventsInput::default()).unwrap();
+    let gpst = |s: &str| {
+        let (d, t) = s.split_once(' ').unwrap();
+        GpsTime::from_calendar(
+            syncal::frames::time::parse_date(d, '/').unwrap(),
+            syncal::frames::time::parse_time_of_day_ns(t).unwrap(),
+            syncal::frames::time::CalendarScale::Gps,
+        )
+        .unwrap()
+    };
+    let want: Vec<EventTime> = [
+        "2005/04/02 00:00:41.25",
+        "2005/04/02 00:02:13.75",
+        "2005/04/02 00:03:44.00",
+        "2005/04/02 00:03:52.50",
+    ]
+    .iter()
+    .map(|s| EventTime::Gps(gpst(s)))
+    .collect();
+    assert_eq!(events.iter().map(|e| e.time).collect::<Vec<_>>(), want);
+    assert_eq!(
+        events.iter().map(|e| e.id.as_str()).collect::<Vec<_>>(),
+        ["1", "2", "3", "4"]
+    );
+    assert!(notes[0].contains("4 event epochs (flag 5)"), "{notes:?}");
+    // RTKLIB's _events.pos of the same file has three of them, at the same times.
+    let (rtk, _) =
+        read_exposure_events(&fixture("rinex/rtklib_events.pos"), &EventsInput::default()).unwrap();
+    assert_eq!(rtk.len(), 3);
+    for e in &rtk {
+        assert!(want.contains(&e.time), "{:?}", e.time);
+    }
+}

@@ -90,6 +90,8 @@ pub enum EventFormatArg {
     Novatel,
     /// DJI *_Timestamp.MRK (id = DJI_NNNN.JPG of the photo index; per-photo antenna offset).
     Mrk,
+    /// Event epochs (flag 5) of a RINEX 2/3/4 observation file (id = ordinal).
+    Rinex,
 }
 
 impl From<EventFormatArg> for EventFormat {
@@ -107,6 +109,7 @@ impl From<EventFormatArg> for EventFormat {
             EventFormatArg::Rtklib => EventFormat::Rtklib,
             EventFormatArg::Novatel => EventFormat::Novatel,
             EventFormatArg::Mrk => EventFormat::Mrk,
+            EventFormatArg::Rinex => EventFormat::Rinex,
         }
     }
 }

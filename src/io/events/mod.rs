@@ -22,6 +22,7 @@
 //! the trajectory ([`crate::frames::time::resolve_seconds_of_week`]).
 
 pub mod exif;
+pub mod rinex;
 
 use crate::error::{Error, Location, Result};
 use crate::frames::GpsTime;
@@ -56,11 +57,13 @@ pub enum EventFormat {
     Novatel,
     /// DJI `*_Timestamp.MRK` ([`crate::io::nav::mrk`]).
     Mrk,
+    /// Event epochs (flag 5) of a RINEX observation file ([`rinex`]).
+    Rinex,
 }
 
 impl EventFormat {
     /// Every format with its name as the command line writes it.
-    pub const NAMES: [(EventFormat, &'static str); 12] = [
+    pub const NAMES: [(EventFormat, &'static str); 13] = [
         (EventFormat::Auto, "auto"),
         (EventFormat::Csv, "csv"),
         (EventFormat::Pospac, "pospac"),
@@ -73,6 +76,7 @@ impl EventFormat {
         (EventFormat::Rtklib, "rtklib"),
         (EventFormat::Novatel, "novatel"),
         (EventFormat::Mrk, "mrk"),
+        (EventFormat::Rinex, "rinex"),
     ];
 
     pub fn name(self) -> &'static str {
@@ -436,6 +440,9 @@ fn detect(text: &str) -> EventFormat {
     if crate::io::nav::mrk::is_mrk(text) {
         return EventFormat::Mrk;
     }
+    if rinex::is_rinex_obs(text) {
+        return EventFormat::Rinex;
+    }
     let first = data_lines(text, Some("#"))
         .next()
         .map(|(_, l)| l.to_ascii_lowercase());
@@ -479,6 +486,11 @@ pub fn read_events_noted(
     let events = match format {
         EventFormat::Mrk => {
             let (e, n) = crate::io::nav::mrk::read_events(text, path)?;
+            notes = n;
+            e
+        }
+        EventFormat::Rinex => {
+            let (e, n) = rinex::read_events(text, path)?;
             notes = n;
             e
         }
