@@ -31,8 +31,11 @@ fn err(path: &Path, line: usize, field: &str, m: impl Into<String>) -> Error {
     Error::input(Location::line(path, line), field, m.into())
 }
 
+/// An epoch record: (year, month, day, hour, minute), the seconds as written, the flag.
+type EpochRecord<'a> = ((i64, u32, u32, u32, u32), &'a str, u8);
+
 /// The calendar epoch of a RINEX 2 epoch line and its flag, if the line is one.
-fn epoch2(l: &str) -> Option<((i64, u32, u32, u32, u32), &str, u8)> {
+fn epoch2(l: &str) -> Option<EpochRecord<'_>> {
     let b = l.as_bytes();
     if b.len() < 29 || !l.is_ascii() {
         return None;
@@ -52,7 +55,7 @@ fn epoch2(l: &str) -> Option<((i64, u32, u32, u32, u32), &str, u8)> {
 }
 
 /// The calendar epoch of a RINEX 3/4 epoch record and its flag.
-fn epoch3(l: &str) -> Option<((i64, u32, u32, u32, u32), &str, u8)> {
+fn epoch3(l: &str) -> Option<EpochRecord<'_>> {
     let f: Vec<&str> = l.strip_prefix('>')?.split_whitespace().collect();
     if f.len() < 7 {
         return None;
