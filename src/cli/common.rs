@@ -92,6 +92,8 @@ pub enum EventFormatArg {
     Mrk,
     /// Event epochs (flag 5) of a RINEX 2/3/4 observation file (id = ordinal).
     Rinex,
+    /// ArduPilot DataFlash text log (.log): CAM (else TRIG) messages, id = image number.
+    Dataflash,
 }
 
 impl From<EventFormatArg> for EventFormat {
@@ -110,6 +112,7 @@ impl From<EventFormatArg> for EventFormat {
             EventFormatArg::Novatel => EventFormat::Novatel,
             EventFormatArg::Mrk => EventFormat::Mrk,
             EventFormatArg::Rinex => EventFormat::Rinex,
+            EventFormatArg::Dataflash => EventFormat::Dataflash,
         }
     }
 }

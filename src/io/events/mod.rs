@@ -21,6 +21,7 @@
 //! Seconds of week without a week are resolved to the week that puts the event nearest
 //! the trajectory ([`crate::frames::time::resolve_seconds_of_week`]).
 
+pub mod dataflash;
 pub mod exif;
 pub mod rinex;
 
@@ -59,11 +60,13 @@ pub enum EventFormat {
     Mrk,
     /// Event epochs (flag 5) of a RINEX observation file ([`rinex`]).
     Rinex,
+    /// ArduPilot DataFlash text log, CAM/TRIG messages ([`dataflash`]).
+    Dataflash,
 }
 
 impl EventFormat {
     /// Every format with its name as the command line writes it.
-    pub const NAMES: [(EventFormat, &'static str); 13] = [
+    pub const NAMES: [(EventFormat, &'static str); 14] = [
         (EventFormat::Auto, "auto"),
         (EventFormat::Csv, "csv"),
         (EventFormat::Pospac, "pospac"),
@@ -77,6 +80,7 @@ impl EventFormat {
         (EventFormat::Novatel, "novatel"),
         (EventFormat::Mrk, "mrk"),
         (EventFormat::Rinex, "rinex"),
+        (EventFormat::Dataflash, "dataflash"),
     ];
 
     pub fn name(self) -> &'static str {
@@ -443,6 +447,9 @@ fn detect(text: &str) -> EventFormat {
     if rinex::is_rinex_obs(text) {
         return EventFormat::Rinex;
     }
+    if dataflash::is_dataflash_text(text) {
+        return EventFormat::Dataflash;
+    }
     let first = data_lines(text, Some("#"))
         .next()
         .map(|(_, l)| l.to_ascii_lowercase());
@@ -491,6 +498,11 @@ pub fn read_events_noted(
         }
         EventFormat::Rinex => {
             let (e, n) = rinex::read_events(text, path)?;
+            notes = n;
+            e
+        }
+        EventFormat::Dataflash => {
+            let (e, n) = dataflash::read_events(text, path)?;
             notes = n;
             e
         }
