@@ -706,6 +706,23 @@ fn readers_of_models_and_logs() -> Vec<Case> {
         });
     }
     v.push(Case {
+        name: "ingest rinex events",
+        seed: fixture("rinex/rover_events.05o"),
+        file: "rover.05o",
+        args: strs(&[
+            "ingest",
+            "--trajectory",
+            &fixture("rtklib/llh_run_headed.pos").display().to_string(),
+            "--events",
+            "{work}/rover.05o",
+            "--max-gap-s",
+            "45",
+            "-o",
+            "{work}/out.csv",
+        ]),
+        setup: vec![],
+    });
+    v.push(Case {
         name: "info dji mrk",
         seed: root().join("fixtures/fuzz/mrk/seed-placeholder_fixed_float"),
         file: "log",
