@@ -1645,3 +1645,41 @@ fn gcps_as_a_plain_csv_in_utm_with_a_measurements_file_and_another_origin_adjust
         "{e}"
     );
 }
+
+#[test]
+fn an_opendronemap_project_folder_imports_as_its_opensfm_reconstruction() {
+    let d = tempfile::tempdir().unwrap();
+    let rec = opensfm_example(d.path());
+    // ODM keeps OpenSfM's files in <project>/opensfm/.
+    let odm = d.path().join("odm");
+    std::fs::create_dir_all(odm.join("opensfm")).unwrap();
+    for f in [
+        "reconstruction.json",
+        "tracks.csv",
+        "ground_control_points.json",
+    ] {
+        let from = rec.parent().unwrap().join(f);
+        if from.exists() {
+            std::fs::copy(&from, odm.join("opensfm").join(f)).unwrap();
+        }
+    }
+    let args = ["--sigma-m", "0.05,0.05,0.07"];
+    let direct = d.path().join("direct");
+    let o = import("opensfm", &rec, &direct, &args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let folder = d.path().join("folder");
+    let o = import("opensfm", &odm, &folder, &args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["images.csv", "image_points.csv", "points.csv"] {
+        assert_eq!(
+            std::fs::read(direct.join(f)).unwrap(),
+            std::fs::read(folder.join(f)).unwrap(),
+            "{f}"
+        );
+    }
+    let empty = d.path().join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let o = import("opensfm", &empty, &d.path().join("x"), &args);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("opensfm/reconstruction.json"));
+}

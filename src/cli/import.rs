@@ -165,7 +165,9 @@ pub fn run(a: ImportArgs) -> Result<()> {
                 })?;
             syncal::io::sfm::bundler::read(&a.path, a.list.as_deref(), size)?
         }
-        ImportFormat::Opensfm => syncal::io::sfm::opensfm::read(&a.path)?,
+        ImportFormat::Opensfm => {
+            syncal::io::sfm::opensfm::read(&syncal::io::sfm::opensfm::reconstruction_in(&a.path)?)?
+        }
         ImportFormat::Metashape if is_xml(&a.path) => {
             let (m, w) = syncal::io::sfm::metashape::read(&a.path)?;
             metashape_world = Some(w);

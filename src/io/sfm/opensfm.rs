@@ -81,6 +81,27 @@ fn camera(id: i64, c: &Value, path: &Path, notes: &mut Vec<String>) -> Result<(C
     ))
 }
 
+/// The `reconstruction.json` a path names: the file itself, or in a folder — an OpenSfM
+/// project (`DIR/reconstruction.json`) or an OpenDroneMap project (`DIR/opensfm/
+/// reconstruction.json`).
+pub fn reconstruction_in(path: &Path) -> Result<std::path::PathBuf> {
+    if !path.is_dir() {
+        return Ok(path.to_path_buf());
+    }
+    for p in [
+        path.join("opensfm/reconstruction.json"),
+        path.join("reconstruction.json"),
+    ] {
+        if p.is_file() {
+            return Ok(p);
+        }
+    }
+    Err(Error::input_at(
+        Location::file(path),
+        "a folder without reconstruction.json or opensfm/reconstruction.json (an OpenDroneMap project keeps it in opensfm/)",
+    ))
+}
+
 /// Reads `reconstruction.json` with `tracks.csv` (and `ground_control_points.json`) beside it.
 pub fn read(reconstruction: &Path) -> Result<Model> {
     let text = crate::io::text::read_to_string(reconstruction)?;
