@@ -4,43 +4,12 @@
 //! and errors that must name their place. Each must end in one clear error (exit 2), never
 //! a panic or an abort, and leave the inputs as they were.
 
+mod common;
+
+use common::{fixture, refused, s, syncal};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
-
-fn syncal(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_syncal"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
-
-fn fixture(p: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("fixtures")
-        .join(p)
-}
-
-/// Exit 2 with one `error:` line (and no panic) whose text contains every `want`.
-fn refused(o: &Output, want: &[&str]) -> String {
-    let err = String::from_utf8_lossy(&o.stderr).to_string();
-    assert_eq!(
-        o.status.code(),
-        Some(2),
-        "status {:?}, stderr: {err}",
-        o.status
-    );
-    assert!(!err.contains("panicked"), "{err}");
-    assert_eq!(err.matches("error:").count(), 1, "{err}");
-    for w in want {
-        assert!(err.contains(w), "'{w}' not in: {err}");
-    }
-    err
-}
+use std::process::{Command, Stdio};
 
 /// Patches a u64 field of the first record with opcode `op` of an MCAP file.
 fn patch_u64(bytes: &mut [u8], op: u8, field_offset: usize, value: u64) -> usize {

@@ -2,45 +2,11 @@
 //! over the AT/SfM readers, geoid grids and survey logs as a small file. Each must end in one
 //! clear error (exit 2) naming the file and its line or field — never a panic, never an abort.
 
+mod common;
+
+use common::{fixture, refused, s, syncal};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn syncal(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_syncal"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
-
-fn fixture(p: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("fixtures")
-        .join(p)
-}
-
-/// Exit 2 with one `error:` line (no panic, no abort) that contains every `want`.
-fn refused(o: &Output, want: &[&str]) -> String {
-    let err = String::from_utf8_lossy(&o.stderr).to_string();
-    assert_eq!(
-        o.status.code(),
-        Some(2),
-        "status {:?}, stderr: {err}",
-        o.status
-    );
-    assert!(
-        !err.contains("panicked") && !err.contains("overflowed"),
-        "{err}"
-    );
-    assert_eq!(err.matches("error:").count(), 1, "{err}");
-    for w in want {
-        assert!(err.contains(w), "'{w}' not in: {err}");
-    }
-    err
-}
+use std::process::Output;
 
 /// `n` nested elements inside `<root>`, starting on line 3.
 fn nested_xml(root: &str, n: usize) -> String {
@@ -166,12 +132,23 @@ fn a_point_given_twice_is_named_with_both_files_and_lines() {
         "id,e,n,h\n# surveyed twice\nCP001,512600.1,5004100.1,101.1\n",
     )
     .unwrap();
-    let o = syncal(&[
+    let o = points_utm(
+        &gcps,
+        &d.path().join("p.csv"),
+        &["--checkpoints", s(&checks)],
+    );
+    refused(
+        &o,
+        &["checks.csv, line 3", "'CP001'", "gcps.csv line 3", "check"],
+    );
+}
+
+/// `syncal points --gcps GCPS --sigma-m … --crs EPSG:32632 --origin … -o OUT` and more args.
+fn points_utm(gcps: &Path, out: &Path, more: &[&str]) -> Output {
+    let mut args = vec![
         "points",
         "--gcps",
-        s(&gcps),
-        "--checkpoints",
-        s(&checks),
+        s(gcps),
         "--sigma-m",
         "0.02,0.02,0.03",
         "--crs",
@@ -179,12 +156,10 @@ fn a_point_given_twice_is_named_with_both_files_and_lines() {
         "--origin",
         "45.19,9.16,147",
         "-o",
-        s(&d.path().join("p.csv")),
-    ]);
-    refused(
-        &o,
-        &["checks.csv, line 3", "'CP001'", "gcps.csv line 3", "check"],
-    );
+        s(out),
+    ];
+    args.extend(more);
+    syncal(&args)
 }
 
 #[test]
@@ -197,19 +172,7 @@ fn a_gcp_file_with_cr_line_ends_is_read_and_a_header_only_file_is_named() {
     )
     .unwrap();
     let out = d.path().join("p.csv");
-    let o = syncal(&[
-        "points",
-        "--gcps",
-        s(&gcps),
-        "--sigma-m",
-        "0.02,0.02,0.03",
-        "--crs",
-        "EPSG:32632",
-        "--origin",
-        "45.19,9.16,147",
-        "-o",
-        s(&out),
-    ]);
+    let o = points_utm(&gcps, &out, &[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let p = syncal::io::project::tables::read_points(&out).unwrap();
     assert_eq!(
@@ -224,19 +187,7 @@ fn a_gcp_file_with_cr_line_ends_is_read_and_a_header_only_file_is_named() {
     )
     .unwrap();
     let out_lf = d.path().join("p_lf.csv");
-    let o = syncal(&[
-        "points",
-        "--gcps",
-        s(&lf),
-        "--sigma-m",
-        "0.02,0.02,0.03",
-        "--crs",
-        "EPSG:32632",
-        "--origin",
-        "45.19,9.16,147",
-        "-o",
-        s(&out_lf),
-    ]);
+    let o = points_utm(&lf, &out_lf, &[]);
     assert!(o.status.success());
     assert_eq!(
         std::fs::read(&out).unwrap(),
@@ -244,19 +195,7 @@ fn a_gcp_file_with_cr_line_ends_is_read_and_a_header_only_file_is_named() {
     );
     let head = d.path().join("head.csv");
     std::fs::write(&head, "id,e,n,h\n").unwrap();
-    let o = syncal(&[
-        "points",
-        "--gcps",
-        s(&head),
-        "--sigma-m",
-        "0.02,0.02,0.03",
-        "--crs",
-        "EPSG:32632",
-        "--origin",
-        "45.19,9.16,147",
-        "-o",
-        s(&out),
-    ]);
+    let o = points_utm(&head, &out, &[]);
     refused(
         &o,
         &["head.csv, line 1", "no point records after its header"],
