@@ -1683,3 +1683,69 @@ fn an_opendronemap_project_folder_imports_as_its_opensfm_reconstruction() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("opensfm/reconstruction.json"));
 }
+
+#[test]
+fn a_pix4d_external_camera_parameters_file_imports_as_the_same_eo() {
+    // Pix4D's `*_calibrated_external_camera_parameters.txt` (documented layout: a header
+    // `imageName X Y Z Omega Phi Kappa`, blank-separated rows; no public sample found),
+    // written from the example block's adjusted EO, against the same EO as an EO CSV.
+    let d = tempfile::tempdir().unwrap();
+    let ex = root().join("fixtures/example-project");
+    let out = d.path().join("adjusted");
+    let o = syncal(&[
+        "adjust",
+        ex.join("project.toml").to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success());
+    let eo = d.path().join("eo.csv");
+    let o = syncal(&[
+        "export",
+        "eo-csv",
+        out.to_str().unwrap(),
+        "-o",
+        eo.to_str().unwrap(),
+    ]);
+    assert!(o.status.success());
+    let text = std::fs::read_to_string(&eo).unwrap();
+    let mut p4d = String::from("imageName X Y Z Omega Phi Kappa\n");
+    for l in text.lines().skip(1) {
+        let f: Vec<&str> = l.split(',').collect();
+        p4d += &format!("{}.JPG {}\n", f[0], f[1..7].join(" "));
+    }
+    let p4d_path = d
+        .path()
+        .join("block_calibrated_external_camera_parameters.txt");
+    std::fs::write(&p4d_path, p4d).unwrap();
+    let values = |table: &Path, dir: &str| {
+        let dir = d.path().join(dir);
+        let o = syncal(&[
+            "import",
+            "eo-csv",
+            table.to_str().unwrap(),
+            "--exposures",
+            ex.join("exposures.csv").to_str().unwrap(),
+            "--crs",
+            "EPSG:32632",
+            "--eo-sigmas",
+            "0.05,0.05,0.05,5,5,5",
+            "-o",
+            dir.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        (
+            syncal::io::project::tables::read_eo_observations(&dir.join("eo_observations.csv"))
+                .unwrap()
+                .iter()
+                .map(|e| (e.image_id.clone(), e.values))
+                .collect::<Vec<_>>(),
+            String::from_utf8_lossy(&o.stdout).into_owned(),
+        )
+    };
+    let (a, said) = values(&p4d_path, "p4d");
+    let (b, _) = values(&eo, "csv");
+    assert_eq!(a.len(), 12);
+    assert_eq!(a, b);
+    assert!(said.contains("Pix4D"), "{said}");
+}

@@ -141,6 +141,7 @@ fn columns(head: &[String], path: &Path, hn: usize) -> Result<Columns> {
             "image",
             "image_id",
             "image_name",
+            "imagename",
             "photo",
             "camera",
             "filename",
@@ -264,6 +265,12 @@ pub fn read(path: &Path) -> Result<EoTable> {
     if c.estimated {
         t.notes.push(format!(
             "{}: the estimated values (…_est columns) are read",
+            path.display()
+        ));
+    }
+    if head.first().is_some_and(|h| h == "imagename") {
+        t.notes.push(format!(
+            "{}: Pix4D calibrated external camera parameters — ω φ κ in Pix4D's definition (R = Rx(ω) Ry(φ) Rz(κ) from the camera frame x right, y up, z back to the output CRS), which is syncal's",
             path.display()
         ));
     }
