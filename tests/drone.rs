@@ -526,3 +526,24 @@ fn rinex_event_epochs_are_all_read_where_rtklib_keeps_one_per_interval() {
         assert!(want.contains(&e.time), "{:?}", e.time);
     }
 }
+
+#[test]
+fn a_shot_saved_as_jpeg_and_raw_is_one_exposure() {
+    let d = tempfile::tempdir().unwrap();
+    for (from, to) in [
+        ("IMG_9.JPG", "IMG_9.JPG"),
+        ("IMG_9.JPG", "IMG_9.DNG"),
+        ("IMG_10.JPG", "IMG_10.JPG"),
+    ] {
+        std::fs::copy(fixture(&format!("exif/{from}")), d.path().join(to)).unwrap();
+    }
+    let (events, notes) =
+        read_exposure_events(d.path(), &exif_input(None, SubSec::Fraction, None)).unwrap();
+    let ids: Vec<&str> = events.iter().map(|e| e.id.as_str()).collect();
+    // The JPEG names the shot (what SfM tools see), though the DNG sorts first.
+    assert_eq!(ids, ["IMG_9.JPG", "IMG_10.JPG"]);
+    assert!(
+        notes.iter().any(|n| n.contains("second file of a shot")),
+        "{notes:?}"
+    );
+}

@@ -258,6 +258,9 @@ pub fn read_folder(dir: &Path, opts: &ExifOptions) -> Result<(Vec<ExposureEvent>
             camera_offset_ned_m: None,
         });
     }
+    // A shot saved twice (DJI_0001.JPG + DJI_0001.DNG) is one exposure, named by its JPEG
+    // (the file SfM tools see), else by its first name in natural order.
+    let twins = merge_twins(&mut events);
     if events.is_empty() {
         return Err(Error::input(
             Location::file(&images[0].1),
@@ -301,6 +304,11 @@ pub fn read_folder(dir: &Path, opts: &ExifOptions) -> Result<(Vec<ExposureEvent>
             opts.utc_offset_s.map_or(String::new(), format_offset)
         ));
     }
+    if twins > 0 {
+        notes.push(format!(
+            "{twins} images are a second file of a shot already read (same name stem and time, e.g. .JPG + .DNG): one exposure per shot, named by its JPEG"
+        ));
+    }
     if !untimed.is_empty() {
         let shown: Vec<&str> = untimed.iter().take(10).map(String::as_str).collect();
         notes.push(format!(
@@ -311,6 +319,47 @@ pub fn read_folder(dir: &Path, opts: &ExifOptions) -> Result<(Vec<ExposureEvent>
         ));
     }
     Ok((events, notes))
+}
+
+/// Keeps one event per shot among events whose file names share a stem and whose times are
+/// equal, preferring a JPEG; returns how many were dropped.
+fn merge_twins(events: &mut Vec<ExposureEvent>) -> usize {
+    let stem = |id: &str| {
+        Path::new(id)
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or(id)
+            .to_string()
+    };
+    let jpeg = |id: &str| {
+        let l = id.to_ascii_lowercase();
+        l.ends_with(".jpg") || l.ends_with(".jpeg")
+    };
+    let time_key = |t: &EventTime| match t {
+        EventTime::Gps(t) => t.ns(),
+        EventTime::SecondsOfWeek(v) => v.to_bits() as i64,
+    };
+    let mut keep: std::collections::HashMap<(String, i64), usize> = Default::default();
+    for (k, e) in events.iter().enumerate() {
+        let key = (stem(&e.id), time_key(&e.time));
+        match keep.get(&key) {
+            Some(&old) if !jpeg(&events[old].id) && jpeg(&e.id) => {
+                keep.insert(key, k);
+            }
+            Some(_) => {}
+            None => {
+                keep.insert(key, k);
+            }
+        }
+    }
+    let kept: std::collections::HashSet<usize> = keep.into_values().collect();
+    let before = events.len();
+    let mut k = 0;
+    events.retain(|_| {
+        k += 1;
+        kept.contains(&(k - 1))
+    });
+    before - events.len()
 }
 
 /// `±HH:MM` of an offset in seconds.
