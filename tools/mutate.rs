@@ -317,6 +317,23 @@ fn cases() -> Vec<Case> {
     v
 }
 
+/// Every file of `dir`, each to be copied to `<prefix>/<name>` in the work folder.
+fn folder_files(dir: &Path, prefix: &str) -> Vec<(PathBuf, &'static str)> {
+    std::fs::read_dir(dir)
+        .map(|d| {
+            d.filter_map(|e| e.ok())
+                .filter_map(|e| {
+                    let n = e.file_name().to_str()?.to_string();
+                    Some((
+                        e.path(),
+                        &*Box::leak(format!("{prefix}/{n}").into_boxed_str()),
+                    ))
+                })
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
 /// The AT/SfM readers, ground points with geoid grids, `export`, and `info` on every
 /// trajectory format (issue 46's campaign). The Metashape seed (tools/fuzz/
 /// metashape_cameras.xml) is the example block as written by tests/import.rs'
@@ -377,17 +394,7 @@ fn readers_of_models_and_logs() -> Vec<Case> {
             ["cameras.bin", "images.bin", "points3D.bin"],
         ),
     ] {
-        let all: Vec<(PathBuf, &'static str)> = std::fs::read_dir(fixture(dir))
-            .map(|d| {
-                d.filter_map(|e| e.ok())
-                    .map(|e| e.path())
-                    .filter_map(|p| {
-                        let n = p.file_name()?.to_str()?.to_string();
-                        Some((p, &*Box::leak(format!("model/{n}").into_boxed_str())))
-                    })
-                    .collect()
-            })
-            .unwrap_or_default();
+        let all: Vec<(PathBuf, &'static str)> = folder_files(&fixture(dir), "model");
         for f in files {
             let file: &'static str = Box::leak(format!("model/{f}").into_boxed_str());
             v.push(Case {
@@ -444,19 +451,8 @@ fn readers_of_models_and_logs() -> Vec<Case> {
             setup,
         });
     }
-    let ori: Vec<(PathBuf, &'static str)> = std::fs::read_dir(fixture("micmac/Ori-Ground_mm3d"))
-        .map(|d| {
-            d.filter_map(|e| e.ok())
-                .filter_map(|e| {
-                    let n = e.file_name().to_str()?.to_string();
-                    Some((
-                        e.path(),
-                        &*Box::leak(format!("Ori-Ground_mm3d/{n}").into_boxed_str()),
-                    ))
-                })
-                .collect()
-        })
-        .unwrap_or_default();
+    let ori: Vec<(PathBuf, &'static str)> =
+        folder_files(&fixture("micmac/Ori-Ground_mm3d"), "Ori-Ground_mm3d");
     let micmac_args = import_with(
         &micmac_exposures,
         "micmac",
@@ -604,19 +600,7 @@ fn readers_of_models_and_logs() -> Vec<Case> {
             .arg(&result)
             .output();
     }
-    let result_files: Vec<(PathBuf, &'static str)> = std::fs::read_dir(&result)
-        .map(|d| {
-            d.filter_map(|e| e.ok())
-                .filter_map(|e| {
-                    let n = e.file_name().to_str()?.to_string();
-                    Some((
-                        e.path(),
-                        &*Box::leak(format!("result/{n}").into_boxed_str()),
-                    ))
-                })
-                .collect()
-        })
-        .unwrap_or_default();
+    let result_files: Vec<(PathBuf, &'static str)> = folder_files(&result, "result");
     for (f, format) in [
         ("outcome.json", "colmap"),
         ("outcome.json", "eo-csv"),
