@@ -34,6 +34,7 @@ pub mod io;
 pub mod model;
 pub mod report;
 pub mod simulate;
+pub mod sync;
 pub mod trajectory;
 
 pub use error::{Error, Result};
