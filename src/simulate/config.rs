@@ -122,6 +122,14 @@ pub struct SimConfig {
     pub slip_strip: Option<usize>,
     pub blunders: usize,
     pub blunder_mm: f64,
+    // The exposure events as a logger records them (`syncal sync`).
+    /// The offset of the clock that tags the events from GPS time (s, any size): every tag in
+    /// events.csv is the recorded epoch + this; the log stays on GPS time.
+    pub clock_offset_s: f64,
+    /// Images whose trigger the logger missed (no event; seeded, never the first or last).
+    pub missed_triggers: usize,
+    /// Events with no image (seeded, between two exposures).
+    pub extra_events: usize,
 }
 
 impl Default for SimConfig {
@@ -192,6 +200,9 @@ impl SimConfig {
             slip_strip: None,
             blunders: 0,
             blunder_mm: 0.05,
+            clock_offset_s: 0.0,
+            missed_triggers: 0,
+            extra_events: 0,
         }
     }
 
@@ -284,6 +295,22 @@ impl SimConfig {
         let [a, b] = self.speed_wavelengths_m;
         if !(a > 0.0 && b >= a && b.is_finite()) {
             return Err("speed_wavelengths_m must be [shortest, longest] > 0".into());
+        }
+        if !self.clock_offset_s.is_finite() || self.clock_offset_s.abs() > 1e6 {
+            return Err("clock_offset_s must be finite and within ±1e6 s".into());
+        }
+        let images = self.strips * self.images_per_strip + self.cross_images.iter().sum::<usize>();
+        if self.missed_triggers + 2 > images {
+            return Err(format!(
+                "missed_triggers {} leaves fewer than 2 of the {images} images",
+                self.missed_triggers
+            ));
+        }
+        if self.extra_events > 10 * images {
+            return Err(format!(
+                "extra_events {} is more than 10 per image",
+                self.extra_events
+            ));
         }
         if let Some(s) = self.slip_strip {
             if s >= self.strips + self.cross_images.len() {

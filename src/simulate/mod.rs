@@ -5,9 +5,12 @@
 //! - [`config`]: settings and presets (`pavia`, `pavia-nonconst`, `pavia-slip`).
 //! - [`flight`]: strips, Dubins turns, speed profile, attitudes and gyro rates.
 //! - [`mission`]: exposures, ground points, image measurements, the logged trajectory.
+//! - [`events`]: the exposure events as a logger records them (clock offset, missed
+//!   triggers, extra events).
 //! - [`write`]: the project, logs (CSV, SBET, ROS 2 MCAP), events, exposure table, truth.json.
 
 pub mod config;
+pub mod events;
 pub mod flight;
 pub mod mission;
 pub mod rng;

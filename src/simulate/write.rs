@@ -260,14 +260,25 @@ fn write_logs(m: &Mission, dir: &Path, logs: LogFormats) -> Result<[Option<PathB
     Ok(out)
 }
 
-/// The exposure table, by the product's own ingestion of the written log.
+/// The exposure table, by the product's own ingestion of the written log at every image's
+/// recorded epoch (on GPS time: the table a perfect pairing of the logged events gives).
 fn write_exposures(m: &Mission, log: &Path, events: &Path, path: &Path) -> Result<()> {
     let input = crate::io::nav::TrajectoryInput {
         gps_week: Some(m.config.gps_week),
         ..Default::default()
     };
     let traj = crate::io::nav::read_trajectory(log, &input)?;
-    let evs = crate::io::events::read_events(events, crate::io::events::EventFormat::Csv, None)?;
+    let evs: Vec<crate::ingest::event::ExposureEvent> = m
+        .images
+        .iter()
+        .enumerate()
+        .map(|(k, im)| crate::ingest::event::ExposureEvent {
+            id: im.image_id.clone(),
+            time: crate::ingest::event::EventTime::Gps(im.t_recorded),
+            line: k + 2,
+            camera_offset_ned_m: None,
+        })
+        .collect();
     let ing = crate::ingest::ingest(
         traj,
         &evs,
@@ -278,6 +289,24 @@ fn write_exposures(m: &Mission, log: &Path, events: &Path, path: &Path) -> Resul
         },
     )?;
     crate::io::project::exposures::write(path, &ing.table, "syncal simulate")
+}
+
+/// `model.csv`: the images as an SfM/AT tool delivers them — file name, projection centre
+/// and ω φ κ (deg) in the mapping frame, no time (`syncal sync --model eo-csv:model.csv
+/// --model-frame map --origin …`).
+fn write_model(m: &Mission, path: &Path) -> Result<()> {
+    csv(
+        path,
+        "name,x,y,z,omega,phi,kappa",
+        m.images.iter().map(|im| {
+            let [x, y, z] = im.x_m;
+            let [o, p, k] = im.omega_phi_kappa_deg;
+            format!(
+                "{}.jpg,{x:.4},{y:.4},{z:.4},{o:.6},{p:.6},{k:.6}",
+                im.image_id
+            )
+        }),
+    )
 }
 
 /// The mission's cameras as the project declares them: the nominal interior orientation,
@@ -370,8 +399,24 @@ pub fn project_of(m: &Mission, trajectory: &str) -> Project {
 }
 
 /// `truth.json`: the configuration, the true calibration and every image and point.
-fn write_truth(m: &Mission, path: &Path) -> Result<()> {
+fn write_truth(m: &Mission, logged: &[super::events::LoggedEvent], path: &Path) -> Result<()> {
     let cfg = &m.config;
+    let of_image = |k: usize| {
+        logged
+            .iter()
+            .find(|e| e.image == Some(k))
+            .map(|e| e.id.clone())
+    };
+    let sync = serde_json::json!({
+        "clock_offset_s": cfg.clock_offset_s,
+        // exposure epoch = event tag + offset_s (the first camera's).
+        "offset_s": cfg.dt_ms * 1e-3 - cfg.clock_offset_s,
+        "pairs": m.images.iter().enumerate().filter_map(|(k, im)| Some(serde_json::json!({
+            "image": format!("{}.jpg", im.image_id), "event": of_image(k)?}))).collect::<Vec<_>>(),
+        "missed_images": m.images.iter().enumerate().filter(|(k, _)| of_image(*k).is_none())
+            .map(|(_, im)| format!("{}.jpg", im.image_id)).collect::<Vec<_>>(),
+        "extra_events": logged.iter().filter(|e| e.image.is_none()).map(|e| e.id.clone()).collect::<Vec<_>>(),
+    });
     let truth = serde_json::json!({
         "config": cfg,
         "dt_ms": cfg.dt_ms,
@@ -380,6 +425,7 @@ fn write_truth(m: &Mission, path: &Path) -> Result<()> {
         "nodal_m": cfg.nodal_m,
         "shift_model": cfg.shift,
         "strip_shifts_m": m.strip_shifts_m,
+        "sync": sync,
         "images": m.images,
         "points": m.points,
         "blunders": m.measurements.iter().filter(|o| o.blunder).map(|o| serde_json::json!({
@@ -402,13 +448,15 @@ pub fn write_project_with(m: &Mission, dir: &Path, logs: LogFormats) -> Result<W
     let p = |name: &str| dir.join(name);
     let [traj_csv, traj_sbet, traj_mcap] = write_logs(m, dir, logs)?;
     let events = p("events.csv");
+    let logged = super::events::logged_events(m);
     csv(
         &events,
         "image_id,t_gps_s",
-        m.images
+        logged
             .iter()
-            .map(|im| format!("{},{}", im.image_id, im.t_recorded_gps_s)),
+            .map(|e| format!("{},{}", e.id, e.t.to_gps_seconds_string())),
     )?;
+    write_model(m, &p("model.csv"))?;
     write_images(&p("images.csv"), &image_rows(m))?;
     write_image_points(&p("image_points.csv"), &image_point_rows(m))?;
     write_points(&p("points.csv"), &point_rows(m))?;
@@ -443,6 +491,6 @@ pub fn write_project_with(m: &Mission, dir: &Path, logs: LogFormats) -> Result<W
         )?;
         w.write_all(text.as_bytes())
     })?;
-    write_truth(m, &written.truth)?;
+    write_truth(m, &logged, &written.truth)?;
     Ok(written)
 }
