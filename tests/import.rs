@@ -238,10 +238,28 @@ fn colmap_imports_refuse_unknown_models_and_unmatched_images_by_name() {
         imgs.replace("IMG_0003.tif", "DSC_9999.tif"),
     )
     .unwrap();
-    let o = run("p2");
+    // One image no exposure names is listed and left out; the import goes on.
+    let o = run("q2");
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success()
+            && said.contains("1 without an exposure (DSC_9999.tif)")
+            && said.contains("left out"),
+        "{said} {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let images = std::fs::read_to_string(d.path().join("q2/images.csv")).unwrap();
+    assert!(
+        !images.contains("DSC_9999") && images.contains("IMG_0004"),
+        "{images}"
+    );
+    // --all-paired refuses instead, naming it.
+    let o = import("colmap", &model, &d.path().join("q3"), &["--all-paired"]);
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(
-        o.status.code() == Some(2) && e.contains("1 without an exposure (DSC_9999.tif)"),
+        o.status.code() == Some(2)
+            && e.contains("1 without an exposure (DSC_9999.tif)")
+            && e.contains("--all-paired"),
         "{e}"
     );
     std::fs::write(model.join("images.txt"), imgs).unwrap();
@@ -1218,28 +1236,69 @@ fn an_eo_table_in_utm_imports_to_the_native_dt_with_and_without_attitudes() {
                 "{how}"
             );
         }
-        // Too tight a tolerance lists the images it could not match.
-        let o = syncal(&[
-            "import",
-            "eo-csv",
-            renamed.to_str().unwrap(),
-            "--exposures",
-            block.join("exposures.csv").to_str().unwrap(),
-            "--crs",
-            "EPSG:32632",
-            "--match",
-            "time",
-            "--match-tolerance",
-            "0.001",
-            "-o",
-            d.path().join("x").to_str().unwrap(),
-        ]);
+        // A camera clock 47.3 s off, and one image's time 0.3 s off its exposure: the clock
+        // offset is found, and the odd image (beyond the 0.1 s gate) is listed and left out.
+        let clocked = d.path().join("clocked.csv");
+        let text: String = std::fs::read_to_string(&renamed)
+            .unwrap()
+            .lines()
+            .enumerate()
+            .map(|(k, l)| {
+                if k == 0 {
+                    return format!("{l}\n");
+                }
+                let (head, t) = l.rsplit_once(',').unwrap();
+                let t: f64 = t.parse().unwrap();
+                let odd = if head.starts_with("photo-0001.jpg") {
+                    0.3
+                } else {
+                    0.0
+                };
+                format!("{head},{:.6}\n", t + 47.3 + odd)
+            })
+            .collect();
+        std::fs::write(&clocked, text).unwrap();
+        let exposures = block.join("exposures.csv");
+        let by_time = |extra: &[&str], out: &str| {
+            let mut args = vec![
+                "import",
+                "eo-csv",
+                clocked.to_str().unwrap(),
+                "--exposures",
+                exposures.to_str().unwrap(),
+                "--crs",
+                "EPSG:32632",
+                "--match",
+                "time",
+                "--match-tolerance",
+                "0.1",
+            ];
+            args.extend_from_slice(extra);
+            let out = d.path().join(out);
+            args.extend_from_slice(&["-o", out.to_str().unwrap()]);
+            let o = syncal(&args);
+            (o, out)
+        };
+        let (o, out) = by_time(&[], "clocked");
+        let said = String::from_utf8_lossy(&o.stdout);
+        assert!(
+            o.status.success()
+                && said.contains("camera clock +47.3")
+                && said.contains("1 without an exposure (photo-0001.jpg)")
+                && said.contains("left out"),
+            "{said} {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let imported = std::fs::read_to_string(out.join("images.csv")).unwrap();
+        assert_eq!(imported.lines().count() + 1, by_name.lines().count());
+        let (o, _) = by_time(&["--all-paired"], "x");
         let e = String::from_utf8_lossy(&o.stderr);
         assert!(
             !o.status.success()
                 && e.contains("without an exposure")
                 && e.contains("photo-0001.jpg")
-                && e.contains("by time within 0.001 s"),
+                && e.contains("by time within 0.1 s")
+                && e.contains("--all-paired"),
             "{e}"
         );
         // By name, the renamed images match nothing: listed.
@@ -1251,10 +1310,29 @@ fn an_eo_table_in_utm_imports_to_the_native_dt_with_and_without_attitudes() {
             block.join("exposures.csv").to_str().unwrap(),
             "--crs",
             "EPSG:32632",
+            "--match",
+            "name",
             "-o",
             d.path().join("y").to_str().unwrap(),
         ]);
         assert!(String::from_utf8_lossy(&o.stderr).contains("photo-0001.jpg"));
+        // --match auto (the default) finds them by their times.
+        let o = syncal(&[
+            "import",
+            "eo-csv",
+            renamed.to_str().unwrap(),
+            "--exposures",
+            block.join("exposures.csv").to_str().unwrap(),
+            "--crs",
+            "EPSG:32632",
+            "-o",
+            d.path().join("auto").to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert_eq!(
+            std::fs::read_to_string(d.path().join("auto/images.csv")).unwrap(),
+            by_name
+        );
     }
 }
 
@@ -1313,10 +1391,18 @@ fn yaw_pitch_roll_follow_metashapes_camera_convention() {
         ground: Vec::new(),
         frame: None,
         matching: syncal::io::sfm::import::Matching::Name,
+        max_offset_s: None,
+        all_paired: false,
         measurements: Vec::new(),
     };
     let eo = syncal::io::sfm::eo_table::read(&t).unwrap();
-    let m = syncal::io::sfm::import::model_of_eo_table(&t, &eo, &table, &opts).unwrap();
+    let m = syncal::io::sfm::import::model_of_eo_table(
+        &t,
+        &eo,
+        &syncal::frames::MappingFrame::new(table.frame.origin),
+        &opts,
+    )
+    .unwrap();
     let ours = |k: usize| {
         // Back from COLMAP's pose to syncal's camera: R_c^l = R_cwᵀ diag(1, −1, −1).
         let [w, x, y, z] = m.images[k].q_wxyz;

@@ -368,6 +368,41 @@ pub enum HeightArg {
     Orthometric,
 }
 
+/// The CRS of coordinates and the kind of their heights (shared by `points`, `import` and
+/// `sync`).
+#[derive(Args, Debug)]
+pub struct CrsArgs {
+    /// CRS of the coordinates (of point files where they do not say; of a model's world with
+    /// --model-frame crs): EPSG:NNNN, 'WGS84 UTM 32N', or a proj string.
+    #[arg(long, value_name = "CRS")]
+    pub crs: Option<String>,
+    /// Kind of the heights in --crs.
+    #[arg(long, value_enum, default_value = "ellipsoidal")]
+    pub heights: HeightArg,
+    /// Orthometric heights: a constant geoid undulation N (m), h = H + N.
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    pub undulation_m: Option<f64>,
+    /// Orthometric heights: a geoid grid (.gtx or ISG) giving N.
+    #[arg(long, value_name = "FILE")]
+    pub geoid: Option<PathBuf>,
+}
+
+impl CrsArgs {
+    /// The CRS (None: not given) and the heights.
+    pub fn parse(&self) -> Result<(Option<Crs>, Heights)> {
+        let crs = self
+            .crs
+            .as_deref()
+            .map(Crs::parse)
+            .transpose()
+            .map_err(Error::Config)?;
+        Ok((
+            crs,
+            heights_of(self.heights, self.undulation_m, self.geoid.as_deref())?,
+        ))
+    }
+}
+
 /// Ground control and check point files and how to read them (shared with `import`).
 #[derive(Args, Debug)]
 pub struct GroundArgs {
@@ -378,19 +413,8 @@ pub struct GroundArgs {
     /// Check points, in the same formats (their σ's are optional).
     #[arg(long, value_name = "FILE")]
     pub checkpoints: Option<PathBuf>,
-    /// CRS of the coordinates where the file does not say: EPSG:NNNN, 'WGS84 UTM 32N', or a
-    /// proj string.
-    #[arg(long, value_name = "CRS")]
-    pub crs: Option<String>,
-    /// Kind of the files' heights.
-    #[arg(long, value_enum, default_value = "ellipsoidal")]
-    pub heights: HeightArg,
-    /// Orthometric heights: a constant geoid undulation N (m), h = H + N.
-    #[arg(long, value_name = "N", allow_hyphen_values = true)]
-    pub undulation_m: Option<f64>,
-    /// Orthometric heights: a geoid grid (.gtx or ISG) giving N.
-    #[arg(long, value_name = "FILE")]
-    pub geoid: Option<PathBuf>,
+    #[command(flatten)]
+    pub coords: CrsArgs,
     /// σ of x, y, z (m) for files without σ columns.
     #[arg(long, value_name = "SX,SY,SZ")]
     pub sigma_m: Option<String>,
@@ -415,14 +439,10 @@ impl GroundArgs {
                 files.push((f.clone(), k));
             }
         }
+        let (crs, heights) = self.coords.parse()?;
         Ok(Ground {
-            crs: self
-                .crs
-                .as_deref()
-                .map(Crs::parse)
-                .transpose()
-                .map_err(Error::Config)?,
-            heights: heights_of(self.heights, self.undulation_m, self.geoid.as_deref())?,
+            crs,
+            heights,
             default_sigma_m: sigmas(self.sigma_m.as_deref())?,
             files,
         })
@@ -644,4 +664,78 @@ pub fn run_ingest_job(job: &IngestJob, progress: bool) -> Result<Ingested> {
         pb.finish_and_clear();
     }
     Ok(ing)
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ImportFormat {
+    /// A COLMAP sparse model folder (cameras, images, points3D; .bin or .txt).
+    Colmap,
+    /// A Bundler bundle.out (v0.3) with its list.txt (needs --image-size).
+    Bundler,
+    /// An OpenSfM reconstruction.json with tracks.csv (and ground_control_points.json) beside it.
+    Opensfm,
+    /// A plain EO table (name, x, y, z, optional ω φ κ or yaw pitch roll, σ's, time) in
+    /// --crs (docs/FORMATS.md §3.9).
+    EoCsv,
+    /// Agisoft Metashape: its cameras XML (FILE.xml: sensors, cameras, chunk transform,
+    /// markers) or its reference export (CSV/TXT: label, x, y, z, angles, accuracies,
+    /// estimated values) in --crs.
+    Metashape,
+    /// A MicMac Ori-* folder (Orientation-*.xml with their AutoCal calibrations); GCPs from
+    /// --micmac-points / --micmac-measures.
+    Micmac,
+}
+
+/// A file named `.xml` (Metashape's cameras XML rather than its reference CSV).
+fn is_xml(p: &Path) -> bool {
+    p.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("xml"))
+}
+
+/// Whether the model is an EO table (read by [`syncal::io::sfm::eo_table`] once its frame
+/// is known) rather than a model read here.
+pub fn is_table(format: ImportFormat, path: &Path) -> bool {
+    format == ImportFormat::EoCsv || (format == ImportFormat::Metashape && !is_xml(path))
+}
+
+/// Reads an AT/SfM model (an EO table: an empty model, see [`is_table`]), with the world of
+/// a Metashape cameras XML. Bundler needs the images' size (`W,H`) and takes its list.
+pub fn read_model(
+    format: ImportFormat,
+    path: &Path,
+    image_size: Option<&str>,
+    list: Option<&Path>,
+) -> Result<(
+    syncal::io::sfm::model::Model,
+    Option<syncal::io::sfm::metashape::World>,
+)> {
+    if is_table(format, path) {
+        return Ok((Default::default(), None));
+    }
+    let model = match format {
+        ImportFormat::Colmap => syncal::io::sfm::colmap::read(path)?,
+        ImportFormat::Bundler => {
+            let size = image_size
+                .and_then(|t| t.split_once(','))
+                .and_then(|(w, h)| Some((w.trim().parse().ok()?, h.trim().parse().ok()?)))
+                .filter(|&(w, h): &(u64, u64)| w > 0 && h > 0)
+                .ok_or_else(|| {
+                    Error::Config(
+                        "bundler: give the images' size with --image-size W,H (pixels)".into(),
+                    )
+                })?;
+            syncal::io::sfm::bundler::read(path, list, size)?
+        }
+        ImportFormat::Opensfm => {
+            syncal::io::sfm::opensfm::read(&syncal::io::sfm::opensfm::reconstruction_in(path)?)?
+        }
+        ImportFormat::Metashape => {
+            let (m, w) = syncal::io::sfm::metashape::read(path)?;
+            return Ok((m, Some(w)));
+        }
+        ImportFormat::Micmac => syncal::io::sfm::micmac::read(path)?,
+        ImportFormat::EoCsv => Default::default(),
+    };
+    Ok((model, None))
 }

@@ -2,6 +2,7 @@
 //! aerial triangulation / SfM result (COLMAP, Bundler, OpenSfM, MicMac, EO tables), with
 //! ground control and check points from their files in a CRS ([`syncal::io::sfm::import`]).
 
+use super::common::{is_table, read_model, ImportFormat};
 use clap::{Args, ValueEnum};
 use std::path::PathBuf;
 use syncal::error::{Error, Result};
@@ -11,27 +12,9 @@ use syncal::io::sfm::import::{
 };
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum ImportFormat {
-    /// A COLMAP sparse model folder (cameras, images, points3D; .bin or .txt).
-    Colmap,
-    /// A Bundler bundle.out (v0.3) with its list.txt (needs --image-size).
-    Bundler,
-    /// An OpenSfM reconstruction.json with tracks.csv (and ground_control_points.json) beside it.
-    Opensfm,
-    /// A plain EO table (name, x, y, z, optional ω φ κ or yaw pitch roll, σ's, time) in
-    /// --crs (docs/FORMATS.md §3.9).
-    EoCsv,
-    /// Agisoft Metashape: its cameras XML (FILE.xml: sensors, cameras, chunk transform,
-    /// markers) or its reference export (CSV/TXT: label, x, y, z, angles, accuracies,
-    /// estimated values) in --crs.
-    Metashape,
-    /// A MicMac Ori-* folder (Orientation-*.xml with their AutoCal calibrations); GCPs from
-    /// --micmac-points / --micmac-measures.
-    Micmac,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum MatchArg {
+    /// By name, then the rest by time or position (the images no name matches).
+    Auto,
     Name,
     Time,
     Position,
@@ -60,14 +43,24 @@ pub struct ImportArgs {
     #[arg(long, value_name = "MM")]
     pub pixel_mm: Option<f64>,
     /// How images find their exposure: name (the exposure id is the image's file name or
-    /// stem), time (the file's image times, GPS seconds or seconds of week) or position (the
-    /// image's centre, placed by --model-frame, nearest to an exposure's position).
-    #[arg(long = "match", value_enum, default_value = "name")]
+    /// stem), time (the file's image times, GPS seconds or seconds of week, aligned with the
+    /// exposure epochs up to a constant offset), position (the image centres, placed by
+    /// --model-frame, aligned with the exposures' track up to a constant offset) or auto
+    /// (by name, then the rest by time or position). Unmatched images are listed and left
+    /// out (--all-paired refuses instead).
+    #[arg(long = "match", value_enum, default_value = "auto")]
     pub matching: MatchArg,
-    /// Tolerance of --match time (s; default 0.5) or position (m; default 10): one exposure
-    /// within it, or the image is listed as unmatched / ambiguous.
+    /// The gate on a pair's residual: --match time (s; default 0.5) or position (m;
+    /// default 10).
     #[arg(long, value_name = "X")]
     pub match_tolerance: Option<f64>,
+    /// The offset search of --match time/position (s): ±S. Default ±120 s and around every
+    /// whole hour up to ±14 h.
+    #[arg(long, value_name = "S")]
+    pub max_offset_s: Option<f64>,
+    /// Refuse unless every image finds its exposure.
+    #[arg(long)]
+    pub all_paired: bool,
     /// Bundler: the images' size in pixels (bundle.out does not carry it).
     #[arg(long, value_name = "W,H")]
     pub image_size: Option<String>,
@@ -105,13 +98,6 @@ pub struct ImportArgs {
     pub output: PathBuf,
 }
 
-/// A file named `.xml` (Metashape's cameras XML rather than its reference CSV).
-fn is_xml(p: &std::path::Path) -> bool {
-    p.extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case("xml"))
-}
-
 pub fn run(a: ImportArgs) -> Result<()> {
     if let Some(p) = a.pixel_mm.filter(|p| !(*p > 0.0 && p.is_finite())) {
         return Err(Error::Config(format!(
@@ -132,7 +118,19 @@ pub fn run(a: ImportArgs) -> Result<()> {
         MatchArg::Position => Matching::Position {
             tolerance_m: tol.unwrap_or(10.0),
         },
+        MatchArg::Auto => Matching::Auto {
+            tolerance_s: tol.unwrap_or(0.5),
+            tolerance_m: tol.unwrap_or(10.0),
+        },
     };
+    if let Some(s) = a
+        .max_offset_s
+        .filter(|s| !(*s > 0.0 && s.is_finite() && *s <= 1e6))
+    {
+        return Err(Error::Config(format!(
+            "--max-offset-s {s}: a positive number of seconds up to 1e6"
+        )));
+    }
     let mut table = syncal::io::project::exposures::read(&a.exposures)?;
     if let Some(o) = &a.origin {
         let v: Vec<f64> = o.split(',').filter_map(|x| x.trim().parse().ok()).collect();
@@ -148,43 +146,19 @@ pub fn run(a: ImportArgs) -> Result<()> {
             .map_err(|e| Error::Config(format!("--origin '{o}': {e}")))?;
         table.reframe(MappingFrame::new(g));
     }
-    let mut metashape_world = None;
-    let model = match a.format {
-        ImportFormat::Colmap => syncal::io::sfm::colmap::read(&a.path)?,
-        ImportFormat::Bundler => {
-            let size = a
-                .image_size
-                .as_deref()
-                .and_then(|t| t.split_once(','))
-                .and_then(|(w, h)| Some((w.trim().parse().ok()?, h.trim().parse().ok()?)))
-                .filter(|&(w, h): &(u64, u64)| w > 0 && h > 0)
-                .ok_or_else(|| {
-                    Error::Config(
-                        "bundler: give the images' size with --image-size W,H (pixels)".into(),
-                    )
-                })?;
-            syncal::io::sfm::bundler::read(&a.path, a.list.as_deref(), size)?
-        }
-        ImportFormat::Opensfm => {
-            syncal::io::sfm::opensfm::read(&syncal::io::sfm::opensfm::reconstruction_in(&a.path)?)?
-        }
-        ImportFormat::Metashape if is_xml(&a.path) => {
-            let (m, w) = syncal::io::sfm::metashape::read(&a.path)?;
-            metashape_world = Some(w);
-            m
-        }
-        // Read below: an EO table is placed by the options.
-        ImportFormat::EoCsv | ImportFormat::Metashape => Default::default(),
-        ImportFormat::Micmac => {
-            let mut m = syncal::io::sfm::micmac::read(&a.path)?;
-            syncal::io::sfm::micmac::add_ground(
-                &mut m,
-                a.micmac_points.as_deref(),
-                a.micmac_measures.as_deref(),
-            )?;
-            m
-        }
-    };
+    let (mut model, metashape_world) = read_model(
+        a.format,
+        &a.path,
+        a.image_size.as_deref(),
+        a.list.as_deref(),
+    )?;
+    if a.format == ImportFormat::Micmac {
+        syncal::io::sfm::micmac::add_ground(
+            &mut model,
+            a.micmac_points.as_deref(),
+            a.micmac_measures.as_deref(),
+        )?;
+    }
     if a.format != ImportFormat::Micmac
         && (a.micmac_points.is_some() || a.micmac_measures.is_some())
     {
@@ -194,14 +168,13 @@ pub fn run(a: ImportArgs) -> Result<()> {
     }
     let ground = a.ground.parse()?;
     let map = MappingFrame::new(table.frame.origin);
-    let table_format = metashape_world.is_none()
-        && matches!(a.format, ImportFormat::EoCsv | ImportFormat::Metashape);
+    let table_format = is_table(a.format, &a.path);
     let world = match a.model_frame {
         Some(ModelFrameArg::Map) => Some(ModelFrame::Map),
         Some(ModelFrameArg::Ecef) => Some(ModelFrame::Ecef),
         Some(ModelFrameArg::Crs) => Some(ModelFrame::Crs),
         // An EO table's coordinates are in --crs.
-        None if table_format && a.ground.crs.is_some() => Some(ModelFrame::Crs),
+        None if table_format && a.ground.coords.crs.is_some() => Some(ModelFrame::Crs),
         // A georeferenced Metashape chunk's world is geocentric.
         None if metashape_world == Some(syncal::io::sfm::metashape::World::Geocentric) => {
             Some(ModelFrame::Ecef)
@@ -232,11 +205,13 @@ pub fn run(a: ImportArgs) -> Result<()> {
         ground: ground.files.clone(),
         frame: Some(ground.frame(&map)),
         matching,
+        max_offset_s: a.max_offset_s,
+        all_paired: a.all_paired,
         measurements: a.measurements.clone(),
     };
     let model = if table_format {
         let t = syncal::io::sfm::eo_table::read(&a.path)?;
-        model_of_eo_table(&a.path, &t, &table, &opts)?
+        model_of_eo_table(&a.path, &t, &map, &opts)?
     } else {
         model
     };

@@ -31,6 +31,7 @@ mod points;
 mod qa;
 mod report;
 mod simulate;
+mod sync;
 
 use clap::{Parser, Subcommand};
 
@@ -62,6 +63,8 @@ pub enum Command {
     Export(export::ExportArgs),
     /// Checks an adjustment against thresholds: exit 0 pass, 1 a check failed, 2 bad input.
     Qa(qa::QaArgs),
+    /// Pairs an AT/SfM model's images with exposure events (names, counts and clocks that disagree): the offset, the pairs, and the exposure table at the paired epochs.
+    Sync(Box<sync::SyncArgs>),
     /// Simulates a mission with known truth and writes it as a ready project.
     Simulate(simulate::SimulateArgs),
     /// Runs the main job on an embedded default and says what it did.
@@ -94,6 +97,7 @@ pub fn run(cli: Cli) -> syncal::Result<std::process::ExitCode> {
         Command::Export(a) => export::run(a).map(|_| ok),
         Command::Qa(a) => qa::run(a),
         Command::Simulate(a) => simulate::run(a).map(|_| ok),
+        Command::Sync(a) => sync::run(*a).map(|_| ok),
         Command::Demo(a) => demo::run(a).map(|_| ok),
     }
 }

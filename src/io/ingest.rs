@@ -28,6 +28,15 @@ pub struct IngestJob {
     pub image_names: Option<PathBuf>,
 }
 
+/// The read inputs of an ingestion.
+#[derive(Clone, Debug)]
+pub struct Inputs {
+    pub trajectory: crate::trajectory::Trajectory,
+    pub events: Vec<crate::ingest::event::ExposureEvent>,
+    /// What the events' readers said.
+    pub notes: Vec<String>,
+}
+
 /// What an ingestion is doing, for a progress display.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Stage {
@@ -51,25 +60,43 @@ impl IngestJob {
         inputs
     }
 
-    /// Reads the trajectory and the events and interpolates (nothing written).
-    pub fn ingest(&self, progress: &mut dyn FnMut(Stage)) -> Result<Ingested> {
-        progress(Stage::ReadingTrajectory);
-        let traj = read_trajectory(&self.trajectory, &self.input)?;
-        let (mut events, event_notes) = read_exposure_events(&self.events_path, &self.events)?;
+    /// Reads the trajectory and the events (named by `--image-names` where given).
+    pub fn read(&self) -> Result<Inputs> {
+        let trajectory = read_trajectory(&self.trajectory, &self.input)?;
+        let (mut events, mut notes) = read_exposure_events(&self.events_path, &self.events)?;
         let names = self
             .image_names
             .clone()
             .or_else(|| names_beside_inssynchro(&self.events_path));
-        let named = match &names {
-            Some(p) => Some(name_events(&mut events, p)?),
-            None => None,
-        };
+        if let Some(p) = &names {
+            notes.push(name_events(&mut events, p)?);
+        }
+        Ok(Inputs {
+            trajectory,
+            events,
+            notes,
+        })
+    }
+
+    /// Reads the trajectory and the events and interpolates (nothing written).
+    pub fn ingest(&self, progress: &mut dyn FnMut(Stage)) -> Result<Ingested> {
+        progress(Stage::ReadingTrajectory);
+        let inputs = self.read()?;
         progress(Stage::Interpolating {
-            exposures: events.len(),
+            exposures: inputs.events.len(),
         });
-        let mut ing = ingest(traj, &events, &self.events_path, &self.options)?;
-        ing.table.notes.extend(event_notes);
-        ing.table.notes.extend(named);
+        self.interpolate(inputs)
+    }
+
+    /// Interpolates read inputs (e.g. events re-timed by `syncal sync`).
+    pub fn interpolate(&self, inputs: Inputs) -> Result<Ingested> {
+        let mut ing = ingest(
+            inputs.trajectory,
+            &inputs.events,
+            &self.events_path,
+            &self.options,
+        )?;
+        ing.table.notes.extend(inputs.notes);
         Ok(ing)
     }
 

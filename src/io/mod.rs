@@ -22,5 +22,6 @@ pub mod mapped;
 pub mod nav;
 pub mod project;
 pub mod sfm;
+pub mod sync;
 pub mod text;
 pub mod xml;

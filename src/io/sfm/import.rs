@@ -192,6 +192,10 @@ pub struct ImportOptions<'a> {
     pub ground: Vec<(PathBuf, PointKind)>,
     pub frame: Option<GroundFrame<'a>>,
     pub matching: Matching,
+    /// The offset search of an alignment (s): ±this, or (None) ±120 s and whole hours.
+    pub max_offset_s: Option<f64>,
+    /// Refuse unless every image is matched (else the unmatched are left out, in a note).
+    pub all_paired: bool,
     /// Image measurements of the ground points (`image_points.csv` layout; images by file
     /// name or stem), for point files without them.
     pub measurements: Vec<PathBuf>,
@@ -256,76 +260,64 @@ type Matched<'m, 'e> = Vec<(&'m crate::io::sfm::model::Image, &'e ExposureRecord
 pub enum Matching {
     /// The exposure's id is the image's file name or its stem.
     Name,
-    /// The image's time (from the file) within the tolerance of one exposure epoch: GPS
-    /// seconds, or seconds of the GPS week when below 604800.
+    /// The images' times (from the file: GPS seconds, or seconds of the GPS week when below
+    /// 604800) aligned with the exposure epochs up to a constant offset ([`crate::sync`]);
+    /// a pair whose residual exceeds the tolerance is left out.
     Time { tolerance_s: f64 },
-    /// The image's projection centre (placed by the model frame) within the tolerance of one
-    /// exposure's position.
+    /// The images' projection centres (placed by the model frame) aligned with the
+    /// exposures' track up to a constant offset; a pair farther than the tolerance from the
+    /// track is left out.
     Position { tolerance_m: f64 },
+    /// By name, then the images no name matches by time (where they all have one) or by
+    /// position (where the model frame is known).
+    Auto { tolerance_s: f64, tolerance_m: f64 },
 }
 
-/// The exposures within `tol` of an image by `distance`, nearest first.
-fn near(
-    rows: &[ExposureRecord],
-    tol: f64,
-    distance: impl Fn(&ExposureRecord) -> f64,
-) -> Vec<(f64, &ExposureRecord)> {
-    let mut v: Vec<(f64, &ExposureRecord)> = rows
-        .iter()
-        .map(|r| (distance(r), r))
-        .filter(|(d, _)| *d <= tol)
-        .collect();
-    v.sort_by(|a, b| a.0.total_cmp(&b.0));
-    v
+impl Matching {
+    fn how(&self) -> String {
+        match self {
+            Matching::Name => {
+                "by name; an exposure's id must be the image's file name or its stem".into()
+            }
+            Matching::Time { tolerance_s } => format!("by time within {tolerance_s} s"),
+            Matching::Position { tolerance_m } => format!("by position within {tolerance_m} m"),
+            Matching::Auto { .. } => "by name, then by time or position".into(),
+        }
+    }
 }
 
-/// The exposure of each image by time or position (Ok(None): none within the tolerance;
-/// Err: several, with their ids and distances).
-fn find_near<'e>(
+/// Each image's projection centre in the mapping frame (None: the model has no poses; the
+/// world None: the centres in the model's own world).
+pub fn placed_centres(
     model: &Model,
-    im: &crate::io::sfm::model::Image,
-    table: &'e ExposureTable,
-    matching: Matching,
-    world: Option<&World>,
-) -> Result<std::result::Result<Option<&'e ExposureRecord>, Vec<String>>> {
-    let hits = match matching {
-        Matching::Name => return Ok(Ok(None)),
-        Matching::Time { tolerance_s } => {
-            let Some(&t) = model.times.get(&im.id) else {
-                return Err(Error::Config(format!(
-                    "--match time: image {} has no time in the file",
-                    im.name
-                )));
-            };
-            let epoch0 = crate::frames::GpsTime::EPOCH;
-            near(&table.rows, tolerance_s, |r| {
-                let e = if t < 604_800.0 {
-                    r.epoch.seconds_of_week()
-                } else {
-                    r.epoch.seconds_since(epoch0)
-                };
-                (e - t).abs()
-            })
-        }
-        Matching::Position { tolerance_m } => {
-            let w = world.ok_or_else(|| {
-                Error::Config("--match position needs the model's frame (--model-frame)".into())
-            })?;
+    frame: Option<ModelFrame>,
+    map: &crate::frames::MappingFrame,
+    ground: Option<&GroundFrame>,
+) -> Result<Vec<Option<Vector3<f64>>>> {
+    if !model.has_poses {
+        return Ok(vec![None; model.images.len()]);
+    }
+    let world = frame.map(|f| World::new(f, map, ground)).transpose()?;
+    model
+        .images
+        .iter()
+        .map(|im| {
             let c = centre(im);
-            let (x, _) = w
-                .at(&c)
-                .map_err(|e| Error::Config(format!("image {}: {e}", im.name)))?;
-            near(&table.rows, tolerance_m, |r| (r.position_map_m - x).norm())
-        }
-    };
-    Ok(match hits.len() {
-        0 => Ok(None),
-        1 => Ok(Some(hits[0].1)),
-        _ => Err(hits
-            .iter()
-            .map(|(d, r)| format!("{} at {d:.3}", r.image_id))
-            .collect()),
-    })
+            match &world {
+                None => Ok(Some(c)),
+                Some(w) => {
+                    let at = model
+                        .image_at
+                        .get(&im.id)
+                        .cloned()
+                        .unwrap_or_else(|| Location::file(Path::new(&im.name)));
+                    w.at(&c)
+                        .map(|(x, _)| Some(x))
+                        .map_err(|e| Error::input_at(at, format!("image {}: {e}", im.name)))
+                }
+            }
+        })
+        .collect()
 }
 
 /// The projection centre C = −Rᵀ t of a pose.
@@ -335,24 +327,201 @@ fn centre(im: &crate::io::sfm::model::Image) -> Vector3<f64> {
     -(q.inverse() * Vector3::from(im.t))
 }
 
-/// Each model image's exposure, or the error listing those without one or with several.
+/// The signal to align the images no name matched: times or centres (None: neither).
+fn signal_of(
+    model: &Model,
+    rest: &[usize],
+    matching: Matching,
+    world: Option<&World>,
+) -> Result<Option<crate::sync::Signal>> {
+    use crate::sync::Signal;
+    let timed = |k: &usize| model.times.contains_key(&model.images[k.to_owned()].id);
+    Ok(match matching {
+        Matching::Name => None,
+        Matching::Time { .. } => {
+            if let Some(k) = rest.iter().find(|k| !timed(k)) {
+                return Err(Error::Config(format!(
+                    "--match time: image {} has no time in the file",
+                    model.images[*k].name
+                )));
+            }
+            Some(Signal::Times)
+        }
+        Matching::Position { .. } => {
+            if world.is_none() || !model.has_poses {
+                return Err(Error::Config(
+                    "--match position needs the model's poses and frame (--model-frame)".into(),
+                ));
+            }
+            Some(Signal::Centres)
+        }
+        Matching::Auto { .. } if rest.iter().all(timed) => Some(Signal::Times),
+        Matching::Auto { .. } if world.is_some() && model.has_poses => Some(Signal::Centres),
+        Matching::Auto { .. } => None,
+    })
+}
+
+/// The images `rest` aligned with the exposures `rows` ([`crate::sync::synchronise`] on the
+/// exposures' track): the pairs within the tolerance, the images left out, a note.
+#[allow(clippy::type_complexity)]
+fn align_rest<'m, 'e>(
+    model: &'m Model,
+    rest: &[usize],
+    rows: &[&'e ExposureRecord],
+    opts: &ImportOptions,
+    world: Option<&World>,
+    signal: crate::sync::Signal,
+) -> Result<(Matched<'m, 'e>, Vec<String>, String)> {
+    use crate::sync::{synchronise, Placement, Signal, SyncEvent, SyncImage, SyncOptions};
+    if rows.len() < 2 {
+        return Ok((
+            Vec::new(),
+            rest.iter().map(|&k| model.images[k].name.clone()).collect(),
+            "fewer than 2 exposures left to align with".into(),
+        ));
+    }
+    let t_ref = rows[0].epoch;
+    let mut sorted = rows.to_vec();
+    sorted.sort_by_key(|r| r.epoch);
+    let events: Vec<SyncEvent> = sorted
+        .iter()
+        .map(|r| SyncEvent {
+            id: r.image_id.clone(),
+            t_s: r.epoch.seconds_since(t_ref),
+        })
+        .collect();
+    let middle = sorted[sorted.len() / 2].epoch;
+    let sub = Model {
+        images: rest.iter().map(|&k| model.images[k].clone()).collect(),
+        times: if signal == Signal::Times {
+            model.times.clone()
+        } else {
+            Default::default()
+        },
+        image_at: model.image_at.clone(),
+        has_poses: model.has_poses,
+        ..Default::default()
+    };
+    let centres: Vec<Option<Vector3<f64>>> = sub
+        .images
+        .iter()
+        .map(|im| match (signal, world) {
+            (Signal::Centres, Some(w)) => w.at(&centre(im)).ok().map(|(x, _)| x),
+            _ => None,
+        })
+        .collect();
+    let at = Path::new(opts.exposures);
+    let (images, order): (Vec<SyncImage>, Vec<usize>) =
+        crate::io::sfm::sequence::images_of(&sub, &centres, at, t_ref, middle)?;
+    let mut steps: Vec<f64> = sorted
+        .windows(2)
+        .map(|w| (w[1].position_map_m - w[0].position_map_m).norm())
+        .collect();
+    steps.sort_by(f64::total_cmp);
+    let spacing = steps.get(steps.len() / 2).copied().unwrap_or(1.0);
+    let (tol_s, tol_m) = match opts.matching {
+        Matching::Time { tolerance_s } => (tolerance_s, f64::INFINITY),
+        Matching::Position { tolerance_m } => (f64::INFINITY, tolerance_m),
+        Matching::Auto {
+            tolerance_s,
+            tolerance_m,
+        } => (tolerance_s, tolerance_m),
+        Matching::Name => (f64::INFINITY, f64::INFINITY),
+    };
+    let radius_m = (0.75 * spacing).max(3.0 * tol_m.min(1e4)).max(1.0);
+    // The exposures are a sparse track: a turn between strips (an interval over three
+    // photo intervals) is a break, the tangent reaching one photo interval beside it.
+    let mut gaps: Vec<f64> = events.windows(2).map(|w| w[1].t_s - w[0].t_s).collect();
+    gaps.sort_by(f64::total_cmp);
+    let interval_s = gaps.get(gaps.len() / 2).copied().unwrap_or(1.0).max(1e-3);
+    let track = crate::sync::track::Track::with_breaks(
+        events.iter().map(|e| e.t_s).collect(),
+        sorted.iter().map(|r| r.position_map_m).collect(),
+        sorted.iter().map(|r| r.velocity_map_mps).collect(),
+        radius_m,
+        3.0 * interval_s,
+        interval_s,
+    );
+    let max = opts.max_offset_s.unwrap_or(120.0);
+    let synced = synchronise(
+        &images,
+        &events,
+        &track,
+        &SyncOptions {
+            placement: Placement::Known,
+            windows: crate::sync::windows(max, opts.max_offset_s.is_none()),
+            radius_m,
+            sparse_track: true,
+        },
+    )
+    .map_err(|e| Error::input_at(Location::file(at), e))?;
+    let mut matched = Vec::new();
+    let mut left: Vec<String> = synced
+        .unpaired_images
+        .iter()
+        .map(|&i| images[i].name.clone())
+        .collect();
+    for &(i, j, r) in &synced.pairs {
+        let residual_s = images[i]
+            .time_s
+            .map(|t| t - events[j].t_s - synced.alignment_offset_s);
+        let ok = residual_s.is_none_or(|x| x.abs() <= tol_s) && r.is_none_or(|x| x <= tol_m);
+        if ok {
+            matched.push((&model.images[rest[order[i]]], sorted[j]));
+        } else {
+            left.push(images[i].name.clone());
+        }
+    }
+    let what = match signal {
+        Signal::Times => format!(
+            "times (camera clock {:+.3} s from the exposures)",
+            synced.alignment_offset_s
+        ),
+        Signal::Centres => format!(
+            "centres on the exposures' track (offset {:+.3} s)",
+            synced.offset_s
+        ),
+    };
+    let mut note = format!(
+        "{} images aligned by their {what}: {} paired, confidence {:.3}",
+        rest.len(),
+        matched.len(),
+        synced.confidence
+    );
+    if synced.confidence < 0.99 {
+        note += &format!(
+            " — not sure: the runner-up offset {} fits nearly as well",
+            synced
+                .runner_up
+                .map_or("-".into(), |(o, _)| format!("{o:+.3} s"))
+        );
+    }
+    Ok((matched, left, note))
+}
+
+/// Each model image's exposure: by name, then by alignment ([`Matching`]). Images left
+/// without one (or ambiguous) are listed in a note and left out — an error with
+/// `all_paired`, or when no image is matched.
 fn match_images<'m, 'e>(
     model_dir: &Path,
     model: &'m Model,
     table: &'e ExposureTable,
     opts: &ImportOptions,
     world: Option<&World>,
+    notes: &mut Vec<String>,
 ) -> Result<Matched<'m, 'e>> {
     let m = Matcher::new(table);
     let (mut unmatched, mut ambiguous) = (Vec::new(), Vec::new());
     let mut matched = Vec::new();
+    let mut rest = Vec::new();
     let mut used: BTreeMap<&str, &str> = BTreeMap::new();
-    for im in &model.images {
-        let found = match opts.matching {
-            Matching::Name => m.find(&im.name),
-            _ => find_near(model, im, table, opts.matching, world)?,
-        };
-        match found {
+    let by_name = matches!(opts.matching, Matching::Name | Matching::Auto { .. });
+    for (k, im) in model.images.iter().enumerate() {
+        if !by_name {
+            rest.push(k);
+            continue;
+        }
+        match m.find(&im.name) {
             Ok(Some(r)) => {
                 if let Some(other) = used.insert(r.image_id.as_str(), im.name.as_str()) {
                     ambiguous.push(format!("{} and {other} (both {})", im.name, r.image_id));
@@ -360,23 +529,44 @@ fn match_images<'m, 'e>(
                     matched.push((im, r));
                 }
             }
-            Ok(None) => unmatched.push(im.name.clone()),
+            Ok(None) => rest.push(k),
             Err(ids) => ambiguous.push(format!("{} ({})", im.name, ids.join(" / "))),
         }
     }
-    if !unmatched.is_empty() || !ambiguous.is_empty() {
-        let how = match opts.matching {
-            Matching::Name => {
-                "by name; an exposure's id must be the image's file name or its stem".to_string()
+    if !rest.is_empty() {
+        match signal_of(model, &rest, opts.matching, world)? {
+            Some(signal) => {
+                let free: Vec<&ExposureRecord> = table
+                    .rows
+                    .iter()
+                    .filter(|r| !used.contains_key(r.image_id.as_str()))
+                    .collect();
+                let (pairs, left, note) = align_rest(model, &rest, &free, opts, world, signal)?;
+                matched.extend(pairs);
+                unmatched.extend(left);
+                notes.push(note);
             }
-            Matching::Time { tolerance_s } => format!("by time within {tolerance_s} s"),
-            Matching::Position { tolerance_m } => format!("by position within {tolerance_m} m"),
-        };
-        return Err(Error::input_at(Location::file(model_dir), format!(
-            "images not matched to one exposure of {}: {} without an exposure ({}), {} ambiguous ({}); matched {how}",
-            opts.exposures.display(), unmatched.len(), list(&unmatched), ambiguous.len(), list(&ambiguous)
-        )));
+            None => unmatched.extend(rest.iter().map(|&k| model.images[k].name.clone())),
+        }
     }
+    if !unmatched.is_empty() || !ambiguous.is_empty() {
+        let text = format!(
+            "images not matched to one exposure of {}: {} without an exposure ({}), {} ambiguous ({}); matched {}",
+            opts.exposures.display(), unmatched.len(), list(&unmatched), ambiguous.len(), list(&ambiguous), opts.matching.how()
+        );
+        if opts.all_paired || matched.is_empty() {
+            return Err(Error::input_at(
+                Location::file(model_dir),
+                if opts.all_paired {
+                    format!("{text} (--all-paired)")
+                } else {
+                    text
+                },
+            ));
+        }
+        notes.push(format!("{text}: left out (--all-paired refuses instead)"));
+    }
+    matched.sort_by_key(|(im, _)| im.id);
     Ok(matched)
 }
 
@@ -818,11 +1008,20 @@ pub fn from_colmap(
         Some(f) => Some(World::new(f, &map, opts.frame.as_ref())?),
         None => None,
     };
-    let matched = match_images(model_dir, model, table, opts, world.as_ref())?;
+    let mut match_notes = Vec::new();
+    let matched = match_images(
+        model_dir,
+        model,
+        table,
+        opts,
+        world.as_ref(),
+        &mut match_notes,
+    )?;
     let how = match opts.matching {
         Matching::Name => "by name",
         Matching::Time { .. } => "by time",
         Matching::Position { .. } => "by position",
+        Matching::Auto { .. } => "by name, then by alignment",
     };
     let used = if world.is_some() {
         "placed by the model frame"
@@ -834,6 +1033,7 @@ pub fn from_colmap(
         model.form, model_dir.display(), model.cameras.len(), model.images.len(), model.points.len(), opts.exposures.display()
     )];
     notes.extend(model.notes.iter().cloned());
+    notes.extend(match_notes);
     notes.extend(unused_exposures(table, &matched));
     let mut cameras = Vec::new();
     for cam in model.cameras.values() {
@@ -891,15 +1091,35 @@ pub const EO_TABLE: &str = "EO table";
 pub fn model_of_eo_table(
     path: &Path,
     t: &crate::io::sfm::eo_table::EoTable,
-    table: &ExposureTable,
+    map: &crate::frames::MappingFrame,
     opts: &ImportOptions,
 ) -> Result<Model> {
+    model_of_eo_rows(
+        path,
+        t,
+        map,
+        opts.world,
+        opts.frame.as_ref(),
+        opts.eo_sigmas,
+    )
+}
+
+/// [`model_of_eo_table`] from its parts: the frame of the table's coordinates (None: taken
+/// as they are, for a similarity fit), the ground frame placing a CRS, the σ's to give.
+pub fn model_of_eo_rows(
+    path: &Path,
+    t: &crate::io::sfm::eo_table::EoTable,
+    map: &crate::frames::MappingFrame,
+    frame: Option<ModelFrame>,
+    ground: Option<&GroundFrame>,
+    eo_sigmas: Option<[f64; 6]>,
+) -> Result<Model> {
     use crate::io::sfm::eo_table::Angles;
-    let map = crate::frames::MappingFrame::new(table.frame.origin);
-    let frame = opts.world.ok_or_else(|| {
+    let map = *map;
+    let frame = frame.ok_or_else(|| {
         Error::Config("an EO table needs the frame of its coordinates: --model-frame crs with --crs (or map, ecef)".into())
     })?;
-    let world = World::new(frame, &map, opts.frame.as_ref())?;
+    let world = World::new(frame, &map, ground)?;
     let flip = Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0));
     let mut m = Model {
         form: EO_TABLE,
@@ -942,7 +1162,7 @@ pub fn model_of_eo_table(
         let q = nalgebra::UnitQuaternion::from_matrix(&r_cw);
         let tv = -r_cw * c;
         // σ's of the file, else of --eo-sigmas (the angles' are unused for a centre only).
-        let o = opts.eo_sigmas;
+        let o = eo_sigmas;
         let pos = r.sigma_m.or(o.map(|o| [o[0], o[1], o[2]]));
         let ang = r
             .sigma_mdeg

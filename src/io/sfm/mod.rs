@@ -10,3 +10,4 @@ pub mod metashape;
 pub mod micmac;
 pub mod model;
 pub mod opensfm;
+pub mod sequence;
