@@ -188,6 +188,35 @@ fn a_utc_camera_clock_with_missed_and_extra_events_is_paired_and_imported_by_nam
     let said = import_map_model(dir, &out, "name", &project);
     let images = std::fs::read_to_string(project.join("images.csv")).unwrap();
     assert_eq!(images.lines().count(), rows.len() + 1, "{said}");
+    // The fine estimation takes over: with the mission's lever arm, the adjustment's Δt on
+    // the synced exposures completes the offset to the truth's.
+    let truth = json(&dir.join("truth.json"));
+    let mut p = syncal::block::project::Project::load(&project.join("project.toml")).unwrap();
+    let lever: Vec<f64> = serde_json::from_value(truth["lever_arm_m"].clone()).unwrap();
+    for c in &mut p.cameras {
+        c.lever_arm_m = [lever[0], lever[1], lever[2]];
+    }
+    std::fs::write(project.join("project.toml"), p.to_toml().unwrap()).unwrap();
+    let o = syncal(&[
+        "adjust",
+        project.join("project.toml").to_str().unwrap(),
+        "-o",
+        dir.join("out").to_str().unwrap(),
+        "--json",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let (dt_ms, sigma_ms) = (
+        j["dt_ms"].as_f64().unwrap(),
+        j["sigma_dt_ms"].as_f64().unwrap(),
+    );
+    let total_s = offset + dt_ms * 1e-3;
+    let truth_s = truth["sync"]["offset_s"].as_f64().unwrap();
+    assert!(
+        (total_s - truth_s).abs() < 4.0 * sigma_ms * 1e-3,
+        "{offset} + {dt_ms} ms = {total_s} vs {truth_s} (σ {sigma_ms} ms)"
+    );
 }
 
 #[test]
@@ -275,6 +304,39 @@ fn an_sfm_model_in_an_unknown_frame_is_placed_by_a_similarity_and_paired() {
     assert_eq!(report["model_frame"], "similarity");
     let s = report["similarity"]["scale"].as_f64().unwrap();
     assert!((s * 0.01234 - 1.0).abs() < 1e-3, "scale {s}");
+}
+
+#[test]
+fn image_times_from_another_file_start_the_similarity_and_give_the_camera_clock() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    simulate(
+        dir,
+        &["clock_offset_s=47.3", "missed_triggers=3", "extra_events=2"],
+    );
+    let model = dir.join("sfm.csv");
+    into_similarity_frame(&dir.join("model.csv"), &model, 0.5);
+    // The photos' own clock: 100 s ahead of GPS time (the exposures' recorded epochs).
+    let text = std::fs::read_to_string(dir.join("exposures.csv")).unwrap();
+    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
+    lines.next();
+    let times: String = lines
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            format!("{},{:.6}\n", f[0], f[1].parse::<f64>().unwrap() + 100.0)
+        })
+        .collect();
+    let image_times = dir.join("photo_times.csv");
+    std::fs::write(&image_times, format!("image_id,t_gps_s\n{times}")).unwrap();
+    let (report, _, said) = sync(
+        dir,
+        &model,
+        &["--image-times", image_times.to_str().unwrap()],
+    );
+    check_against_truth(dir, &report);
+    assert!(said.contains("131 of the model's 131 images"), "{said}");
+    let clock = report["clock_offset_s"].as_f64().unwrap();
+    assert!((clock - 52.7).abs() < 0.01, "{clock}");
 }
 
 #[test]

@@ -8,8 +8,10 @@ use clap::{Args, ValueEnum};
 use std::path::PathBuf;
 use syncal::error::{Error, Result};
 use syncal::frames::MappingFrame;
+use syncal::io::events::{read_exposure_events, EventFormat, EventsInput};
 use syncal::io::project::ground_points::GroundFrame;
 use syncal::io::sfm::import::{model_of_eo_rows, placed_centres, ModelFrame};
+use syncal::io::sfm::sequence::attach_times;
 use syncal::sync::{synchronise, windows, Placement, SyncOptions};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -38,6 +40,11 @@ pub struct SyncArgs {
     pub model_frame: Option<SyncFrameArg>,
     #[command(flatten)]
     pub coords: CrsArgs,
+    /// Times for the model's images, joined by file name or stem: a folder of the photos
+    /// (EXIF DateTimeOriginal, read as --events reads one) or any events file. Read with
+    /// --camera-utc-offset and the other EXIF options of the events.
+    #[arg(long, value_name = "PATH")]
+    pub image_times: Option<PathBuf>,
     /// The offset search (s): ±S around zero. Without it, ±120 s around zero and around
     /// every whole hour up to ±14 h (time-zone slips).
     #[arg(long, value_name = "S")]
@@ -97,6 +104,9 @@ pub fn run(a: SyncArgs) -> Result<()> {
     let job = a.input.job(a.output.clone())?;
     let mut inputs_named = job.inputs();
     inputs_named.push(("--model".into(), model_path.clone()));
+    if let Some(p) = &a.image_times {
+        inputs_named.push(("--image-times".into(), p.clone()));
+    }
     syncal::io::atomic::refuse_output_over_inputs(&a.output, false, &inputs_named)?;
     syncal::io::atomic::refuse_output_over_inputs(&a.pairs, false, &inputs_named)?;
     if a.pairs == a.output {
@@ -145,11 +155,29 @@ pub fn run(a: SyncArgs) -> Result<()> {
     } else {
         model
     };
+    let mut model = model;
     let centres = placed_centres(&model, frame, &map, Some(&ground))?;
     let (first, last) = traj
         .span()
         .ok_or_else(|| Error::Config("the trajectory has no records".into()))?;
     let middle = first.plus_ns((last.ns() - first.ns()) / 2).unwrap_or(first);
+    if let Some(p) = &a.image_times {
+        let input = match &job.events {
+            EventsInput::File { scale, exif, .. } => EventsInput::File {
+                format: EventFormat::Auto,
+                scale: *scale,
+                exif: *exif,
+            },
+            EventsInput::McapTopic { .. } => EventsInput::default(),
+        };
+        let (timed, mut notes) = read_exposure_events(p, &input)?;
+        notes.push(attach_times(&mut model, &timed, p, middle)?);
+        if !a.quiet {
+            for n in notes {
+                sayln!("note: {n}");
+            }
+        }
+    }
     let events = syncal::io::sync::events_of(&read.events, &job.events_path, traj.t_ref, middle)?;
     let (images, _) =
         syncal::io::sfm::sequence::images_of(&model, &centres, &model_path, traj.t_ref, middle)?;

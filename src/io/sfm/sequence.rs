@@ -6,6 +6,7 @@
 use crate::error::{Error, Location, Result};
 use crate::frames::time::resolve_seconds_of_week;
 use crate::frames::GpsTime;
+use crate::ingest::event::ExposureEvent;
 use crate::io::sfm::model::Model;
 use crate::sync::SyncImage;
 use nalgebra::Vector3;
@@ -90,6 +91,68 @@ pub fn images_of(
     }
     let sorted = order.iter().map(|&k| images[k].clone()).collect();
     Ok((sorted, order))
+}
+
+/// Gives the model's images the times of `timed` (a photo folder's EXIF times, a time list:
+/// any events file) whose id is the image's name, file name or stem; GPS seconds in
+/// `model.times`. A note of how many were timed; an error naming `path` when none was.
+pub fn attach_times(
+    model: &mut Model,
+    timed: &[ExposureEvent],
+    path: &Path,
+    middle: GpsTime,
+) -> Result<String> {
+    let mut by_key: std::collections::HashMap<&str, &ExposureEvent> = Default::default();
+    for e in timed {
+        let file = Path::new(&e.id)
+            .file_name()
+            .and_then(|f| f.to_str())
+            .unwrap_or(&e.id);
+        let stem = Path::new(file)
+            .file_stem()
+            .and_then(|f| f.to_str())
+            .unwrap_or(file);
+        for k in [e.id.as_str(), file, stem] {
+            by_key.entry(k).or_insert(e);
+        }
+    }
+    let mut n = 0;
+    for im in &model.images {
+        let file = Path::new(&im.name)
+            .file_name()
+            .and_then(|f| f.to_str())
+            .unwrap_or(&im.name);
+        let stem = Path::new(file)
+            .file_stem()
+            .and_then(|f| f.to_str())
+            .unwrap_or(file);
+        let Some(e) = [im.name.as_str(), file, stem]
+            .iter()
+            .find_map(|k| by_key.get(k))
+        else {
+            continue;
+        };
+        let epoch = e
+            .epoch(middle)
+            .map_err(|x| Error::input(Location::line(path, e.line), "time", x.to_string()))?;
+        model.times.insert(im.id, epoch.gps_seconds());
+        n += 1;
+    }
+    if n == 0 {
+        return Err(Error::input_at(
+            Location::file(path),
+            format!(
+                "no image of the model is named here (the model's first is '{}', this file's first '{}')",
+                model.images.first().map_or("-", |i| i.name.as_str()),
+                timed.first().map_or("-", |e| e.id.as_str())
+            ),
+        ));
+    }
+    Ok(format!(
+        "image times from {}: {n} of the model's {} images",
+        path.display(),
+        model.images.len()
+    ))
 }
 
 #[cfg(test)]
