@@ -167,7 +167,7 @@ fn rss_at(
             y.push(p);
         }
     }
-    if x.len() < 3 {
+    if x.len() < if fit { 3 } else { 1 } {
         return None;
     }
     let s = if fit { Similarity::fit(&x, &y)? } else { *s };
@@ -575,6 +575,13 @@ pub fn synchronise(
                 .ok_or("the model's centres and the trajectory admit no similarity fit")?
             } else {
                 let c: Vec<_> = images.iter().map(|i| i.centre).collect();
+                let n = c.iter().flatten().count();
+                if n < 6 || events.len() < 6 {
+                    return Err(format!(
+                        "{n} images with centres and {} events: fitting a similarity without image times needs at least 6 of each (give --model-frame, or the images' times)",
+                        events.len()
+                    ));
+                }
                 similarity_by_index_shift(&c, events, track, opts.radius_m)
             };
             let (s, rms) = best_placement(images, events, starts, track, opts, interval)?;
