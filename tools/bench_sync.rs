@@ -1,9 +1,9 @@
 //! Pairing speed of `syncal sync`'s engine ([`syncal::sync::synchronise`]): a block of
 //! 10,000 images (100 strips of 100, one photo a second at 50 m/s, strips 200 m apart joined
 //! by 30 s turns) against 10,500 events (100 missed triggers, 600 extra events at random
-//! times), the camera's events 47.3 s off the exposures, searched over ±120 s. Three signals:
-//! centres in the mapping frame, image time tags, and both. Prints the time of each run and
-//! how many pairs are the truth's.
+//! times), the camera's events 47.3 s off the exposures, searched over ±120 s. Signals:
+//! centres in the mapping frame, image time tags, both, and centres in an unknown similarity
+//! frame (fitted). Prints the time of each run and how many pairs are the truth's.
 //!
 //! Run: `cargo run --release --example bench_sync [-- IMAGES]`
 //! Prints figures; asserts nothing about time.
@@ -154,6 +154,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             ..i.clone()
         })
         .collect();
+    let similar = SyncOptions {
+        placement: Placement::Similarity,
+        ..opts.clone()
+    };
+    let turned = nalgebra::Rotation3::from_euler_angles(0.3, -0.2, 0.7);
+    let sfm: Vec<SyncImage> = images
+        .iter()
+        .map(|i| SyncImage {
+            time_s: None,
+            centre: i
+                .centre
+                .map(|c| turned * c * 0.01 + Vector3::new(5.0, -3.0, 1.0)),
+            ..i.clone()
+        })
+        .collect();
     let cases: Vec<Case> = vec![
         ("centres, ±120 s", centres_only.clone(), &opts),
         ("centres, ±120 s and every hour ±14 h", centres_only, &hours),
@@ -163,10 +178,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             &hours,
         ),
         ("times and centres, every hour ±14 h", images, &hours),
+        (
+            "centres in an unknown similarity frame, ±120 s",
+            sfm,
+            &similar,
+        ),
     ];
     for (what, imgs, o) in cases {
         let t0 = Instant::now();
-        let s = synchronise(&imgs, &ev, &track, o)?;
+        let s = match synchronise(&imgs, &ev, &track, o) {
+            Ok(s) => s,
+            Err(e) => {
+                println!("{what}: {:.3} s — failed: {e}", t0.elapsed().as_secs_f64());
+                continue;
+            }
+        };
         let secs = t0.elapsed().as_secs_f64();
         let right = s
             .pairs
