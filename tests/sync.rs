@@ -142,11 +142,18 @@ fn event_times(dir: &Path) -> BTreeMap<String, f64> {
 
 /// `syncal import eo-csv model.csv` (the mapping frame) with these exposures and matching
 /// into `project`: its stdout.
-fn import_map_model(dir: &Path, exposures: &Path, matching: &str, project: &Path) -> String {
-    ok(&syncal(&[
+fn import_map_model(
+    dir: &Path,
+    exposures: &Path,
+    matching: &str,
+    project: &Path,
+    extra: &[&str],
+) -> String {
+    let model = dir.join("model.csv");
+    let mut args = vec![
         "import",
         "eo-csv",
-        dir.join("model.csv").to_str().unwrap(),
+        model.to_str().unwrap(),
         "--exposures",
         exposures.to_str().unwrap(),
         "--match",
@@ -157,7 +164,48 @@ fn import_map_model(dir: &Path, exposures: &Path, matching: &str, project: &Path
         "0.1,0.1,0.1,10,10,10",
         "-o",
         project.to_str().unwrap(),
-    ]))
+    ];
+    args.extend_from_slice(extra);
+    ok(&syncal(&args))
+}
+
+/// The mission's events ingested as they are (ids 1, 2, …: no name matches an image).
+fn ingest_events(dir: &Path) -> PathBuf {
+    let exposures = dir.join("events-exposures.csv");
+    ok(&syncal(&[
+        "ingest",
+        "--trajectory",
+        dir.join("trajectory.csv").to_str().unwrap(),
+        "--events",
+        dir.join("events.csv").to_str().unwrap(),
+        "--origin",
+        "45.19,9.16,120",
+        "-o",
+        exposures.to_str().unwrap(),
+    ]));
+    exposures
+}
+
+/// Each image imported into `project` is its true event's, and carries its own model
+/// centre as its EO.
+fn assert_eo_is_the_truths(dir: &Path, project: &Path, said: &str) {
+    let truth = pairs(&json(&dir.join("truth.json"))["sync"]);
+    let centre_of = |text: &str| -> BTreeMap<String, [String; 3]> {
+        text.lines()
+            .skip(1)
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                let c = [f[1], f[2], f[3]].map(|x| format!("{:.3}", x.parse::<f64>().unwrap()));
+                (f[0].to_string(), c)
+            })
+            .collect()
+    };
+    let model = centre_of(&std::fs::read_to_string(dir.join("model.csv")).unwrap());
+    let eo = centre_of(&std::fs::read_to_string(project.join("eo_observations.csv")).unwrap());
+    assert_eq!(eo.len(), truth.len(), "{said}");
+    for (image, event) in truth {
+        assert_eq!(eo.get(&event), model.get(&image), "{image} ↔ {event}");
+    }
 }
 
 #[test]
@@ -185,7 +233,7 @@ fn a_utc_camera_clock_with_missed_and_extra_events_is_paired_and_imported_by_nam
     }
     // import --match name follows: every paired image, none left out.
     let project = dir.join("project");
-    let said = import_map_model(dir, &out, "name", &project);
+    let said = import_map_model(dir, &out, "name", &project, &[]);
     let images = std::fs::read_to_string(project.join("images.csv")).unwrap();
     assert_eq!(images.lines().count(), rows.len() + 1, "{said}");
     // The fine estimation takes over: with the mission's lever arm, the adjustment's Δt on
@@ -337,6 +385,28 @@ fn image_times_from_another_file_start_the_similarity_and_give_the_camera_clock(
     assert!(said.contains("131 of the model's 131 images"), "{said}");
     let clock = report["clock_offset_s"].as_f64().unwrap();
     assert!((clock - 52.7).abs() < 0.01, "{clock}");
+    // import --match time with the same photo times against the simulator's exposures
+    // (every image's, named by its stem: the names are not used): each image finds its own.
+    let project = dir.join("project");
+    let said = import_map_model(
+        dir,
+        &dir.join("exposures.csv"),
+        "time",
+        &project,
+        &["--image-times", image_times.to_str().unwrap()],
+    );
+    assert!(said.contains("camera clock +100.000"), "{said}");
+    let eo = std::fs::read_to_string(project.join("eo_observations.csv")).unwrap();
+    let model = std::fs::read_to_string(dir.join("model.csv")).unwrap();
+    assert_eq!(eo.lines().count(), model.lines().count(), "{said}");
+    for (e, m) in eo.lines().skip(1).zip(model.lines().skip(1)) {
+        let (e, m): (Vec<&str>, Vec<&str>) = (e.split(',').collect(), m.split(',').collect());
+        assert_eq!(format!("{}.jpg", e[0]), m[0]);
+        for k in 1..4 {
+            let (a, b): (f64, f64) = (e[k].parse().unwrap(), m[k].parse().unwrap());
+            assert!((a - b).abs() < 1e-3, "{e:?} vs {m:?}");
+        }
+    }
 }
 
 #[test]
@@ -354,40 +424,10 @@ fn a_delay_of_a_third_of_the_photo_spacing_is_paired_exactly() {
     check_against_truth(dir, &report);
     // import --match position on the events' own exposures (ids 1, 2, … against image
     // names: no name matches) pairs the same images with the same events.
-    let exposures = dir.join("events-exposures.csv");
-    ok(&syncal(&[
-        "ingest",
-        "--trajectory",
-        dir.join("trajectory.csv").to_str().unwrap(),
-        "--events",
-        dir.join("events.csv").to_str().unwrap(),
-        "--origin",
-        "45.19,9.16,120",
-        "-o",
-        exposures.to_str().unwrap(),
-    ]));
+    let exposures = ingest_events(dir);
     let project = dir.join("project");
-    let said = import_map_model(dir, &exposures, "position", &project);
-    // Each imported image is its event's, and carries its own model centre as its EO.
-    let truth = pairs(&json(&dir.join("truth.json"))["sync"]);
-    let centre_of = |text: &str| -> BTreeMap<String, [String; 3]> {
-        text.lines()
-            .skip(1)
-            .map(|l| {
-                let f: Vec<&str> = l.split(',').collect();
-                (
-                    f[0].to_string(),
-                    [f[1], f[2], f[3]].map(|x| format!("{:.3}", x.parse::<f64>().unwrap())),
-                )
-            })
-            .collect()
-    };
-    let model = centre_of(&std::fs::read_to_string(dir.join("model.csv")).unwrap());
-    let eo = centre_of(&std::fs::read_to_string(project.join("eo_observations.csv")).unwrap());
-    assert_eq!(eo.len(), truth.len(), "{said}");
-    for (image, event) in truth {
-        assert_eq!(eo.get(&event), model.get(&image), "{image} ↔ {event}");
-    }
+    let said = import_map_model(dir, &exposures, "position", &project, &[]);
+    assert_eo_is_the_truths(dir, &project, &said);
 }
 
 #[test]

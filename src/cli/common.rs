@@ -739,3 +739,28 @@ pub fn read_model(
     };
     Ok((model, None))
 }
+
+/// Reads `path` (a photo folder's EXIF times, or any events file) with `input`'s time scale
+/// and EXIF options and gives the model's images their times by name
+/// ([`syncal::io::sfm::sequence::attach_times`]): the notes of the reading.
+pub fn attach_image_times(
+    model: &mut syncal::io::sfm::model::Model,
+    path: &std::path::Path,
+    input: &syncal::io::events::EventsInput,
+    middle: syncal::frames::GpsTime,
+) -> Result<Vec<String>> {
+    use syncal::io::events::{read_exposure_events, EventFormat, EventsInput};
+    let input = match input {
+        EventsInput::File { scale, exif, .. } => EventsInput::File {
+            format: EventFormat::Auto,
+            scale: *scale,
+            exif: *exif,
+        },
+        EventsInput::McapTopic { .. } => EventsInput::default(),
+    };
+    let (timed, mut notes) = read_exposure_events(path, &input)?;
+    notes.push(syncal::io::sfm::sequence::attach_times(
+        model, &timed, path, middle,
+    )?);
+    Ok(notes)
+}

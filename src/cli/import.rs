@@ -2,7 +2,7 @@
 //! aerial triangulation / SfM result (COLMAP, Bundler, OpenSfM, MicMac, EO tables), with
 //! ground control and check points from their files in a CRS ([`syncal::io::sfm::import`]).
 
-use super::common::{is_table, read_model, ImportFormat};
+use super::common::{attach_image_times, is_table, read_model, ImportFormat};
 use clap::{Args, ValueEnum};
 use std::path::PathBuf;
 use syncal::error::{Error, Result};
@@ -61,6 +61,11 @@ pub struct ImportArgs {
     /// Refuse unless every image finds its exposure.
     #[arg(long)]
     pub all_paired: bool,
+    /// Times for the model's images (for --match auto/time), joined by file name or stem: a
+    /// folder of the photos (EXIF; a clock without OffsetTimeOriginal taken as UTC — the
+    /// alignment finds its offset, whole hours included) or any events file.
+    #[arg(long, value_name = "PATH")]
+    pub image_times: Option<PathBuf>,
     /// Bundler: the images' size in pixels (bundle.out does not carry it).
     #[arg(long, value_name = "W,H")]
     pub image_size: Option<String>,
@@ -215,6 +220,24 @@ pub fn run(a: ImportArgs) -> Result<()> {
     } else {
         model
     };
+    let mut model = model;
+    if let Some(p) = &a.image_times {
+        // A clock without OffsetTimeOriginal is taken as UTC: the alignment finds its offset.
+        let input = syncal::io::events::EventsInput::File {
+            format: syncal::io::events::EventFormat::Auto,
+            scale: None,
+            exif: syncal::io::events::exif::ExifOptions {
+                utc_offset_s: Some(0),
+                ..Default::default()
+            },
+        };
+        let middle = table.rows.get(table.rows.len() / 2).map(|r| r.epoch);
+        let middle =
+            middle.ok_or_else(|| Error::Config("the exposure table has no rows".into()))?;
+        for n in attach_image_times(&mut model, p, &input, middle)? {
+            sayln!("{n}");
+        }
+    }
     let imported = from_colmap(&a.path, &model, &table, &opts)?;
     write(&a.output, &imported, &a.exposures)?;
     for n in &imported.notes {

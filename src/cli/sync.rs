@@ -3,15 +3,13 @@
 //! exposures from the events ([`syncal::sync`]) and writes the exposure table at the paired,
 //! offset-corrected epochs, named by the images (so `syncal import … --match name` follows).
 
-use super::common::{is_table, read_model, CrsArgs, ImportFormat, InputArgs};
+use super::common::{attach_image_times, is_table, read_model, CrsArgs, ImportFormat, InputArgs};
 use clap::{Args, ValueEnum};
 use std::path::PathBuf;
 use syncal::error::{Error, Result};
 use syncal::frames::MappingFrame;
-use syncal::io::events::{read_exposure_events, EventFormat, EventsInput};
 use syncal::io::project::ground_points::GroundFrame;
 use syncal::io::sfm::import::{model_of_eo_rows, placed_centres, ModelFrame};
-use syncal::io::sfm::sequence::attach_times;
 use syncal::sync::{synchronise, windows, Placement, SyncOptions};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -162,16 +160,7 @@ pub fn run(a: SyncArgs) -> Result<()> {
         .ok_or_else(|| Error::Config("the trajectory has no records".into()))?;
     let middle = first.plus_ns((last.ns() - first.ns()) / 2).unwrap_or(first);
     if let Some(p) = &a.image_times {
-        let input = match &job.events {
-            EventsInput::File { scale, exif, .. } => EventsInput::File {
-                format: EventFormat::Auto,
-                scale: *scale,
-                exif: *exif,
-            },
-            EventsInput::McapTopic { .. } => EventsInput::default(),
-        };
-        let (timed, mut notes) = read_exposure_events(p, &input)?;
-        notes.push(attach_times(&mut model, &timed, p, middle)?);
+        let notes = attach_image_times(&mut model, p, &job.events, middle)?;
         if !a.quiet {
             for n in notes {
                 sayln!("note: {n}");
