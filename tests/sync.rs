@@ -491,3 +491,45 @@ fn bad_input_is_refused_naming_the_file_and_the_item() {
     let e = run(&names_only, &dir.join("events.csv"));
     assert!(e.contains("names.csv") && e.contains("line 2"), "{e}");
 }
+
+#[test]
+fn a_model_written_by_colmap_is_paired_in_the_map_frame_and_up_to_a_similarity() {
+    // fixtures/colmap/example-text: pycolmap 4.2.1's writer, the example block's true poses
+    // (12 images in 2 strips, Δt 10 ms) with the mapping frame as COLMAP's world.
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let ex = root.join("fixtures/example-project");
+    let d = tempfile::tempdir().unwrap();
+    let (trajectory, events) = (ex.join("trajectory.csv"), ex.join("events.csv"));
+    let model = format!(
+        "colmap:{}",
+        root.join("fixtures/colmap/example-text").display()
+    );
+    for frame in [
+        &["--model-frame", "map", "--origin", "45.19,9.16,120"][..],
+        &[],
+    ] {
+        let (out, report) = (d.path().join("x.csv"), d.path().join("x.json"));
+        let mut args = vec![
+            "sync",
+            "--trajectory",
+            trajectory.to_str().unwrap(),
+            "--events",
+            events.to_str().unwrap(),
+            "--model",
+            &model,
+            "-o",
+            out.to_str().unwrap(),
+            "--pairs",
+            report.to_str().unwrap(),
+        ];
+        args.extend_from_slice(frame);
+        ok(&syncal(&args));
+        let r = json(&report);
+        let p = pairs(&r);
+        assert_eq!(p.len(), 12, "{r}");
+        assert!(p.iter().all(|(i, e)| i == &format!("{e}.tif")), "{p:?}");
+        // The camera delay (10 ms) less the forward lever arm's 0.1 m / 72 m/s.
+        let o = r["offset_s"].as_f64().unwrap();
+        assert!((o - 0.0086).abs() < 0.002, "{o}");
+    }
+}
