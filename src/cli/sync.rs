@@ -220,13 +220,9 @@ pub fn run(a: SyncArgs) -> Result<()> {
     Ok(())
 }
 
-/// Up to ten names of `v`, and how many more.
+/// Up to ten of the names of `v`, and how many more.
 fn list(v: &[usize], name: &dyn Fn(usize) -> String) -> String {
-    let mut s: Vec<String> = v.iter().take(10).map(|&k| name(k)).collect();
-    if v.len() > 10 {
-        s.push(format!("and {} more", v.len() - 10));
-    }
-    s.join(", ")
+    syncal::io::sfm::import::list(&v.iter().map(|&k| name(k)).collect::<Vec<_>>())
 }
 
 /// What `sync` found, on stdout.

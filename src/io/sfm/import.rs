@@ -114,15 +114,7 @@ impl<'a> Matcher<'a> {
 
     /// Ok(Some) matched, Ok(None) no exposure, Err(ids) ambiguous.
     fn find(&self, name: &str) -> std::result::Result<Option<&'a ExposureRecord>, Vec<String>> {
-        let file = Path::new(name)
-            .file_name()
-            .and_then(|f| f.to_str())
-            .unwrap_or(name);
-        let stem = Path::new(file)
-            .file_stem()
-            .and_then(|f| f.to_str())
-            .unwrap_or(file);
-        let mut hits: Vec<&ExposureRecord> = [name, file, stem]
+        let mut hits: Vec<&ExposureRecord> = crate::io::sfm::sequence::name_keys(name)
             .iter()
             .filter_map(|k| self.by_id.get(k).copied())
             .collect();
@@ -245,7 +237,8 @@ impl<'a> World<'a> {
     }
 }
 
-fn list(v: &[String]) -> String {
+/// Up to ten names, and how many more.
+pub fn list(v: &[String]) -> String {
     let mut s = v.iter().take(10).cloned().collect::<Vec<_>>().join(", ");
     if v.len() > 10 {
         s += &format!(" and {} more", v.len() - 10);
@@ -298,12 +291,17 @@ pub fn placed_centres(
         return Ok(vec![None; model.images.len()]);
     }
     let world = frame.map(|f| World::new(f, map, ground)).transpose()?;
+    centres_in(model, world.as_ref())
+}
+
+/// Each image's projection centre placed by `world` (None: in the model's own world).
+fn centres_in(model: &Model, world: Option<&World>) -> Result<Vec<Option<Vector3<f64>>>> {
     model
         .images
         .iter()
         .map(|im| {
             let c = centre(im);
-            match &world {
+            match world {
                 None => Ok(Some(c)),
                 Some(w) => {
                     let at = model
@@ -402,23 +400,21 @@ fn align_rest<'m, 'e>(
         has_poses: model.has_poses,
         ..Default::default()
     };
-    let centres: Vec<Option<Vector3<f64>>> = sub
-        .images
-        .iter()
-        .map(|im| match (signal, world) {
-            (Signal::Centres, Some(w)) => w.at(&centre(im)).ok().map(|(x, _)| x),
-            _ => None,
-        })
-        .collect();
+    let centres = match (signal, world) {
+        (Signal::Centres, Some(w)) => centres_in(&sub, Some(w))?,
+        _ => vec![None; sub.images.len()],
+    };
     let at = Path::new(opts.exposures);
     let (images, order): (Vec<SyncImage>, Vec<usize>) =
         crate::io::sfm::sequence::images_of(&sub, &centres, at, t_ref, middle)?;
-    let mut steps: Vec<f64> = sorted
-        .windows(2)
-        .map(|w| (w[1].position_map_m - w[0].position_map_m).norm())
-        .collect();
-    steps.sort_by(f64::total_cmp);
-    let spacing = steps.get(steps.len() / 2).copied().unwrap_or(1.0);
+    let median = crate::sync::align::median_of;
+    let spacing = median(
+        sorted
+            .windows(2)
+            .map(|w| (w[1].position_map_m - w[0].position_map_m).norm())
+            .collect(),
+    )
+    .unwrap_or(1.0);
     let (tol_s, tol_m) = match opts.matching {
         Matching::Time { tolerance_s } => (tolerance_s, f64::INFINITY),
         Matching::Position { tolerance_m } => (f64::INFINITY, tolerance_m),
@@ -431,9 +427,9 @@ fn align_rest<'m, 'e>(
     let radius_m = (0.75 * spacing).max(3.0 * tol_m.min(1e4)).max(1.0);
     // The exposures are a sparse track: a turn between strips (an interval over three
     // photo intervals) is a break, the tangent reaching one photo interval beside it.
-    let mut gaps: Vec<f64> = events.windows(2).map(|w| w[1].t_s - w[0].t_s).collect();
-    gaps.sort_by(f64::total_cmp);
-    let interval_s = gaps.get(gaps.len() / 2).copied().unwrap_or(1.0).max(1e-3);
+    let interval_s = median(events.windows(2).map(|w| w[1].t_s - w[0].t_s).collect())
+        .unwrap_or(1.0)
+        .max(1e-3);
     let track = crate::sync::track::Track::with_breaks(
         events.iter().map(|e| e.t_s).collect(),
         sorted.iter().map(|r| r.position_map_m).collect(),

@@ -93,6 +93,20 @@ pub fn images_of(
     Ok((sorted, order))
 }
 
+/// The keys an image is known by: its name as given, its file name and its stem
+/// (`photos/IMG_0001.JPG`, `IMG_0001.JPG`, `IMG_0001`).
+pub fn name_keys(name: &str) -> [&str; 3] {
+    let file = Path::new(name)
+        .file_name()
+        .and_then(|f| f.to_str())
+        .unwrap_or(name);
+    let stem = Path::new(file)
+        .file_stem()
+        .and_then(|f| f.to_str())
+        .unwrap_or(file);
+    [name, file, stem]
+}
+
 /// Gives the model's images the times of `timed` (a photo folder's EXIF times, a time list:
 /// any events file) whose id is the image's name, file name or stem; GPS seconds in
 /// `model.times`. A note of how many were timed; an error naming `path` when none was.
@@ -104,32 +118,13 @@ pub fn attach_times(
 ) -> Result<String> {
     let mut by_key: std::collections::HashMap<&str, &ExposureEvent> = Default::default();
     for e in timed {
-        let file = Path::new(&e.id)
-            .file_name()
-            .and_then(|f| f.to_str())
-            .unwrap_or(&e.id);
-        let stem = Path::new(file)
-            .file_stem()
-            .and_then(|f| f.to_str())
-            .unwrap_or(file);
-        for k in [e.id.as_str(), file, stem] {
+        for k in name_keys(&e.id) {
             by_key.entry(k).or_insert(e);
         }
     }
     let mut n = 0;
     for im in &model.images {
-        let file = Path::new(&im.name)
-            .file_name()
-            .and_then(|f| f.to_str())
-            .unwrap_or(&im.name);
-        let stem = Path::new(file)
-            .file_stem()
-            .and_then(|f| f.to_str())
-            .unwrap_or(file);
-        let Some(e) = [im.name.as_str(), file, stem]
-            .iter()
-            .find_map(|k| by_key.get(k))
-        else {
+        let Some(e) = name_keys(&im.name).iter().find_map(|k| by_key.get(k)) else {
             continue;
         };
         let epoch = e
