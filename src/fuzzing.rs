@@ -374,6 +374,7 @@ fn at_readers(data: &[u8]) {
     let _ = crate::io::sfm::micmac::add_ground(&mut m, Some(&p), Some(&p));
     let _ = crate::io::sfm::metashape::read(&file("cameras.xml", data));
     let _ = crate::io::sfm::eo_table::read(&file("eo.csv", data));
+    sync_pairing(data);
     let mut events = vec![crate::ingest::event::ExposureEvent {
         id: "1".into(),
         time: crate::ingest::event::EventTime::SecondsOfWeek(1.0),
@@ -381,4 +382,70 @@ fn at_readers(data: &[u8]) {
         camera_offset_ned_m: None,
     }];
     let _ = crate::io::events::name_events(&mut events, &file("names.txt", data));
+}
+
+/// `syncal sync`'s path from the bytes: an EO table (map frame, and up to a similarity)
+/// paired with events every 10 s along a straight 70 m/s track; the bytes as events too
+/// (their time order checked), and as the model's image times.
+fn sync_pairing(data: &[u8]) {
+    use crate::frames::{Geodetic, GpsTime, MappingFrame};
+    use crate::io::sfm::import::{model_of_eo_rows, placed_centres, ModelFrame};
+    use crate::sync::{synchronise, windows, Placement, SyncEvent, SyncOptions};
+    use nalgebra::Vector3;
+    let map = MappingFrame::new(Geodetic::from_deg(45.0, 9.0, 100.0));
+    let Ok(t0) = GpsTime::from_week_sow(2300, 100_000.0) else {
+        return;
+    };
+    let p = file("sync.csv", data);
+    let events: Vec<SyncEvent> = (0..40)
+        .map(|k| SyncEvent {
+            id: format!("{k}"),
+            t_s: 10.0 * k as f64,
+        })
+        .collect();
+    let n = 400 * 10;
+    let track = crate::sync::track::Track::new(
+        (0..=n).map(|k| k as f64 * 0.1).collect(),
+        (0..=n)
+            .map(|k| Vector3::new(7.0 * k as f64, 0.0, 1000.0))
+            .collect(),
+        vec![Vector3::new(70.0, 0.0, 0.0); n + 1],
+        30.0,
+    );
+    if let Ok((read, _)) =
+        crate::io::events::read_events_noted(&p, crate::io::events::EventFormat::Auto, None)
+    {
+        let _ = crate::io::sync::events_of(&read, &p, t0, t0);
+    }
+    let Ok(table) = crate::io::sfm::eo_table::read(&p) else {
+        return;
+    };
+    let Ok(mut model) = model_of_eo_rows(&p, &table, &map, Some(ModelFrame::Map), None, None)
+    else {
+        return;
+    };
+    if let Ok((read, _)) =
+        crate::io::events::read_events_noted(&p, crate::io::events::EventFormat::Auto, None)
+    {
+        let _ = crate::io::sfm::sequence::attach_times(&mut model, &read, &p, t0);
+    }
+    let Ok(centres) = placed_centres(&model, Some(ModelFrame::Map), &map, None) else {
+        return;
+    };
+    let Ok((images, _)) = crate::io::sfm::sequence::images_of(&model, &centres, &p, t0, t0) else {
+        return;
+    };
+    for placement in [Placement::Known, Placement::Similarity] {
+        let _ = synchronise(
+            &images,
+            &events,
+            &track,
+            &SyncOptions {
+                placement,
+                windows: windows(120.0, false),
+                radius_m: 30.0,
+                sparse_track: false,
+            },
+        );
+    }
 }
