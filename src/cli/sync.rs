@@ -131,7 +131,12 @@ pub fn run(a: SyncArgs) -> Result<()> {
     }
     let mut read = job.read()?;
     let traj = &mut read.trajectory;
-    let origin = job.options.origin.unwrap_or(traj.position[0]);
+    let first_fix = traj
+        .position
+        .first()
+        .copied()
+        .ok_or_else(|| Error::Config("the trajectory has no records".into()))?;
+    let origin = job.options.origin.unwrap_or(first_fix);
     let map = MappingFrame::new(origin);
     let ground = GroundFrame {
         crs: crs.as_ref(),
