@@ -507,6 +507,55 @@ fn readers_of_models_and_logs() -> Vec<Case> {
         args: import("metashape", "{work}/cameras.xml", &["--crs", "EPSG:4326"]),
         setup: vec![],
     });
+    // syncal sync: the example block's events and a COLMAP-written model, each mutated.
+    let example = |f: &str| fixture(&format!("example-project/{f}"));
+    let model: Vec<(PathBuf, &'static str)> =
+        folder_files(&fixture("colmap/example-text"), "model");
+    let sync_args = |events: &str| {
+        [
+            "sync",
+            "--trajectory",
+            "{work}/trajectory.csv",
+            "--events",
+            events,
+            "--model",
+            "colmap:{work}/model",
+            "-o",
+            "{work}/out.csv",
+            "--pairs",
+            "{work}/sync.json",
+            "--quiet",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect::<Vec<_>>()
+    };
+    let mut with_log = model.clone();
+    with_log.push((example("trajectory.csv"), "trajectory.csv"));
+    v.push(Case {
+        name: "sync events",
+        seed: example("events.csv"),
+        file: "events.csv",
+        args: sync_args("{work}/events.csv"),
+        setup: with_log.clone(),
+    });
+    let mut with_events = vec![
+        (example("trajectory.csv"), "trajectory.csv"),
+        (example("events.csv"), "events.csv"),
+    ];
+    with_events.extend(
+        model
+            .iter()
+            .filter(|(_, to)| *to != "model/images.txt")
+            .cloned(),
+    );
+    v.push(Case {
+        name: "sync colmap images.txt",
+        seed: fixture("colmap/example-text/images.txt"),
+        file: "model/images.txt",
+        args: sync_args("{work}/events.csv"),
+        setup: with_events,
+    });
     v.push(Case {
         name: "eo table",
         seed: root().join("tools/fuzz/eo_table.csv"),
