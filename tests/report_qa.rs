@@ -60,18 +60,14 @@ fn the_html_report_is_well_formed_with_every_section_and_one_svg_per_plot() {
         .descendants()
         .filter(|n| n.tag_name().name() == "svg")
         .collect();
-    // The page says how many plots it has; each is one <svg class="plot"> with a title.
-    let stated: usize = html
-        .split(" plots.")
-        .next()
-        .unwrap()
-        .rsplit('>')
-        .next()
-        .unwrap()
-        .trim()
-        .parse()
-        .unwrap();
+    // Each figure is one <svg class="plot"> with a title; the page states no count of them
+    // (a stray "11 plots." line once opened it).
+    let stated = doc
+        .descendants()
+        .filter(|n| n.tag_name().name() == "figure")
+        .count();
     assert_eq!(svgs.len(), stated);
+    assert!(!html.contains(" plots."), "no plot count on the page");
     // map, heat map, check-point vectors, ≥ 1 residual histogram, per-image residuals,
     // speed, heading, rate.
     assert!(stated >= 8, "{stated}");
@@ -262,17 +258,21 @@ fn qa_passes_good_blocks_and_fails_a_large_time_offset_or_a_cycle_slip() {
         let o = syncal(&["qa", input, "--thresholds", s(&qa)]);
         let text = String::from_utf8_lossy(&o.stdout);
         assert_eq!(o.status.code(), Some(0), "{text}");
-        // 9 checks + one σ̂0 per observation group (5 groups); the velocity group's σ̂0
-        // is not testable (Σr ≈ 0): n/a, not a pass.
-        assert_eq!(text.lines().count(), 14, "{text}");
+        // 9 checks + one σ̂0 per observation group (5 groups), then the summary line; the
+        // velocity group's σ̂0 is not testable (Σr ≈ 0) and snooping was off: n/a, not a pass.
+        assert_eq!(text.lines().count(), 15, "{text}");
         let na: Vec<&str> = text.lines().filter(|l| l.starts_with("N/A ")).collect();
-        assert_eq!(na.len(), 1, "{text}");
+        assert_eq!(na.len(), 2, "{text}");
         assert!(na[0].contains("sigma0_ins_gps_velocity"), "{text}");
+        assert!(na[1].contains("rejected_observations"), "{text}");
+        let (checks, summary) = text.trim_end().rsplit_once('\n').unwrap();
         assert!(
-            text.lines()
+            checks
+                .lines()
                 .all(|l| l.starts_with("PASS ") || l.starts_with("N/A ")),
             "{text}"
         );
+        assert!(summary.starts_with("qa: PASS — 14 checks"), "{summary}");
     }
     // Δt of 80 ms against a 50 ms limit: exit 1 naming the check.
     let small = [
@@ -298,9 +298,10 @@ fn qa_passes_good_blocks_and_fails_a_large_time_offset_or_a_cycle_slip() {
     let fail: Vec<&str> = text.lines().filter(|l| l.starts_with("FAIL")).collect();
     assert_eq!(fail.len(), 1, "{text}");
     assert!(
-        fail[0].starts_with("FAIL abs_dt_ms") && fail[0].ends_with("<= 50"),
+        fail[0].starts_with("FAIL abs_dt_ms") && fail[0].contains("ms <= 50.000 ms"),
         "{text}"
     );
+    assert!(text.contains("qa: FAIL — "), "{text}");
     // The JSON form says the same.
     let o = syncal(&["qa", s(&late), "--thresholds", s(&qa), "--json"]);
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();

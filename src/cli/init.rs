@@ -24,13 +24,15 @@ pub fn run(args: InitArgs) -> Result<()> {
         for (name, text) in TABLE_TEMPLATES {
             write(name, text)?;
         }
-        Ok(())
+        write("qa.toml", syncal::report::qa::DEFAULT_THRESHOLDS_TOML)
     })?;
+    let p = args.output.join("project.toml");
     sayln!(
-        "wrote {}: project.toml and {} — fill them in (docs/PROJECT.md), then `syncal adjust {}`",
+        "wrote {}: project.toml and {}, qa.toml (QA thresholds) — fill them in (docs/PROJECT.md), then `syncal adjust {} -o OUT` and `syncal qa OUT --thresholds {}`.\nFrom an AT/SfM project (COLMAP, Metashape, OpenSfM, ODM, MicMac, Bundler, an EO table): `syncal import FORMAT PATH --exposures exposures.csv -o DIR` writes a project folder like this one (docs/PROJECT.md, \"From a real mission\").",
         args.output.display(),
         TABLE_TEMPLATES.map(|(n, _)| n).join(", "),
-        args.output.join("project.toml").display()
+        p.display(),
+        args.output.join("qa.toml").display()
     );
     Ok(())
 }

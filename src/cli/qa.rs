@@ -1,4 +1,5 @@
-//! `syncal qa PROJECT.toml|OUTDIR --thresholds qa.toml`: pass/fail checks for pipelines.
+//! `syncal qa PROJECT.toml|OUTDIR [--thresholds qa.toml]`: pass/fail checks for pipelines
+//! (without `--thresholds`, the documented defaults: `--print-default-thresholds`).
 //!
 //! Exit status: 0 every check passed (n/a allowed unless `na_is_failure`), 1 a check
 //! failed, 2 the run itself failed (bad input; decided in `main`, which with `--json` also
@@ -13,20 +14,36 @@ use syncal::report::qa::{lines, QaInput, QaReport, Thresholds};
 #[derive(Args, Debug)]
 pub struct QaArgs {
     /// A project file (adjusted now, nothing written) or an output folder of `syncal adjust`.
-    pub input: PathBuf,
-    /// Thresholds (TOML, a [thresholds] table; see fixtures/qa.toml).
+    #[arg(required_unless_present = "print_default_thresholds")]
+    pub input: Option<PathBuf>,
+    /// Thresholds (TOML, a [thresholds] table); default: the documented defaults
+    /// (--print-default-thresholds; `syncal init` writes them as qa.toml).
     #[arg(long, value_name = "FILE")]
-    pub thresholds: PathBuf,
+    pub thresholds: Option<PathBuf>,
+    /// Print the default thresholds (a qa.toml to edit) and exit.
+    #[arg(long)]
+    pub print_default_thresholds: bool,
     /// Print the result as one JSON document (docs/REPORT_SCHEMA.md, "qa --json").
     #[arg(long)]
     pub json: bool,
 }
 
 pub fn run(args: QaArgs) -> Result<ExitCode> {
-    let t = Thresholds::load(&args.thresholds)?;
+    if args.print_default_thresholds {
+        say!("{}", syncal::report::qa::DEFAULT_THRESHOLDS_TOML);
+        return Ok(ExitCode::SUCCESS);
+    }
+    let input = args
+        .input
+        .clone()
+        .ok_or_else(|| Error::Config("give the project file or output folder to check".into()))?;
+    let (t, thresholds_file) = match &args.thresholds {
+        Some(p) => (Thresholds::load(p)?, p.clone()),
+        None => (Thresholds::defaults()?, PathBuf::from("(defaults)")),
+    };
     let path = |p: &std::path::Path| p.display().to_string();
-    let (report, kind, inputs) = if args.input.is_dir() {
-        let file = args.input.join("report.json");
+    let (report, kind, inputs) = if input.is_dir() {
+        let file = input.join("report.json");
         let report = syncal::report::read_json::<serde_json::Value>(&file, "report")?;
         let inputs = vec![QaInput {
             role: "report".into(),
@@ -34,10 +51,10 @@ pub fn run(args: QaArgs) -> Result<ExitCode> {
         }];
         (report, "output_folder", inputs)
     } else {
-        let project = syncal::block::project::Project::load(&args.input)?;
+        let project = syncal::block::project::Project::load(&input)?;
         let mut inputs = vec![QaInput {
             role: "project".into(),
-            path: path(&args.input),
+            path: path(&input),
         }];
         inputs.extend(project.input_files().into_iter().map(|(role, p)| QaInput {
             role,
@@ -46,14 +63,14 @@ pub fn run(args: QaArgs) -> Result<ExitCode> {
         let a = syncal::io::project::block::adjust_project(&project, &mut |_| {})?;
         (syncal::report::summary_json(&a.outcome)?, "project", inputs)
     };
-    let q = QaReport::new(&report, kind, inputs, &args.thresholds, &t);
+    let q = QaReport::new(&report, kind, inputs, &thresholds_file, &t);
     if args.json {
         sayln!(
             "{}",
             serde_json::to_string_pretty(&q).map_err(|e| Error::Config(e.to_string()))?
         );
     } else {
-        say!("{}", lines(&q.checks));
+        say!("{}", lines(&q.checks, &t));
     }
     Ok(if q.pass {
         ExitCode::SUCCESS

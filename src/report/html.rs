@@ -141,15 +141,13 @@ fn fo(v: Option<f64>, d: usize) -> String {
     v.map_or("–".into(), |v| f(v, d))
 }
 
-/// The page being written: its body and how many plots it has.
+/// The page being written.
 struct Page {
     body: String,
-    plots: usize,
 }
 
 impl Page {
     fn figure(&mut self, svg: String) {
-        self.plots += 1;
         self.body.push_str("<figure>");
         self.body.push_str(&svg);
         self.body.push_str("</figure>");
@@ -573,7 +571,6 @@ pub fn render(doc: &Document) -> String {
     let o = &doc.outcome;
     let mut p = Page {
         body: String::new(),
-        plots: 0,
     };
     overview(&mut p, doc);
     calibration(&mut p, o);
@@ -594,9 +591,8 @@ td:first-child,th:first-child{text-align:left}figure{margin:0.8em 0;display:inli
 </style></head><body>"#;
     let _ = write!(
         page,
-        "<h1>syncal calibration report — {}</h1><p>{} plots. Numbers carry their units; σ's are a-posteriori (scaled by σ̂0).</p>",
+        "<h1>syncal calibration report — {}</h1><p>Numbers carry their units; σ's are a-posteriori (scaled by σ̂0).</p>",
         esc(&o.block),
-        p.plots
     );
     page += &p.body;
     page += "</body></html>\n";

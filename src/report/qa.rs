@@ -4,7 +4,8 @@
 //! is [`QaReport`] (`syncal qa --json`, its own `schema_version` [`QA_SCHEMA_VERSION`],
 //! documented in docs/REPORT_SCHEMA.md beside report.json).
 //!
-//! Thresholds (TOML, a `[thresholds]` table, every key optional; see `fixtures/qa.toml`):
+//! Thresholds (TOML, a `[thresholds]` table, every key optional; without a file the
+//! documented defaults [`DEFAULT_THRESHOLDS_TOML`], which `syncal init` writes as `qa.toml`):
 //! `max_abs_dt_ms`, `max_sigma_dt_ms`, `max_cp_rms_e_mm`, `max_cp_rms_n_mm`,
 //! `max_cp_rms_u_mm`, `max_sigma0`, `max_group_sigma0` (each group's σ̂0),
 //! `max_rejected`, `max_trajectory_gap_s`, `require_converged` (default true: a
@@ -19,6 +20,28 @@
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
+
+/// The default thresholds, as the file `syncal init` writes and `syncal qa
+/// --print-default-thresholds` prints; `syncal qa` without `--thresholds` uses them.
+pub const DEFAULT_THRESHOLDS_TOML: &str = r#"# Thresholds for `syncal qa PROJECT.toml|OUTDIR [--thresholds qa.toml]` (these are the
+# defaults `syncal qa` uses without --thresholds). Every key is optional; only the checks
+# named here are run. A check is PASS, FAIL or N/A (the block does not carry what it
+# measures: no Δt, no check points, a group whose σ̂0 is not testable, data snooping off);
+# N/A does not fail the run unless na_is_failure = true.
+# Exit status: 0 no check failed, 1 a check failed, 2 the run itself failed.
+[thresholds]
+max_abs_dt_ms = 50.0          # |Δt|: a larger offset means the trigger wiring changed
+max_sigma_dt_ms = 2.0         # σ_Δt: the block must determine Δt
+max_cp_rms_e_mm = 150.0       # check-point RMS per axis
+max_cp_rms_n_mm = 150.0
+max_cp_rms_u_mm = 250.0
+max_sigma0 = 2.0              # σ̂0 of the whole adjustment
+max_group_sigma0 = 1.5        # σ̂0 of each testable group (a cycle slip shows in INS/GPS position)
+max_rejected = 20             # observations rejected by data snooping (N/A when it was off)
+max_trajectory_gap_s = 1.0    # longest gap of the full log ([files] trajectory)
+require_converged = true      # the default: a non-converged adjustment fails (false drops the check)
+na_is_failure = false         # true: a check the block cannot answer fails the run
+"#;
 
 /// Version of the `qa --json` layout. 1: the first versioned layout (ids, status, inputs).
 pub const QA_SCHEMA_VERSION: u32 = 1;
@@ -44,18 +67,27 @@ pub struct Thresholds {
 }
 
 impl Thresholds {
+    /// The documented defaults ([`DEFAULT_THRESHOLDS_TOML`]).
+    pub fn defaults() -> Result<Thresholds> {
+        Self::parse(DEFAULT_THRESHOLDS_TOML, Path::new("(default thresholds)"))
+    }
+
     pub fn load(path: &Path) -> Result<Thresholds> {
         let text = crate::io::text::read_small_text(
             path,
             crate::io::text::MAX_SETTINGS_BYTES,
             "a thresholds file",
         )?;
+        Self::parse(&text, path)
+    }
+
+    fn parse(text: &str, path: &Path) -> Result<Thresholds> {
         #[derive(Deserialize)]
         #[serde(deny_unknown_fields)]
         struct File {
             thresholds: Thresholds,
         }
-        let f: File = toml::from_str(&text).map_err(|e| {
+        let f: File = toml::from_str(text).map_err(|e| {
             let line = e
                 .span()
                 .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1);
@@ -102,6 +134,9 @@ pub struct Check {
     pub limit: f64,
     /// `<=` or `==`.
     pub relation: String,
+    /// The unit of `value` and `limit`: `ms`, `mm`, `s`, `1` (a ratio such as σ̂0),
+    /// `count`, or `bool` (1 true, 0 false).
+    pub unit: String,
     /// Why the check is n/a.
     pub note: Option<String>,
 }
@@ -143,6 +178,17 @@ impl Checks {
         limit: Option<f64>,
         why: &str,
     ) {
+        let unit = if id.ends_with("_ms") {
+            "ms"
+        } else if id.ends_with("_mm") {
+            "mm"
+        } else if id.ends_with("_s") {
+            "s"
+        } else if id == "rejected_observations" {
+            "count"
+        } else {
+            "1"
+        };
         let Some(limit) = limit else {
             return;
         };
@@ -158,6 +204,7 @@ impl Checks {
             value,
             limit,
             relation: "<=".into(),
+            unit: unit.into(),
             note: value.is_none().then(|| why.to_string()),
         });
     }
@@ -226,15 +273,23 @@ pub fn check(report: &serde_json::Value, t: &Thresholds) -> Vec<Check> {
             ),
         );
     }
+    // With data snooping off nothing was looked for: n/a, never "0 rejected, pass". A
+    // report without `snooping_critical` (older schemas) is judged by `rejected` alone.
+    let snooping_off = report.get("snooping_critical").is_some_and(|c| c.is_null());
     c.at_most(
         "rejected_observations",
         "observations rejected by data snooping",
         report
             .get("rejected")
             .and_then(|r| r.as_array())
+            .filter(|_| !snooping_off)
             .map(|a| a.len() as f64),
         t.max_rejected.map(|m| m as f64),
-        "no snooping result in the report",
+        if snooping_off {
+            "data snooping was off: no blunders were looked for"
+        } else {
+            "no snooping result in the report"
+        },
     );
     c.at_most(
         "trajectory_gap_s",
@@ -257,6 +312,7 @@ pub fn check(report: &serde_json::Value, t: &Thresholds) -> Vec<Check> {
             value: v.map(|b| if b { 1.0 } else { 0.0 }),
             limit: 1.0,
             relation: "==".into(),
+            unit: "bool".into(),
             note: v
                 .is_none()
                 .then(|| "no convergence flag in the report".into()),
@@ -273,24 +329,51 @@ pub fn passed(checks: &[Check], t: &Thresholds) -> bool {
         .all(|c| c.status == Status::Pass || (c.status == Status::Na && !na_fails))
 }
 
-/// One line per check: `PASS id value <= limit`, `N/A  id (why) <= limit`.
-pub fn lines(checks: &[Check]) -> String {
+/// A value of a check in its unit, as people read it: `1.240 ms`, `3`, `yes`.
+fn with_unit(v: f64, unit: &str) -> String {
+    match unit {
+        "bool" => if v != 0.0 { "yes" } else { "no" }.to_string(),
+        "count" => format!("{v:.0}"),
+        "1" => format!("{v:.3}"),
+        u => format!("{v:.3} {u}"),
+    }
+}
+
+/// One line per check (`PASS abs_dt_ms  1.240 ms <= 50.000 ms  |Δt| (ms)`, n/a with its
+/// reason), then one summary line: the verdict and the counts.
+pub fn lines(checks: &[Check], t: &Thresholds) -> String {
     let mut s = String::new();
     for c in checks {
         let value = match (c.value, &c.note) {
-            (Some(v), _) => format!("{v:.4}"),
-            (None, Some(n)) => format!("n/a ({n})"),
-            (None, None) => "n/a".into(),
+            (Some(v), _) => with_unit(v, &c.unit),
+            (None, _) => "n/a".into(),
         };
         s += &format!(
-            "{:<4} {:<28} {} {} {}\n",
+            "{:<4} {:<28} {:>14} {} {:<12} {}{}\n",
             c.status.as_str(),
             c.id,
             value,
             c.relation,
-            c.limit
+            with_unit(c.limit, &c.unit),
+            c.label,
+            c.note.as_ref().map_or(String::new(), |n| format!(" — {n}"))
         );
     }
+    let count = |st: Status| checks.iter().filter(|c| c.status == st).count();
+    let na_fails = t.na_is_failure == Some(true);
+    s += &format!(
+        "qa: {} — {} checks: {} pass, {} fail, {} n/a ({})\n",
+        if passed(checks, t) { "PASS" } else { "FAIL" },
+        checks.len(),
+        count(Status::Pass),
+        count(Status::Fail),
+        count(Status::Na),
+        if na_fails {
+            "n/a fails the run: na_is_failure = true"
+        } else {
+            "n/a does not fail the run"
+        }
+    );
     s
 }
 

@@ -119,7 +119,12 @@ fn fmt_tick(v: f64, step: f64) -> String {
     } else {
         (-step.log10().floor()) as usize
     };
-    format!("{:.*}", decimals, v)
+    let s = format!("{:.*}", decimals, v);
+    // A value that rounds to zero is "0", never "-0".
+    match s.strip_prefix('-') {
+        Some(rest) if rest.bytes().all(|b| b == b'0' || b == b'.') => rest.to_string(),
+        _ => s,
+    }
 }
 
 impl Plot {
@@ -560,7 +565,9 @@ impl Area {
 /// A correlation heat map (−1 blue … +1 red) with the values written in the cells.
 pub fn heatmap(title: &str, labels: &[String], m: &[Vec<f64>]) -> String {
     let n = labels.len();
-    let cell = (480.0 / n.max(1) as f64).clamp(14.0, 40.0);
+    let cell = (640.0 / n.max(1) as f64).clamp(16.0, 52.0);
+    // The values in the cells at a size one reads (10–14 px), where a cell holds "-0.00".
+    let value_px = (cell / 3.1).clamp(10.0, 14.0);
     let longest = labels.iter().map(|l| l.chars().count()).max().unwrap_or(0);
     let label_w = text_width(longest, 10.0);
     let left = label_w + 12.0;
@@ -595,13 +602,15 @@ pub fn heatmap(title: &str, labels: &[String], m: &[Vec<f64>]) -> String {
                 s,
                 r##"<rect x="{x:.1}" y="{y:.1}" width="{cell:.1}" height="{cell:.1}" fill="rgb({r:.0},{g:.0},{b:.0})" stroke="#ffffff"/>"##
             );
-            if cell >= 24.0 {
+            if cell >= 31.0 {
+                let ink = if c.abs() > 0.6 { "#ffffff" } else { "#000000" };
+                let v = format!("{c:.2}");
+                let v = if v == "-0.00" { "0.00".to_string() } else { v };
                 let _ = write!(
                     s,
-                    r#"<text x="{:.1}" y="{:.1}" text-anchor="middle" font-size="9">{:.2}</text>"#,
+                    r##"<text x="{:.1}" y="{:.1}" text-anchor="middle" font-size="{value_px:.0}" fill="{ink}">{v}</text>"##,
                     x + cell / 2.0,
-                    y + cell / 2.0 + 3.0,
-                    c
+                    y + cell / 2.0 + value_px * 0.35,
                 );
             }
         }
