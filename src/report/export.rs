@@ -71,13 +71,44 @@ pub fn export(format: ExportFormat, o: &Outcome, out: &Path) -> Result<Vec<Strin
     if let Some(d) = o.dt() {
         notes.push(format!("Δt = {:.3} ± {:.3} ms", d.dt_ms, d.sigma_dt_ms));
     }
-    for s in &o.camera_sections {
+    for c in super::schema::applied_calibration(o) {
         notes.push(format!(
-            "camera {}: lever arm {:?} m, boresight {:?} deg (camera frame, docs/CONVENTIONS.md)",
-            s.id, s.lever_arm_m, s.boresight_deg
+            "camera {}: lever arm {}, boresight {} (camera frame, docs/CONVENTIONS.md)",
+            c.id,
+            applied_text(&c.lever_arm_m, "m"),
+            applied_text(&c.boresight_mdeg, "mdeg"),
         ));
     }
     Ok(notes)
+}
+
+/// Decimals that show a σ with two significant digits (none beyond the nanometre).
+fn decimals_for(sigma: f64) -> usize {
+    if !(sigma.is_finite() && sigma > 0.0) {
+        return 3;
+    }
+    (1.0 - sigma.log10().floor()).clamp(0.0, 9.0) as usize
+}
+
+/// A value as applied, rounded to what its σ supports: `50.2 ± 1.5, …` (estimated) or
+/// `0.100, -0.050, 1.200 (fixed)`.
+fn applied_text(a: &super::schema::AppliedValue, unit: &str) -> String {
+    match a.sigma {
+        Some(s) => format!(
+            "{} {unit} (estimated)",
+            (0..3)
+                .map(|k| {
+                    let d = decimals_for(s[k]);
+                    format!("{:.d$} ± {:.d$}", a.value[k], s[k])
+                })
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+        None => format!(
+            "{} {unit} (fixed)",
+            a.value.map(|v| format!("{v:.3}")).join(", ")
+        ),
+    }
 }
 
 fn metashape<'o>(out: &Path, o: &'o Outcome, c: Option<&super::tables::InCrs<'o>>) -> Result<()> {

@@ -345,19 +345,78 @@ pub struct CalibrationJson {
     pub dt_ms: Option<f64>,
     pub sigma_dt_ms: Option<f64>,
     pub shifts: Vec<ShiftJson>,
-    pub boresight_mdeg: Option<ValueSigma>,
-    pub lever_arm_m: Option<ValueSigma>,
+    /// The first camera's (as `cameras[0]`).
+    pub boresight_mdeg: Option<AppliedValue>,
+    pub lever_arm_m: Option<AppliedValue>,
+    pub cameras: Vec<CameraCalibrationJson>,
+}
+
+/// A calibration quantity as applied: the estimate with its σ's, or the project's fixed
+/// value (`estimated: false`, σ null) — what a user feeds back into the INS software.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct AppliedValue {
+    pub value: [f64; 3],
+    pub sigma: Option<[f64; 3]>,
+    pub estimated: bool,
+}
+
+impl AppliedValue {
+    fn of(estimate: Option<&Estimate3>, fixed: [f64; 3]) -> AppliedValue {
+        match estimate {
+            Some(e) => AppliedValue {
+                value: e.value,
+                sigma: Some(e.sigma),
+                estimated: true,
+            },
+            None => AppliedValue {
+                value: fixed,
+                sigma: None,
+                estimated: false,
+            },
+        }
+    }
+}
+
+/// One camera's boresight and lever arm as applied.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CameraCalibrationJson {
+    pub id: String,
+    pub boresight_mdeg: AppliedValue,
+    pub lever_arm_m: AppliedValue,
+}
+
+/// Every camera's boresight (mdeg) and lever arm (m) as applied.
+pub fn applied_calibration(o: &Outcome) -> Vec<CameraCalibrationJson> {
+    o.camera_sections
+        .iter()
+        .map(|s| {
+            let k = o.cameras.iter().find(|k| k.id == s.id);
+            CameraCalibrationJson {
+                id: s.id.clone(),
+                boresight_mdeg: AppliedValue::of(
+                    k.and_then(|k| k.boresight_mdeg.as_ref()),
+                    s.boresight_deg.map(|v| v * 1e3),
+                ),
+                lever_arm_m: AppliedValue::of(
+                    k.and_then(|k| k.lever_arm_m.as_ref()),
+                    s.lever_arm_m,
+                ),
+            }
+        })
+        .collect()
 }
 
 impl CalibrationJson {
     pub fn new(o: &Outcome) -> CalibrationJson {
+        let cameras = applied_calibration(o);
         CalibrationJson {
             schema_version: SCHEMA_VERSION,
             dt_ms: o.dt_ms(),
             sigma_dt_ms: o.sigma_dt_ms(),
             shifts: shifts(o),
-            boresight_mdeg: vs(o.boresight_mdeg()),
-            lever_arm_m: vs(o.lever_arm_m()),
+            boresight_mdeg: cameras.first().map(|c| c.boresight_mdeg.clone()),
+            lever_arm_m: cameras.first().map(|c| c.lever_arm_m.clone()),
+            cameras,
         }
     }
 }
