@@ -297,6 +297,11 @@ fn demo_runs_on_its_embedded_default() {
     assert!((d - 22.1).abs() < 0.5, "{d}");
     // The Pavia part: five tests, each with its report; test D recovers Δt = 10 ms.
     assert!(stdout.contains("The paper's Pavia experiment"), "{stdout}");
+    // Test E's σΔt beside the paper's 0.2 ms comes with the pointer that explains it.
+    assert!(
+        stdout.contains("docs/VALIDATION.md, \"Test E\""),
+        "{stdout}"
+    );
     let d: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(dir.path().join("pavia/test_D/report.json")).unwrap(),
     )

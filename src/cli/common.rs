@@ -73,8 +73,10 @@ pub enum EventFormatArg {
     /// A POSPac export, event or EO file (detected).
     Pospac,
     /// POSPac "POS Output Utility" event export.
+    #[value(alias = "pospac_event")]
     PospacEvent,
     /// POSPac EO text file (ID #EVENT TIME …).
+    #[value(alias = "pospac_eo")]
     PospacEo,
     /// iXblue InsSynchro export (UTC date, time, counter).
     Inssynchro,
@@ -121,9 +123,12 @@ impl From<EventFormatArg> for EventFormat {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum TimeScaleArg {
     Gps,
+    #[value(alias = "gps_sow")]
     GpsSow,
     Utc,
+    #[value(alias = "unix_s")]
     UnixS,
+    #[value(alias = "unix_ns")]
     UnixNs,
 }
 
@@ -220,7 +225,13 @@ pub struct McapArgs {
 pub struct LogArgs {
     #[arg(long, value_enum, default_value = "auto")]
     pub format: FormatArg,
-    /// Column map: field=column[:unit],… (fields: time, gps_week, lat, lon, h, ecef_x…, e, n, u, vn, ve, vd, vu, vx_ecef…, heading, pitch, roll, wx, wy, wz).
+    /// Column map: field=column[:unit],… — fields: time, gps_week; position lat, lon, h or
+    /// ecef_x, ecef_y, ecef_z or e, n, u; velocity vn, ve, vd or vu, or vx_ecef, vy_ecef,
+    /// vz_ecef; attitude heading, pitch, roll (and wander) or qw, qx, qy, qz; gyro wx, wy, wz.
+    /// Units: time gps_s, gps_sow, utc_iso, unix_s, unix_ns (gps_week: week); angles deg,
+    /// rad; positions m; velocities mps; rates radps, degps; quaternions 1 ('-' or '_' alike:
+    /// unix-ns = unix_ns). Fields the map does not name are still found by their canonical
+    /// column names.
     #[arg(long, value_name = "MAP")]
     pub columns: Option<String>,
     /// Column map as a TOML file ([columns] table, optional delimiter, comment, names).
@@ -512,6 +523,54 @@ impl From<SubSecArg> for SubSec {
     }
 }
 
+/// How an events file is read: the options `ingest` and `info` share.
+#[derive(Args, Debug, Clone)]
+pub struct EventReadArgs {
+    #[arg(long, value_enum, default_value = "auto")]
+    pub events_format: EventFormatArg,
+    /// Time scale of a plain trigger log (one time per line), of the file names of a folder
+    /// of images named by their time (EuRoC cam0/data/: unix-ns), or of the camera clock of
+    /// a folder of images timed by EXIF (utc, the default, or gps).
+    #[arg(long, value_enum)]
+    pub events_time_scale: Option<TimeScaleArg>,
+    /// A folder of images as events: the camera clock's zone (±HH:MM, e.g. +03:00; +00:00
+    /// for a clock on UTC) for images whose EXIF has no OffsetTimeOriginal.
+    #[arg(long, value_name = "±HH:MM", allow_hyphen_values = true)]
+    pub camera_utc_offset: Option<String>,
+    /// A folder of images as events: how EXIF SubSecTimeOriginal is read — fraction (the
+    /// EXIF standard: "050" = 0.050 s) or ms (a camera known to write milliseconds).
+    #[arg(long, value_enum, default_value = "fraction")]
+    pub subsec_as: SubSecArg,
+}
+
+impl EventReadArgs {
+    /// An events file read as these flags say.
+    pub fn file_input(&self) -> Result<EventsInput> {
+        Ok(EventsInput::File {
+            format: self.events_format.into(),
+            scale: self.events_time_scale.map(Into::into),
+            exif: ExifOptions {
+                utc_offset_s: camera_utc_offset_s(self.camera_utc_offset.as_deref())?,
+                subsec: self.subsec_as.into(),
+                ..Default::default()
+            },
+        })
+    }
+}
+
+/// `--camera-utc-offset ±HH:MM` (or `Z`) in seconds.
+pub fn camera_utc_offset_s(text: Option<&str>) -> Result<Option<i64>> {
+    let Some(t) = text else { return Ok(None) };
+    syncal::frames::time::parse_utc_offset_s(t)
+        .or_else(|| (t.trim() == "Z").then_some(0))
+        .map(Some)
+        .ok_or_else(|| {
+            Error::Config(format!(
+                "--camera-utc-offset '{t}': not a UTC offset ±HH:MM (e.g. +03:00, -05:30, +00:00)"
+            ))
+        })
+}
+
 /// The inputs of an ingestion and how to read them, as `ingest` takes them: the log
 /// ([`LogArgs`], [`McapArgs`]), the events, the velocity source and what to do with
 /// exposures the log cannot serve.
@@ -525,21 +584,8 @@ pub struct InputArgs {
     /// Exposure events file (or an MCAP file with --events-topic).
     #[arg(long, value_name = "FILE")]
     pub events: Option<PathBuf>,
-    #[arg(long, value_enum, default_value = "auto")]
-    pub events_format: EventFormatArg,
-    /// Time scale of a plain trigger log (one time per line), of the file names of a folder
-    /// of images named by their time (EuRoC cam0/data/: unix-ns), or of the camera clock of
-    /// a folder of images timed by EXIF (utc, the default, or gps).
-    #[arg(long, value_enum)]
-    pub events_time_scale: Option<TimeScaleArg>,
-    /// A folder of images as --events: the camera clock's zone (±HH:MM, e.g. +03:00; +00:00
-    /// for a clock on UTC) for images whose EXIF has no OffsetTimeOriginal.
-    #[arg(long, value_name = "±HH:MM", allow_hyphen_values = true)]
-    pub camera_utc_offset: Option<String>,
-    /// A folder of images as --events: how EXIF SubSecTimeOriginal is read — fraction (the
-    /// EXIF standard: "050" = 0.050 s) or ms (a camera known to write milliseconds).
-    #[arg(long, value_enum, default_value = "fraction")]
-    pub subsec_as: SubSecArg,
+    #[command(flatten)]
+    pub read: EventReadArgs,
     /// Image names of the events: `ID NAME` lines (e.g. InsSynchro counter → image), or one
     /// name per line in event order. An iXblue `images.txt` beside an InsSynchro export is
     /// read without it.
@@ -597,28 +643,7 @@ impl InputArgs {
                 "give the exposure events with --events FILE (or --events-topic TOPIC)".into(),
             )
         })?;
-        let utc_offset_s = match &self.camera_utc_offset {
-            Some(t) => Some(
-                syncal::frames::time::parse_utc_offset_s(t)
-                    .or_else(|| (t.trim() == "Z").then_some(0))
-                    .ok_or_else(|| {
-                        Error::Config(format!(
-                            "--camera-utc-offset '{t}': not a UTC offset ±HH:MM (e.g. +03:00, -05:30, +00:00)"
-                        ))
-                    })?,
-            ),
-            None => None,
-        };
-        let input = EventsInput::File {
-            format: self.events_format.into(),
-            scale: self.events_time_scale.map(Into::into),
-            exif: ExifOptions {
-                utc_offset_s,
-                subsec: self.subsec_as.into(),
-                ..Default::default()
-            },
-        };
-        Ok((path, input))
+        Ok((path, self.read.file_input()?))
     }
 
     /// The ingestion these flags ask for, writing to `output`.
@@ -642,6 +667,7 @@ impl InputArgs {
             output,
             columns_file: self.log.columns_file.clone(),
             image_names: self.image_names.clone(),
+            dry_run: false,
         })
     }
 }
@@ -676,6 +702,7 @@ pub enum ImportFormat {
     Opensfm,
     /// A plain EO table (name, x, y, z, optional ω φ κ or yaw pitch roll, σ's, time) in
     /// --crs (docs/FORMATS.md §3.9).
+    #[value(alias = "eo_csv")]
     EoCsv,
     /// Agisoft Metashape: its cameras XML (FILE.xml: sensors, cameras, chunk transform,
     /// markers) or its reference export (CSV/TXT: label, x, y, z, angles, accuracies,

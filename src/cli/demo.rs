@@ -62,6 +62,7 @@ fn ingestion(dir: &Path) -> Result<()> {
         output: output.clone(),
         columns_file: None,
         image_names: None,
+        dry_run: false,
     };
     let ing = run_ingest_job(&job, true)?;
     say!("{}", summary(&ing, &output));
@@ -288,7 +289,7 @@ fn pavia(dir: &Path) -> Result<()> {
     }
     say!("{}", results_table(&rows, &paper));
     sayln!(
-        "\n   Truth: Δt = 10 ms, boresight (50, −30, 100) mdeg, one GPS shift (0.12, −0.08, 0.15) m for the block.\n   A and B ignore Δt: 10 ms is 0.7 m along track, which one shift per strip absorbs (each strip keeps\n   its direction) but one shift per block cannot on strips flown in alternate directions — B's σ's grow.\n   C separates Δt from a shift per strip only through the speed's variation along each strip; D's one\n   shift cannot follow the alternating headings, so Δt is sharp; E adds speed changes at the strip ends."
+        "\n   Truth: Δt = 10 ms, boresight (50, −30, 100) mdeg, one GPS shift (0.12, −0.08, 0.15) m for the block.\n   A and B ignore Δt: 10 ms is 0.7 m along track, which one shift per strip absorbs (each strip keeps\n   its direction) but one shift per block cannot on strips flown in alternate directions — B's σ's grow.\n   C separates Δt from a shift per strip only through the speed's variation along each strip; D's one\n   shift cannot follow the alternating headings, so Δt is sharp; E adds speed changes at the strip ends.\n   E's σΔt beside the paper's 0.2 ms: the simulated block changes speed only at each strip's first and\n   last image; σΔt falls with that change (docs/VALIDATION.md, \"Test E\": 0.2 ms would need ~138 m/s)."
     );
     for (name, o, _) in &rows {
         for d in o

@@ -10,6 +10,7 @@ use syncal::report::export::{export, ExportFormat};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum Format {
     /// An EO table in the project CRS (or the mapping frame): what `import eo-csv` reads.
+    #[value(alias = "eo_csv")]
     EoCsv,
     /// Agisoft Metashape's reference CSV (label, x, y, z, ω φ κ, accuracies).
     Metashape,

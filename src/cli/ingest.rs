@@ -17,9 +17,14 @@ pub struct IngestArgs {
     /// List the topics of an MCAP file (topic, schema, encoding, count, rate, span) and exit.
     #[arg(long, value_name = "FILE")]
     pub list_topics: Option<PathBuf>,
-    /// Output exposure table (CSV).
+    /// Output exposure table (CSV); `-` writes it to standard output (the summary then goes
+    /// to standard error).
     #[arg(short, long, value_name = "FILE")]
     pub output: Option<PathBuf>,
+    /// Read, validate and interpolate everything, print the summary, write nothing (no -o
+    /// needed).
+    #[arg(long)]
+    pub dry_run: bool,
     /// Print nothing but errors.
     #[arg(long)]
     pub quiet: bool,
@@ -103,16 +108,42 @@ pub fn run(args: IngestArgs) -> Result<()> {
         }
         return Ok(());
     }
-    let output = args
-        .output
-        .clone()
-        .ok_or_else(|| Error::Config("give the output table with -o FILE".into()))?;
-    let job = args.input.job(output)?;
+    let output = match (&args.output, args.dry_run) {
+        (Some(o), _) => o.clone(),
+        (None, true) => PathBuf::from("(dry run: nothing written)"),
+        (None, false) => {
+            return Err(Error::Config(
+                "give the output table with -o FILE (-o - for standard output; --dry-run to only check)".into(),
+            ))
+        }
+    };
+    let mut job = args.input.job(output)?;
+    job.dry_run = args.dry_run;
     let ing = run_ingest_job(&job, !args.quiet)?;
-    if args.json {
-        sayln!("{}", summary_json(&ing, &job.output));
+    let text = if args.json {
+        let mut v = summary_json(&ing, &job.output);
+        if let Some(o) = v.as_object_mut() {
+            o.insert("dry_run".into(), args.dry_run.into());
+        }
+        format!("{v}\n")
     } else if !args.quiet {
-        say!("{}", summary(&ing, &job.output));
+        let s = summary(&ing, &job.output);
+        if args.dry_run {
+            s.replace(
+                &format!("wrote {}\n", job.output.display()),
+                "dry run: nothing written\n",
+            )
+        } else {
+            s
+        }
+    } else {
+        String::new()
+    };
+    // With the table on standard output, the summary goes to standard error.
+    if syncal::io::atomic::is_stdout(&job.output) {
+        eprint!("{text}");
+    } else {
+        say!("{text}");
     }
     Ok(())
 }

@@ -275,6 +275,16 @@ impl GpsTime {
         )
     }
 
+    /// The time of day of a relative time for JSON: `s` rounded to the nanosecond, so that
+    /// its shortest decimal form is the exact decimal (2.6, not 2.6000000000000085).
+    pub fn round_ns(s: f64) -> f64 {
+        if s.is_finite() && s.abs() < 9e6 {
+            (s * 1e9).round() / 1e9
+        } else {
+            s
+        }
+    }
+
     /// Decimal text of the continuous GPS seconds with nine exact decimals.
     pub fn to_gps_seconds_string(self) -> String {
         format!(

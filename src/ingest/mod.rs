@@ -145,6 +145,7 @@ pub fn ingest(
         .map_err(|e| Error::input(Location::file(&traj.source), "time", e.to_string()))?;
     let interp = Interpolator::new(&traj, opts.limits.max_gap_s, opts.attitude_method)?;
     let (mut states, refused) = interpolate_events(&interp, &traj, events, events_path, middle)?;
+    let beside_gap = beside_gap_notes(&interp, &traj, &states);
     if let Some(r) = refused.first() {
         if !opts.skip_refused {
             return Err(Error::input(
@@ -172,11 +173,9 @@ pub fn ingest(
     if states.is_empty() {
         let first = refused.first().map_or(String::new(), |r| {
             format!(
-                " — the first, '{}' at {} GPS s: {}",
+                " — the first, '{}' at {}: {}",
                 r.event.id,
-                r.epoch
-                    .map(|e| e.to_gps_seconds_string())
-                    .unwrap_or_default(),
+                r.epoch.map(|e| e.describe()).unwrap_or_default(),
                 r.reason
             )
         });
@@ -228,11 +227,13 @@ pub fn ingest(
     if opts.velocity_from == VelocityFrom::Exposures {
         velocities_from_exposures(&mut rows, &frame)?;
     }
+    let mut notes = traj.notes.clone();
+    notes.extend(beside_gap);
     Ok(Ingested {
         table: ExposureTable {
             frame,
             trajectory_source: traj.source.clone(),
-            notes: traj.notes.clone(),
+            notes,
             rows: rows.into_iter().map(ExposureRow::into_record).collect(),
         },
         refused,
@@ -269,11 +270,46 @@ fn interpolate_events<'e>(
             Err(r) => refused.push(Refused {
                 event: ev.clone(),
                 epoch: Some(epoch),
-                reason: refusal_text(&r),
+                reason: refusal_text(&r, traj.t_ref),
             }),
         }
     }
     Ok((states, refused))
+}
+
+/// Notes for exposures exactly on a record beside a gap: their position and attitude are
+/// the record's, but a velocity or rates the stencil derived reach across the gap.
+fn beside_gap_notes(
+    interp: &Interpolator,
+    traj: &Trajectory,
+    states: &[(&ExposureEvent, GpsTime, State)],
+) -> Vec<String> {
+    let mut derived = Vec::new();
+    if traj.velocity_source != Some(Source::Log) {
+        derived.push("velocity");
+    }
+    if traj.rates_source == Some(Source::StencilLog) {
+        derived.push("rates");
+    }
+    let hits: Vec<(&str, f64)> = states
+        .iter()
+        .filter_map(|(ev, _, s)| interp.beside_gap(s.t_s).map(|g| (ev.id.as_str(), g)))
+        .collect();
+    let Some(&(first, gap_s)) = hits.first() else {
+        return Vec::new();
+    };
+    let what = if derived.is_empty() {
+        "its velocity and rates are the log's too".to_string()
+    } else {
+        format!(
+            "its {} (three-point stencil) reach across the gap: treat them with care",
+            derived.join(" and ")
+        )
+    };
+    vec![format!(
+        "warning: {} exposure(s) fall exactly on a log record beside a gap (the first, '{first}', beside a {gap_s:.3} s gap): position and attitude are the record's; {what}",
+        hits.len()
+    )]
 }
 
 /// Moves an interpolated (antenna) state to the camera: the position plus the event's offset
@@ -285,10 +321,11 @@ fn move_to_camera(s: &mut State, offset_ned_m: [f64; 3]) {
     s.position = crate::frames::geodesy::ecef_to_geodetic(&s.position_ecef_m);
 }
 
-fn refusal_text(r: &Refusal) -> String {
+fn refusal_text(r: &Refusal, t_ref: GpsTime) -> String {
     match r {
-        Refusal::InGap { length_s, .. } => format!(
-            "{r} (if the log may be interpolated over {length_s:.3} s, raise --max-gap-s above it)"
+        Refusal::InGap { length_s, start_s } => format!(
+            "inside a {length_s:.3} s trajectory gap from {} (if the log may be interpolated over {length_s:.3} s, raise --max-gap-s above it)",
+            t_ref.saturating_plus_seconds(*start_s).describe()
         ),
         _ => r.to_string(),
     }

@@ -1,15 +1,89 @@
 //! Atomic output: write to a temporary file beside the target, then rename, so that a
 //! failed run never leaves a half-written output file.
+//!
+//! Targets: `-` is standard output; a symbolic link to a regular file is written through
+//! (the file it names is replaced, the link stays); anything else that is not a regular
+//! file — a device (even `/dev/null`), a FIFO, a socket, a folder, a dangling link — is
+//! refused by name, never replaced.
 
 use crate::error::{Error, Result};
 use std::io::{BufWriter, Write};
 use std::path::Path;
 
-/// Writes `path` atomically with the bytes produced by `fill`.
+/// Whether an output path means standard output (`-`).
+pub fn is_stdout(path: &Path) -> bool {
+    path.as_os_str() == "-"
+}
+
+/// What an existing output target is when it is not a regular file, or None.
+fn not_regular(meta: &std::fs::Metadata) -> Option<&'static str> {
+    let t = meta.file_type();
+    if t.is_file() {
+        return None;
+    }
+    if t.is_dir() {
+        return Some("a folder");
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if t.is_char_device() {
+            return Some("a character device");
+        }
+        if t.is_block_device() {
+            return Some("a block device");
+        }
+        if t.is_fifo() {
+            return Some("a FIFO");
+        }
+        if t.is_socket() {
+            return Some("a socket");
+        }
+    }
+    Some("not a regular file")
+}
+
+/// The file an output path is to be written at: the path itself, or the regular file a
+/// symbolic link names; an error for any other existing target.
+pub fn output_target(path: &Path) -> Result<std::path::PathBuf> {
+    let refuse = |what: &str| {
+        Error::Config(format!(
+            "{}: the output is {what}, not a regular file: syncal writes only regular files (give -o - for standard output)",
+            path.display()
+        ))
+    };
+    match std::fs::symlink_metadata(path) {
+        Err(_) => Ok(path.to_path_buf()),
+        Ok(m) if m.file_type().is_symlink() => {
+            let real =
+                std::fs::canonicalize(path).map_err(|_| refuse("a dangling symbolic link"))?;
+            let meta = std::fs::metadata(&real).map_err(|e| Error::io(&real, e))?;
+            match not_regular(&meta) {
+                Some(what) => Err(refuse(&format!("a symbolic link to {what}"))),
+                None => Ok(real),
+            }
+        }
+        Ok(m) => match not_regular(&m) {
+            Some(what) => Err(refuse(what)),
+            None => Ok(path.to_path_buf()),
+        },
+    }
+}
+
+/// Writes `path` atomically with the bytes produced by `fill` (`-`: standard output; see
+/// the module docs for which targets are written).
 pub fn write_atomic<F>(path: &Path, fill: F) -> Result<()>
 where
     F: FnOnce(&mut dyn Write) -> std::io::Result<()>,
 {
+    if is_stdout(path) {
+        let out = std::io::stdout();
+        let mut w = BufWriter::new(out.lock());
+        fill(&mut w).map_err(|e| Error::io(path, e))?;
+        return w.flush().map_err(|e| Error::io(path, e));
+    }
+    let target = output_target(path)?;
+    let path = target.as_path();
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
@@ -67,6 +141,11 @@ pub fn write_dir_atomic(
     ours: &[&str],
     fill: impl FnOnce(&Path) -> Result<()>,
 ) -> Result<()> {
+    if is_stdout(target) {
+        return Err(Error::Config(
+            "-o -: a result folder cannot be standard output; give a folder".into(),
+        ));
+    }
     let parent = match target.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => Path::new(".").to_path_buf(),
@@ -214,6 +293,9 @@ pub fn refuse_output_over_inputs(
     is_folder: bool,
     inputs: &[(String, std::path::PathBuf)],
 ) -> Result<()> {
+    if is_stdout(output) {
+        return Ok(());
+    }
     let out = resolved(output);
     for (what, p) in inputs {
         let inp = resolved(p);

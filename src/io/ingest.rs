@@ -6,7 +6,9 @@
 
 use crate::error::Result;
 use crate::ingest::{ingest, IngestOptions, Ingested};
-use crate::io::events::{name_events, names_beside_inssynchro, read_exposure_events, EventsInput};
+use crate::io::events::{
+    name_events, names_beside_inssynchro, read_exposure_events_since, EventsInput,
+};
 use crate::io::nav::{read_trajectory, TrajectoryInput};
 use crate::io::project::exposures;
 use std::path::PathBuf;
@@ -26,6 +28,8 @@ pub struct IngestJob {
     /// The image names of the events (`--image-names`; an iXblue `images.txt` beside an
     /// InsSynchro export is found without it).
     pub image_names: Option<PathBuf>,
+    /// Read, validate and interpolate, but write nothing (`ingest --dry-run`).
+    pub dry_run: bool,
 }
 
 /// The read inputs of an ingestion.
@@ -63,7 +67,8 @@ impl IngestJob {
     /// Reads the trajectory and the events (named by `--image-names` where given).
     pub fn read(&self) -> Result<Inputs> {
         let trajectory = read_trajectory(&self.trajectory, &self.input)?;
-        let (mut events, mut notes) = read_exposure_events(&self.events_path, &self.events)?;
+        let (mut events, mut notes) =
+            read_exposure_events_since(&self.events_path, &self.events, self.input.min_time)?;
         let names = self
             .image_names
             .clone()
@@ -104,7 +109,9 @@ impl IngestJob {
     pub fn run(&self, progress: &mut dyn FnMut(Stage)) -> Result<Ingested> {
         crate::io::atomic::refuse_output_over_inputs(&self.output, false, &self.inputs())?;
         let ing = self.ingest(progress)?;
-        exposures::write(&self.output, &ing.table, "syncal ingest")?;
+        if !self.dry_run {
+            exposures::write(&self.output, &ing.table, "syncal ingest")?;
+        }
         Ok(ing)
     }
 }

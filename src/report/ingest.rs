@@ -2,6 +2,7 @@
 //! records, rate and span, the reader's notes, gaps, the exposures matched and refused,
 //! the velocity source and the mapping-frame origin.
 
+use crate::frames::GpsTime;
 use crate::ingest::Ingested;
 use std::path::Path;
 
@@ -28,8 +29,9 @@ pub fn summary(ing: &Ingested, output: &Path) -> String {
         s += &format!("  gaps: {}\n", ing.validation.gaps.len());
         for g in ing.validation.gaps.iter().take(10) {
             s += &format!(
-                "    {:.3} s long, starting {:.3} s after the first record\n",
-                g.length_s, g.start_s
+                "    {:.3} s long, from {}\n",
+                g.length_s,
+                t0.saturating_plus_seconds(g.start_s).describe()
             );
         }
     }
@@ -40,12 +42,10 @@ pub fn summary(ing: &Ingested, output: &Path) -> String {
     );
     for r in &ing.refused {
         s += &format!(
-            "  refused '{}' (line {}) at {} GPS s: {}\n",
+            "  refused '{}' (line {}) at {}: {}\n",
             r.event.id,
             r.event.line,
-            r.epoch
-                .map(|e| e.to_gps_seconds_string())
-                .unwrap_or_default(),
+            r.epoch.map(|e| e.describe()).unwrap_or_default(),
             r.reason
         );
     }
@@ -70,10 +70,14 @@ pub fn summary_json(ing: &Ingested, output: &Path) -> serde_json::Value {
         "trajectory": ing.table.trajectory_source.display().to_string(),
         "records": ing.trajectory_records,
         "rate_hz": ing.trajectory_rate_hz,
-        "span_s": t1.seconds_since(t0),
+        "span_s": GpsTime::round_ns(t1.seconds_since(t0)),
         "start_gps_s": t0.to_gps_seconds_string(),
         "notes": ing.table.notes,
-        "gaps": ing.validation.gaps.iter().map(|g| serde_json::json!({"start_s": g.start_s, "length_s": g.length_s})).collect::<Vec<_>>(),
+        "gaps": ing.validation.gaps.iter().map(|g| serde_json::json!({
+            "start_s": GpsTime::round_ns(g.start_s),
+            "start_gps_s": t0.saturating_plus_seconds(g.start_s).to_gps_seconds_string(),
+            "length_s": GpsTime::round_ns(g.length_s),
+        })).collect::<Vec<_>>(),
         "matched": ing.table.rows.len(),
         "refused": ing.refused.iter().map(|r| serde_json::json!({"id": r.event.id, "line": r.event.line, "reason": r.reason})).collect::<Vec<_>>(),
         "velocity_source": ing.table.rows.first().map(|r| r.velocity_source.as_str()),

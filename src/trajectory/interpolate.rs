@@ -25,7 +25,10 @@
 //! - Ω_il'^b' and Ṙ_b'^l' = R_b'^l' (Ω_ib'^b' − Ω_il'^b') from the interpolated values.
 //!
 //! An epoch before the first or after the last sample, or inside a gap longer than the
-//! maximum, is refused ([`Refusal`]): never extrapolated.
+//! maximum, is refused ([`Refusal`]): never extrapolated. An epoch exactly on a sample
+//! beside a gap is that sample (s = 0: its position, attitude and velocity; nothing is
+//! taken from across the gap by the cubic); [`Interpolator::beside_gap`] says so, since the
+//! sample's *derived* velocity or rates (stencils) may reach across it.
 //!
 //! Measured accuracy (tests `interpolation_errors_on_a_coordinated_turn_*`: 80 m/s,
 //! 3°/s coordinated turn at 45° N, 1200 m, with pitch/roll wander; maximum over 50
@@ -236,13 +239,30 @@ impl Interpolator {
         }
         let k = t.partition_point(|&x| x <= t_s).clamp(1, n - 1) - 1;
         let h = t[k + 1] - t[k];
-        if h > self.max_gap_s {
+        if h > self.max_gap_s && t_s != t[k] {
             return Err(Refusal::InGap {
                 start_s: t[k],
                 length_s: h,
             });
         }
         Ok(k)
+    }
+
+    /// The length of the longest gap (an interval above the maximum) next to the sample
+    /// that `t_s` falls exactly on; None when `t_s` is not on a sample or none is next to it.
+    pub fn beside_gap(&self, t_s: f64) -> Option<f64> {
+        let t = &self.t_s;
+        let k = t.partition_point(|&x| x < t_s);
+        if t.get(k) != Some(&t_s) {
+            return None;
+        }
+        let before = k.checked_sub(1).map(|j| t[k] - t[j]);
+        let after = t.get(k + 1).map(|x| x - t[k]);
+        [before, after]
+            .into_iter()
+            .flatten()
+            .filter(|&h| h > self.max_gap_s)
+            .reduce(f64::max)
     }
 
     /// The state at `t_s` seconds after the trajectory's reference epoch.

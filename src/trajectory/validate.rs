@@ -158,8 +158,8 @@ pub fn validate(traj: &Trajectory, limits: &Limits) -> Result<Report> {
                 traj.location(i),
                 "time",
                 format!(
-                    "duplicate time stamp {} GPS s (same as the previous record)",
-                    traj.epoch(i).to_gps_seconds_string()
+                    "duplicate time stamp {} (same as the previous record)",
+                    traj.epoch(i).describe()
                 ),
             ));
         }
@@ -168,9 +168,9 @@ pub fn validate(traj: &Trajectory, limits: &Limits) -> Result<Report> {
                 traj.location(i),
                 "time",
                 format!(
-                    "time goes backwards by {:.9} s (to {} GPS s)",
+                    "time goes backwards by {:.9} s (to {})",
                     -dt,
-                    traj.epoch(i).to_gps_seconds_string()
+                    traj.epoch(i).describe()
                 ),
             ));
         }

@@ -373,9 +373,21 @@ fn read_inssynchro(text: &str, path: &Path) -> Result<Vec<ExposureEvent>> {
     Ok(out)
 }
 
-/// Logger PHOTO lines; the id of an event is its line number.
-fn read_photo(text: &str, path: &Path) -> Result<Vec<ExposureEvent>> {
-    Ok(crate::io::nav::photo::parse(path, text)?
+/// Logger PHOTO lines; the id of an event is its line number. Returns the notes of the
+/// lines skipped (clock not set, no fix).
+fn read_photo(
+    text: &str,
+    path: &Path,
+    min_time: Option<GpsTime>,
+) -> Result<(Vec<ExposureEvent>, Vec<String>)> {
+    let log = crate::io::nav::photo::parse(path, text, min_time)?;
+    let notes = log
+        .notes()
+        .into_iter()
+        .map(|n| format!("events: {n}"))
+        .collect();
+    let events = log
+        .lines
         .into_iter()
         .map(|p| ExposureEvent {
             id: p.line.to_string(),
@@ -383,7 +395,8 @@ fn read_photo(text: &str, path: &Path) -> Result<Vec<ExposureEvent>> {
             line: p.line,
             camera_offset_ned_m: None,
         })
-        .collect())
+        .collect();
+    Ok((events, notes))
 }
 
 /// One time per line in the given scale; ids are the 1-based event numbers.
@@ -406,16 +419,21 @@ fn read_times(text: &str, path: &Path, scale: Option<TimeScale>) -> Result<Vec<E
 }
 
 /// A trigger log detected from its lines: InsSynchro, PHOTO lines, or one time per line.
-fn read_trigger(text: &str, path: &Path, scale: Option<TimeScale>) -> Result<Vec<ExposureEvent>> {
+fn read_trigger(
+    text: &str,
+    path: &Path,
+    scale: Option<TimeScale>,
+    min_time: Option<GpsTime>,
+) -> Result<(Vec<ExposureEvent>, Vec<String>)> {
     if crate::io::nav::photo::is_photo_log(text) {
-        return read_photo(text, path);
+        return read_photo(text, path, min_time);
     }
     let first = data_lines(text, Some("#")).next();
     match first.map(|(_, l)| l.split_whitespace().collect::<Vec<_>>()) {
         Some(f) if f.len() >= 3 && f[0].contains('/') && f[1].contains(':') => {
-            read_inssynchro(text, path)
+            Ok((read_inssynchro(text, path)?, Vec::new()))
         }
-        Some(f) if f.len() == 1 => read_times(text, path, scale),
+        Some(f) if f.len() == 1 => Ok((read_times(text, path, scale)?, Vec::new())),
         Some(_) => Err(Error::input_at(
             Location::line(path, first.map_or(1, |(n, _)| n)),
             format!(
@@ -423,8 +441,33 @@ fn read_trigger(text: &str, path: &Path, scale: Option<TimeScale>) -> Result<Vec
                 EventFormat::NAMES.map(|(_, n)| n).join(", ")
             ),
         )),
-        None => Ok(Vec::new()),
+        None => Ok((Vec::new(), Vec::new())),
     }
+}
+
+/// The events format of a file from its content (without reading it all): a folder is
+/// [`EventFormat::Auto`] (images), a text that is no specific events format is
+/// [`EventFormat::Trigger`].
+pub fn detect_file(path: &Path) -> Result<EventFormat> {
+    if path.is_dir() {
+        return Ok(EventFormat::Auto);
+    }
+    let mapped = crate::io::text::MappedText::open(path)?;
+    let text = mapped.as_str();
+    Ok(match detect(text) {
+        EventFormat::Trigger if crate::io::nav::photo::is_photo_log(text) => EventFormat::Photo,
+        EventFormat::Trigger => {
+            let first = data_lines(text, Some("#")).next();
+            match first.map(|(_, l)| l.split_whitespace().collect::<Vec<_>>()) {
+                Some(f) if f.len() >= 3 && f[0].contains('/') && f[1].contains(':') => {
+                    EventFormat::InsSynchro
+                }
+                Some(f) if f.len() == 1 => EventFormat::Times,
+                _ => EventFormat::Trigger,
+            }
+        }
+        f => f,
+    })
 }
 
 /// The format of an events text, from its content.
@@ -480,6 +523,19 @@ pub fn read_events_noted(
     format: EventFormat,
     scale: Option<TimeScale>,
 ) -> Result<(Vec<ExposureEvent>, Vec<String>)> {
+    read_events_since(path, format, scale, None)
+}
+
+/// [`read_events_noted`] without the events before `min_time` (`--min-time`: a logger's
+/// lines before its clock was set or before its first fix). PHOTO lines before it are
+/// dropped before their fields are checked; in other formats, events whose GPS time is
+/// earlier are dropped after reading, with a note.
+pub fn read_events_since(
+    path: &Path,
+    format: EventFormat,
+    scale: Option<TimeScale>,
+    min_time: Option<GpsTime>,
+) -> Result<(Vec<ExposureEvent>, Vec<String>)> {
     if path.is_dir() {
         return read_folder(path, scale, &exif::ExifOptions::default());
     }
@@ -511,12 +567,31 @@ pub fn read_events_noted(
         EventFormat::PospacEvent => read_pospac_event(text, path)?,
         EventFormat::PospacEo => read_pospac_eo(text, path)?,
         EventFormat::InsSynchro => read_inssynchro(text, path)?,
-        EventFormat::Photo => read_photo(text, path)?,
+        EventFormat::Photo | EventFormat::Trigger => {
+            let (e, n) = if format == EventFormat::Photo {
+                read_photo(text, path, min_time)?
+            } else {
+                read_trigger(text, path, scale, min_time)?
+            };
+            notes = n;
+            e
+        }
         EventFormat::Times => read_times(text, path, scale)?,
-        EventFormat::Trigger => read_trigger(text, path, scale)?,
         EventFormat::Rtklib => crate::io::nav::rtklib::read_events(text, path)?,
         EventFormat::Novatel => crate::io::nav::novatel::read_events(text, path)?,
     };
+    let mut events = events;
+    if let Some(m) = min_time {
+        let before = events.len();
+        events.retain(|e| !matches!(e.time, EventTime::Gps(t) if t < m));
+        if events.len() < before {
+            notes.push(format!(
+                "events: {} before --min-time {} dropped",
+                before - events.len(),
+                m.describe()
+            ));
+        }
+    }
     if events.is_empty() {
         return Err(Error::input_at(
             Location::file(path),
@@ -763,11 +838,23 @@ pub fn read_exposure_events(
     path: &Path,
     input: &EventsInput,
 ) -> Result<(Vec<ExposureEvent>, Vec<String>)> {
+    read_exposure_events_since(path, input, None)
+}
+
+/// [`read_exposure_events`] without an events file's events before `min_time`
+/// ([`read_events_since`]).
+pub fn read_exposure_events_since(
+    path: &Path,
+    input: &EventsInput,
+    min_time: Option<GpsTime>,
+) -> Result<(Vec<ExposureEvent>, Vec<String>)> {
     match input {
         EventsInput::File {
             scale, exif: opts, ..
         } if path.is_dir() => read_folder(path, *scale, opts),
-        EventsInput::File { format, scale, .. } => read_events_noted(path, *format, *scale),
+        EventsInput::File { format, scale, .. } => {
+            read_events_since(path, *format, *scale, min_time)
+        }
         EventsInput::McapTopic {
             topic,
             stamp,

@@ -273,6 +273,39 @@ impl Field {
         Field::ALL.iter().copied().find(|f| f.key() == key.trim())
     }
 
+    /// The sets of fields that make a whole quantity (a position, a velocity, an attitude).
+    const SETS: [&'static [Field]; 12] = [
+        &[Field::Time],
+        &[Field::GpsWeek],
+        &[Field::Lat, Field::Lon, Field::H],
+        &[Field::EcefX, Field::EcefY, Field::EcefZ],
+        &[Field::E, Field::N, Field::U],
+        &[Field::Vn, Field::Ve, Field::Vd],
+        &[Field::Ve, Field::Vn, Field::Vu],
+        &[Field::VxEcef, Field::VyEcef, Field::VzEcef],
+        &[Field::Heading, Field::Pitch, Field::Roll],
+        &[Field::Qw, Field::Qx, Field::Qy, Field::Qz],
+        &[Field::Wx, Field::Wy, Field::Wz],
+        &[Field::Wander],
+    ];
+
+    /// What the field is part of: a map naming one field of a kind (a position, a
+    /// velocity, an attitude) decides that kind; the others are still detected by name.
+    fn kind(self) -> u8 {
+        match self {
+            Field::Time => 0,
+            Field::GpsWeek => 1,
+            Field::Lat | Field::Lon | Field::H => 2,
+            Field::EcefX | Field::EcefY | Field::EcefZ | Field::E | Field::N | Field::U => 2,
+            Field::Vn | Field::Ve | Field::Vd | Field::Vu => 3,
+            Field::VxEcef | Field::VyEcef | Field::VzEcef => 3,
+            Field::Heading | Field::Pitch | Field::Roll => 4,
+            Field::Qw | Field::Qx | Field::Qy | Field::Qz => 4,
+            Field::Wx | Field::Wy | Field::Wz => 5,
+            Field::Wander => 6,
+        }
+    }
+
     /// The units this field accepts.
     pub fn accepts(self) -> &'static [Unit] {
         use Unit::*;
@@ -411,7 +444,13 @@ fn parse_spec(key: &str, text: &str, unit: Option<&str>) -> Result<(Field, Colum
     let unit = match unit_text {
         Some(u) => Some(Unit::parse(u).ok_or_else(|| {
             Error::Config(format!(
-                "unknown unit '{u}' for field '{key}' in the column map"
+                "unknown unit '{u}' for field '{key}' in the column map (units of '{key}': {})",
+                field
+                    .accepts()
+                    .iter()
+                    .map(|u| u.name())
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ))
         })?),
         None => None,
@@ -501,33 +540,65 @@ impl ColumnMap {
         self
     }
 
-    /// Completes the map from a header: an empty map takes every field from the canonical
-    /// column names present in the header; then every mapped column must exist and carry a known unit
+    /// Completes the map from a header: every kind of field the map does not name is taken
+    /// from the canonical column names present in the header; then every mapped column must exist and carry a known unit
     /// accepted by its field. Returns (field, column index, unit).
     pub fn resolve(
         &self,
         header: &[String],
     ) -> std::result::Result<Vec<(Field, usize, Unit)>, String> {
         let mut fields = self.fields.clone();
-        if fields.is_empty() {
-            for f in Field::ALL {
-                if fields.contains_key(&f) {
-                    continue;
-                }
-                if let Some(name) = f
-                    .canonical_names()
-                    .iter()
-                    .find(|n| header.iter().any(|h| h == *n))
-                {
-                    fields.insert(
-                        f,
-                        ColumnSpec {
-                            column: name.to_string(),
-                            unit: None,
-                        },
-                    );
-                }
+        // A partial map overrides only what it names: every other kind of field is still
+        // taken from the canonical column names, from columns the map does not use.
+        let mapped_kinds: Vec<u8> = self.fields.keys().map(|f| f.kind()).collect();
+        let mut found = BTreeMap::new();
+        for f in Field::ALL {
+            if mapped_kinds.contains(&f.kind()) {
+                continue;
             }
+            let used = |n: &str| self.fields.values().any(|s| s.column == n);
+            if let Some(name) = f
+                .canonical_names()
+                .iter()
+                .find(|n| !used(n) && header.iter().any(|h| h == *n))
+            {
+                found.insert(
+                    f,
+                    ColumnSpec {
+                        column: name.to_string(),
+                        unit: None,
+                    },
+                );
+            }
+        }
+        if !self.fields.is_empty() {
+            // Beside a map, only whole sets are added (roll and pitch columns without a
+            // heading are not an attitude the map forgot), and a wander angle only to an
+            // attitude.
+            let have: Vec<Field> = found.keys().copied().collect();
+            let whole = |f: Field| {
+                Field::SETS
+                    .iter()
+                    .any(|set| set.contains(&f) && set.iter().all(|g| have.contains(g)))
+            };
+            found.retain(|f, _| whole(*f));
+            let attitude = |k: &Field| k.kind() == Field::Heading.kind();
+            if !self.fields.keys().chain(found.keys()).any(attitude) {
+                found.remove(&Field::Wander);
+            }
+        }
+        fields.extend(found);
+        // The EuRoC ground truth's `#timestamp, p_RS_R_x [m], …`: nanoseconds since the
+        // Unix epoch, though its header does not say so.
+        let euroc = header.iter().any(|h| h == "p_RS_R_x [m]");
+        if euroc && !fields.contains_key(&Field::Time) && header.iter().any(|h| h == "timestamp") {
+            fields.insert(
+                Field::Time,
+                ColumnSpec {
+                    column: "timestamp".into(),
+                    unit: Some(Unit::UnixNanoseconds),
+                },
+            );
         }
         let mut out = Vec::with_capacity(fields.len());
         for (f, spec) in &fields {

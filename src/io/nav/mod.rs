@@ -206,7 +206,7 @@ fn read_format(path: &Path, input: &TrajectoryInput) -> Result<Trajectory> {
             })?;
             sbet::read_trajectory(path, week)
         }
-        TrajectoryFormat::Photo => crate::io::nav::photo::read_trajectory(path),
+        TrajectoryFormat::Photo => crate::io::nav::photo::read_trajectory(path, input.min_time),
         TrajectoryFormat::Nmea => crate::io::nav::nmea::read_trajectory(path),
         TrajectoryFormat::Rtklib => crate::io::nav::rtklib::read_trajectory(path, &input.keep_q),
         TrajectoryFormat::Novatel => crate::io::nav::novatel::read_trajectory(path),

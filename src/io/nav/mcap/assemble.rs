@@ -767,13 +767,13 @@ fn drop_disjoint_sources(
         let keep = opts.topic_for(*f).is_some() || (s0 <= b1 && s1 >= b0);
         if !keep {
             unused.push(format!(
-                "{} from topic '{}' not used: its epochs ({} – {} GPS s) do not overlap the trajectory's ({} – {} GPS s); name it with {} to force it",
+                "{} from topic '{}' not used: its epochs ({} – {}) do not overlap the trajectory's ({} – {}); name it with {} to force it",
                 f.as_str(),
                 s.topic,
-                s0.to_gps_seconds_string(),
-                s1.to_gps_seconds_string(),
-                b0.to_gps_seconds_string(),
-                b1.to_gps_seconds_string(),
+                s0.describe(),
+                s1.describe(),
+                b0.describe(),
+                b1.describe(),
                 flag(*f)
             ));
         }
