@@ -569,7 +569,7 @@ pub fn heatmap(title: &str, labels: &[String], m: &[Vec<f64>]) -> String {
     // The values in the cells at a size one reads (10–14 px), where a cell holds "-0.00".
     let value_px = (cell / 3.1).clamp(10.0, 14.0);
     let longest = labels.iter().map(|l| l.chars().count()).max().unwrap_or(0);
-    let label_w = text_width(longest, 10.0);
+    let label_w = text_width(longest, 12.0);
     let left = label_w + 12.0;
     let top = 40.0;
     // The x labels are turned by 60°: they reach cos 60° of their length to the right of
@@ -582,7 +582,7 @@ pub fn heatmap(title: &str, labels: &[String], m: &[Vec<f64>]) -> String {
     let mut s = String::new();
     let _ = write!(
         s,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" class="plot" width="{w:.0}" height="{h:.0}" viewBox="0 0 {w:.0} {h:.0}" font-family="sans-serif" font-size="10"><title>{t}</title><text x="{left}" y="18" font-size="13" font-weight="bold">{t}</text>"#,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" class="plot" width="{w:.0}" height="{h:.0}" viewBox="0 0 {w:.0} {h:.0}" font-family="sans-serif" font-size="12"><title>{t}</title><text x="{left}" y="18" font-size="13" font-weight="bold">{t}</text>"#,
         t = esc(title)
     );
     for (i, row) in m.iter().enumerate().take(n) {
