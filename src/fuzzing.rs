@@ -124,6 +124,11 @@ pub fn events(data: &[u8]) {
     let _ = read_events(&p, format, Some(TimeScale::GpsSow));
 }
 
+/// A u-blox UBX log's time marks ([`crate::io::events::ubx`]), from bytes.
+pub fn ubx(data: &[u8]) {
+    let _ = crate::io::events::ubx::events_of(std::path::Path::new("fuzz.ubx"), data);
+}
+
 /// An exposure table.
 pub fn exposures(data: &[u8]) {
     let p = file("exposures.csv", data);

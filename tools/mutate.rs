@@ -755,6 +755,27 @@ fn readers_of_models_and_logs() -> Vec<Case> {
         ]),
         setup: vec![],
     });
+    for (name, args) in [
+        ("info ubx events", &["info", "{work}/marks.ubx"][..]),
+        (
+            "info ubx events json",
+            &[
+                "info",
+                "{work}/marks.ubx",
+                "--events-format",
+                "ubx",
+                "--json",
+            ][..],
+        ),
+    ] {
+        v.push(Case {
+            name,
+            seed: fixture("ubx/camera_events.ubx"),
+            file: "marks.ubx",
+            args: strs(args),
+            setup: vec![],
+        });
+    }
     v.push(Case {
         name: "info dji mrk",
         seed: root().join("fixtures/fuzz/mrk/seed-placeholder_fixed_float"),

@@ -96,6 +96,8 @@ pub enum EventFormatArg {
     Rinex,
     /// ArduPilot DataFlash text log (.log): CAM (else TRIG) messages, id = image number.
     Dataflash,
+    /// A raw u-blox UBX log: UBX-TIM-TM2 time marks (EXTINT rising edges; id = edge counter).
+    Ubx,
 }
 
 impl From<EventFormatArg> for EventFormat {
@@ -115,6 +117,7 @@ impl From<EventFormatArg> for EventFormat {
             EventFormatArg::Mrk => EventFormat::Mrk,
             EventFormatArg::Rinex => EventFormat::Rinex,
             EventFormatArg::Dataflash => EventFormat::Dataflash,
+            EventFormatArg::Ubx => EventFormat::Ubx,
         }
     }
 }

@@ -24,6 +24,7 @@
 pub mod dataflash;
 pub mod exif;
 pub mod rinex;
+pub mod ubx;
 
 use crate::error::{Error, Location, Result};
 use crate::frames::GpsTime;
@@ -62,11 +63,13 @@ pub enum EventFormat {
     Rinex,
     /// ArduPilot DataFlash text log, CAM/TRIG messages ([`dataflash`]).
     Dataflash,
+    /// A raw u-blox UBX log, TIM-TM2 time marks ([`ubx`]).
+    Ubx,
 }
 
 impl EventFormat {
     /// Every format with its name as the command line writes it.
-    pub const NAMES: [(EventFormat, &'static str); 14] = [
+    pub const NAMES: [(EventFormat, &'static str); 15] = [
         (EventFormat::Auto, "auto"),
         (EventFormat::Csv, "csv"),
         (EventFormat::Pospac, "pospac"),
@@ -81,6 +84,7 @@ impl EventFormat {
         (EventFormat::Mrk, "mrk"),
         (EventFormat::Rinex, "rinex"),
         (EventFormat::Dataflash, "dataflash"),
+        (EventFormat::Ubx, "ubx"),
     ];
 
     pub fn name(self) -> &'static str {
@@ -452,6 +456,9 @@ pub fn detect_file(path: &Path) -> Result<EventFormat> {
     if path.is_dir() {
         return Ok(EventFormat::Auto);
     }
+    if starts_as_ubx(path) {
+        return Ok(EventFormat::Ubx);
+    }
     let mapped = crate::io::text::MappedText::open(path)?;
     let text = mapped.as_str();
     Ok(match detect(text) {
@@ -468,6 +475,14 @@ pub fn detect_file(path: &Path) -> Result<EventFormat> {
         }
         f => f,
     })
+}
+
+/// Whether a file's first bytes are a UBX log's ([`ubx::is_ubx`]).
+fn starts_as_ubx(path: &Path) -> bool {
+    let mut head = Vec::with_capacity(4096);
+    std::fs::File::open(path)
+        .and_then(|f| std::io::Read::read_to_end(&mut std::io::Read::take(f, 4096), &mut head))
+        .is_ok_and(|_| ubx::is_ubx(&head))
 }
 
 /// The format of an events text, from its content.
@@ -539,6 +554,17 @@ pub fn read_events_since(
     if path.is_dir() {
         return read_folder(path, scale, &exif::ExifOptions::default());
     }
+    if format == EventFormat::Ubx || (format == EventFormat::Auto && starts_as_ubx(path)) {
+        let (mut events, mut notes) = ubx::read_events(path)?;
+        drop_before(&mut events, &mut notes, min_time);
+        if events.is_empty() {
+            return Err(Error::input_at(
+                Location::file(path),
+                "no exposure events in the file (no TIM-TM2 rising edge with a valid time)",
+            ));
+        }
+        return Ok((events, notes));
+    }
     let mapped = crate::io::text::MappedText::open(path)?;
     let text = mapped.as_str();
     let format = match format {
@@ -562,6 +588,13 @@ pub fn read_events_since(
             notes = n;
             e
         }
+        // Read as bytes above; a text is no UBX log.
+        EventFormat::Ubx => {
+            return Err(Error::input_at(
+                Location::file(path),
+                "no UBX frame: not a u-blox UBX log",
+            ))
+        }
         EventFormat::Auto | EventFormat::Csv => read_csv(text, path)?,
         EventFormat::Pospac => read_pospac(text, path)?,
         EventFormat::PospacEvent => read_pospac_event(text, path)?,
@@ -581,17 +614,7 @@ pub fn read_events_since(
         EventFormat::Novatel => crate::io::nav::novatel::read_events(text, path)?,
     };
     let mut events = events;
-    if let Some(m) = min_time {
-        let before = events.len();
-        events.retain(|e| !matches!(e.time, EventTime::Gps(t) if t < m));
-        if events.len() < before {
-            notes.push(format!(
-                "events: {} before --min-time {} dropped",
-                before - events.len(),
-                m.describe()
-            ));
-        }
-    }
+    drop_before(&mut events, &mut notes, min_time);
     if events.is_empty() {
         return Err(Error::input_at(
             Location::file(path),
@@ -609,6 +632,24 @@ pub fn read_events_since(
         }
     }
     Ok((events, notes))
+}
+
+/// Drops the events timed before `min_time` (`--min-time`), with a note.
+fn drop_before(
+    events: &mut Vec<ExposureEvent>,
+    notes: &mut Vec<String>,
+    min_time: Option<GpsTime>,
+) {
+    let Some(m) = min_time else { return };
+    let before = events.len();
+    events.retain(|e| !matches!(e.time, EventTime::Gps(t) if t < m));
+    if events.len() < before {
+        notes.push(format!(
+            "events: {} before --min-time {} dropped",
+            before - events.len(),
+            m.describe()
+        ));
+    }
 }
 
 /// A folder of images: named by their time (EuRoC, every stem a number), else timed by
