@@ -12,7 +12,7 @@ use std::sync::OnceLock;
 pub type Target = fn(&[u8]);
 
 /// Every target by name.
-pub const TARGETS: [(&str, Target); 16] = [
+pub const TARGETS: [(&str, Target); 18] = [
     ("csv_trajectory", csv_trajectory),
     ("sbet", sbet),
     ("events", events),
@@ -29,6 +29,8 @@ pub const TARGETS: [(&str, Target); 16] = [
     ("sfm_models", sfm_models),
     ("mrk", mrk),
     ("exif", exif),
+    ("ubx", ubx),
+    ("sbp", sbp),
 ];
 
 fn scratch() -> &'static Path {
@@ -127,6 +129,11 @@ pub fn events(data: &[u8]) {
 /// A u-blox UBX log's time marks ([`crate::io::events::ubx`]), from bytes.
 pub fn ubx(data: &[u8]) {
     let _ = crate::io::events::ubx::events_of(std::path::Path::new("fuzz.ubx"), data);
+}
+
+/// A Swift SBP log's event marks ([`crate::io::events::sbp`]), from bytes.
+pub fn sbp(data: &[u8]) {
+    let _ = crate::io::events::sbp::events_of(std::path::Path::new("fuzz.sbp"), data);
 }
 
 /// An exposure table.

@@ -777,6 +777,13 @@ fn readers_of_models_and_logs() -> Vec<Case> {
         });
     }
     v.push(Case {
+        name: "info sbp events",
+        seed: fixture("sbp/camera_events.sbp"),
+        file: "log.sbp",
+        args: strs(&["info", "{work}/log.sbp"]),
+        setup: vec![],
+    });
+    v.push(Case {
         name: "info dji mrk",
         seed: root().join("fixtures/fuzz/mrk/seed-placeholder_fixed_float"),
         file: "log",

@@ -98,6 +98,8 @@ pub enum EventFormatArg {
     Dataflash,
     /// A raw u-blox UBX log: UBX-TIM-TM2 time marks (EXTINT rising edges; id = edge counter).
     Ubx,
+    /// A Swift Navigation SBP log (Piksi, Duro): MSG_EXT_EVENT (rising edges; id = ordinal).
+    Sbp,
 }
 
 impl From<EventFormatArg> for EventFormat {
@@ -118,6 +120,7 @@ impl From<EventFormatArg> for EventFormat {
             EventFormatArg::Rinex => EventFormat::Rinex,
             EventFormatArg::Dataflash => EventFormat::Dataflash,
             EventFormatArg::Ubx => EventFormat::Ubx,
+            EventFormatArg::Sbp => EventFormat::Sbp,
         }
     }
 }

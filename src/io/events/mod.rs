@@ -24,6 +24,7 @@
 pub mod dataflash;
 pub mod exif;
 pub mod rinex;
+pub mod sbp;
 pub mod ubx;
 
 use crate::error::{Error, Location, Result};
@@ -65,11 +66,13 @@ pub enum EventFormat {
     Dataflash,
     /// A raw u-blox UBX log, TIM-TM2 time marks ([`ubx`]).
     Ubx,
+    /// A Swift Navigation SBP log, MSG_EXT_EVENT ([`sbp`]).
+    Sbp,
 }
 
 impl EventFormat {
     /// Every format with its name as the command line writes it.
-    pub const NAMES: [(EventFormat, &'static str); 15] = [
+    pub const NAMES: [(EventFormat, &'static str); 16] = [
         (EventFormat::Auto, "auto"),
         (EventFormat::Csv, "csv"),
         (EventFormat::Pospac, "pospac"),
@@ -85,6 +88,7 @@ impl EventFormat {
         (EventFormat::Rinex, "rinex"),
         (EventFormat::Dataflash, "dataflash"),
         (EventFormat::Ubx, "ubx"),
+        (EventFormat::Sbp, "sbp"),
     ];
 
     pub fn name(self) -> &'static str {
@@ -456,8 +460,8 @@ pub fn detect_file(path: &Path) -> Result<EventFormat> {
     if path.is_dir() {
         return Ok(EventFormat::Auto);
     }
-    if starts_as_ubx(path) {
-        return Ok(EventFormat::Ubx);
+    if let Some(f) = binary_kind(path) {
+        return Ok(f);
     }
     let mapped = crate::io::text::MappedText::open(path)?;
     let text = mapped.as_str();
@@ -477,12 +481,20 @@ pub fn detect_file(path: &Path) -> Result<EventFormat> {
     })
 }
 
-/// Whether a file's first bytes are a UBX log's ([`ubx::is_ubx`]).
-fn starts_as_ubx(path: &Path) -> bool {
+/// The binary receiver log a file's first 4 KiB show: UBX ([`ubx::is_ubx`]) or SBP
+/// ([`sbp::is_sbp`]).
+fn binary_kind(path: &Path) -> Option<EventFormat> {
     let mut head = Vec::with_capacity(4096);
     std::fs::File::open(path)
         .and_then(|f| std::io::Read::read_to_end(&mut std::io::Read::take(f, 4096), &mut head))
-        .is_ok_and(|_| ubx::is_ubx(&head))
+        .ok()?;
+    if ubx::is_ubx(&head) {
+        Some(EventFormat::Ubx)
+    } else if sbp::is_sbp(&head) {
+        Some(EventFormat::Sbp)
+    } else {
+        None
+    }
 }
 
 /// The format of an events text, from its content.
@@ -554,13 +566,22 @@ pub fn read_events_since(
     if path.is_dir() {
         return read_folder(path, scale, &exif::ExifOptions::default());
     }
-    if format == EventFormat::Ubx || (format == EventFormat::Auto && starts_as_ubx(path)) {
-        let (mut events, mut notes) = ubx::read_events(path)?;
+    let binary = match format {
+        EventFormat::Ubx | EventFormat::Sbp => Some(format),
+        EventFormat::Auto => binary_kind(path),
+        _ => None,
+    };
+    if let Some(kind) = binary {
+        let (mut events, mut notes) = if kind == EventFormat::Ubx {
+            ubx::read_events(path)?
+        } else {
+            sbp::read_events(path)?
+        };
         drop_before(&mut events, &mut notes, min_time);
         if events.is_empty() {
             return Err(Error::input_at(
                 Location::file(path),
-                "no exposure events in the file (no TIM-TM2 rising edge with a valid time)",
+                "no exposure events in the file (no event mark with a valid time)",
             ));
         }
         return Ok((events, notes));
@@ -588,11 +609,11 @@ pub fn read_events_since(
             notes = n;
             e
         }
-        // Read as bytes above; a text is no UBX log.
-        EventFormat::Ubx => {
+        // Read as bytes above.
+        EventFormat::Ubx | EventFormat::Sbp => {
             return Err(Error::input_at(
                 Location::file(path),
-                "no UBX frame: not a u-blox UBX log",
+                "internal: a binary receiver log reached the text readers",
             ))
         }
         EventFormat::Auto | EventFormat::Csv => read_csv(text, path)?,
@@ -632,6 +653,30 @@ pub fn read_events_since(
         }
     }
     Ok((events, notes))
+}
+
+/// The warnings of a binary receiver log's framing: frames skipped for a bad `check`
+/// (their byte offsets) and a log cut inside its last frame (`kind`: "a UBX", "an SBP").
+fn framing_notes(
+    kind: &str,
+    check: &str,
+    bad: &[usize],
+    truncated_at: Option<usize>,
+) -> Vec<String> {
+    let name = kind.split_whitespace().last().unwrap_or(kind);
+    let mut notes = Vec::new();
+    if let Some(first) = bad.first() {
+        notes.push(format!(
+            "warning: {} {name} frames with a bad {check} skipped, the first at byte {first}",
+            bad.len()
+        ));
+    }
+    if let Some(at) = truncated_at {
+        notes.push(format!(
+            "warning: the log ends inside {kind} frame at byte {at} (cut off while written); the frames before it are read"
+        ));
+    }
+    notes
 }
 
 /// Drops the events timed before `min_time` (`--min-time`), with a note.

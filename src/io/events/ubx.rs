@@ -205,12 +205,28 @@ fn rising_epoch(path: &Path, m: &TimeMark) -> Result<GpsTime> {
             ),
         ));
     }
-    let ns = m.week_rising as i64 * NS_PER_WEEK
-        + m.tow_ms_rising as i64 * 1_000_000
-        + m.tow_sub_ns_rising as i64;
+    // Week 65 535 is 3.96e19 ns: beyond i64, so checked (the range error names wnR).
+    let ns = (m.week_rising as i64)
+        .checked_mul(NS_PER_WEEK)
+        .and_then(|w| {
+            w.checked_add(m.tow_ms_rising as i64 * 1_000_000 + m.tow_sub_ns_rising as i64)
+        })
+        .ok_or_else(|| {
+            Error::input(
+                at(),
+                "wnR",
+                format!("week {} is beyond the GPS time range", m.week_rising),
+            )
+        })?;
     let t = match m.time_base() {
         1 => GpsTime::from_ns(ns),
-        2 => GpsTime::from_unix_ns(crate::frames::time::GPS_EPOCH_UNIX_S * 1_000_000_000 + ns),
+        2 => (crate::frames::time::GPS_EPOCH_UNIX_S * 1_000_000_000)
+            .checked_add(ns)
+            .ok_or(crate::frames::time::TimeError::OutOfRange(format!(
+                "week {}",
+                m.week_rising
+            )))
+            .and_then(GpsTime::from_unix_ns),
         b => {
             return Err(Error::input(
                 at(),
@@ -293,17 +309,12 @@ pub fn events_of(path: &Path, bytes: &[u8]) -> Result<(Vec<ExposureEvent>, Vec<S
             "warning: {invalid} rising edges before the receiver's time was valid skipped"
         ));
     }
-    if let Some(first) = s.bad_checksums.first() {
-        notes.push(format!(
-            "warning: {} UBX frames with a bad checksum skipped, the first at byte {first}",
-            s.bad_checksums.len()
-        ));
-    }
-    if let Some(at) = s.truncated_at {
-        notes.push(format!(
-            "warning: the log ends inside a UBX frame at byte {at} (cut off while written); the frames before it are read"
-        ));
-    }
+    notes.extend(super::framing_notes(
+        "a UBX",
+        "checksum",
+        &s.bad_checksums,
+        s.truncated_at,
+    ));
     Ok((events, notes))
 }
 
@@ -357,6 +368,17 @@ mod tests {
             e.contains("byte 0") && e.contains("timeBase") && e.contains("receiver time"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn a_week_beyond_the_time_range_is_an_error_not_a_wrap() {
+        // Found by cargo fuzz (target ubx): week 65 535 overflowed i64 nanoseconds.
+        let p = Path::new("t.ubx");
+        for base in [1u8, 2] {
+            let bytes = tm2(0x80 | 0x40 | (base << 3), 1, u16::MAX, 1000, 0);
+            let e = events_of(p, &bytes).unwrap_err().to_string();
+            assert!(e.contains("byte 0") && e.contains("wnR"), "{e}");
+        }
     }
 
     #[test]
