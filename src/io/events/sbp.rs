@@ -244,7 +244,7 @@ pub fn events_of(path: &Path, bytes: &[u8]) -> Result<(Vec<ExposureEvent>, Vec<S
             "warning: {poor} events without a good time quality (no navigation solution yet) skipped"
         ));
     }
-    notes.extend(super::framing_notes(
+    notes.extend(super::framing::framing_notes(
         "an SBP",
         "CRC",
         &s.bad_crc,

@@ -309,7 +309,7 @@ pub fn events_of(path: &Path, bytes: &[u8]) -> Result<(Vec<ExposureEvent>, Vec<S
             "warning: {invalid} rising edges before the receiver's time was valid skipped"
         ));
     }
-    notes.extend(super::framing_notes(
+    notes.extend(super::framing::framing_notes(
         "a UBX",
         "checksum",
         &s.bad_checksums,
