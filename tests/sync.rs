@@ -312,6 +312,18 @@ fn a_time_zone_slip_is_found_without_a_search_bound() {
 }
 
 /// The model's centres (x, y, z columns) moved into another frame: x' = s R x + t.
+/// A mission with a 47.3 s clock offset, 3 missed triggers and 2 extra events, its model
+/// moved into a frame `scale` times the map's (`dir/sfm.csv`).
+fn mission_in_a_similarity_frame(dir: &Path, scale: f64) -> PathBuf {
+    simulate(
+        dir,
+        &["clock_offset_s=47.3", "missed_triggers=3", "extra_events=2"],
+    );
+    let model = dir.join("sfm.csv");
+    into_similarity_frame(&dir.join("model.csv"), &model, scale);
+    model
+}
+
 fn into_similarity_frame(model: &Path, to: &Path, scale: f64) {
     let r = Rotation3::from_euler_angles(0.3, -0.2, 0.7);
     let t = Vector3::new(12.5, -40.0, 3.0);
@@ -340,12 +352,7 @@ fn into_similarity_frame(model: &Path, to: &Path, scale: f64) {
 fn an_sfm_model_in_an_unknown_frame_is_placed_by_a_similarity_and_paired() {
     let d = tempfile::tempdir().unwrap();
     let dir = d.path();
-    simulate(
-        dir,
-        &["clock_offset_s=47.3", "missed_triggers=3", "extra_events=2"],
-    );
-    let model = dir.join("sfm.csv");
-    into_similarity_frame(&dir.join("model.csv"), &model, 0.01234);
+    let model = mission_in_a_similarity_frame(dir, 0.01234);
     // Without --model-frame an EO table without --crs is an unknown frame.
     let (report, _, _) = sync(dir, &model, &[]);
     check_against_truth(dir, &report);
@@ -358,12 +365,7 @@ fn an_sfm_model_in_an_unknown_frame_is_placed_by_a_similarity_and_paired() {
 fn image_times_from_another_file_start_the_similarity_and_give_the_camera_clock() {
     let d = tempfile::tempdir().unwrap();
     let dir = d.path();
-    simulate(
-        dir,
-        &["clock_offset_s=47.3", "missed_triggers=3", "extra_events=2"],
-    );
-    let model = dir.join("sfm.csv");
-    into_similarity_frame(&dir.join("model.csv"), &model, 0.5);
+    let model = mission_in_a_similarity_frame(dir, 0.5);
     // The photos' own clock: 100 s ahead of GPS time (the exposures' recorded epochs).
     let text = std::fs::read_to_string(dir.join("exposures.csv")).unwrap();
     let mut lines = text.lines().filter(|l| !l.starts_with('#'));

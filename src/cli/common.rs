@@ -327,20 +327,23 @@ impl LogArgs {
     }
 
     /// How to read the trajectory.
+    /// `--min-time`, parsed.
+    pub fn min_time(&self) -> Result<Option<GpsTime>> {
+        self.min_time
+            .as_deref()
+            .map(|t| {
+                GpsTime::parse_epoch(t).map_err(|e| Error::Config(format!("--min-time '{t}': {e}")))
+            })
+            .transpose()
+    }
+
     pub fn trajectory_input(&self, mcap: McapOptions) -> Result<TrajectoryInput> {
         Ok(TrajectoryInput {
             format: self.format.into(),
             gps_week: gps_week(self)?,
             csv: self.csv_options()?,
             mcap,
-            min_time: self
-                .min_time
-                .as_deref()
-                .map(|t| {
-                    GpsTime::parse_epoch(t)
-                        .map_err(|e| Error::Config(format!("--min-time '{t}': {e}")))
-                })
-                .transpose()?,
+            min_time: self.min_time()?,
             keep_q: match &self.keep_q {
                 Some(k) => syncal::io::nav::rtklib::parse_qualities(k)
                     .map_err(|m| Error::Config(format!("--keep-q: {m}")))?,

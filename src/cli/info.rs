@@ -168,7 +168,7 @@ fn events_info(args: &InfoArgs) -> Result<EventsInfo> {
         EventFormat::Auto => detect_file(&args.file)?.name().to_string(),
         f => f.name().to_string(),
     };
-    let min_time = args.log.trajectory_input(McapOptions::default())?.min_time;
+    let min_time = args.log.min_time()?;
     let (events, notes) = read_exposure_events_since(&args.file, &input, min_time)?;
     // Nanoseconds, so that spans and intervals are exact decimals.
     let mut times: Vec<(i64, String)> = events
@@ -256,6 +256,8 @@ fn events_only(f: EventFormat) -> bool {
 }
 
 pub fn run(args: InfoArgs) -> Result<()> {
+    // Bad reading options (a column map, --min-time, …) are an error whatever the file is.
+    args.log.trajectory_input(McapOptions::default())?;
     let named_events = EventFormat::from(args.events.events_format) != EventFormat::Auto;
     // The events format the content shows (binary logs have none).
     let detected = || {
@@ -277,10 +279,8 @@ pub fn run(args: InfoArgs) -> Result<()> {
                     // A log whose format the content showed (NMEA, RTKLIB, …) keeps its
                     // error; a text read as CSV only for want of another format is an
                     // events file when its content is one.
-                    let as_csv = args
-                        .log
-                        .trajectory_input(McapOptions::default())
-                        .and_then(|i| i.format.resolve(&args.file))
+                    let as_csv = TrajectoryFormat::from(args.log.format)
+                        .resolve(&args.file)
                         .map_or(true, |f| f == TrajectoryFormat::Csv);
                     let events_file = match detected() {
                         Some(f) => as_csv && events_only(f),

@@ -434,23 +434,36 @@ fn read_trigger(
     scale: Option<TimeScale>,
     min_time: Option<GpsTime>,
 ) -> Result<(Vec<ExposureEvent>, Vec<String>)> {
+    match trigger_kind(text) {
+        EventFormat::Photo => read_photo(text, path, min_time),
+        EventFormat::InsSynchro => Ok((read_inssynchro(text, path)?, Vec::new())),
+        EventFormat::Times => Ok((read_times(text, path, scale)?, Vec::new())),
+        _ => match data_lines(text, Some("#")).next() {
+            Some((n, _)) => Err(Error::input_at(
+                Location::line(path, n),
+                format!(
+                    "unrecognised trigger line (expected 'yyyy/mm/dd hh:mm:ss.s counter', 'PHOTO unix_s …' or one time); event formats: {}",
+                    EventFormat::NAMES.map(|(_, n)| n).join(", ")
+                ),
+            )),
+            None => Ok((Vec::new(), Vec::new())),
+        },
+    }
+}
+
+/// Which trigger log a text is: PHOTO lines, InsSynchro (`date time counter`), one time
+/// per line ([`EventFormat::Times`]), or none of them ([`EventFormat::Trigger`]).
+fn trigger_kind(text: &str) -> EventFormat {
     if crate::io::nav::photo::is_photo_log(text) {
-        return read_photo(text, path, min_time);
+        return EventFormat::Photo;
     }
     let first = data_lines(text, Some("#")).next();
     match first.map(|(_, l)| l.split_whitespace().collect::<Vec<_>>()) {
         Some(f) if f.len() >= 3 && f[0].contains('/') && f[1].contains(':') => {
-            Ok((read_inssynchro(text, path)?, Vec::new()))
+            EventFormat::InsSynchro
         }
-        Some(f) if f.len() == 1 => Ok((read_times(text, path, scale)?, Vec::new())),
-        Some(_) => Err(Error::input_at(
-            Location::line(path, first.map_or(1, |(n, _)| n)),
-            format!(
-                "unrecognised trigger line (expected 'yyyy/mm/dd hh:mm:ss.s counter', 'PHOTO unix_s …' or one time); event formats: {}",
-                EventFormat::NAMES.map(|(_, n)| n).join(", ")
-            ),
-        )),
-        None => Ok((Vec::new(), Vec::new())),
+        Some(f) if f.len() == 1 => EventFormat::Times,
+        _ => EventFormat::Trigger,
     }
 }
 
@@ -467,17 +480,7 @@ pub fn detect_file(path: &Path) -> Result<EventFormat> {
     let mapped = crate::io::text::MappedText::open(path)?;
     let text = mapped.as_str();
     Ok(match detect(text) {
-        EventFormat::Trigger if crate::io::nav::photo::is_photo_log(text) => EventFormat::Photo,
-        EventFormat::Trigger => {
-            let first = data_lines(text, Some("#")).next();
-            match first.map(|(_, l)| l.split_whitespace().collect::<Vec<_>>()) {
-                Some(f) if f.len() >= 3 && f[0].contains('/') && f[1].contains(':') => {
-                    EventFormat::InsSynchro
-                }
-                Some(f) if f.len() == 1 => EventFormat::Times,
-                _ => EventFormat::Trigger,
-            }
-        }
+        EventFormat::Trigger => trigger_kind(text),
         f => f,
     })
 }
